@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(gyrod VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(GYROD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GYROD_WERROR "Treat warnings as errors" ON)
+option(GYROD_TESTS "Build the tests" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(GYROD_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(GYROD_SANITIZE)
+  # GCC 12 reports false maybe-uninitialized warnings inside libstdc++ when
+  # sanitizers instrument it (std::regex via Catch2); the release build keeps the warning.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                      -Wno-maybe-uninitialized)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# One library per folder; dependencies point one way:
+#   model  <-  drivers  <-  daemon  <-  tools
+add_subdirectory(model)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
+add_subdirectory(tools)
+
+if(GYROD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+  include(CTest)
+  include(Catch)
+  add_subdirectory(tests)
+endif()

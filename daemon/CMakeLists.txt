@@ -1,0 +1,21 @@
+# The process: event loop, server, state store, calibration flow.
+add_library(gyrod_daemon STATIC
+  daemon.cpp
+  event_loop.cpp
+  log.cpp
+  protocol.cpp
+  server.cpp
+  state_store.cpp
+)
+add_library(gyrod::daemon ALIAS gyrod_daemon)
+target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json)
+
+# Client library used by gyroctl and the tests.
+add_library(gyrod_client STATIC client.cpp)
+add_library(gyrod::client ALIAS gyrod_client)
+target_include_directories(gyrod_client PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(gyrod_client PUBLIC nlohmann_json::nlohmann_json)
+
+add_executable(gyrod main.cpp)
+target_link_libraries(gyrod PRIVATE gyrod::daemon CLI11::CLI11)
+install(TARGETS gyrod RUNTIME DESTINATION sbin)

@@ -1,0 +1,345 @@
+#include "daemon/daemon.h"
+
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <sys/stat.h>
+#include <sys/timerfd.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <nlohmann/json.hpp>
+
+#include "daemon/log.h"
+#include "drivers/clock.h"
+#include "model/calibrator.h"
+
+namespace gyrod {
+
+namespace {
+constexpr size_t kBatch = 64;
+double unix_now_s() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_REALTIME, &ts);
+    return double(ts.tv_sec) + double(ts.tv_nsec) * 1e-9;
+}
+}  // namespace
+
+struct Daemon::Device {
+    int index = 0;
+    std::unique_ptr<Source> source;
+    std::unique_ptr<Calibrator> cal;
+    std::string id, id_json;
+    DeviceState stored;
+    bool has_stored = false;
+    // Counters.
+    uint64_t samples = 0, gaps = 0, nonfinite = 0, read_errors = 0;
+    uint64_t last_seq = 0;
+    bool have_seq = false;
+    int64_t last_t_ns = 0;
+    double rate_measured_hz = 0;
+    int64_t last_arrival_ns = 0;
+    bool no_data = false, ended = false;
+    // Persistence.
+    bool save_requested = false, calibrated_this_boot = false, boot_entry_written = false;
+    int64_t last_save_ns = 0;
+    CalState last_state = CalState::Prior;
+    std::array<Sample, kBatch> batch{};
+};
+
+Daemon::Daemon(DaemonOptions options) : opt_(std::move(options)), store_(opt_.state.state_dir) {}
+
+Daemon::~Daemon() = default;
+
+Status Daemon::setup() {
+    start_ns_ = monotonic_ns();
+    // 1. Event loop and signals.
+    if (auto st = loop_.init(); !st.ok()) return st;
+    sigset_t mask;
+    sigemptyset(&mask);
+    sigaddset(&mask, SIGTERM);
+    sigaddset(&mask, SIGINT);
+    sigprocmask(SIG_BLOCK, &mask, nullptr);
+    ::signal(SIGPIPE, SIG_IGN);
+    signal_fd_.reset(::signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC));
+    if (!signal_fd_.valid()) return make_error(errno, std::string("signalfd: ") + std::strerror(errno));
+    if (auto st = loop_.add(signal_fd_.get(), EPOLLIN, [this](uint32_t) {
+            signalfd_siginfo si{};
+            while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si)
+                GYROD_LOG_NOTICE("signal %u: shutting down", si.ssi_signo);
+            loop_.stop();
+        });
+        !st.ok())
+        return st;
+
+    // 2. State directory.
+    if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST)
+        GYROD_LOG_WARN("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(),
+                       std::strerror(errno));
+
+    // 3. Sources, each with its stored state and calibrator.
+    double max_rate = 1;
+    std::vector<std::string> ids;
+    for (const std::string& uri : opt_.sources) {
+        auto src = make_source(uri);
+        if (!src.ok()) return src.error();
+        auto d = std::make_unique<Device>();
+        d->index = int(devices_.size());
+        d->source = std::move(*src);
+        if (auto st = d->source->open(); !st.ok())
+            return make_error(st.error().code, uri + ": " + st.error().message);
+        d->id = d->source->device_id();
+        for (const auto& other : devices_)
+            if (other->id == d->id) return make_error(EINVAL, "two sources have the same device id " + d->id);
+        d->id_json = json_quote(d->id);
+        LoadResult lr = store_.load(d->id);
+        if (lr.corrupt) GYROD_LOG_ERROR("%s: %s; starting without a prior", d->id.c_str(), lr.message.c_str());
+        else GYROD_LOG_INFO("%s: %s", d->id.c_str(), lr.message.c_str());
+        BiasPrior prior;
+        CalibratorOptions copt = opt_.calibrator;
+        if (lr.state) {
+            d->stored = *lr.state;
+            d->has_stored = true;
+            PriorOptions po;
+            po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
+            prior = prior_from_history(d->stored.history, po);
+            if (copt.stationarity.gyro_noise_rad_s == 0 && d->stored.gyro_noise_density_rad_s_sqrt_hz > 0)
+                copt.stationarity.gyro_noise_rad_s =
+                    d->stored.gyro_noise_density_rad_s_sqrt_hz * std::sqrt(d->source->rate_hz());
+        }
+        d->cal = std::make_unique<Calibrator>(copt, d->source->rate_hz(), prior);
+        if (prior.valid)
+            GYROD_LOG_INFO("%s: prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", d->id.c_str(),
+                           prior.bias_rad_s.x(), prior.bias_rad_s.y(), prior.bias_rad_s.z(), prior.sigma_rad_s.x(),
+                           prior.sigma_rad_s.y(), prior.sigma_rad_s.z(), d->stored.history.size());
+        max_rate = std::max(max_rate, d->source->rate_hz());
+        ids.push_back(d->id);
+        Device* raw = d.get();
+        if (d->source->fd() >= 0)
+            if (auto st = loop_.add(d->source->fd(), EPOLLIN, [this, raw](uint32_t) { on_source(*raw); }); !st.ok())
+                return st;
+        GYROD_LOG_INFO("%s: opened %s at %.1f Hz", d->id.c_str(), uri.c_str(), d->source->rate_hz());
+        devices_.push_back(std::move(d));
+    }
+
+    // 4. Socket server.
+    server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
+                                       [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
+    if (auto st = server_->listen(); !st.ok()) return st;
+    GYROD_LOG_INFO("serving on %s", opt_.server.socket_path.c_str());
+
+    // 5. Housekeeping tick, 4 Hz.
+    tick_fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
+    itimerspec its{};
+    its.it_interval.tv_nsec = 250000000;
+    its.it_value = its.it_interval;
+    ::timerfd_settime(tick_fd_.get(), 0, &its, nullptr);
+    return loop_.add(tick_fd_.get(), EPOLLIN, [this](uint32_t) {
+        uint64_t exp;
+        (void)!::read(tick_fd_.get(), &exp, sizeof exp);
+        on_tick();
+    });
+}
+
+void Daemon::on_source(Device& d) {
+    // Bounded work per wake-up so one fast source cannot starve the rest.
+    for (int round = 0; round < 4; ++round) {
+        auto r = d.source->read(d.batch);
+        if (!r.ok()) {
+            if (r.error().code == ENODATA) {
+                if (!d.ended) GYROD_LOG_NOTICE("%s: %s", d.id.c_str(), r.error().message.c_str());
+                d.ended = true;
+                loop_.remove(d.source->fd());
+            } else {
+                if (d.read_errors++ == 0) GYROD_LOG_WARN("%s: read: %s", d.id.c_str(), r.error().message.c_str());
+            }
+            break;
+        }
+        const size_t n = *r;
+        if (n == 0) break;
+        const int64_t now = monotonic_ns();
+        d.last_arrival_ns = now;
+        if (d.no_data) {
+            GYROD_LOG_NOTICE("%s: data flowing again", d.id.c_str());
+            d.no_data = false;
+        }
+        for (size_t i = 0; i < n; ++i) {
+            const Sample& s = d.batch[i];
+            if (!s.gyro_rad_s.allFinite() || (s.has_accel && !s.accel_m_s2.allFinite())) {
+                ++d.nonfinite;  // rejected at the door
+                continue;
+            }
+            if (d.have_seq && s.seq != d.last_seq + 1) d.gaps += s.seq > d.last_seq ? s.seq - d.last_seq - 1 : 1;
+            if (d.have_seq && s.t_ns > d.last_t_ns) {
+                const double inst = 1e9 / double(s.t_ns - d.last_t_ns);
+                d.rate_measured_hz = d.rate_measured_hz == 0 ? inst : d.rate_measured_hz + 0.01 * (inst - d.rate_measured_hz);
+            }
+            d.last_seq = s.seq;
+            d.last_t_ns = s.t_ns;
+            d.have_seq = true;
+            ++d.samples;
+            Calibrator& cal = *d.cal;
+            if (cal.update(s)) {
+                const BiasEstimate& e = cal.estimate();
+                if (e.state != d.last_state) {
+                    GYROD_LOG_INFO("%s: %.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, still %.2f s)",
+                                   d.id.c_str(), int(to_string(d.last_state).size()), to_string(d.last_state).data(),
+                                   int(to_string(e.state).size()), to_string(e.state).data(), e.bias_rad_s.x(),
+                                   e.bias_rad_s.y(), e.bias_rad_s.z(), e.sigma_rad_s.maxCoeff(), e.still_s);
+                    d.last_state = e.state;
+                }
+                // Persist at the first calibration and when refining ends; the
+                // write happens on the tick, never on the sample path.
+                if (e.state == CalState::Calibrated && !d.calibrated_this_boot) {
+                    d.calibrated_this_boot = true;
+                    d.save_requested = true;
+                }
+                if (cal.take_calibration_done()) d.save_requested = true;
+            }
+            const BiasEstimate& e = cal.estimate();
+            RateRecord rec;
+            rec.device_json = d.id_json;
+            rec.seq = s.seq;
+            rec.t_ns = s.t_ns;
+            rec.raw_rad_s = s.gyro_rad_s;
+            rec.gyro_rad_s = s.gyro_rad_s - e.bias_rad_s;
+            rec.bias_rad_s = e.bias_rad_s;
+            rec.sigma_rad_s = e.sigma_rad_s;
+            rec.state = to_string(e.state);
+            char plain[512], raw[512];
+            const size_t np = format_rate_prefix(plain, sizeof plain - 64, rec, false);
+            const size_t nr = format_rate_prefix(raw, sizeof raw - 64, rec, true);
+            server_->publish(d.index, rec, {plain, np}, {raw, nr});
+        }
+        server_->flush();
+        if (n < d.batch.size()) break;
+    }
+}
+
+void Daemon::persist(Device& d, const char* why) {
+    const BiasEstimate& e = d.cal->estimate();
+    if (e.updates == 0 && !d.calibrated_this_boot) return;  // nothing learned this boot
+    DeviceState s = d.has_stored ? d.stored : DeviceState{};
+    s.device_id = d.id;
+    s.bias_rad_s = e.bias_rad_s;
+    s.sigma_rad_s = d.cal->sigma_at(d.last_t_ns);
+    s.unix_s = unix_now_s();
+    s.method = std::string(to_string(e.method));
+    s.still_s = e.still_s;
+    s.gyro_noise_density_rad_s_sqrt_hz = d.cal->detector().gyro_noise_density_rad_s_sqrt_hz();
+    // This boot's entry: replace it if already written this boot, else append.
+    BootRecord b{s.bias_rad_s, s.sigma_rad_s, 0, false, s.unix_s, s.still_s};
+    if (d.calibrated_this_boot) {
+        if (d.boot_entry_written) s.history.back() = b;
+        else s.history.push_back(b);
+        while (int(s.history.size()) > opt_.state.history_boots) s.history.erase(s.history.begin());
+    }
+    if (auto st = store_.save(s); !st.ok()) {
+        GYROD_LOG_ERROR("%s: state not saved (%s): %s; still serving", d.id.c_str(), why, st.error().message.c_str());
+        return;
+    }
+    d.stored = s;
+    d.has_stored = true;
+    d.boot_entry_written = d.boot_entry_written || d.calibrated_this_boot;
+    d.last_save_ns = monotonic_ns();
+    GYROD_LOG_INFO("%s: state saved (%s), %" PRIu64 " writes", d.id.c_str(), why, store_.writes());
+}
+
+void Daemon::on_tick() {
+    const int64_t now = monotonic_ns();
+    for (auto& dp : devices_) {
+        Device& d = *dp;
+        if (!d.ended && !d.no_data && d.last_arrival_ns != 0 &&
+            double(now - d.last_arrival_ns) * 1e-9 > opt_.no_data_timeout_s) {
+            d.no_data = true;
+            GYROD_LOG_WARN("%s: no data for %.1f s", d.id.c_str(), opt_.no_data_timeout_s);
+        }
+        if (d.save_requested) {
+            d.save_requested = false;
+            persist(d, "calibrated");
+        } else if (d.calibrated_this_boot && double(now - d.last_save_ns) * 1e-9 >= opt_.state.min_write_interval_s) {
+            persist(d, "periodic");
+        }
+    }
+    server_->housekeeping(now);
+}
+
+std::string Daemon::status_json(const std::string& only) const {
+    using nlohmann::json;
+    json devs = json::array();
+    for (const auto& dp : devices_) {
+        const Device& d = *dp;
+        if (!only.empty() && only != d.id) continue;
+        const BiasEstimate& e = d.cal->estimate();
+        const std::string_view state = d.no_data ? "no-data" : to_string(e.state);
+        devs.push_back({{"device", d.id},
+                        {"source", d.source->uri()},
+                        {"rate_hz", d.source->rate_hz()},
+                        {"rate_measured_hz", d.rate_measured_hz},
+                        {"state", std::string(state)},
+                        {"method", std::string(to_string(e.method))},
+                        {"bias", {e.bias_rad_s.x(), e.bias_rad_s.y(), e.bias_rad_s.z()}},
+                        {"bias_sigma", {e.sigma_rad_s.x(), e.sigma_rad_s.y(), e.sigma_rad_s.z()}},
+                        {"still", e.still},
+                        {"still_s", e.still_s},
+                        {"calib_window_s", e.calib_window_s},
+                        {"samples", d.samples},
+                        {"gaps", d.gaps},
+                        {"nonfinite", d.nonfinite},
+                        {"read_errors", d.read_errors},
+                        {"rejected", e.rejected}});
+    }
+    json j{{"class", "STATUS"},
+           {"uptime_s", double(monotonic_ns() - start_ns_) * 1e-9},
+           {"clients", server_->client_count()},
+           {"drops", server_->total_drops()},
+           {"state_writes", store_.writes()},
+           {"state_write_errors", store_.write_errors()},
+           {"devices", devs}};
+    return j.dump() + "\n";
+}
+
+std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
+    using nlohmann::json;
+    if (!r.device.empty()) {
+        bool found = false;
+        for (const auto& d : devices_) found |= d->id == r.device;
+        if (!found) return error_line("unknown device \"" + r.device + "\"");
+    }
+    switch (r.cmd) {
+        case Command::Status: return status_json(r.device);
+        case Command::Devices: {
+            json devs = json::array();
+            for (const auto& d : devices_)
+                devs.push_back({{"device", d->id}, {"source", d->source->uri()}, {"rate_hz", d->source->rate_hz()}});
+            return json{{"class", "DEVICES"}, {"devices", devs}}.dump() + "\n";
+        }
+        case Command::Recalibrate: {
+            json done = json::array();
+            for (auto& d : devices_) {
+                if (!r.device.empty() && r.device != d->id) continue;
+                d->cal->recalibrate();
+                d->last_state = d->cal->estimate().state;
+                GYROD_LOG_NOTICE("%s: recalibration requested by client %d (pid %d)", d->id.c_str(), who.id,
+                                 int(who.pid));
+                done.push_back(d->id);
+            }
+            return json{{"class", "RECALIBRATE"}, {"devices", done}}.dump() + "\n";
+        }
+        default: return error_line("unsupported command");
+    }
+}
+
+int Daemon::run() {
+    while (loop_.running())
+        if (!loop_.run_once(1000)) {
+            GYROD_LOG_ERROR("event loop failed: %s", std::strerror(errno));
+            return 1;
+        }
+    for (auto& d : devices_) persist(*d, "shutdown");
+    return 0;
+}
+
+}  // namespace gyrod

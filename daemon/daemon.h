@@ -1,0 +1,44 @@
+// The gyrod process: sources -> calibrators -> server, with state persisted.
+// Init order (and the reverse at teardown) is fixed and visible in setup().
+#pragma once
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "daemon/event_loop.h"
+#include "daemon/options.h"
+#include "daemon/server.h"
+#include "daemon/state_store.h"
+#include "drivers/source.h"
+
+namespace gyrod {
+
+class Daemon {
+public:
+    explicit Daemon(DaemonOptions options);
+    ~Daemon();
+
+    // Opens sources, loads state, binds the socket. Errors are fatal at startup.
+    Status setup();
+    // Runs until SIGTERM/SIGINT; returns the process exit code.
+    int run();
+
+private:
+    struct Device;
+    void on_source(Device& d);
+    void on_tick();
+    void persist(Device& d, const char* why);
+    std::string handle_request(const Request& r, const ClientInfo& who);
+    std::string status_json(const std::string& only_device) const;
+
+    DaemonOptions opt_;
+    EventLoop loop_;
+    std::unique_ptr<Server> server_;
+    StateStore store_;
+    std::vector<std::unique_ptr<Device>> devices_;
+    UniqueFd signal_fd_, tick_fd_;
+    int64_t start_ns_ = 0;
+};
+
+}  // namespace gyrod

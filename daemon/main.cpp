@@ -1,0 +1,36 @@
+// gyrod: the IMU bias daemon. Parses the command line, then hands over to Daemon.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "daemon/daemon.h"
+#include "daemon/log.h"
+#include "daemon/protocol.h"
+
+int main(int argc, char** argv) {
+    gyrod::DaemonOptions opt;
+    CLI::App app{"gyrod - IMU gyro bias calibration daemon"};
+    app.set_version_flag("--version", std::string("gyrod ") + gyrod::kRelease);
+    std::vector<std::string> sources;
+    bool verbose = false;
+    app.add_option("--source", sources, "source URI, repeatable (sim:, file:PATH)")->expected(1);
+    app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
+    app.add_option("--state-dir", opt.state.state_dir, "directory of per-device state files")->capture_default_str();
+    app.add_option("--calib-window", opt.calibrator.calib_window_s, "still seconds for the first estimate")
+        ->check(CLI::Range(0.1, 600.0))
+        ->capture_default_str();
+    app.add_option("--max-clients", opt.server.max_clients, "maximum clients")->check(CLI::Range(1, 4096))->capture_default_str();
+    app.add_flag("-v,--verbose", verbose, "debug logging");
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+    gyrod::set_log_verbose(verbose);
+    if (!sources.empty()) opt.sources = sources;
+    gyrod::Daemon daemon(opt);
+    if (auto st = daemon.setup(); !st.ok()) {
+        GYROD_LOG_ERROR("startup failed: %s", st.error().message.c_str());
+        return 1;
+    }
+    return daemon.run();
+}

@@ -1,0 +1,36 @@
+// Every tunable of the daemon, with its default and unit.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "model/calibrator.h"
+
+namespace gyrod {
+
+struct ServerOptions {
+    std::string socket_path = "/run/gyrod/gyrod.sock";  // Unix socket to serve
+    unsigned socket_mode = 0660;                 // permissions of the socket file
+    std::string socket_group;                    // group owning the socket ("" = unchanged)
+    double client_queue_s = 1.0;                 // per-client queue length, in seconds of data (s)
+    int max_queue_slots = 8192;                  // upper bound on the queue length (records)
+    int max_clients = 64;                        // connections beyond this are refused (-)
+    size_t max_request_bytes = 4096;             // longer request lines get an ERROR (bytes)
+    double client_stall_timeout_s = 5.0;         // a client full this long is disconnected (s)
+};
+
+struct StateOptions {
+    std::string state_dir = "/var/lib/gyrod";    // one state file per device
+    double min_write_interval_s = 60.0;          // steady-state rate limit of writes (s)
+    int history_boots = 32;                      // boots remembered for the prior (-)
+    double default_repeatability_rad_s = 5e-3;   // turn-on repeatability before history knows (rad/s)
+};
+
+struct DaemonOptions {
+    std::vector<std::string> sources = {"sim:"};  // one source URI per device
+    ServerOptions server;
+    StateOptions state;
+    CalibratorOptions calibrator;
+    double no_data_timeout_s = 1.0;              // no samples this long -> state no-data (s)
+};
+
+}  // namespace gyrod

@@ -1,0 +1,84 @@
+#include "daemon/protocol.h"
+
+#include <cinttypes>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+namespace gyrod {
+
+size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) {
+    int n = std::snprintf(buf, cap,
+                          "{\"class\":\"RATE\",\"device\":%.*s,\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
+                          ",\"gyro\":[%.9g,%.9g,%.9g],\"bias\":[%.9g,%.9g,%.9g],\"bias_sigma\":[%.4g,%.4g,%.4g],"
+                          "\"state\":\"%.*s\"",
+                          int(r.device_json.size()), r.device_json.data(), r.seq, r.t_ns, r.gyro_rad_s.x(),
+                          r.gyro_rad_s.y(), r.gyro_rad_s.z(), r.bias_rad_s.x(), r.bias_rad_s.y(), r.bias_rad_s.z(),
+                          r.sigma_rad_s.x(), r.sigma_rad_s.y(), r.sigma_rad_s.z(), int(r.state.size()),
+                          r.state.data());
+    if (n < 0 || size_t(n) >= cap) return 0;
+    if (raw) {
+        const int m = std::snprintf(buf + n, cap - size_t(n), ",\"raw\":[%.9g,%.9g,%.9g]", r.raw_rad_s.x(),
+                                    r.raw_rad_s.y(), r.raw_rad_s.z());
+        if (m < 0 || size_t(n + m) >= cap) return 0;
+        n += m;
+    }
+    return size_t(n);
+}
+
+std::string json_quote(std::string_view s) { return nlohmann::json(std::string(s)).dump(); }
+
+std::string error_line(std::string_view message) {
+    return nlohmann::json{{"class", "ERROR"}, {"message", std::string(message)}}.dump() + "\n";
+}
+
+std::optional<Request> parse_request(std::string_view line, std::string& error) {
+    const auto j = nlohmann::json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded()) {
+        error = "malformed JSON request";
+        return std::nullopt;
+    }
+    if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string()) {
+        error = "request must be an object with a string \"cmd\"";
+        return std::nullopt;
+    }
+    Request r;
+    const std::string cmd = j["cmd"].get<std::string>();
+    if (cmd == "watch") r.cmd = Command::Watch;
+    else if (cmd == "unwatch") r.cmd = Command::Unwatch;
+    else if (cmd == "status") r.cmd = Command::Status;
+    else if (cmd == "devices") r.cmd = Command::Devices;
+    else if (cmd == "recalibrate") r.cmd = Command::Recalibrate;
+    else if (cmd == "version") r.cmd = Command::Version;
+    else {
+        error = "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)";
+        return std::nullopt;
+    }
+    for (const auto& [key, value] : j.items()) {
+        if (key == "cmd") continue;
+        if (key == "device" && (r.cmd == Command::Watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status)) {
+            if (!value.is_string()) { error = "\"device\" must be a string"; return std::nullopt; }
+            r.device = value.get<std::string>();
+        } else if (key == "rate" && r.cmd == Command::Watch) {
+            if (!value.is_number() || value.get<double>() < 0 || value.get<double>() > 100000) {
+                error = "\"rate\" must be a number of Hz in 0..100000";
+                return std::nullopt;
+            }
+            r.rate_hz = value.get<double>();
+        } else if (key == "raw" && r.cmd == Command::Watch) {
+            if (!value.is_boolean()) { error = "\"raw\" must be true or false"; return std::nullopt; }
+            r.raw = value.get<bool>();
+        } else if (key == "format" && r.cmd == Command::Watch) {
+            if (!value.is_string() || value.get<std::string>() != "json") {
+                error = "\"format\" must be \"json\"";
+                return std::nullopt;
+            }
+            r.format = value.get<std::string>();
+        } else {
+            error = "unknown option \"" + key + "\" for " + cmd;
+            return std::nullopt;
+        }
+    }
+    return r;
+}
+
+}  // namespace gyrod

@@ -1,0 +1,48 @@
+// Protocol v1: newline-delimited JSON (docs/protocol.md). Formatting of the
+// per-sample RATE record is snprintf into a caller buffer: no allocation.
+#pragma once
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "model/calibrator.h"
+
+namespace gyrod {
+
+constexpr int kProtocolVersion = 1;
+constexpr const char* kRelease = "0.1.0";
+
+struct RateRecord {
+    std::string_view device_json;  // device id, already JSON-escaped and quoted
+    uint64_t seq = 0;
+    int64_t t_ns = 0;
+    Vec3 gyro_rad_s;               // corrected
+    Vec3 raw_rad_s;                // uncorrected (sent with raw=true)
+    Vec3 bias_rad_s, sigma_rad_s;
+    std::string_view state;
+};
+
+// Writes the RATE line without its closing "}\n" (the server appends per-client
+// fields). Returns the length, or 0 if it did not fit.
+size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw);
+
+std::string json_quote(std::string_view s);
+
+enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version };
+
+struct Request {
+    Command cmd = Command::Status;
+    // watch options
+    double rate_hz = 0;            // 0 = every sample; else decimate by averaging
+    bool raw = false;
+    std::string device;            // "" = all devices
+    std::string format = "json";
+};
+
+// Parses one request line; the error text goes into an ERROR reply.
+std::optional<Request> parse_request(std::string_view line, std::string& error);
+
+std::string error_line(std::string_view message);
+
+}  // namespace gyrod

@@ -1,0 +1,172 @@
+#include "daemon/state_store.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "drivers/unique_fd.h"
+
+namespace gyrod {
+
+using nlohmann::json;
+
+uint32_t crc32(std::string_view data) {
+    static uint32_t table[256];
+    static bool init = [] {
+        for (uint32_t i = 0; i < 256; ++i) {
+            uint32_t c = i;
+            for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+            table[i] = c;
+        }
+        return true;
+    }();
+    (void)init;
+    uint32_t c = 0xFFFFFFFFu;
+    for (unsigned char ch : data) c = table[(c ^ ch) & 0xFF] ^ (c >> 8);
+    return c ^ 0xFFFFFFFFu;
+}
+
+namespace {
+json vec(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+bool get_vec(const json& j, const char* key, Vec3& out) {
+    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) return false;
+    for (int i = 0; i < 3; ++i) {
+        if (!j[key][size_t(i)].is_number()) return false;
+        out[i] = j[key][size_t(i)].get<double>();
+    }
+    return out.allFinite();
+}
+
+json body(const DeviceState& s) {
+    json h = json::array();
+    for (const auto& b : s.history) {
+        json e{{"bias_rad_s", vec(b.bias_rad_s)}, {"sigma_rad_s", vec(b.sigma_rad_s)}, {"unix_s", b.unix_s},
+               {"still_s", b.still_s}};
+        if (b.has_temp) e["temp_c"] = b.temp_c;
+        h.push_back(e);
+    }
+    json j{{"schema", kStateSchema},   {"device", s.device_id},     {"bias_rad_s", vec(s.bias_rad_s)},
+           {"sigma_rad_s", vec(s.sigma_rad_s)}, {"unix_s", s.unix_s}, {"method", s.method},
+           {"still_s", s.still_s},     {"history", h},
+           {"noise", {{"gyro_noise_density_rad_s_sqrt_hz", s.gyro_noise_density_rad_s_sqrt_hz}}}};
+    if (s.has_temp) j["temp_c"] = s.temp_c;
+    return j;
+}
+}  // namespace
+
+std::string serialize_state(const DeviceState& s) {
+    json j = body(s);
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    j["crc32"] = sum;
+    return j.dump(1) + "\n";
+}
+
+Result<DeviceState> parse_state(std::string_view text) {
+    json j = json::parse(text.begin(), text.end(), nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON object");
+    if (!j.contains("crc32") || !j["crc32"].is_string()) return make_error(EINVAL, "no checksum");
+    const std::string stored = j["crc32"].get<std::string>();
+    j.erase("crc32");
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    if (stored != sum) return make_error(EINVAL, "checksum mismatch (stored " + stored + ", computed " + sum + ")");
+    if (!j.contains("schema") || !j["schema"].is_number_integer() || j["schema"].get<int>() != kStateSchema)
+        return make_error(EINVAL, "unsupported schema (want " + std::to_string(kStateSchema) + ")");
+    DeviceState s;
+    if (!j.contains("device") || !j["device"].is_string()) return make_error(EINVAL, "no device id");
+    s.device_id = j["device"].get<std::string>();
+    if (!get_vec(j, "bias_rad_s", s.bias_rad_s) || !get_vec(j, "sigma_rad_s", s.sigma_rad_s))
+        return make_error(EINVAL, "bad bias or sigma");
+    s.unix_s = j.value("unix_s", 0.0);
+    s.method = j.value("method", std::string());
+    s.still_s = j.value("still_s", 0.0);
+    if (j.contains("temp_c") && j["temp_c"].is_number()) { s.temp_c = j["temp_c"].get<double>(); s.has_temp = true; }
+    if (j.contains("noise") && j["noise"].is_object())
+        s.gyro_noise_density_rad_s_sqrt_hz = j["noise"].value("gyro_noise_density_rad_s_sqrt_hz", 0.0);
+    if (j.contains("history") && j["history"].is_array()) {
+        for (const auto& e : j["history"]) {
+            BootRecord b;
+            if (!e.is_object() || !get_vec(e, "bias_rad_s", b.bias_rad_s) || !get_vec(e, "sigma_rad_s", b.sigma_rad_s))
+                return make_error(EINVAL, "bad history entry");
+            b.unix_s = e.value("unix_s", 0.0);
+            b.still_s = e.value("still_s", 0.0);
+            if (e.contains("temp_c") && e["temp_c"].is_number()) { b.temp_c = e["temp_c"].get<double>(); b.has_temp = true; }
+            s.history.push_back(b);
+        }
+    }
+    return s;
+}
+
+std::string StateStore::path_for(const std::string& device_id) const {
+    std::string name;
+    for (char c : device_id) name += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+    return dir_ + "/" + name + ".state";
+}
+
+LoadResult StateStore::load(const std::string& device_id) const {
+    LoadResult r;
+    const std::string path = path_for(device_id);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        r.message = errno == ENOENT ? "no stored state (new device)" : path + ": " + std::strerror(errno);
+        return r;
+    }
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    auto parsed = parse_state(ss.str());
+    if (parsed.ok() && parsed->device_id != device_id)
+        parsed = make_error(EINVAL, "file belongs to device '" + parsed->device_id + "'");
+    if (!parsed.ok()) {
+        const std::string aside = path + ".corrupt";
+        r.corrupt = true;
+        if (::rename(path.c_str(), aside.c_str()) == 0)
+            r.message = path + ": " + parsed.error().message + "; moved aside to " + aside;
+        else
+            r.message = path + ": " + parsed.error().message + "; could not move aside: " + std::strerror(errno);
+        return r;
+    }
+    r.state = std::move(*parsed);
+    r.message = "restored state from " + path;
+    return r;
+}
+
+Status StateStore::save(const DeviceState& state) {
+    const std::string path = path_for(state.device_id);
+    const std::string tmp = path + ".tmp";
+    const std::string text = serialize_state(state);
+    auto fail = [&](const std::string& what) {
+        ++write_errors_;
+        const int e = errno;
+        ::unlink(tmp.c_str());
+        return make_error(e, what + ": " + std::strerror(e));
+    };
+    UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600));
+    if (!fd.valid()) return fail(tmp);
+    size_t off = 0;
+    while (off < text.size()) {
+        const ssize_t n = ::write(fd.get(), text.data() + off, text.size() - off);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            return fail(tmp + ": write");
+        }
+        off += size_t(n);
+    }
+    if (::fsync(fd.get()) != 0) return fail(tmp + ": fsync");
+    fd.reset();
+    if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(path + ": rename");
+    UniqueFd dir(::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+    if (dir.valid()) ::fsync(dir.get());
+    ++writes_;
+    return Ok{};
+}
+
+}  // namespace gyrod

@@ -1,0 +1,55 @@
+// One state file per device id: JSON with a schema version and a CRC-32.
+// Writes go to a temp file, fsync, rename, then fsync of the directory, so a
+// crash at any moment leaves either the old or the new state. A file that
+// does not parse or check is moved aside as *.corrupt and never crashes us.
+#pragma once
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/prior.h"
+#include "model/result.h"
+
+namespace gyrod {
+
+constexpr int kStateSchema = 1;
+
+struct DeviceState {
+    std::string device_id;
+    Vec3 bias_rad_s = Vec3::Zero();
+    Vec3 sigma_rad_s = Vec3::Zero();
+    double temp_c = 0;
+    bool has_temp = false;
+    double unix_s = 0;
+    std::string method;
+    double still_s = 0;
+    std::vector<BootRecord> history;          // oldest first
+    double gyro_noise_density_rad_s_sqrt_hz = 0;
+};
+
+struct LoadResult {
+    std::optional<DeviceState> state;  // empty: new device, or the file was bad
+    bool corrupt = false;              // the file was moved aside
+    std::string message;               // what happened, for the log
+};
+
+class StateStore {
+public:
+    explicit StateStore(std::string dir) : dir_(std::move(dir)) {}
+    std::string path_for(const std::string& device_id) const;
+    LoadResult load(const std::string& device_id) const;
+    Status save(const DeviceState& state);
+    uint64_t writes() const { return writes_; }
+    uint64_t write_errors() const { return write_errors_; }
+    const std::string& dir() const { return dir_; }
+
+private:
+    std::string dir_;
+    uint64_t writes_ = 0, write_errors_ = 0;
+};
+
+std::string serialize_state(const DeviceState& s);  // with checksum, newline-terminated
+Result<DeviceState> parse_state(std::string_view text);
+uint32_t crc32(std::string_view data);
+
+}  // namespace gyrod

@@ -1,0 +1,44 @@
+// sim: the paper's error model as a first-class device, paced by a timerfd
+// in real time (speed=1, default), scaled (speed=4), or as fast as the
+// reader pulls (speed=0, an always-readable eventfd).
+//
+//   sim:[device=NAME][,seed=N][,boot=N][,rate=HZ][,speed=X][,scenario=...]
+//       [,noise=N][,bi=B][,rrw=K][,quant=Q][,repeat=R][,spread=S][,sf=..][,ma=..]
+//       [,temp_slope=..][,warmup=..][,accel=0|1][,temp=0|1]
+#pragma once
+#include "drivers/source.h"
+#include "drivers/source_uri.h"
+#include "drivers/unique_fd.h"
+#include "model/gyro_sim.h"
+
+namespace gyrod {
+
+// Parses the sim: options into a simulator config (also used by gyro-sim and tests).
+Result<SimConfig> sim_config_from_uri(SourceUri& uri, double* speed_out);
+
+class SimSource final : public Source {
+public:
+    SimSource(const SimConfig& config, double speed, std::string uri);
+
+    Status open() override;
+    int fd() const override { return fd_.get(); }
+    Result<size_t> read(std::span<Sample> out) override;
+    const std::string& device_id() const override { return device_id_; }
+    double rate_hz() const override { return sim_.config().rate_hz; }
+    SourceNoise noise() const override { return {sim_.config().error.arw_rad_s_sqrt_hz}; }
+    const std::string& uri() const override { return uri_; }
+
+    // Ground truth of the last sample read, for tests and tools.
+    const SimTruth& last_truth() const { return truth_; }
+    const GyroSimulator& simulator() const { return sim_; }
+
+private:
+    GyroSimulator sim_;
+    double speed_;
+    std::string uri_, device_id_;
+    UniqueFd fd_;
+    int64_t start_ns_ = 0;
+    SimTruth truth_;
+};
+
+}  // namespace gyrod

@@ -1,0 +1,41 @@
+// A device that produces Samples. Opened once; read from the event loop when
+// fd() is readable. It knows nothing of bias or clients.
+#pragma once
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include "drivers/sample.h"
+#include "model/result.h"
+
+namespace gyrod {
+
+// What a source knows of its own noise; zero means unknown.
+struct SourceNoise {
+    double gyro_noise_density_rad_s_sqrt_hz = 0;  // white noise density (rad/s/sqrt(Hz))
+};
+
+class Source {
+public:
+    virtual ~Source() = default;
+
+    virtual Status open() = 0;
+    // Readable when read() may return samples; -1 if the source has none yet.
+    virtual int fd() const = 0;
+    // Up to out.size() samples; 0 when none are ready. An Error with ENODATA
+    // means the stream ended (replay finished); other errors are faults.
+    virtual Result<size_t> read(std::span<Sample> out) = 0;
+
+    // Stable across boots: the key into the state store.
+    virtual const std::string& device_id() const = 0;
+    virtual double rate_hz() const = 0;
+    virtual SourceNoise noise() const { return {}; }
+    virtual const std::string& uri() const = 0;
+};
+
+// Builds a source from its URI (sim:, file:). Unknown schemes or keys give an
+// error that names the offending part. Does not open it.
+Result<std::unique_ptr<Source>> make_source(std::string_view uri);
+
+}  // namespace gyrod

@@ -1,0 +1,153 @@
+#include "model/calibrator.h"
+
+#include "model/prior.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace gyrod {
+
+std::string_view to_string(CalState s) {
+    switch (s) {
+        case CalState::Prior: return "prior";
+        case CalState::WaitingStill: return "waiting-still";
+        case CalState::Calibrating: return "calibrating";
+        case CalState::Calibrated: return "calibrated";
+        case CalState::Moving: return "moving";
+        case CalState::Tracking: return "tracking";
+    }
+    return "?";
+}
+
+std::string_view to_string(BiasMethod m) {
+    switch (m) {
+        case BiasMethod::None: return "none";
+        case BiasMethod::Prior: return "prior";
+        case BiasMethod::Mean: return "mean";
+    }
+    return "?";
+}
+
+Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior)
+    : opt_(options), rate_hz_(rate_hz), detector_(options.stationarity, rate_hz), prior_(prior) {
+    block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
+    est_.calib_window_s = opt_.calib_window_s;
+    if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
+        prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
+        est_.bias_rad_s = prior_.bias_rad_s;
+        P_ = prior_.sigma_rad_s.cwiseProduct(prior_.sigma_rad_s);
+        est_.method = BiasMethod::Prior;
+    } else {
+        prior_.valid = false;
+        est_.bias_rad_s.setZero();
+        P_ = Vec3::Constant(opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s);
+    }
+    est_.sigma_rad_s = P_.cwiseSqrt();
+    est_.state = CalState::Prior;
+}
+
+void Calibrator::set_state(CalState s) {
+    if (est_.state != s) {
+        est_.state = s;
+        changed_ = true;
+    }
+}
+
+Vec3 Calibrator::sigma_at(int64_t t_ns) const {
+    if (!have_time_) return P_.cwiseSqrt();
+    const double dt = std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
+    const double q = opt_.bias_random_walk_rad_s_sqrt_s;
+    return (P_ + Vec3::Constant(q * q * dt)).cwiseSqrt();
+}
+
+void Calibrator::commit(const Block& b, int64_t t_ns) {
+    const Vec3 z = b.sum / double(b.n);
+    if (!z.allFinite() || z.cwiseAbs().maxCoeff() > opt_.max_abs_bias_rad_s) {
+        ++est_.rejected;
+        return;
+    }
+    const double sw = detector_.gyro_noise_rad_s();
+    const Vec3 R = Vec3::Constant(sw * sw / double(b.n));
+    const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
+    const double q = opt_.bias_random_walk_rad_s_sqrt_s;
+    P_ += Vec3::Constant(q * q * dt);
+    for (int a = 0; a < 3; ++a) fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
+    t_update_ns_ = t_ns;
+    have_time_ = true;
+    est_.method = BiasMethod::Mean;
+    est_.still_s += double(b.n) / rate_hz_;
+    ++est_.updates;
+}
+
+bool Calibrator::update(const ImuSample& s) {
+    changed_ = false;
+    if (!s.gyro_rad_s.allFinite()) {
+        ++est_.rejected;
+        return false;
+    }
+    const StillDecision d = detector_.update(s);
+    est_.still = d.still;
+    if (!have_time_) {
+        t_update_ns_ = s.t_ns;
+        have_time_ = true;
+    }
+
+    if (d.still) {
+        current_.sum += s.gyro_rad_s;
+        ++current_.n;
+        if (current_.n >= block_n_) {
+            if (pending_valid_) commit(pending_, s.t_ns);
+            pending_ = current_;
+            pending_valid_ = true;
+            current_.clear();
+        }
+    } else {
+        current_.clear();
+        pending_valid_ = false;
+    }
+
+    const bool calibrated_once = est_.state == CalState::Calibrated || est_.state == CalState::Moving ||
+                                 est_.state == CalState::Tracking;
+    const Vec3 sigma = sigma_at(s.t_ns);
+    if (!calibrated_once) {
+        if (est_.still_s + 1e-9 >= opt_.calib_window_s) {
+            set_state(CalState::Calibrated);
+            refining_ = true;
+        } else if (d.still) {
+            set_state(CalState::Calibrating);
+        } else if (d.ready) {
+            set_state(CalState::WaitingStill);
+        }
+    } else if (d.still) {
+        if (est_.state == CalState::Moving) set_state(CalState::Tracking);
+    } else {
+        set_state(CalState::Moving);
+    }
+    if (refining_ && (sigma.maxCoeff() <= opt_.target_sigma_rad_s || !d.still)) {
+        refining_ = false;
+        calibration_done_ = true;
+        changed_ = true;
+    }
+    est_.sigma_rad_s = sigma;
+    return changed_;
+}
+
+bool Calibrator::take_calibration_done() {
+    const bool done = calibration_done_;
+    calibration_done_ = false;
+    return done;
+}
+
+void Calibrator::recalibrate() {
+    const double s0 = prior_.valid ? prior_.sigma_rad_s.maxCoeff() : opt_.unknown_bias_sigma_rad_s;
+    P_ = P_.cwiseMax(Vec3::Constant(s0 * s0));
+    est_.still_s = 0;
+    est_.updates = 0;
+    current_.clear();
+    pending_valid_ = false;
+    refining_ = false;
+    detector_.reset();
+    set_state(CalState::Prior);
+}
+
+}  // namespace gyrod

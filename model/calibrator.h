@@ -1,0 +1,95 @@
+// The calibration state machine: samples in, BiasEstimate out. Pure: no clock
+// (sample time only), no I/O, no allocation per sample.
+//
+//   prior -> waiting-still -> calibrating -> calibrated -> moving <-> tracking
+//
+// The bias is a per-axis Kalman state, a random walk driven by bias_random_walk;
+// measurements are means of still blocks. A block is committed only after the
+// following block is also still, so the samples just before a motion onset
+// (which the detector sees late) never reach the estimate.
+#pragma once
+#include <cstdint>
+#include <string_view>
+
+#include "model/stationarity.h"
+#include "model/types.h"
+
+namespace gyrod {
+
+enum class CalState { Prior, WaitingStill, Calibrating, Calibrated, Moving, Tracking };
+enum class BiasMethod { None, Prior, Mean };
+
+std::string_view to_string(CalState s);
+std::string_view to_string(BiasMethod m);
+
+struct CalibratorOptions {
+    StationarityOptions stationarity;
+    double calib_window_s = 1.0;                  // still time that makes the first estimate (s)
+    double block_s = 0.25;                        // granularity of still blocks (s)
+    double target_sigma_rad_s = 1e-4;             // refining stops below this sigma (rad/s)
+    double max_abs_bias_rad_s = 0.2;              // sanity limit: larger estimates are rejected (rad/s)
+    double unknown_bias_sigma_rad_s = 0.05;       // sigma of the bias when nothing is known (rad/s)
+    double bias_random_walk_rad_s_sqrt_s = 2e-6;  // bias process noise (rad/s/sqrt(s))
+};
+
+// What the model knows before this boot's data (from the state store).
+struct BiasPrior {
+    bool valid = false;
+    Vec3 bias_rad_s = Vec3::Zero();
+    Vec3 sigma_rad_s = Vec3::Zero();
+};
+
+struct BiasEstimate {
+    Vec3 bias_rad_s = Vec3::Zero();
+    Vec3 sigma_rad_s = Vec3::Zero();
+    CalState state = CalState::Prior;
+    BiasMethod method = BiasMethod::None;
+    bool still = false;            // detector, after hysteresis
+    double still_s = 0;            // still time committed to the estimate this boot (s)
+    double calib_window_s = 0;     // still time needed for `calibrated` (s)
+    uint64_t updates = 0;          // committed still blocks
+    uint64_t rejected = 0;         // blocks or samples rejected by sanity limits
+};
+
+class Calibrator {
+public:
+    Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior = {});
+
+    // Feeds one sample. Returns true when the estimate changed state or a
+    // calibration finished (a good moment to persist).
+    bool update(const ImuSample& s);
+    const BiasEstimate& estimate() const { return est_; }
+    // Sigma at time t_ns, including process noise since the last update.
+    Vec3 sigma_at(int64_t t_ns) const;
+    // True once per finished calibration (sigma reached target or motion ended refining).
+    bool take_calibration_done();
+    void recalibrate();
+    void set_stationary_hint(int hint) { detector_.set_hint(hint); }
+    const StationarityDetector& detector() const { return detector_; }
+
+private:
+    struct Block {
+        Vec3 sum = Vec3::Zero();
+        int n = 0;
+        void clear() { sum.setZero(); n = 0; }
+    };
+    void commit(const Block& b, int64_t t_ns);
+    void set_state(CalState s);
+
+    CalibratorOptions opt_;
+    double rate_hz_;
+    StationarityDetector detector_;
+    BiasPrior prior_;
+    Vec3 P_;                // bias variance per axis (rad/s)^2
+    int64_t t_update_ns_ = 0;
+    bool have_time_ = false;
+    Block current_, pending_;
+    bool pending_valid_ = false;
+    int block_n_;
+    bool refining_ = false;
+    bool calibration_done_ = false;
+    BiasEstimate est_;
+    bool changed_ = false;
+};
+
+}  // namespace gyrod

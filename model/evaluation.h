@@ -1,0 +1,51 @@
+// Scoring of bias estimators in the form of the seed paper's Table I:
+// for each window length T, RMSE of the bias (norm over three axes, mrad/s)
+// against a long-window label, gamma = RMSE / RMSE(mean, same T) * 100, and the
+// equivalent averaging time (the window the plain mean needs for that RMSE).
+#pragma once
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/result.h"
+#include "model/types.h"
+
+namespace gyrod {
+
+struct EvalRecording {
+    std::vector<Vec3> gyro_rad_s;  // still recording, one entry per sample
+    double rate_hz = 0;
+    std::optional<Vec3> label_rad_s;  // known bias (simulation truth); else the long-window mean
+};
+
+struct EvalOptions {
+    std::vector<double> windows_s = {1, 3, 6, 10};   // T values (s)
+    std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};
+    double label_seconds = 0;                         // label = mean of the first N s; 0 = whole recording
+    int prior_boots = 0;                              // >0: recordings are boots of one device, in order
+    int min_prior_boots = 0;                          // boots with fewer earlier boots feed history only
+    double default_repeatability_rad_s = 5e-3;        // prior spread before history can tell (rad/s)
+};
+
+struct EvalCell {
+    double rmse_mrad_s = 0;
+    double gamma_pct = 0;
+    std::optional<double> equiv_s;  // empty: outside the range the mean was measured over
+    size_t windows = 0;
+};
+
+// protocol ("all", "power-up") -> method -> T (as written, "1", "2.5") -> cell
+using EvalTable = std::map<std::string, std::map<std::string, std::map<std::string, EvalCell>>>;
+
+struct EvalResult {
+    size_t recordings = 0;
+    EvalTable protocols;
+};
+
+Result<EvalResult> evaluate(const std::vector<EvalRecording>& recordings, const EvalOptions& options);
+
+std::string window_key(double t_s);  // 1 -> "1", 2.5 -> "2.5"
+bool is_known_method(const std::string& m);
+
+}  // namespace gyrod

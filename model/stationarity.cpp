@@ -1,0 +1,164 @@
+#include "model/stationarity.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace gyrod {
+
+double normal_quantile(double p) {
+    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
+                               1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+    static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
+                               6.680131188771972e+01, -1.328068155288572e+01};
+    static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
+                               -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+    static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
+                               3.754408661907416e+00};
+    p = std::clamp(p, 1e-300, 1.0 - 1e-16);
+    if (p < 0.02425) {
+        const double q = std::sqrt(-2 * std::log(p));
+        return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
+               ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
+    }
+    if (p > 1 - 0.02425) return -normal_quantile(1 - p);
+    const double q = p - 0.5, r = q * q;
+    return (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q /
+           (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1);
+}
+
+double chi_square_quantile(double p_upper, double df) {
+    const double z = normal_quantile(1.0 - p_upper);
+    const double h = 2.0 / (9.0 * df);
+    const double t = 1.0 - h + z * std::sqrt(h);
+    return df * t * t * t;
+}
+
+StationarityDetector::StationarityDetector(const StationarityOptions& options, double rate_hz)
+    : opt_(options), rate_hz_(rate_hz) {
+    w_ = std::max(8, int(std::lround(opt_.window_s * rate_hz)));
+    ring_g_.assign(size_t(w_), Vec3::Zero());
+    ring_a_.assign(size_t(w_), Vec3::Zero());
+    env_g_.assign(size_t(std::max(1, opt_.envelope_blocks)), 0.0);
+    env_a_.assign(env_g_.size(), 0.0);
+    chi_threshold_ = chi_square_quantile(opt_.false_alarm_prob, 3.0 * (w_ - 1));
+    min_still_samples_ = std::max(1, int(std::lround(opt_.min_still_s * rate_hz)));
+    reset();
+}
+
+void StationarityDetector::reset() {
+    head_ = filled_ = in_block_ = 0;
+    sum_g_ = sumsq_g_ = sum_a_ = sumsq_a_ = Vec3::Zero();
+    blk_g_ = blk_a_ = blk_sumsq_g_ = blk_sumsq_a_ = Vec3::Zero();
+    ref_set_ = anchor_set_ = drift_ = false;
+    still_run_ = 0;
+}
+
+double StationarityDetector::gyro_noise_rad_s() const {
+    if (opt_.gyro_noise_rad_s > 0) return opt_.gyro_noise_rad_s;
+    if (learned_g_var_ > 0) return std::min(std::sqrt(learned_g_var_), opt_.max_gyro_noise_rad_s);
+    return opt_.max_gyro_noise_rad_s;
+}
+
+void StationarityDetector::end_block() {
+    const double n = w_;
+    const Vec3 mean_g = blk_g_ / n, mean_a = blk_a_ / n;
+    const double var_g = ((blk_sumsq_g_ / n - mean_g.cwiseProduct(mean_g)) * n / (n - 1)).mean();
+    const double var_a = ((blk_sumsq_a_ / n - mean_a.cwiseProduct(mean_a)) * n / (n - 1)).mean();
+    env_g_[size_t(env_head_)] = std::max(var_g, 0.0);
+    env_a_[size_t(env_head_)] = std::max(var_a, 0.0);
+    env_head_ = (env_head_ + 1) % int(env_g_.size());
+    env_count_ = std::min(env_count_ + 1, int(env_g_.size()));
+    // Lower envelope of block variances, corrected for the downward bias of a
+    // minimum over env_count_ noisy estimates (expected min of M normals ~ -sqrt(2 ln M)).
+    double min_g = env_g_[0], min_a = env_a_[0];
+    for (int i = 0; i < env_count_; ++i) {
+        min_g = std::min(min_g, env_g_[size_t(i)]);
+        min_a = std::min(min_a, env_a_[size_t(i)]);
+    }
+    const double z_min = env_count_ > 1 ? std::sqrt(2.0 * std::log(double(env_count_))) : 0.0;
+    const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / (3.0 * (n - 1))));
+    learned_g_var_ = std::min(min_g * corr, opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s);
+    learned_a_var_ = std::min(min_a * corr, opt_.max_accel_noise_m_s2 * opt_.max_accel_noise_m_s2);
+
+    // Drift of this block's mean against the start of the still stretch.
+    const double sg = gyro_noise_rad_s() * std::sqrt(2.0 / n);
+    drift_ = false;
+    if (anchor_set_) {
+        if (((mean_g - anchor_g_).cwiseAbs().array() > opt_.drift_z * sg).any()) drift_ = true;
+        if (has_accel_ && mean_a.norm() > 1.0) {
+            const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2
+                                                         : std::sqrt(std::max(learned_a_var_, 1e-12))) *
+                              std::sqrt(2.0 / n);
+            const double angle = std::acos(std::clamp(mean_a.normalized().dot(anchor_a_dir_), -1.0, 1.0));
+            if (angle > opt_.drift_z * sa / mean_a.norm()) drift_ = true;
+        }
+    }
+    if (!anchor_set_ || drift_) {
+        anchor_g_ = mean_g;
+        anchor_a_dir_ = mean_a.norm() > 1.0 ? Vec3(mean_a.normalized()) : Vec3::Zero();
+        anchor_set_ = true;
+    }
+    blk_g_ = blk_a_ = blk_sumsq_g_ = blk_sumsq_a_ = Vec3::Zero();
+    in_block_ = 0;
+}
+
+StillDecision StationarityDetector::update(const ImuSample& s) {
+    if (!ref_set_) {
+        ref_g_ = s.gyro_rad_s;
+        ref_set_ = true;
+    }
+    has_accel_ = s.has_accel;
+    const Vec3 g = s.gyro_rad_s - ref_g_;
+    const Vec3 a = s.has_accel ? s.accel_m_s2 : Vec3::Zero();
+    if (filled_ == w_) {
+        const Vec3& og = ring_g_[size_t(head_)];
+        const Vec3& oa = ring_a_[size_t(head_)];
+        sum_g_ -= og; sumsq_g_ -= og.cwiseProduct(og);
+        sum_a_ -= oa; sumsq_a_ -= oa.cwiseProduct(oa);
+    } else {
+        ++filled_;
+    }
+    ring_g_[size_t(head_)] = g;
+    ring_a_[size_t(head_)] = a;
+    head_ = (head_ + 1) % w_;
+    sum_g_ += g; sumsq_g_ += g.cwiseProduct(g);
+    sum_a_ += a; sumsq_a_ += a.cwiseProduct(a);
+
+    blk_g_ += g; blk_sumsq_g_ += g.cwiseProduct(g);
+    blk_a_ += a; blk_sumsq_a_ += a.cwiseProduct(a);
+    if (++in_block_ == w_) end_block();
+
+    StillDecision d;
+    d.ready = filled_ == w_;
+    bool energy_ok = false;
+    if (filled_ < w_) {
+        d.raw_still = false;
+    } else {
+        const double n = w_;
+        const Vec3 mean = sum_g_ / n;
+        const Vec3 var = (sumsq_g_ / n - mean.cwiseProduct(mean)) * n;  // sum of squares about mean
+        const double sigma2 = std::pow(gyro_noise_rad_s(), 2);
+        double stat = var.sum() / sigma2;  // ~ chi2(3(W-1)) when still
+        if (s.has_accel) {
+            const Vec3 am = sum_a_ / n;
+            const Vec3 av = (sumsq_a_ / n - am.cwiseProduct(am)) * n;
+            const double sa2 = opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 * opt_.accel_noise_m_s2
+                                                         : std::max(learned_a_var_, 1e-8);
+            // Accel energy joins as a second, equally weighted test.
+            stat = std::max(stat, av.sum() / sa2);
+        }
+        energy_ok = stat < chi_threshold_;
+        d.raw_still = energy_ok && !drift_;
+        d.confidence = std::clamp(1.0 - stat / chi_threshold_, 0.0, 1.0) * (drift_ ? 0.0 : 1.0);
+    }
+    if (hint_ > 0) { d.raw_still = true; d.confidence = 1.0; }
+    if (hint_ < 0) { d.raw_still = false; d.confidence = 0.0; }
+    still_run_ = d.raw_still ? still_run_ + 1 : 0;
+    // Energy says moving: the next still stretch anchors afresh. A drift keeps
+    // the (re-set) anchor, so a slow rotation keeps failing block after block.
+    if (!energy_ok && hint_ <= 0) anchor_set_ = false;
+    d.still = still_run_ >= min_still_samples_;
+    return d;
+}
+
+}  // namespace gyrod

@@ -1,0 +1,84 @@
+// Stationarity detector in the GLRT ("SHOE") family, fed sample by sample.
+//  - gyro energy about the window mean, normalised by the white-noise variance,
+//    tested against a chi-square quantile for a false-alarm probability;
+//  - drift of block means against the start of the still stretch, for gyro and
+//    for the gravity direction (Android's gyro-cal spread check), which catches
+//    slow drifts and slow rotations that pass a variance test;
+//  - an optional external hint (GPIO parking brake, ...) that forces the decision;
+//  - hysteresis: still only after min_still_s of consecutive still windows.
+// Limitation: a perfectly constant rotation about the gravity axis, or below
+// the accel drift floor, is indistinguishable from bias (see docs/model.md).
+#pragma once
+#include <vector>
+
+#include "model/types.h"
+
+namespace gyrod {
+
+struct StationarityOptions {
+    double window_s = 0.25;                 // sliding window and drift block length (s)
+    double false_alarm_prob = 1e-4;         // P(moving | still) per window test (-)
+    double drift_z = 5.0;                   // block-mean drift threshold in standard errors (-)
+    double min_still_s = 0.1;               // still must hold this long before it is reported (s)
+    double gyro_noise_rad_s = 0.0;          // per-sample white noise sigma (rad/s); 0 = learn online
+    double accel_noise_m_s2 = 0.0;          // per-sample accel noise sigma (m/s^2); 0 = learn online
+    double max_gyro_noise_rad_s = 0.05;     // cap on the learned gyro noise (rad/s)
+    double max_accel_noise_m_s2 = 0.3;      // cap on the learned accel noise (m/s^2)
+    int envelope_blocks = 64;               // history of block variances for the lower envelope (-)
+};
+
+struct StillDecision {
+    bool ready = false;       // the window is full, so the test means something
+    bool still = false;       // after hysteresis
+    bool raw_still = false;   // this window's test alone
+    double confidence = 0;    // 0..1, margin of the statistic below its threshold
+};
+
+class StationarityDetector {
+public:
+    StationarityDetector(const StationarityOptions& options, double rate_hz);
+
+    StillDecision update(const ImuSample& s);
+    // External hint: +1 forces still, -1 forces moving, 0 = none.
+    void set_hint(int hint) { hint_ = hint; }
+    void reset();
+
+    double gyro_noise_rad_s() const;         // per-sample sigma in use
+    double gyro_noise_density_rad_s_sqrt_hz() const { return gyro_noise_rad_s() / std::sqrt(rate_hz_); }
+    int window_samples() const { return w_; }
+
+private:
+    void end_block();
+
+    StationarityOptions opt_;
+    double rate_hz_;
+    int w_;                           // samples per window
+    std::vector<Vec3> ring_g_, ring_a_;
+    int head_ = 0, filled_ = 0;
+    Vec3 ref_g_ = Vec3::Zero();       // offset to keep running sums well conditioned
+    Vec3 sum_g_ = Vec3::Zero(), sumsq_g_ = Vec3::Zero();
+    Vec3 sum_a_ = Vec3::Zero(), sumsq_a_ = Vec3::Zero();
+    bool ref_set_ = false;
+    double chi_threshold_ = 0;        // on sum of normalised variances * (W-1)
+    // Blocks.
+    int in_block_ = 0;
+    Vec3 blk_g_ = Vec3::Zero(), blk_a_ = Vec3::Zero();
+    Vec3 blk_sumsq_g_ = Vec3::Zero(), blk_sumsq_a_ = Vec3::Zero();
+    std::vector<double> env_g_, env_a_;  // block variances (mean over axes)
+    int env_head_ = 0, env_count_ = 0;
+    double learned_g_var_ = 0, learned_a_var_ = 0;
+    bool anchor_set_ = false;
+    Vec3 anchor_g_ = Vec3::Zero(), anchor_a_dir_ = Vec3::Zero();
+    bool drift_ = false;
+    bool has_accel_ = false;
+    int still_run_ = 0;
+    int min_still_samples_;
+    int hint_ = 0;
+};
+
+// Standard normal quantile (Acklam), for thresholds from probabilities.
+double normal_quantile(double p);
+// Upper chi-square quantile for df degrees of freedom (Wilson-Hilferty).
+double chi_square_quantile(double p, double df);
+
+}  // namespace gyrod

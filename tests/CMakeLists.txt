@@ -1,0 +1,31 @@
+# Three tiers: unit (one area), sim (whole pipeline on the simulated device),
+# system (the real gyrod binary over real sockets). Exit code 77 = skipped.
+add_library(gyrod_test_main OBJECT test_main.cpp)
+target_link_libraries(gyrod_test_main PUBLIC Catch2::Catch2)
+
+set(GYROD_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
+
+function(gyrod_test name tier)
+  add_executable(${name} ${ARGN} $<TARGET_OBJECTS:gyrod_test_main>)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::client Catch2::Catch2)
+  target_compile_definitions(${name} PRIVATE
+    GYROD_BIN="$<TARGET_FILE:gyrod>"
+    GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"
+    GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}")
+  catch_discover_tests(${name}
+    TEST_PREFIX "${tier}:"
+    PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
+endfunction()
+
+gyrod_test(unit_tests unit
+  unit/test_source_uri.cpp
+  unit/test_csv.cpp
+  unit/test_state_protocol.cpp)
+gyrod_test(sim_tests sim
+  sim/test_sim_error_model.cpp
+  sim/test_sim_pipeline.cpp
+  sim/test_estimation.cpp)
+gyrod_test(system_tests system
+  system/test_gyrod_sim.cpp)
+add_dependencies(system_tests gyrod gyroctl gyro-sim)

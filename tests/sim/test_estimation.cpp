@@ -1,0 +1,149 @@
+// Issue 3 acceptance on simulated boots, fixed seeds.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "drivers/sim_source.h"
+#include "model/allan.h"
+#include "model/calibrator.h"
+#include "model/estimators.h"
+#include "model/evaluation.h"
+
+using namespace gyrod;
+
+namespace {
+SimConfig white_device(uint64_t seed, double repeat) {
+    SimConfig c;
+    c.seed = seed;
+    c.rate_hz = 200;
+    c.error.arw_rad_s_sqrt_hz = 1e-3;  // 1 s mean error = 1e-3 rad/s per axis
+    c.error.bias_instability_rad_s = 0;
+    c.error.rrw_rad_s_sqrt_s = 0;
+    c.error.turn_on_repeatability_rad_s = repeat;
+    return c;
+}
+
+// Boots of one device; the label is the true (constant) bias.
+std::vector<EvalRecording> boots(SimConfig c, int n, double seconds) {
+    std::vector<EvalRecording> out;
+    for (int b = 0; b < n; ++b) {
+        c.boot = uint32_t(b);
+        GyroSimulator sim(c);
+        EvalRecording r;
+        r.rate_hz = c.rate_hz;
+        r.gyro_rad_s.resize(size_t(seconds * c.rate_hz));
+        ImuSample s;
+        SimTruth t;
+        for (auto& g : r.gyro_rad_s) {
+            sim.next(s, t);
+            g = s.gyro_rad_s;
+        }
+        r.label_rad_s = t.bias_rad_s;
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+}  // namespace
+
+TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[sim][estimation]") {
+    auto recs = boots(white_device(31, 5e-3), 20, 30);
+    EvalOptions o;
+    o.windows_s = {1, 3, 6};
+    o.methods = {"mean"};
+    auto r = evaluate(recs, o);
+    REQUIRE(r.ok());
+    for (double t : o.windows_s) {
+        const double expect_mrad = std::sqrt(3.0) * 1e-3 / std::sqrt(t) * 1e3;  // norm over 3 axes
+        const auto& cell = r->protocols["all"]["mean"][window_key(t)];
+        INFO("T " << t << " windows " << cell.windows);
+        CHECK(cell.rmse_mrad_s == Approx(expect_mrad).epsilon(0.10));
+    }
+}
+
+TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s",
+          "[sim][estimation]") {
+    // Repeatability = a tenth of the 1 s mean error.
+    auto recs = boots(white_device(32, 1e-4), 40, 61);
+    EvalOptions o;
+    o.windows_s = {1, 60};
+    o.methods = {"mean", "kalman"};
+    o.prior_boots = 8;
+    o.min_prior_boots = 3;  // score only boots with at least 3 earlier ones
+    auto r = evaluate(recs, o);
+    REQUIRE(r.ok());
+    const double kalman_1 = r->protocols["power-up"]["kalman"]["1"].rmse_mrad_s;
+    const double mean_60 = r->protocols["power-up"]["mean"]["60"].rmse_mrad_s;
+    INFO("kalman T=1 " << kalman_1 << " mrad/s, mean T=60 " << mean_60 << " mrad/s");
+    CHECK(kalman_1 <= 1.25 * mean_60);
+    // And the prior is what earns it: the mean alone at T = 1 s is far worse.
+    CHECK(r->protocols["power-up"]["mean"]["1"].rmse_mrad_s > 3 * mean_60);
+}
+
+TEST_CASE("kalman with a useless prior is never worse than the mean by more than 3 %", "[sim][estimation]") {
+    for (double repeat : {0.0, 0.02}) {  // no history at all; history with a huge spread
+        auto recs = boots(white_device(33, repeat), 20, 20);
+        EvalOptions o;
+        o.windows_s = {1, 3, 6, 10};
+        o.methods = {"mean", "kalman"};
+        o.prior_boots = repeat > 0 ? 5 : 0;
+        auto r = evaluate(recs, o);
+        REQUIRE(r.ok());
+        for (const char* proto : {"all", "power-up"})
+            for (double t : o.windows_s) {
+                INFO(proto << " T " << t << " repeat " << repeat);
+                CHECK(r->protocols[proto]["kalman"][window_key(t)].gamma_pct <= 103.0);
+            }
+    }
+}
+
+TEST_CASE("the robust estimator halves the mean's RMSE on windows with one tap", "[sim][estimation]") {
+    SimConfig c = white_device(34, 5e-3);
+    double se_mean = 0, se_huber = 0, se_median = 0;
+    std::vector<double> scratch;
+    const int runs = 60;
+    for (int b = 0; b < runs; ++b) {
+        c.boot = uint32_t(b);
+        // A tap somewhere in a 3 s window: 50 ms half-sine of 2 rad/s peak.
+        const double at = 0.5 + 2.0 * double(b) / runs;
+        auto sc = parse_scenario("still:" + std::to_string(at) + "+tap:0.05:2:x+still:1e9");
+        REQUIRE(sc.ok());
+        c.scenario = *sc;
+        GyroSimulator sim(c);
+        std::vector<Vec3> w(600);
+        ImuSample s;
+        SimTruth t;
+        for (auto& g : w) {
+            sim.next(s, t);
+            g = s.gyro_rad_s;
+        }
+        se_mean += (estimate_mean(w).bias_rad_s - t.bias_rad_s).squaredNorm();
+        se_huber += (estimate_huber(w, scratch).bias_rad_s - t.bias_rad_s).squaredNorm();
+        se_median += (estimate_median(w, scratch).bias_rad_s - t.bias_rad_s).squaredNorm();
+    }
+    const double rm = std::sqrt(se_mean / runs), rh = std::sqrt(se_huber / runs), rmed = std::sqrt(se_median / runs);
+    INFO("mean " << rm * 1e3 << " huber " << rh * 1e3 << " median " << rmed * 1e3 << " mrad/s");
+    CHECK(rh <= 0.5 * rm);
+    CHECK(rmed <= 0.5 * rm);
+}
+
+TEST_CASE("gyro-allan's fit recovers the simulator's N within 10 % and B within 25 %", "[sim][allan]") {
+    SimConfig c;
+    c.seed = 35;
+    c.rate_hz = 50;
+    c.error.arw_rad_s_sqrt_hz = 3e-4;
+    c.error.bias_instability_rad_s = 3e-4;
+    c.error.rrw_rad_s_sqrt_s = 0;
+    GyroSimulator sim(c);
+    std::vector<Vec3> v(size_t(5000 * c.rate_hz));
+    ImuSample s;
+    SimTruth t;
+    for (auto& g : v) {
+        sim.next(s, t);
+        g = s.gyro_rad_s;
+    }
+    const NoiseFit fit = fit_noise_terms(allan_deviation(v, c.rate_hz));
+    for (int a = 0; a < 3; ++a) {
+        INFO("axis " << a);
+        CHECK(fit.arw_rad_s_sqrt_hz[a] == Approx(3e-4).epsilon(0.10));
+        CHECK(fit.bias_instability_rad_s[a] == Approx(3e-4).epsilon(0.25));
+    }
+}

@@ -1,0 +1,69 @@
+#include <catch2/catch.hpp>
+
+#include "drivers/sim_source.h"
+#include "drivers/source.h"
+#include "drivers/source_uri.h"
+
+using namespace gyrod;
+
+TEST_CASE("source URI splits scheme, path, positionals and options", "[uri]") {
+    auto u = SourceUri::parse("serial:/dev/ttyACM0,115200,format=hyperimu");
+    REQUIRE(u.ok());
+    CHECK(u->scheme() == "serial");
+    CHECK(u->path() == "/dev/ttyACM0");
+    REQUIRE(u->positional().size() == 1);
+    CHECK(u->positional()[0] == "115200");
+    CHECK(u->has("format"));
+    auto s = SourceUri::parse("sim:seed=7,rate=400");
+    REQUIRE(s.ok());
+    CHECK(s->path().empty());
+    CHECK(*s->get_double("rate", 200, 10, 8000) == 400.0);
+}
+
+TEST_CASE("source URI errors name the offending part", "[uri]") {
+    auto bad_scheme = make_source("nope:foo");
+    REQUIRE_FALSE(bad_scheme.ok());
+    CHECK(bad_scheme.error().message.find("unknown scheme 'nope:'") != std::string::npos);
+
+    auto bad_key = make_source("sim:seed=3,colour=red");
+    REQUIRE_FALSE(bad_key.ok());
+    CHECK(bad_key.error().message.find("unknown key 'colour'") != std::string::npos);
+    CHECK(bad_key.error().message.find("seed") != std::string::npos);  // lists the known keys
+
+    auto bad_num = make_source("sim:rate=fast");
+    REQUIRE_FALSE(bad_num.ok());
+    CHECK(bad_num.error().message.find("rate='fast'") != std::string::npos);
+
+    auto out_of_range = make_source("sim:rate=9000");
+    REQUIRE_FALSE(out_of_range.ok());
+    CHECK(out_of_range.error().message.find("outside") != std::string::npos);
+
+    auto dup = SourceUri::parse("sim:seed=1,seed=2");
+    REQUIRE_FALSE(dup.ok());
+    CHECK(dup.error().message.find("twice") != std::string::npos);
+
+    CHECK_FALSE(SourceUri::parse("no-colon").ok());
+    CHECK_FALSE(make_source("sim:scenario=dance").ok());
+    CHECK_FALSE(make_source("file:").ok());
+}
+
+TEST_CASE("sim URIs name stable device ids", "[uri]") {
+    auto a = make_source("sim:seed=7,boot=1");
+    auto b = make_source("sim:seed=7,boot=2");
+    auto c = make_source("sim:seed=8");
+    REQUIRE((a.ok() && b.ok() && c.ok()));
+    CHECK((*a)->device_id() == (*b)->device_id());  // same device, other boot
+    CHECK((*a)->device_id() != (*c)->device_id());
+}
+
+TEST_CASE("sim scenario scripts parse and reject nonsense", "[uri][sim]") {
+    auto sc = parse_scenario("still:3+rotate:2:0.5:z+tap:0.05:3:x+vib:2:0.2:15:y+slow:5:0.002:z");
+    REQUIRE(sc.ok());
+    CHECK(sc->segments.size() == 5);
+    CHECK(sc->total_s() == Approx(12.05));
+    CHECK_FALSE(parse_scenario("still:-1").ok());
+    CHECK_FALSE(parse_scenario("rotate:2:0.5").ok());
+    CHECK_FALSE(parse_scenario("rotate:2:0.5:w").ok());
+    CHECK_FALSE(parse_scenario("vib:2:0.2:0:x").ok());
+    CHECK(parse_scenario("mixed").ok());
+}

@@ -1,0 +1,128 @@
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "daemon/protocol.h"
+#include "daemon/state_store.h"
+#include "model/prior.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+
+namespace {
+DeviceState example() {
+    DeviceState s;
+    s.device_id = "sim-sim0-s1";
+    s.bias_rad_s = Vec3(0.01, -0.02, 0.03);
+    s.sigma_rad_s = Vec3::Constant(1e-4);
+    s.unix_s = 1.7e9;
+    s.method = "mean";
+    s.still_s = 12.5;
+    s.history.push_back({Vec3(0.011, -0.019, 0.031), Vec3::Constant(2e-4), 31.5, true, 1.6e9, 3});
+    s.gyro_noise_density_rad_s_sqrt_hz = 1e-3;
+    return s;
+}
+}  // namespace
+
+TEST_CASE("state files round-trip and carry a checksum", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    REQUIRE(store.save(example()).ok());
+    CHECK(store.writes() == 1);
+    auto r = store.load("sim-sim0-s1");
+    REQUIRE(r.state);
+    CHECK_FALSE(r.corrupt);
+    CHECK(r.state->bias_rad_s.y() == Approx(-0.02));
+    REQUIRE(r.state->history.size() == 1);
+    CHECK(r.state->history[0].has_temp);
+    CHECK(r.state->history[0].temp_c == Approx(31.5));
+    CHECK_FALSE(std::filesystem::exists(store.path_for("sim-sim0-s1") + ".tmp"));
+    auto none = store.load("other");
+    CHECK_FALSE(none.state);
+    CHECK_FALSE(none.corrupt);
+}
+
+TEST_CASE("corrupt, truncated or tampered state is moved aside", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    const std::string text = serialize_state(example());
+    const std::string path = store.path_for("sim-sim0-s1");
+    const std::vector<std::string> bad = {
+        text.substr(0, text.size() / 2),           // truncated
+        "\x01\x02garbage\xff",                     // garbage
+        [&] { std::string t = text; t[t.find("0.01")] = '9'; return t; }(),  // bit flip, checksum mismatch
+        "",                                        // empty
+    };
+    for (const auto& content : bad) {
+        std::ofstream(path, std::ios::binary) << content;
+        auto r = store.load("sim-sim0-s1");
+        CHECK_FALSE(r.state);
+        CHECK(r.corrupt);
+        CHECK(std::filesystem::exists(path + ".corrupt"));
+        CHECK_FALSE(std::filesystem::exists(path));
+        std::filesystem::remove(path + ".corrupt");
+    }
+}
+
+TEST_CASE("an unwritable state directory is an error value", "[state]") {
+    StateStore store("/nonexistent/dir");
+    auto st = store.save(example());
+    REQUIRE_FALSE(st.ok());
+    CHECK(st.error().message.find("/nonexistent/dir") != std::string::npos);
+    CHECK(store.write_errors() == 1);
+}
+
+TEST_CASE("the prior comes from boot history", "[state][prior]") {
+    std::vector<BootRecord> h;
+    CHECK_FALSE(prior_from_history(h, {}).valid);
+    h.push_back({Vec3(0.01, 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
+    auto one = prior_from_history(h, {});
+    REQUIRE(one.valid);
+    CHECK(one.sigma_rad_s.x() > 5e-3);  // default repeatability before history can tell
+    for (int i = 0; i < 9; ++i) h.push_back({Vec3(0.01 + 1e-4 * (i % 3 - 1), 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
+    auto many = prior_from_history(h, {});
+    CHECK(many.bias_rad_s.x() == Approx(0.01).margin(1e-4));
+    CHECK(many.sigma_rad_s.x() < 1e-3);
+}
+
+TEST_CASE("requests parse, and bad ones explain themselves", "[protocol]") {
+    std::string err;
+    auto w = parse_request(R"({"cmd":"watch","rate":10,"raw":true,"device":"d"})", err);
+    REQUIRE(w);
+    CHECK(w->cmd == Command::Watch);
+    CHECK(w->rate_hz == 10);
+    CHECK(w->raw);
+    CHECK(w->device == "d");
+    CHECK_FALSE(parse_request("{not json", err));
+    CHECK(err == "malformed JSON request");
+    CHECK_FALSE(parse_request(R"({"cmd":"dance"})", err));
+    CHECK(err.find("unknown command") != std::string::npos);
+    CHECK_FALSE(parse_request(R"({"cmd":"watch","rate":"fast"})", err));
+    CHECK_FALSE(parse_request(R"({"cmd":"watch","colour":1})", err));
+    CHECK(err.find("unknown option") != std::string::npos);
+    CHECK_FALSE(parse_request(R"([1,2])", err));
+}
+
+TEST_CASE("RATE records format without allocation into a fixed buffer", "[protocol]") {
+    RateRecord r;
+    const std::string dev = json_quote("sim-a");
+    r.device_json = dev;
+    r.seq = 42;
+    r.t_ns = 123456789;
+    r.gyro_rad_s = Vec3(1e-3, -2e-3, 3e-3);
+    r.raw_rad_s = Vec3(1, 2, 3);
+    r.bias_rad_s = Vec3(0.01, 0.02, 0.03);
+    r.sigma_rad_s = Vec3::Constant(1e-4);
+    r.state = "calibrated";
+    char buf[512];
+    const size_t n = format_rate_prefix(buf, sizeof buf, r, true);
+    REQUIRE(n > 0);
+    const std::string line = std::string(buf, n) + "}";
+    auto j = nlohmann::json::parse(line);
+    CHECK(j["class"] == "RATE");
+    CHECK(j["seq"] == 42);
+    CHECK(j["gyro"][1].get<double>() == Approx(-2e-3));
+    CHECK(j["raw"][2].get<double>() == Approx(3));
+    CHECK(format_rate_prefix(buf, 40, r, false) == 0);  // too small: refused, not truncated
+}

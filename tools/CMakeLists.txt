@@ -1,0 +1,16 @@
+# Thin command-line mains over the libraries.
+add_executable(gyroctl gyroctl.cpp)
+target_link_libraries(gyroctl PRIVATE gyrod::client CLI11::CLI11)
+
+add_executable(gyro-sim gyro-sim.cpp)
+target_link_libraries(gyro-sim PRIVATE gyrod::drivers CLI11::CLI11)
+
+install(TARGETS gyroctl gyro-sim RUNTIME DESTINATION bin)
+
+add_executable(gyro-eval gyro-eval.cpp)
+target_link_libraries(gyro-eval PRIVATE gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+add_executable(gyro-allan gyro-allan.cpp)
+target_link_libraries(gyro-allan PRIVATE gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+install(TARGETS gyro-eval gyro-allan RUNTIME DESTINATION bin)

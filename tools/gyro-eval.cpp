@@ -1,0 +1,111 @@
+// gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "drivers/csv_recording.h"
+#include "drivers/sim_source.h"
+#include "model/evaluation.h"
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
+    std::vector<std::string> files;
+    std::vector<double> windows = {1, 3, 6, 10};
+    std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};
+    int sim_boots = 0, prior_boots = 0;
+    double sim_seconds = 120, label_seconds = 0;
+    std::string sim_options = "sim:";
+    bool json_out = false;
+    app.add_option("recordings", files, "CSV recordings (in boot order with --prior-boots)");
+    app.add_option("--windows", windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
+    app.add_option("--methods", methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
+    app.add_option("--sim", sim_boots, "evaluate N simulated boots of one device instead of files");
+    app.add_option("--sim-seconds", sim_seconds, "length of each simulated boot (s)")->capture_default_str();
+    app.add_option("--sim-source", sim_options, "sim: URI of the simulated device (boot= is set per boot)")
+        ->capture_default_str();
+    app.add_option("--label-seconds", label_seconds, "label = mean of the first N s (default: whole recording)");
+    int min_prior_boots = 0;
+    app.add_option("--prior-boots", prior_boots, "prior for each boot from the K before it");
+    app.add_option("--min-prior-boots", min_prior_boots, "score only boots with at least this many earlier ones");
+    app.add_flag("--json", json_out, "one JSON object");
+    CLI11_PARSE(app, argc, argv);
+
+    std::vector<gyrod::EvalRecording> recs;
+    if (sim_boots > 0) {
+        for (int b = 0; b < sim_boots; ++b) {
+            auto uri = gyrod::SourceUri::parse(sim_options + (sim_options.back() == ':' ? "" : ",") + "boot=" +
+                                               std::to_string(b));
+            if (!uri.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", uri.error().message.c_str()); return 2; }
+            auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
+            if (!cfg.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", cfg.error().message.c_str()); return 2; }
+            gyrod::GyroSimulator sim(*cfg);
+            gyrod::EvalRecording r;
+            r.rate_hz = cfg->rate_hz;
+            r.gyro_rad_s.resize(size_t(sim_seconds * cfg->rate_hz));
+            gyrod::ImuSample s;
+            gyrod::SimTruth t;
+            for (auto& g : r.gyro_rad_s) {
+                sim.next(s, t);
+                g = s.gyro_rad_s;
+            }
+            recs.push_back(std::move(r));
+        }
+    }
+    for (const auto& f : files) {
+        auto rec = gyrod::read_csv_recording(f);
+        if (!rec.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", rec.error().message.c_str()); return 2; }
+        const auto& rep = rec->report;
+        std::fprintf(stderr, "gyro-eval: %s: %zu samples at %.1f Hz (%s); skipped %zu non-finite, %zu zero-start, %zu malformed\n",
+                     f.c_str(), rep.kept, rec->rate_hz, rec->format.c_str(), rep.skipped_nonfinite,
+                     rep.skipped_zero_start, rep.skipped_malformed);
+        gyrod::EvalRecording r;
+        r.rate_hz = rec->rate_hz;
+        for (const auto& s : rec->samples) r.gyro_rad_s.push_back(s.gyro_rad_s);
+        recs.push_back(std::move(r));
+    }
+    gyrod::EvalOptions opt;
+    opt.windows_s = windows;
+    opt.methods = methods;
+    opt.label_seconds = label_seconds;
+    opt.prior_boots = prior_boots;
+    opt.min_prior_boots = min_prior_boots;
+    auto res = gyrod::evaluate(recs, opt);
+    if (!res.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", res.error().message.c_str()); return 2; }
+
+    if (json_out) {
+        nlohmann::json j;
+        j["recordings"] = res->recordings;
+        for (const auto& [proto, by_method] : res->protocols)
+            for (const auto& [m, by_t] : by_method)
+                for (const auto& [t, c] : by_t)
+                    j["protocols"][proto][m][t] = {{"rmse_mrad_s", c.rmse_mrad_s},
+                                                   {"gamma_pct", c.gamma_pct},
+                                                   {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
+                                                   {"windows", c.windows}};
+        std::puts(j.dump(1).c_str());
+        return 0;
+    }
+    std::printf("%zu recordings; label = %s; RMSE is the norm over three axes\n", res->recordings,
+                label_seconds > 0 ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
+                                  : "mean of the whole recording");
+    for (const char* proto : {"all", "power-up"}) {
+        auto it = res->protocols.find(proto);
+        if (it == res->protocols.end()) continue;
+        std::printf("\nprotocol %s\n%-8s %6s %14s %9s %10s %8s\n", proto, "method", "T [s]", "RMSE [mrad/s]",
+                    "gamma [%]", "equiv [s]", "windows");
+        for (const auto& m : methods) {
+            for (double t : windows) {
+                auto mit = it->second.find(m);
+                if (mit == it->second.end()) continue;
+                auto c = mit->second.find(gyrod::window_key(t));
+                if (c == mit->second.end()) continue;
+                char eq[32];
+                if (c->second.equiv_s) std::snprintf(eq, sizeof eq, "%.2f", *c->second.equiv_s);
+                else std::snprintf(eq, sizeof eq, "out of range");
+                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu\n", m.c_str(), t, c->second.rmse_mrad_s,
+                            c->second.gamma_pct, eq, c->second.windows);
+            }
+        }
+    }
+    return 0;
+}
