@@ -74,6 +74,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     for (int a = 0; a < 3; ++a) fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
     t_update_ns_ = t_ns;
     have_time_ = true;
+    last_span_ = {b.first_ns, b.last_ns};
     est_.method = BiasMethod::Mean;
     est_.still_s += double(b.n) / rate_hz_;
     ++est_.updates;
@@ -93,6 +94,8 @@ bool Calibrator::update(const ImuSample& s) {
     }
 
     if (d.still) {
+        if (current_.n == 0) current_.first_ns = s.t_ns;
+        current_.last_ns = s.t_ns;
         current_.sum += s.gyro_rad_s;
         ++current_.n;
         if (current_.n >= block_n_) {

@@ -10,6 +10,7 @@
 #pragma once
 #include <cstdint>
 #include <string_view>
+#include <utility>
 
 #include "model/stationarity.h"
 #include "model/types.h"
@@ -66,11 +67,14 @@ public:
     void recalibrate();
     void set_stationary_hint(int hint) { detector_.set_hint(hint); }
     const StationarityDetector& detector() const { return detector_; }
+    // Sample-time span of the last still block committed to the estimate (diagnostics, tests).
+    std::pair<int64_t, int64_t> last_committed_span_ns() const { return last_span_; }
 
 private:
     struct Block {
         Vec3 sum = Vec3::Zero();
         int n = 0;
+        int64_t first_ns = 0, last_ns = 0;
         void clear() { sum.setZero(); n = 0; }
     };
     void commit(const Block& b, int64_t t_ns);
@@ -90,6 +94,7 @@ private:
     bool calibration_done_ = false;
     BiasEstimate est_;
     bool changed_ = false;
+    std::pair<int64_t, int64_t> last_span_{0, 0};
 };
 
 }  // namespace gyrod

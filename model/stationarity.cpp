@@ -82,17 +82,26 @@ void StationarityDetector::end_block() {
 
     // Drift of this block's mean against the start of the still stretch.
     const double sg = gyro_noise_rad_s() * std::sqrt(2.0 / n);
-    drift_ = false;
-    if (anchor_set_) {
-        if (((mean_g - anchor_g_).cwiseAbs().array() > opt_.drift_z * sg).any()) drift_ = true;
-        if (has_accel_ && mean_a.norm() > 1.0) {
-            const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2
-                                                         : std::sqrt(std::max(learned_a_var_, 1e-12))) *
-                              std::sqrt(2.0 / n);
-            const double angle = std::acos(std::clamp(mean_a.normalized().dot(anchor_a_dir_), -1.0, 1.0));
-            if (angle > opt_.drift_z * sa / mean_a.norm()) drift_ = true;
-        }
-    }
+    const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2
+                                                 : std::sqrt(std::max(learned_a_var_, 1e-12))) *
+                      std::sqrt(2.0 / n);
+    const bool accel_ok = has_accel_ && mean_a.norm() > 1.0;
+    const Vec3 a_dir = accel_ok ? Vec3(mean_a.normalized()) : Vec3::Zero();
+    auto drifted = [&](const Vec3& ref_g, const Vec3& ref_a_dir) {
+        if (((mean_g - ref_g).cwiseAbs().array() > opt_.drift_z * sg).any()) return true;
+        if (!accel_ok || ref_a_dir.isZero()) return false;
+        const double angle = std::acos(std::clamp(a_dir.dot(ref_a_dir), -1.0, 1.0));
+        return angle > opt_.drift_z * sa / mean_a.norm();
+    };
+    // Against the start of the still stretch (slow drifts), and against the
+    // previous block when both passed the energy test (slow rotations whose
+    // energy hovers at the threshold and keeps resetting the stretch).
+    drift_ = (anchor_set_ && drifted(anchor_g_, anchor_a_dir_)) ||
+             (prev_block_ok_ && block_energy_ok_ && drifted(prev_g_, prev_a_dir_));
+    prev_block_ok_ = block_energy_ok_;
+    prev_g_ = mean_g;
+    prev_a_dir_ = a_dir;
+    block_energy_ok_ = true;
     if (!anchor_set_ || drift_) {
         anchor_g_ = mean_g;
         anchor_a_dir_ = mean_a.norm() > 1.0 ? Vec3(mean_a.normalized()) : Vec3::Zero();
@@ -130,7 +139,7 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
 
     StillDecision d;
     d.ready = filled_ == w_;
-    bool energy_ok = false;
+    bool energy_ok = false, strong_motion = false;
     if (filled_ < w_) {
         d.raw_still = false;
     } else {
@@ -148,15 +157,17 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
             stat = std::max(stat, av.sum() / sa2);
         }
         energy_ok = stat < chi_threshold_;
+        strong_motion = stat > 2.0 * chi_threshold_;
         d.raw_still = energy_ok && !drift_;
         d.confidence = std::clamp(1.0 - stat / chi_threshold_, 0.0, 1.0) * (drift_ ? 0.0 : 1.0);
     }
     if (hint_ > 0) { d.raw_still = true; d.confidence = 1.0; }
     if (hint_ < 0) { d.raw_still = false; d.confidence = 0.0; }
     still_run_ = d.raw_still ? still_run_ + 1 : 0;
-    // Energy says moving: the next still stretch anchors afresh. A drift keeps
-    // the (re-set) anchor, so a slow rotation keeps failing block after block.
-    if (!energy_ok && hint_ <= 0) anchor_set_ = false;
+    // Only clear motion (twice the threshold) starts a new stretch; energy
+    // hovering at the threshold (slow rotation) keeps the drift references.
+    if (strong_motion && hint_ <= 0) anchor_set_ = false;
+    if (strong_motion) block_energy_ok_ = false;
     d.still = still_run_ >= min_still_samples_;
     return d;
 }

@@ -70,6 +70,8 @@ private:
     bool anchor_set_ = false;
     Vec3 anchor_g_ = Vec3::Zero(), anchor_a_dir_ = Vec3::Zero();
     bool drift_ = false;
+    bool block_energy_ok_ = true, prev_block_ok_ = false;  // every sample of the block passed the energy test
+    Vec3 prev_g_ = Vec3::Zero(), prev_a_dir_ = Vec3::Zero();
     bool has_accel_ = false;
     int still_run_ = 0;
     int min_still_samples_;

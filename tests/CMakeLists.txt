@@ -25,7 +25,8 @@ gyrod_test(unit_tests unit
 gyrod_test(sim_tests sim
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp
-  sim/test_estimation.cpp)
+  sim/test_estimation.cpp
+  sim/test_detector.cpp)
 gyrod_test(system_tests system
   system/test_gyrod_sim.cpp)
 add_dependencies(system_tests gyrod gyroctl gyro-sim)

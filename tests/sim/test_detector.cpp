@@ -1,0 +1,91 @@
+// Stationarity detector and calibrator acceptance over a scenario set (issue 3).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <deque>
+
+#include "model/calibrator.h"
+#include "model/gyro_sim.h"
+
+using namespace gyrod;
+
+namespace {
+// Still periods, rotations from 0.05 to 5 rad/s, taps, vibration and slow
+// rotation (about a horizontal axis, above the accel drift floor).
+const char* kScenario =
+    "still:12+rotate:2:0.05:x+still:12+rotate:2:5:y+still:12+tap:0.05:3:z+still:12+"
+    "vib:3:0.2:15:x+still:12+slow:6:0.05:x+still:12+rotate:1:0.5:xyz+still:12+tap:0.08:-1:y+still:12+"
+    "rotate:2:1.5:z+still:12";
+
+SimConfig scenario_device(uint64_t seed) {
+    SimConfig c;
+    c.seed = seed;
+    c.rate_hz = 200;
+    auto sc = parse_scenario(kScenario);
+    REQUIRE(sc.ok());
+    c.scenario = *sc;
+    return c;
+}
+}  // namespace
+
+TEST_CASE("the detector scores a per-sample F1 of at least 0.98 over the scenario set", "[sim][detector]") {
+    for (uint64_t seed : {41u, 42u, 43u}) {
+        SimConfig c = scenario_device(seed);
+        GyroSimulator sim(c);
+        StationarityDetector det(StationarityOptions{}, c.rate_hz);
+        // Decisions are scored at the window centre: the decision made at sample
+        // k is about the window ending at k, i.e. samples around k - W/2.
+        const size_t lag = size_t(det.window_samples() / 2);
+        std::deque<bool> truth_still;
+        size_t tp = 0, fp = 0, fn = 0, tn = 0;
+        ImuSample s;
+        SimTruth t;
+        const auto n = size_t(c.scenario.total_s() * c.rate_hz);
+        for (size_t i = 0; i < n; ++i) {
+            sim.next(s, t);
+            truth_still.push_back(!t.moving);
+            const StillDecision d = det.update(s);
+            if (truth_still.size() <= lag) continue;
+            const bool truth = truth_still.front();
+            truth_still.pop_front();
+            if (i < size_t(2 * c.rate_hz)) continue;  // start-up: the window is filling
+            if (d.still && truth) ++tp;
+            else if (d.still && !truth) ++fp;
+            else if (!d.still && truth) ++fn;
+            else ++tn;
+        }
+        const double precision = double(tp) / double(tp + fp), recall = double(tp) / double(tp + fn);
+        const double f1 = 2 * precision * recall / (precision + recall);
+        INFO("seed " << seed << " precision " << precision << " recall " << recall << " tn " << tn);
+        CHECK(f1 >= 0.98);
+        CHECK(precision >= 0.995);  // declaring motion still is the costly mistake
+    }
+}
+
+TEST_CASE("no still block the calibrator accepts overlaps motion above 3 sigma of the noise", "[sim][detector]") {
+    for (uint64_t seed : {44u, 45u, 46u}) {
+        SimConfig c = scenario_device(seed);
+        GyroSimulator sim(c);
+        Calibrator cal(CalibratorOptions{}, c.rate_hz);
+        const double sigma = c.error.arw_rad_s_sqrt_hz * std::sqrt(c.rate_hz);
+        std::vector<std::pair<int64_t, double>> history;  // t_ns, |true rate|
+        uint64_t seen_updates = 0, checked = 0;
+        ImuSample s;
+        SimTruth t;
+        const auto n = size_t(c.scenario.total_s() * c.rate_hz);
+        for (size_t i = 0; i < n; ++i) {
+            sim.next(s, t);
+            history.emplace_back(s.t_ns, t.rate_rad_s.cwiseAbs().maxCoeff());
+            cal.update(s);
+            if (cal.estimate().updates == seen_updates) continue;
+            seen_updates = cal.estimate().updates;
+            const auto [from, to] = cal.last_committed_span_ns();
+            double worst = 0;
+            for (const auto& [ts, rate] : history)
+                if (ts >= from && ts <= to) worst = std::max(worst, rate);
+            INFO("seed " << seed << " block " << from * 1e-9 << ".." << to * 1e-9 << " s");
+            CHECK(worst <= 3 * sigma);
+            ++checked;
+        }
+        CHECK(checked > 100);
+    }
+}
