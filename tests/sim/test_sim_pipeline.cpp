@@ -1,6 +1,10 @@
 // The whole model pipeline on the simulated device: source -> calibrator.
 #include <catch2/catch.hpp>
 
+#include <cerrno>
+#include <filesystem>
+
+#include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
 #include "model/calibrator.h"
 
@@ -77,4 +81,47 @@ TEST_CASE("non-finite and absurd input is rejected, not absorbed", "[pipeline]")
     }
     CHECK(cal.estimate().bias_rad_s.x() == 0.0);
     CHECK(cal.estimate().rejected > 1);
+}
+
+TEST_CASE("file: replays a recording sample by sample, then reports its end", "[sim][file]") {
+    char tmpl[] = "/tmp/gyrod-file-XXXXXX";
+    const std::string dir = ::mkdtemp(tmpl);
+    SimConfig c;
+    c.seed = 9;
+    GyroSimulator sim(c);
+    std::vector<ImuSample> samples(1000);
+    std::vector<Vec3> bias(samples.size());
+    std::vector<unsigned char> moving(samples.size(), 0);
+    SimTruth t;
+    for (size_t i = 0; i < samples.size(); ++i) {
+        sim.next(samples[i], t);
+        bias[i] = t.bias_rad_s;
+    }
+    const std::string path = dir + "/rec.csv";
+    REQUIRE(write_csv_recording(path, samples, &bias, &moving).ok());
+
+    auto src = make_source("file:" + path + ",speed=0");
+    REQUIRE(src.ok());
+    REQUIRE((*src)->open().ok());
+    CHECK((*src)->device_id() == "file-rec.csv");
+    CHECK((*src)->rate_hz() == Approx(200.0));
+    std::vector<Sample> buf(64);
+    std::vector<Sample> got;
+    for (int guard = 0; guard < 1000; ++guard) {
+        auto r = (*src)->read(buf);
+        if (!r.ok()) {
+            CHECK(r.error().code == ENODATA);
+            break;
+        }
+        got.insert(got.end(), buf.begin(), buf.begin() + long(*r));
+    }
+    REQUIRE(got.size() == samples.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+        REQUIRE(got[i].seq == i);
+        REQUIRE((got[i].gyro_rad_s - samples[i].gyro_rad_s).norm() < 1e-8);
+    }
+    // Time keeps the recording's spacing, mapped onto the monotonic clock.
+    CHECK(got[1].t_ns - got[0].t_ns == samples[1].t_ns - samples[0].t_ns);
+    CHECK_FALSE(make_source("file:" + path + ",speed=0,units=furlongs").ok());
+    std::filesystem::remove_all(dir);
 }
