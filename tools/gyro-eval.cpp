@@ -15,7 +15,8 @@ int main(int argc, char** argv) {
     int sim_boots = 0, prior_boots = 0;
     double sim_seconds = 120, label_seconds = 0;
     std::string sim_options = "sim:";
-    bool json_out = false;
+    bool json_out = false, sim_label_mean = false;
+    app.add_flag("--sim-label-mean", sim_label_mean, "score simulated boots against their long-window mean, not the truth");
     app.add_option("recordings", files, "CSV recordings (in boot order with --prior-boots)");
     app.add_option("--windows", windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
     app.add_option("--methods", methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
@@ -44,10 +45,14 @@ int main(int argc, char** argv) {
             r.gyro_rad_s.resize(size_t(sim_seconds * cfg->rate_hz));
             gyrod::ImuSample s;
             gyrod::SimTruth t;
+            gyrod::Vec3 true_sum = gyrod::Vec3::Zero();
             for (auto& g : r.gyro_rad_s) {
                 sim.next(s, t);
                 g = s.gyro_rad_s;
+                true_sum += t.bias_rad_s;
             }
+            // Simulated boots are scored against the truth (the mean true bias over the boot).
+            if (!sim_label_mean) r.label_rad_s = true_sum / double(r.gyro_rad_s.size());
             recs.push_back(std::move(r));
         }
     }
@@ -86,8 +91,9 @@ int main(int argc, char** argv) {
         return 0;
     }
     std::printf("%zu recordings; label = %s; RMSE is the norm over three axes\n", res->recordings,
-                label_seconds > 0 ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
-                                  : "mean of the whole recording");
+                sim_boots > 0 && !sim_label_mean ? "true bias (simulation)"
+                : label_seconds > 0              ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
+                                                 : "mean of the whole recording");
     for (const char* proto : {"all", "power-up"}) {
         auto it = res->protocols.find(proto);
         if (it == res->protocols.end()) continue;
