@@ -39,6 +39,9 @@ struct Daemon::Device {
     uint64_t last_seq = 0;
     bool have_seq = false;
     int64_t last_t_ns = 0;
+    double last_temp_c = 0;
+    bool has_temp = false;
+    uint64_t rejected_logged = 0;
     double rate_measured_hz = 0;
     int64_t last_arrival_ns = 0;
     bool no_data = false, ended = false;
@@ -99,16 +102,23 @@ Status Daemon::setup() {
         else GYROD_LOG_INFO("%s: %s", d->id.c_str(), lr.message.c_str());
         BiasPrior prior;
         CalibratorOptions copt = opt_.calibrator;
+        // Noise model: configuration first, then what the source knows, then the
+        // device's stored history; otherwise the detector learns it online.
+        const SourceNoise sn = d->source->noise();
+        double density = opt_.gyro_noise_density_rad_s_sqrt_hz > 0 ? opt_.gyro_noise_density_rad_s_sqrt_hz
+                                                                  : sn.gyro_noise_density_rad_s_sqrt_hz;
+        if (copt.bias_instability_rad_s == 0) copt.bias_instability_rad_s = sn.bias_instability_rad_s;
+        if (copt.rrw_rad_s_sqrt_s == 0) copt.rrw_rad_s_sqrt_s = sn.rrw_rad_s_sqrt_s;
         if (lr.state) {
             d->stored = *lr.state;
             d->has_stored = true;
             PriorOptions po;
             po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
-            prior = prior_from_history(d->stored.history, po);
-            if (copt.stationarity.gyro_noise_rad_s == 0 && d->stored.gyro_noise_density_rad_s_sqrt_hz > 0)
-                copt.stationarity.gyro_noise_rad_s =
-                    d->stored.gyro_noise_density_rad_s_sqrt_hz * std::sqrt(d->source->rate_hz());
+            prior = prior_from_history(d->stored.history, po, unix_now_s());
+            if (density == 0) density = d->stored.gyro_noise_density_rad_s_sqrt_hz;
         }
+        if (copt.stationarity.gyro_noise_rad_s == 0 && density > 0)
+            copt.stationarity.gyro_noise_rad_s = density * std::sqrt(d->source->rate_hz());
         d->cal = std::make_unique<Calibrator>(copt, d->source->rate_hz(), prior);
         if (prior.valid)
             GYROD_LOG_INFO("%s: prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", d->id.c_str(),
@@ -178,6 +188,10 @@ void Daemon::on_source(Device& d) {
             }
             d.last_seq = s.seq;
             d.last_t_ns = s.t_ns;
+            if (s.has_temp) {
+                d.last_temp_c = s.temp_c;
+                d.has_temp = true;
+            }
             d.have_seq = true;
             ++d.samples;
             Calibrator& cal = *d.cal;
@@ -199,6 +213,10 @@ void Daemon::on_source(Device& d) {
                 if (cal.take_calibration_done()) d.save_requested = true;
             }
             const BiasEstimate& e = cal.estimate();
+            if (e.rejected != d.rejected_logged && (e.rejected & (e.rejected - 1)) == 0)  // 1, 2, 4, 8, ...
+                GYROD_LOG_WARN("%s: rejected %" PRIu64 " non-finite or absurd (> %.3f rad/s) bias measurements",
+                               d.id.c_str(), e.rejected, opt_.calibrator.max_abs_bias_rad_s);
+            d.rejected_logged = e.rejected;
             RateRecord rec;
             rec.device_json = d.id_json;
             rec.seq = s.seq;
@@ -230,7 +248,9 @@ void Daemon::persist(Device& d, const char* why) {
     s.still_s = e.still_s;
     s.gyro_noise_density_rad_s_sqrt_hz = d.cal->detector().gyro_noise_density_rad_s_sqrt_hz();
     // This boot's entry: replace it if already written this boot, else append.
-    BootRecord b{s.bias_rad_s, s.sigma_rad_s, 0, false, s.unix_s, s.still_s};
+    s.has_temp = d.has_temp;
+    s.temp_c = d.last_temp_c;
+    BootRecord b{s.bias_rad_s, s.sigma_rad_s, d.last_temp_c, d.has_temp, s.unix_s, s.still_s};
     if (d.calibrated_this_boot) {
         if (d.boot_entry_written) s.history.back() = b;
         else s.history.push_back(b);

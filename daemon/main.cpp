@@ -19,6 +19,16 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.1, 600.0))
         ->capture_default_str();
     app.add_option("--max-clients", opt.server.max_clients, "maximum clients")->check(CLI::Range(1, 4096))->capture_default_str();
+    app.add_option("--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
+                   "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)")
+        ->check(CLI::Range(0.0, 1.0));
+    app.add_option("--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s")
+        ->check(CLI::Range(0.0, 1.0));
+    app.add_option("--rrw", opt.calibrator.rrw_rad_s_sqrt_s, "gyro rate random walk K, rad/s/sqrt(s)")
+        ->check(CLI::Range(0.0, 1.0));
+    app.add_option("--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s")
+        ->check(CLI::Range(1e-4, 10.0))
+        ->capture_default_str();
     app.add_flag("-v,--verbose", verbose, "debug logging");
     try {
         app.parse(argc, argv);

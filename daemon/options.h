@@ -31,6 +31,7 @@ struct DaemonOptions {
     StateOptions state;
     CalibratorOptions calibrator;
     double no_data_timeout_s = 1.0;              // no samples this long -> state no-data (s)
+    double gyro_noise_density_rad_s_sqrt_hz = 0; // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
 };
 
 }  // namespace gyrod

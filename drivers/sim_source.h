@@ -25,7 +25,10 @@ public:
     Result<size_t> read(std::span<Sample> out) override;
     const std::string& device_id() const override { return device_id_; }
     double rate_hz() const override { return sim_.config().rate_hz; }
-    SourceNoise noise() const override { return {sim_.config().error.arw_rad_s_sqrt_hz}; }
+    SourceNoise noise() const override {
+        const auto& e = sim_.config().error;
+        return {e.arw_rad_s_sqrt_hz, e.bias_instability_rad_s, e.rrw_rad_s_sqrt_s};
+    }
     const std::string& uri() const override { return uri_; }
 
     // Ground truth of the last sample read, for tests and tools.

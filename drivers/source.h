@@ -13,7 +13,9 @@ namespace gyrod {
 
 // What a source knows of its own noise; zero means unknown.
 struct SourceNoise {
-    double gyro_noise_density_rad_s_sqrt_hz = 0;  // white noise density (rad/s/sqrt(Hz))
+    double gyro_noise_density_rad_s_sqrt_hz = 0;  // white noise density N (rad/s/sqrt(Hz))
+    double bias_instability_rad_s = 0;            // B (rad/s)
+    double rrw_rad_s_sqrt_s = 0;                  // K (rad/s/sqrt(s))
 };
 
 class Source {

@@ -28,8 +28,15 @@ std::string_view to_string(BiasMethod m) {
     return "?";
 }
 
+double CalibratorOptions::process_noise_rad_s_sqrt_s() const {
+    const double flicker = 0.664 * bias_instability_rad_s;
+    return std::sqrt(bias_random_walk_rad_s_sqrt_s * bias_random_walk_rad_s_sqrt_s +
+                     rrw_rad_s_sqrt_s * rrw_rad_s_sqrt_s + 2.0 * flicker * flicker / 100.0);
+}
+
 Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior)
-    : opt_(options), rate_hz_(rate_hz), detector_(options.stationarity, rate_hz), prior_(prior) {
+    : opt_(options), rate_hz_(rate_hz), q_(options.process_noise_rad_s_sqrt_s()),
+      detector_(options.stationarity, rate_hz), prior_(prior) {
     block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
     est_.calib_window_s = opt_.calib_window_s;
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
@@ -56,8 +63,7 @@ void Calibrator::set_state(CalState s) {
 Vec3 Calibrator::sigma_at(int64_t t_ns) const {
     if (!have_time_) return P_.cwiseSqrt();
     const double dt = std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
-    const double q = opt_.bias_random_walk_rad_s_sqrt_s;
-    return (P_ + Vec3::Constant(q * q * dt)).cwiseSqrt();
+    return (P_ + Vec3::Constant(q_ * q_ * dt)).cwiseSqrt();
 }
 
 void Calibrator::commit(const Block& b, int64_t t_ns) {
@@ -69,8 +75,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     const double sw = detector_.gyro_noise_rad_s();
     const Vec3 R = Vec3::Constant(sw * sw / double(b.n));
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
-    const double q = opt_.bias_random_walk_rad_s_sqrt_s;
-    P_ += Vec3::Constant(q * q * dt);
+    P_ += Vec3::Constant(q_ * q_ * dt);
     for (int a = 0; a < 3; ++a) fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
     t_update_ns_ = t_ns;
     have_time_ = true;
@@ -86,6 +91,7 @@ bool Calibrator::update(const ImuSample& s) {
         ++est_.rejected;
         return false;
     }
+    if (s.has_temp && est_.updates == 0 && prior_.valid && prior_.has_temp_model) apply_temperature_prior(s.temp_c);
     const StillDecision d = detector_.update(s);
     est_.still = d.still;
     if (!have_time_) {
@@ -133,6 +139,13 @@ bool Calibrator::update(const ImuSample& s) {
     }
     est_.sigma_rad_s = sigma;
     return changed_;
+}
+
+// Until this boot has a measurement, the prior follows the temperature.
+void Calibrator::apply_temperature_prior(double temp_c) {
+    const double dT = temp_c - prior_.temp_ref_c;
+    est_.bias_rad_s = prior_.bias_rad_s + prior_.temp_slope_rad_s_per_c * dT;
+    P_ = prior_.sigma_rad_s.cwiseAbs2() + (prior_.temp_slope_sigma * dT).cwiseAbs2();
 }
 
 bool Calibrator::take_calibration_done() {

@@ -30,14 +30,22 @@ struct CalibratorOptions {
     double target_sigma_rad_s = 1e-4;             // refining stops below this sigma (rad/s)
     double max_abs_bias_rad_s = 0.2;              // sanity limit: larger estimates are rejected (rad/s)
     double unknown_bias_sigma_rad_s = 0.05;       // sigma of the bias when nothing is known (rad/s)
-    double bias_random_walk_rad_s_sqrt_s = 2e-6;  // bias process noise (rad/s/sqrt(s))
+    double bias_random_walk_rad_s_sqrt_s = 2e-6;  // bias process noise floor (rad/s/sqrt(s))
+    double rrw_rad_s_sqrt_s = 0;                  // K of the device, when known: adds to the process noise (rad/s/sqrt(s))
+    double bias_instability_rad_s = 0;            // B of the device, when known: adds as a random walk reaching
+                                                  // twice the flicker floor's variance in 100 s (rad/s)
+    double process_noise_rad_s_sqrt_s() const;    // the combined random-walk density used (rad/s/sqrt(s))
 };
 
 // What the model knows before this boot's data (from the state store).
 struct BiasPrior {
     bool valid = false;
-    Vec3 bias_rad_s = Vec3::Zero();
+    Vec3 bias_rad_s = Vec3::Zero();              // at temp_ref_c when has_temp_model
     Vec3 sigma_rad_s = Vec3::Zero();
+    bool has_temp_model = false;
+    Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
+    Vec3 temp_slope_sigma = Vec3::Zero();        // its 1-sigma (rad/s/degC)
+    double temp_ref_c = 0;                       // temperature of bias_rad_s (degC)
 };
 
 struct BiasEstimate {
@@ -78,10 +86,12 @@ private:
         void clear() { sum.setZero(); n = 0; }
     };
     void commit(const Block& b, int64_t t_ns);
+    void apply_temperature_prior(double temp_c);
     void set_state(CalState s);
 
     CalibratorOptions opt_;
     double rate_hz_;
+    double q_;              // process noise density (rad/s/sqrt(s))
     StationarityDetector detector_;
     BiasPrior prior_;
     Vec3 P_;                // bias variance per axis (rad/s)^2

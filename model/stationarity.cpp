@@ -50,6 +50,8 @@ void StationarityDetector::reset() {
     sum_g_ = sumsq_g_ = sum_a_ = sumsq_a_ = Vec3::Zero();
     blk_g_ = blk_a_ = blk_sumsq_g_ = blk_sumsq_a_ = Vec3::Zero();
     ref_set_ = anchor_set_ = drift_ = false;
+    prev_block_ok_ = prev_temp_valid_ = false;
+    blk_temp_ = 0;
     still_run_ = 0;
 }
 
@@ -98,6 +100,14 @@ void StationarityDetector::end_block() {
     // energy hovers at the threshold and keeps resetting the stretch).
     drift_ = (anchor_set_ && drifted(anchor_g_, anchor_a_dir_)) ||
              (prev_block_ok_ && block_energy_ok_ && drifted(prev_g_, prev_a_dir_));
+    // Temperature stability: a sensor warming fast is drifting, whatever the gyro says.
+    if (has_temp_) {
+        const double temp = blk_temp_ / n;
+        if (prev_temp_valid_ && std::abs(temp - prev_temp_) > opt_.max_temp_rate_c_per_s * (n / rate_hz_)) drift_ = true;
+        prev_temp_ = temp;
+        prev_temp_valid_ = true;
+    }
+    blk_temp_ = 0;
     prev_block_ok_ = block_energy_ok_;
     prev_g_ = mean_g;
     prev_a_dir_ = a_dir;
@@ -135,6 +145,8 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
 
     blk_g_ += g; blk_sumsq_g_ += g.cwiseProduct(g);
     blk_a_ += a; blk_sumsq_a_ += a.cwiseProduct(a);
+    has_temp_ = s.has_temp;
+    blk_temp_ += s.has_temp ? s.temp_c : 0.0;
     if (++in_block_ == w_) end_block();
 
     StillDecision d;

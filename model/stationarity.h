@@ -25,6 +25,7 @@ struct StationarityOptions {
     double max_gyro_noise_rad_s = 0.05;     // cap on the learned gyro noise (rad/s)
     double max_accel_noise_m_s2 = 0.3;      // cap on the learned accel noise (m/s^2)
     int envelope_blocks = 64;               // history of block variances for the lower envelope (-)
+    double max_temp_rate_c_per_s = 0.05;    // faster temperature change between blocks is not still (degC/s)
 };
 
 struct StillDecision {
@@ -72,6 +73,8 @@ private:
     bool drift_ = false;
     bool block_energy_ok_ = true, prev_block_ok_ = false;  // every sample of the block passed the energy test
     Vec3 prev_g_ = Vec3::Zero(), prev_a_dir_ = Vec3::Zero();
+    double blk_temp_ = 0, prev_temp_ = 0;
+    bool has_temp_ = false, prev_temp_valid_ = false;
     bool has_accel_ = false;
     int still_run_ = 0;
     int min_still_samples_;

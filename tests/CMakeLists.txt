@@ -21,7 +21,8 @@ endfunction()
 gyrod_test(unit_tests unit
   unit/test_source_uri.cpp
   unit/test_csv.cpp
-  unit/test_state_protocol.cpp)
+  unit/test_state_protocol.cpp
+  unit/test_prior_temperature.cpp)
 gyrod_test(sim_tests sim
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp

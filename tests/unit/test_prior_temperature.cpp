@@ -1,0 +1,94 @@
+// The prior's temperature model and aging, and the detector's temperature input.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "model/calibrator.h"
+#include "model/prior.h"
+#include "model/rng.h"
+
+using namespace gyrod;
+
+namespace {
+std::vector<BootRecord> warm_history(int n, double slope, Rng& rng) {
+    std::vector<BootRecord> h;
+    for (int i = 0; i < n; ++i) {
+        BootRecord b;
+        b.temp_c = 15.0 + 25.0 * double(i) / (n - 1);
+        b.has_temp = true;
+        for (int a = 0; a < 3; ++a)
+            b.bias_rad_s[a] = 0.01 * (a + 1) + slope * (b.temp_c - 25.0) + rng.normal(0, 5e-5);
+        b.sigma_rad_s = Vec3::Constant(5e-5);
+        b.unix_s = 1e9 + i * 86400.0;
+        h.push_back(b);
+    }
+    return h;
+}
+}  // namespace
+
+TEST_CASE("a bias-vs-temperature slope is learned from history and shifts the prior", "[prior][temperature]") {
+    Rng rng(51);
+    auto h = warm_history(8, 2e-4, rng);
+    h[3].bias_rad_s.x() += 0.01;  // one bad boot must not bend a robust fit
+    const BiasPrior p = prior_from_history(h, {});
+    REQUIRE(p.valid);
+    REQUIRE(p.has_temp_model);
+    for (int a = 0; a < 3; ++a) CHECK(p.temp_slope_rad_s_per_c[a] == Approx(2e-4).epsilon(0.10));
+    CHECK(p.sigma_rad_s.maxCoeff() < 3e-4);  // far tighter than the 4e-3 spread a slope-blind prior sees
+
+    // The calibrator serves the prior at the temperature it sees, before any still data.
+    Calibrator cal(CalibratorOptions{}, 200.0, p);
+    ImuSample s;
+    s.has_temp = true;
+    s.temp_c = 35.0;
+    s.gyro_rad_s = Vec3(1, 1, 1);  // moving: no measurement, prior only
+    cal.update(s);
+    const double expect = 0.01 + 2e-4 * (35.0 - 25.0);
+    CHECK(cal.estimate().bias_rad_s.x() == Approx(expect).margin(2e-4));
+
+    // Too narrow a temperature span: no slope is claimed.
+    for (auto& b : h) b.temp_c = 25.0 + 0.1 * b.temp_c / 40.0;
+    CHECK_FALSE(prior_from_history(h, {}).has_temp_model);
+}
+
+TEST_CASE("time since the last boot widens the prior", "[prior]") {
+    Rng rng(52);
+    auto h = warm_history(6, 0.0, rng);
+    for (auto& b : h) b.has_temp = false;
+    const BiasPrior fresh = prior_from_history(h, {}, h.back().unix_s + 3600);
+    const BiasPrior old = prior_from_history(h, {}, h.back().unix_s + 400 * 86400.0);
+    const BiasPrior no_clock = prior_from_history(h, {});
+    CHECK(old.sigma_rad_s.x() > 2 * fresh.sigma_rad_s.x());
+    CHECK(fresh.sigma_rad_s.x() > no_clock.sigma_rad_s.x());
+    CHECK(fresh.sigma_rad_s.x() < old.sigma_rad_s.x());
+    // 400 days at 2e-4 rad/s/sqrt(day): about 4e-3 rad/s of added spread.
+    CHECK(old.sigma_rad_s.x() == Approx(std::sqrt(std::pow(no_clock.sigma_rad_s.x(), 2) + 4e-8 * 400)).epsilon(0.01));
+}
+
+TEST_CASE("a fast temperature change is not still, a steady one is", "[detector][temperature]") {
+    for (double rate_c_per_s : {0.0, 1.0}) {
+        StationarityDetector det(StationarityOptions{}, 200.0);
+        Rng rng(53);
+        int still = 0;
+        for (int i = 0; i < 2000; ++i) {
+            ImuSample s;
+            s.t_ns = int64_t(i) * 5000000;
+            s.gyro_rad_s = Vec3(0.01 + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+            s.has_temp = true;
+            s.temp_c = 25.0 + rate_c_per_s * i / 200.0;
+            still += det.update(s).still ? 1 : 0;
+        }
+        INFO("dT/dt " << rate_c_per_s << " degC/s: still for " << still << " of 2000 samples");
+        if (rate_c_per_s == 0.0) CHECK(still > 1800);
+        else CHECK(still < 200);
+    }
+}
+
+TEST_CASE("B and K of the device add to the bias process noise", "[calibrator]") {
+    CalibratorOptions o;
+    const double floor = o.process_noise_rad_s_sqrt_s();
+    CHECK(floor == Approx(o.bias_random_walk_rad_s_sqrt_s));
+    o.rrw_rad_s_sqrt_s = 1e-5;
+    o.bias_instability_rad_s = 1e-4;
+    CHECK(o.process_noise_rad_s_sqrt_s() > 1e-5);
+    CHECK(o.process_noise_rad_s_sqrt_s() == Approx(std::sqrt(floor * floor + 1e-10 + 2 * std::pow(0.664e-4, 2) / 100)));
+}
