@@ -12,26 +12,11 @@
 #include <sstream>
 
 #include "drivers/unique_fd.h"
+#include "model/crc32.h"
 
 namespace gyrod {
 
 using nlohmann::json;
-
-uint32_t crc32(std::string_view data) {
-    static uint32_t table[256];
-    static bool init = [] {
-        for (uint32_t i = 0; i < 256; ++i) {
-            uint32_t c = i;
-            for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-            table[i] = c;
-        }
-        return true;
-    }();
-    (void)init;
-    uint32_t c = 0xFFFFFFFFu;
-    for (unsigned char ch : data) c = table[(c ^ ch) & 0xFF] ^ (c >> 8);
-    return c ^ 0xFFFFFFFFu;
-}
 
 namespace {
 json vec(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }

@@ -50,6 +50,5 @@ private:
 
 std::string serialize_state(const DeviceState& s);  // with checksum, newline-terminated
 Result<DeviceState> parse_state(std::string_view text);
-uint32_t crc32(std::string_view data);
 
 }  // namespace gyrod

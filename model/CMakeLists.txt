@@ -2,6 +2,8 @@
 add_library(gyrod_model STATIC
   allan.cpp
   calibrator.cpp
+  cnn.cpp
+  cnn_train.cpp
   estimators.cpp
   evaluation.cpp
   gyro_sim.cpp
@@ -10,4 +12,5 @@ add_library(gyrod_model STATIC
 )
 add_library(gyrod::model ALIAS gyrod_model)
 target_include_directories(gyrod_model PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(gyrod_model PUBLIC Eigen3::Eigen)
+find_package(Threads REQUIRED)
+target_link_libraries(gyrod_model PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)

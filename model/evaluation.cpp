@@ -18,7 +18,7 @@ std::string window_key(double t) {
 }
 
 bool is_known_method(const std::string& m) {
-    return m == "mean" || m == "median" || m == "huber" || m == "kalman";
+    return m == "mean" || m == "median" || m == "huber" || m == "kalman" || m == "cnn" || m == "fused";
 }
 
 namespace {
@@ -34,11 +34,17 @@ struct Scorer {
 };
 
 // Estimate from one window with one method. `prior` is used by kalman only.
-Vec3 estimate(const std::string& method, std::span<const Vec3> w, const BiasPrior& prior, std::vector<double>& scratch) {
+Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior,
+              CnnModel* cnn, std::vector<double>& scratch) {
     if (method == "median") return estimate_median(w, scratch).bias_rad_s;
     if (method == "huber") return estimate_huber(w, scratch).bias_rad_s;
-    const WindowEstimate m = estimate_mean(w);
-    if (method != "kalman" || !prior.valid) return m.bias_rad_s;
+    WindowEstimate m = estimate_mean(w);
+    if ((method == "cnn" || method == "fused") && cnn) {
+        WindowEstimate c;
+        if (cnn->estimate(w, rate_hz, c)) m = c;  // a window the CNN cannot take falls back to the mean
+        if (method == "cnn") return m.bias_rad_s;
+    }
+    if ((method != "kalman" && method != "fused") || !prior.valid) return m.bias_rad_s;
     // One Kalman update of the prior with the window mean = inverse-variance fusion.
     Vec3 out = prior.bias_rad_s;
     for (int a = 0; a < 3; ++a) {
@@ -62,7 +68,10 @@ std::vector<size_t> window_starts(size_t len, size_t win, bool power_up) {
 Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
     if (recs.empty()) return make_error(EINVAL, "no recordings to evaluate");
     for (const auto& m : opt.methods)
-        if (!is_known_method(m)) return make_error(EINVAL, "unknown method '" + m + "' (mean, median, huber, kalman)");
+        if (!is_known_method(m))
+            return make_error(EINVAL, "unknown method '" + m + "' (mean, median, huber, kalman, cnn, fused)");
+        else if ((m == "cnn" || m == "fused") && !opt.cnn)
+            return make_error(EINVAL, "method '" + m + "' needs a weight file");
     for (double t : opt.windows_s)
         if (!(t > 0)) return make_error(EINVAL, "window lengths must be positive");
 
@@ -105,7 +114,9 @@ Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOp
                 const auto& g = recs[i].gyro_rad_s;
                 const size_t win = size_t(std::llround(t * recs[i].rate_hz));
                 for (size_t s : window_starts(g.size(), win, power_up))
-                    sc.add(estimate(method, std::span<const Vec3>(g.data() + s, win), priors[i], scratch) - labels[i]);
+                    sc.add(estimate(method, std::span<const Vec3>(g.data() + s, win), recs[i].rate_hz, priors[i],
+                                    opt.cnn, scratch) -
+                           labels[i]);
             }
             return sc;
         };

@@ -12,7 +12,8 @@ function(gyrod_test name tier)
   target_compile_definitions(${name} PRIVATE
     GYROD_BIN="$<TARGET_FILE:gyrod>"
     GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"
-    GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}")
+    GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}"
+    GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
   catch_discover_tests(${name}
     TEST_PREFIX "${tier}:"
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
@@ -22,12 +23,14 @@ gyrod_test(unit_tests unit
   unit/test_source_uri.cpp
   unit/test_csv.cpp
   unit/test_state_protocol.cpp
-  unit/test_prior_temperature.cpp)
+  unit/test_prior_temperature.cpp
+  unit/test_cnn.cpp)
 gyrod_test(sim_tests sim
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp
   sim/test_estimation.cpp
-  sim/test_detector.cpp)
+  sim/test_detector.cpp
+  sim/test_cnn_sim.cpp)
 gyrod_test(system_tests system
   system/test_gyrod_sim.cpp)
 add_dependencies(system_tests gyrod gyroctl gyro-sim)

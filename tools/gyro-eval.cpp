@@ -1,6 +1,7 @@
 // gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "drivers/csv_recording.h"
@@ -16,6 +17,8 @@ int main(int argc, char** argv) {
     double sim_seconds = 120, label_seconds = 0;
     std::string sim_options = "sim:";
     bool json_out = false, sim_label_mean = false;
+    std::string weights = GYROD_DEFAULT_WEIGHTS;
+    app.add_option("--weights", weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
     app.add_flag("--sim-label-mean", sim_label_mean, "score simulated boots against their long-window mean, not the truth");
     app.add_option("recordings", files, "CSV recordings (in boot order with --prior-boots)");
     app.add_option("--windows", windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
@@ -74,6 +77,14 @@ int main(int argc, char** argv) {
     opt.label_seconds = label_seconds;
     opt.prior_boots = prior_boots;
     opt.min_prior_boots = min_prior_boots;
+    std::optional<gyrod::CnnModel> cnn;
+    for (const auto& m : methods)
+        if ((m == "cnn" || m == "fused") && !cnn) {
+            auto loaded = gyrod::CnnModel::load(weights);
+            if (!loaded.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", loaded.error().message.c_str()); return 2; }
+            cnn = std::move(*loaded);
+        }
+    opt.cnn = cnn ? &*cnn : nullptr;
     auto res = gyrod::evaluate(recs, opt);
     if (!res.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", res.error().message.c_str()); return 2; }
 

@@ -1,0 +1,412 @@
+#include "model/cnn.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "model/crc32.h"
+#include "model/rng.h"
+
+namespace gyrod {
+
+namespace {
+constexpr double kLeak = 0.1;
+inline double lrelu(double z) { return z > 0 ? z : kLeak * z; }
+inline double lrelu_d(double z) { return z > 0 ? 1.0 : kLeak; }
+int max_len(const CnnArch& a) { return int(a.max_window_s * a.model_rate_hz) + 1; }
+}  // namespace
+
+void CnnParams::init_shapes() {
+    const CnnArch& a = arch;
+    conv1_w.assign(size_t(a.c1 * 3 * a.kernel), 0.0);
+    conv1_b.assign(size_t(a.c1), 0.0);
+    conv2_w.assign(size_t(a.c2 * a.c1 * a.kernel), 0.0);
+    conv2_b.assign(size_t(a.c2), 0.0);
+    fc1_w.assign(size_t(a.hidden * a.head_inputs()), 0.0);
+    fc1_b.assign(size_t(a.hidden), 0.0);
+    bias_w.assign(size_t(3 * a.hidden), 0.0);
+    bias_b.assign(3, 0.0);
+    logvar_w.assign(size_t(3 * a.hidden), 0.0);
+    logvar_b.assign(3, 0.0);
+    gate_w.assign(size_t(3 * a.hidden), 0.0);
+    gate_b.assign(3, -30.0);  // closed: an all-zero model is the plain mean
+}
+
+void CnnParams::init_random(uint64_t seed) {
+    init_shapes();
+    Rng rng(seed);
+    auto he = [&](std::vector<double>& w, int fan_in) {
+        const double s = std::sqrt(2.0 / fan_in);
+        for (double& v : w) v = rng.normal(0, s);
+    };
+    he(conv1_w, 3 * arch.kernel);
+    he(conv2_w, arch.c1 * arch.kernel);
+    he(fc1_w, arch.head_inputs());
+    // Heads start near zero: the untrained network is the plain mean.
+    for (double& v : bias_w) v = rng.normal(0, 1e-3);
+    for (double& v : logvar_w) v = rng.normal(0, 1e-3);
+    for (double& v : gate_w) v = rng.normal(0, 1e-3);
+    std::fill(gate_b.begin(), gate_b.end(), -3.0);  // mostly closed at the start of training
+}
+
+std::vector<std::pair<std::string, std::vector<double>*>> CnnParams::tensors() {
+    return {{"conv1_w", &conv1_w}, {"conv1_b", &conv1_b}, {"conv2_w", &conv2_w}, {"conv2_b", &conv2_b},
+            {"fc1_w", &fc1_w},     {"fc1_b", &fc1_b},     {"bias_w", &bias_w},   {"bias_b", &bias_b},
+            {"logvar_w", &logvar_w}, {"logvar_b", &logvar_b}, {"gate_w", &gate_w},   {"gate_b", &gate_b}};
+}
+
+std::vector<std::pair<std::string, const std::vector<double>*>> CnnParams::tensors() const {
+    std::vector<std::pair<std::string, const std::vector<double>*>> out;
+    for (auto& [n, t] : const_cast<CnnParams*>(this)->tensors()) out.emplace_back(n, t);
+    return out;
+}
+
+size_t CnnParams::count() const {
+    size_t n = 0;
+    for (const auto& t : tensors()) n += t.second->size();
+    return n;
+}
+
+void CnnWorkspace::reserve(const CnnArch& a, int L) {
+    z1.assign(size_t(a.c1 * L), 0.0);
+    a1 = z1;
+    p1.assign(size_t(a.c1 * (L / 2 + 1)), 0.0);
+    p1_arg.assign(p1.size(), 0);
+    z2.assign(size_t(a.c2 * (L / 2 + 1)), 0.0);
+    a2 = z2;
+    pooled.assign(size_t(a.head_inputs()), 0.0);
+    max_arg.assign(size_t(a.c2), 0);
+    h_pre.assign(size_t(a.hidden), 0.0);
+    h = h_pre;
+}
+
+void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOutput& out) {
+    const CnnArch& a = p.arch;
+    const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2;
+    const int stride = int(in.x.size() / 3);
+    // conv1, "same" zero padding.
+    for (int c = 0; c < a.c1; ++c)
+        for (int t = 0; t < L; ++t) {
+            double z = p.conv1_b[size_t(c)];
+            for (int ci = 0; ci < 3; ++ci) {
+                const double* w = &p.conv1_w[size_t((c * 3 + ci) * K)];
+                const double* x = &in.x[size_t(ci * stride)];
+                for (int k = 0; k < K; ++k) {
+                    const int s = t + k - half;
+                    if (s >= 0 && s < L) z += w[k] * x[s];
+                }
+            }
+            ws.z1[size_t(c * L + t)] = z;
+            ws.a1[size_t(c * L + t)] = lrelu(z);
+        }
+    // max-pool 2
+    for (int c = 0; c < a.c1; ++c)
+        for (int t = 0; t < L2; ++t) {
+            const size_t i0 = size_t(c * L + 2 * t), i1 = i0 + 1;
+            const bool first = ws.a1[i0] >= ws.a1[i1];
+            ws.p1[size_t(c * L2 + t)] = first ? ws.a1[i0] : ws.a1[i1];
+            ws.p1_arg[size_t(c * L2 + t)] = int(first ? i0 : i1);
+        }
+    // conv2
+    for (int c = 0; c < a.c2; ++c)
+        for (int t = 0; t < L2; ++t) {
+            double z = p.conv2_b[size_t(c)];
+            for (int ci = 0; ci < a.c1; ++ci) {
+                const double* w = &p.conv2_w[size_t((c * a.c1 + ci) * K)];
+                const double* x = &ws.p1[size_t(ci * L2)];
+                for (int k = 0; k < K; ++k) {
+                    const int s = t + k - half;
+                    if (s >= 0 && s < L2) z += w[k] * x[s];
+                }
+            }
+            ws.z2[size_t(c * L2 + t)] = z;
+            ws.a2[size_t(c * L2 + t)] = lrelu(z);
+        }
+    // global mean and max pooling, then the extra features
+    for (int c = 0; c < a.c2; ++c) {
+        double sum = 0, mx = -1e300;
+        int arg = 0;
+        for (int t = 0; t < L2; ++t) {
+            const double v = ws.a2[size_t(c * L2 + t)];
+            sum += v;
+            if (v > mx) { mx = v; arg = t; }
+        }
+        ws.pooled[size_t(c)] = sum / L2;
+        ws.pooled[size_t(a.c2 + c)] = mx;
+        ws.max_arg[size_t(c)] = arg;
+    }
+    for (int i = 0; i < a.extra_features(); ++i) ws.pooled[size_t(2 * a.c2 + i)] = in.extra[size_t(i)];
+    // fully connected
+    const int U = a.head_inputs();
+    for (int j = 0; j < a.hidden; ++j) {
+        double z = p.fc1_b[size_t(j)];
+        const double* w = &p.fc1_w[size_t(j * U)];
+        for (int i = 0; i < U; ++i) z += w[i] * ws.pooled[size_t(i)];
+        ws.h_pre[size_t(j)] = z;
+        ws.h[size_t(j)] = lrelu(z);
+    }
+    for (int o = 0; o < 3; ++o) {
+        double r = p.bias_b[size_t(o)], v = p.logvar_b[size_t(o)], gl = p.gate_b[size_t(o)];
+        for (int j = 0; j < a.hidden; ++j) {
+            r += p.bias_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
+            v += p.logvar_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
+            gl += p.gate_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
+        }
+        out.gate[o] = 1.0 / (1.0 + std::exp(-gl));
+        out.correction[o] = out.gate[o] * (in.extra[size_t(o)] + r);
+        out.log_var[o] = std::clamp(v, -10.0, 10.0);
+    }
+    out.bias_rad_s = in.mean + out.correction.cwiseProduct(in.sigma_mean);
+    out.sigma_rad_s = in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());
+}
+
+void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& dc, const Vec3& dv,
+                  CnnParams& g) {
+    const CnnArch& a = p.arch;
+    const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2, H = a.hidden, U = a.head_inputs();
+    const int stride = int(in.x.size() / 3);
+    thread_local std::vector<double> dh, du, da2, dp1, da1;
+    dh.assign(size_t(H), 0.0);
+    for (int o = 0; o < 3; ++o) {
+        const double dvo = dv[o];
+        double gl = p.gate_b[size_t(o)];
+        for (int j = 0; j < H; ++j) gl += p.gate_w[size_t(o * H + j)] * ws.h[size_t(j)];
+        double r = p.bias_b[size_t(o)];
+        for (int j = 0; j < H; ++j) r += p.bias_w[size_t(o * H + j)] * ws.h[size_t(j)];
+        const double sg = 1.0 / (1.0 + std::exp(-gl));
+        const double dg = dc[o] * (in.extra[size_t(o)] + r) * sg * (1.0 - sg);  // c = sigmoid(g) * (d + r)
+        const double dr = dc[o] * sg;
+        g.bias_b[size_t(o)] += dr;
+        g.logvar_b[size_t(o)] += dvo;
+        g.gate_b[size_t(o)] += dg;
+        for (int j = 0; j < H; ++j) {
+            g.bias_w[size_t(o * H + j)] += dr * ws.h[size_t(j)];
+            g.logvar_w[size_t(o * H + j)] += dvo * ws.h[size_t(j)];
+            g.gate_w[size_t(o * H + j)] += dg * ws.h[size_t(j)];
+            dh[size_t(j)] += p.bias_w[size_t(o * H + j)] * dr + p.logvar_w[size_t(o * H + j)] * dvo +
+                             p.gate_w[size_t(o * H + j)] * dg;
+        }
+    }
+    du.assign(size_t(U), 0.0);
+    for (int j = 0; j < H; ++j) {
+        const double d = dh[size_t(j)] * lrelu_d(ws.h_pre[size_t(j)]);
+        g.fc1_b[size_t(j)] += d;
+        for (int i = 0; i < U; ++i) {
+            g.fc1_w[size_t(j * U + i)] += d * ws.pooled[size_t(i)];
+            du[size_t(i)] += p.fc1_w[size_t(j * U + i)] * d;
+        }
+    }
+    // through the global pooling, then conv2's activation
+    da2.assign(size_t(a.c2 * L2), 0.0);
+    for (int c = 0; c < a.c2; ++c) {
+        for (int t = 0; t < L2; ++t) da2[size_t(c * L2 + t)] = du[size_t(c)] / L2;
+        da2[size_t(c * L2 + ws.max_arg[size_t(c)])] += du[size_t(a.c2 + c)];
+        for (int t = 0; t < L2; ++t) da2[size_t(c * L2 + t)] *= lrelu_d(ws.z2[size_t(c * L2 + t)]);
+    }
+    dp1.assign(size_t(a.c1 * L2), 0.0);
+    for (int c = 0; c < a.c2; ++c) {
+        for (int t = 0; t < L2; ++t) {
+            const double d = da2[size_t(c * L2 + t)];
+            if (d == 0) continue;
+            g.conv2_b[size_t(c)] += d;
+            for (int ci = 0; ci < a.c1; ++ci) {
+                const size_t wi = size_t((c * a.c1 + ci) * K);
+                for (int k = 0; k < K; ++k) {
+                    const int s = t + k - half;
+                    if (s < 0 || s >= L2) continue;
+                    g.conv2_w[wi + size_t(k)] += d * ws.p1[size_t(ci * L2 + s)];
+                    dp1[size_t(ci * L2 + s)] += d * p.conv2_w[wi + size_t(k)];
+                }
+            }
+        }
+    }
+    // through the max-pool to conv1
+    da1.assign(size_t(a.c1 * L), 0.0);
+    for (int c = 0; c < a.c1; ++c)
+        for (int t = 0; t < L2; ++t) da1[size_t(ws.p1_arg[size_t(c * L2 + t)])] += dp1[size_t(c * L2 + t)];
+    for (int c = 0; c < a.c1; ++c)
+        for (int t = 0; t < L; ++t) {
+            const double d = da1[size_t(c * L + t)] * lrelu_d(ws.z1[size_t(c * L + t)]);
+            if (d == 0) continue;
+            g.conv1_b[size_t(c)] += d;
+            for (int ci = 0; ci < 3; ++ci) {
+                const size_t wi = size_t((c * 3 + ci) * K);
+                const double* x = &in.x[size_t(ci * stride)];
+                for (int k = 0; k < K; ++k) {
+                    const int s = t + k - half;
+                    if (s >= 0 && s < L) g.conv1_w[wi + size_t(k)] += d * x[s];
+                }
+            }
+        }
+}
+
+bool cnn_prepare(const CnnArch& a, std::span<const Vec3> w, double rate_hz, CnnInput& in, std::vector<double>& scratch) {
+    if (rate_hz < a.model_rate_hz * 0.99) return false;
+    const double duration = double(w.size()) / rate_hz;
+    const int L = int(duration * a.model_rate_hz + 1e-9);
+    const int stride = int(in.x.size() / 3);
+    if (L < int(a.model_rate_hz / 2) || L > stride) return false;  // 0.5 s .. max_window_s
+    // Box average into L bins.
+    thread_local std::vector<Vec3> res;
+    if (res.capacity() < size_t(stride)) res.reserve(size_t(stride));
+    res.assign(size_t(L), Vec3::Zero());
+    thread_local std::vector<int> cnt;
+    if (cnt.capacity() < size_t(stride)) cnt.reserve(size_t(stride));
+    cnt.assign(size_t(L), 0);
+    const double ratio = a.model_rate_hz / rate_hz;
+    for (size_t i = 0; i < w.size(); ++i) {
+        const int k = std::min(L - 1, int(double(i) * ratio));
+        res[size_t(k)] += w[i];
+        ++cnt[size_t(k)];
+    }
+    for (int k = 0; k < L; ++k) res[size_t(k)] /= std::max(1, cnt[size_t(k)]);
+    const std::span<const Vec3> rs(res.data(), size_t(L));
+    const WindowEstimate mean = estimate_mean(rs);
+    const WindowEstimate med = estimate_median(rs, scratch);
+    const WindowEstimate hub = estimate_huber(rs, scratch);
+    in.length = L;
+    in.mean = mean.bias_rad_s;
+    for (int ax = 0; ax < 3; ++ax) {
+        // Robust scale from the median estimator's sigma (1.2533 s / sqrt(L)).
+        const double s = std::max(med.sigma_rad_s[ax] / 1.2533 * std::sqrt(double(L)), 1e-9);
+        in.sigma_mean[ax] = s / std::sqrt(double(L));
+        for (int t = 0; t < L; ++t)
+            in.x[size_t(ax * stride + t)] = a.clip * std::tanh((res[size_t(t)][ax] - in.mean[ax]) / (s * a.clip));
+        in.extra[size_t(ax)] = std::clamp((hub.bias_rad_s[ax] - in.mean[ax]) / in.sigma_mean[ax], -50.0, 50.0);
+        in.extra[size_t(3 + ax)] = std::clamp((med.bias_rad_s[ax] - in.mean[ax]) / in.sigma_mean[ax], -50.0, 50.0);
+    }
+    in.extra[6] = std::log(duration);
+    return true;
+}
+
+CnnModel::CnnModel(CnnParams params, CnnMetadata meta) : params_(std::move(params)), meta_(std::move(meta)) {
+    reserve();
+}
+
+void CnnModel::reserve() {
+    const int L = max_len(params_.arch);
+    in_.x.assign(size_t(3 * L), 0.0);
+    ws_.reserve(params_.arch, L);
+    scratch_.reserve(size_t(L));
+    // Warm the thread-local buffers of cnn_prepare once, so estimate() never allocates.
+    std::vector<Vec3> warm(size_t(params_.arch.max_window_s * params_.arch.model_rate_hz), Vec3::Zero());
+    cnn_prepare(params_.arch, warm, params_.arch.model_rate_hz, in_, scratch_);
+}
+
+bool CnnModel::estimate(std::span<const Vec3> window, double rate_hz, WindowEstimate& out) {
+    if (!cnn_prepare(params_.arch, window, rate_hz, in_, scratch_)) return false;
+    CnnOutput o;
+    cnn_forward(params_, in_, ws_, o);
+    if (!o.bias_rad_s.allFinite() || !o.sigma_rad_s.allFinite()) return false;
+    out.bias_rad_s = o.bias_rad_s;
+    // Never surer than the window mean's own statistical sigma: on clean noise
+    // the mean is optimal, and an overconfident window would drag a fused prior.
+    out.sigma_rad_s = o.sigma_rad_s.cwiseMax(in_.sigma_mean);
+    return true;
+}
+
+std::string CnnModel::serialize() const {
+    using nlohmann::json;
+    const CnnArch& a = params_.arch;
+    json j;
+    j["format"] = "gyrod-cnn";
+    j["version"] = meta_.format_version;
+    j["arch"] = {{"c1", a.c1}, {"c2", a.c2}, {"kernel", a.kernel}, {"hidden", a.hidden},
+                 {"model_rate_hz", a.model_rate_hz}, {"clip", a.clip}, {"max_window_s", a.max_window_s},
+                 {"layers", "conv1d(3,c1,k)+lrelu, maxpool2, conv1d(c1,c2,k)+lrelu, global mean+max pool, "
+                            "fc(2*c2+7,hidden)+lrelu, fc(hidden,3) residual, fc(hidden,3) log-variance, fc(hidden,3) gate on (huber-mean)"}};
+    j["metadata"] = {{"training_command", meta_.training_command}, {"seed", meta_.seed},
+                     {"data", meta_.data_description}, {"windows_s", meta_.windows_s},
+                     {"normalisation", meta_.normalisation}, {"created", meta_.created},
+                     {"val_rmse_mrad_s", meta_.val_rmse_mrad_s}, {"val_mean_rmse_mrad_s", meta_.val_mean_rmse_mrad_s}};
+    for (const auto& [name, t] : params_.tensors()) j["params"][name] = *t;
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    j["crc32"] = sum;
+    return j.dump() + "\n";
+}
+
+Status CnnModel::save(const std::string& path) const {
+    std::ofstream f(path, std::ios::binary | std::ios::trunc);
+    if (!f) return make_error(errno, path + ": cannot write");
+    f << serialize();
+    if (!f) return make_error(EIO, path + ": write failed");
+    return Ok{};
+}
+
+Result<CnnModel> CnnModel::parse(std::string_view text) {
+    using nlohmann::json;
+    json j = json::parse(text.begin(), text.end(), nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON weight file (truncated or corrupt?)");
+    if (j.value("format", "") != "gyrod-cnn") return make_error(EINVAL, "not a gyrod-cnn weight file");
+    if (!j.contains("crc32") || !j["crc32"].is_string()) return make_error(EINVAL, "weight file has no checksum");
+    const std::string stored = j["crc32"].get<std::string>();
+    j.erase("crc32");
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    if (stored != sum) return make_error(EINVAL, std::string("weight file checksum mismatch (corrupt)"));
+    if (j.value("version", 0) != 1) return make_error(EINVAL, "unsupported weight file version");
+    CnnParams p;
+    try {
+        const json& a = j.at("arch");
+        p.arch.c1 = a.at("c1").get<int>();
+        p.arch.c2 = a.at("c2").get<int>();
+        p.arch.kernel = a.at("kernel").get<int>();
+        p.arch.hidden = a.at("hidden").get<int>();
+        p.arch.model_rate_hz = a.at("model_rate_hz").get<double>();
+        p.arch.clip = a.at("clip").get<double>();
+        p.arch.max_window_s = a.at("max_window_s").get<double>();
+    } catch (const json::exception& e) {
+        return make_error(EINVAL, std::string("weight file architecture: ") + e.what());
+    }
+    const CnnArch& a = p.arch;
+    if (a.c1 < 1 || a.c1 > 256 || a.c2 < 1 || a.c2 > 256 || a.kernel < 1 || a.kernel > 31 || a.hidden < 1 ||
+        a.hidden > 1024 || !(a.model_rate_hz >= 10 && a.model_rate_hz <= 1000) || !(a.clip > 0) ||
+        !(a.max_window_s >= 1 && a.max_window_s <= 600))
+        return make_error(EINVAL, "weight file architecture out of range");
+    p.init_shapes();
+    if (!j.contains("params") || !j["params"].is_object()) return make_error(EINVAL, "weight file has no params");
+    for (auto& [name, t] : p.tensors()) {
+        if (!j["params"].contains(name) || !j["params"][name].is_array())
+            return make_error(EINVAL, "weight file lacks tensor " + name);
+        const auto& arr = j["params"][name];
+        if (arr.size() != t->size())
+            return make_error(EINVAL, "tensor " + name + " has " + std::to_string(arr.size()) + " values, want " +
+                                          std::to_string(t->size()));
+        for (size_t i = 0; i < arr.size(); ++i) {
+            if (!arr[i].is_number()) return make_error(EINVAL, "tensor " + name + " has a non-number");
+            (*t)[i] = arr[i].get<double>();
+            if (!std::isfinite((*t)[i])) return make_error(EINVAL, "tensor " + name + " has a non-finite value");
+        }
+    }
+    CnnMetadata m;
+    if (j.contains("metadata") && j["metadata"].is_object()) {
+        const json& md = j["metadata"];
+        m.training_command = md.value("training_command", "");
+        m.data_description = md.value("data", "");
+        m.seed = md.value("seed", uint64_t(0));
+        m.created = md.value("created", "");
+        m.val_rmse_mrad_s = md.value("val_rmse_mrad_s", 0.0);
+        m.val_mean_rmse_mrad_s = md.value("val_mean_rmse_mrad_s", 0.0);
+        if (md.contains("windows_s") && md["windows_s"].is_array())
+            for (const auto& v : md["windows_s"])
+                if (v.is_number()) m.windows_s.push_back(v.get<double>());
+    }
+    return CnnModel(std::move(p), std::move(m));
+}
+
+Result<CnnModel> CnnModel::load(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) return make_error(ENOENT, path + ": cannot open weight file");
+    std::ostringstream ss;
+    ss << f.rdbuf();
+    auto r = parse(ss.str());
+    if (!r.ok()) return make_error(r.error().code, path + ": " + r.error().message);
+    return r;
+}
+
+}  // namespace gyrod
