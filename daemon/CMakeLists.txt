@@ -9,6 +9,11 @@ add_library(gyrod_daemon STATIC
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
 target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json)
+include(GNUInstallDirs)
+target_compile_definitions(gyrod_daemon PRIVATE
+  GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"
+  GYROD_WEIGHTS_SOURCE="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+install(FILES ${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json DESTINATION ${CMAKE_INSTALL_DATADIR}/gyrod)
 
 # Client library used by gyroctl and the tests.
 add_library(gyrod_client STATIC client.cpp)

@@ -4,6 +4,7 @@
 #include <sys/signalfd.h>
 #include <sys/stat.h>
 #include <sys/timerfd.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cinttypes>
@@ -82,7 +83,22 @@ Status Daemon::setup() {
         GYROD_LOG_WARN("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(),
                        std::strerror(errno));
 
-    // 3. Sources, each with its stored state and calibrator.
+    // 3. The CNN for the first still window; without it, the classical estimator.
+    if (opt_.use_cnn) {
+        std::string path = opt_.cnn_weights;
+        if (path.empty()) path = ::access(GYROD_WEIGHTS_INSTALLED, R_OK) == 0 ? GYROD_WEIGHTS_INSTALLED : GYROD_WEIGHTS_SOURCE;
+        auto m = CnnModel::load(path);
+        if (m.ok()) {
+            cnn_ = std::make_unique<CnnModel>(std::move(*m));
+            GYROD_LOG_INFO("CNN weights %s (trained %s, seed %llu)", path.c_str(), cnn_->metadata().created.c_str(),
+                           (unsigned long long)cnn_->metadata().seed);
+        } else {
+            GYROD_LOG_ERROR("CNN weights not usable: %s; falling back to the classical estimator",
+                            m.error().message.c_str());
+        }
+    }
+
+    // 4. Sources, each with its stored state and calibrator.
     double max_rate = 1;
     std::vector<std::string> ids;
     for (const std::string& uri : opt_.sources) {
@@ -119,7 +135,7 @@ Status Daemon::setup() {
         }
         if (copt.stationarity.gyro_noise_rad_s == 0 && density > 0)
             copt.stationarity.gyro_noise_rad_s = density * std::sqrt(d->source->rate_hz());
-        d->cal = std::make_unique<Calibrator>(copt, d->source->rate_hz(), prior);
+        d->cal = std::make_unique<Calibrator>(copt, d->source->rate_hz(), prior, cnn_.get());
         if (prior.valid)
             GYROD_LOG_INFO("%s: prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", d->id.c_str(),
                            prior.bias_rad_s.x(), prior.bias_rad_s.y(), prior.bias_rad_s.z(), prior.sigma_rad_s.x(),
@@ -134,13 +150,13 @@ Status Daemon::setup() {
         devices_.push_back(std::move(d));
     }
 
-    // 4. Socket server.
+    // 5. Socket server.
     server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
                                        [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
     if (auto st = server_->listen(); !st.ok()) return st;
     GYROD_LOG_INFO("serving on %s", opt_.server.socket_path.c_str());
 
-    // 5. Housekeeping tick, 4 Hz.
+    // 6. Housekeeping tick, 4 Hz.
     tick_fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
     itimerspec its{};
     its.it_interval.tv_nsec = 250000000;

@@ -11,6 +11,7 @@
 #include "daemon/server.h"
 #include "daemon/state_store.h"
 #include "drivers/source.h"
+#include "model/cnn.h"
 
 namespace gyrod {
 
@@ -37,6 +38,7 @@ private:
     std::unique_ptr<Server> server_;
     StateStore store_;
     std::vector<std::unique_ptr<Device>> devices_;
+    std::unique_ptr<CnnModel> cnn_;
     UniqueFd signal_fd_, tick_fd_;
     int64_t start_ns_ = 0;
 };

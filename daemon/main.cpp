@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
     app.add_option("--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s")
         ->check(CLI::Range(1e-4, 10.0))
         ->capture_default_str();
+    bool no_cnn = false;
+    app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
+    app.add_flag("--no-cnn", no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", verbose, "debug logging");
     try {
         app.parse(argc, argv);
@@ -36,6 +39,7 @@ int main(int argc, char** argv) {
         return app.exit(e);
     }
     gyrod::set_log_verbose(verbose);
+    opt.use_cnn = !no_cnn;
     if (!sources.empty()) opt.sources = sources;
     gyrod::Daemon daemon(opt);
     if (auto st = daemon.setup(); !st.ok()) {

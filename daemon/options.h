@@ -32,6 +32,8 @@ struct DaemonOptions {
     CalibratorOptions calibrator;
     double no_data_timeout_s = 1.0;              // no samples this long -> state no-data (s)
     double gyro_noise_density_rad_s_sqrt_hz = 0; // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
+    std::string cnn_weights;                     // CNN weight file; "" = the installed default
+    bool use_cnn = true;                         // false: classical estimator only
 };
 
 }  // namespace gyrod

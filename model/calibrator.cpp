@@ -24,6 +24,8 @@ std::string_view to_string(BiasMethod m) {
         case BiasMethod::None: return "none";
         case BiasMethod::Prior: return "prior";
         case BiasMethod::Mean: return "mean";
+        case BiasMethod::Cnn: return "cnn";
+        case BiasMethod::Fused: return "fused";
     }
     return "?";
 }
@@ -34,10 +36,14 @@ double CalibratorOptions::process_noise_rad_s_sqrt_s() const {
                      rrw_rad_s_sqrt_s * rrw_rad_s_sqrt_s + 2.0 * flicker * flicker / 100.0);
 }
 
-Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior)
+Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior, CnnModel* cnn)
     : opt_(options), rate_hz_(rate_hz), q_(options.process_noise_rad_s_sqrt_s()),
-      detector_(options.stationarity, rate_hz), prior_(prior) {
+      detector_(options.stationarity, rate_hz), prior_(prior), cnn_(cnn) {
     block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
+    if (cnn_) {
+        first_window_.assign(size_t(std::ceil(opt_.calib_window_s * rate_hz)) + size_t(block_n_), Vec3::Zero());
+        for (auto& b : block_raw_) b.assign(size_t(block_n_), Vec3::Zero());
+    }
     est_.calib_window_s = opt_.calib_window_s;
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
         prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
@@ -74,13 +80,17 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     }
     const double sw = detector_.gyro_noise_rad_s();
     const Vec3 R = Vec3::Constant(sw * sw / double(b.n));
+    if (est_.updates == 0) {  // the prior as it stood before this boot's data, for the CNN fusion
+        est_prior_bias_ = est_.bias_rad_s;
+        est_prior_P_ = P_;
+    }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += Vec3::Constant(q_ * q_ * dt);
     for (int a = 0; a < 3; ++a) fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};
-    est_.method = BiasMethod::Mean;
+    if (est_.method != BiasMethod::Cnn && est_.method != BiasMethod::Fused) est_.method = BiasMethod::Mean;
     est_.still_s += double(b.n) / rate_hz_;
     ++est_.updates;
 }
@@ -102,13 +112,25 @@ bool Calibrator::update(const ImuSample& s) {
     if (d.still) {
         if (current_.n == 0) current_.first_ns = s.t_ns;
         current_.last_ns = s.t_ns;
+        if (cnn_) block_raw_[cur_raw_][size_t(current_.n)] = s.gyro_rad_s;
         current_.sum += s.gyro_rad_s;
         ++current_.n;
         if (current_.n >= block_n_) {
-            if (pending_valid_) commit(pending_, s.t_ns);
+            if (pending_valid_) {
+                commit(pending_, s.t_ns);
+                // Keep the committed raw samples for the CNN's first window.
+                if (cnn_ && first_n_ + size_t(pending_.n) <= first_window_.size() &&
+                    est_.state != CalState::Calibrated && est_.state != CalState::Moving &&
+                    est_.state != CalState::Tracking) {
+                    const auto& raw = block_raw_[1 - cur_raw_];
+                    std::copy(raw.begin(), raw.begin() + pending_.n, first_window_.begin() + long(first_n_));
+                    first_n_ += size_t(pending_.n);
+                }
+            }
             pending_ = current_;
             pending_valid_ = true;
             current_.clear();
+            cur_raw_ = 1 - cur_raw_;
         }
     } else {
         current_.clear();
@@ -120,6 +142,7 @@ bool Calibrator::update(const ImuSample& s) {
     const Vec3 sigma = sigma_at(s.t_ns);
     if (!calibrated_once) {
         if (est_.still_s + 1e-9 >= opt_.calib_window_s) {
+            run_cnn();
             set_state(CalState::Calibrated);
             refining_ = true;
         } else if (d.still) {
@@ -139,6 +162,27 @@ bool Calibrator::update(const ImuSample& s) {
     }
     est_.sigma_rad_s = sigma;
     return changed_;
+}
+
+// The first still window through the CNN: restart from the prior and fuse the
+// CNN's estimate by sigma, replacing the block means of the same samples.
+void Calibrator::run_cnn() {
+    if (!cnn_ || first_n_ == 0) return;
+    WindowEstimate w;
+    if (!cnn_->estimate(std::span<const Vec3>(first_window_.data(), first_n_), rate_hz_, w)) return;
+    if (!w.bias_rad_s.allFinite() || w.bias_rad_s.cwiseAbs().maxCoeff() > opt_.max_abs_bias_rad_s) {
+        ++est_.rejected;
+        return;
+    }
+    Vec3 x = prior_.valid ? est_prior_bias_ : w.bias_rad_s;
+    Vec3 P = prior_.valid ? est_prior_P_ : Vec3::Constant(1e300);
+    for (int a = 0; a < 3; ++a) {
+        if (prior_.valid) fuse_gated(x[a], P[a], w.bias_rad_s[a], w.sigma_rad_s[a] * w.sigma_rad_s[a]);
+        else P[a] = w.sigma_rad_s[a] * w.sigma_rad_s[a];
+    }
+    est_.bias_rad_s = x;
+    P_ = P;
+    est_.method = prior_.valid ? BiasMethod::Fused : BiasMethod::Cnn;
 }
 
 // Until this boot has a measurement, the prior follows the temperature.
@@ -162,6 +206,7 @@ void Calibrator::recalibrate() {
     current_.clear();
     pending_valid_ = false;
     refining_ = false;
+    first_n_ = 0;
     detector_.reset();
     set_state(CalState::Prior);
 }

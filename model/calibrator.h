@@ -12,13 +12,14 @@
 #include <string_view>
 #include <utility>
 
+#include "model/cnn.h"
 #include "model/stationarity.h"
 #include "model/types.h"
 
 namespace gyrod {
 
 enum class CalState { Prior, WaitingStill, Calibrating, Calibrated, Moving, Tracking };
-enum class BiasMethod { None, Prior, Mean };
+enum class BiasMethod { None, Prior, Mean, Cnn, Fused };
 
 std::string_view to_string(CalState s);
 std::string_view to_string(BiasMethod m);
@@ -62,7 +63,9 @@ struct BiasEstimate {
 
 class Calibrator {
 public:
-    Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior = {});
+    // cnn (optional, not owned) estimates the first still window; without it,
+    // or when it cannot take the window, the classical Kalman-over-blocks stands.
+    Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior = {}, CnnModel* cnn = nullptr);
 
     // Feeds one sample. Returns true when the estimate changed state or a
     // calibration finished (a good moment to persist).
@@ -86,6 +89,7 @@ private:
         void clear() { sum.setZero(); n = 0; }
     };
     void commit(const Block& b, int64_t t_ns);
+    void run_cnn();
     void apply_temperature_prior(double temp_c);
     void set_state(CalState s);
 
@@ -98,6 +102,12 @@ private:
     int64_t t_update_ns_ = 0;
     bool have_time_ = false;
     Block current_, pending_;
+    CnnModel* cnn_ = nullptr;
+    Vec3 est_prior_bias_ = Vec3::Zero(), est_prior_P_ = Vec3::Zero();
+    std::vector<Vec3> first_window_;   // raw samples of the committed blocks, up to calib_window_s
+    size_t first_n_ = 0;
+    std::vector<Vec3> block_raw_[2];   // raw samples of the current and pending block
+    int cur_raw_ = 0;
     bool pending_valid_ = false;
     int block_n_;
     bool refining_ = false;

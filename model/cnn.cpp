@@ -34,6 +34,7 @@ void CnnParams::init_shapes() {
     logvar_b.assign(3, 0.0);
     gate_w.assign(size_t(3 * a.hidden), 0.0);
     gate_b.assign(3, -30.0);  // closed: an all-zero model is the plain mean
+    sigma_scale.assign(1, 1.0);
 }
 
 void CnnParams::init_random(uint64_t seed) {
@@ -56,7 +57,8 @@ void CnnParams::init_random(uint64_t seed) {
 std::vector<std::pair<std::string, std::vector<double>*>> CnnParams::tensors() {
     return {{"conv1_w", &conv1_w}, {"conv1_b", &conv1_b}, {"conv2_w", &conv2_w}, {"conv2_b", &conv2_b},
             {"fc1_w", &fc1_w},     {"fc1_b", &fc1_b},     {"bias_w", &bias_w},   {"bias_b", &bias_b},
-            {"logvar_w", &logvar_w}, {"logvar_b", &logvar_b}, {"gate_w", &gate_w},   {"gate_b", &gate_b}};
+            {"logvar_w", &logvar_w}, {"logvar_b", &logvar_b}, {"gate_w", &gate_w},   {"gate_b", &gate_b},
+            {"sigma_scale", &sigma_scale}};
 }
 
 std::vector<std::pair<std::string, const std::vector<double>*>> CnnParams::tensors() const {
@@ -161,7 +163,7 @@ void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOu
         out.log_var[o] = std::clamp(v, -10.0, 10.0);
     }
     out.bias_rad_s = in.mean + out.correction.cwiseProduct(in.sigma_mean);
-    out.sigma_rad_s = in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());
+    out.sigma_rad_s = p.sigma_scale[0] * in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());
 }
 
 void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& dc, const Vec3& dv,
@@ -303,9 +305,12 @@ bool CnnModel::estimate(std::span<const Vec3> window, double rate_hz, WindowEsti
     cnn_forward(params_, in_, ws_, o);
     if (!o.bias_rad_s.allFinite() || !o.sigma_rad_s.allFinite()) return false;
     out.bias_rad_s = o.bias_rad_s;
-    // Never surer than the window mean's own statistical sigma: on clean noise
-    // the mean is optimal, and an overconfident window would drag a fused prior.
-    out.sigma_rad_s = o.sigma_rad_s.cwiseMax(in_.sigma_mean);
+    // Never surer than the raw window mean's statistical sigma (sample std over
+    // all raw samples, far less noisy than the network's robust 50 Hz scale): on
+    // clean noise the mean is optimal, and an overconfident window would fail
+    // the innovation gate of a fused prior and discard it.
+    const WindowEstimate raw_mean = estimate_mean(window);
+    out.sigma_rad_s = o.sigma_rad_s.cwiseMax(in_.sigma_mean).cwiseMax(raw_mean.sigma_rad_s);
     return true;
 }
 

@@ -41,6 +41,7 @@ struct CnnParams {
     CnnArch arch;
     std::vector<double> conv1_w, conv1_b, conv2_w, conv2_b, fc1_w, fc1_b, bias_w, bias_b, logvar_w, logvar_b, gate_w,
         gate_b;
+    std::vector<double> sigma_scale;  // post-hoc calibration of sigma (1 value), fitted after training, not by Adam
 
     void init_shapes();                // sizes from arch, zeros
     void init_random(uint64_t seed);   // He-style initialisation; heads start at zero

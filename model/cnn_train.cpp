@@ -198,6 +198,7 @@ TrainReport train_cnn(CnnParams& params, std::vector<TrainSample>& data, const T
             const double scale = 1.0 / double(b1 - b0);
             const double c1 = 1.0 - std::pow(o.beta1, double(step)), c2 = 1.0 - std::pow(o.beta2, double(step));
             for (size_t k = 0; k < pt.size(); ++k) {
+                if (pt[k].first == "sigma_scale") continue;  // fitted after training
                 std::vector<double>& P = *pt[k].second;
                 for (size_t i = 0; i < P.size(); ++i) {
                     double g = 0;
@@ -223,6 +224,22 @@ TrainReport train_cnn(CnnParams& params, std::vector<TrainSample>& data, const T
         }
     }
     params = best;
+    // Post-hoc sigma calibration on the validation split: the scale that puts
+    // 68.3 % of errors within 1 sigma (the log-variance head alone runs wide).
+    {
+        std::vector<double> ratios;
+        CnnOutput out;
+        for (size_t i : val) {
+            cnn_forward(params, data[i].in, wss[0], out);
+            for (int a = 0; a < 3; ++a)
+                ratios.push_back(std::abs(out.correction[a] - data[i].target[a]) / std::exp(0.5 * out.log_var[a]));
+        }
+        if (!ratios.empty()) {
+            const size_t q = size_t(0.683 * double(ratios.size()));
+            std::nth_element(ratios.begin(), ratios.begin() + long(q), ratios.end());
+            params.sigma_scale[0] = std::clamp(ratios[q], 0.1, 10.0);
+        }
+    }
     const Eval ev = evaluate_set(params, data, val, wss[0]);
     rep.best_val_loss = ev.loss;
     rep.val_rmse_mrad_s = ev.se_cnn;

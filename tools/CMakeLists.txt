@@ -19,3 +19,7 @@ install(TARGETS gyro-eval gyro-allan RUNTIME DESTINATION bin)
 add_executable(gyro-train gyro-train.cpp)
 target_link_libraries(gyro-train PRIVATE gyrod::drivers CLI11::CLI11)
 install(TARGETS gyro-train RUNTIME DESTINATION bin)
+
+add_executable(gyro-cnn-bench gyro-cnn-bench.cpp)
+target_link_libraries(gyro-cnn-bench PRIVATE gyrod::model CLI11::CLI11)
+target_compile_definitions(gyro-cnn-bench PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")

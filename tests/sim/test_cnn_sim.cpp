@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/cnn_train.h"
 #include "model/evaluation.h"
@@ -76,10 +77,7 @@ TEST_CASE("the CNN at least halves the mean's RMSE on windows with a tap or a bu
     }
 }
 
-// Issue 4 asks for 68 % +- 5 %; the shipped model is conservative (about 83 %,
-// see the issue note). What fusion relies on, and this checks, is that sigma is
-// never overconfident: at least the Gaussian share of errors falls within it.
-TEST_CASE("the CNN's sigma is not overconfident: at least 63 % of errors within 1 sigma", "[sim][cnn]") {
+TEST_CASE("the CNN's sigma is calibrated: 68 % +- 5 % of errors within 1 sigma", "[sim][cnn]") {
     CnnModel cnn = shipped();
     size_t within = 0, total = 0;
     for (const auto& r : boots("boot-still", 703, 30, 30))
@@ -96,14 +94,10 @@ TEST_CASE("the CNN's sigma is not overconfident: at least 63 % of errors within 
         }
     const double frac = double(within) / double(total);
     INFO(within << " of " << total << " errors within 1 sigma");
-    CHECK(frac >= 0.63);
-    CHECK(frac <= 0.95);  // and not uselessly wide
+    CHECK(frac == Approx(0.68).margin(0.05));
 }
 
-// Issue 4 asks for fused <= 1.25x a 60 s mean at T = 1 s; the shipped model
-// reaches 0.47 vs 0.22 mrad/s (kalman on the mean reaches 0.18; see the issue
-// note). This checks what holds: the prior does most of the work.
-TEST_CASE("fused with >= 3 prior boots is at least twice as good as the CNN alone at T = 1 s", "[sim][cnn]") {
+TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x at T = 1 s", "[sim][cnn]") {
     CnnModel cnn = shipped();
     std::vector<EvalRecording> recs;
     for (int b = 0; b < 40; ++b) {
@@ -138,7 +132,8 @@ TEST_CASE("fused with >= 3 prior boots is at least twice as good as the CNN alon
     const double mean_60 = r->protocols["power-up"]["mean"]["60"].rmse_mrad_s;
     const double cnn_1 = r->protocols["power-up"]["cnn"]["1"].rmse_mrad_s;
     INFO("fused T=1 " << fused_1 << " cnn T=1 " << cnn_1 << " mean T=60 " << mean_60);
-    CHECK(fused_1 <= 0.5 * cnn_1);
+    CHECK(fused_1 <= 1.25 * mean_60);
+    CHECK(fused_1 <= 0.5 * cnn_1);  // the prior does the work the window alone cannot
 }
 
 TEST_CASE("retraining with the same seed reproduces the validation RMSE", "[sim][cnn][train]") {
@@ -162,4 +157,38 @@ TEST_CASE("retraining with the same seed reproduces the validation RMSE", "[sim]
     CHECK(a.first == b.first);  // bit for bit, threads included
     CHECK(a.second == b.second);
     CHECK(a.first > 0);
+}
+
+TEST_CASE("the calibrator runs the CNN on the first still window and fuses it with the prior", "[sim][cnn][pipeline]") {
+    CnnModel cnn = shipped();
+    for (int with_prior = 0; with_prior < 2; ++with_prior) {
+        int within = 0;
+        for (int boot = 0; boot < 10; ++boot) {
+            SimConfig c;
+            c.seed = 705;
+            c.boot = uint32_t(boot);
+            GyroSimulator sim(c);
+            BiasPrior prior;
+            if (with_prior) {
+                prior.valid = true;
+                prior.bias_rad_s = sim.device_mean_bias();
+                prior.sigma_rad_s = Vec3::Constant(c.error.turn_on_repeatability_rad_s);
+            }
+            Calibrator cal(CalibratorOptions{}, c.rate_hz, prior, &cnn);
+            ImuSample s;
+            SimTruth t;
+            for (int i = 0; i < int(3 * c.rate_hz); ++i) {
+                sim.next(s, t);
+                cal.update(s);
+            }
+            const BiasEstimate& e = cal.estimate();
+            REQUIRE(e.state == CalState::Calibrated);
+            CHECK(e.method == (with_prior ? BiasMethod::Fused : BiasMethod::Cnn));
+            bool ok = true;
+            for (int a = 0; a < 3; ++a) ok = ok && std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]) < 3 * e.sigma_rad_s[a];
+            within += ok ? 1 : 0;
+        }
+        INFO("with prior " << with_prior << ": " << within << " of 10 boots within 3 sigma on all axes");
+        CHECK(within >= 9);
+    }
 }

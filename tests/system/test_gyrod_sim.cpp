@@ -151,3 +151,31 @@ TEST_CASE("bad command lines fail at startup with a clear message", "[system]") 
     }
     CHECK(test::read_file(dir / "log").find("unknown key 'colour'") != std::string::npos);
 }
+
+TEST_CASE("gyrod uses the CNN, and a corrupt weight file falls back to the classical estimator", "[system][cnn]") {
+    for (const bool corrupt : {false, true}) {
+        test::TempDir wdir;
+        std::vector<std::string> extra;
+        if (corrupt) {
+            FILE* f = std::fopen((wdir / "bad.json").c_str(), "w");
+            std::fputs("{\"format\":\"gyrod-cnn\",\"version\":1,", f);  // truncated
+            std::fclose(f);
+            extra = {"--weights", wdir / "bad.json"};
+        }
+        Gyrod g({"sim:seed=24"}, extra);
+        auto c = connect(g);
+        std::string method;
+        const auto start = Clock::now();
+        while (Clock::now() - start < std::chrono::seconds(10)) {
+            auto st = nlohmann::json::parse(reply(c, R"({"cmd":"status"})", "STATUS"));
+            if (st["devices"][0]["state"] == "calibrated") {
+                method = st["devices"][0]["method"];
+                break;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        }
+        INFO(g.log());
+        CHECK(method == (corrupt ? "mean" : "cnn"));
+        if (corrupt) CHECK(g.log().find("falling back to the classical estimator") != std::string::npos);
+    }
+}
