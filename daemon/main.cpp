@@ -29,6 +29,14 @@ int main(int argc, char** argv) {
     app.add_option("--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s")
         ->check(CLI::Range(1e-4, 10.0))
         ->capture_default_str();
+    app.add_option("--repeatability", opt.state.default_repeatability_rad_s,
+                   "turn-on bias repeatability assumed until the device's history tells, rad/s")
+        ->check(CLI::Range(1e-6, 1.0))
+        ->capture_default_str();
+    app.add_option("--state-write-interval", opt.state.min_write_interval_s,
+                   "least time between steady-state writes of the state file, s")
+        ->check(CLI::Range(0.0, 86400.0))
+        ->capture_default_str();
     bool no_cnn = false;
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
     app.add_flag("--no-cnn", no_cnn, "classical estimator only");

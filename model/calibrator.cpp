@@ -24,6 +24,7 @@ std::string_view to_string(BiasMethod m) {
         case BiasMethod::None: return "none";
         case BiasMethod::Prior: return "prior";
         case BiasMethod::Mean: return "mean";
+        case BiasMethod::Kalman: return "kalman";
         case BiasMethod::Cnn: return "cnn";
         case BiasMethod::Fused: return "fused";
     }
@@ -90,7 +91,8 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};
-    if (est_.method != BiasMethod::Cnn && est_.method != BiasMethod::Fused) est_.method = BiasMethod::Mean;
+    if (est_.method != BiasMethod::Cnn && est_.method != BiasMethod::Fused)
+        est_.method = prior_.valid ? BiasMethod::Kalman : BiasMethod::Mean;
     est_.still_s += double(b.n) / rate_hz_;
     ++est_.updates;
 }
@@ -141,7 +143,12 @@ bool Calibrator::update(const ImuSample& s) {
                                  est_.state == CalState::Tracking;
     const Vec3 sigma = sigma_at(s.t_ns);
     if (!calibrated_once) {
-        if (est_.still_s + 1e-9 >= opt_.calib_window_s) {
+        // A good prior finishes early: once sigma is what a calib_window_s mean
+        // alone would reach, waiting longer adds nothing the refining won't.
+        const double sigma_goal = detector_.gyro_noise_rad_s() / std::sqrt(opt_.calib_window_s * rate_hz_);
+        const bool good_enough = prior_.valid && est_.updates > 0 && est_.still_s + 1e-9 >= opt_.min_calib_s &&
+                                 sigma.maxCoeff() <= sigma_goal;
+        if (est_.still_s + 1e-9 >= opt_.calib_window_s || good_enough) {
             run_cnn();
             set_state(CalState::Calibrated);
             refining_ = true;

@@ -19,7 +19,9 @@
 namespace gyrod {
 
 enum class CalState { Prior, WaitingStill, Calibrating, Calibrated, Moving, Tracking };
-enum class BiasMethod { None, Prior, Mean, Cnn, Fused };
+// mean: still blocks only; kalman: prior fused with still blocks; cnn: the CNN
+// on the first window; fused: the CNN fused with the prior.
+enum class BiasMethod { None, Prior, Mean, Kalman, Cnn, Fused };
 
 std::string_view to_string(CalState s);
 std::string_view to_string(BiasMethod m);
@@ -27,6 +29,7 @@ std::string_view to_string(BiasMethod m);
 struct CalibratorOptions {
     StationarityOptions stationarity;
     double calib_window_s = 1.0;                  // still time that makes the first estimate (s)
+    double min_calib_s = 0.25;                    // with a good prior, calibrated may come after this much still (s)
     double block_s = 0.25;                        // granularity of still blocks (s)
     double target_sigma_rad_s = 1e-4;             // refining stops below this sigma (rad/s)
     double max_abs_bias_rad_s = 0.2;              // sanity limit: larger estimates are rejected (rad/s)

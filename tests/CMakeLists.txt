@@ -24,7 +24,9 @@ gyrod_test(unit_tests unit
   unit/test_csv.cpp
   unit/test_state_protocol.cpp
   unit/test_prior_temperature.cpp
-  unit/test_cnn.cpp)
+  unit/test_cnn.cpp
+  unit/test_sample_path_alloc.cpp
+  support/alloc_counter.cpp)
 gyrod_test(sim_tests sim
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp
@@ -32,5 +34,9 @@ gyrod_test(sim_tests sim
   sim/test_detector.cpp
   sim/test_cnn_sim.cpp)
 gyrod_test(system_tests system
-  system/test_gyrod_sim.cpp)
+  system/test_gyrod_sim.cpp
+  system/test_gyrod_product.cpp)
+gyrod_test(data_tests slow
+  system/test_cnn_real_data.cpp)
 add_dependencies(system_tests gyrod gyroctl gyro-sim)
+add_dependencies(data_tests gyro-train)

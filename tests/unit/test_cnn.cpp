@@ -8,6 +8,7 @@
 #include "model/cnn.h"
 #include "model/cnn_train.h"
 #include "model/rng.h"
+#include "support/alloc_counter.h"
 
 using namespace gyrod;
 
@@ -126,16 +127,6 @@ TEST_CASE("weight files round-trip, and wrong, truncated or corrupt files are re
     CHECK_FALSE(CnnModel::load("/nonexistent/weights.json").ok());
 }
 
-// Counting allocations: a replaced global operator new in this test binary.
-static thread_local long g_allocs = 0;
-void* operator new(std::size_t n) {
-    ++g_allocs;
-    if (void* p = std::malloc(n ? n : 1)) return p;
-    throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-
 TEST_CASE("inference allocates nothing after load", "[cnn][alloc]") {
     CnnParams p;
     p.init_random(65);
@@ -145,7 +136,7 @@ TEST_CASE("inference allocates nothing after load", "[cnn][alloc]") {
     for (auto& v : w) v = Vec3(rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
     WindowEstimate e;
     REQUIRE(m.estimate(w, 200.0, e));  // warm
-    const long before = g_allocs;
+    const long before = test::allocation_count();
     for (int i = 0; i < 20; ++i) REQUIRE(m.estimate(w, 200.0, e));
-    CHECK(g_allocs - before == 0);
+    CHECK(test::allocation_count() - before == 0);
 }

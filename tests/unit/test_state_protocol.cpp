@@ -6,6 +6,7 @@
 #include "daemon/protocol.h"
 #include "daemon/state_store.h"
 #include "model/prior.h"
+#include "model/rng.h"
 #include "support/test_support.h"
 
 using namespace gyrod;
@@ -125,4 +126,37 @@ TEST_CASE("RATE records format without allocation into a fixed buffer", "[protoc
     CHECK(j["gyro"][1].get<double>() == Approx(-2e-3));
     CHECK(j["raw"][2].get<double>() == Approx(3));
     CHECK(format_rate_prefix(buf, 40, r, false) == 0);  // too small: refused, not truncated
+}
+
+TEST_CASE("SIGKILL at random moments during state writes leaves the old or the new state", "[state][crash]") {
+    test::TempDir dir;
+    StateStore probe(dir.path());
+    const std::string path = probe.path_for("sim-sim0-s1");
+    Rng rng(81);
+    int kills = 0;
+    for (int round = 0; round < 200; ++round) {
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+            // Writes states numbered by still_s, as fast as it can, until killed.
+            StateStore store(dir.path());
+            DeviceState s = example();
+            for (int k = 0;; ++k) {
+                s.still_s = round * 100000 + k;
+                (void)store.save(s);
+            }
+        }
+        ::usleep(useconds_t(rng.uniform(200, 8000)));
+        ::kill(pid, SIGKILL);
+        int st = 0;
+        ::waitpid(pid, &st, 0);
+        kills += WIFSIGNALED(st) ? 1 : 0;
+        if (!std::filesystem::exists(path)) continue;  // killed before the very first rename
+        auto r = probe.load("sim-sim0-s1");
+        INFO("round " << round);
+        REQUIRE(r.state);  // parses and checks: never a torn file
+        REQUIRE_FALSE(r.corrupt);
+        CHECK(r.state->bias_rad_s.y() == Approx(-0.02));
+        CHECK(std::fmod(r.state->still_s, 1.0) == 0.0);
+    }
+    CHECK(kills == 200);
 }

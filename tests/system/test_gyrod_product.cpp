@@ -1,0 +1,194 @@
+// System tier: restart, second boot, recalibrate, fd leaks, a stuck client,
+// corrupt state; the real gyrod binary over its real socket.
+#include <dirent.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.h"
+
+using namespace gyrod;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+std::unique_ptr<test::Process> start(const test::TempDir& dir, const std::string& source, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {GYROD_BIN, "--socket", dir / "s", "--state-dir", dir / "state", "--source", source};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<test::Process>(argv, dir / "log");
+}
+
+client::Connection connect(const test::TempDir& dir) {
+    auto c = test::connect_when_up(dir / "s");
+    INFO(test::read_file(dir / "log"));
+    REQUIRE(c.ok());
+    auto v = c->read_line(3000);
+    REQUIRE((v.ok() && *v));
+    return std::move(*c);
+}
+
+// Watches until `calibrated`; returns the first RATE and the sample time (s) it took.
+std::pair<client::Rate, double> until_calibrated(client::Connection& c) {
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::optional<client::Rate> first;
+    const auto start = Clock::now();
+    while (Clock::now() - start < std::chrono::seconds(15)) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        if (!first) first = r;
+        if (r->state == "calibrated") return {*first, double(r->t_ns - first->t_ns) * 1e-9};
+    }
+    FAIL("never calibrated");
+    return {};
+}
+
+int count_fds(pid_t pid) {
+    int n = 0;
+    DIR* d = ::opendir(("/proc/" + std::to_string(pid) + "/fd").c_str());
+    if (!d) return -1;
+    while (::readdir(d)) ++n;
+    ::closedir(d);
+    return n;
+}
+}  // namespace
+
+TEST_CASE("restart restores the bias, and the second boot calibrates faster thanks to the prior", "[system][state]") {
+    test::TempDir dir;
+    const std::vector<std::string> opts = {"--repeatability", "2e-4"};
+    double first_s = 0;
+    double stored_x = 0;
+    {
+        auto p = start(dir, "sim:seed=31,boot=0,repeat=1e-4", opts);
+        auto c = connect(dir);
+        auto [rate, t] = until_calibrated(c);
+        CHECK(rate.state != "calibrated");
+        first_s = t;
+        REQUIRE(p->stop() == 0);
+        auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
+        stored_x = st["bias_rad_s"][0].get<double>();
+        REQUIRE(st["history"].size() == 1);
+    }
+    {
+        auto p = start(dir, "sim:seed=31,boot=1,repeat=1e-4", opts);
+        auto c = connect(dir);
+        auto [rate, t] = until_calibrated(c);
+        // Served at once from the stored state.
+        CHECK(rate.state == "prior");
+        CHECK(rate.bias[0] == Approx(stored_x).margin(1e-12));
+        INFO("first boot " << first_s << " s, second boot " << t << " s to calibrated");
+        CHECK(t < first_s);
+        REQUIRE(p->stop() == 0);
+        auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
+        CHECK(st["history"].size() == 2);
+        // A good prior finishes before a CNN-sized window: prior fused with still blocks.
+        CHECK((st["method"] == "kalman" || st["method"] == "fused"));
+    }
+}
+
+TEST_CASE("recalibrate restarts the flow and calibrates again", "[system]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=32");
+    auto c = connect(dir);
+    until_calibrated(c);
+    REQUIRE(c.send(R"({"cmd":"recalibrate"})").ok());
+    bool left = false, back = false, acked = false;
+    const auto t0 = Clock::now();
+    while (!back && Clock::now() - t0 < std::chrono::seconds(10)) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        if (client::line_class(**line) == "RECALIBRATE") acked = true;
+        auto r = client::parse_rate(**line);
+        if (!r || !acked) continue;
+        if (r->state != "calibrated") left = true;
+        else if (left) back = true;
+    }
+    CHECK(acked);
+    CHECK(left);
+    CHECK(back);
+    CHECK(test::read_file(dir / "log").find("recalibration requested") != std::string::npos);
+}
+
+TEST_CASE("200 connect/disconnect cycles leak no file descriptors", "[system][server]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=33");
+    { auto c = connect(dir); }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const int before = count_fds(p->pid());
+    for (int i = 0; i < 200; ++i) {
+        auto c = client::Connection::connect(dir / "s");
+        REQUIRE(c.ok());
+        if (i % 2) REQUIRE(c->send(R"({"cmd":"watch"})").ok());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const int after = count_fds(p->pid());
+    INFO("fds before " << before << ", after " << after);
+    CHECK(before > 0);
+    CHECK(after == before);
+}
+
+TEST_CASE("a client that never reads does not delay the others, and bad requests do not either", "[system][server]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=34,rate=1000");
+    auto stuck = connect(dir);
+    REQUIRE(stuck.send(R"({"cmd":"watch"})").ok());  // and never read again
+    auto noisy = connect(dir);
+    auto reader = connect(dir);
+    REQUIRE(reader.send(R"({"cmd":"watch"})").ok());
+    double max_gap_ms = 0;
+    uint64_t last_seq = 0, lines = 0, drops = 0;
+    auto prev = Clock::now();
+    const auto t0 = Clock::now();
+    int sent = 0;
+    while (Clock::now() - t0 < std::chrono::seconds(7)) {
+        if (sent < 50) {
+            // Garbage, unknown commands and over-long lines from another client meanwhile.
+            const char* bad[] = {"{nope", R"({"cmd":"explode"})", R"({"cmd":"watch","rate":"x"})"};
+            REQUIRE(noisy.send(sent % 4 == 3 ? std::string(5000, 'z') : std::string(bad[sent % 3])).ok());
+            ++sent;
+        }
+        auto line = reader.read_line(1000);
+        REQUIRE(line.ok());
+        REQUIRE(*line);
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        const auto now = Clock::now();
+        if (lines > 0) {
+            max_gap_ms = std::max(max_gap_ms, std::chrono::duration<double, std::milli>(now - prev).count());
+            CHECK(r->seq == last_seq + 1);
+        }
+        prev = now;
+        last_seq = r->seq;
+        drops = r->drops;
+        ++lines;
+    }
+    INFO(lines << " lines, max gap " << max_gap_ms << " ms");
+    CHECK(lines > 5000);
+    CHECK(max_gap_ms < 50.0);
+    CHECK(drops == 0);
+    // The noisy client got an ERROR for each bad line and is still connected.
+    int errors = 0;
+    for (int i = 0; i < 50; ++i) {
+        auto line = noisy.read_line(2000);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) == "ERROR") ++errors;
+    }
+    CHECK(errors == 50);
+    // The stuck client was cut off after the stall timeout.
+    CHECK(test::read_file(dir / "log").find("stalled") != std::string::npos);
+}
+
+TEST_CASE("a garbage state file is set aside and startup proceeds", "[system][state]") {
+    test::TempDir dir;
+    std::filesystem::create_directories(dir / "state");
+    std::ofstream(dir / "state/sim-sim0-s35.state") << "{\"schema\":1,\"trunc";
+    auto p = start(dir, "sim:seed=35");
+    auto c = connect(dir);
+    until_calibrated(c);
+    CHECK(std::filesystem::exists(dir / "state/sim-sim0-s35.state.corrupt"));
+    CHECK(test::read_file(dir / "log").find("moved aside") != std::string::npos);
+}
