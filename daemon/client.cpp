@@ -18,6 +18,44 @@ std::string line_class(std::string_view line) {
     return j["class"].get<std::string>();
 }
 
+namespace {
+uint64_t get_u(const char* p, int bytes) {
+    uint64_t v = 0;
+    for (int i = 0; i < bytes; ++i) v |= uint64_t(static_cast<unsigned char>(p[i])) << (8 * i);
+    return v;
+}
+double get_f64(const char* p) {
+    const uint64_t u = get_u(p, 8);
+    double d;
+    std::memcpy(&d, &u, 8);
+    return d;
+}
+float get_f32(const char* p) {
+    const uint32_t u = uint32_t(get_u(p, 4));
+    float f;
+    std::memcpy(&f, &u, 4);
+    return f;
+}
+const char* kStates[] = {"prior", "waiting-still", "calibrating", "calibrated", "moving", "tracking"};
+}  // namespace
+
+std::optional<Rate> parse_binary_rate(const char* p, size_t size) {
+    if (size < 96 || get_u(p, 4) != 0x31525947u || get_u(p + 4, 2) != 96) return std::nullopt;
+    Rate r;
+    r.device = std::to_string(get_u(p + 8, 4));
+    const uint64_t st = get_u(p + 12, 4);
+    r.state = st < 6 ? kStates[st] : "unknown";
+    r.seq = get_u(p + 16, 8);
+    r.t_ns = int64_t(get_u(p + 24, 8));
+    for (int a = 0; a < 3; ++a) {
+        r.gyro[a] = get_f64(p + 32 + 8 * a);
+        r.bias[a] = get_f64(p + 56 + 8 * a);
+        r.bias_sigma[a] = get_f32(p + 80 + 4 * a);
+    }
+    r.drops = get_u(p + 92, 4);
+    return r;
+}
+
 std::optional<Rate> parse_rate(std::string_view line) {
     const json j = json::parse(line.begin(), line.end(), nullptr, false);
     if (j.is_discarded() || !j.is_object() || j.value("class", "") != "RATE") return std::nullopt;
@@ -65,6 +103,30 @@ Status Connection::send(std::string_view line) {
         off += size_t(n);
     }
     return Ok{};
+}
+
+Result<std::optional<std::string>> Connection::read_bytes(size_t n, int timeout_ms) {
+    while (buf_.size() < n) {
+        pollfd p{fd_.get(), POLLIN, 0};
+        const int r = ::poll(&p, 1, timeout_ms);
+        if (r < 0) {
+            if (errno == EINTR) continue;
+            return make_error(errno, std::string("poll: ") + std::strerror(errno));
+        }
+        if (r == 0) return std::optional<std::string>();
+        char tmp[65536];
+        const ssize_t got = ::recv(fd_.get(), tmp, sizeof tmp, 0);
+        if (got == 0) return make_error(ECONNRESET, "connection closed by gyrod");
+        if (got < 0) {
+            if (errno == EINTR || errno == EAGAIN) continue;
+            return make_error(errno, std::string("recv: ") + std::strerror(errno));
+        }
+        buf_.append(tmp, size_t(got));
+    }
+    std::string out = buf_.substr(0, n);
+    buf_.erase(0, n);
+    scan_ = 0;
+    return std::optional<std::string>(std::move(out));
 }
 
 Result<std::optional<std::string>> Connection::read_line(int timeout_ms) {

@@ -24,6 +24,9 @@ struct Rate {
     uint64_t drops = 0;
 };
 
+// Parses one 96-byte binary RATE record (docs/protocol.md); nullopt if the magic or size is wrong.
+std::optional<Rate> parse_binary_rate(const char* record, size_t size);
+
 // Parses a RATE line; nullopt for any other class or a malformed line.
 std::optional<Rate> parse_rate(std::string_view line);
 // The "class" of a line, or "" if it is not a JSON object with one.
@@ -35,6 +38,8 @@ public:
     Status send(std::string_view request_line);  // appends '\n' if missing
     // One line without its '\n'; nullopt on timeout; ECONNRESET error at EOF.
     Result<std::optional<std::string>> read_line(int timeout_ms);
+    // Exactly n bytes (binary records); nullopt on timeout.
+    Result<std::optional<std::string>> read_bytes(size_t n, int timeout_ms);
     int fd() const { return fd_.get(); }
 
 private:

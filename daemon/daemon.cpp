@@ -242,6 +242,7 @@ void Daemon::on_source(Device& d) {
             rec.bias_rad_s = e.bias_rad_s;
             rec.sigma_rad_s = e.sigma_rad_s;
             rec.state = to_string(e.state);
+            rec.state_code = uint8_t(e.state);
             char plain[512], raw[512];
             const size_t np = format_rate_prefix(plain, sizeof plain - 64, rec, false);
             const size_t nr = format_rate_prefix(raw, sizeof raw - 64, rec, true);

@@ -1,33 +1,57 @@
-// gyrod: the IMU bias daemon. Parses the command line, then hands over to Daemon.
+// gyrod: the IMU bias daemon. Options come from an optional config file
+// (key = value, keys as the long flags) and the command line, which wins.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <fstream>
 
 #include "daemon/daemon.h"
 #include "daemon/log.h"
 #include "daemon/protocol.h"
 
-int main(int argc, char** argv) {
-    gyrod::DaemonOptions opt;
-    CLI::App app{"gyrod - IMU gyro bias calibration daemon"};
-    app.set_version_flag("--version", std::string("gyrod ") + gyrod::kRelease);
+namespace {
+
+struct Flags {
     std::vector<std::string> sources;
-    bool verbose = false;
-    app.add_option("--source", sources, "source URI, repeatable (sim:, file:PATH)")->expected(1);
+    bool verbose = false, no_cnn = false, print_config = false;
+    std::string config;
+};
+
+// Every option, with its range check; used for the config file too.
+void add_options(CLI::App& app, gyrod::DaemonOptions& opt, Flags& f) {
+    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    app.add_option("--source", f.sources, "source URI, repeatable (sim:, file:PATH)")
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
+    app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");
     app.add_option("--state-dir", opt.state.state_dir, "directory of per-device state files")->capture_default_str();
     app.add_option("--calib-window", opt.calibrator.calib_window_s, "still seconds for the first estimate")
         ->check(CLI::Range(0.1, 600.0))
         ->capture_default_str();
-    app.add_option("--max-clients", opt.server.max_clients, "maximum clients")->check(CLI::Range(1, 4096))->capture_default_str();
+    app.add_option("--max-clients", opt.server.max_clients, "maximum clients")
+        ->check(CLI::Range(1, 4096))
+        ->capture_default_str();
+    app.add_option("--client-queue", opt.server.client_queue_s, "per-client queue, seconds of data")
+        ->check(CLI::Range(0.05, 60.0))
+        ->capture_default_str();
+    app.add_option("--client-stall-timeout", opt.server.client_stall_timeout_s,
+                   "disconnect a client whose queue stays full this long, s")
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
     app.add_option("--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
                    "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)")
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     app.add_option("--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s")
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     app.add_option("--rrw", opt.calibrator.rrw_rad_s_sqrt_s, "gyro rate random walk K, rad/s/sqrt(s)")
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     app.add_option("--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s")
         ->check(CLI::Range(1e-4, 10.0))
+        ->capture_default_str();
+    app.add_option("--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s")
+        ->check(CLI::Range(1e-7, 1.0))
         ->capture_default_str();
     app.add_option("--repeatability", opt.state.default_repeatability_rad_s,
                    "turn-on bias repeatability assumed until the device's history tells, rad/s")
@@ -37,18 +61,111 @@ int main(int argc, char** argv) {
                    "least time between steady-state writes of the state file, s")
         ->check(CLI::Range(0.0, 86400.0))
         ->capture_default_str();
-    bool no_cnn = false;
+    app.add_option("--history-boots", opt.state.history_boots, "boots remembered per device")
+        ->check(CLI::Range(1, 1000))
+        ->capture_default_str();
+    app.add_option("--no-data-timeout", opt.no_data_timeout_s, "no samples this long is state no-data, s")
+        ->check(CLI::Range(0.01, 3600.0))
+        ->capture_default_str();
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
-    app.add_flag("--no-cnn", no_cnn, "classical estimator only");
-    app.add_flag("-v,--verbose", verbose, "debug logging");
+    app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
+    app.add_flag("-v,--verbose", f.verbose, "debug logging");
+}
+
+std::string trim(std::string s) {
+    const auto a = s.find_first_not_of(" \t\r");
+    const auto b = s.find_last_not_of(" \t\r");
+    return a == std::string::npos ? std::string() : s.substr(a, b - a + 1);
+}
+
+// Reads key = value lines into argv words, checking each line on its own so
+// that errors name file:line. Returns false (after printing) on any error.
+bool read_config(const std::string& path, bool required, std::vector<std::string>& words) {
+    std::ifstream in(path);
+    if (!in) {
+        if (!required) return true;
+        std::fprintf(stderr, "gyrod: %s: cannot open config file\n", path.c_str());
+        return false;
+    }
+    std::string line;
+    for (int no = 1; std::getline(in, line); ++no) {
+        line = trim(line.substr(0, line.find('#')));
+        if (line.empty()) continue;
+        const auto eq = line.find('=');
+        if (eq == std::string::npos) {
+            std::fprintf(stderr, "gyrod: %s:%d: expected key = value\n", path.c_str(), no);
+            return false;
+        }
+        const std::string key = trim(line.substr(0, eq)), value = trim(line.substr(eq + 1));
+        if (key == "config" || key == "print-config" || key == "help" || key == "version") {
+            std::fprintf(stderr, "gyrod: %s:%d: '%s' cannot be set in a config file\n", path.c_str(), no, key.c_str());
+            return false;
+        }
+        std::vector<std::string> one = {"--" + key};
+        const bool is_flag = key == "no-cnn" || key == "verbose";
+        if (is_flag) {
+            if (value != "true" && value != "false") {
+                std::fprintf(stderr, "gyrod: %s:%d: %s wants true or false\n", path.c_str(), no, key.c_str());
+                return false;
+            }
+            if (value == "false") continue;
+        } else {
+            one.push_back(value);
+        }
+        // Check this line alone against a scratch copy of the options.
+        gyrod::DaemonOptions scratch;
+        Flags sf;
+        CLI::App check;
+        add_options(check, scratch, sf);
+        std::vector<std::string> args(one.rbegin(), one.rend());
+        try {
+            check.parse(args);
+        } catch (const CLI::ParseError& e) {
+            std::fprintf(stderr, "gyrod: %s:%d: %s\n", path.c_str(), no, e.what());
+            return false;
+        }
+        words.insert(words.end(), one.begin(), one.end());
+    }
+    return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    gyrod::DaemonOptions opt;
+    Flags f;
+    // First pass: only --config and --print-config, so the file can be read first.
+    std::string config = "/etc/gyrod/gyrod.conf";
+    bool config_given = false;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--config" && i + 1 < argc) { config = argv[++i]; config_given = true; }
+        else if (a.rfind("--config=", 0) == 0) { config = a.substr(9); config_given = true; }
+    }
+    std::vector<std::string> words;
+    if (!read_config(config, config_given, words)) return 1;
+
+    CLI::App app{"gyrod - IMU gyro bias calibration daemon"};
+    app.set_version_flag("--version", std::string("gyrod ") + gyrod::kRelease);
+    add_options(app, opt, f);
+    app.add_option("--config", f.config, "config file of key = value lines (default /etc/gyrod/gyrod.conf)");
+    app.add_flag("--print-config", f.print_config, "print the effective configuration and exit");
+    // CLI11 wants the words reversed, program name excluded; command line after the file, so it wins.
+    std::vector<std::string> all = words;
+    for (int i = 1; i < argc; ++i) all.emplace_back(argv[i]);
+    std::vector<std::string> rev(all.rbegin(), all.rend());
     try {
-        app.parse(argc, argv);
+        app.parse(rev);
     } catch (const CLI::ParseError& e) {
         return app.exit(e);
     }
-    gyrod::set_log_verbose(verbose);
-    opt.use_cnn = !no_cnn;
-    if (!sources.empty()) opt.sources = sources;
+    if (f.print_config) {
+        std::fputs(app.config_to_str(true, false).c_str(), stdout);
+        return 0;
+    }
+    gyrod::set_log_verbose(f.verbose);
+    opt.use_cnn = !f.no_cnn;
+    if (!f.sources.empty()) opt.sources = f.sources;
     gyrod::Daemon daemon(opt);
     if (auto st = daemon.setup(); !st.ok()) {
         GYROD_LOG_ERROR("startup failed: %s", st.error().message.c_str());

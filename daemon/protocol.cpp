@@ -2,6 +2,7 @@
 
 #include <cinttypes>
 #include <cstdio>
+#include <cstring>
 #include <nlohmann/json.hpp>
 
 namespace gyrod {
@@ -23,6 +24,39 @@ size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) 
         n += m;
     }
     return size_t(n);
+}
+
+namespace {
+// Little-endian stores, independent of the host's byte order.
+void put_u(char* p, uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) p[i] = char((v >> (8 * i)) & 0xFF);
+}
+void put_f64(char* p, double v) {
+    uint64_t u;
+    std::memcpy(&u, &v, 8);
+    put_u(p, u, 8);
+}
+void put_f32(char* p, float v) {
+    uint32_t u;
+    std::memcpy(&u, &v, 4);
+    put_u(p, u, 4);
+}
+}  // namespace
+
+void format_binary(char* o, const RateRecord& r, uint32_t device_index, uint64_t drops) {
+    put_u(o + 0, kBinaryMagic, 4);
+    put_u(o + 4, kBinaryRecordBytes, 2);
+    put_u(o + 6, 0, 2);
+    put_u(o + 8, device_index, 4);
+    put_u(o + 12, r.state_code, 4);
+    put_u(o + 16, r.seq, 8);
+    put_u(o + 24, uint64_t(r.t_ns), 8);
+    for (int a = 0; a < 3; ++a) {
+        put_f64(o + 32 + 8 * a, r.gyro_rad_s[a]);
+        put_f64(o + 56 + 8 * a, r.bias_rad_s[a]);
+        put_f32(o + 80 + 4 * a, float(r.sigma_rad_s[a]));
+    }
+    put_u(o + 92, drops > 0xFFFFFFFFull ? 0xFFFFFFFFull : drops, 4);
 }
 
 std::string json_quote(std::string_view s) { return nlohmann::json(std::string(s)).dump(); }
@@ -68,8 +102,8 @@ std::optional<Request> parse_request(std::string_view line, std::string& error) 
             if (!value.is_boolean()) { error = "\"raw\" must be true or false"; return std::nullopt; }
             r.raw = value.get<bool>();
         } else if (key == "format" && r.cmd == Command::Watch) {
-            if (!value.is_string() || value.get<std::string>() != "json") {
-                error = "\"format\" must be \"json\"";
+            if (!value.is_string() || (value.get<std::string>() != "json" && value.get<std::string>() != "binary")) {
+                error = "\"format\" must be \"json\" or \"binary\"";
                 return std::nullopt;
             }
             r.format = value.get<std::string>();

@@ -21,7 +21,17 @@ struct RateRecord {
     Vec3 raw_rad_s;                // uncorrected (sent with raw=true)
     Vec3 bias_rad_s, sigma_rad_s;
     std::string_view state;
+    uint8_t state_code = 0;        // CalState as an integer, for the binary record
 };
+
+// The binary RATE record: 96 bytes, little-endian, no padding (docs/protocol.md).
+//   0 u32 magic 0x31525947 ("GYR1")   4 u16 size (96)     6 u16 flags (0)
+//   8 u32 device index               12 u32 state code   16 u64 seq
+//  24 i64 t_ns                       32 f64 gyro[3]      56 f64 bias[3]
+//  80 f32 bias_sigma[3]              92 u32 drops (saturating)
+constexpr size_t kBinaryRecordBytes = 96;
+constexpr uint32_t kBinaryMagic = 0x31525947u;
+void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops);
 
 // Writes the RATE line without its closing "}\n" (the server appends per-client
 // fields). Returns the length, or 0 if it did not fit.
@@ -37,7 +47,7 @@ struct Request {
     double rate_hz = 0;            // 0 = every sample; else decimate by averaging
     bool raw = false;
     std::string device;            // "" = all devices
-    std::string format = "json";
+    std::string format = "json";  // or "binary"
 };
 
 // Parses one request line; the error text goes into an ERROR reply.

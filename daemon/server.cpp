@@ -34,6 +34,7 @@ struct Server::Client {
     bool watching = false;
     int device = -1;                  // -1 = all
     bool raw = false;
+    bool binary = false;              // fixed little-endian records instead of JSON lines
     int64_t decim_period_ns = 0;      // 0 = every sample
     struct Decim { Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(); int n = 0; int64_t start_ns = 0, last_ns = 0; };
     std::vector<Decim> decim;
@@ -211,12 +212,13 @@ void Server::handle_line(Client& c, std::string_view line) {
         c.watching = true;
         c.device = dev;
         c.raw = req->raw;
+        c.binary = req->format == "binary";
         c.decim_period_ns = req->rate_hz > 0 ? int64_t(1e9 / req->rate_hz) : 0;
         c.decim.assign(device_ids_.size(), {});
         queue_ctrl(c, "{\"class\":\"WATCH\",\"enable\":true,\"device\":" +
                           (req->device.empty() ? std::string("null") : json_quote(req->device)) +
                           ",\"rate\":" + std::to_string(req->rate_hz) + ",\"raw\":" + (req->raw ? "true" : "false") +
-                          ",\"format\":\"json\"}\n");
+                          ",\"format\":\"" + req->format + "\"}\n");
         return;
     }
     if (req->cmd == Command::Unwatch) {
@@ -264,6 +266,12 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
     for (auto& cp : clients_) {
         Client& c = *cp;
         if (c.dead || !c.watching || (c.device >= 0 && c.device != device)) continue;
+        if (c.decim_period_ns == 0 && c.binary) {
+            char* slot = push_slot(c);
+            format_binary(slot, rec, uint32_t(device), c.drops);
+            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(kBinaryRecordBytes);
+            continue;
+        }
         if (c.decim_period_ns == 0) {
             const std::string_view p = c.raw ? raw_prefix : prefix;
             if (p.empty()) continue;
@@ -294,6 +302,11 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         avg.raw_rad_s = d.raw / d.n;
         d = {};
         char* slot = push_slot(c);
+        if (c.binary) {
+            format_binary(slot, avg, uint32_t(device), c.drops);
+            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(kBinaryRecordBytes);
+            continue;
+        }
         size_t n = format_rate_prefix(slot, kSlotBytes - 48, avg, c.raw);
         if (n == 0) { --c.count; continue; }
         n += size_t(std::snprintf(slot + n, kSlotBytes - n, ",\"drops\":%" PRIu64 "}\n", c.drops));

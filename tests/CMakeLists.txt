@@ -13,7 +13,8 @@ function(gyrod_test name tier)
     GYROD_BIN="$<TARGET_FILE:gyrod>"
     GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"
     GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}"
-    GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+    GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json"
+    GYROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   catch_discover_tests(${name}
     TEST_PREFIX "${tier}:"
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)

@@ -192,3 +192,81 @@ TEST_CASE("a garbage state file is set aside and startup proceeds", "[system][st
     CHECK(std::filesystem::exists(dir / "state/sim-sim0-s35.state.corrupt"));
     CHECK(test::read_file(dir / "log").find("moved aside") != std::string::npos);
 }
+
+TEST_CASE("the Python example client watches gyrod", "[system][client]") {
+    if (::access("/usr/bin/python3", X_OK) != 0) test::skip("no /usr/bin/python3");
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=36");
+    { auto c = connect(dir); }
+    {
+        test::Process py({"/usr/bin/python3", std::string(GYROD_SOURCE_DIR) + "/tools/examples/gyrod_client.py", "--socket",
+                          dir / "s", "--count", "5", "--rate", "20"},
+                         dir / "py.out");
+        for (int i = 0; i < 100 && py.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        CHECK(py.stop() == 0);
+    }
+    const std::string out = test::read_file(dir / "py.out");
+    INFO(out);
+    int n = 0;
+    for (size_t pos = 0; (pos = out.find("sim-sim0-s36", pos)) != std::string::npos; ++pos) ++n;
+    CHECK(n == 5);
+    CHECK(out.find("mrad/s") != std::string::npos);
+}
+
+TEST_CASE("format=binary streams fixed little-endian records", "[system][protocol]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=37,rate=1000");
+    auto c = connect(dir);
+    REQUIRE(c.send(R"({"cmd":"watch","format":"binary"})").ok());
+    auto ack = c.read_line(2000);
+    REQUIRE((ack.ok() && *ack));
+    CHECK(nlohmann::json::parse(**ack)["format"] == "binary");
+    std::optional<client::Rate> prev;
+    int n = 0;
+    for (; n < 3000; ++n) {
+        auto rec = c.read_bytes(96, 2000);
+        REQUIRE((rec.ok() && *rec));
+        auto r = client::parse_binary_rate((*rec)->data(), (*rec)->size());
+        REQUIRE(r);
+        if (prev) {
+            REQUIRE(r->seq == prev->seq + 1);
+            REQUIRE(r->t_ns == prev->t_ns + 1000000);  // 1 kHz
+        }
+        CHECK(r->device == "0");
+        prev = r;
+    }
+    CHECK(prev->state == "calibrated");
+    CHECK(std::abs(prev->gyro[0]) < 0.2);
+    CHECK(prev->bias_sigma[0] > 0);
+}
+
+TEST_CASE("the config file is range-checked with file:line, and flags override it", "[system][config]") {
+    test::TempDir dir;
+    std::ofstream(dir / "ok.conf") << "# gyrod\nsocket = " << (dir / "s") << "\ncalib-window = 2.5\nsource = sim:seed=3\n"
+                                   << "source = sim:seed=4\nno-cnn = true\n";
+    {
+        test::Process p({GYROD_BIN, "--config", dir / "ok.conf", "--calib-window", "3", "--print-config"}, dir / "out");
+        for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        CHECK(p.stop() == 0);
+    }
+    const std::string out = test::read_file(dir / "out");
+    INFO(out);
+    CHECK(out.find("calib-window=3") != std::string::npos);
+    CHECK(out.find("\"sim:seed=3\", \"sim:seed=4\"") != std::string::npos);
+    CHECK(out.find("no-cnn=true") != std::string::npos);
+
+    const std::vector<std::pair<std::string, std::string>> bad = {
+        {"calib-window = 9000\n", "bad.conf:1: --calib-window: Value 9000 not in range"},
+        {"# ok\n\ncolour = red\n", "bad.conf:3:"},
+        {"just words\n", "bad.conf:1: expected key = value"},
+        {"no-cnn = maybe\n", "bad.conf:1: no-cnn wants true or false"},
+    };
+    for (const auto& [text, want] : bad) {
+        std::ofstream(dir / "bad.conf") << text;
+        test::Process p({GYROD_BIN, "--config", dir / "bad.conf"}, dir / "err");
+        for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        CHECK(p.stop() == 1);
+        INFO(test::read_file(dir / "err"));
+        CHECK(test::read_file(dir / "err").find(want) != std::string::npos);
+    }
+}
