@@ -1,6 +1,8 @@
 #include "daemon/daemon.h"
 
+#include <sched.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/signalfd.h>
 #include <sys/stat.h>
 #include <sys/timerfd.h>
@@ -150,13 +152,28 @@ Status Daemon::setup() {
         devices_.push_back(std::move(d));
     }
 
-    // 5. Socket server.
+    // 5. Real time, once the sources are open: SCHED_FIFO and locked memory.
+    if (opt_.rt_priority > 0) {
+        sched_param sp{};
+        sp.sched_priority = opt_.rt_priority;
+        if (::sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+            GYROD_LOG_ERROR("--rt-priority %d: SCHED_FIFO not permitted (%s); needs CAP_SYS_NICE or "
+                            "CPUSchedulingPolicy=fifo in the unit; running without it",
+                            opt_.rt_priority, std::strerror(errno));
+        else
+            GYROD_LOG_INFO("real time: SCHED_FIFO priority %d", opt_.rt_priority);
+        if (::mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+            GYROD_LOG_ERROR("mlockall: %s (needs CAP_IPC_LOCK or LimitMEMLOCK=infinity); running without it",
+                            std::strerror(errno));
+    }
+
+    // 6. Socket server.
     server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
                                        [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
     if (auto st = server_->listen(); !st.ok()) return st;
     GYROD_LOG_INFO("serving on %s", opt_.server.socket_path.c_str());
 
-    // 6. Housekeeping tick, 4 Hz.
+    // 7. Housekeeping tick, 4 Hz.
     tick_fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
     itimerspec its{};
     its.it_interval.tv_nsec = 250000000;

@@ -67,6 +67,9 @@ void add_options(CLI::App& app, gyrod::DaemonOptions& opt, Flags& f) {
     app.add_option("--no-data-timeout", opt.no_data_timeout_s, "no samples this long is state no-data, s")
         ->check(CLI::Range(0.01, 3600.0))
         ->capture_default_str();
+    app.add_option("--rt-priority", opt.rt_priority, "SCHED_FIFO priority and mlockall (0: off)")
+        ->check(CLI::Range(0, 99))
+        ->capture_default_str();
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
     app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", f.verbose, "debug logging");

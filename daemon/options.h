@@ -34,6 +34,7 @@ struct DaemonOptions {
     double gyro_noise_density_rad_s_sqrt_hz = 0; // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
     std::string cnn_weights;                     // CNN weight file; "" = the installed default
     bool use_cnn = true;                         // false: classical estimator only
+    int rt_priority = 0;                         // SCHED_FIFO priority 1..99 and mlockall; 0 = normal scheduling
 };
 
 }  // namespace gyrod

@@ -36,7 +36,7 @@ struct Server::Client {
     bool raw = false;
     bool binary = false;              // fixed little-endian records instead of JSON lines
     int64_t decim_period_ns = 0;      // 0 = every sample
-    struct Decim { Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(); int n = 0; int64_t start_ns = 0, last_ns = 0; };
+    struct Decim { Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero(); int n = 0; int64_t start_ns = 0, last_ns = 0; };
     std::vector<Decim> decim;
     uint64_t drops = 0;
     int64_t full_since_ns = 0;
@@ -292,6 +292,7 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         if (d.n == 0) d.start_ns = d.last_ns = rec.t_ns;
         d.gyro += rec.gyro_rad_s;
         d.raw += rec.raw_rad_s;
+        d.bias += rec.bias_rad_s;
         ++d.n;
         // n samples cover n sample periods: emit once they span the output period.
         const int64_t span_ns = rec.t_ns - d.start_ns + (rec.t_ns - d.last_ns);
@@ -300,6 +301,7 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         RateRecord avg = rec;
         avg.gyro_rad_s = d.gyro / d.n;
         avg.raw_rad_s = d.raw / d.n;
+        avg.bias_rad_s = d.bias / d.n;  // so raw - bias = gyro holds for the averaged record too
         d = {};
         char* slot = push_slot(c);
         if (c.binary) {

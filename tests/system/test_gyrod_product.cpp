@@ -1,6 +1,7 @@
 // System tier: restart, second boot, recalibrate, fd leaks, a stuck client,
 // corrupt state; the real gyrod binary over its real socket.
 #include <dirent.h>
+#include <sched.h>
 
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -269,4 +270,60 @@ TEST_CASE("the config file is range-checked with file:line, and flags override i
         INFO(test::read_file(dir / "err"));
         CHECK(test::read_file(dir / "err").find(want) != std::string::npos);
     }
+}
+
+TEST_CASE("several sources are served at once, with device filter, decimation and raw rates", "[system][protocol]") {
+    test::TempDir dir;
+    std::vector<std::string> argv = {GYROD_BIN, "--socket", dir / "s", "--state-dir", dir / "state",
+                                     "--source", "sim:seed=40", "--source", "sim:seed=41,rate=100"};
+    test::Process p(argv, dir / "log");
+    auto c = connect(dir);
+    REQUIRE(c.send(R"({"cmd":"devices"})").ok());
+    nlohmann::json devs;
+    for (int i = 0; i < 10 && devs.is_null(); ++i) {
+        auto line = c.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (client::line_class(**line) == "DEVICES") devs = nlohmann::json::parse(**line);
+    }
+    REQUIRE(devs["devices"].size() == 2);
+    CHECK(devs["devices"][1]["device"] == "sim-sim0-s41");
+    CHECK(devs["devices"][1]["rate_hz"] == 100.0);
+
+    REQUIRE(c.send(R"({"cmd":"watch","device":"sim-sim0-s41","rate":10,"raw":true})").ok());
+    int n = 0;
+    int64_t first = 0, last = 0;
+    const auto t0 = Clock::now();
+    while (Clock::now() - t0 < std::chrono::seconds(3)) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        CHECK(r->device == "sim-sim0-s41");
+        REQUIRE(r->has_raw);
+        for (int a = 0; a < 3; ++a) CHECK(r->raw[a] - r->bias[a] == Approx(r->gyro[a]).margin(1e-6));
+        if (n == 0) first = r->t_ns;
+        last = r->t_ns;
+        ++n;
+    }
+    const double hz = (n - 1) / (double(last - first) * 1e-9);
+    INFO(n << " decimated lines, " << hz << " Hz");
+    CHECK(hz == Approx(10).epsilon(0.05));
+}
+
+TEST_CASE("--rt-priority gets SCHED_FIFO where permitted, or says why and serves on", "[system][rt]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=42", {"--rt-priority", "5"});
+    auto c = connect(dir);
+    const std::string log = test::read_file(dir / "log");
+    INFO(log);
+    if (log.find("SCHED_FIFO priority 5") != std::string::npos) {
+        CHECK(::sched_getscheduler(p->pid()) == SCHED_FIFO);
+    } else {
+        CHECK(log.find("SCHED_FIFO not permitted") != std::string::npos);
+    }
+    REQUIRE(c.send(R"({"cmd":"status"})").ok());
+    auto line = c.read_line(3000);
+    REQUIRE((line.ok() && *line));
+    CHECK(client::line_class(**line) == "STATUS");
 }
