@@ -260,9 +260,13 @@ void Daemon::on_source(Device& d) {
             rec.sigma_rad_s = e.sigma_rad_s;
             rec.state = to_string(e.state);
             rec.state_code = uint8_t(e.state);
+            // Format only the JSON variants some client reads; binary and decimated
+            // clients format their own records.
+            bool want_plain = false, want_raw = false;
+            server_->wanted_formats(d.index, want_plain, want_raw);
             char plain[512], raw[512];
-            const size_t np = format_rate_prefix(plain, sizeof plain - 64, rec, false);
-            const size_t nr = format_rate_prefix(raw, sizeof raw - 64, rec, true);
+            const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
+            const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
             server_->publish(d.index, rec, {plain, np}, {raw, nr});
         }
         server_->flush();

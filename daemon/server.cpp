@@ -97,6 +97,15 @@ size_t Server::client_count() const {
     return n;
 }
 
+void Server::wanted_formats(int device, bool& plain, bool& raw) const {
+    plain = raw = false;
+    for (const auto& c : clients_) {
+        if (c->dead || !c->watching || (c->device >= 0 && c->device != device)) continue;
+        if (c->binary || c->decim_period_ns != 0) continue;  // formatted per client
+        (c->raw ? raw : plain) = true;
+    }
+}
+
 void Server::on_accept() {
     for (;;) {
         UniqueFd fd(::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));

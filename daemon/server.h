@@ -47,6 +47,8 @@ public:
     void housekeeping(int64_t now_ns);
 
     size_t client_count() const;
+    // Which JSON variants some client of `device` needs, so the caller formats only those.
+    void wanted_formats(int device, bool& plain, bool& raw) const;
     uint64_t total_drops() const { return total_drops_; }
     uint64_t clients_served() const { return clients_served_; }
 

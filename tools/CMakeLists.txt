@@ -23,3 +23,8 @@ install(TARGETS gyro-train RUNTIME DESTINATION bin)
 add_executable(gyro-cnn-bench gyro-cnn-bench.cpp)
 target_link_libraries(gyro-cnn-bench PRIVATE gyrod::model CLI11::CLI11)
 target_compile_definitions(gyro-cnn-bench PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+
+add_executable(gyro-bench gyro-bench.cpp)
+target_link_libraries(gyro-bench PRIVATE gyrod::client gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(gyro-bench PRIVATE GYROD_BIN_PATH="$<TARGET_FILE:gyrod>")
+add_dependencies(gyro-bench gyrod)

@@ -1,0 +1,280 @@
+// gyro-bench: gyrod's latency, throughput, CPU and memory, with a bare relay
+// measured in the same run as the latency baseline. Prints numbers; asserts nothing.
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/timerfd.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "daemon/client.h"
+#include "drivers/clock.h"
+
+namespace {
+using gyrod::monotonic_ns;
+
+struct Child {
+    pid_t pid = -1;
+    ~Child() {
+        if (pid > 0) {
+            ::kill(pid, SIGTERM);
+            ::waitpid(pid, nullptr, 0);
+        }
+    }
+};
+
+bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const std::string& source) {
+    c.pid = ::fork();
+    if (c.pid == 0) {
+        FILE* f = std::fopen((dir + "/gyrod.log").c_str(), "w");
+        if (f) ::dup2(fileno(f), 2);
+        ::execl(bin.c_str(), bin.c_str(), "--source", source.c_str(), "--socket", (dir + "/s").c_str(), "--state-dir",
+                (dir + "/state").c_str(), "--config", "/dev/null", static_cast<char*>(nullptr));
+        std::_Exit(127);
+    }
+    for (int i = 0; i < 200; ++i) {
+        if (std::filesystem::exists(dir + "/s")) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    return false;
+}
+
+int64_t t_ns_of(const std::string& line) {
+    const auto p = line.find("\"t_ns\":");
+    return p == std::string::npos ? -1 : std::strtoll(line.c_str() + p + 7, nullptr, 10);
+}
+
+// n clients watch; each records receive - t_ns for every RATE line after warm-up.
+std::vector<double> latencies_us(const std::string& socket, int n, double seconds, bool send_watch) {
+    std::vector<std::vector<double>> per(static_cast<size_t>(n));
+    std::vector<std::thread> th;
+    std::atomic<int> ready{0};
+    for (int i = 0; i < n; ++i)
+        th.emplace_back([&, i] {
+            auto c = gyrod::client::Connection::connect(socket);
+            if (!c.ok()) return;
+            if (send_watch) {
+                (void)c->read_line(2000);
+                (void)c->send(R"({"cmd":"watch"})");
+            }
+            ++ready;
+            const int64_t warm = monotonic_ns() + int64_t(1e9), end = warm + int64_t(seconds * 1e9);
+            while (monotonic_ns() < end) {
+                auto l = c->read_line(500);
+                if (!l.ok()) return;
+                if (!*l) continue;
+                const int64_t now = monotonic_ns(), t = t_ns_of(**l);
+                if (t > 0 && now > warm) per[size_t(i)].push_back(double(now - t) * 1e-3);
+            }
+        });
+    for (auto& t : th) t.join();
+    std::vector<double> all;
+    for (auto& v : per) all.insert(all.end(), v.begin(), v.end());
+    std::sort(all.begin(), all.end());
+    return all;
+}
+
+double pct(const std::vector<double>& v, double p) {
+    return v.empty() ? 0 : v[std::min(v.size() - 1, size_t(p / 100.0 * double(v.size())))];
+}
+
+// The baseline: a bare relay that writes a RATE-shaped line per 1 kHz tick to
+// every connected client through a Unix socket, and does nothing else.
+void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
+    int ls = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
+    ::bind(ls, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    ::listen(ls, 64);
+    std::vector<int> fds;
+    while (int(fds.size()) < clients) fds.push_back(::accept(ls, nullptr, nullptr));
+    int tfd = ::timerfd_create(CLOCK_MONOTONIC, 0);
+    itimerspec its{};
+    its.it_interval.tv_nsec = 1000000;
+    its.it_value = its.it_interval;
+    ::timerfd_settime(tfd, 0, &its, nullptr);
+    uint64_t seq = 0;
+    while (!stop) {
+        uint64_t exp;
+        if (::read(tfd, &exp, sizeof exp) != sizeof exp) break;
+        char line[400];
+        const int n = std::snprintf(line, sizeof line,
+                                    "{\"class\":\"RATE\",\"device\":\"relay\",\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
+                                    ",\"gyro\":[0.001,0.002,0.003],\"bias\":[0.01,0.02,0.03],"
+                                    "\"bias_sigma\":[1e-4,1e-4,1e-4],\"state\":\"calibrated\"}\n",
+                                    seq++, monotonic_ns());
+        for (int fd : fds) (void)!::send(fd, line, size_t(n), MSG_NOSIGNAL | MSG_DONTWAIT);
+    }
+    for (int fd : fds) ::close(fd);
+    ::close(tfd);
+    ::close(ls);
+}
+
+// Median per-client records per second received over `seconds`.
+double throughput(const std::string& socket, int n, bool binary, double seconds) {
+    std::vector<double> rates(static_cast<size_t>(n), 0.0);
+    std::vector<std::thread> th;
+    for (int i = 0; i < n; ++i)
+        th.emplace_back([&, i] {
+            auto c = gyrod::client::Connection::connect(socket);
+            if (!c.ok()) return;
+            (void)c->read_line(2000);
+            (void)c->send(binary ? R"({"cmd":"watch","format":"binary"})" : R"({"cmd":"watch"})");
+            (void)c->read_line(2000);  // WATCH ack
+            // Raw reads: count newlines or 96-byte records without parsing.
+            char buf[1 << 16];
+            uint64_t bytes = 0, lines = 0;
+            const int64_t start = monotonic_ns() + int64_t(5e8), end = start + int64_t(seconds * 1e9);
+            while (monotonic_ns() < end) {
+                const ssize_t got = ::recv(c->fd(), buf, sizeof buf, 0);
+                if (got <= 0) break;
+                if (monotonic_ns() < start) continue;
+                bytes += uint64_t(got);
+                if (!binary) lines += uint64_t(std::count(buf, buf + got, '\n'));
+            }
+            rates[size_t(i)] = double(binary ? bytes / 96 : lines) / seconds;
+        });
+    for (auto& t : th) t.join();
+    std::sort(rates.begin(), rates.end());
+    return rates[rates.size() / 2];
+}
+
+struct Usage {
+    double cpu_pct = 0, rss_mib = 0;
+};
+
+Usage usage(pid_t pid, double seconds, int clients, const std::string& socket) {
+    auto ticks = [pid] {
+        std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+        std::string s((std::istreambuf_iterator<char>(f)), {});
+        const auto close = s.rfind(')');
+        std::istringstream in(s.substr(close + 2));
+        std::string tok;
+        long long ut = 0, st = 0;
+        for (int i = 3; i <= 15 && in >> tok; ++i) {
+            if (i == 14) ut = std::stoll(tok);
+            if (i == 15) st = std::stoll(tok);
+        }
+        return ut + st;
+    };
+    std::atomic<bool> stop{false};
+    std::vector<std::thread> th;
+    for (int i = 0; i < clients; ++i)
+        th.emplace_back([&] {
+            auto c = gyrod::client::Connection::connect(socket);
+            if (!c.ok()) return;
+            (void)c->send(R"({"cmd":"watch"})");
+            char buf[1 << 16];
+            while (!stop && ::recv(c->fd(), buf, sizeof buf, 0) > 0) {
+            }
+        });
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    const long long t0 = ticks();
+    const int64_t w0 = monotonic_ns();
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    const long long t1 = ticks();
+    const double wall = double(monotonic_ns() - w0) * 1e-9;
+    Usage u;
+    u.cpu_pct = double(t1 - t0) / double(::sysconf(_SC_CLK_TCK)) / wall * 100.0;
+    std::ifstream st("/proc/" + std::to_string(pid) + "/status");
+    std::string line;
+    while (std::getline(st, line))
+        if (line.rfind("VmRSS:", 0) == 0) u.rss_mib = std::stod(line.substr(6)) / 1024.0;
+    stop = true;
+    for (auto& t : th) t.join();
+    return u;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
+    std::string bin = GYROD_BIN_PATH;
+    double seconds = 5;
+    bool json_out = false;
+    app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();
+    app.add_option("--seconds", seconds, "measuring time per case (s)")->capture_default_str();
+    app.add_flag("--json", json_out, "one JSON object");
+    CLI11_PARSE(app, argc, argv);
+    ::signal(SIGPIPE, SIG_IGN);
+    char tmpl[] = "/tmp/gyro-bench-XXXXXX";
+    const std::string dir = ::mkdtemp(tmpl);
+    nlohmann::json out;
+
+    // 1. Latency at 1 kHz with 16 clients: gyrod, then the bare relay.
+    std::vector<double> lat_g, lat_r;
+    {
+        std::filesystem::create_directories(dir + "/lat");
+        Child g;
+        if (!start_gyrod(g, bin, dir + "/lat", "sim:rate=1000")) { std::fprintf(stderr, "gyro-bench: gyrod did not start\n"); return 1; }
+        lat_g = latencies_us(dir + "/lat/s", 16, seconds, true);
+    }
+    {
+        std::atomic<bool> stop{false};
+        const std::string path = dir + "/relay.sock";
+        std::thread r(relay, path, 16, std::ref(stop));
+        while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        lat_r = latencies_us(path, 16, seconds, false);
+        stop = true;
+        r.join();
+    }
+    out["latency_us"] = {{"gyrod", {{"p50", pct(lat_g, 50)}, {"p99", pct(lat_g, 99)}, {"p99.9", pct(lat_g, 99.9)}}},
+                         {"relay", {{"p50", pct(lat_r, 50)}, {"p99", pct(lat_r, 99)}, {"p99.9", pct(lat_r, 99.9)}}}};
+    out["p99_ratio"] = pct(lat_r, 99) > 0 ? pct(lat_g, 99) / pct(lat_r, 99) : 0;
+
+    // 2. Throughput with as-fast-as-possible input.
+    for (const bool binary : {false, true})
+        for (int n : {1, 16, 64}) {
+            const std::string d = dir + "/tp" + std::to_string(n) + (binary ? "b" : "j");
+            std::filesystem::create_directories(d);
+            Child g;
+            if (!start_gyrod(g, bin, d, "sim:speed=0,accel=0,temp=0")) continue;
+            out["samples_per_s"][binary ? "binary" : "json"][std::to_string(n)] = throughput(d + "/s", n, binary, seconds);
+        }
+
+    // 3. CPU and RSS at 200 Hz and 1 kHz with 4 clients.
+    for (int rate : {200, 1000}) {
+        const std::string d = dir + "/cpu" + std::to_string(rate);
+        std::filesystem::create_directories(d);
+        Child g;
+        if (!start_gyrod(g, bin, d, "sim:rate=" + std::to_string(rate))) continue;
+        const Usage u = usage(g.pid, seconds, 4, d + "/s");
+        out["cpu_pct"][std::to_string(rate) + "hz_4clients"] = u.cpu_pct;
+        out["rss_mib"][std::to_string(rate) + "hz_4clients"] = u.rss_mib;
+    }
+    std::filesystem::remove_all(dir);
+
+    if (json_out) {
+        std::puts(out.dump(1).c_str());
+        return 0;
+    }
+    std::printf("latency, 1 kHz, 16 JSON clients (us)   p50      p99    p99.9\n");
+    for (const char* who : {"gyrod", "relay"})
+        std::printf("  %-36s %8.1f %8.1f %8.1f\n", who, out["latency_us"][who]["p50"].get<double>(),
+                    out["latency_us"][who]["p99"].get<double>(), out["latency_us"][who]["p99.9"].get<double>());
+    std::printf("  p99 ratio gyrod / relay                %8.2f\n\n", out["p99_ratio"].get<double>());
+    std::printf("throughput, median per client (samples/s)   1 client   16 clients   64 clients\n");
+    for (const char* f : {"json", "binary"}) {
+        std::printf("  %-41s", f);
+        for (const char* n : {"1", "16", "64"})
+            std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
+        std::printf("\n");
+    }
+    std::printf("\ngyrod with 4 clients         CPU %%     RSS MiB\n");
+    for (const char* k : {"200hz_4clients", "1000hz_4clients"})
+        std::printf("  %-24s %8.2f %10.1f\n", k, out["cpu_pct"].value(k, 0.0), out["rss_mib"].value(k, 0.0));
+    return 0;
+}
