@@ -106,8 +106,11 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
     itimerspec its{};
     its.it_interval.tv_nsec = 1000000;
     its.it_value = its.it_interval;
-    ::timerfd_settime(tfd, 0, &its, nullptr);
     uint64_t seq = 0;
+    // Stamped like gyrod's sim samples: the scheduled tick, not the send time,
+    // so both latencies include the timer wake-up.
+    const int64_t t0 = monotonic_ns();
+    ::timerfd_settime(tfd, 0, &its, nullptr);
     while (!stop) {
         uint64_t exp;
         if (::read(tfd, &exp, sizeof exp) != sizeof exp) break;
@@ -116,7 +119,8 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
                                     "{\"class\":\"RATE\",\"device\":\"relay\",\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
                                     ",\"gyro\":[0.001,0.002,0.003],\"bias\":[0.01,0.02,0.03],"
                                     "\"bias_sigma\":[1e-4,1e-4,1e-4],\"state\":\"calibrated\"}\n",
-                                    seq++, monotonic_ns());
+                                    seq, t0 + int64_t(seq + 1) * 1000000);
+        seq += exp;
         for (int fd : fds) (void)!::send(fd, line, size_t(n), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
     for (int fd : fds) ::close(fd);
