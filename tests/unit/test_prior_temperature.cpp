@@ -92,3 +92,23 @@ TEST_CASE("B and K of the device add to the bias process noise", "[calibrator]")
     CHECK(o.process_noise_rad_s_sqrt_s() > 1e-5);
     CHECK(o.process_noise_rad_s_sqrt_s() == Approx(std::sqrt(floor * floor + 1e-10 + 2 * std::pow(0.664e-4, 2) / 100)));
 }
+
+TEST_CASE("the external stationary hint forces the decision either way", "[detector][hint]") {
+    for (int hint : {+1, -1}) {
+        StationarityDetector det(StationarityOptions{}, 200.0);
+        det.set_hint(hint);
+        Rng rng(54);
+        int still = 0;
+        for (int i = 0; i < 1000; ++i) {
+            ImuSample s;
+            s.t_ns = int64_t(i) * 5000000;
+            // Vibrating when the hint says still; quiet when it says moving.
+            const double amp = hint > 0 ? 0.3 * std::sin(i * 0.7) : 0.0;
+            s.gyro_rad_s = Vec3(amp + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+            still += det.update(s).still ? 1 : 0;
+        }
+        INFO("hint " << hint << ": still for " << still << " of 1000");
+        if (hint > 0) CHECK(still > 900);
+        else CHECK(still == 0);
+    }
+}
