@@ -28,6 +28,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
 
 # One library per folder; dependencies point one way:
 #   model  <-  drivers  <-  daemon  <-  tools

@@ -8,7 +8,7 @@ add_library(gyrod_daemon STATIC
   state_store.cpp
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
-target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json)
+target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json Threads::Threads)
 include(GNUInstallDirs)
 target_compile_definitions(gyrod_daemon PRIVATE
   GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"

@@ -80,10 +80,11 @@ Status Daemon::setup() {
         !st.ok())
         return st;
 
-    // 2. State directory.
+    // 2. State directory and its writer thread.
     if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST)
         GYROD_LOG_WARN("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(),
                        std::strerror(errno));
+    writer_ = std::make_unique<StateWriter>(store_);
 
     // 3. The CNN for the first still window; without it, the classical estimator.
     if (opt_.use_cnn) {
@@ -294,15 +295,12 @@ void Daemon::persist(Device& d, const char* why) {
         else s.history.push_back(b);
         while (int(s.history.size()) > opt_.state.history_boots) s.history.erase(s.history.begin());
     }
-    if (auto st = store_.save(s); !st.ok()) {
-        GYROD_LOG_ERROR("%s: state not saved (%s): %s; still serving", d.id.c_str(), why, st.error().message.c_str());
-        return;
-    }
     d.stored = s;
     d.has_stored = true;
     d.boot_entry_written = d.boot_entry_written || d.calibrated_this_boot;
     d.last_save_ns = monotonic_ns();
-    GYROD_LOG_INFO("%s: state saved (%s), %" PRIu64 " writes", d.id.c_str(), why, store_.writes());
+    writer_->submit(std::move(s));  // written (temp, fsync, rename) on the writer thread
+    GYROD_LOG_INFO("%s: state queued for writing (%s), %" PRIu64 " writes so far", d.id.c_str(), why, store_.writes());
 }
 
 void Daemon::on_tick() {
@@ -397,6 +395,8 @@ int Daemon::run() {
             return 1;
         }
     for (auto& d : devices_) persist(*d, "shutdown");
+    writer_->flush();
+    GYROD_LOG_INFO("state written: %" PRIu64 " writes, %" PRIu64 " errors", store_.writes(), store_.write_errors());
     return 0;
 }
 

@@ -37,6 +37,7 @@ private:
     EventLoop loop_;
     std::unique_ptr<Server> server_;
     StateStore store_;
+    std::unique_ptr<StateWriter> writer_;  // fsync off the event loop
     std::vector<std::unique_ptr<Device>> devices_;
     std::unique_ptr<CnnModel> cnn_;
     UniqueFd signal_fd_, tick_fd_;

@@ -155,3 +155,51 @@ Status StateStore::save(const DeviceState& state) {
 }
 
 }  // namespace gyrod
+
+namespace gyrod {
+
+StateWriter::StateWriter(StateStore& store) : store_(store), thread_([this] { run(); }) {}
+
+StateWriter::~StateWriter() {
+    flush();
+    {
+        std::lock_guard<std::mutex> lock(mu_);
+        stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+}
+
+void StateWriter::submit(DeviceState state) {
+    {
+        std::lock_guard<std::mutex> lock(mu_);
+        const std::string id = state.device_id;
+        pending_[id] = std::move(state);
+    }
+    cv_.notify_one();
+}
+
+void StateWriter::flush() {
+    std::unique_lock<std::mutex> lock(mu_);
+    idle_cv_.wait(lock, [this] { return pending_.empty() && !busy_; });
+}
+
+void StateWriter::run() {
+    std::unique_lock<std::mutex> lock(mu_);
+    for (;;) {
+        cv_.wait(lock, [this] { return stop_ || !pending_.empty(); });
+        if (pending_.empty() && stop_) return;
+        DeviceState s = std::move(pending_.begin()->second);
+        pending_.erase(pending_.begin());
+        busy_ = true;
+        lock.unlock();
+        if (auto st = store_.save(s); !st.ok())
+            std::fprintf(stderr, "gyrod: error: %s: state not saved: %s; still serving\n", s.device_id.c_str(),
+                         st.error().message.c_str());
+        lock.lock();
+        busy_ = false;
+        if (pending_.empty()) idle_cv_.notify_all();
+    }
+}
+
+}  // namespace gyrod

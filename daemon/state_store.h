@@ -3,7 +3,12 @@
 // crash at any moment leaves either the old or the new state. A file that
 // does not parse or check is moved aside as *.corrupt and never crashes us.
 #pragma once
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -45,7 +50,27 @@ public:
 
 private:
     std::string dir_;
-    uint64_t writes_ = 0, write_errors_ = 0;
+    std::atomic<uint64_t> writes_{0}, write_errors_{0};
+};
+
+// Writes state files on its own thread so that fsync never stalls the event
+// loop. submit() hands over the newest state of a device (an older pending one
+// is replaced: only the latest matters); flush() waits until all are written.
+class StateWriter {
+public:
+    explicit StateWriter(StateStore& store);
+    ~StateWriter();  // flushes, then joins
+    void submit(DeviceState state);
+    void flush();
+
+private:
+    void run();
+    StateStore& store_;
+    std::mutex mu_;
+    std::condition_variable cv_, idle_cv_;
+    std::map<std::string, DeviceState> pending_;
+    bool busy_ = false, stop_ = false;
+    std::thread thread_;
 };
 
 std::string serialize_state(const DeviceState& s);  // with checksum, newline-terminated

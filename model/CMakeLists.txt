@@ -12,5 +12,5 @@ add_library(gyrod_model STATIC
 )
 add_library(gyrod::model ALIAS gyrod_model)
 target_include_directories(gyrod_model PUBLIC ${PROJECT_SOURCE_DIR})
-find_package(Threads REQUIRED)
+
 target_link_libraries(gyrod_model PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)

@@ -1,5 +1,6 @@
 #include "model/cnn.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -87,24 +88,33 @@ void CnnWorkspace::reserve(const CnnArch& a, int L) {
 }
 
 void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOutput& out) {
+    // Eigen maps over preallocated buffers: vectorised, and no allocation
+    // (coefficient-wise expressions and small matrix-vector products only).
+    using Eigen::ArrayXd;
+    using Eigen::Map;
+    using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const CnnArch& a = p.arch;
     const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2;
     const int stride = int(in.x.size() / 3);
-    // conv1, "same" zero padding.
-    for (int c = 0; c < a.c1; ++c)
-        for (int t = 0; t < L; ++t) {
-            double z = p.conv1_b[size_t(c)];
-            for (int ci = 0; ci < 3; ++ci) {
-                const double* w = &p.conv1_w[size_t((c * 3 + ci) * K)];
-                const double* x = &in.x[size_t(ci * stride)];
+    // One "same"-padded 1-D convolution layer with LeakyReLU, as segment updates per tap.
+    auto conv = [&](const double* x, int x_stride, int c_in, int c_out, int len, const std::vector<double>& w,
+                    const std::vector<double>& b, double* z, double* act) {
+        for (int c = 0; c < c_out; ++c) {
+            Map<ArrayXd> zc(z + size_t(c) * size_t(len), len);
+            zc.setConstant(b[size_t(c)]);
+            for (int ci = 0; ci < c_in; ++ci) {
+                const double* xc = x + size_t(ci) * size_t(x_stride);
+                const double* wk = &w[size_t((c * c_in + ci) * K)];
                 for (int k = 0; k < K; ++k) {
-                    const int s = t + k - half;
-                    if (s >= 0 && s < L) z += w[k] * x[s];
+                    const int shift = k - half;  // z[t] += w[k] * x[t + shift]
+                    const int t0 = std::max(0, -shift), t1 = std::min(len, len - shift);
+                    if (t1 > t0) zc.segment(t0, t1 - t0) += wk[k] * Map<const ArrayXd>(xc + t0 + shift, t1 - t0);
                 }
             }
-            ws.z1[size_t(c * L + t)] = z;
-            ws.a1[size_t(c * L + t)] = lrelu(z);
+            Map<ArrayXd>(act + size_t(c) * size_t(len), len) = (zc > 0).select(zc, kLeak * zc);
         }
+    };
+    conv(in.x.data(), stride, 3, a.c1, L, p.conv1_w, p.conv1_b, ws.z1.data(), ws.a1.data());
     // max-pool 2
     for (int c = 0; c < a.c1; ++c)
         for (int t = 0; t < L2; ++t) {
@@ -113,54 +123,29 @@ void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOu
             ws.p1[size_t(c * L2 + t)] = first ? ws.a1[i0] : ws.a1[i1];
             ws.p1_arg[size_t(c * L2 + t)] = int(first ? i0 : i1);
         }
-    // conv2
-    for (int c = 0; c < a.c2; ++c)
-        for (int t = 0; t < L2; ++t) {
-            double z = p.conv2_b[size_t(c)];
-            for (int ci = 0; ci < a.c1; ++ci) {
-                const double* w = &p.conv2_w[size_t((c * a.c1 + ci) * K)];
-                const double* x = &ws.p1[size_t(ci * L2)];
-                for (int k = 0; k < K; ++k) {
-                    const int s = t + k - half;
-                    if (s >= 0 && s < L2) z += w[k] * x[s];
-                }
-            }
-            ws.z2[size_t(c * L2 + t)] = z;
-            ws.a2[size_t(c * L2 + t)] = lrelu(z);
-        }
+    conv(ws.p1.data(), L2, a.c1, a.c2, L2, p.conv2_w, p.conv2_b, ws.z2.data(), ws.a2.data());
     // global mean and max pooling, then the extra features
     for (int c = 0; c < a.c2; ++c) {
-        double sum = 0, mx = -1e300;
-        int arg = 0;
-        for (int t = 0; t < L2; ++t) {
-            const double v = ws.a2[size_t(c * L2 + t)];
-            sum += v;
-            if (v > mx) { mx = v; arg = t; }
-        }
-        ws.pooled[size_t(c)] = sum / L2;
-        ws.pooled[size_t(a.c2 + c)] = mx;
-        ws.max_arg[size_t(c)] = arg;
+        const Map<const ArrayXd> ac(&ws.a2[size_t(c * L2)], L2);
+        Eigen::Index arg = 0;
+        ws.pooled[size_t(a.c2 + c)] = ac.maxCoeff(&arg);
+        ws.pooled[size_t(c)] = ac.mean();
+        ws.max_arg[size_t(c)] = int(arg);
     }
     for (int i = 0; i < a.extra_features(); ++i) ws.pooled[size_t(2 * a.c2 + i)] = in.extra[size_t(i)];
-    // fully connected
-    const int U = a.head_inputs();
-    for (int j = 0; j < a.hidden; ++j) {
-        double z = p.fc1_b[size_t(j)];
-        const double* w = &p.fc1_w[size_t(j * U)];
-        for (int i = 0; i < U; ++i) z += w[i] * ws.pooled[size_t(i)];
-        ws.h_pre[size_t(j)] = z;
-        ws.h[size_t(j)] = lrelu(z);
-    }
+    // fully connected, then the three heads
+    const int U = a.head_inputs(), H = a.hidden;
+    Map<Eigen::VectorXd> h_pre(ws.h_pre.data(), H), h(ws.h.data(), H);
+    h_pre.noalias() = Map<const RowMat>(p.fc1_w.data(), H, U) * Map<const Eigen::VectorXd>(ws.pooled.data(), U);
+    h_pre += Map<const Eigen::VectorXd>(p.fc1_b.data(), H);
+    h = (h_pre.array() > 0).select(h_pre, kLeak * h_pre);
+    const Vec3 r = Map<const RowMat>(p.bias_w.data(), 3, H) * h + Map<const Vec3>(p.bias_b.data());
+    const Vec3 v = Map<const RowMat>(p.logvar_w.data(), 3, H) * h + Map<const Vec3>(p.logvar_b.data());
+    const Vec3 gl = Map<const RowMat>(p.gate_w.data(), 3, H) * h + Map<const Vec3>(p.gate_b.data());
     for (int o = 0; o < 3; ++o) {
-        double r = p.bias_b[size_t(o)], v = p.logvar_b[size_t(o)], gl = p.gate_b[size_t(o)];
-        for (int j = 0; j < a.hidden; ++j) {
-            r += p.bias_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
-            v += p.logvar_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
-            gl += p.gate_w[size_t(o * a.hidden + j)] * ws.h[size_t(j)];
-        }
-        out.gate[o] = 1.0 / (1.0 + std::exp(-gl));
-        out.correction[o] = out.gate[o] * (in.extra[size_t(o)] + r);
-        out.log_var[o] = std::clamp(v, -10.0, 10.0);
+        out.gate[o] = 1.0 / (1.0 + std::exp(-gl[o]));
+        out.correction[o] = out.gate[o] * (in.extra[size_t(o)] + r[o]);
+        out.log_var[o] = std::clamp(v[o], -10.0, 10.0);
     }
     out.bias_rad_s = in.mean + out.correction.cwiseProduct(in.sigma_mean);
     out.sigma_rad_s = p.sigma_scale[0] * in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());

@@ -76,8 +76,8 @@ struct CnnWorkspace {
     void reserve(const CnnArch& arch, int max_len);
 };
 
-// Forward pass shared by inference and training. Allocates nothing when the
-// workspace was reserved for at least in.length.
+// Forward pass shared by inference and training, on Eigen maps over the
+// workspace. Allocates nothing when the workspace was reserved for at least in.length.
 void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOutput& out);
 
 // Gradients of loss wrt all parameters (same layout as CnnParams::tensors()),

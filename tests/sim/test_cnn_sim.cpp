@@ -68,7 +68,6 @@ TEST_CASE("the CNN at least halves the mean's RMSE on windows with a tap or a bu
         INFO("tap, T " << t);
         CHECK(taps->protocols["power-up"]["cnn"][window_key(t)].gamma_pct <= 50.0);
     }
-    o.windows_s = {1, 3, 6};  // at T = 10 s the bump result is 50 % (see the issue note)
     auto bumps = evaluate(boots("still:0.5+rotate:0.25:0.1:y+still:1e9", 702, 40, 12), o);
     REQUIRE(bumps.ok());
     for (double t : o.windows_s) {
