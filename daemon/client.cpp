@@ -105,15 +105,16 @@ Status Connection::send(std::string_view line) {
     return Ok{};
 }
 
-Result<std::optional<std::string>> Connection::read_bytes(size_t n, int timeout_ms) {
-    while (buf_.size() < n) {
+// Waits up to timeout_ms for more bytes; false on timeout.
+Result<bool> Connection::fill(int timeout_ms) {
+    for (;;) {
         pollfd p{fd_.get(), POLLIN, 0};
         const int r = ::poll(&p, 1, timeout_ms);
         if (r < 0) {
             if (errno == EINTR) continue;
             return make_error(errno, std::string("poll: ") + std::strerror(errno));
         }
-        if (r == 0) return std::optional<std::string>();
+        if (r == 0) return false;
         char tmp[65536];
         const ssize_t got = ::recv(fd_.get(), tmp, sizeof tmp, 0);
         if (got == 0) return make_error(ECONNRESET, "connection closed by gyrod");
@@ -122,6 +123,15 @@ Result<std::optional<std::string>> Connection::read_bytes(size_t n, int timeout_
             return make_error(errno, std::string("recv: ") + std::strerror(errno));
         }
         buf_.append(tmp, size_t(got));
+        return true;
+    }
+}
+
+Result<std::optional<std::string>> Connection::read_bytes(size_t n, int timeout_ms) {
+    while (buf_.size() < n) {
+        auto got = fill(timeout_ms);
+        if (!got.ok()) return got.error();
+        if (!*got) return std::optional<std::string>();
     }
     std::string out = buf_.substr(0, n);
     buf_.erase(0, n);
@@ -139,21 +149,9 @@ Result<std::optional<std::string>> Connection::read_line(int timeout_ms) {
             return std::optional<std::string>(std::move(line));
         }
         scan_ = buf_.size();
-        pollfd p{fd_.get(), POLLIN, 0};
-        const int r = ::poll(&p, 1, timeout_ms);
-        if (r < 0) {
-            if (errno == EINTR) continue;
-            return make_error(errno, std::string("poll: ") + std::strerror(errno));
-        }
-        if (r == 0) return std::optional<std::string>();
-        char tmp[65536];
-        const ssize_t n = ::recv(fd_.get(), tmp, sizeof tmp, 0);
-        if (n == 0) return make_error(ECONNRESET, "connection closed by gyrod");
-        if (n < 0) {
-            if (errno == EINTR || errno == EAGAIN) continue;
-            return make_error(errno, std::string("recv: ") + std::strerror(errno));
-        }
-        buf_.append(tmp, size_t(n));
+        auto got = fill(timeout_ms);
+        if (!got.ok()) return got.error();
+        if (!*got) return std::optional<std::string>();
     }
 }
 

@@ -44,6 +44,7 @@ public:
 
 private:
     explicit Connection(UniqueFd fd) : fd_(std::move(fd)) {}
+    Result<bool> fill(int timeout_ms);
     UniqueFd fd_;
     std::string buf_;
     size_t scan_ = 0;

@@ -251,16 +251,7 @@ void Daemon::on_source(Device& d) {
                 GYROD_LOG_WARN("%s: rejected %" PRIu64 " non-finite or absurd (> %.3f rad/s) bias measurements",
                                d.id.c_str(), e.rejected, opt_.calibrator.max_abs_bias_rad_s);
             d.rejected_logged = e.rejected;
-            RateRecord rec;
-            rec.device_json = d.id_json;
-            rec.seq = s.seq;
-            rec.t_ns = s.t_ns;
-            rec.raw_rad_s = s.gyro_rad_s;
-            rec.gyro_rad_s = s.gyro_rad_s - e.bias_rad_s;
-            rec.bias_rad_s = e.bias_rad_s;
-            rec.sigma_rad_s = e.sigma_rad_s;
-            rec.state = to_string(e.state);
-            rec.state_code = uint8_t(e.state);
+            const RateRecord rec = make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e);
             // Format only the JSON variants some client reads; binary and decimated
             // clients format their own records.
             bool want_plain = false, want_raw = false;

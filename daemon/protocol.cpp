@@ -7,6 +7,21 @@
 
 namespace gyrod {
 
+RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
+                            const BiasEstimate& e) {
+    RateRecord rec;
+    rec.device_json = device_json;
+    rec.seq = seq;
+    rec.t_ns = t_ns;
+    rec.raw_rad_s = raw_rad_s;
+    rec.gyro_rad_s = raw_rad_s - e.bias_rad_s;
+    rec.bias_rad_s = e.bias_rad_s;
+    rec.sigma_rad_s = e.sigma_rad_s;
+    rec.state = to_string(e.state);
+    rec.state_code = uint8_t(e.state);
+    return rec;
+}
+
 size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) {
     int n = std::snprintf(buf, cap,
                           "{\"class\":\"RATE\",\"device\":%.*s,\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64

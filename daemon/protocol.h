@@ -33,6 +33,10 @@ constexpr size_t kBinaryRecordBytes = 96;
 constexpr uint32_t kBinaryMagic = 0x31525947u;
 void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops);
 
+// The record of one sample as served: corrected = raw - bias.
+RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
+                            const BiasEstimate& estimate);
+
 // Writes the RATE line without its closing "}\n" (the server appends per-client
 // fields). Returns the length, or 0 if it did not fit.
 size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw);

@@ -6,6 +6,7 @@
 #include "model/cnn.h"
 #include "model/cnn_train.h"
 #include "model/evaluation.h"
+#include "support/sim_boots.h"
 
 using namespace gyrod;
 
@@ -17,30 +18,14 @@ CnnModel shipped() {
 }
 
 std::vector<EvalRecording> boots(const std::string& scenario, uint64_t seed, int n, double seconds) {
-    std::vector<EvalRecording> out;
-    for (int b = 0; b < n; ++b) {
-        SimConfig c;
-        c.seed = seed;
-        c.boot = uint32_t(b);
-        c.error.bias_instability_rad_s = 0;
-        c.error.rrw_rad_s_sqrt_s = 0;
-        auto sc = parse_scenario(scenario);
-        REQUIRE(sc.ok());
-        c.scenario = *sc;
-        GyroSimulator sim(c);
-        EvalRecording r;
-        r.rate_hz = c.rate_hz;
-        r.gyro_rad_s.resize(size_t(seconds * c.rate_hz));
-        ImuSample s;
-        SimTruth t;
-        for (auto& g : r.gyro_rad_s) {
-            sim.next(s, t);
-            g = s.gyro_rad_s;
-        }
-        r.label_rad_s = t.bias_rad_s;
-        out.push_back(std::move(r));
-    }
-    return out;
+    SimConfig c;
+    c.seed = seed;
+    c.error.bias_instability_rad_s = 0;
+    c.error.rrw_rad_s_sqrt_s = 0;
+    auto sc = parse_scenario(scenario);
+    REQUIRE(sc.ok());
+    c.scenario = *sc;
+    return test::sim_boots(c, n, seconds);
 }
 }  // namespace
 
@@ -98,27 +83,12 @@ TEST_CASE("the CNN's sigma is calibrated: 68 % +- 5 % of errors within 1 sigma",
 
 TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x at T = 1 s", "[sim][cnn]") {
     CnnModel cnn = shipped();
-    std::vector<EvalRecording> recs;
-    for (int b = 0; b < 40; ++b) {
-        SimConfig c;
-        c.seed = 704;
-        c.boot = uint32_t(b);
-        c.error.bias_instability_rad_s = 0;
-        c.error.rrw_rad_s_sqrt_s = 0;
-        c.error.turn_on_repeatability_rad_s = 1e-4;  // a tenth of the 1 s mean error
-        GyroSimulator sim(c);
-        EvalRecording r;
-        r.rate_hz = c.rate_hz;
-        r.gyro_rad_s.resize(size_t(61 * c.rate_hz));
-        ImuSample s;
-        SimTruth t;
-        for (auto& g : r.gyro_rad_s) {
-            sim.next(s, t);
-            g = s.gyro_rad_s;
-        }
-        r.label_rad_s = t.bias_rad_s;
-        recs.push_back(std::move(r));
-    }
+    SimConfig c;
+    c.seed = 704;
+    c.error.bias_instability_rad_s = 0;
+    c.error.rrw_rad_s_sqrt_s = 0;
+    c.error.turn_on_repeatability_rad_s = 1e-4;  // a tenth of the 1 s mean error
+    const std::vector<EvalRecording> recs = test::sim_boots(c, 40, 61);
     EvalOptions o;
     o.windows_s = {1, 60};
     o.methods = {"mean", "cnn", "fused"};

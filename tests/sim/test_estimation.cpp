@@ -7,6 +7,7 @@
 #include "model/calibrator.h"
 #include "model/estimators.h"
 #include "model/evaluation.h"
+#include "support/sim_boots.h"
 
 using namespace gyrod;
 
@@ -22,30 +23,10 @@ SimConfig white_device(uint64_t seed, double repeat) {
     return c;
 }
 
-// Boots of one device; the label is the true (constant) bias.
-std::vector<EvalRecording> boots(SimConfig c, int n, double seconds) {
-    std::vector<EvalRecording> out;
-    for (int b = 0; b < n; ++b) {
-        c.boot = uint32_t(b);
-        GyroSimulator sim(c);
-        EvalRecording r;
-        r.rate_hz = c.rate_hz;
-        r.gyro_rad_s.resize(size_t(seconds * c.rate_hz));
-        ImuSample s;
-        SimTruth t;
-        for (auto& g : r.gyro_rad_s) {
-            sim.next(s, t);
-            g = s.gyro_rad_s;
-        }
-        r.label_rad_s = t.bias_rad_s;
-        out.push_back(std::move(r));
-    }
-    return out;
-}
 }  // namespace
 
 TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[sim][estimation]") {
-    auto recs = boots(white_device(31, 5e-3), 20, 30);
+    auto recs = test::sim_boots(white_device(31, 5e-3), 20, 30);
     EvalOptions o;
     o.windows_s = {1, 3, 6};
     o.methods = {"mean"};
@@ -62,7 +43,7 @@ TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[si
 TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s",
           "[sim][estimation]") {
     // Repeatability = a tenth of the 1 s mean error.
-    auto recs = boots(white_device(32, 1e-4), 40, 61);
+    auto recs = test::sim_boots(white_device(32, 1e-4), 40, 61);
     EvalOptions o;
     o.windows_s = {1, 60};
     o.methods = {"mean", "kalman"};
@@ -80,7 +61,7 @@ TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1
 
 TEST_CASE("kalman with a useless prior is never worse than the mean by more than 3 %", "[sim][estimation]") {
     for (double repeat : {0.0, 0.02}) {  // no history at all; history with a huge spread
-        auto recs = boots(white_device(33, repeat), 20, 20);
+        auto recs = test::sim_boots(white_device(33, repeat), 20, 20);
         EvalOptions o;
         o.windows_s = {1, 3, 6, 10};
         o.methods = {"mean", "kalman"};

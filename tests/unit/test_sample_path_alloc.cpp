@@ -44,15 +44,7 @@ TEST_CASE("10 000 samples after warm-up allocate nothing", "[alloc][server]") {
                 const Sample& s = batch[i];
                 cal.update(s);
                 const BiasEstimate& e = cal.estimate();
-                RateRecord rec;
-                rec.device_json = dev;
-                rec.seq = s.seq;
-                rec.t_ns = s.t_ns;
-                rec.raw_rad_s = s.gyro_rad_s;
-                rec.gyro_rad_s = s.gyro_rad_s - e.bias_rad_s;
-                rec.bias_rad_s = e.bias_rad_s;
-                rec.sigma_rad_s = e.sigma_rad_s;
-                rec.state = to_string(e.state);
+                const RateRecord rec = make_rate_record(dev, s.seq, s.t_ns, s.gyro_rad_s, e);
                 char plain[512], raw[512];
                 const size_t np = format_rate_prefix(plain, sizeof plain - 64, rec, false);
                 const size_t nr = format_rate_prefix(raw, sizeof raw - 64, rec, true);
