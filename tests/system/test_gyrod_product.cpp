@@ -318,7 +318,7 @@ TEST_CASE("several sources are served at once, with device filter, decimation an
     CHECK(hz == Approx(10).epsilon(0.05));
 }
 
-TEST_CASE("--rt-priority gets SCHED_FIFO where permitted, or says why and serves on", "[system][rt]") {
+TEST_CASE("the rt-priority flag gets SCHED_FIFO where permitted, or says why and serves on", "[system][rt]") {
     test::TempDir dir;
     auto p = start(dir, "sim:seed=42", {"--rt-priority", "5"});
     auto c = connect(dir);
