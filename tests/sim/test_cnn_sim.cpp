@@ -38,7 +38,7 @@ TEST_CASE("the CNN never loses to the mean on white noise (<= 1.03x at every T)"
     REQUIRE(r.ok());
     for (double t : o.windows_s) {
         INFO("T " << t);
-        CHECK(r->protocols["all"]["cnn"][window_key(t)].gamma_pct <= 103.0);
+        CHECK(r->protocols.at("all").at("cnn").at(window_key(t)).gamma_pct <= 103.0);
     }
 }
 
@@ -51,13 +51,13 @@ TEST_CASE("the CNN at least halves the mean's RMSE on windows with a tap or a bu
     REQUIRE(taps.ok());
     for (double t : o.windows_s) {
         INFO("tap, T " << t);
-        CHECK(taps->protocols["power-up"]["cnn"][window_key(t)].gamma_pct <= 50.0);
+        CHECK(taps->protocols.at("power-up").at("cnn").at(window_key(t)).gamma_pct <= 50.0);
     }
     auto bumps = evaluate(boots("still:0.5+rotate:0.25:0.1:y+still:1e9", 702, 40, 12), o);
     REQUIRE(bumps.ok());
     for (double t : o.windows_s) {
         INFO("bump, T " << t);
-        CHECK(bumps->protocols["power-up"]["cnn"][window_key(t)].gamma_pct <= 50.0);
+        CHECK(bumps->protocols.at("power-up").at("cnn").at(window_key(t)).gamma_pct <= 50.0);
     }
 }
 
@@ -97,9 +97,9 @@ TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x a
     o.min_prior_boots = 3;
     auto r = evaluate(recs, o);
     REQUIRE(r.ok());
-    const double fused_1 = r->protocols["power-up"]["fused"]["1"].rmse_mrad_s;
-    const double mean_60 = r->protocols["power-up"]["mean"]["60"].rmse_mrad_s;
-    const double cnn_1 = r->protocols["power-up"]["cnn"]["1"].rmse_mrad_s;
+    const double fused_1 = r->protocols.at("power-up").at("fused").at("1").rmse_mrad_s;
+    const double mean_60 = r->protocols.at("power-up").at("mean").at("60").rmse_mrad_s;
+    const double cnn_1 = r->protocols.at("power-up").at("cnn").at("1").rmse_mrad_s;
     INFO("fused T=1 " << fused_1 << " cnn T=1 " << cnn_1 << " mean T=60 " << mean_60);
     CHECK(fused_1 <= 1.25 * mean_60);
     CHECK(fused_1 <= 0.5 * cnn_1);  // the prior does the work the window alone cannot

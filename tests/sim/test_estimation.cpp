@@ -34,7 +34,7 @@ TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[si
     REQUIRE(r.ok());
     for (double t : o.windows_s) {
         const double expect_mrad = std::sqrt(3.0) * 1e-3 / std::sqrt(t) * 1e3;  // norm over 3 axes
-        const auto& cell = r->protocols["all"]["mean"][window_key(t)];
+        const auto& cell = r->protocols.at("all").at("mean").at(window_key(t));
         INFO("T " << t << " windows " << cell.windows);
         CHECK(cell.rmse_mrad_s == Approx(expect_mrad).epsilon(0.10));
     }
@@ -51,12 +51,12 @@ TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1
     o.min_prior_boots = 3;  // score only boots with at least 3 earlier ones
     auto r = evaluate(recs, o);
     REQUIRE(r.ok());
-    const double kalman_1 = r->protocols["power-up"]["kalman"]["1"].rmse_mrad_s;
-    const double mean_60 = r->protocols["power-up"]["mean"]["60"].rmse_mrad_s;
+    const double kalman_1 = r->protocols.at("power-up").at("kalman").at("1").rmse_mrad_s;
+    const double mean_60 = r->protocols.at("power-up").at("mean").at("60").rmse_mrad_s;
     INFO("kalman T=1 " << kalman_1 << " mrad/s, mean T=60 " << mean_60 << " mrad/s");
     CHECK(kalman_1 <= 1.25 * mean_60);
     // And the prior is what earns it: the mean alone at T = 1 s is far worse.
-    CHECK(r->protocols["power-up"]["mean"]["1"].rmse_mrad_s > 3 * mean_60);
+    CHECK(r->protocols.at("power-up").at("mean").at("1").rmse_mrad_s > 3 * mean_60);
 }
 
 TEST_CASE("kalman with a useless prior is never worse than the mean by more than 3 %", "[sim][estimation]") {
@@ -71,7 +71,7 @@ TEST_CASE("kalman with a useless prior is never worse than the mean by more than
         for (const char* proto : {"all", "power-up"})
             for (double t : o.windows_s) {
                 INFO(proto << " T " << t << " repeat " << repeat);
-                CHECK(r->protocols[proto]["kalman"][window_key(t)].gamma_pct <= 103.0);
+                CHECK(r->protocols.at(proto).at("kalman").at(window_key(t)).gamma_pct <= 103.0);
             }
     }
 }
