@@ -84,7 +84,7 @@ Status Daemon::setup() {
     if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST)
         GYROD_LOG_WARN("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(),
                        std::strerror(errno));
-    writer_ = std::make_unique<StateWriter>(store_);
+    writer_ = std::make_unique<StateWriter>(store_, opt_.state.write_retry_interval_s);
 
     // 3. The CNN for the first still window; without it, the classical estimator.
     if (opt_.use_cnn) {
@@ -344,6 +344,7 @@ std::string Daemon::status_json(const std::string& only) const {
            {"drops", server_->total_drops()},
            {"state_writes", store_.writes()},
            {"state_write_errors", store_.write_errors()},
+           {"state_unsaved_devices", writer_ ? writer_->failing() : size_t(0)},
            {"devices", devs}};
     return j.dump() + "\n";
 }

@@ -61,6 +61,10 @@ void add_options(CLI::App& app, gyrod::DaemonOptions& opt, Flags& f) {
                    "least time between steady-state writes of the state file, s")
         ->check(CLI::Range(0.0, 86400.0))
         ->capture_default_str();
+    app.add_option("--state-retry-interval", opt.state.write_retry_interval_s,
+                   "retry a failed state write this often, s")
+        ->check(CLI::Range(0.1, 3600.0))
+        ->capture_default_str();
     app.add_option("--history-boots", opt.state.history_boots, "boots remembered per device")
         ->check(CLI::Range(1, 1000))
         ->capture_default_str();
@@ -132,6 +136,28 @@ bool read_config(const std::string& path, bool required, std::vector<std::string
     return true;
 }
 
+// The effective configuration in the config file's own format, so the output
+// can be saved as gyrod.conf and read back.
+void print_config(const CLI::App& app, const std::vector<std::string>& sources) {
+    std::printf("# gyrod %s effective configuration\n", gyrod::kRelease);
+    for (const std::string& s : sources) std::printf("source = %s\n", s.c_str());
+    for (const CLI::Option* o : app.get_options()) {
+        if (o->get_lnames().empty()) continue;
+        const std::string& name = o->get_lnames().front();
+        if (name == "source" || name == "help" || name == "version" || name == "config" || name == "print-config")
+            continue;
+        if (o->get_expected_max() == 0) {
+            std::printf("%s = %s\n", name.c_str(), o->count() > 0 ? "true" : "false");
+            continue;
+        }
+        const std::string value = o->count() > 0 ? o->results().back() : o->get_default_str();
+        if (value.empty())
+            std::printf("# %s =   (unset)\n", name.c_str());
+        else
+            std::printf("%s = %s\n", name.c_str(), value.c_str());
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -147,6 +173,18 @@ int main(int argc, char** argv) {
     }
     std::vector<std::string> words;
     if (!read_config(config, config_given, words)) return 1;
+    // --source repeats, so it would add to the file's list; the command line replaces it instead.
+    bool cli_sources = false;
+    for (int i = 1; i < argc; ++i)
+        if (std::string a = argv[i]; a == "--source" || a.rfind("--source=", 0) == 0) cli_sources = true;
+    if (cli_sources) {
+        for (size_t i = 0; i + 1 < words.size();) {
+            if (words[i] == "--source")
+                words.erase(words.begin() + long(i), words.begin() + long(i) + 2);
+            else
+                ++i;
+        }
+    }
 
     CLI::App app{"gyrod - IMU gyro bias calibration daemon"};
     app.set_version_flag("--version", std::string("gyrod ") + gyrod::kRelease);
@@ -162,13 +200,13 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         return app.exit(e);
     }
+    if (!f.sources.empty()) opt.sources = f.sources;
     if (f.print_config) {
-        std::fputs(app.config_to_str(true, false).c_str(), stdout);
+        print_config(app, opt.sources);
         return 0;
     }
     gyrod::set_log_verbose(f.verbose);
     opt.use_cnn = !f.no_cnn;
-    if (!f.sources.empty()) opt.sources = f.sources;
     gyrod::Daemon daemon(opt);
     if (auto st = daemon.setup(); !st.ok()) {
         GYROD_LOG_ERROR("startup failed: %s", st.error().message.c_str());

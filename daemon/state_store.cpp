@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cinttypes>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -135,6 +136,8 @@ Status StateStore::save(const DeviceState& state) {
         return make_error(e, what + ": " + std::strerror(e));
     };
     UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600));
+    if (!fd.valid() && errno == ENOENT && ::mkdir(dir_.c_str(), 0700) == 0)  // the directory was removed
+        fd.reset(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600));
     if (!fd.valid()) return fail(tmp);
     size_t off = 0;
     while (off < text.size()) {
@@ -158,7 +161,10 @@ Status StateStore::save(const DeviceState& state) {
 
 namespace gyrod {
 
-StateWriter::StateWriter(StateStore& store) : store_(store), thread_([this] { run(); }) {}
+StateWriter::StateWriter(StateStore& store, double retry_interval_s)
+    : store_(store),
+      retry_interval_(std::chrono::nanoseconds(int64_t(retry_interval_s * 1e9))),
+      thread_([this] { run(); }) {}
 
 StateWriter::~StateWriter() {
     flush();
@@ -174,6 +180,7 @@ void StateWriter::submit(DeviceState state) {
     {
         std::lock_guard<std::mutex> lock(mu_);
         const std::string id = state.device_id;
+        failed_.erase(id);  // superseded
         pending_[id] = std::move(state);
     }
     cv_.notify_one();
@@ -181,22 +188,53 @@ void StateWriter::submit(DeviceState state) {
 
 void StateWriter::flush() {
     std::unique_lock<std::mutex> lock(mu_);
+    for (auto& [id, st] : failed_) pending_.emplace(id, std::move(st));  // one more try each
+    failed_.clear();
+    cv_.notify_one();
     idle_cv_.wait(lock, [this] { return pending_.empty() && !busy_; });
+}
+
+size_t StateWriter::failing() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return failed_.size();
 }
 
 void StateWriter::run() {
     std::unique_lock<std::mutex> lock(mu_);
     for (;;) {
-        cv_.wait(lock, [this] { return stop_ || !pending_.empty(); });
-        if (pending_.empty() && stop_) return;
+        if (pending_.empty() && !failed_.empty()) {
+            cv_.wait_until(lock, retry_at_, [this] { return stop_ || !pending_.empty(); });
+            if (pending_.empty() && !stop_ && std::chrono::steady_clock::now() >= retry_at_) {
+                for (auto& [id, st] : failed_) pending_.emplace(id, std::move(st));
+                failed_.clear();
+            }
+        } else {
+            cv_.wait(lock, [this] { return stop_ || !pending_.empty(); });
+        }
+        if (pending_.empty()) {
+            if (stop_) return;
+            continue;
+        }
         DeviceState s = std::move(pending_.begin()->second);
         pending_.erase(pending_.begin());
         busy_ = true;
         lock.unlock();
-        if (auto st = store_.save(s); !st.ok())
-            std::fprintf(stderr, "gyrod: error: %s: state not saved: %s; still serving\n", s.device_id.c_str(),
-                         st.error().message.c_str());
+        const Status st = store_.save(s);
         lock.lock();
+        uint64_t& fails = failures_[s.device_id];
+        if (!st.ok()) {
+            // Log the first failure and then about once a minute, not every retry.
+            if (fails++ % 12 == 0)
+                std::fprintf(stderr, "gyrod: error: %s: state not saved: %s; still serving, retrying every %.0f s\n",
+                             s.device_id.c_str(), st.error().message.c_str(),
+                             std::chrono::duration<double>(retry_interval_).count());
+            if (!pending_.count(s.device_id)) failed_.emplace(s.device_id, std::move(s));
+            retry_at_ = std::chrono::steady_clock::now() + retry_interval_;
+        } else if (fails > 0) {
+            std::fprintf(stderr, "gyrod: %s: state saved again after %" PRIu64 " failed attempts\n",
+                         s.device_id.c_str(), fails);
+            fails = 0;
+        }
         busy_ = false;
         if (pending_.empty()) idle_cv_.notify_all();
     }

@@ -4,6 +4,7 @@
 // does not parse or check is moved aside as *.corrupt and never crashes us.
 #pragma once
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <map>
 #include <mutex>
@@ -55,20 +56,27 @@ private:
 
 // Writes state files on its own thread so that fsync never stalls the event
 // loop. submit() hands over the newest state of a device (an older pending one
-// is replaced: only the latest matters); flush() waits until all are written.
+// is replaced: only the latest matters). A failed write is kept and retried
+// every retry interval until it succeeds or a newer state replaces it, so an
+// unwritable directory that comes back loses nothing. flush() tries every
+// pending and failed state once more and waits for those attempts.
 class StateWriter {
 public:
-    explicit StateWriter(StateStore& store);
+    explicit StateWriter(StateStore& store, double retry_interval_s = 5.0);
     ~StateWriter();  // flushes, then joins
     void submit(DeviceState state);
     void flush();
+    size_t failing() const;  // devices whose newest state is not on disk
 
 private:
     void run();
     StateStore& store_;
-    std::mutex mu_;
+    const std::chrono::nanoseconds retry_interval_;
+    mutable std::mutex mu_;
     std::condition_variable cv_, idle_cv_;
-    std::map<std::string, DeviceState> pending_;
+    std::map<std::string, DeviceState> pending_, failed_;
+    std::map<std::string, uint64_t> failures_;  // consecutive failures per device, for quiet logging
+    std::chrono::steady_clock::time_point retry_at_{};
     bool busy_ = false, stop_ = false;
     std::thread thread_;
 };

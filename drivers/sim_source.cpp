@@ -31,7 +31,7 @@ Result<Vec3> parse_vec3(SourceUri& uri, std::string_view key) {
 }
 }  // namespace
 
-Result<SimConfig> sim_config_from_uri(SourceUri& uri, double* speed_out) {
+Result<SimConfig> sim_config_from_uri(SourceUri& uri, SimPacing* pacing_out) {
     SimConfig c;
     if (!uri.path().empty())
         return make_error(EINVAL, "source '" + uri.text() + "': sim: takes only key=value options, not '" +
@@ -48,8 +48,11 @@ Result<SimConfig> sim_config_from_uri(SourceUri& uri, double* speed_out) {
     GYROD_TAKE(uri.get_int("seed", 1, 0, (1ll << 62)), c.seed);
     GYROD_TAKE(uri.get_int("boot", 0, 0, 1 << 30), c.boot);
     GYROD_TAKE(uri.get_double("rate", 200, 10, 8000), c.rate_hz);
-    double speed = 1;
-    GYROD_TAKE(uri.get_double("speed", 1, 0, 1000), speed);
+    SimPacing pacing;
+    GYROD_TAKE(uri.get_double("speed", 1, 0, 1000), pacing.speed);
+    long long fifo = 1;
+    GYROD_TAKE(uri.get_int("fifo", 1, 1, 1000), fifo);
+    pacing.fifo_samples = int(fifo);
     std::string scenario;
     GYROD_TAKE(uri.get_string("scenario", "boot-still"), scenario);
     auto sc = parse_scenario(scenario);
@@ -74,19 +77,19 @@ Result<SimConfig> sim_config_from_uri(SourceUri& uri, double* speed_out) {
     c.with_temp = temp != 0;
     if (auto st = uri.finish(); !st.ok()) return st.error();
     if (auto st = validate(c); !st.ok()) return make_error(EINVAL, "source '" + uri.text() + "': " + st.error().message);
-    if (speed_out) *speed_out = speed;
+    if (pacing_out) *pacing_out = pacing;
     return c;
 }
 
-SimSource::SimSource(const SimConfig& config, double speed, std::string uri)
-    : sim_(config), speed_(speed), uri_(std::move(uri)) {
+SimSource::SimSource(const SimConfig& config, SimPacing pacing, std::string uri)
+    : sim_(config), pacing_(pacing), uri_(std::move(uri)) {
     device_id_ = "sim-" + config.device + "-s" + std::to_string(config.seed);
 }
 
 Status SimSource::open() {
     start_ns_ = monotonic_ns();
     sim_.set_t0_ns(start_ns_);
-    if (speed_ == 0) {
+    if (pacing_.speed == 0) {
         // Always readable: the loop pulls as fast as it can.
         fd_.reset(::eventfd(1, EFD_NONBLOCK | EFD_CLOEXEC));
         if (!fd_.valid()) return make_error(errno, std::string("sim: eventfd: ") + std::strerror(errno));
@@ -94,8 +97,8 @@ Status SimSource::open() {
     }
     fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
     if (!fd_.valid()) return make_error(errno, std::string("sim: timerfd_create: ") + std::strerror(errno));
-    // Wake once per sample up to 1 kHz; above that, batch per millisecond.
-    const double period_s = std::max(1.0 / (sim_.config().rate_hz * speed_), 1e-3);
+    // Wake once per FIFO batch, but at most once a millisecond.
+    const double period_s = std::max(double(pacing_.fifo_samples) / (sim_.config().rate_hz * pacing_.speed), 1e-3);
     itimerspec its{};
     its.it_interval.tv_sec = time_t(period_s);
     its.it_interval.tv_nsec = long((period_s - double(its.it_interval.tv_sec)) * 1e9);
@@ -108,11 +111,13 @@ Status SimSource::open() {
 Result<size_t> SimSource::read(std::span<Sample> out) {
     if (!fd_.valid()) return make_error(EBADF, "sim: not open");
     size_t want = out.size();
-    if (speed_ != 0) {
+    if (pacing_.speed != 0) {
         uint64_t expirations = 0;
         (void)!::read(fd_.get(), &expirations, sizeof expirations);  // drain; time decides the count
-        const double elapsed_s = double(monotonic_ns() - start_ns_) * 1e-9 * speed_;
-        const auto due = uint64_t(elapsed_s * sim_.config().rate_hz) + 1;
+        const double elapsed_s = double(monotonic_ns() - start_ns_) * 1e-9 * pacing_.speed;
+        // Samples whose time has come, released in whole FIFO batches.
+        const auto fifo = uint64_t(pacing_.fifo_samples);
+        const auto due = (uint64_t(elapsed_s * sim_.config().rate_hz) + 1) / fifo * fifo;
         const uint64_t have = sim_.index();
         want = due > have ? std::min<uint64_t>(want, due - have) : 0;
     }

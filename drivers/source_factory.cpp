@@ -38,10 +38,10 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
     if (!parsed.ok()) return parsed.error();
     SourceUri& uri = *parsed;
     if (uri.scheme() == "sim") {
-        double speed = 1;
-        auto cfg = sim_config_from_uri(uri, &speed);
+        SimPacing pacing;
+        auto cfg = sim_config_from_uri(uri, &pacing);
         if (!cfg.ok()) return cfg.error();
-        return std::unique_ptr<Source>(std::make_unique<SimSource>(*cfg, speed, uri.text()));
+        return std::unique_ptr<Source>(std::make_unique<SimSource>(*cfg, pacing, uri.text()));
     }
     if (uri.scheme() == "file") return make_file(uri);
     return make_error(EINVAL, "source '" + std::string(text) + "': unknown scheme '" + uri.scheme() +

@@ -5,6 +5,7 @@
 #include <sys/timerfd.h>
 #include <sys/un.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -52,6 +53,12 @@ bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const
     return false;
 }
 
+int64_t thread_cpu_ns() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 int64_t t_ns_of(const std::string& line) {
     const auto p = line.find("\"t_ns\":");
     return p == std::string::npos ? -1 : std::strtoll(line.c_str() + p + 7, nullptr, 10);
@@ -93,7 +100,8 @@ double pct(const std::vector<double>& v, double p) {
 
 // The baseline: a bare relay that writes a RATE-shaped line per 1 kHz tick to
 // every connected client through a Unix socket, and does nothing else.
-void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
+// `cpu_pct_out`, if given, gets the relay thread's CPU use while serving.
+void relay(const std::string& path, int clients, std::atomic<bool>& stop, double* cpu_pct_out = nullptr) {
     int ls = ::socket(AF_UNIX, SOCK_STREAM, 0);
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
@@ -111,6 +119,7 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
     // so both latencies include the timer wake-up.
     const int64_t t0 = monotonic_ns();
     ::timerfd_settime(tfd, 0, &its, nullptr);
+    const int64_t cpu0 = thread_cpu_ns();
     while (!stop) {
         uint64_t exp;
         if (::read(tfd, &exp, sizeof exp) != sizeof exp) break;
@@ -123,6 +132,7 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
         seq += exp;
         for (int fd : fds) (void)!::send(fd, line, size_t(n), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
+    if (cpu_pct_out) *cpu_pct_out = double(thread_cpu_ns() - cpu0) / double(monotonic_ns() - t0) * 100.0;
     for (int fd : fds) ::close(fd);
     ::close(tfd);
     ::close(ls);
@@ -161,6 +171,21 @@ struct Usage {
     double cpu_pct = 0, rss_mib = 0;
 };
 
+// `clients` threads that watch and read everything until `stop`.
+std::vector<std::thread> drainers(const std::string& socket, int clients, std::atomic<bool>& stop, bool send_watch) {
+    std::vector<std::thread> th;
+    for (int i = 0; i < clients; ++i)
+        th.emplace_back([&socket, &stop, send_watch] {
+            auto c = gyrod::client::Connection::connect(socket);
+            if (!c.ok()) return;
+            if (send_watch) (void)c->send(R"({"cmd":"watch"})");
+            char buf[1 << 16];
+            while (!stop && ::recv(c->fd(), buf, sizeof buf, 0) > 0) {
+            }
+        });
+    return th;
+}
+
 Usage usage(pid_t pid, double seconds, int clients, const std::string& socket) {
     auto ticks = [pid] {
         std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
@@ -176,16 +201,7 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket) {
         return ut + st;
     };
     std::atomic<bool> stop{false};
-    std::vector<std::thread> th;
-    for (int i = 0; i < clients; ++i)
-        th.emplace_back([&] {
-            auto c = gyrod::client::Connection::connect(socket);
-            if (!c.ok()) return;
-            (void)c->send(R"({"cmd":"watch"})");
-            char buf[1 << 16];
-            while (!stop && ::recv(c->fd(), buf, sizeof buf, 0) > 0) {
-            }
-        });
+    auto th = drainers(socket, clients, stop, true);
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
     const long long t0 = ticks();
     const int64_t w0 = monotonic_ns();
@@ -211,6 +227,10 @@ int main(int argc, char** argv) {
     bool json_out = false;
     app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();
     app.add_option("--seconds", seconds, "measuring time per case (s)")->capture_default_str();
+    int latency_rounds = 4;
+    app.add_option("--latency-rounds", latency_rounds, "alternating gyrod/relay latency rounds")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 100));
     app.add_flag("--json", json_out, "one JSON object");
     CLI11_PARSE(app, argc, argv);
     ::signal(SIGPIPE, SIG_IGN);
@@ -218,26 +238,34 @@ int main(int argc, char** argv) {
     const std::string dir = ::mkdtemp(tmpl);
     nlohmann::json out;
 
-    // 1. Latency at 1 kHz with 16 clients: gyrod, then the bare relay.
+    // 1. Latency at 1 kHz with 16 clients. gyrod and the bare relay take turns
+    // in short rounds, so both see the same spells of machine noise; the
+    // percentiles are over all rounds pooled.
     std::vector<double> lat_g, lat_r;
     {
         std::filesystem::create_directories(dir + "/lat");
         Child g;
         if (!start_gyrod(g, bin, dir + "/lat", "sim:rate=1000")) { std::fprintf(stderr, "gyro-bench: gyrod did not start\n"); return 1; }
-        lat_g = latencies_us(dir + "/lat/s", 16, seconds, true);
-    }
-    {
-        std::atomic<bool> stop{false};
-        const std::string path = dir + "/relay.sock";
-        std::thread r(relay, path, 16, std::ref(stop));
-        while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        lat_r = latencies_us(path, 16, seconds, false);
-        stop = true;
-        r.join();
+        const double round_s = std::max(0.5, 2 * seconds / latency_rounds);
+        for (int round = 0; round < latency_rounds; ++round) {
+            auto g_round = latencies_us(dir + "/lat/s", 16, round_s, true);
+            lat_g.insert(lat_g.end(), g_round.begin(), g_round.end());
+            std::atomic<bool> stop{false};
+            const std::string path = dir + "/relay" + std::to_string(round) + ".sock";
+            std::thread r(relay, path, 16, std::ref(stop), nullptr);
+            while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+            auto r_round = latencies_us(path, 16, round_s, false);
+            lat_r.insert(lat_r.end(), r_round.begin(), r_round.end());
+            stop = true;
+            r.join();
+        }
+        std::sort(lat_g.begin(), lat_g.end());
+        std::sort(lat_r.begin(), lat_r.end());
     }
     out["latency_us"] = {{"gyrod", {{"p50", pct(lat_g, 50)}, {"p99", pct(lat_g, 99)}, {"p99.9", pct(lat_g, 99.9)}}},
                          {"relay", {{"p50", pct(lat_r, 50)}, {"p99", pct(lat_r, 99)}, {"p99.9", pct(lat_r, 99.9)}}}};
     out["p99_ratio"] = pct(lat_r, 99) > 0 ? pct(lat_g, 99) / pct(lat_r, 99) : 0;
+    out["latency_samples"] = {{"gyrod", lat_g.size()}, {"relay", lat_r.size()}};
 
     // 2. Throughput with as-fast-as-possible input.
     for (const bool binary : {false, true})
@@ -249,15 +277,36 @@ int main(int argc, char** argv) {
             out["samples_per_s"][binary ? "binary" : "json"][std::to_string(n)] = throughput(d + "/s", n, binary, seconds);
         }
 
-    // 3. CPU and RSS at 200 Hz and 1 kHz with 4 clients.
-    for (int rate : {200, 1000}) {
-        const std::string d = dir + "/cpu" + std::to_string(rate);
+    // 3. CPU and RSS with 4 clients: at 200 Hz and 1 kHz with a wake-up per
+    // sample (a data-ready interrupt), and at 1 kHz delivered in 20 ms batches
+    // as an IIO buffer does. The bare relay at 1 kHz per sample is the floor.
+    const std::pair<const char*, const char*> cpu_cases[] = {
+        {"200hz_4clients", "sim:rate=200"},
+        {"1000hz_4clients", "sim:rate=1000"},
+        {"1000hz_fifo20_4clients", "sim:rate=1000,fifo=20"},
+    };
+    for (const auto& [key, source] : cpu_cases) {
+        const std::string d = dir + "/cpu-" + key;
         std::filesystem::create_directories(d);
         Child g;
-        if (!start_gyrod(g, bin, d, "sim:rate=" + std::to_string(rate))) continue;
+        if (!start_gyrod(g, bin, d, source)) continue;
         const Usage u = usage(g.pid, seconds, 4, d + "/s");
-        out["cpu_pct"][std::to_string(rate) + "hz_4clients"] = u.cpu_pct;
-        out["rss_mib"][std::to_string(rate) + "hz_4clients"] = u.rss_mib;
+        out["cpu_pct"][key] = u.cpu_pct;
+        out["rss_mib"][key] = u.rss_mib;
+    }
+    {
+        std::atomic<bool> stop{false}, drain_stop{false};
+        const std::string path = dir + "/relay-cpu.sock";
+        double relay_cpu = 0;
+        std::thread r(relay, path, 4, std::ref(stop), &relay_cpu);
+        while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        auto th = drainers(path, 4, drain_stop, false);
+        std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+        stop = true;
+        r.join();
+        drain_stop = true;
+        for (auto& t : th) t.join();
+        out["cpu_pct"]["relay_1000hz_4clients"] = relay_cpu;
     }
     std::filesystem::remove_all(dir);
 
@@ -277,8 +326,9 @@ int main(int argc, char** argv) {
             std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
         std::printf("\n");
     }
-    std::printf("\ngyrod with 4 clients         CPU %%     RSS MiB\n");
-    for (const char* k : {"200hz_4clients", "1000hz_4clients"})
-        std::printf("  %-24s %8.2f %10.1f\n", k, out["cpu_pct"].value(k, 0.0), out["rss_mib"].value(k, 0.0));
+    std::printf("\nwith 4 clients                     CPU %%     RSS MiB\n");
+    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients"})
+        std::printf("  gyrod %-24s %8.2f %10.1f\n", k, out["cpu_pct"].value(k, 0.0), out["rss_mib"].value(k, 0.0));
+    std::printf("  bare relay 1000hz_4clients     %8.2f\n", out["cpu_pct"].value("relay_1000hz_4clients", 0.0));
     return 0;
 }

@@ -25,9 +25,10 @@ void print_rate(const gyrod::client::Rate& r, int64_t t0_ns) {
 void print_status(const std::string& line) {
     const auto j = nlohmann::json::parse(line, nullptr, false);
     if (j.is_discarded()) { std::puts(line.c_str()); return; }
-    std::printf("uptime %.1f s, %d clients, %llu drops, %llu state writes\n", j.value("uptime_s", 0.0),
-                j.value("clients", 0), (unsigned long long)j.value("drops", 0ull),
-                (unsigned long long)j.value("state_writes", 0ull));
+    std::printf("uptime %.1f s, %d clients, %llu drops, %llu state writes, %llu write errors%s\n",
+                j.value("uptime_s", 0.0), j.value("clients", 0), (unsigned long long)j.value("drops", 0ull),
+                (unsigned long long)j.value("state_writes", 0ull), (unsigned long long)j.value("state_write_errors", 0ull),
+                j.value("state_unsaved_devices", 0) > 0 ? " (newest state NOT saved, retrying)" : "");
     for (const auto& d : j.value("devices", nlohmann::json::array())) {
         const auto b = d.value("bias", std::vector<double>{0, 0, 0});
         const auto s = d.value("bias_sigma", std::vector<double>{0, 0, 0});

@@ -1,6 +1,8 @@
 // System tier: restart, second boot, recalibrate, fd leaks, a stuck client,
 // corrupt state; the real gyrod binary over its real socket.
 #include <dirent.h>
+#include <grp.h>
+#include <sys/stat.h>
 #include <sched.h>
 
 #include <catch2/catch.hpp>
@@ -259,9 +261,28 @@ TEST_CASE("the config file is range-checked with file:line, and flags override i
     }
     const std::string out = test::read_file(dir / "out");
     INFO(out);
-    CHECK(out.find("calib-window=3") != std::string::npos);
-    CHECK(out.find("\"sim:seed=3\", \"sim:seed=4\"") != std::string::npos);
-    CHECK(out.find("no-cnn=true") != std::string::npos);
+    CHECK(out.find("\ncalib-window = 3\n") != std::string::npos);
+    CHECK(out.find("\nsource = sim:seed=3\nsource = sim:seed=4\n") != std::string::npos);
+    CHECK(out.find("\nno-cnn = true\n") != std::string::npos);
+    // The printed configuration is itself a config file that reads back the same.
+    std::ofstream(dir / "printed.conf") << out;
+    {
+        test::Process p({GYROD_BIN, "--config", dir / "printed.conf", "--print-config"}, dir / "out2");
+        for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        CHECK(p.stop() == 0);
+    }
+    CHECK(test::read_file(dir / "out2") == out);
+    // --source on the command line replaces the file's list rather than adding to it.
+    {
+        test::Process p({GYROD_BIN, "--config", dir / "ok.conf", "--source", "sim:seed=9", "--print-config"},
+                        dir / "out3");
+        for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        CHECK(p.stop() == 0);
+    }
+    const std::string out3 = test::read_file(dir / "out3");
+    INFO(out3);
+    CHECK(out3.find("\nsource = sim:seed=9\n") != std::string::npos);
+    CHECK(out3.find("sim:seed=3") == std::string::npos);
 
     const std::vector<std::pair<std::string, std::string>> bad = {
         {"calib-window = 9000\n", "bad.conf:1: --calib-window: Value 9000 not in range"},
@@ -363,4 +384,118 @@ TEST_CASE("SIGKILL of gyrod at random moments during state writes never leaves a
     auto st = parse_state(test::read_file(state));
     REQUIRE(st.ok());
     CHECK(st->history.size() > 10);
+}
+
+TEST_CASE("clients beyond max-clients get an ERROR and are closed; a freed place is reusable", "[system][server]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=43", {"--max-clients", "3"});
+    std::vector<client::Connection> held;
+    for (int i = 0; i < 3; ++i) held.push_back(connect(dir));
+    auto extra = client::Connection::connect(dir / "s");
+    REQUIRE(extra.ok());
+    auto line = extra->read_line(3000);
+    REQUIRE((line.ok() && *line));
+    CHECK(client::line_class(**line) == "ERROR");
+    CHECK((*line)->find("too many clients (max 3)") != std::string::npos);
+    auto eof = extra->read_line(3000);  // then the server closes it
+    CHECK_FALSE(eof.ok());
+    // The held clients are still served.
+    REQUIRE(held[0].send(R"({"cmd":"status"})").ok());
+    auto st = held[0].read_line(3000);
+    REQUIRE((st.ok() && *st));
+    CHECK(client::line_class(**st) == "STATUS");
+    held.pop_back();
+    // The server notices the close on its next wake; retry for a moment.
+    bool admitted = false;
+    for (int i = 0; i < 40 && !admitted; ++i) {
+        auto again = client::Connection::connect(dir / "s");
+        REQUIRE(again.ok());
+        auto v = again->read_line(3000);
+        admitted = v.ok() && *v && client::line_class(**v) == "VERSION";
+        if (!admitted) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    CHECK(admitted);
+    CHECK(test::read_file(dir / "log").find("refused a client") != std::string::npos);
+}
+
+TEST_CASE("the socket is mode 0660 and owned by --socket-group; an unknown group fails at startup", "[system][server]") {
+    test::TempDir dir;
+    // A group this process may hand the socket to: its own primary group.
+    const group* g = ::getgrgid(::getegid());
+    if (!g) test::skip("the test process's group has no name");
+    const std::string name = g->gr_name;
+    auto p = start(dir, "sim:seed=44", {"--socket-group", name});
+    auto c = connect(dir);
+    struct stat st{};
+    REQUIRE(::stat((dir / "s").c_str(), &st) == 0);
+    CHECK((st.st_mode & 0777) == 0660);
+    CHECK(st.st_gid == ::getegid());
+    CHECK(S_ISSOCK(st.st_mode));
+
+    test::TempDir dir2;
+    test::Process bad({GYROD_BIN, "--socket", dir2 / "s", "--state-dir", dir2 / "state", "--source", "sim:",
+                       "--socket-group", "no-such-group-gyrod"},
+                      dir2 / "log");
+    for (int i = 0; i < 200 && bad.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    CHECK(bad.stop() == 1);
+    CHECK(test::read_file(dir2 / "log").find("socket group 'no-such-group-gyrod' does not exist") != std::string::npos);
+}
+
+TEST_CASE("an unwritable state directory gives a clear error, gyrod serves on, and the state is saved once it is back",
+          "[system][state]") {
+    test::TempDir dir;
+    auto p = start(dir, "sim:seed=45", {"--state-write-interval", "0.5", "--state-retry-interval", "0.3"});
+    auto c = connect(dir);
+    until_calibrated(c);
+    const std::string file = dir / "state/sim-sim0-s45.state";
+    for (int i = 0; i < 100 && !std::filesystem::exists(file); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(std::filesystem::exists(file));
+    // The directory goes away and a plain file takes its place: every write fails.
+    std::filesystem::remove_all(dir / "state");
+    std::ofstream(dir / "state") << "not a directory\n";
+    auto status = [&] {
+        auto s = connect(dir);
+        REQUIRE(s.send(R"({"cmd":"status"})").ok());
+        for (int i = 0; i < 10; ++i) {
+            auto line = s.read_line(3000);
+            REQUIRE(line.ok());
+            if (*line && client::line_class(**line) == "STATUS") return nlohmann::json::parse(**line);
+        }
+        FAIL("no STATUS");
+        return nlohmann::json{};
+    };
+    nlohmann::json j;
+    for (int i = 0; i < 60; ++i) {
+        j = status();
+        if (j["state_write_errors"].get<uint64_t>() >= 3) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    INFO(j.dump());
+    CHECK(j["state_write_errors"].get<uint64_t>() >= 3);
+    CHECK(j["state_unsaved_devices"] == 1);
+    // Rates still flow to the watching client.
+    int rates = 0;
+    for (int i = 0; i < 400 && rates < 100; ++i) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (*line && client::parse_rate(**line)) ++rates;
+    }
+    CHECK(rates == 100);
+    const std::string log = test::read_file(dir / "log");
+    CHECK(log.find("state not saved") != std::string::npos);
+    CHECK(log.find("still serving, retrying") != std::string::npos);
+    // The directory comes back (gyrod recreates it): the newest state lands.
+    std::filesystem::remove(dir / "state");
+    for (int i = 0; i < 100 && !std::filesystem::exists(file); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(std::filesystem::exists(file));
+    CHECK(parse_state(test::read_file(file)).ok());
+    for (int i = 0; i < 50; ++i) {
+        j = status();
+        if (j["state_unsaved_devices"] == 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    CHECK(j["state_unsaved_devices"] == 0);
+    CHECK(test::read_file(dir / "log").find("state saved again") != std::string::npos);
 }
