@@ -29,6 +29,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBIIO REQUIRED IMPORTED_TARGET libiio>=0.24)
 
 # One library per folder; dependencies point one way:
 #   model  <-  drivers  <-  daemon  <-  tools

@@ -28,6 +28,10 @@ double unix_now_s() {
     ::clock_gettime(CLOCK_REALTIME, &ts);
     return double(ts.tv_sec) + double(ts.tv_nsec) * 1e-9;
 }
+nlohmann::json health_json(const SourceHealth& h) {
+    return {{"connected", h.connected}, {"reconnects", h.reconnects}, {"stalls", h.stalls},
+            {"overruns", h.overruns},   {"time_errors", h.time_errors}, {"last_error", h.last_error}};
+}
 }  // namespace
 
 struct Daemon::Device {
@@ -48,6 +52,7 @@ struct Daemon::Device {
     double rate_measured_hz = 0;
     int64_t last_arrival_ns = 0;
     bool no_data = false, ended = false;
+    uint64_t source_generation = 0;
     // Persistence.
     bool save_requested = false, calibrated_this_boot = false, boot_entry_written = false;
     int64_t last_save_ns = 0;
@@ -205,9 +210,18 @@ void Daemon::on_source(Device& d) {
         if (n == 0) break;
         const int64_t now = monotonic_ns();
         d.last_arrival_ns = now;
+        if (const uint64_t gen = d.source->generation(); gen != d.source_generation) {
+            // The device was lost and reopened: it may have been power-cycled, so its
+            // turn-on bias may be new. Keep serving the bias we have and calibrate
+            // again at the next stillness.
+            d.source_generation = gen;
+            GYROD_LOG_NOTICE("%s: device reopened; recalibrating from the current bias", d.id.c_str());
+            d.cal->recalibrate();
+        }
         if (d.no_data) {
             GYROD_LOG_NOTICE("%s: data flowing again", d.id.c_str());
             d.no_data = false;
+            server_->notify_watchers(d.index, device_event(d, "data flowing again"));
         }
         for (size_t i = 0; i < n; ++i) {
             const Sample& s = d.batch[i];
@@ -294,6 +308,12 @@ void Daemon::persist(Device& d, const char* why) {
     GYROD_LOG_INFO("%s: state queued for writing (%s), %" PRIu64 " writes so far", d.id.c_str(), why, store_.writes());
 }
 
+std::string Daemon::device_event(const Device& d, const std::string& message) const {
+    const std::string_view state = d.no_data ? "no-data" : to_string(d.cal->estimate().state);
+    return nlohmann::json{{"class", "DEVICE"}, {"device", d.id}, {"state", std::string(state)}, {"message", message}}
+               .dump() + "\n";
+}
+
 void Daemon::on_tick() {
     const int64_t now = monotonic_ns();
     for (auto& dp : devices_) {
@@ -302,6 +322,8 @@ void Daemon::on_tick() {
             double(now - d.last_arrival_ns) * 1e-9 > opt_.no_data_timeout_s) {
             d.no_data = true;
             GYROD_LOG_WARN("%s: no data for %.1f s", d.id.c_str(), opt_.no_data_timeout_s);
+            const SourceHealth h = d.source->health();
+            server_->notify_watchers(d.index, device_event(d, h.last_error.empty() || h.connected ? "no data" : h.last_error));
         }
         if (d.save_requested) {
             d.save_requested = false;
@@ -334,6 +356,7 @@ std::string Daemon::status_json(const std::string& only) const {
                         {"calib_window_s", e.calib_window_s},
                         {"samples", d.samples},
                         {"gaps", d.gaps},
+                        {"source_health", health_json(d.source->health())},
                         {"nonfinite", d.nonfinite},
                         {"read_errors", d.read_errors},
                         {"rejected", e.rejected}});

@@ -32,6 +32,7 @@ private:
     void persist(Device& d, const char* why);
     std::string handle_request(const Request& r, const ClientInfo& who);
     std::string status_json(const std::string& only_device) const;
+    std::string device_event(const Device& d, const std::string& message) const;  // a DEVICE line
 
     DaemonOptions opt_;
     EventLoop loop_;

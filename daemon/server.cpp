@@ -325,6 +325,12 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
     }
 }
 
+void Server::notify_watchers(int device, const std::string& line) {
+    for (auto& c : clients_)
+        if (!c->dead && c->watching && (c->device < 0 || c->device == device)) queue_ctrl(*c, line);
+    flush();
+}
+
 void Server::flush() {
     for (auto& c : clients_)
         if (!c->dead && (c->count > 0 || c->ctrl_off < c->ctrl.size())) flush_client(*c);

@@ -41,6 +41,9 @@ public:
     // Queues one sample for every client watching device `device`. `prefix` is
     // the RATE line without its closing brace, and raw_prefix the same with raw.
     void publish(int device, const RateRecord& rec, std::string_view prefix, std::string_view raw_prefix);
+    // Sends an event line (a DEVICE message) to every client watching `device`,
+    // then flushes. Not for the sample path: it may allocate.
+    void notify_watchers(int device, const std::string& line);
     // Writes what can be written now. Call after a batch of publish().
     void flush();
     // Stall timeouts and deferred removal; call about once a second.

@@ -18,6 +18,17 @@ struct SourceNoise {
     double rrw_rad_s_sqrt_s = 0;                  // K (rad/s/sqrt(s))
 };
 
+// How a device has been behaving, for status; all zero for sources that
+// cannot fail this way.
+struct SourceHealth {
+    bool connected = true;
+    uint64_t reconnects = 0;      // times the device came back after a loss
+    uint64_t stalls = 0;          // reads that timed out with no data
+    uint64_t overruns = 0;        // samples lost before gyrod saw them (timestamp jumps, full hand-off)
+    uint64_t time_errors = 0;     // non-increasing device timestamps, repaired
+    std::string last_error;       // the latest fault, "" if none
+};
+
 class Source {
 public:
     virtual ~Source() = default;
@@ -34,9 +45,13 @@ public:
     virtual double rate_hz() const = 0;
     virtual SourceNoise noise() const { return {}; }
     virtual const std::string& uri() const = 0;
+    virtual SourceHealth health() const { return {}; }
+    // Incremented each time the device is reopened after a loss: it may have
+    // been power-cycled, so its turn-on bias may be new.
+    virtual uint64_t generation() const { return 0; }
 };
 
-// Builds a source from its URI (sim:, file:). Unknown schemes or keys give an
+// Builds a source from its URI (sim:, file:, iio:). Unknown schemes or keys give an
 // error that names the offending part. Does not open it.
 Result<std::unique_ptr<Source>> make_source(std::string_view uri);
 

@@ -1,6 +1,7 @@
 #include <cerrno>
 
 #include "drivers/file_source.h"
+#include "drivers/iio_source.h"
 #include "drivers/sim_source.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
@@ -44,8 +45,13 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
         return std::unique_ptr<Source>(std::make_unique<SimSource>(*cfg, pacing, uri.text()));
     }
     if (uri.scheme() == "file") return make_file(uri);
+    if (uri.scheme() == "iio") {
+        auto o = iio_options_from_uri(uri);
+        if (!o.ok()) return o.error();
+        return std::unique_ptr<Source>(std::make_unique<IioSource>(std::move(*o), uri.text()));
+    }
     return make_error(EINVAL, "source '" + std::string(text) + "': unknown scheme '" + uri.scheme() +
-                                  ":' (known: sim:, file:)");
+                                  ":' (known: sim:, file:, iio:)");
 }
 
 }  // namespace gyrod

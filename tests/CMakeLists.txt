@@ -22,6 +22,7 @@ endfunction()
 
 gyrod_test(unit_tests unit
   unit/test_source_uri.cpp
+  unit/test_iio_scan.cpp
   unit/test_csv.cpp
   unit/test_state_protocol.cpp
   unit/test_prior_temperature.cpp
@@ -36,8 +37,9 @@ gyrod_test(sim_tests sim
   sim/test_cnn_sim.cpp)
 gyrod_test(system_tests system
   system/test_gyrod_sim.cpp
-  system/test_gyrod_product.cpp)
+  system/test_gyrod_product.cpp
+  system/test_gyrod_iio.cpp)
 gyrod_test(data_tests slow
   system/test_cnn_real_data.cpp)
-add_dependencies(system_tests gyrod gyroctl gyro-sim)
+add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio)
 add_dependencies(data_tests gyro-train)

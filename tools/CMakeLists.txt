@@ -28,3 +28,10 @@ add_executable(gyro-bench gyro-bench.cpp)
 target_link_libraries(gyro-bench PRIVATE gyrod::client gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(gyro-bench PRIVATE GYROD_BIN_PATH="$<TARGET_FILE:gyrod>")
 add_dependencies(gyro-bench gyrod)
+
+add_executable(gyro-fake-iio gyro-fake-iio.cpp)
+target_link_libraries(gyro-fake-iio PRIVATE gyrod::fake_iio CLI11::CLI11)
+install(TARGETS gyro-fake-iio RUNTIME DESTINATION bin)
+
+add_executable(gyro-iio-bench gyro-iio-bench.cpp)
+target_link_libraries(gyro-iio-bench PRIVATE gyrod::drivers CLI11::CLI11)

@@ -127,7 +127,16 @@ int main(int argc, char** argv) {
         }
         auto r = gyrod::client::parse_rate(**line);
         if (!r) {
-            if (gyrod::client::line_class(**line) == "ERROR") std::fprintf(stderr, "gyroctl: %s\n", (*line)->c_str());
+            const std::string cls = gyrod::client::line_class(**line);
+            if (cls == "ERROR") std::fprintf(stderr, "gyroctl: %s\n", (*line)->c_str());
+            if (cls == "DEVICE") {
+                const auto j = nlohmann::json::parse(**line, nullptr, false);
+                if (!j.is_discarded())
+                    std::printf("--- %s: %s (%s)\n", j.value("device", "").c_str(), j.value("state", "").c_str(),
+                                j.value("message", "").c_str());
+                last_state = j.is_discarded() ? last_state : j.value("state", last_state);
+                std::fflush(stdout);
+            }
             continue;
         }
         if (t0 == 0) t0 = r->t_ns;

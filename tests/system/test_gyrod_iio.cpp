@@ -1,0 +1,290 @@
+// System tier: the real gyrod reading fake IIO devices through the real libiio
+// local backend. tools/gyro-fake-iio builds the device in a private mount
+// namespace (root only; otherwise these tests report SKIPPED) and runs gyrod
+// inside it.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "drivers/clock.h"
+#include "drivers/sim_source.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct FakeIioGyrod {
+    test::TempDir dir;
+    std::string control = dir / "control";
+    std::string socket = dir / "s";
+    std::unique_ptr<test::Process> proc;
+
+    FakeIioGyrod(const std::vector<std::string>& fake_args, const std::string& source = "iio:",
+                 const std::vector<std::string>& gyrod_args = {}) {
+        if (::geteuid() != 0) test::skip("fake IIO devices need root (a private mount namespace for the sysfs tree)");
+        REQUIRE(::mkfifo(control.c_str(), 0600) == 0);
+        std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-fake-iio", "--control", control};
+        argv.insert(argv.end(), fake_args.begin(), fake_args.end());
+        for (const std::string& a : {std::string("--"), std::string(GYROD_BIN), std::string("--source"), source,
+                                     std::string("--socket"), socket, std::string("--state-dir"), dir / "state",
+                                     std::string("--config"), std::string("/dev/null")})
+            argv.push_back(a);
+        argv.insert(argv.end(), gyrod_args.begin(), gyrod_args.end());
+        proc = std::make_unique<test::Process>(argv, dir / "log");
+    }
+    std::string log() const { return test::read_file(dir / "log"); }
+    void send_control(const std::string& cmd) {
+        const int fd = ::open(control.c_str(), O_WRONLY | O_NONBLOCK);
+        REQUIRE(fd >= 0);
+        const std::string line = cmd + "\n";
+        REQUIRE(::write(fd, line.data(), line.size()) == ssize_t(line.size()));
+        ::close(fd);
+    }
+    client::Connection connect() {
+        for (int i = 0; i < 200; ++i) {
+            if (!proc->running()) break;
+            auto c = client::Connection::connect(socket);
+            if (c.ok()) {
+                auto v = c->read_line(3000);
+                REQUIRE((v.ok() && *v));
+                return std::move(*c);
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        const int code = proc->stop();
+        INFO(log());
+        if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log());
+        FAIL("gyrod on the fake IIO device did not come up (exit " << code << ")");
+        return std::move(*client::Connection::connect(socket));
+    }
+};
+
+// The simulator's turn-on bias for `uri` (bi=0, rrw=0: constant all boot).
+Vec3 truth_bias(const std::string& sim_uri) {
+    auto parsed = SourceUri::parse(sim_uri);
+    REQUIRE(parsed.ok());
+    auto cfg = sim_config_from_uri(*parsed, nullptr);
+    REQUIRE(cfg.ok());
+    GyroSimulator sim(*cfg);
+    ImuSample s;
+    SimTruth t;
+    sim.next(s, t);
+    return t.bias_rad_s;
+}
+
+// Watches until calibrated, then collects `n` more RATE lines.
+std::vector<client::Rate> calibrated_rates(client::Connection& c, size_t n) {
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::vector<client::Rate> out;
+    const auto t0 = Clock::now();
+    while (out.size() < n && Clock::now() - t0 < std::chrono::seconds(20)) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (r && (r->state == "calibrated" || !out.empty())) out.push_back(*r);
+    }
+    REQUIRE(out.size() == n);
+    return out;
+}
+
+void check_against_truth(const std::vector<client::Rate>& rates, const Vec3& truth, double quant_rad_s) {
+    Vec3 mean = Vec3::Zero();
+    for (const auto& r : rates) mean += Vec3(r.gyro[0], r.gyro[1], r.gyro[2]);
+    mean /= double(rates.size());
+    const client::Rate& last = rates.back();
+    for (int a = 0; a < 3; ++a) {
+        INFO("axis " << a << ": served bias " << last.bias[a] << ", truth " << truth[a] << ", sigma "
+                     << last.bias_sigma[a] << "; mean corrected rate " << mean[a]);
+        CHECK(std::abs(last.bias[a] - truth[a]) < 4 * last.bias_sigma[a] + quant_rad_s);
+        // Still platform: the corrected rate averages to zero (noise 14 mrad/s per sample).
+        CHECK(std::abs(mean[a]) < 0.006 + quant_rad_s);
+    }
+    for (size_t i = 1; i < rates.size(); ++i) REQUIRE(rates[i].seq == rates[i - 1].seq + 1);
+}
+
+}  // namespace
+
+TEST_CASE("IIO: rates served from fake devices match the simulator's truth for every scan layout", "[system][iio]") {
+    struct Layout {
+        const char* type;
+        double scale;
+    };
+    const Layout layouts[] = {
+        {"le:s16/16>>0", 0.000266316}, {"be:s16/16>>0", 0.000266316}, {"le:s32/32>>0", 1e-6},
+        {"le:s12/16>>4", 0.0005},      {"le:s16/16X2>>0", 0.000266316}, {"be:u16/16>>0", 0.000266316},
+    };
+    int seed = 60;
+    for (const Layout& l : layouts) {
+        DYNAMIC_SECTION(l.type) {
+            // An unsigned layout needs an offset so that negative rates fit (as real ADCs do).
+            const bool is_unsigned = std::string(l.type).find(":u") != std::string::npos;
+            const std::string sim = "sim:seed=" + std::to_string(seed) + ",rate=200,bi=0,rrw=0";
+            char scale[32];
+            std::snprintf(scale, sizeof scale, "%.9g", l.scale);
+            std::vector<std::string> args = {"--sim", sim, "--type", l.type, "--scale", scale, "--temp"};
+            if (is_unsigned) args.insert(args.end(), {"--offset", "-32768"});
+            FakeIioGyrod g(args);
+            auto c = g.connect();
+            const auto rates = calibrated_rates(c, 200);
+            INFO(g.log());
+            check_against_truth(rates, truth_bias(sim), l.scale);
+            // The device's own timestamps, on CLOCK_MONOTONIC: recent, 5 ms apart.
+            CHECK(std::abs(double(monotonic_ns() - rates.back().t_ns)) < 1e9);
+            CHECK(rates.back().t_ns - rates[rates.size() - 2].t_ns == 5'000'000);
+            REQUIRE(c.send(R"({"cmd":"status"})").ok());
+            for (int i = 0; i < 500; ++i) {
+                auto line = c.read_line(2000);
+                REQUIRE((line.ok() && *line));
+                if (client::line_class(**line) != "STATUS") continue;
+                const auto j = nlohmann::json::parse(**line);
+                const auto& d = j["devices"][0];
+                CHECK(d["device"] == "iio-fake-gyro");
+                CHECK(d["rate_hz"] == 200.0);
+                CHECK(d["source_health"]["overruns"] == 0);
+                CHECK(d["source_health"]["connected"] == true);
+                break;
+            }
+        }
+        ++seed;
+    }
+}
+
+TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and a realtime clock are applied",
+          "[system][iio]") {
+    const std::string mount = "0, 1, 0; -1, 0, 0; 0, 0, 1";
+    SECTION("mount_matrix attribute, per-axis scale, timestamps on CLOCK_REALTIME") {
+        const std::string sim = "sim:seed=70,rate=200,bi=0,rrw=0";
+        FakeIioGyrod g({"--sim", sim, "--per-axis-scale", "--scale", "0.0005", "--mount", mount, "--mount-attr",
+                        "mount_matrix", "--fixed-clock"});
+        auto c = g.connect();
+        const auto rates = calibrated_rates(c, 200);
+        INFO(g.log());
+        check_against_truth(rates, truth_bias(sim), 0.0005);
+        // Realtime device stamps were mapped onto CLOCK_MONOTONIC.
+        CHECK(std::abs(double(monotonic_ns() - rates.back().t_ns)) < 1e9);
+    }
+    SECTION("no mount attribute, mount= in the source URI") {
+        const std::string sim = "sim:seed=71,rate=200,bi=0,rrw=0";
+        FakeIioGyrod g({"--sim", sim, "--mount", mount, "--mount-attr", ""}, "iio:fake-gyro,mount=0:1:0;-1:0:0;0:0:1");
+        auto c = g.connect();
+        const auto rates = calibrated_rates(c, 200);
+        INFO(g.log());
+        check_against_truth(rates, truth_bias(sim), 0.000266316);
+    }
+}
+
+TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected; no-data, then data, bias kept",
+          "[system][iio][faults]") {
+    const std::string sim = "sim:seed=72,rate=200,bi=0,rrw=0";
+    FakeIioGyrod g({"--sim", sim});
+    auto a = g.connect();
+    auto b = g.connect();
+    const auto before = calibrated_rates(a, 50);
+    REQUIRE(b.send(R"({"cmd":"watch","rate":10})").ok());
+
+    // Reads both clients until each has seen DEVICE no-data and then RATE lines again.
+    auto outage = [&](const std::string& start, const std::string& end, double hold_s) {
+        g.send_control(start);
+        std::this_thread::sleep_for(std::chrono::duration<double>(hold_s));
+        if (!end.empty()) g.send_control(end);
+        for (client::Connection* c : {&a, &b}) {
+            bool no_data = false, back = false;
+            int rates_after = 0;
+            const auto t0 = Clock::now();
+            while (rates_after < 5 && Clock::now() - t0 < std::chrono::seconds(20)) {
+                auto line = c->read_line(1000);
+                REQUIRE(line.ok());  // never disconnected
+                if (!*line) continue;
+                const std::string cls = client::line_class(**line);
+                if (cls == "DEVICE") {
+                    const auto j = nlohmann::json::parse(**line);
+                    if (j["state"] == "no-data") no_data = true;
+                    else if (no_data) back = true;
+                }
+                if (cls == "RATE" && back) ++rates_after;
+            }
+            INFO(start << ": " << g.log());
+            CHECK(no_data);
+            CHECK(back);
+            CHECK(rates_after == 5);
+        }
+    };
+    outage("stall", "resume", 3.0);
+    outage("remove", "restore", 2.0);
+
+    const auto after = calibrated_rates(a, 50);
+    const Vec3 truth = truth_bias(sim);
+    for (int i = 0; i < 3; ++i) {
+        INFO("axis " << i << " before " << before.back().bias[i] << " after " << after.back().bias[i] << " truth " << truth[i]);
+        CHECK(std::abs(after.back().bias[i] - truth[i]) < 4 * after.back().bias_sigma[i] + 3e-4);
+    }
+    const std::string log = g.log();
+    CHECK(log.find("device removed") != std::string::npos);
+    CHECK(log.find("device is back") != std::string::npos);
+    CHECK(log.find("device reopened; recalibrating") != std::string::npos);
+    CHECK(std::filesystem::exists(g.dir / "state/iio-fake-gyro.state"));
+}
+
+TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash", "[system][iio]") {
+    FakeIioGyrod g({"--scale-text", "0.00026x garbage"});
+    int code = -1;
+    for (int i = 0; i < 200 && g.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    code = g.proc->stop();
+    const std::string log = g.log();
+    INFO(log);
+    if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log);
+    CHECK(code == 1);
+    CHECK(log.find("in_anglvel_scale: cannot parse '0.00026x garbage' as a number") != std::string::npos);
+}
+
+TEST_CASE("IIO: a wrong device name lists what was found; a device without a buffer is polled", "[system][iio]") {
+    {
+        FakeIioGyrod g({}, "iio:bmi999");
+        for (int i = 0; i < 200 && g.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        const int code = g.proc->stop();
+        const std::string log = g.log();
+        INFO(log);
+        if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log);
+        CHECK(code == 1);
+        CHECK(log.find("no device named 'bmi999'") != std::string::npos);
+        CHECK(log.find("found iio:device0 (fake-gyro, anglvel)") != std::string::npos);
+    }
+    {
+        const std::string sim = "sim:seed=73,rate=200,bi=0,rrw=0";
+        FakeIioGyrod g({"--sim", sim, "--no-buffer"}, "iio:fake-gyro,poll_hz=50");
+        auto c = g.connect();
+        REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+        int rates = 0;
+        for (int i = 0; i < 400 && rates < 20; ++i) {
+            auto line = c.read_line(1000);
+            REQUIRE(line.ok());
+            if (*line && client::parse_rate(**line)) ++rates;
+        }
+        CHECK(rates == 20);
+        CHECK(g.log().find("no buffer support; polling _raw attributes at 50 Hz") != std::string::npos);
+    }
+    {  // trigger= attaches the named trigger; an unknown one is a clear error
+        FakeIioGyrod g({"--trigger", "fake-gyro-dev0"}, "iio:fake-gyro,trigger=fake-gyro-dev0");
+        auto c = g.connect();
+        REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+        bool rate = false;
+        for (int i = 0; i < 100 && !rate; ++i) {
+            auto line = c.read_line(1000);
+            REQUIRE(line.ok());
+            rate = *line && client::parse_rate(**line);
+        }
+        CHECK(rate);
+        FakeIioGyrod bad({"--trigger", "fake-gyro-dev0"}, "iio:fake-gyro,trigger=nope");
+        for (int i = 0; i < 200 && bad.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        CHECK(bad.proc->stop() == 1);
+        INFO(bad.log());
+        CHECK(bad.log().find("no trigger named 'nope'") != std::string::npos);
+    }
+}

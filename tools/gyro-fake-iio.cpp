@@ -1,0 +1,143 @@
+// gyro-fake-iio: a fake IIO gyro, streamed from sim:, for trying gyrod (or
+// iio_info, iio_readdev) without hardware. Runs COMMAND inside a private mount
+// namespace where the fake is /sys/bus/iio/devices/iio:device0 and
+// /dev/iio:device0; the host's sysfs and /dev are untouched. Needs root.
+//
+//   sudo gyro-fake-iio --type be:s16/16>>0 -- gyrod --source iio: --socket /tmp/g.sock --state-dir /tmp/gs
+//
+// Control lines (from --control FIFO, else stdin): stall, resume, remove,
+// restore, quit. Exits with COMMAND's status.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "drivers/fake_iio.h"
+
+namespace {
+volatile sig_atomic_t g_signal = 0;
+void on_signal(int s) { g_signal = s; }
+
+bool parse_type(const std::string& text, gyrod::ScanType& out) {
+    auto t = gyrod::parse_scan_type(text);
+    if (!t.ok()) {
+        std::fprintf(stderr, "gyro-fake-iio: %s\n", t.error().message.c_str());
+        return false;
+    }
+    out = *t;
+    return true;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
+    gyrod::FakeIioConfig cfg;
+    std::string gyro_type = "le:s16/16>>0", accel_type = "le:s16/16>>0", mount, control;
+    bool no_accel = false, no_timestamp = false, no_buffer = false, fixed_clock = false;
+    std::vector<std::string> command;
+    app.add_option("--name", cfg.name, "device name")->capture_default_str();
+    app.add_option("--label", cfg.label, "device label (none by default)");
+    app.add_option("--sim", cfg.sim_uri, "what the device measures; its rate= is the device's rate")->capture_default_str();
+    app.add_option("--type", gyro_type, "anglvel scan type, as the kernel prints it")->capture_default_str();
+    app.add_option("--accel-type", accel_type, "accel scan type")->capture_default_str();
+    app.add_option("--scale", cfg.gyro_scale, "anglvel scale, rad/s per LSB")->capture_default_str();
+    app.add_option("--scale-text", cfg.gyro_scale_text, "write this text as the scale instead (to test bad sysfs values)");
+    app.add_flag("--per-axis-scale", cfg.per_axis_scale, "in_anglvel_{x,y,z}_scale instead of in_anglvel_scale");
+    app.add_option("--offset", cfg.gyro_offset, "anglvel offset, LSB")->capture_default_str();
+    app.add_option("--mount", mount, "mount matrix 'a, b, c; d, e, f; g, h, i' (sensor -> body)");
+    app.add_option("--mount-attr", cfg.mount_attr, "attribute holding it: in_anglvel_mount_matrix, mount_matrix, or ''")
+        ->capture_default_str();
+    app.add_flag("--no-accel", no_accel, "no accel channels");
+    app.add_flag("--temp", cfg.with_temp, "a temperature channel");
+    app.add_flag("--no-timestamp", no_timestamp, "no timestamp channel");
+    app.add_flag("--no-buffer", no_buffer, "no buffer support: _raw attributes only");
+    app.add_flag("--fixed-clock", fixed_clock, "no current_timestamp_clock: timestamps on CLOCK_REALTIME");
+    app.add_option("--trigger", cfg.trigger_name, "also create a trigger device of this name");
+    app.add_option("--control", control, "FIFO to read control lines from (default: stdin)");
+    app.add_option("command", command, "command to run beside the fake device (after --)")->required();
+    app.positionals_at_end();
+    CLI11_PARSE(app, argc, argv);
+    if (!parse_type(gyro_type, cfg.gyro_type) || !parse_type(accel_type, cfg.accel_type)) return 2;
+    cfg.with_accel = !no_accel;
+    cfg.with_timestamp = !no_timestamp;
+    cfg.buffered = !no_buffer;
+    cfg.timestamp_clock_writable = !fixed_clock;
+    if (!mount.empty()) {
+        auto m = gyrod::parse_mount_matrix(mount);
+        if (!m.ok()) {
+            std::fprintf(stderr, "gyro-fake-iio: --mount: %s\n", m.error().message.c_str());
+            return 2;
+        }
+        cfg.mount = *m;
+    }
+
+    if (auto st = gyrod::FakeIioDevice::enter_private_namespace(); !st.ok()) {
+        std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
+        return 77;  // the test harness's "skipped"
+    }
+    gyrod::FakeIioDevice dev(cfg);
+    if (auto st = dev.create(); !st.ok()) {
+        std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
+        return 1;
+    }
+    std::fprintf(stderr, "gyro-fake-iio: %s (%s, %s) streaming %s\n", dev.device_dir().c_str(), cfg.name.c_str(),
+                 gyro_type.c_str(), cfg.sim_uri.c_str());
+
+    const pid_t child = ::fork();
+    if (child == 0) {
+        std::vector<char*> args;
+        for (auto& a : command) args.push_back(a.data());
+        args.push_back(nullptr);
+        ::execvp(args[0], args.data());
+        std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", args[0], std::strerror(errno));
+        std::_Exit(127);
+    }
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    ::sigaction(SIGTERM, &sa, nullptr);
+    ::sigaction(SIGINT, &sa, nullptr);
+
+    const int in = control.empty() ? STDIN_FILENO : ::open(control.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    if (in < 0) {
+        std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", control.c_str(), std::strerror(errno));
+        ::kill(child, SIGTERM);
+    }
+    std::string pending;
+    int status = 0;
+    for (;;) {
+        if (::waitpid(child, &status, WNOHANG) == child) break;
+        if (g_signal) {
+            ::kill(child, SIGTERM);
+            ::waitpid(child, &status, 0);
+            break;
+        }
+        pollfd p{in, POLLIN, 0};
+        if (in < 0 || ::poll(&p, 1, 50) <= 0 || !(p.revents & POLLIN)) continue;
+        char buf[256];
+        const ssize_t n = ::read(in, buf, sizeof buf);
+        if (n <= 0) continue;
+        pending.append(buf, size_t(n));
+        for (size_t nl; (nl = pending.find('\n')) != std::string::npos; pending.erase(0, nl + 1)) {
+            const std::string cmd = pending.substr(0, nl);
+            gyrod::Status st = gyrod::Ok{};
+            if (cmd == "stall") dev.stall(true);
+            else if (cmd == "resume") dev.stall(false);
+            else if (cmd == "remove") st = dev.remove();
+            else if (cmd == "restore") st = dev.restore();
+            else if (cmd == "quit") ::kill(child, SIGTERM);
+            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: unknown control '%s' (stall, resume, remove, restore, quit)\n", cmd.c_str());
+            if (!st.ok()) std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", cmd.c_str(), st.error().message.c_str());
+            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: %s done (%llu scans written, %llu dropped)\n", cmd.c_str(),
+                                                (unsigned long long)dev.scans_written(), (unsigned long long)dev.scans_dropped());
+        }
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
