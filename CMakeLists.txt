@@ -12,6 +12,7 @@ endif()
 option(GYROD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GYROD_WERROR "Treat warnings as errors" ON)
 option(GYROD_TESTS "Build the tests" ON)
+option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(GYROD_WERROR)
@@ -22,6 +23,15 @@ if(GYROD_SANITIZE)
   # sanitizers instrument it (std::regex via Catch2); the release build keeps the warning.
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
                       -Wno-maybe-uninitialized)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(GYROD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GYROD_FUZZ needs clang (CXX=clang++-14)")
+  endif()
+  # Every library is instrumented for coverage; the fuzz mains link libFuzzer.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -38,6 +48,10 @@ add_subdirectory(model)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(tools)
+
+if(GYROD_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(GYROD_TESTS)
   find_package(Catch2 2 REQUIRED)

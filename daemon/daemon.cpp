@@ -29,8 +29,10 @@ double unix_now_s() {
     return double(ts.tv_sec) + double(ts.tv_nsec) * 1e-9;
 }
 nlohmann::json health_json(const SourceHealth& h) {
-    return {{"connected", h.connected}, {"reconnects", h.reconnects}, {"stalls", h.stalls},
-            {"overruns", h.overruns},   {"time_errors", h.time_errors}, {"last_error", h.last_error}};
+    nlohmann::json j{{"connected", h.connected}, {"reconnects", h.reconnects}, {"stalls", h.stalls},
+                     {"overruns", h.overruns},   {"time_errors", h.time_errors}, {"last_error", h.last_error}};
+    for (const auto& [k, v] : h.extra) j[k] = v;
+    return j;
 }
 }  // namespace
 
@@ -49,7 +51,7 @@ struct Daemon::Device {
     double last_temp_c = 0;
     bool has_temp = false;
     uint64_t rejected_logged = 0;
-    double rate_measured_hz = 0;
+    double rate_measured_hz = 0, period_ema_s = 0;
     int64_t last_arrival_ns = 0;
     bool no_data = false, ended = false;
     uint64_t source_generation = 0;
@@ -230,9 +232,11 @@ void Daemon::on_source(Device& d) {
                 continue;
             }
             if (d.have_seq && s.seq != d.last_seq + 1) d.gaps += s.seq > d.last_seq ? s.seq - d.last_seq - 1 : 1;
-            if (d.have_seq && s.t_ns > d.last_t_ns) {
-                const double inst = 1e9 / double(s.t_ns - d.last_t_ns);
-                d.rate_measured_hz = d.rate_measured_hz == 0 ? inst : d.rate_measured_hz + 0.01 * (inst - d.rate_measured_hz);
+            if (d.have_seq && s.t_ns > d.last_t_ns && s.seq == d.last_seq + 1) {
+                // Average the period, not 1/period: bunched arrivals would inflate the rate.
+                const double dt_s = double(s.t_ns - d.last_t_ns) * 1e-9;
+                d.period_ema_s = d.period_ema_s == 0 ? dt_s : d.period_ema_s + 0.01 * (dt_s - d.period_ema_s);
+                d.rate_measured_hz = 1.0 / d.period_ema_s;
             }
             d.last_seq = s.seq;
             d.last_t_ns = s.t_ns;

@@ -4,6 +4,8 @@ add_library(gyrod_drivers STATIC
   file_source.cpp
   iio_scan.cpp
   iio_source.cpp
+  phone_formats.cpp
+  phone_source.cpp
   sim_source.cpp
   source_factory.cpp
   source_uri.cpp

@@ -5,6 +5,8 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "drivers/sample.h"
 #include "model/result.h"
@@ -27,6 +29,8 @@ struct SourceHealth {
     uint64_t overruns = 0;        // samples lost before gyrod saw them (timestamp jumps, full hand-off)
     uint64_t time_errors = 0;     // non-increasing device timestamps, repaired
     std::string last_error;       // the latest fault, "" if none
+    // Source-specific figures (rejected lines per reason, clock skew, ...), for status.
+    std::vector<std::pair<std::string, double>> extra;
 };
 
 class Source {

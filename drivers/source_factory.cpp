@@ -2,6 +2,7 @@
 
 #include "drivers/file_source.h"
 #include "drivers/iio_source.h"
+#include "drivers/phone_source.h"
 #include "drivers/sim_source.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
@@ -50,8 +51,13 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
         if (!o.ok()) return o.error();
         return std::unique_ptr<Source>(std::make_unique<IioSource>(std::move(*o), uri.text()));
     }
+    if (uri.scheme() == "serial" || uri.scheme() == "udp" || uri.scheme() == "tcp" || uri.scheme() == "tcp-listen") {
+        auto o = phone_options_from_uri(uri);
+        if (!o.ok()) return o.error();
+        return std::unique_ptr<Source>(std::make_unique<PhoneSource>(std::move(*o), uri.text()));
+    }
     return make_error(EINVAL, "source '" + std::string(text) + "': unknown scheme '" + uri.scheme() +
-                                  ":' (known: sim:, file:, iio:)");
+                                  ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
 }
 
 }  // namespace gyrod

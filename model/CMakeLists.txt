@@ -1,6 +1,7 @@
 # Pure computation: error model, simulator, detector, estimators, calibrator.
 add_library(gyrod_model STATIC
   allan.cpp
+  clock_sync.cpp
   calibrator.cpp
   cnn.cpp
   cnn_train.cpp

@@ -23,6 +23,7 @@ endfunction()
 gyrod_test(unit_tests unit
   unit/test_source_uri.cpp
   unit/test_iio_scan.cpp
+  unit/test_phone_formats.cpp
   unit/test_csv.cpp
   unit/test_state_protocol.cpp
   unit/test_prior_temperature.cpp
@@ -38,8 +39,9 @@ gyrod_test(sim_tests sim
 gyrod_test(system_tests system
   system/test_gyrod_sim.cpp
   system/test_gyrod_product.cpp
-  system/test_gyrod_iio.cpp)
+  system/test_gyrod_iio.cpp
+  system/test_gyrod_phone.cpp)
 gyrod_test(data_tests slow
   system/test_cnn_real_data.cpp)
-add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio)
+add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim)
 add_dependencies(data_tests gyro-train)

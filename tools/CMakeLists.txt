@@ -35,3 +35,7 @@ install(TARGETS gyro-fake-iio RUNTIME DESTINATION bin)
 
 add_executable(gyro-iio-bench gyro-iio-bench.cpp)
 target_link_libraries(gyro-iio-bench PRIVATE gyrod::drivers CLI11::CLI11)
+
+add_executable(gyro-phone-sim gyro-phone-sim.cpp)
+target_link_libraries(gyro-phone-sim PRIVATE gyrod::drivers CLI11::CLI11 util)
+install(TARGETS gyro-phone-sim RUNTIME DESTINATION bin)

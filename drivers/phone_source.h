@@ -1,0 +1,90 @@
+// Phone sensor streams over a serial tty, UDP or TCP.
+//
+//   serial:/dev/ttyACM0,115200[,parity=n|e|o][,stop=1|2][,flow=none|rtscts|xonxoff][,format=...]
+//   udp:[ADDR]:PORT[,format=...]            (binds; one line or more per datagram)
+//   tcp:HOST:PORT[,format=...]              (connects, reconnects with backoff)
+//   tcp-listen:[ADDR]:PORT[,format=...]     (accepts one phone; a newer connection replaces the old)
+//
+// Common options: format=hyperimu|sensorstream|phyphox|csv|auto (default auto),
+// rate=HZ (nominal, for the estimator until measured; default 100),
+// units=rad/s|deg/s and time=s|ms|ns (csv), sensors=N,gyro=I,accel=J,ts=0|1 (hyperimu),
+// device=NAME (the state-file id; default from the URI).
+//
+// Non-blocking in the event loop: fd() is an inner epoll set holding the
+// connection, the listening socket and a retry timer. Phone timestamps are
+// mapped onto CLOCK_MONOTONIC by ClockSync.
+#pragma once
+#include <atomic>
+#include <mutex>
+
+#include "drivers/phone_formats.h"
+#include "drivers/source.h"
+#include "drivers/source_uri.h"
+#include "drivers/unique_fd.h"
+#include "model/clock_sync.h"
+
+namespace gyrod {
+
+struct PhoneOptions {
+    enum class Transport { Serial, Udp, Tcp, TcpListen } transport = Transport::Udp;
+    std::string path;             // serial device
+    std::string host;             // tcp peer or bind address ("" = any)
+    int port = 0;
+    int baud = 115200;
+    char parity = 'n';            // n, e, o
+    int stop_bits = 1;
+    std::string flow = "none";    // none, rtscts, xonxoff
+    PhoneFormat format = PhoneFormat::Auto;
+    PhoneLineOptions line;
+    double nominal_rate_hz = 100;  // until the stream's rate is measured (Hz)
+    size_t max_line_bytes = 1024;  // longer lines are dropped (bytes)
+    double retry_max_s = 5.0;      // reconnect backoff cap (s)
+    std::string device_name;       // state-file id part; "" = derived from the URI
+};
+
+Result<PhoneOptions> phone_options_from_uri(SourceUri& uri);
+
+class PhoneSource final : public Source {
+public:
+    PhoneSource(PhoneOptions options, std::string uri);
+    Status open() override;
+    int fd() const override { return epoll_.get(); }
+    Result<size_t> read(std::span<Sample> out) override;
+    const std::string& device_id() const override { return device_id_; }
+    double rate_hz() const override { return opt_.nominal_rate_hz; }
+    const std::string& uri() const override { return uri_; }
+    SourceHealth health() const override;
+
+private:
+    Status connect_now();          // serial open / tcp connect; schedules a retry on failure
+    void drop_connection(const std::string& why);
+    void schedule_retry();
+    void on_bytes(const char* data, size_t n, bool datagram);
+    void on_line(std::string_view line);
+    void watch(int fd, bool add);
+
+    PhoneOptions opt_;
+    std::string uri_, device_id_;
+    UniqueFd epoll_, conn_, listen_, timer_, pending_;  // pending_: an eventfd, set while lines wait
+    double backoff_s_ = 0.1;
+    // Framing: a fixed buffer of received bytes, lines cut at '\n'.
+    std::vector<char> buf_;
+    size_t buf_len_ = 0;
+    bool discarding_ = false;      // inside an over-long line: drop to the next newline
+    std::vector<char> dgram_;
+    // Parsed samples waiting for room in the caller's span.
+    std::vector<Sample> ready_;
+    size_t ready_head_ = 0, ready_len_ = 0;
+    PhoneFormat format_;
+    ClockSync clock_;
+    double last_phone_s_ = -1e300;
+    double period_s_ = 0;          // measured (median-ish EMA of steps)
+    uint64_t next_seq_ = 0;
+    int64_t last_t_ns_ = 0;
+    mutable std::mutex mu_;        // health_ (read by status on the same thread; kept simple)
+    SourceHealth health_;
+    uint64_t verdicts_[kLineVerdicts] = {};
+    uint64_t duplicates_ = 0, out_of_order_ = 0, gaps_ = 0, lines_ = 0;
+};
+
+}  // namespace gyrod

@@ -1,0 +1,266 @@
+// System tier: the real gyrod fed by tools/gyro-phone-sim over ptys, UDP and
+// TCP, in every phone format; served rates and times checked against the
+// simulator's truth.
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "drivers/sim_source.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct TruthRow {
+    int64_t t_ns;
+    Vec3 gyro, bias;
+};
+
+std::vector<TruthRow> read_truth(const std::string& path) {
+    std::vector<TruthRow> out;
+    std::ifstream in(path);
+    std::string line;
+    while (std::getline(in, line)) {
+        TruthRow r{};
+        char c;
+        std::istringstream s(line);
+        if (s >> r.t_ns >> c >> r.gyro.x() >> c >> r.gyro.y() >> c >> r.gyro.z() >> c >> r.bias.x() >> c >> r.bias.y() >> c >>
+            r.bias.z())
+            out.push_back(r);
+    }
+    return out;
+}
+
+struct PhoneRun {
+    test::TempDir dir;
+    std::string socket = dir / "s";
+    std::unique_ptr<test::Process> phone, gyrod;
+
+    // `to` and `source` may contain {dir} and {port}.
+    PhoneRun(const std::string& format, std::string to, std::string source, std::vector<std::string> phone_args,
+             double seconds, int port = 0, bool gyrod_first = false) {
+        auto expand = [&](std::string s) {
+            for (size_t p; (p = s.find("{dir}")) != std::string::npos;) s.replace(p, 5, dir.path());
+            for (size_t p; (p = s.find("{port}")) != std::string::npos;) s.replace(p, 6, std::to_string(port));
+            return s;
+        };
+        to = expand(to);
+        source = expand(source);
+        std::vector<std::string> pa = {std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim", "--format", format, "--to", to,
+                                       "--seconds", std::to_string(seconds), "--truth", dir / "truth.csv"};
+        pa.insert(pa.end(), phone_args.begin(), phone_args.end());
+        const std::vector<std::string> ga = {GYROD_BIN, "--source", source, "--socket", socket, "--state-dir",
+                                             dir / "state", "--config", "/dev/null"};
+        if (gyrod_first) {
+            gyrod = std::make_unique<test::Process>(ga, dir / "gyrod.log");
+            std::this_thread::sleep_for(std::chrono::milliseconds(300));
+            phone = std::make_unique<test::Process>(pa, dir / "phone.log");
+        } else {
+            phone = std::make_unique<test::Process>(pa, dir / "phone.log");
+            // The pty link or listening socket exists before gyrod looks for it.
+            std::this_thread::sleep_for(std::chrono::milliseconds(400));
+            gyrod = std::make_unique<test::Process>(ga, dir / "gyrod.log");
+        }
+    }
+    std::string log() const { return test::read_file(dir / "gyrod.log") + test::read_file(dir / "phone.log"); }
+    client::Connection connect() {
+        auto c = test::connect_when_up(socket);
+        INFO(log());
+        REQUIRE(c.ok());
+        auto v = c->read_line(3000);
+        REQUIRE((v.ok() && *v));
+        return std::move(*c);
+    }
+};
+
+// RATE lines (and DEVICE states) for `seconds`.
+struct Watched {
+    std::vector<client::Rate> rates;
+    std::vector<std::string> device_states;
+};
+Watched watch_for(client::Connection& c, double seconds) {
+    Watched w;
+    REQUIRE(c.send(R"({"cmd":"watch","raw":true})").ok());
+    const auto t0 = Clock::now();
+    while (Clock::now() - t0 < std::chrono::duration<double>(seconds)) {
+        auto line = c.read_line(500);
+        REQUIRE(line.ok());  // the connection is never dropped
+        if (!*line) continue;
+        if (client::line_class(**line) == "DEVICE")
+            w.device_states.push_back(nlohmann::json::parse(**line)["state"].get<std::string>());
+        if (auto r = client::parse_rate(**line)) w.rates.push_back(*r);
+    }
+    return w;
+}
+
+// Aligns served rates to the truth by value and walks both in step. Returns
+// the truth index of each served sample (-1 where the walk lost it).
+std::vector<long> align(const std::vector<client::Rate>& rates, const std::vector<TruthRow>& truth) {
+    std::vector<long> idx(rates.size(), -1);
+    auto same = [&](const client::Rate& r, const TruthRow& t) {
+        for (int a = 0; a < 3; ++a)
+            if (std::abs(r.raw[a] - t.gyro[a]) > 2e-5) return false;
+        return true;
+    };
+    size_t j = 0;
+    for (size_t i = 0; i < rates.size(); ++i) {
+        size_t k = j;
+        while (k < truth.size() && !same(rates[i], truth[k])) ++k;
+        if (k == truth.size()) continue;
+        idx[i] = long(k);
+        j = k + 1;
+    }
+    return idx;
+}
+
+nlohmann::json status_of(client::Connection& c) {
+    REQUIRE(c.send(R"({"cmd":"status"})").ok());
+    for (int i = 0; i < 5000; ++i) {
+        auto line = c.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (client::line_class(**line) == "STATUS") return nlohmann::json::parse(**line);
+    }
+    FAIL("no STATUS");
+    return {};
+}
+
+void check_bias(const client::Rate& last, const std::vector<TruthRow>& truth) {
+    REQUIRE(!truth.empty());
+    for (int a = 0; a < 3; ++a) {
+        INFO("axis " << a << " served " << last.bias[a] << " truth " << truth.back().bias[a] << " sigma " << last.bias_sigma[a]);
+        CHECK(std::abs(last.bias[a] - truth.back().bias[a]) < 4 * last.bias_sigma[a] + 1e-4);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("phone: each format over a pty is auto-detected and served within noise of the truth", "[system][phone]") {
+    int seed = 80;
+    for (const char* format : {"hyperimu", "sensorstream", "phyphox", "csv"}) {
+        DYNAMIC_SECTION(format) {
+            const std::string sim = "--sim=sim:seed=" + std::to_string(seed) + ",rate=200,bi=0,rrw=0";
+            PhoneRun run(format, "pty:{dir}/phone", "serial:{dir}/phone,115200,format=auto,rate=200", {sim}, 6.5);
+            auto c = run.connect();
+            const Watched w = watch_for(c, 4.5);
+            run.phone->stop();
+            const auto truth = read_truth(run.dir / "truth.csv");
+            INFO(run.log());
+            REQUIRE(w.rates.size() > 600);
+            CHECK(run.log().find(std::string("format auto-detected as ") + format) != std::string::npos);
+            const auto idx = align(w.rates, truth);
+            CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
+            for (size_t i = 1; i < idx.size(); ++i) CHECK(idx[i] == idx[i - 1] + 1);  // none lost
+            CHECK(w.rates.back().state == "calibrated");
+            check_bias(w.rates.back(), truth);
+        }
+        ++seed;
+    }
+}
+
+TEST_CASE("phone: sensorstream over UDP, hyperimu over TCP in both directions", "[system][phone]") {
+    const int port = 20000 + int(::getpid() % 20000);
+    struct Case {
+        const char *name, *format, *to, *source;
+        bool gyrod_first;
+    };
+    const Case cases[] = {
+        {"udp", "sensorstream", "udp:127.0.0.1:{port}", "udp:127.0.0.1:{port},format=sensorstream,rate=200", true},
+        {"tcp-listen", "hyperimu", "tcp:127.0.0.1:{port}", "tcp-listen::{port},format=hyperimu,rate=200", true},
+        {"tcp", "hyperimu", "tcp-listen::{port}", "tcp:127.0.0.1:{port},format=hyperimu,rate=200", false},
+    };
+    int k = 0;
+    for (const Case& cs : cases) {
+        DYNAMIC_SECTION(cs.name) {
+            PhoneRun run(cs.format, cs.to, cs.source, {"--sim=sim:seed=90,rate=200,bi=0,rrw=0"}, 6.5, port + k,
+                         cs.gyrod_first);
+            auto c = run.connect();
+            const Watched w = watch_for(c, 4.5);
+            run.phone->stop();
+            const auto truth = read_truth(run.dir / "truth.csv");
+            INFO(run.log());
+            REQUIRE(w.rates.size() > 600);
+            const auto idx = align(w.rates, truth);
+            CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
+            check_bias(w.rates.back(), truth);
+        }
+        ++k;
+    }
+}
+
+TEST_CASE("phone: 10 % garbage lines lose no valid sample; 200 ppm skew and 5 ms jitter map to < 2 ms", "[system][phone]") {
+    PhoneRun run("hyperimu", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=hyperimu,rate=200",
+                 {"--sim=sim:seed=95,rate=200,bi=0,rrw=0", "--garbage-pct", "10", "--skew-ppm", "200", "--jitter-ms", "5"},
+                 15);
+    auto c = run.connect();
+    const Watched w = watch_for(c, 13.0);
+    const nlohmann::json st = status_of(c);
+    run.phone->stop();
+    const auto truth = read_truth(run.dir / "truth.csv");
+    INFO(run.log());
+    REQUIRE(w.rates.size() > 2000);
+    const auto idx = align(w.rates, truth);
+    CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
+    size_t lost = 0;
+    for (size_t i = 1; i < idx.size(); ++i)
+        if (idx[i] >= 0 && idx[i - 1] >= 0) lost += size_t(idx[i] - idx[i - 1] - 1);
+    CHECK(lost == 0);
+    // Served times: strictly increasing, and after 10 s of stream within 2 ms (median) of the truth.
+    std::vector<double> err_ms;
+    for (size_t i = 0; i < w.rates.size(); ++i) {
+        if (i > 0) REQUIRE(w.rates[i].t_ns > w.rates[i - 1].t_ns);
+        if (idx[i] < 0) continue;
+        const TruthRow& t = truth[size_t(idx[i])];
+        if (t.t_ns - truth.front().t_ns > int64_t(10e9)) err_ms.push_back(std::abs(double(w.rates[i].t_ns - t.t_ns)) * 1e-6);
+    }
+    REQUIRE(err_ms.size() > 300);
+    std::sort(err_ms.begin(), err_ms.end());
+    const double median = err_ms[err_ms.size() / 2];
+    INFO("median |t error| after 10 s " << median << " ms, p90 " << err_ms[err_ms.size() * 9 / 10] << " ms");
+    std::fprintf(stderr, "phone clock mapping: median |t error| after 10 s %.3f ms, p90 %.3f ms over %zu samples\n", median,
+                 err_ms[err_ms.size() * 9 / 10], err_ms.size());
+    CHECK(median < 2.0);
+    const auto& h = st["devices"][0]["source_health"];
+    INFO(h.dump());
+    double rejected = 0;
+    for (const char* k : {"rejected_binary", "rejected_field_count", "rejected_bad_number", "rejected_non_finite",
+                          "rejected_absurd", "rejected_too_long"})
+        rejected += h[k].get<double>();
+    CHECK(rejected > 100);
+    CHECK(h["rejected_too_long"].get<double>() > 0);
+    CHECK(h["rejected_non_finite"].get<double>() > 0);
+    CHECK(h["clock_skew_ppm"].get<double>() == Approx(-200).margin(60));
+    CHECK(st["devices"][0]["rate_measured_hz"].get<double>() == Approx(200).epsilon(0.02));
+}
+
+TEST_CASE("phone: an unplugged pty and a reset TCP link keep clients connected and resume", "[system][phone]") {
+    const int port = 40000 + int(::getpid() % 20000);
+    struct Case {
+        const char *name, *to, *source;
+        bool gyrod_first;
+    };
+    const Case cases[] = {
+        {"pty", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=hyperimu,rate=200", false},
+        {"tcp", "tcp:127.0.0.1:{port}", "tcp-listen::{port},format=hyperimu,rate=200", true},
+    };
+    for (const Case& cs : cases) {
+        DYNAMIC_SECTION(cs.name) {
+            PhoneRun run("hyperimu", cs.to, cs.source,
+                         {"--sim=sim:seed=97,rate=200,bi=0,rrw=0", "--unplug-at", "3", "--unplug-for", "2"}, 9, port,
+                         cs.gyrod_first);
+            auto c = run.connect();
+            const Watched w = watch_for(c, 7.5);
+            INFO(run.log());
+            REQUIRE(!w.rates.empty());
+            // no-data while unplugged, then data again; the client stayed on throughout.
+            CHECK(std::find(w.device_states.begin(), w.device_states.end(), "no-data") != w.device_states.end());
+            const auto last_time = w.rates.back().t_ns;
+            const auto first_time = w.rates.front().t_ns;
+            CHECK(double(last_time - first_time) * 1e-9 > 5.0);
+            CHECK(w.rates.back().state == "calibrated");
+        }
+    }
+}
