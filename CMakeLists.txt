@@ -1,6 +1,11 @@
 cmake_minimum_required(VERSION 3.25)
 project(gyrod VERSION 0.1.0 LANGUAGES CXX)
 
+# A system daemon: FHS places by default (/usr/sbin, /etc/gyrod, /usr/lib/systemd/system).
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "install prefix" FORCE)
+endif()
+
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -48,6 +53,7 @@ add_subdirectory(model)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(tools)
+add_subdirectory(systemd)
 
 if(GYROD_FUZZ)
   add_subdirectory(tests/fuzz)

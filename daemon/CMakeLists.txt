@@ -6,9 +6,12 @@ add_library(gyrod_daemon STATIC
   protocol.cpp
   server.cpp
   state_store.cpp
+  systemd.cpp
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
-target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json Threads::Threads)
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json Threads::Threads
+                      PRIVATE PkgConfig::LIBSYSTEMD)
 include(GNUInstallDirs)
 target_compile_definitions(gyrod_daemon PRIVATE
   GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"
@@ -24,4 +27,4 @@ target_link_libraries(gyrod_client PUBLIC nlohmann_json::nlohmann_json)
 add_executable(gyrod main.cpp)
 target_link_libraries(gyrod PRIVATE gyrod::daemon CLI11::CLI11)
 install(TARGETS gyrod RUNTIME DESTINATION sbin)
-install(FILES gyrod.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/gyrod)
+install(FILES gyrod.conf DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/gyrod)

@@ -17,6 +17,7 @@
 
 #include "daemon/log.h"
 #include "drivers/clock.h"
+#include "daemon/systemd.h"
 #include "model/calibrator.h"
 
 namespace gyrod {
@@ -178,8 +179,18 @@ Status Daemon::setup() {
     // 6. Socket server.
     server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
                                        [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
-    if (auto st = server_->listen(); !st.ok()) return st;
-    GYROD_LOG_INFO("serving on %s", opt_.server.socket_path.c_str());
+    std::string sd_error;
+    const int passed = systemd::take_listen_fd(opt_.server.systemd_socket_name, sd_error);
+    if (!sd_error.empty()) GYROD_LOG_WARN("socket activation: %s", sd_error.c_str());
+    if (passed >= 0) {
+        if (auto st = server_->adopt(passed); !st.ok()) return st;
+        GYROD_LOG_INFO("serving on the socket systemd passed (fd %d)", passed);
+    } else {
+        if (auto st = server_->listen(); !st.ok()) return st;
+        GYROD_LOG_INFO("serving on %s", opt_.server.socket_path.c_str());
+    }
+    watchdog_us_ = systemd::watchdog_interval_us();
+    if (watchdog_us_ > 0) GYROD_LOG_INFO("systemd watchdog every %.1f s", double(watchdog_us_) * 1e-6);
 
     // 7. Housekeeping tick, 4 Hz.
     tick_fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
@@ -337,6 +348,16 @@ void Daemon::on_tick() {
         }
     }
     server_->housekeeping(now);
+    if (std::string s = status_line(); s != last_status_) {
+        last_status_ = std::move(s);
+        systemd::notify_status(last_status_);
+    }
+    // Watchdog pings at half the interval, only while samples flow: a wedged
+    // device or loop gets gyrod restarted.
+    if (watchdog_us_ > 0 && healthy() && now - last_watchdog_ns_ >= int64_t(watchdog_us_) * 500) {
+        systemd::notify_watchdog();
+        last_watchdog_ns_ = now;
+    }
 }
 
 std::string Daemon::status_json(const std::string& only) const {
@@ -407,12 +428,37 @@ std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
     }
 }
 
+std::string Daemon::status_line() const {
+    // e.g. "sim-sim0-s1 calibrating 0.6/1.0 s, 3 clients"
+    std::string out;
+    char buf[160];
+    for (const auto& dp : devices_) {
+        const BiasEstimate& e = dp->cal->estimate();
+        const std::string_view state = dp->no_data ? "no-data" : to_string(e.state);
+        std::snprintf(buf, sizeof buf, "%s%s %.*s %.1f/%.1f s", out.empty() ? "" : "; ", dp->id.c_str(), int(state.size()),
+                      state.data(), std::min(e.still_s, e.calib_window_s), e.calib_window_s);
+        out += buf;
+    }
+    std::snprintf(buf, sizeof buf, ", %zu client%s", server_->client_count(), server_->client_count() == 1 ? "" : "s");
+    return out + buf;
+}
+
+bool Daemon::healthy() const {
+    // Samples flowing from every live source, and the loop turning (we are in it).
+    for (const auto& dp : devices_)
+        if (!dp->ended && (dp->no_data || dp->last_arrival_ns == 0)) return false;
+    return true;
+}
+
 int Daemon::run() {
+    last_status_ = status_line();
+    systemd::notify_ready(last_status_);  // every source open, the socket bound
     while (loop_.running())
         if (!loop_.run_once(1000)) {
             GYROD_LOG_ERROR("event loop failed: %s", std::strerror(errno));
             return 1;
         }
+    systemd::notify_stopping();
     for (auto& d : devices_) persist(*d, "shutdown");
     writer_->flush();
     GYROD_LOG_INFO("state written: %" PRIu64 " writes, %" PRIu64 " errors", store_.writes(), store_.write_errors());

@@ -33,6 +33,8 @@ private:
     std::string handle_request(const Request& r, const ClientInfo& who);
     std::string status_json(const std::string& only_device) const;
     std::string device_event(const Device& d, const std::string& message) const;  // a DEVICE line
+    std::string status_line() const;  // for systemd's STATUS=
+    bool healthy() const;             // samples flowing from every live source
 
     DaemonOptions opt_;
     EventLoop loop_;
@@ -43,6 +45,9 @@ private:
     std::unique_ptr<CnnModel> cnn_;
     UniqueFd signal_fd_, tick_fd_;
     int64_t start_ns_ = 0;
+    uint64_t watchdog_us_ = 0;
+    int64_t last_watchdog_ns_ = 0;
+    std::string last_status_;
 };
 
 }  // namespace gyrod

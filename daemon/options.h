@@ -11,6 +11,7 @@ struct ServerOptions {
     std::string socket_path = "/run/gyrod/gyrod.sock";  // Unix socket to serve
     unsigned socket_mode = 0660;                 // permissions of the socket file
     std::string socket_group;                    // group owning the socket ("" = unchanged)
+    std::string systemd_socket_name = "gyrod";   // FileDescriptorName= of a socket-activated listener
     double client_queue_s = 1.0;                 // per-client queue length, in seconds of data (s)
     int max_queue_slots = 8192;                  // upper bound on the queue length (records)
     int max_clients = 64;                        // connections beyond this are refused (-)

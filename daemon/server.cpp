@@ -1,5 +1,7 @@
 #include "daemon/server.h"
 
+#include <fcntl.h>
+
 #include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -88,6 +90,11 @@ Status Server::listen() {
 
 Status Server::adopt(int listen_fd) {
     listen_fd_.reset(listen_fd);
+    // systemd passes it blocking; accept() runs until EAGAIN, so it must not block.
+    const int flags = ::fcntl(listen_fd, F_GETFL);
+    if (flags < 0 || ::fcntl(listen_fd, F_SETFL, flags | O_NONBLOCK) != 0)
+        return make_error(errno, std::string("passed socket: fcntl: ") + std::strerror(errno));
+    ::fcntl(listen_fd, F_SETFD, FD_CLOEXEC);
     return loop_.add(listen_fd_.get(), EPOLLIN, [this](uint32_t) { on_accept(); });
 }
 

@@ -14,7 +14,8 @@ function(gyrod_test name tier)
     GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"
     GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}"
     GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json"
-    GYROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    GYROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GYROD_BUILD_DIR="${PROJECT_BINARY_DIR}")
   catch_discover_tests(${name}
     TEST_PREFIX "${tier}:"
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
@@ -40,7 +41,8 @@ gyrod_test(system_tests system
   system/test_gyrod_sim.cpp
   system/test_gyrod_product.cpp
   system/test_gyrod_iio.cpp
-  system/test_gyrod_phone.cpp)
+  system/test_gyrod_phone.cpp
+  system/test_gyrod_systemd.cpp)
 gyrod_test(data_tests slow
   system/test_cnn_real_data.cpp)
 add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim)

@@ -1,0 +1,15 @@
+# Unit files, socket, udev rule, sysusers/tmpfiles entries; installed in the
+# FHS places for the prefix (with DESTDIR honoured by cmake --install).
+include(GNUInstallDirs)
+set(GYROD_UNITDIR "lib/systemd/system" CACHE PATH "systemd system unit directory (relative to the prefix)")
+set(GYROD_UDEVDIR "lib/udev/rules.d" CACHE PATH "udev rules directory (relative to the prefix)")
+# The unit names the installed binary.
+file(READ gyrod.service unit)
+string(REPLACE "/usr/sbin/gyrod" "${CMAKE_INSTALL_FULL_SBINDIR}/gyrod" unit "${unit}")
+string(REPLACE "/etc/gyrod/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/gyrod/" unit "${unit}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/gyrod.service "${unit}")
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gyrod.service gyrod.socket DESTINATION ${GYROD_UNITDIR})
+install(FILES 70-gyrod.rules DESTINATION ${GYROD_UDEVDIR})
+install(FILES gyrod.sysusers DESTINATION lib/sysusers.d RENAME gyrod.conf)
+install(FILES gyrod.tmpfiles DESTINATION lib/tmpfiles.d RENAME gyrod.conf)
+install(FILES gyrod-realtime.conf.example ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -1,0 +1,171 @@
+// System tier: gyrod as a systemd service. Socket activation through the
+// real systemd-socket-activate, READY/STATUS/WATCHDOG on a test-owned
+// NOTIFY_SOCKET, the unit files through systemd-analyze, and the install tree.
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include "drivers/unique_fd.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+std::string run_capture(const std::string& cmd, int& status) {
+    std::string out;
+    FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
+    if (!p) {
+        status = -1;
+        return out;
+    }
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+    const int st = ::pclose(p);
+    status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return out;
+}
+
+bool have(const char* tool) {
+    int st = 0;
+    run_capture(std::string("command -v ") + tool, st);
+    return st == 0;
+}
+
+// A datagram socket standing in for systemd's notification socket.
+struct NotifySocket {
+    UniqueFd fd;
+    std::string path;
+    explicit NotifySocket(const std::string& p) : path(p) {
+        fd.reset(::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0));
+        sockaddr_un a{};
+        a.sun_family = AF_UNIX;
+        std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
+        REQUIRE(::bind(fd.get(), reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+        timeval tv{0, 100000};
+        ::setsockopt(fd.get(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    }
+    // Messages received within `seconds`, each with its arrival time.
+    std::vector<std::pair<double, std::string>> collect(double seconds, Clock::time_point t0) {
+        std::vector<std::pair<double, std::string>> out;
+        const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+        char buf[4096];
+        while (Clock::now() < end) {
+            const ssize_t n = ::recv(fd.get(), buf, sizeof buf, 0);
+            if (n > 0)
+                out.emplace_back(std::chrono::duration<double>(Clock::now() - t0).count(), std::string(buf, size_t(n)));
+        }
+        return out;
+    }
+};
+}  // namespace
+
+TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 only while samples flow", "[system][systemd]") {
+    if (!have("systemd-socket-activate")) test::skip("systemd-socket-activate is not installed");
+    test::TempDir dir;
+    NotifySocket notify(dir / "notify");
+    const int port = 30000 + int(::getpid() % 20000);
+    // The phone streams for 4 s, then stops: the source stalls.
+    test::Process phone({std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim", "--format", "sensorstream", "--to",
+                         "udp:127.0.0.1:" + std::to_string(port), "--seconds", "4", "--sim", "sim:seed=3,rate=200"},
+                        dir / "phone.log");
+    const auto t0 = Clock::now();
+    test::Process act({"/usr/bin/systemd-socket-activate", "-l", dir / "activated.sock", "--fdname=gyrod", "-E",
+                       "NOTIFY_SOCKET=" + (dir / "notify"), "-E", "WATCHDOG_USEC=1000000", GYROD_BIN, "--config",
+                       "/dev/null", "--source", "udp:127.0.0.1:" + std::to_string(port) + ",format=sensorstream,rate=200",
+                       "--socket", dir / "own.sock", "--state-dir", dir / "state"},
+                      dir / "gyrod.log");
+    // systemd-socket-activate starts gyrod on the first connection.
+    auto c = test::connect_when_up(dir / "activated.sock");
+    INFO(test::read_file(dir / "gyrod.log"));
+    REQUIRE(c.ok());
+    auto v = c->read_line(5000);
+    REQUIRE((v.ok() && *v));
+    CHECK(client::line_class(**v) == "VERSION");
+    const auto msgs = notify.collect(8.0, t0);
+    INFO(test::read_file(dir / "gyrod.log"));
+    CHECK(test::read_file(dir / "gyrod.log").find("serving on the socket systemd passed") != std::string::npos);
+    CHECK_FALSE(std::filesystem::exists(dir / "own.sock"));  // it used the passed socket, not its own
+
+    bool ready = false, status_clients = false;
+    std::vector<double> pings;
+    for (const auto& [t, m] : msgs) {
+        if (m.find("READY=1") != std::string::npos) ready = true;
+        if (m.find("STATUS=") != std::string::npos && m.find("client") != std::string::npos) status_clients = true;
+        if (m.find("WATCHDOG=1") != std::string::npos) pings.push_back(t);
+    }
+    std::string all;
+    for (const auto& [t, m] : msgs) all += std::to_string(t) + ": " + m + "\n";
+    INFO(all);
+    CHECK(ready);
+    CHECK(status_clients);
+    // Pings at half the 1 s interval while data flows (the first ~4 s), none once it stalls.
+    REQUIRE(pings.size() >= 3);
+    const double last_ping = pings.back();
+    CHECK(last_ping < 6.0);
+    CHECK(msgs.back().first > last_ping);  // still alive and reporting (STATUS no-data) after the last ping
+    bool no_data_status = false;
+    for (const auto& [t, m] : msgs)
+        if (m.find("STATUS=") != std::string::npos && m.find("no-data") != std::string::npos) no_data_status = true;
+    CHECK(no_data_status);
+}
+
+TEST_CASE("systemd: the unit files verify and the service's exposure is at most 2.0", "[system][systemd]") {
+    if (!have("systemd-analyze")) test::skip("systemd-analyze is not installed");
+    test::TempDir dir;
+    // verify wants ExecStart= to exist: point it at the built binary.
+    std::ifstream in(std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service");
+    std::string unit((std::istreambuf_iterator<char>(in)), {});
+    unit = std::regex_replace(unit, std::regex("/usr/sbin/gyrod"), GYROD_BIN);
+    std::ofstream(dir / "gyrod.service") << unit;
+    std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.socket", dir / "gyrod.socket");
+    int st = 0;
+    const std::string verify = run_capture("systemd-analyze verify " + (dir / "gyrod.service") + " " + (dir / "gyrod.socket"), st);
+    INFO(verify);
+    CHECK(st == 0);
+    CHECK(verify.find("gyrod") == std::string::npos);  // no complaint names our units
+    const std::string sec =
+        run_capture("systemd-analyze security --offline=yes " + std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service", st);
+    std::smatch m;
+    REQUIRE(std::regex_search(sec, m, std::regex("Overall exposure level for gyrod.service: ([0-9.]+)")));
+    const double exposure = std::stod(m[1]);
+    std::fprintf(stderr, "systemd-analyze security: exposure %.1f\n", exposure);
+    INFO(sec);
+    CHECK(exposure <= 2.0);
+}
+
+TEST_CASE("cmake --install into a DESTDIR puts everything in its FHS place", "[system][install]") {
+    test::TempDir dir;
+    int st = 0;
+    const std::string out =
+        run_capture("DESTDIR=" + dir.path() + " cmake --install " + std::string(GYROD_BUILD_DIR), st);
+    INFO(out);
+    REQUIRE(st == 0);
+    for (const char* f : {"usr/sbin/gyrod", "usr/bin/gyroctl", "usr/bin/gyro-sim", "usr/bin/gyro-phone-sim",
+                          "usr/bin/gyro-fake-iio", "usr/lib/systemd/system/gyrod.service",
+                          "usr/lib/systemd/system/gyrod.socket", "usr/lib/udev/rules.d/70-gyrod.rules",
+                          "usr/lib/sysusers.d/gyrod.conf", "usr/lib/tmpfiles.d/gyrod.conf", "etc/gyrod/gyrod.conf",
+                          "usr/share/gyrod/gyrod-cnn.json", "usr/share/doc/gyrod/README.md"}) {
+        INFO(f);
+        CHECK(std::filesystem::exists(dir / f));
+    }
+    struct stat s{};
+    REQUIRE(::stat((dir / "usr/sbin/gyrod").c_str(), &s) == 0);
+    CHECK((s.st_mode & S_IXUSR) != 0);
+    const std::string unit = test::read_file(dir / "usr/lib/systemd/system/gyrod.service");
+    CHECK(unit.find("ExecStart=/usr/sbin/gyrod --config /etc/gyrod/gyrod.conf") != std::string::npos);
+    // The installed config is one gyrod accepts.
+    test::Process p({GYROD_BIN, "--config", dir / "etc/gyrod/gyrod.conf", "--print-config"}, dir / "pc.log");
+    for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    CHECK(p.stop() == 0);
+    CHECK(test::read_file(dir / "pc.log").find("source = iio:") != std::string::npos);
+}
