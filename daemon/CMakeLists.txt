@@ -2,6 +2,7 @@
 add_library(gyrod_daemon STATIC
   daemon.cpp
   event_loop.cpp
+  gpio.cpp
   log.cpp
   protocol.cpp
   server.cpp
@@ -10,8 +11,9 @@ add_library(gyrod_daemon STATIC
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(LIBGPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx>=1.6)
 target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json Threads::Threads
-                      PRIVATE PkgConfig::LIBSYSTEMD)
+                      PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::LIBGPIODCXX)
 include(GNUInstallDirs)
 target_compile_definitions(gyrod_daemon PRIVATE
   GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"

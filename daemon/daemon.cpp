@@ -176,6 +176,34 @@ Status Daemon::setup() {
                             std::strerror(errno));
     }
 
+    // 5b. GPIO: status LED, recalibrate button, stationary input.
+    if (!opt_.gpio.led.empty() || !opt_.gpio.button.empty() || !opt_.gpio.stationary.empty()) {
+        gpio_access_ = make_libgpiod_access("gyrod");
+        gpio_ = std::make_unique<GpioController>(opt_.gpio, *gpio_access_);
+        std::vector<std::string> warnings;
+        if (auto st = gpio_->open(warnings); !st.ok()) return st;
+        for (const auto& w : warnings) GYROD_LOG_ERROR("gpio: %s", w.c_str());
+        if (gpio_->button_fd() >= 0)
+            if (auto st = loop_.add(gpio_->button_fd(), EPOLLIN, [this](uint32_t) {
+                    if (!gpio_->on_button()) return;
+                    GYROD_LOG_NOTICE("recalibrate button pressed: recalibration requested");
+                    for (auto& d : devices_) d->cal->recalibrate();
+                });
+                !st.ok())
+                return st;
+        auto apply_hint = [this] {
+            if (auto hint = gpio_->stationary_hint_now()) {
+                for (auto& d : devices_) d->cal->set_stationary_hint(*hint);
+                GYROD_LOG_INFO("stationary input %s: calibration %s", *hint > 0 ? "asserted" : "released",
+                               *hint > 0 ? "allowed, platform declared still" : "not allowed");
+            }
+        };
+        apply_hint();  // the level at start
+        if (gpio_->stationary_fd() >= 0)
+            if (auto st = loop_.add(gpio_->stationary_fd(), EPOLLIN, [apply_hint](uint32_t) { apply_hint(); }); !st.ok())
+                return st;
+    }
+
     // 6. Socket server.
     server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
                                        [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
@@ -348,6 +376,18 @@ void Daemon::on_tick() {
         }
     }
     server_->housekeeping(now);
+    if (gpio_) {
+        // The LED follows the least calibrated device; any device without data, or
+        // a state that cannot be saved, is a fault.
+        CalState worst = CalState::Tracking;
+        bool fault = writer_ && writer_->failing() > 0;
+        for (const auto& dp : devices_) {
+            const CalState s = dp->cal->estimate().state;
+            fault |= dp->no_data;
+            if (s != CalState::Calibrated && s != CalState::Tracking && s != CalState::Moving) worst = s;
+        }
+        gpio_->update_led(worst, fault, now);
+    }
     if (std::string s = status_line(); s != last_status_) {
         last_status_ = std::move(s);
         systemd::notify_status(last_status_);

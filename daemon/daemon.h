@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "daemon/event_loop.h"
+#include "daemon/gpio.h"
 #include "daemon/options.h"
 #include "daemon/server.h"
 #include "daemon/state_store.h"
@@ -43,6 +44,8 @@ private:
     std::unique_ptr<StateWriter> writer_;  // fsync off the event loop
     std::vector<std::unique_ptr<Device>> devices_;
     std::unique_ptr<CnnModel> cnn_;
+    std::unique_ptr<GpioAccess> gpio_access_;
+    std::unique_ptr<GpioController> gpio_;
     UniqueFd signal_fd_, tick_fd_;
     int64_t start_ns_ = 0;
     uint64_t watchdog_us_ = 0;

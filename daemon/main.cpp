@@ -74,6 +74,13 @@ void add_options(CLI::App& app, gyrod::DaemonOptions& opt, Flags& f) {
     app.add_option("--rt-priority", opt.rt_priority, "SCHED_FIFO priority and mlockall (0: off)")
         ->check(CLI::Range(0, 99))
         ->capture_default_str();
+    app.add_option("--gpio-led", opt.gpio.led, "status LED line: CHIP:OFFSET or a line name, '!' for active-low");
+    app.add_option("--gpio-button", opt.gpio.button, "recalibrate button line");
+    app.add_option("--gpio-stationary", opt.gpio.stationary, "'platform is stationary' input line");
+    app.add_option("--gpio-debounce", opt.gpio.debounce_s, "button debounce, s")
+        ->check(CLI::Range(0.0, 2.0))
+        ->capture_default_str();
+    app.add_flag("--gpio-required", opt.gpio.required, "fail at startup when a configured GPIO line is missing");
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
     app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", f.verbose, "debug logging");
@@ -109,7 +116,7 @@ bool read_config(const std::string& path, bool required, std::vector<std::string
             return false;
         }
         std::vector<std::string> one = {"--" + key};
-        const bool is_flag = key == "no-cnn" || key == "verbose";
+        const bool is_flag = key == "no-cnn" || key == "verbose" || key == "gpio-required";
         if (is_flag) {
             if (value != "true" && value != "false") {
                 std::fprintf(stderr, "gyrod: %s:%d: %s wants true or false\n", path.c_str(), no, key.c_str());

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "daemon/gpio.h"
 #include "model/calibrator.h"
 
 namespace gyrod {
@@ -37,6 +38,7 @@ struct DaemonOptions {
     std::string cnn_weights;                     // CNN weight file; "" = the installed default
     bool use_cnn = true;                         // false: classical estimator only
     int rt_priority = 0;                         // SCHED_FIFO priority 1..99 and mlockall; 0 = normal scheduling
+    GpioOptions gpio;                            // status LED, recalibrate button, stationary input
 };
 
 }  // namespace gyrod

@@ -25,6 +25,7 @@ gyrod_test(unit_tests unit
   unit/test_source_uri.cpp
   unit/test_iio_scan.cpp
   unit/test_phone_formats.cpp
+  unit/test_gpio.cpp
   unit/test_csv.cpp
   unit/test_state_protocol.cpp
   unit/test_prior_temperature.cpp
@@ -45,5 +46,8 @@ gyrod_test(system_tests system
   system/test_gyrod_systemd.cpp)
 gyrod_test(data_tests slow
   system/test_cnn_real_data.cpp)
+gyrod_test(soak_tests slow
+  system/test_gyrod_soak.cpp)
+add_dependencies(soak_tests gyrod)
 add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim)
 add_dependencies(data_tests gyro-train)

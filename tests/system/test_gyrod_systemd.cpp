@@ -169,3 +169,28 @@ TEST_CASE("cmake --install into a DESTDIR puts everything in its FHS place", "[s
     CHECK(p.stop() == 0);
     CHECK(test::read_file(dir / "pc.log").find("source = iio:") != std::string::npos);
 }
+
+TEST_CASE("GPIO lines that do not exist: a clear error and serving on, or a startup failure when required",
+          "[system][gpio]") {
+    test::TempDir dir;
+    {
+        test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s", "--state-dir",
+                         dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-button", "NO_SUCH_BUTTON"},
+                        dir / "log");
+        auto c = test::connect_when_up(dir / "s");
+        REQUIRE(c.ok());
+        auto v = c->read_line(3000);
+        REQUIRE((v.ok() && *v));
+        const std::string log = test::read_file(dir / "log");
+        INFO(log);
+        CHECK(log.find("status LED: gpio gpiochip-none:4: cannot open chip 'gpiochip-none'") != std::string::npos);
+        CHECK(log.find("recalibrate button: gpio line named 'NO_SUCH_BUTTON' not found") != std::string::npos);
+        CHECK(log.find("running without it") != std::string::npos);
+    }
+    test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s2", "--state-dir",
+                     dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-required"},
+                    dir / "log2");
+    for (int i = 0; i < 200 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    CHECK(p.stop() == 1);
+    CHECK(test::read_file(dir / "log2").find("gpio-required is set") != std::string::npos);
+}
