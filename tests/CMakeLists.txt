@@ -1,3 +1,4 @@
+include(GNUInstallDirs)
 # Three tiers: unit (one area), sim (whole pipeline on the simulated device),
 # system (the real gyrod binary over real sockets). Exit code 77 = skipped.
 add_library(gyrod_test_main OBJECT test_main.cpp)
@@ -15,7 +16,9 @@ function(gyrod_test name tier)
     GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}"
     GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json"
     GYROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    GYROD_BUILD_DIR="${PROJECT_BINARY_DIR}")
+    GYROD_BUILD_DIR="${PROJECT_BINARY_DIR}"
+    GYROD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
+    GYROD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}")
   catch_discover_tests(${name}
     TEST_PREFIX "${tier}:"
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)

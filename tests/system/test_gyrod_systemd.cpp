@@ -150,21 +150,24 @@ TEST_CASE("cmake --install into a DESTDIR puts everything in its FHS place", "[s
         run_capture("DESTDIR=" + dir.path() + " cmake --install " + std::string(GYROD_BUILD_DIR), st);
     INFO(out);
     REQUIRE(st == 0);
-    for (const char* f : {"usr/sbin/gyrod", "usr/bin/gyroctl", "usr/bin/gyro-sim", "usr/bin/gyro-phone-sim",
-                          "usr/bin/gyro-fake-iio", "usr/lib/systemd/system/gyrod.service",
-                          "usr/lib/systemd/system/gyrod.socket", "usr/lib/udev/rules.d/70-gyrod.rules",
-                          "usr/lib/sysusers.d/gyrod.conf", "usr/lib/tmpfiles.d/gyrod.conf", "etc/gyrod/gyrod.conf",
-                          "usr/share/gyrod/gyrod-cnn.json", "usr/share/doc/gyrod/README.md"}) {
-        INFO(f);
-        CHECK(std::filesystem::exists(dir / f));
+    // Relative to the configured prefix (/usr by default) and sysconfdir (/etc then).
+    const std::string prefix = std::string(GYROD_INSTALL_PREFIX).substr(1), etc = std::string(GYROD_INSTALL_SYSCONFDIR).substr(1);
+    for (const std::string f : {"sbin/gyrod", "bin/gyroctl", "bin/gyro-sim", "bin/gyro-phone-sim", "bin/gyro-fake-iio",
+                                "lib/systemd/system/gyrod.service", "lib/systemd/system/gyrod.socket",
+                                "lib/udev/rules.d/70-gyrod.rules", "lib/sysusers.d/gyrod.conf", "lib/tmpfiles.d/gyrod.conf",
+                                "share/gyrod/gyrod-cnn.json", "share/doc/gyrod/README.md"}) {
+        INFO(prefix + "/" + f);
+        CHECK(std::filesystem::exists(dir / (prefix + "/" + f)));
     }
+    CHECK(std::filesystem::exists(dir / (etc + "/gyrod/gyrod.conf")));
     struct stat s{};
-    REQUIRE(::stat((dir / "usr/sbin/gyrod").c_str(), &s) == 0);
+    REQUIRE(::stat((dir / (prefix + "/sbin/gyrod")).c_str(), &s) == 0);
     CHECK((s.st_mode & S_IXUSR) != 0);
-    const std::string unit = test::read_file(dir / "usr/lib/systemd/system/gyrod.service");
-    CHECK(unit.find("ExecStart=/usr/sbin/gyrod --config /etc/gyrod/gyrod.conf") != std::string::npos);
+    const std::string unit = test::read_file(dir / (prefix + "/lib/systemd/system/gyrod.service"));
+    CHECK(unit.find("ExecStart=" + std::string(GYROD_INSTALL_PREFIX) + "/sbin/gyrod --config " +
+                    GYROD_INSTALL_SYSCONFDIR + "/gyrod/gyrod.conf") != std::string::npos);
     // The installed config is one gyrod accepts.
-    test::Process p({GYROD_BIN, "--config", dir / "etc/gyrod/gyrod.conf", "--print-config"}, dir / "pc.log");
+    test::Process p({GYROD_BIN, "--config", dir / (etc + "/gyrod/gyrod.conf"), "--print-config"}, dir / "pc.log");
     for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     CHECK(p.stop() == 0);
     CHECK(test::read_file(dir / "pc.log").find("source = iio:") != std::string::npos);
