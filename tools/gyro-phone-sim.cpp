@@ -159,6 +159,7 @@ int main(int argc, char** argv) {
     CLI::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
     std::string sim = "sim:", file, format = "hyperimu", to, truth_path;
     double seconds = 30, skew_ppm = 0, jitter_ms = 0, garbage_pct = 0, unplug_at = -1, unplug_for = 1;
+    double dup_pct = 0, reorder_pct = 0;
     uint64_t seed = 1;
     app.add_option("--sim", sim, "sim: URI to play (its rate is the phone's)")->capture_default_str();
     app.add_option("--file", file, "a recording to play instead (CSV, as file: reads)");
@@ -168,6 +169,9 @@ int main(int argc, char** argv) {
     app.add_option("--skew-ppm", skew_ppm, "phone clock rate error (ppm)")->capture_default_str();
     app.add_option("--jitter-ms", jitter_ms, "send delay, half-normal sigma (ms)")->capture_default_str();
     app.add_option("--garbage-pct", garbage_pct, "bad lines inserted, percent of valid ones")->capture_default_str();
+    app.add_option("--dup-pct", dup_pct, "lines sent twice, percent")->capture_default_str();
+    app.add_option("--reorder-pct", reorder_pct, "lines held back and sent after the next one, percent")
+        ->capture_default_str();
     app.add_option("--unplug-at", unplug_at, "drop the link at this time (s); < 0 never")->capture_default_str();
     app.add_option("--unplug-for", unplug_for, "and bring it back after this long (s)")->capture_default_str();
     app.add_option("--truth", truth_path, "write t_ns,gx,gy,gz,bx,by,bz per valid sample sent");
@@ -241,7 +245,8 @@ int main(int argc, char** argv) {
     const auto total = uint64_t(seconds * rate_hz);
     int64_t last_send = 0;
     bool unplugged = false, replugged = false;
-    uint64_t garbage = 0;
+    uint64_t garbage = 0, duplicated = 0, reordered = 0;
+    std::string held;  // a line held back to arrive out of order
     for (uint64_t i = 0; i < total && (gen || i < rec.size()) && !g_stop; ++i) {
         gyrod::ImuSample s;
         gyrod::SimTruth t;
@@ -287,13 +292,27 @@ int main(int argc, char** argv) {
             link.send(garbage_line(rng, line));
             ++garbage;
         }
-        link.send(line);
+        if (!held.empty()) {  // the newer line overtakes the held one
+            link.send(line);
+            link.send(held);
+            held.clear();
+        } else if (reorder_pct > 0 && rng.uniform() * 100 < reorder_pct) {
+            held = line;
+            ++reordered;
+        } else {
+            link.send(line);
+        }
+        if (dup_pct > 0 && rng.uniform() * 100 < dup_pct) {
+            link.send(line);
+            ++duplicated;
+        }
         if (truth.is_open())
             truth << t_true << ',' << g.x() << ',' << g.y() << ',' << g.z() << ',' << t.bias_rad_s.x() << ','
                   << t.bias_rad_s.y() << ',' << t.bias_rad_s.z() << '\n';
         if (truth.is_open()) truth.flush();  // a reader may look at any moment
     }
-    std::fprintf(stderr, "gyro-phone-sim: done, %llu garbage lines, %llu writes dropped\n", (unsigned long long)garbage,
+    std::fprintf(stderr, "gyro-phone-sim: done, %llu garbage lines, %llu duplicated, %llu reordered, %llu writes dropped\n",
+                 (unsigned long long)garbage, (unsigned long long)duplicated, (unsigned long long)reordered,
                  (unsigned long long)link.dropped);
     link.close_hard();
     return 0;

@@ -264,3 +264,19 @@ TEST_CASE("phone: an unplugged pty and a reset TCP link keep clients connected a
         }
     }
 }
+
+TEST_CASE("phone: duplicated and reordered lines are dropped and counted; the served stream stays in order",
+          "[system][phone]") {
+    PhoneRun run("csv", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=csv,rate=200",
+                 {"--sim=sim:seed=98,rate=200,bi=0,rrw=0", "--dup-pct", "5", "--reorder-pct", "5"}, 6);
+    auto c = run.connect();
+    const Watched w = watch_for(c, 4.0);
+    const nlohmann::json st = status_of(c);
+    INFO(run.log());
+    REQUIRE(w.rates.size() > 500);
+    for (size_t i = 1; i < w.rates.size(); ++i) REQUIRE(w.rates[i].t_ns > w.rates[i - 1].t_ns);
+    const auto& h = st["devices"][0]["source_health"];
+    INFO(h.dump());
+    CHECK(h["duplicates"].get<double>() > 10);
+    CHECK(h["out_of_order"].get<double>() > 10);
+}

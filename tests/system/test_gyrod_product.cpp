@@ -177,6 +177,8 @@ TEST_CASE("a client that never reads does not delay the others, and bad requests
     // blocking write would stall for the whole 5 s stall timeout); the quiet-
     // machine figure (< 50 ms) is reported by the issue note.
     INFO(lines << " lines, max gap " << max_gap_ms << " ms");
+    std::fprintf(stderr, "stuck client present: %llu lines to the reader, max gap %.1f ms\n", (unsigned long long)lines,
+                 max_gap_ms);
     CHECK(lines > 5000);
     CHECK(max_gap_ms < 1000.0);
     CHECK(drops == 0);
