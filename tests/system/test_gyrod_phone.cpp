@@ -280,3 +280,40 @@ TEST_CASE("phone: duplicated and reordered lines are dropped and counted; the se
     CHECK(h["duplicates"].get<double>() > 10);
     CHECK(h["out_of_order"].get<double>() > 10);
 }
+
+TEST_CASE("phone: gyro-phone-sim plays a recording as a phone would; gyrod serves it over UDP", "[system][phone]") {
+    test::TempDir rec;
+    int st = 0;
+    {
+        test::Process sim({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "8", "--seed", "4", "-o", rec / "rec.csv"},
+                          rec / "sim.log");
+        for (int i = 0; i < 400 && sim.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        st = sim.stop();
+    }
+    REQUIRE(st == 0);
+    const int port = 50000 + int(::getpid() % 10000);
+    PhoneRun run("csv", "udp:127.0.0.1:{port}", "udp:127.0.0.1:{port},format=csv,rate=200",
+                 {"--file", rec / "rec.csv"}, 6.5, port, true);
+    auto c = run.connect();
+    const Watched w = watch_for(c, 4.5);
+    run.phone->stop();
+    const auto truth = read_truth(run.dir / "truth.csv");
+    INFO(run.log());
+    REQUIRE(w.rates.size() > 600);
+    const auto idx = align(w.rates, truth);
+    CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
+    // The recording's own true-bias columns.
+    std::ifstream in(rec / "rec.csv");
+    std::string header, first;
+    std::getline(in, header);
+    std::getline(in, first);
+    std::vector<double> cols;
+    std::stringstream ss(first);
+    for (std::string f; std::getline(ss, f, ',');) cols.push_back(std::stod(f));
+    REQUIRE(cols.size() >= 11);
+    const client::Rate& last = w.rates.back();
+    for (int a = 0; a < 3; ++a) {
+        INFO("axis " << a << " served " << last.bias[a] << " recorded truth " << cols[8 + size_t(a)]);
+        CHECK(std::abs(last.bias[a] - cols[8 + size_t(a)]) < 4 * last.bias_sigma[a] + 1e-3);
+    }
+}
