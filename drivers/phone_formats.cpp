@@ -63,6 +63,16 @@ Num number(std::string_view s, bool decimal_comma, double& out) {
     return std::isfinite(out) ? Num::Ok : Num::NonFinite;
 }
 
+// A numeric field as a line verdict: Sample when it parsed.
+LineVerdict number_field(std::string_view s, bool decimal_comma, double& out) {
+    switch (number(s, decimal_comma, out)) {
+        case Num::Bad: return LineVerdict::BadNumber;
+        case Num::NonFinite: return LineVerdict::NonFinite;
+        case Num::Ok: break;
+    }
+    return LineVerdict::Sample;
+}
+
 bool is_integer_token(std::string_view s) {
     if (s.empty() || s.size() > 3) return false;
     for (char ch : s)
@@ -79,11 +89,7 @@ LineVerdict bytes_ok(std::string_view line) {
 LineVerdict vec3(const Fields& f, size_t at, bool decimal_comma, double unit, Vec3& out) {
     for (int a = 0; a < 3; ++a) {
         double v = 0;
-        switch (number(f.f[at + size_t(a)], decimal_comma, v)) {
-            case Num::Bad: return LineVerdict::BadNumber;
-            case Num::NonFinite: return LineVerdict::NonFinite;
-            case Num::Ok: break;
-        }
+        if (auto r = number_field(f.f[at + size_t(a)], decimal_comma, v); r != LineVerdict::Sample) return r;
         out[a] = v * unit;
     }
     return LineVerdict::Sample;
@@ -111,11 +117,7 @@ LineVerdict parse_hyperimu(std::string_view line, const PhoneLineOptions& o, Pho
     size_t at = 0;
     if (o.hyperimu_timestamp) {
         double ms = 0;
-        switch (number(f.f[0], false, ms)) {
-            case Num::Bad: return LineVerdict::BadNumber;
-            case Num::NonFinite: return LineVerdict::NonFinite;
-            case Num::Ok: break;
-        }
+        if (auto r = number_field(f.f[0], false, ms); r != LineVerdict::Sample) return r;
         if (ms < 0) return LineVerdict::Absurd;
         out.has_time = true;
         out.phone_time_s = ms * 1e-3;
@@ -139,11 +141,7 @@ LineVerdict parse_sensorstream(std::string_view line, const PhoneLineOptions& o,
     if (f.overflow) return LineVerdict::FieldCount;
     if (f.n < 1 || (f.n == 1 && f.f[0].empty())) return LineVerdict::Skip;
     double t = 0;
-    switch (number(f.f[0], false, t)) {
-        case Num::Bad: return LineVerdict::BadNumber;
-        case Num::NonFinite: return LineVerdict::NonFinite;
-        case Num::Ok: break;
-    }
+    if (auto r = number_field(f.f[0], false, t); r != LineVerdict::Sample) return r;
     if (t < 0) return LineVerdict::Absurd;
     out.has_time = true;
     out.phone_time_s = t;
@@ -197,11 +195,7 @@ LineVerdict parse_phyphox(std::string_view line, const PhoneLineOptions& o, Phon
     if (f.n != 4 && f.n != 5) return LineVerdict::FieldCount;  // time, x, y, z[, absolute]
     const bool decimal_comma = sep != ',';
     double t = 0;
-    switch (number(f.f[0], decimal_comma, t)) {
-        case Num::Bad: return LineVerdict::BadNumber;
-        case Num::NonFinite: return LineVerdict::NonFinite;
-        case Num::Ok: break;
-    }
+    if (auto r = number_field(f.f[0], decimal_comma, t); r != LineVerdict::Sample) return r;
     out.has_time = true;
     out.phone_time_s = t;
     if (auto r = vec3(f, 1, decimal_comma, 1.0, out.gyro_rad_s); r != LineVerdict::Sample) return r;
@@ -215,11 +209,7 @@ LineVerdict parse_csv(std::string_view line, const PhoneLineOptions& o, PhoneSam
     if (looks_like_header(f.f[0]) || (!f.f[0].empty() && f.f[0].front() == '#')) return LineVerdict::Skip;
     if (f.n != 4 && f.n != 7) return LineVerdict::FieldCount;
     double t = 0;
-    switch (number(f.f[0], false, t)) {
-        case Num::Bad: return LineVerdict::BadNumber;
-        case Num::NonFinite: return LineVerdict::NonFinite;
-        case Num::Ok: break;
-    }
+    if (auto r = number_field(f.f[0], false, t); r != LineVerdict::Sample) return r;
     out.has_time = true;
     out.phone_time_s = t * o.time_unit_s;
     if (auto r = vec3(f, 1, false, o.gyro_unit_rad, out.gyro_rad_s); r != LineVerdict::Sample) return r;

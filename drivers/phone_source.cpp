@@ -207,7 +207,6 @@ Status PhoneSource::open() {
         } else {
             listen_ = std::move(s);
             watch(listen_.get(), true);
-            std::lock_guard<std::mutex> lock(mu_);
             health_.connected = false;
             health_.last_error = "waiting for a phone to connect";
         }
@@ -255,17 +254,19 @@ Status PhoneSource::connect_now() {
             return make_error(errno, opt_.host + ":" + std::to_string(opt_.port) + ": " + std::strerror(errno));
         conn_ = std::move(s);
     }
+    adopt_connection();
+    return Ok{};
+}
+
+void PhoneSource::adopt_connection() {
+    // A new link: a new byte stream and, possibly, a new phone clock.
     watch(conn_.get(), true);
     buf_len_ = 0;
     discarding_ = false;
     clock_.reset();
     last_phone_s_ = -1e300;
-    {
-        std::lock_guard<std::mutex> lock(mu_);
-        if (!health_.connected) ++health_.reconnects;
-        health_.connected = true;
-    }
-    return Ok{};
+    if (!health_.connected) ++health_.reconnects;
+    health_.connected = true;
 }
 
 void PhoneSource::schedule_retry() {
@@ -281,14 +282,11 @@ void PhoneSource::drop_connection(const std::string& why) {
         watch(conn_.get(), false);
         conn_.reset();
     }
-    {
-        std::lock_guard<std::mutex> lock(mu_);
-        if (health_.connected || health_.last_error != why)
-            std::fprintf(stderr, "gyrod: warning: %s: %s; serving on, %s\n", device_id_.c_str(), why.c_str(),
-                         opt_.transport == PhoneOptions::Transport::TcpListen ? "waiting for the phone" : "reconnecting");
-        health_.connected = false;
-        health_.last_error = why;
-    }
+    if (health_.connected || health_.last_error != why)
+        std::fprintf(stderr, "gyrod: warning: %s: %s; serving on, %s\n", device_id_.c_str(), why.c_str(),
+                     opt_.transport == PhoneOptions::Transport::TcpListen ? "waiting for the phone" : "reconnecting");
+    health_.connected = false;
+    health_.last_error = why;
     if (opt_.transport != PhoneOptions::Transport::TcpListen) schedule_retry();
 }
 
@@ -346,7 +344,6 @@ void PhoneSource::on_line(std::string_view line) {
     if (ready_len_ == ready_.size()) {  // the loop is behind by a whole ring: oldest goes
         ready_head_ = (ready_head_ + 1) % ready_.size();
         --ready_len_;
-        std::lock_guard<std::mutex> lock(mu_);
         ++health_.overruns;
     }
     ready_[(ready_head_ + ready_len_) % ready_.size()] = s;
@@ -402,14 +399,7 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
                 watch(conn_.get(), false);
             }
             conn_ = std::move(c);
-            watch(conn_.get(), true);
-            buf_len_ = 0;
-            discarding_ = false;
-            clock_.reset();
-            last_phone_s_ = -1e300;
-            std::lock_guard<std::mutex> lock(mu_);
-            if (!health_.connected) ++health_.reconnects;
-            health_.connected = true;
+            adopt_connection();
             std::fprintf(stderr, "gyrod: %s: phone connected\n", device_id_.c_str());
         } else if (conn_.valid() && fd == conn_.get()) {
             const bool hup = evs[i].events & (EPOLLHUP | EPOLLERR);
@@ -446,7 +436,6 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
 }
 
 SourceHealth PhoneSource::health() const {
-    std::lock_guard<std::mutex> lock(mu_);
     SourceHealth h = health_;
     for (int v = 2; v < kLineVerdicts; ++v)
         h.extra.emplace_back("rejected_" + std::string(to_string(LineVerdict(v))), double(verdicts_[v]));

@@ -12,10 +12,9 @@
 //
 // Non-blocking in the event loop: fd() is an inner epoll set holding the
 // connection, the listening socket and a retry timer. Phone timestamps are
-// mapped onto CLOCK_MONOTONIC by ClockSync.
+// mapped onto CLOCK_MONOTONIC by ClockSync. Single-threaded: everything runs
+// on the event loop, so nothing here is locked.
 #pragma once
-#include <atomic>
-#include <mutex>
 
 #include "drivers/phone_formats.h"
 #include "drivers/source.h"
@@ -58,6 +57,7 @@ public:
 private:
     Status connect_now();          // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
+    void adopt_connection();       // conn_ is a new link: watch it, reset framing and clock
     void schedule_retry();
     void on_bytes(const char* data, size_t n, bool datagram);
     void on_line(std::string_view line);
@@ -81,7 +81,6 @@ private:
     double period_s_ = 0;          // measured (median-ish EMA of steps)
     uint64_t next_seq_ = 0;
     int64_t last_t_ns_ = 0;
-    mutable std::mutex mu_;        // health_ (read by status on the same thread; kept simple)
     SourceHealth health_;
     uint64_t verdicts_[kLineVerdicts] = {};
     uint64_t duplicates_ = 0, out_of_order_ = 0, gaps_ = 0, lines_ = 0;
