@@ -17,6 +17,7 @@ endif()
 option(GYROD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GYROD_WERROR "Treat warnings as errors" ON)
 option(GYROD_TESTS "Build the tests" ON)
+option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threads)" OFF)
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
@@ -29,6 +30,14 @@ if(GYROD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
                       -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(GYROD_TSAN)
+  if(GYROD_SANITIZE)
+    message(FATAL_ERROR "GYROD_TSAN and GYROD_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 if(GYROD_FUZZ)

@@ -1,5 +1,6 @@
 # The process: event loop, server, state store, calibration flow.
 add_library(gyrod_daemon STATIC
+  config.cpp
   daemon.cpp
   event_loop.cpp
   gpio.cpp
@@ -13,7 +14,7 @@ add_library(gyrod::daemon ALIAS gyrod_daemon)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(LIBGPIODCXX REQUIRED IMPORTED_TARGET libgpiodcxx>=1.6)
 target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_json::nlohmann_json Threads::Threads
-                      PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::LIBGPIODCXX)
+                      PRIVATE CLI11::CLI11 PkgConfig::LIBSYSTEMD PkgConfig::LIBGPIODCXX)
 include(GNUInstallDirs)
 target_compile_definitions(gyrod_daemon PRIVATE
   GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"
@@ -27,6 +28,6 @@ target_include_directories(gyrod_client PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(gyrod_client PUBLIC nlohmann_json::nlohmann_json)
 
 add_executable(gyrod main.cpp)
-target_link_libraries(gyrod PRIVATE gyrod::daemon CLI11::CLI11)
+target_link_libraries(gyrod PRIVATE gyrod::daemon)
 install(TARGETS gyrod RUNTIME DESTINATION sbin)
 install(FILES gyrod.conf DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/gyrod)

@@ -57,7 +57,8 @@ std::vector<Chan> channels_of(const FakeIioConfig& c) {
     const char* xyz[] = {"x", "y", "z"};
     if (c.with_accel)
         for (int a = 0; a < 3; ++a) v.push_back({std::string("in_accel_") + xyz[a], a, c.accel_type, 1, a});
-    for (int a = 0; a < 3; ++a) v.push_back({std::string("in_anglvel_") + xyz[a], 3 + a, c.gyro_type, 0, a});
+    if (c.with_gyro)
+        for (int a = 0; a < 3; ++a) v.push_back({std::string("in_anglvel_") + xyz[a], 3 + a, c.gyro_type, 0, a});
     if (c.with_temp) v.push_back({"in_temp", 6, c.temp_type, 2, 0});
     if (c.with_timestamp) {
         ScanType ts;
@@ -114,9 +115,13 @@ std::string FakeIioDevice::node_path() const { return cfg_.dev_root + "/iio:devi
 std::string FakeIioDevice::read_attr(const std::string& rel) const { return slurp(device_dir() + "/" + rel); }
 
 Status FakeIioDevice::build_tree() {
-    const std::string d = device_dir();
+    // Built aside and renamed into place, as the kernel shows a device only
+    // once its attribute groups exist; a reader never sees half a device.
+    const std::string final_dir = device_dir();
+    const std::string d = cfg_.sysfs_root + "/../.fake-iio-staging-" + std::to_string(cfg_.number);
     std::error_code ec;
     fs::remove_all(d, ec);
+    fs::remove_all(final_dir, ec);
     fs::create_directories(d + "/buffer", ec);
     if (cfg_.buffered) fs::create_directories(d + "/scan_elements", ec);
     fs::create_directories(d + "/trigger", ec);
@@ -127,12 +132,13 @@ Status FakeIioDevice::build_tree() {
     std::snprintf(num, sizeof num, "%.9g", cfg_.gyro_scale);
     const std::string gyro = cfg_.gyro_scale_text.empty() ? std::string(num) : cfg_.gyro_scale_text;
     for (const char* a : {"x", "y", "z"}) {
-        ok &= write_text(d + "/in_anglvel_" + a + "_raw", "0");
-        if (cfg_.per_axis_scale) ok &= write_text(d + "/in_anglvel_" + a + "_scale", gyro);
+        if (cfg_.with_gyro) ok &= write_text(d + "/in_anglvel_" + a + "_raw", "0");
+        if (cfg_.with_gyro && cfg_.per_axis_scale) ok &= write_text(d + "/in_anglvel_" + a + "_scale", gyro);
         if (cfg_.with_accel) ok &= write_text(d + "/in_accel_" + a + "_raw", "0");
     }
-    if (!cfg_.per_axis_scale) ok &= write_text(d + "/in_anglvel_scale", gyro);
-    if (cfg_.gyro_offset != 0) ok &= write_text(d + "/in_anglvel_offset", std::to_string(cfg_.gyro_offset));
+    if (cfg_.with_gyro && !cfg_.per_axis_scale) ok &= write_text(d + "/in_anglvel_scale", gyro);
+    if (cfg_.with_gyro && cfg_.gyro_offset != 0)
+        ok &= write_text(d + "/in_anglvel_offset", std::to_string(cfg_.gyro_offset));
     if (cfg_.with_accel) {
         std::snprintf(num, sizeof num, "%.9g", cfg_.accel_scale);
         ok &= write_text(d + "/in_accel_scale", num);
@@ -150,7 +156,7 @@ Status FakeIioDevice::build_tree() {
     if (auto src = make_source(cfg_.sim_uri); src.ok()) rate = (*src)->rate_hz();
     std::snprintf(num, sizeof num, "%g", rate);
     ok &= write_text(d + "/sampling_frequency", num);
-    ok &= write_text(d + "/sampling_frequency_available", num);
+    ok &= write_text(d + "/sampling_frequency_available", cfg_.rates_available.empty() ? num : cfg_.rates_available);
     if (cfg_.timestamp_clock_writable) ok &= write_text(d + "/current_timestamp_clock", "realtime");
     ok &= write_text(d + "/buffer/enable", "0");
     ok &= write_text(d + "/buffer/length", "0");
@@ -177,6 +183,8 @@ Status FakeIioDevice::build_tree() {
         if (fd < 0) return sys_error("open " + node);
         fifo_fd_ = fd;
     }
+    fs::rename(d, final_dir, ec);
+    if (ec) return make_error(ec.value(), "rename " + d + " to " + final_dir + ": " + ec.message());
     present_ = true;
     return Ok{};
 }
@@ -200,14 +208,19 @@ Status FakeIioDevice::remove() {
     if (fifo_fd_ >= 0) ::close(fifo_fd_);  // the reader's poll sees the hang-up
     fifo_fd_ = -1;
     ::unlink(node_path().c_str());
+    // Gone at once (renamed away, then deleted), as a kernel device is.
+    const std::string gone = cfg_.sysfs_root + "/../.fake-iio-removed-" + std::to_string(cfg_.number);
     std::error_code ec;
-    fs::remove_all(device_dir(), ec);
+    fs::remove_all(gone, ec);
+    fs::rename(device_dir(), gone, ec);
     if (ec) return make_error(ec.value(), device_dir() + ": " + ec.message());
+    fs::remove_all(gone, ec);
     return Ok{};
 }
 
-Status FakeIioDevice::restore() {
+Status FakeIioDevice::restore(bool buffered) {
     std::lock_guard<std::mutex> lock(mu_);
+    cfg_.buffered = buffered;
     return build_tree();
 }
 

@@ -34,6 +34,7 @@ struct FakeIioConfig {
     double gyro_offset = 0;                  // LSB
     Mat3 mount = Mat3::Identity();           // sensor -> body, as the driver reports it
     std::string mount_attr = "in_anglvel_mount_matrix";  // or "mount_matrix"; "" = none
+    bool with_gyro = true;                   // false: an accel-only device (for accel=)
     bool with_accel = true;
     ScanType accel_type;                     // default le:s16/16>>0
     double accel_scale = 0.000598550;        // m/s^2 per LSB (bmi160 at 2 g)
@@ -42,6 +43,7 @@ struct FakeIioConfig {
     bool with_timestamp = true;
     bool buffered = true;                    // false: only _raw attributes
     bool timestamp_clock_writable = true;    // false: current_timestamp_clock is absent
+    std::string rates_available;             // sampling_frequency_available; "" = just the sim's rate
     std::string trigger_name;                // "" = no trigger; else a triggerN device of that name
 };
 
@@ -58,7 +60,7 @@ public:
     Status create();   // the sysfs tree, the FIFO and the streaming thread
     void stall(bool stalled);  // stop producing scans (time still passes)
     Status remove();   // the device disappears: tree and node gone, the reader sees EOF
-    Status restore();  // it comes back, fresh (buffer disabled, channels off)
+    Status restore(bool buffered = true);  // it comes back, fresh (buffer disabled, channels off); buffered=false: a different, unbuffered driver
 
     uint64_t scans_written() const { return scans_written_.load(); }
     uint64_t scans_dropped() const { return scans_dropped_.load(); }

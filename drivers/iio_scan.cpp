@@ -1,10 +1,12 @@
 #include "drivers/iio_scan.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <vector>
 
 #include "drivers/source_uri.h"
 
@@ -163,6 +165,42 @@ std::string format_mount_matrix(const Mat3& m) {
             out += c < 2 ? ", " : (r < 2 ? "; " : "");
         }
     return out;
+}
+
+Result<double> nearest_available_rate(std::string_view available, double wanted_hz) {
+    std::vector<double> values;
+    std::string_view rest = available;
+    const bool range = !rest.empty() && rest.find('[') != std::string_view::npos;
+    auto bad = [&] {
+        return make_error(EINVAL, "cannot parse '" + std::string(available) +
+                                      "' as rates (a list of numbers, or [min step max])");
+    };
+    size_t i = 0;
+    auto skip = [&] {
+        while (i < rest.size() && (rest[i] == ' ' || rest[i] == '\t' || rest[i] == '\n' || rest[i] == ',' ||
+                                   (range && (rest[i] == '[' || rest[i] == ']'))))
+            ++i;
+    };
+    for (skip(); i < rest.size(); skip()) {
+        double v = 0;
+        const auto [end, ec] = std::from_chars(rest.data() + i, rest.data() + rest.size(), v);
+        if (ec != std::errc() || !std::isfinite(v) || v <= 0) return bad();
+        values.push_back(v);
+        i = size_t(end - rest.data());
+        if (values.size() > 256) return bad();
+    }
+    if (values.empty()) return bad();
+    if (range) {
+        if (values.size() != 3 || values[0] > values[2]) return bad();
+        const double lo = values[0], step = values[1], hi = values[2];
+        const double clamped = std::clamp(wanted_hz, lo, hi);
+        const double k = std::round((clamped - lo) / step);
+        return std::min(hi, lo + k * step);
+    }
+    double best = values.front();
+    for (double v : values)
+        if (std::abs(v - wanted_hz) < std::abs(best - wanted_hz)) best = v;
+    return best;
 }
 
 }  // namespace gyrod

@@ -72,4 +72,9 @@ int64_t scan_type_max(const ScanType& t);
 Result<Mat3> parse_mount_matrix(std::string_view text, double tolerance = 1e-3);
 std::string format_mount_matrix(const Mat3& m);
 
+// The rate a driver with this sampling_frequency_available would apply for
+// wanted_hz: the nearest listed value ("12.5 25 50 100"), or the nearest step
+// of a range ("[min step max]"). Rejects text that is neither.
+Result<double> nearest_available_rate(std::string_view available, double wanted_hz);
+
 }  // namespace gyrod

@@ -114,6 +114,91 @@ int64_t clock_ns(int clk) {
     return int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+// Scale and offset of one channel, per channel first, then shared.
+Status read_conversion(const iio_device* dev, const std::string& dev_name, const iio_channel* ch,
+                       const std::string& type, const char* axis, bool buffered, ChannelConversion& conv) {
+    const std::string per = std::string("in_") + type + (axis ? std::string("_") + axis : "");
+    const std::string shared = "in_" + type;
+    auto sc = first_number(dev, {per + "_scale", shared + "_scale"});
+    if (!sc.ok() && sc.error().code != ENOENT) return make_error(EINVAL, "iio: " + dev_name + ": " + sc.error().message);
+    conv.scale = sc.ok() ? sc->second : 1.0;  // the ABI: no scale means the raw unit is already SI
+    auto off = first_number(dev, {per + "_offset", shared + "_offset"});
+    if (!off.ok() && off.error().code != ENOENT) return make_error(EINVAL, "iio: " + dev_name + ": " + off.error().message);
+    conv.offset_lsb = off.ok() ? off->second : 0.0;
+    if (!std::isfinite(conv.scale) || conv.scale == 0)
+        return make_error(EINVAL, "iio: " + dev_name + ": " + per + " scale is zero or not finite");
+    if (buffered) conv.type = scan_type_of(ch);
+    return Ok{};
+}
+
+// The first mount matrix attribute that exists, else identity.
+Status read_mount(const iio_device* dev, const std::string& dev_name, std::initializer_list<std::string> files, Mat3& out) {
+    out = Mat3::Identity();
+    for (const std::string& f : files) {
+        auto text = read_attr(dev, f);
+        if (!text.ok()) {
+            if (text.error().code == ENOENT) continue;
+            return make_error(text.error().code, "iio: " + dev_name + ": " + text.error().message);
+        }
+        auto m = parse_mount_matrix(*text);
+        if (!m.ok()) return make_error(EINVAL, "iio: " + dev_name + ": " + f + ": " + m.error().message);
+        out = *m;
+        return Ok{};
+    }
+    return Ok{};
+}
+
+// Timestamps on CLOCK_MONOTONIC where the clock is selectable; otherwise the
+// clock to map them from (-1: already monotonic). An unknown clock clears has_ts.
+int select_timestamp_clock(iio_device* dev, const std::string& dev_name, bool& has_ts) {
+    if (!has_ts || iio_device_attr_write(dev, "current_timestamp_clock", "monotonic") > 0) return -1;
+    auto clk = read_attr(dev, "current_timestamp_clock");
+    if (!clk.ok()) return CLOCK_REALTIME;  // no attribute at all: the kernel's default for IIO timestamps
+    const int id = clock_from_name(*clk);
+    if (id == -2) {
+        std::fprintf(stderr, "gyrod: warning: %s: unknown timestamp clock '%s'; using arrival times\n",
+                     dev_name.c_str(), clk->c_str());
+        has_ts = false;
+        return -1;
+    }
+    return id;
+}
+
+// Offsets of the wanted channels among the device's enabled scan channels, by
+// the kernel's rule (not iio_buffer_first(): libiio 0.24 ignores `repeat` when
+// it places the channels after a repeated one). Returns the scan size.
+struct Placement {
+    const iio_channel* ch;
+    size_t* offset_bytes;
+};
+Result<size_t> place_enabled_channels(const iio_device* dev, const std::string& dev_name,
+                                      const std::vector<Placement>& wanted) {
+    struct Enabled {
+        long index;
+        const iio_channel* ch;
+        ScanType type;
+    };
+    std::vector<Enabled> en;
+    for (unsigned c = 0; c < iio_device_get_channels_count(dev); ++c) {
+        const iio_channel* ch = iio_device_get_channel(dev, c);
+        if (iio_channel_is_scan_element(ch) && iio_channel_is_enabled(ch) && iio_channel_get_index(ch) >= 0)
+            en.push_back({iio_channel_get_index(ch), ch, scan_type_of(ch)});
+    }
+    std::sort(en.begin(), en.end(), [](const Enabled& a, const Enabled& b) { return a.index < b.index; });
+    std::vector<ScanType> types;
+    for (const auto& e : en) {
+        if (e.type.storage_bits % 8 || e.type.storage_bits == 0 || e.type.storage_bits > 64)
+            return make_error(EINVAL, "iio: " + dev_name + ": " + iio_channel_get_id(e.ch) + " has an unusable scan type " +
+                                          format_scan_type(e.type));
+        types.push_back(e.type);
+    }
+    const ScanLayout layout = compute_scan_layout(types);
+    for (const Placement& w : wanted)
+        for (size_t i = 0; i < en.size(); ++i)
+            if (en[i].ch == w.ch) *w.offset_bytes = layout.offsets[i];
+    return layout.scan_bytes;
+}
+
 }  // namespace
 
 Result<IioOptions> iio_options_from_uri(SourceUri& uri) {
@@ -133,6 +218,9 @@ Result<IioOptions> iio_options_from_uri(SourceUri& uri) {
     auto trig = uri.get_string("trigger", "");
     if (!trig.ok()) return trig.error();
     o.trigger = *trig;
+    auto accel = uri.get_string("accel", "");
+    if (!accel.ok()) return accel.error();
+    o.accel_device = *accel;
     auto mount = uri.get_string("mount", "");
     if (!mount.ok()) return mount.error();
     if (!mount->empty()) {
@@ -183,6 +271,7 @@ Status IioSource::open() {
         disconnect();
         return st;
     }
+    opened_buffered_ = buffered_;
     if (opt_.device.empty()) {
         // Resolved now; keep it so a reconnect finds the same device.
         opt_.device = dev_name_;
@@ -226,8 +315,13 @@ Status IioSource::connect() {
     }
     buffered_ = true;
     for (auto& g : gyro_) buffered_ = buffered_ && iio_channel_is_scan_element(g.ch);
-    has_accel_ = true;
-    for (int a = 0; a < 3; ++a) {
+    // A device that had a buffer and comes back without one is still appearing
+    // (its sysfs groups are not all there); polling its _raw files now would
+    // serve whatever they hold. Try again later.
+    if (opened_buffered_ && !buffered_)
+        return make_error(EAGAIN, "iio: " + dev_name_ + " is back without its buffer (still appearing?)");
+    has_accel_ = opt_.accel_device.empty();  // accel=: the other device's, not this one's
+    for (int a = 0; a < 3 && has_accel_; ++a) {
         accel_[a] = {};
         accel_[a].ch = find_axis(dev_, IIO_ACCEL, mods[a]);
         has_accel_ = has_accel_ && accel_[a].ch && (!buffered_ || iio_channel_is_scan_element(accel_[a].ch));
@@ -238,21 +332,10 @@ Status IioSource::connect() {
     ts_ch_ = buffered_ ? find_axis(dev_, IIO_TIMESTAMP, IIO_NO_MOD) : nullptr;
     has_ts_ = ts_ch_ && iio_channel_is_scan_element(ts_ch_);
 
-    // Scale and offset, per channel first, then shared. Read at every connect:
-    // libiio caches format.scale from the first scan, and a reprobed driver may differ.
-    auto conversion = [&](Axis& ax, const std::string& type, const char* axis) -> Status {
-        const std::string per = std::string("in_") + type + (axis ? std::string("_") + axis : "");
-        const std::string shared = "in_" + type;
-        auto sc = first_number(dev_, {per + "_scale", shared + "_scale"});
-        if (!sc.ok() && sc.error().code != ENOENT) return make_error(EINVAL, "iio: " + dev_name_ + ": " + sc.error().message);
-        ax.conv.scale = sc.ok() ? sc->second : 1.0;  // the ABI: no scale means the raw unit is already SI
-        auto off = first_number(dev_, {per + "_offset", shared + "_offset"});
-        if (!off.ok() && off.error().code != ENOENT) return make_error(EINVAL, "iio: " + dev_name_ + ": " + off.error().message);
-        ax.conv.offset_lsb = off.ok() ? off->second : 0.0;
-        if (!std::isfinite(ax.conv.scale) || ax.conv.scale == 0)
-            return make_error(EINVAL, "iio: " + dev_name_ + ": " + per + " scale is zero or not finite");
-        if (buffered_) ax.conv.type = scan_type_of(ax.ch);
-        return Ok{};
+    // Scale and offset: read at every connect (libiio caches format.scale from
+    // the first scan, and a reprobed driver may differ).
+    auto conversion = [&](Axis& ax, const std::string& type, const char* axis) {
+        return read_conversion(dev_, dev_name_, ax.ch, type, axis, buffered_, ax.conv);
     };
     for (int a = 0; a < 3; ++a) {
         const char axis[2] = {"xyz"[a], 0};
@@ -264,30 +347,32 @@ Status IioSource::connect() {
         if (auto st = conversion(temp_, "temp", nullptr); !st.ok()) return st;
 
     // Mount matrix: in_anglvel_mount_matrix, then mount_matrix; mount= overrides.
-    auto matrix = [&](std::initializer_list<std::string> files, Mat3& out) -> Status {
-        out = Mat3::Identity();
-        for (const std::string& f : files) {
-            auto text = read_attr(dev_, f);
-            if (!text.ok()) {
-                if (text.error().code == ENOENT) continue;
-                return make_error(text.error().code, "iio: " + dev_name_ + ": " + text.error().message);
-            }
-            auto m = parse_mount_matrix(*text);
-            if (!m.ok()) return make_error(EINVAL, "iio: " + dev_name_ + ": " + f + ": " + m.error().message);
-            out = *m;
-            return Ok{};
-        }
-        return Ok{};
-    };
+    auto matrix = [&](std::initializer_list<std::string> files, Mat3& out) { return read_mount(dev_, dev_name_, files, out); };
     if (auto st = matrix({"in_anglvel_mount_matrix", "mount_matrix"}, mount_gyro_); !st.ok()) return st;
     if (auto st = matrix({"in_accel_mount_matrix", "mount_matrix"}, mount_accel_); !st.ok()) return st;
     if (opt_.has_mount_override) mount_gyro_ = mount_accel_ = opt_.mount_override;
 
     // Rate: set it if asked, then read what the driver applied.
     const std::string freq_files[] = {"in_anglvel_sampling_frequency", "sampling_frequency"};
+    double rate_to_set = opt_.rate_hz;
     if (opt_.rate_hz > 0) {
+        // Drivers round to a rate they support; pick it ourselves so the log says so.
+        for (const char* f : {"in_anglvel_sampling_frequency_available", "sampling_frequency_available"}) {
+            auto available = read_attr(dev_, f);
+            if (!available.ok()) {
+                if (available.error().code == ENOENT) continue;
+                return make_error(available.error().code, "iio: " + dev_name_ + ": " + available.error().message);
+            }
+            auto nearest = nearest_available_rate(*available, opt_.rate_hz);
+            if (!nearest.ok()) return make_error(EINVAL, "iio: " + dev_name_ + ": " + f + ": " + nearest.error().message);
+            rate_to_set = *nearest;
+            if (std::abs(rate_to_set - opt_.rate_hz) > 1e-6 * opt_.rate_hz)
+                std::fprintf(stderr, "gyrod: warning: %s: rate=%g Hz is not offered (%s: %s); using the nearest, %g Hz\n",
+                             dev_name_.c_str(), opt_.rate_hz, f, available->c_str(), rate_to_set);
+            break;
+        }
         char text[32];
-        std::snprintf(text, sizeof text, "%g", opt_.rate_hz);
+        std::snprintf(text, sizeof text, "%.9g", rate_to_set);
         bool written = false;
         for (const std::string& f : freq_files)
             if (!written && iio_device_attr_write(dev_, f.c_str(), text) > 0) written = true;
@@ -299,9 +384,9 @@ Status IioSource::connect() {
     double rate = 0;
     if (applied.ok() && applied->second > 0) {
         rate = applied->second;
-        if (opt_.rate_hz > 0 && std::abs(rate - opt_.rate_hz) > 1e-6 * opt_.rate_hz)
+        if (rate_to_set > 0 && std::abs(rate - rate_to_set) > 1e-6 * rate_to_set)
             std::fprintf(stderr, "gyrod: warning: %s: asked for %g Hz, the driver applied %g Hz\n", dev_name_.c_str(),
-                         opt_.rate_hz, rate);
+                         rate_to_set, rate);
     } else {
         rate = opt_.rate_hz > 0 ? opt_.rate_hz : 100.0;
         std::fprintf(stderr, "gyrod: warning: %s: no sampling_frequency attribute; assuming %g Hz\n", dev_name_.c_str(),
@@ -311,27 +396,15 @@ Status IioSource::connect() {
     rate_hz_.store(rate, std::memory_order_relaxed);
 
     // Timestamps on CLOCK_MONOTONIC where the clock is selectable; otherwise mapped.
-    ts_clock_ = -1;
-    if (has_ts_) {
-        if (iio_device_attr_write(dev_, "current_timestamp_clock", "monotonic") <= 0) {
-            auto clk = read_attr(dev_, "current_timestamp_clock");
-            if (clk.ok()) {
-                ts_clock_ = clock_from_name(*clk);
-                if (ts_clock_ == -2) {
-                    std::fprintf(stderr, "gyrod: warning: %s: unknown timestamp clock '%s'; using arrival times\n",
-                                 dev_name_.c_str(), clk->c_str());
-                    has_ts_ = false;
-                }
-            }
-            // No attribute at all: the kernel's default for IIO timestamps is realtime.
-            else ts_clock_ = CLOCK_REALTIME;
-        }
-    }
+    ts_clock_ = select_timestamp_clock(dev_, dev_name_, has_ts_);
 
     if (!buffered_) {
         std::fprintf(stderr,
                      "gyrod: warning: %s: no buffer support; polling _raw attributes at %g Hz (timing is approximate)\n",
                      dev_name_.c_str(), rate);
+        if (!opt_.accel_device.empty())
+            std::fprintf(stderr, "gyrod: warning: %s: accel=%s is read only beside a buffered gyro; no accel\n",
+                         dev_name_.c_str(), opt_.accel_device.c_str());
         return Ok{};
     }
 
@@ -375,43 +448,132 @@ Status IioSource::connect() {
                      dev_name_.c_str(), step, scan_bytes_);
     staging_.assign(samples_per_refill_ * size_t(std::max<ptrdiff_t>(step, 1)) + scan_bytes_, 0);
     staging_.clear();  // capacity stays: no allocation per refill
+    if (!opt_.accel_device.empty()) return connect_accel();
     return Ok{};
 }
 
+Status IioSource::connect_accel() {
+    AccelDevice& a = accel_dev_;
+    a = AccelDevice{};
+    for (unsigned i = 0; i < iio_context_get_devices_count(ctx_) && !a.dev; ++i) {
+        iio_device* d = iio_context_get_device(ctx_, i);
+        const char* name = iio_device_get_name(d);
+        const char* label = iio_device_get_label(d);
+        if ((name && opt_.accel_device == name) || (label && opt_.accel_device == label)) a.dev = d;
+    }
+    if (!a.dev)
+        return make_error(ENODEV, "iio: accel=" + opt_.accel_device + ": no such device; " + describe_devices(ctx_));
+    const char* label = iio_device_get_label(a.dev);
+    const char* name = iio_device_get_name(a.dev);
+    a.name = label ? label : (name ? name : iio_device_get_id(a.dev));
+    const iio_modifier mods[3] = {IIO_MOD_X, IIO_MOD_Y, IIO_MOD_Z};
+    for (int k = 0; k < 3; ++k) {
+        a.axes[k].ch = find_axis(a.dev, IIO_ACCEL, mods[k]);
+        if (!a.axes[k].ch || !iio_channel_is_scan_element(a.axes[k].ch))
+            return make_error(ENODEV, "iio: accel=" + a.name + ": no buffered accel " + "xyz"[k] + " channel");
+        const char axis[2] = {"xyz"[k], 0};
+        if (auto st = read_conversion(a.dev, a.name, a.axes[k].ch, "accel", axis, true, a.axes[k].conv); !st.ok())
+            return st;
+    }
+    if (auto st = read_mount(a.dev, a.name, {"in_accel_mount_matrix", "mount_matrix"}, a.mount); !st.ok()) return st;
+    if (opt_.has_mount_override) a.mount = opt_.mount_override;
+    auto rate = first_number(a.dev, {"in_accel_sampling_frequency", "sampling_frequency"});
+    if (!rate.ok() && rate.error().code != ENOENT) return make_error(EINVAL, "iio: " + a.name + ": " + rate.error().message);
+    a.rate_hz = rate.ok() && rate->second > 0 ? rate->second : rate_hz_.load(std::memory_order_relaxed);
+    a.ts_ch = find_axis(a.dev, IIO_TIMESTAMP, IIO_NO_MOD);
+    a.has_ts = a.ts_ch && iio_channel_is_scan_element(a.ts_ch);
+    a.ts_clock = select_timestamp_clock(a.dev, a.name, a.has_ts);
+
+    for (unsigned c = 0; c < iio_device_get_channels_count(a.dev); ++c) iio_channel_disable(iio_device_get_channel(a.dev, c));
+    std::vector<Placement> wanted;
+    for (auto& ax : a.axes) {
+        iio_channel_enable(ax.ch);
+        wanted.push_back({ax.ch, &ax.conv.offset_bytes});
+    }
+    if (a.has_ts) {
+        iio_channel_enable(a.ts_ch);
+        a.ts_type = scan_type_of(a.ts_ch);
+        wanted.push_back({a.ts_ch, &a.ts_offset});
+    }
+    auto bytes = place_enabled_channels(a.dev, a.name, wanted);
+    if (!bytes.ok()) return bytes.error();
+    a.scan_bytes = *bytes;
+    const size_t samples = size_t(std::max(1.0, std::floor(a.rate_hz * opt_.buffer_s)));
+    a.buf = iio_device_create_buffer(a.dev, samples, false);
+    if (!a.buf) {
+        const int e = errno ? errno : EIO;
+        return make_error(e, "iio: accel=" + a.name + ": cannot create a buffer: " + std::strerror(e));
+    }
+    // Never waits: the gyro refill paces the thread, the accel is read after it.
+    if (int r = iio_buffer_set_blocking_mode(a.buf, false); r < 0)
+        return make_error(-r, "iio: accel=" + a.name + ": non-blocking mode: " + errno_text(r));
+    a.staging.reserve(samples * std::max<size_t>(a.scan_bytes, size_t(std::max<ptrdiff_t>(iio_buffer_step(a.buf), 1))) +
+                      a.scan_bytes);
+    a.last_data_ns = monotonic_ns();
+    mount_accel_ = a.mount;
+    std::fprintf(stderr, "gyrod: %s: accel from %s at %g Hz\n", dev_name_.c_str(), a.name.c_str(), a.rate_hz);
+    return Ok{};
+}
+
+void IioSource::drain_accel() {
+    AccelDevice& a = accel_dev_;
+    if (!a.buf || a.scan_bytes == 0) return;
+    const int64_t now = monotonic_ns();
+    for (int round = 0; round < 16; ++round) {
+        const ssize_t n = iio_buffer_refill(a.buf);
+        if (n <= 0) break;  // -EAGAIN: nothing yet; other errors show as staleness below
+        const auto* data = static_cast<const uint8_t*>(iio_buffer_start(a.buf));
+        const size_t len = std::min(size_t(n), size_t(static_cast<const uint8_t*>(iio_buffer_end(a.buf)) - data));
+        const size_t room = a.staging.capacity() - a.staging.size();
+        a.staging.insert(a.staging.end(), data, data + std::min(len, room));
+        const size_t count = a.staging.size() / a.scan_bytes;
+        const int64_t clock_offset = a.has_ts && a.ts_clock >= 0 ? clock_ns(a.ts_clock) - now : 0;
+        for (size_t i = 0; i < count; ++i) {
+            const uint8_t* p = a.staging.data() + i * a.scan_bytes;
+            const Vec3 v(convert_channel(p, a.axes[0].conv), convert_channel(p, a.axes[1].conv),
+                         convert_channel(p, a.axes[2].conv));
+            const int64_t t = a.has_ts ? decode_scan_element(p + a.ts_offset, a.ts_type) - clock_offset
+                                       : now - int64_t(double(count - 1 - i) * 1e9 / a.rate_hz);
+            a.t_ns[a.next] = t;
+            a.value[a.next] = v;
+            a.next = (a.next + 1) % AccelDevice::kRecent;
+            a.count = std::min(a.count + 1, AccelDevice::kRecent);
+        }
+        a.staging.erase(a.staging.begin(), a.staging.begin() + long(count * a.scan_bytes));
+        if (count > 0) a.last_data_ns = now;
+    }
+    const bool stale = double(now - a.last_data_ns) * 1e-9 > opt_.accel_stale_s;
+    if (stale != a.stale)
+        std::fprintf(stderr, stale ? "gyrod: warning: %s: no data from accel device %s; gyro rates go on without accel\n"
+                                   : "gyrod: %s: accel data from %s again\n",
+                     device_id_.c_str(), a.name.c_str());
+    a.stale = stale;
+    accel_stale_.store(stale);
+}
+
+bool IioSource::accel_at(int64_t t_ns, Vec3& accel_sensor) const {
+    const AccelDevice& a = accel_dev_;
+    if (a.count == 0 || a.stale) return false;
+    // Newest first: the latest reading at or before t_ns, else the oldest kept.
+    size_t idx = (a.next + AccelDevice::kRecent - 1) % AccelDevice::kRecent;
+    for (size_t k = 0; k < a.count; ++k) {
+        if (a.t_ns[idx] <= t_ns || k + 1 == a.count) break;
+        idx = (idx + AccelDevice::kRecent - 1) % AccelDevice::kRecent;
+    }
+    accel_sensor = a.value[idx];
+    return true;
+}
+
 Status IioSource::compute_layout() {
-    // Not iio_buffer_first(): libiio 0.24 ignores `repeat` when it places the
-    // channels after a repeated one. The kernel's rule, from the enabled set:
-    struct Enabled {
-        long index;
-        iio_channel* ch;
-        ScanType type;
-    };
-    std::vector<Enabled> en;
-    for (unsigned c = 0; c < iio_device_get_channels_count(dev_); ++c) {
-        iio_channel* ch = iio_device_get_channel(dev_, c);
-        if (iio_channel_is_scan_element(ch) && iio_channel_is_enabled(ch) && iio_channel_get_index(ch) >= 0)
-            en.push_back({iio_channel_get_index(ch), ch, scan_type_of(ch)});
-    }
-    std::sort(en.begin(), en.end(), [](const Enabled& a, const Enabled& b) { return a.index < b.index; });
-    std::vector<ScanType> types;
-    for (const auto& e : en) {
-        if (e.type.storage_bits % 8 || e.type.storage_bits == 0 || e.type.storage_bits > 64)
-            return make_error(EINVAL, "iio: " + dev_name_ + ": " + iio_channel_get_id(e.ch) + " has an unusable scan type " +
-                                          format_scan_type(e.type));
-        types.push_back(e.type);
-    }
-    const ScanLayout layout = compute_scan_layout(types);
-    scan_bytes_ = layout.scan_bytes;
-    auto place = [&](iio_channel* ch) -> size_t {
-        for (size_t i = 0; i < en.size(); ++i)
-            if (en[i].ch == ch) return layout.offsets[i];
-        return 0;
-    };
-    for (auto& g : gyro_) g.conv.offset_bytes = place(g.ch);
+    std::vector<Placement> wanted;
+    for (auto& g : gyro_) wanted.push_back({g.ch, &g.conv.offset_bytes});
     if (has_accel_)
-        for (auto& a : accel_) a.conv.offset_bytes = place(a.ch);
-    if (has_temp_) temp_.conv.offset_bytes = place(temp_.ch);
-    ts_offset_ = has_ts_ ? place(ts_ch_) : 0;
+        for (auto& a : accel_) wanted.push_back({a.ch, &a.conv.offset_bytes});
+    if (has_temp_) wanted.push_back({temp_.ch, &temp_.conv.offset_bytes});
+    if (has_ts_) wanted.push_back({ts_ch_, &ts_offset_});
+    auto bytes = place_enabled_channels(dev_, dev_name_, wanted);
+    if (!bytes.ok()) return bytes.error();
+    scan_bytes_ = *bytes;
     return Ok{};
 }
 
@@ -419,6 +581,9 @@ void IioSource::disconnect() {
     std::lock_guard<std::mutex> lock(mu_);
     if (buf_) iio_buffer_destroy(buf_);
     buf_ = nullptr;
+    if (accel_dev_.buf) iio_buffer_destroy(accel_dev_.buf);
+    accel_dev_.buf = nullptr;
+    accel_dev_.dev = nullptr;
     if (ctx_) iio_context_destroy(ctx_);
     ctx_ = nullptr;
     dev_ = nullptr;
@@ -502,6 +667,7 @@ void IioSource::run() {
             stalled_ = false;
         }
         stalled_s = 0;
+        drain_accel();
         read_buffer(size_t(n));
         wake();
     }
@@ -531,7 +697,9 @@ void IioSource::read_buffer(size_t n_bytes) {
         const double temp_c = has_temp_ ? convert_channel(p, temp_.conv) * 1e-3 : 0;  // IIO temperature is milli degC
         const int64_t t_ns = has_ts_ ? decode_scan_element(p + ts_offset_, ts_type_) - clock_offset
                                      : arrival - int64_t(double(count - 1 - i) * period_ns);
-        emit(g, t_ns, has_accel_, acc, has_temp_, temp_c);
+        bool with_accel = has_accel_;
+        if (accel_dev_.buf) with_accel = accel_at(t_ns, acc);
+        emit(g, t_ns, with_accel, acc, has_temp_, temp_c);
     }
     staging_.erase(staging_.begin(), staging_.begin() + long(count * scan_bytes_));
 }
@@ -587,7 +755,11 @@ void IioSource::emit(Vec3 gyro_sensor, int64_t t_ns, bool has_accel, const Vec3&
     s.t_ns = t_ns;
     s.gyro_rad_s = mount_gyro_ * gyro_sensor;
     s.has_accel = has_accel;
-    if (has_accel) s.accel_m_s2 = mount_accel_ * accel_sensor;
+    if (has_accel) {
+        s.accel_m_s2 = mount_accel_ * accel_sensor;
+        accel_samples_.fetch_add(1, std::memory_order_relaxed);
+        accel_norm_m_s2_.store(s.accel_m_s2.norm(), std::memory_order_relaxed);
+    }
     s.has_temp = has_temp;
     s.temp_c = temp_c;
     if (!ring_.push(s)) {
@@ -614,8 +786,15 @@ Result<size_t> IioSource::read(std::span<Sample> out) {
 }
 
 SourceHealth IioSource::health() const {
-    std::lock_guard<std::mutex> lock(mu_);
-    return health_;
+    SourceHealth h;
+    {
+        std::lock_guard<std::mutex> lock(mu_);
+        h = health_;
+    }
+    h.extra.emplace_back("accel_samples", double(accel_samples_.load(std::memory_order_relaxed)));
+    h.extra.emplace_back("accel_norm_m_s2", accel_norm_m_s2_.load(std::memory_order_relaxed));
+    if (!opt_.accel_device.empty()) h.extra.emplace_back("accel_stale", accel_stale_.load() ? 1.0 : 0.0);
+    return h;
 }
 
 }  // namespace gyrod

@@ -1,7 +1,13 @@
 // iio: any mainline IIO gyro through libiio buffered capture.
 //
 //   iio:[NAME-OR-LABEL][@CONTEXT-URI][,rate=HZ][,trigger=NAME][,mount=a:b:c;d:e:f;g:h:i]
-//       [,buffer_ms=20][,timeout_ms=500][,poll_hz=100]
+//       [,accel=NAME-OR-LABEL][,buffer_ms=20][,timeout_ms=500][,poll_hz=100]
+//
+// accel= reads the accelerometer from a separate device of the same context
+// (many IMUs register gyro and accel apart, e.g. st_lsm6dsx, bmi088). Its
+// readings are attached to the gyro samples by time (the latest one at or
+// before each gyro sample). Accel is optional to gyrod: if that device stops,
+// gyro rates flow on without it.
 //
 // No context means the local one; no name means the first device with anglvel
 // scan channels. Rates come out in rad/s in the body frame: (raw + offset) *
@@ -15,6 +21,7 @@
 // reconnecting (context rescans, attribute reads) must not stall the loop
 // either. The thread owns every libiio object after open().
 #pragma once
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
@@ -38,6 +45,8 @@ struct IioOptions {
     std::string context_uri;        // libiio context URI; "" = local
     double rate_hz = 0;             // sampling_frequency to set; 0 = leave the device's
     std::string trigger;            // trigger to attach; "" = leave as is
+    std::string accel_device;       // separate accel device, name or label; "" = the gyro device's own accel
+    double accel_stale_s = 1.0;     // no accel readings this long: samples go out without accel (s)
     bool has_mount_override = false;
     Mat3 mount_override = Mat3::Identity();  // sensor -> body rotation
     double buffer_s = 0.020;        // one refill covers at most this long (s)
@@ -72,6 +81,9 @@ private:
     void disconnect();
     void run();            // the reader thread
     Status compute_layout();  // offsets of the enabled channels, by the kernel's rule
+    Status connect_accel();   // accel=: the separate device, its channels and a non-blocking buffer
+    void drain_accel();       // reads what the accel device has, without waiting
+    bool accel_at(int64_t t_ns, Vec3& accel_sensor) const;  // the latest accel reading at or before t_ns
     void read_buffer(size_t n_bytes);
     void poll_raw();
     void emit(Vec3 gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor, bool has_temp, double temp_c);
@@ -90,6 +102,7 @@ private:
     std::string dev_name_;
     Axis gyro_[3], accel_[3], temp_;
     bool has_accel_ = false, has_temp_ = false, has_ts_ = false, buffered_ = true;
+    bool opened_buffered_ = false;    // the first open had a buffer; later ones must too
     iio_channel* ts_ch_ = nullptr;
     ScanType ts_type_;
     int ts_clock_ = -1;               // clockid of the device timestamps; -1 = already monotonic
@@ -101,6 +114,32 @@ private:
     uint64_t next_seq_ = 0;
     bool stalled_ = false;
     bool after_outage_ = false;      // the next time jump is the outage, not an overrun
+
+    struct AccelDevice {  // accel=: read beside the gyro, in the reader thread
+        iio_device* dev = nullptr;
+        iio_buffer* buf = nullptr;
+        std::string name;
+        Axis axes[3];
+        Mat3 mount = Mat3::Identity();
+        bool has_ts = false;
+        iio_channel* ts_ch = nullptr;
+        ScanType ts_type;
+        size_t ts_offset = 0, scan_bytes = 0;
+        int ts_clock = -1;
+        double rate_hz = 0;
+        std::vector<uint8_t> staging;
+        static constexpr size_t kRecent = 64;  // readings kept for the hold by time
+        std::array<int64_t, kRecent> t_ns{};
+        std::array<Vec3, kRecent> value{};
+        size_t count = 0, next = 0;
+        int64_t last_data_ns = 0;
+        bool stale = false;
+    };
+    AccelDevice accel_dev_;
+    // Shown in health(): samples that carried accel, and the latest |accel|.
+    std::atomic<uint64_t> accel_samples_{0};
+    std::atomic<double> accel_norm_m_s2_{0};
+    std::atomic<bool> accel_stale_{false};
 
     SpscRing<Sample> ring_;
     UniqueFd wake_fd_;

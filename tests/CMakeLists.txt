@@ -19,12 +19,15 @@ function(gyrod_test name tier)
     GYROD_BUILD_DIR="${PROJECT_BINARY_DIR}"
     GYROD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
     GYROD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}")
+  # -w NoTests: a name that selects no test fails instead of passing empty.
   catch_discover_tests(${name}
     TEST_PREFIX "${tier}:"
+    EXTRA_ARGS -w NoTests
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
 endfunction()
 
 gyrod_test(unit_tests unit
+  unit/test_config.cpp
   unit/test_source_uri.cpp
   unit/test_iio_scan.cpp
   unit/test_phone_formats.cpp

@@ -6,7 +6,8 @@
 //   sudo gyro-fake-iio --type be:s16/16>>0 -- gyrod --source iio: --socket /tmp/g.sock --state-dir /tmp/gs
 //
 // Control lines (from --control FIFO, else stdin): stall, resume, remove,
-// restore, quit. Exits with COMMAND's status.
+// restore, restore-unbuffered (back with only _raw files), stall-accel and
+// resume-accel (the --accel-device), quit. Exits with COMMAND's status.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -17,6 +18,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -61,6 +63,11 @@ int main(int argc, char** argv) {
     app.add_flag("--no-buffer", no_buffer, "no buffer support: _raw attributes only");
     app.add_flag("--fixed-clock", fixed_clock, "no current_timestamp_clock: timestamps on CLOCK_REALTIME");
     app.add_option("--trigger", cfg.trigger_name, "also create a trigger device of this name");
+    app.add_option("--rates-available", cfg.rates_available,
+                   "sampling_frequency_available text, e.g. '50 100 200 400' or '[10 10 400]' (default: the sim's rate)");
+    std::string accel_device;
+    app.add_option("--accel-device", accel_device,
+                   "put the accel channels on a second device of this name (iio:device1), as split IMU drivers do");
     app.add_option("--control", control, "FIFO to read control lines from (default: stdin)");
     app.add_option("command", command, "command to run beside the fake device (after --)")->required();
     app.positionals_at_end();
@@ -83,10 +90,31 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
         return 77;  // the test harness's "skipped"
     }
+    gyrod::FakeIioConfig accel_cfg = cfg;
+    if (!accel_device.empty()) {
+        accel_cfg.number = 1;
+        accel_cfg.name = accel_device;
+        accel_cfg.label.clear();
+        accel_cfg.with_gyro = false;
+        accel_cfg.with_temp = false;
+        accel_cfg.trigger_name.clear();
+        accel_cfg.mount_attr = cfg.mount_attr.empty() ? "" : "in_accel_mount_matrix";
+        cfg.with_accel = false;
+    }
     gyrod::FakeIioDevice dev(cfg);
     if (auto st = dev.create(); !st.ok()) {
         std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
         return 1;
+    }
+    std::unique_ptr<gyrod::FakeIioDevice> accel;
+    if (!accel_device.empty()) {
+        accel = std::make_unique<gyrod::FakeIioDevice>(accel_cfg);
+        if (auto st = accel->create(); !st.ok()) {
+            std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
+            return 1;
+        }
+        std::fprintf(stderr, "gyro-fake-iio: %s (%s) has the accel channels\n", accel->device_dir().c_str(),
+                     accel_device.c_str());
     }
     std::fprintf(stderr, "gyro-fake-iio: %s (%s, %s) streaming %s\n", dev.device_dir().c_str(), cfg.name.c_str(),
                  gyro_type.c_str(), cfg.sim_uri.c_str());
@@ -132,8 +160,11 @@ int main(int argc, char** argv) {
             else if (cmd == "resume") dev.stall(false);
             else if (cmd == "remove") st = dev.remove();
             else if (cmd == "restore") st = dev.restore();
+            else if (cmd == "restore-unbuffered") st = dev.restore(false);
+            else if (cmd == "stall-accel" && accel) accel->stall(true);
+            else if (cmd == "resume-accel" && accel) accel->stall(false);
             else if (cmd == "quit") ::kill(child, SIGTERM);
-            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: unknown control '%s' (stall, resume, remove, restore, quit)\n", cmd.c_str());
+            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: unknown control '%s' (stall, resume, remove, restore, restore-unbuffered, stall-accel, resume-accel, quit)\n", cmd.c_str());
             if (!st.ok()) std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", cmd.c_str(), st.error().message.c_str());
             else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: %s done (%llu scans written, %llu dropped)\n", cmd.c_str(),
                                                 (unsigned long long)dev.scans_written(), (unsigned long long)dev.scans_dropped());

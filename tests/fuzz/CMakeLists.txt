@@ -1,5 +1,6 @@
 # libFuzzer targets for every parser that takes bytes from outside: phone
-# lines, IIO scan types and mount matrices, protocol requests, state files.
+# lines, IIO scan types and mount matrices, protocol requests, state files,
+# config files.
 # Built with clang (GYROD_FUZZ=ON) and run by tools/run-fuzzers.
 add_custom_target(fuzzers)
 function(gyrod_fuzzer name lib)
@@ -12,3 +13,4 @@ gyrod_fuzzer(fuzz_phone_line gyrod::drivers)
 gyrod_fuzzer(fuzz_scan_type gyrod::drivers)
 gyrod_fuzzer(fuzz_protocol gyrod::daemon)
 gyrod_fuzzer(fuzz_state gyrod::daemon)
+gyrod_fuzzer(fuzz_config gyrod::daemon)

@@ -1,5 +1,6 @@
-// The IIO scan-type and mount-matrix parsers; a parsed type round-trips
+// The IIO scan-type, mount-matrix and available-rates parsers; a parsed type round-trips
 // through format and decodes any bytes without reading past its element.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -23,5 +24,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     auto m = gyrod::parse_mount_matrix(text);
     if (m.ok() && !m->allFinite()) std::abort();
+    // sampling_frequency_available: any accepted text gives a positive, finite rate.
+    for (double want : {1.0, 100.0, 1e6}) {
+        auto r = gyrod::nearest_available_rate(text, want);
+        if (r.ok() && !(std::isfinite(*r) && *r > 0)) std::abort();
+    }
     return 0;
 }

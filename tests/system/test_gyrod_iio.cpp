@@ -39,6 +39,13 @@ struct FakeIioGyrod {
         proc = std::make_unique<test::Process>(argv, dir / "log");
     }
     std::string log() const { return test::read_file(dir / "log"); }
+    // For a gyrod expected to fail at startup: its exit code (SKIPPED without a namespace).
+    int exit_code() {
+        for (int i = 0; i < 200 && proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        const int code = proc->stop();
+        if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log());
+        return code;
+    }
     void send_control(const std::string& cmd) {
         const int fd = ::open(control.c_str(), O_WRONLY | O_NONBLOCK);
         REQUIRE(fd >= 0);
@@ -180,7 +187,7 @@ TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and
     }
 }
 
-TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected; no-data, then data, bias kept",
+TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected, no-data, then data, bias kept",
           "[system][iio][faults]") {
     const std::string sim = "sim:seed=72,rate=200,bi=0,rrw=0";
     FakeIioGyrod g({"--sim", sim});
@@ -232,26 +239,138 @@ TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected;
     CHECK(std::filesystem::exists(g.dir / "state/iio-fake-gyro.state"));
 }
 
-TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash", "[system][iio]") {
-    FakeIioGyrod g({"--scale-text", "0.00026x garbage"});
-    int code = -1;
-    for (int i = 0; i < 200 && g.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
-    code = g.proc->stop();
+TEST_CASE("IIO: a device that comes back without its buffer is not polled in its place, and is used again once whole",
+          "[system][iio][faults]") {
+    FakeIioGyrod g({"--sim", "sim:seed=74,rate=200,bi=0,rrw=0"});
+    auto c = g.connect();
+    calibrated_rates(c, 10);
+    g.send_control("remove");
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    g.send_control("restore-unbuffered");
+    // For 2 s the device is there but half-formed: no RATE may be served from it.
+    int rates_while_half = 0;
+    bool no_data = false;
+    for (auto t0 = Clock::now(); Clock::now() - t0 < std::chrono::seconds(2);) {
+        auto line = c.read_line(200);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        if (client::line_class(**line) == "DEVICE" && nlohmann::json::parse(**line)["state"] == "no-data")
+            no_data = true;
+        else if (no_data && client::line_class(**line) == "RATE")
+            ++rates_while_half;
+    }
+    INFO(g.log());
+    CHECK(no_data);
+    CHECK(rates_while_half == 0);
+    CHECK(g.log().find("is back without its buffer") != std::string::npos);
+    // Whole again: served again, with the bias it had.
+    g.send_control("remove");
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    g.send_control("restore");
+    int rates_after = 0;
+    for (auto t0 = Clock::now(); rates_after < 20 && Clock::now() - t0 < std::chrono::seconds(20);) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) == "RATE") ++rates_after;
+    }
+    CHECK(rates_after == 20);
+    CHECK(g.log().find("polling _raw") == std::string::npos);
+}
+
+namespace {
+nlohmann::json device_status(client::Connection& c) {
+    REQUIRE(c.send(R"({"cmd":"status"})").ok());
+    for (int i = 0; i < 5000; ++i) {
+        auto line = c.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (client::line_class(**line) == "STATUS") return nlohmann::json::parse(**line)["devices"][0];
+    }
+    FAIL("no STATUS");
+    return {};
+}
+
+// Reads RATE lines for about `seconds`, returning how many came.
+int rates_for(client::Connection& c, double seconds) {
+    int n = 0;
+    for (auto t0 = Clock::now(); Clock::now() - t0 < std::chrono::duration<double>(seconds);) {
+        auto line = c.read_line(200);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) == "RATE") ++n;
+    }
+    return n;
+}
+}  // namespace
+
+TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro rates flow on when it stops",
+          "[system][iio][accel]") {
+    const std::string sim = "sim:seed=75,rate=200,bi=0,rrw=0";
+    FakeIioGyrod g({"--sim", sim, "--accel-device", "fake-accel", "--mount", "0, 1, 0; -1, 0, 0; 0, 0, 1"},
+                   "iio:fake-gyro,accel=fake-accel");
+    auto c = g.connect();
+    const auto rates = calibrated_rates(c, 200);
+    INFO(g.log());
+    check_against_truth(rates, truth_bias(sim), 0.000266316);
+    CHECK(g.log().find("accel from fake-accel at 200 Hz") != std::string::npos);
+    auto d = device_status(c);
+    INFO(d.dump());
+    // Scale and decoding of the other device: a still platform feels 1 g.
+    CHECK(std::abs(d["source_health"]["accel_norm_m_s2"].get<double>() - 9.81) < 0.2);
+    const double carried = d["source_health"]["accel_samples"].get<double>();
+    CHECK(carried > 200);
+    CHECK(d["source_health"]["accel_stale"] == 0.0);
+
+    g.send_control("stall-accel");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    CHECK(rates_for(c, 1.0) > 150);  // 200 Hz gyro, undisturbed
+    d = device_status(c);
+    CHECK(d["source_health"]["accel_stale"] == 1.0);
+    CHECK(g.log().find("no data from accel device fake-accel; gyro rates go on without accel") != std::string::npos);
+    const double carried_stalled = d["source_health"]["accel_samples"].get<double>();
+
+    g.send_control("resume-accel");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    CHECK(rates_for(c, 1.0) > 150);
+    d = device_status(c);
+    CHECK(d["source_health"]["accel_stale"] == 0.0);
+    CHECK(d["source_health"]["accel_samples"].get<double>() > carried_stalled + 100);
+    CHECK(g.log().find("accel data from fake-accel again") != std::string::npos);
+}
+
+TEST_CASE("IIO: accel= naming no device is a startup error listing the devices found", "[system][iio][accel]") {
+    FakeIioGyrod g({}, "iio:fake-gyro,accel=bmi999-accel");
+    const int code = g.exit_code();
     const std::string log = g.log();
     INFO(log);
-    if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log);
+    CHECK(code == 1);
+    CHECK(log.find("accel=bmi999-accel: no such device; found iio:device0 (fake-gyro") != std::string::npos);
+}
+
+TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio]") {
+    FakeIioGyrod g({"--sim", "sim:seed=76,rate=200", "--rates-available", "50 100 200 400"},
+                   "iio:fake-gyro,rate=250");
+    auto c = g.connect();
+    const auto d = device_status(c);
+    INFO(g.log());
+    CHECK(d["rate_hz"] == 200.0);
+    CHECK(g.log().find("rate=250 Hz is not offered (sampling_frequency_available: 50 100 200 400); using the nearest, "
+                       "200 Hz") != std::string::npos);
+}
+
+TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash", "[system][iio]") {
+    FakeIioGyrod g({"--scale-text", "0.00026x garbage"});
+    const int code = g.exit_code();
+    const std::string log = g.log();
+    INFO(log);
     CHECK(code == 1);
     CHECK(log.find("in_anglvel_scale: cannot parse '0.00026x garbage' as a number") != std::string::npos);
 }
 
-TEST_CASE("IIO: a wrong device name lists what was found; a device without a buffer is polled", "[system][iio]") {
+TEST_CASE("IIO: a wrong device name lists what was found, a device without a buffer is polled", "[system][iio]") {
     {
         FakeIioGyrod g({}, "iio:bmi999");
-        for (int i = 0; i < 200 && g.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
-        const int code = g.proc->stop();
+        const int code = g.exit_code();
         const std::string log = g.log();
         INFO(log);
-        if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log);
         CHECK(code == 1);
         CHECK(log.find("no device named 'bmi999'") != std::string::npos);
         CHECK(log.find("found iio:device0 (fake-gyro, anglvel)") != std::string::npos);

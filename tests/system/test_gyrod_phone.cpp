@@ -191,7 +191,7 @@ TEST_CASE("phone: sensorstream over UDP, hyperimu over TCP in both directions", 
     }
 }
 
-TEST_CASE("phone: 10 % garbage lines lose no valid sample; 200 ppm skew and 5 ms jitter map to < 2 ms", "[system][phone]") {
+TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms jitter map to < 2 ms", "[system][phone]") {
     PhoneRun run("hyperimu", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=hyperimu,rate=200",
                  {"--sim=sim:seed=95,rate=200,bi=0,rrw=0", "--garbage-pct", "10", "--skew-ppm", "200", "--jitter-ms", "5"},
                  15);
@@ -265,7 +265,7 @@ TEST_CASE("phone: an unplugged pty and a reset TCP link keep clients connected a
     }
 }
 
-TEST_CASE("phone: duplicated and reordered lines are dropped and counted; the served stream stays in order",
+TEST_CASE("phone: duplicated and reordered lines are dropped and counted, the served stream stays in order",
           "[system][phone]") {
     PhoneRun run("csv", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=csv,rate=200",
                  {"--sim=sim:seed=98,rate=200,bi=0,rrw=0", "--dup-pct", "5", "--reorder-pct", "5"}, 6);
@@ -281,7 +281,7 @@ TEST_CASE("phone: duplicated and reordered lines are dropped and counted; the se
     CHECK(h["out_of_order"].get<double>() > 10);
 }
 
-TEST_CASE("phone: gyro-phone-sim plays a recording as a phone would; gyrod serves it over UDP", "[system][phone]") {
+TEST_CASE("phone: gyro-phone-sim plays a recording as a phone would, gyrod serves it over UDP", "[system][phone]") {
     test::TempDir rec;
     int st = 0;
     {

@@ -388,7 +388,7 @@ TEST_CASE("SIGKILL of gyrod at random moments during state writes never leaves a
     CHECK(st->history.size() > 10);
 }
 
-TEST_CASE("clients beyond max-clients get an ERROR and are closed; a freed place is reusable", "[system][server]") {
+TEST_CASE("clients beyond max-clients get an ERROR and are closed, a freed place is reusable", "[system][server]") {
     test::TempDir dir;
     auto p = start(dir, "sim:seed=43", {"--max-clients", "3"});
     std::vector<client::Connection> held;
@@ -420,7 +420,7 @@ TEST_CASE("clients beyond max-clients get an ERROR and are closed; a freed place
     CHECK(test::read_file(dir / "log").find("refused a client") != std::string::npos);
 }
 
-TEST_CASE("the socket is mode 0660 and owned by --socket-group; an unknown group fails at startup", "[system][server]") {
+TEST_CASE("the socket is mode 0660 and owned by --socket-group, an unknown group fails at startup", "[system][server]") {
     test::TempDir dir;
     // A group this process may hand the socket to: its own primary group.
     const group* g = ::getgrgid(::getegid());

@@ -159,3 +159,30 @@ TEST_CASE("mount matrices parse in the kernel's format and malformed ones are re
         CHECK(r.error().message.find("mount matrix") != std::string::npos);
     }
 }
+
+TEST_CASE("rate= is rounded to what sampling_frequency_available offers, as the driver would", "[unit][iio]") {
+    auto near = [](const char* text, double want) {
+        auto r = nearest_available_rate(text, want);
+        INFO("'" << text << "' for " << want << ": " << (r.ok() ? "" : r.error().message));
+        REQUIRE(r.ok());
+        return *r;
+    };
+    CHECK(near("25 50 100 200 400 800 1600 3200", 500) == 400);
+    CHECK(near("25 50 100 200 400 800 1600 3200", 700) == 800);
+    CHECK(near("25 50 100 200 400 800 1600 3200", 5) == 25);
+    CHECK(near("25 50 100 200 400 800 1600 3200", 1e5) == 3200);
+    CHECK(near("12.5 26 52 104 208 416 833 1666\n", 100) == 104);  // st_lsm6dsx prints decimals
+    CHECK(near("200", 250) == 200);
+    CHECK(near("[10 10 400]", 123) == 120);  // a range: [min step max]
+    CHECK(near("[10 10 400]", 126) == 130);
+    CHECK(near("[10 10 400]", 1) == 10);
+    CHECK(near("[10 10 400]", 9000) == 400);
+    CHECK(near("[12.5 12.5 100]\n", 40) == 37.5);
+    for (const char* bad : {"", "  \n", "fast", "100 Hz", "[10 10]", "[400 10 10]", "0 100", "-5 10", "nan",
+                            "[10 0 400]", "100,200x"}) {
+        INFO("'" << bad << "'");
+        auto r = nearest_available_rate(bad, 100);
+        REQUIRE_FALSE(r.ok());
+        CHECK(r.error().message.find("cannot parse") != std::string::npos);
+    }
+}

@@ -15,7 +15,7 @@ LineVerdict parse(PhoneFormat f, std::string_view line, PhoneSample& s, PhoneLin
 }
 }  // namespace
 
-TEST_CASE("hyperimu lines: Unix ms then triples in the configured order; info and header lines skipped", "[phone]") {
+TEST_CASE("hyperimu lines: Unix ms then triples in the configured order, info and header lines skipped", "[phone]") {
     PhoneSample s;
     CHECK(parse(PhoneFormat::HyperImu, "@ HyperIMU - sensors: gyroscope", s) == LineVerdict::Skip);
     CHECK(parse(PhoneFormat::HyperImu, "timestamp,gyro_x,gyro_y,gyro_z", s) == LineVerdict::Skip);

@@ -1,0 +1,242 @@
+#include "daemon/config.h"
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "daemon/protocol.h"
+
+namespace gyrod {
+namespace {
+
+// Flag targets that are not DaemonOptions members.
+struct Flags {
+    std::vector<std::string> sources;
+    bool verbose = false, no_cnn = false, print_config = false;
+    std::string config;
+};
+
+// An option with its range [lo, hi] and its default shown in --help.
+template <class T, class R>
+void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, R lo, R hi) {
+    app.add_option(flag, value, what)->check(CLI::Range(lo, hi))->capture_default_str();
+}
+
+// Every option, with its range check; used for the config file too.
+void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
+    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    app.add_option("--source", f.sources, "source URI, repeatable (sim:, file:PATH)")
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
+    app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");
+    app.add_option("--state-dir", opt.state.state_dir, "directory of per-device state files")->capture_default_str();
+    ranged(app, "--calib-window", opt.calibrator.calib_window_s, "still seconds for the first estimate", 0.1, 600.0);
+    ranged(app, "--max-clients", opt.server.max_clients, "maximum clients", 1, 4096);
+    ranged(app, "--client-queue", opt.server.client_queue_s, "per-client queue, seconds of data", 0.05, 60.0);
+    ranged(app, "--client-stall-timeout", opt.server.client_stall_timeout_s,
+           "disconnect a client whose queue stays full this long, s", 0.1, 3600.0);
+    ranged(app, "--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
+           "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
+    ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0, 1.0);
+    ranged(app, "--rrw", opt.calibrator.rrw_rad_s_sqrt_s, "gyro rate random walk K, rad/s/sqrt(s)", 0.0, 1.0);
+    ranged(app, "--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s", 1e-4, 10.0);
+    ranged(app, "--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s", 1e-7, 1.0);
+    ranged(app, "--repeatability", opt.state.default_repeatability_rad_s,
+           "turn-on bias repeatability assumed until the device's history tells, rad/s", 1e-6, 1.0);
+    ranged(app, "--state-write-interval", opt.state.min_write_interval_s,
+           "least time between steady-state writes of the state file, s", 0.0, 86400.0);
+    ranged(app, "--state-retry-interval", opt.state.write_retry_interval_s,
+           "retry a failed state write this often, s", 0.1, 3600.0);
+    ranged(app, "--history-boots", opt.state.history_boots, "boots remembered per device", 1, 1000);
+    ranged(app, "--no-data-timeout", opt.no_data_timeout_s, "no samples this long is state no-data, s", 0.01, 3600.0);
+    ranged(app, "--rt-priority", opt.rt_priority, "SCHED_FIFO priority and mlockall (0: off)", 0, 99);
+    app.add_option("--gpio-led", opt.gpio.led, "status LED line: CHIP:OFFSET or a line name, '!' for active-low");
+    app.add_option("--gpio-button", opt.gpio.button, "recalibrate button line");
+    app.add_option("--gpio-stationary", opt.gpio.stationary, "'platform is stationary' input line");
+    ranged(app, "--gpio-debounce", opt.gpio.debounce_s, "button debounce, s", 0.0, 2.0);
+    app.add_flag("--gpio-required", opt.gpio.required, "fail at startup when a configured GPIO line is missing");
+    app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
+    app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
+    app.add_flag("-v,--verbose", f.verbose, "debug logging");
+}
+
+std::string_view trim(std::string_view s) {
+    const auto a = s.find_first_not_of(" \t\r");
+    if (a == std::string_view::npos) return {};
+    const auto b = s.find_last_not_of(" \t\r");
+    return s.substr(a, b - a + 1);
+}
+
+bool is_startup_only(std::string_view key) {
+    return key == "config" || key == "print-config" || key == "help" || key == "version";
+}
+
+// The effective configuration in the config file's own format, so the output
+// can be saved as gyrod.conf and read back.
+std::string format_config(const CLI::App& app, const std::vector<std::string>& sources) {
+    std::string out = std::string("# gyrod ") + kRelease + " effective configuration\n";
+    auto line = [&out](const std::string& key, const std::string& value) {
+        // '#' would start a comment, and a line cannot hold a newline.
+        if (value.find_first_of("#\n\r") != std::string::npos)
+            out += "# " + key + ": the value cannot be written in a config file\n";
+        else
+            out += key + " = " + value + "\n";
+    };
+    for (const std::string& s : sources) line("source", s);
+    for (const CLI::Option* o : app.get_options()) {
+        if (o->get_lnames().empty()) continue;
+        const std::string& name = o->get_lnames().front();
+        if (name == "source" || is_startup_only(name)) continue;
+        if (o->get_expected_max() == 0) {
+            out += name + " = " + (o->count() > 0 ? "true" : "false") + "\n";
+            continue;
+        }
+        const std::string value = o->count() > 0 ? o->results().back() : o->get_default_str();
+        if (value.empty())
+            out += "# " + name + " =   (unset)\n";
+        else
+            line(name, value);
+    }
+    return out;
+}
+
+Startup fail(std::string message) {
+    Startup s;
+    s.exit_code = 1;
+    s.error = "gyrod: " + std::move(message) + "\n";
+    return s;
+}
+
+}  // namespace
+
+Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words) {
+    std::vector<std::string> out;
+    // One scratch parser checks each line alone (CLI11 clears it per parse).
+    DaemonOptions scratch;
+    Flags scratch_flags;
+    CLI::App check;
+    add_options(check, scratch, scratch_flags);
+    int no = 0;
+    for (size_t pos = 0; pos < text.size();) {
+        ++no;
+        size_t nl = text.find('\n', pos);
+        if (nl == std::string_view::npos) nl = text.size();
+        std::string_view raw = text.substr(pos, nl - pos);
+        pos = nl + 1;
+        if (!raw.empty() && raw.back() == '\r') raw.remove_suffix(1);  // CRLF line ends
+        const auto where = [&](const std::string& what) {
+            return make_error(EINVAL, origin + ":" + std::to_string(no) + ": " + what);
+        };
+        for (char c : raw)
+            if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f)
+                return where("control character in line");
+        std::string_view line = trim(raw.substr(0, raw.find('#')));
+        if (line.empty()) continue;
+        const auto eq = line.find('=');
+        if (eq == std::string_view::npos) return where("expected key = value");
+        const std::string key(trim(line.substr(0, eq)));
+        const std::string value(trim(line.substr(eq + 1)));
+        if (is_startup_only(key)) return where("'" + key + "' cannot be set in a config file");
+        if (key.empty() || key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-") != std::string::npos ||
+            key.front() == '-')
+            return where("'" + key + "' is not a key (keys are the long options, e.g. calib-window)");
+
+        const CLI::Option* option = check.get_option_no_throw("--" + key);
+        if (option == nullptr) return where("unknown key '" + key + "'");
+        std::string word = "--" + key;
+        if (option->get_expected_max() == 0) {
+            if (value != "true" && value != "false") return where(key + " wants true or false");
+            if (value == "false") continue;
+        } else {
+            if (value.empty()) return where(key + " needs a value (leave the line out for the default)");
+            // --key=value, so a value that starts with '-' stays a value.
+            word += "=" + value;
+        }
+        try {
+            std::vector<std::string> args = {word};
+            check.parse(args);
+        } catch (const CLI::Error& e) {
+            return where(e.what());
+        }
+        out.push_back(std::move(word));
+    }
+    words.insert(words.end(), out.begin(), out.end());
+    return Ok{};
+}
+
+Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words) {
+    std::error_code ec;
+    if (!required && !std::filesystem::exists(path, ec)) return Ok{};
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return make_error(EACCES, path + ": cannot open config file");
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) return make_error(EIO, path + ": cannot read config file");
+    return parse_config_text(text.str(), path, words);
+}
+
+Startup parse_options(const std::vector<std::string>& file_words, const std::vector<std::string>& cli_args,
+                      DaemonOptions& options, StartupFlags& flags) {
+    Flags f;
+    CLI::App app{"gyrod - IMU gyro bias calibration daemon", "gyrod"};
+    app.set_version_flag("--version", std::string("gyrod ") + kRelease);
+    add_options(app, options, f);
+    app.add_option("--config", f.config, std::string("config file of key = value lines (default ") +
+                                             kDefaultConfigPath + ")");
+    app.add_flag("--print-config", f.print_config, "print the effective configuration and exit");
+
+    // --source repeats, so it would add to the file's list; the command line replaces it instead.
+    bool cli_sources = false;
+    for (const std::string& a : cli_args)
+        if (a == "--source" || a.rfind("--source=", 0) == 0) cli_sources = true;
+    std::vector<std::string> all;
+    for (const std::string& w : file_words)
+        if (!(cli_sources && w.rfind("--source=", 0) == 0)) all.push_back(w);
+    // The command line after the file, so it wins. CLI11 wants the words reversed.
+    all.insert(all.end(), cli_args.begin(), cli_args.end());
+    std::vector<std::string> reversed(all.rbegin(), all.rend());
+    Startup s;
+    try {
+        app.parse(reversed);
+    } catch (const CLI::ParseError& e) {
+        std::ostringstream out, err;
+        s.exit_code = app.exit(e, out, err);
+        s.output = out.str();
+        s.error = err.str();
+        return s;
+    }
+    if (!f.sources.empty()) options.sources = f.sources;
+    options.use_cnn = !f.no_cnn;
+    flags.verbose = f.verbose;
+    flags.print_config = f.print_config;
+    if (f.print_config) {
+        s.output = format_config(app, options.sources);
+        return s;
+    }
+    s.run = true;
+    return s;
+}
+
+Startup parse_command_line(int argc, const char* const* argv, DaemonOptions& options, StartupFlags& flags) {
+    std::vector<std::string> args;
+    for (int i = 1; i < argc; ++i) args.emplace_back(argv[i]);
+    // The file is read before the full parse, so find --config first.
+    std::string config = kDefaultConfigPath;
+    bool config_given = false;
+    for (size_t i = 0; i < args.size(); ++i) {
+        if (args[i] == "--config" && i + 1 < args.size()) {
+            config = args[++i];
+            config_given = true;
+        } else if (args[i].rfind("--config=", 0) == 0) {
+            config = args[i].substr(9);
+            config_given = true;
+        }
+    }
+    std::vector<std::string> words;
+    if (auto st = read_config_file(config, config_given, words); !st.ok()) return fail(st.error().message);
+    return parse_options(words, args, options, flags);
+}
+
+}  // namespace gyrod

@@ -1,0 +1,47 @@
+// gyrod's configuration: an optional file of `key = value` lines (keys are the
+// long flags, '#' starts a comment) and the command line, which wins. The file
+// is read line by line so that every error names file:line; the values are then
+// parsed and range-checked with the same rules as the flags.
+#pragma once
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "daemon/options.h"
+#include "model/result.h"
+
+namespace gyrod {
+
+inline constexpr const char* kDefaultConfigPath = "/etc/gyrod/gyrod.conf";
+
+// Settings that steer startup, not the daemon.
+struct StartupFlags {
+    bool verbose = false;       // debug logging
+    bool print_config = false;  // print the effective configuration and exit
+};
+
+// Config text to `--key=value` words. origin names the text in errors
+// ("/etc/gyrod/gyrod.conf:12: ..."). Nothing is appended on error.
+Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words);
+
+// The file at path. A missing file is not an error unless required.
+Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words);
+
+// What main does next.
+struct Startup {
+    bool run = false;    // false: exit with exit_code (help, version, --print-config or an error)
+    int exit_code = 0;
+    std::string output;  // for stdout: help, version or the effective configuration
+    std::string error;   // for stderr
+};
+
+// file_words (from the config file) then cli_args (argv without the program
+// name). --source on the command line replaces the file's sources.
+Startup parse_options(const std::vector<std::string>& file_words, const std::vector<std::string>& cli_args,
+                      DaemonOptions& options, StartupFlags& flags);
+
+// The whole startup: finds --config in argv, reads that file (or the default
+// one when present), then parses both.
+Startup parse_command_line(int argc, const char* const* argv, DaemonOptions& options, StartupFlags& flags);
+
+}  // namespace gyrod

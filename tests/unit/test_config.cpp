@@ -1,0 +1,130 @@
+// The config file parser and the option layering (file, then command line).
+#include <catch2/catch.hpp>
+
+#include "daemon/config.h"
+
+using namespace gyrod;
+
+namespace {
+std::string config_error(const std::string& text) {
+    std::vector<std::string> words;
+    auto st = parse_config_text(text, "t.conf", words);
+    REQUIRE_FALSE(st.ok());
+    CHECK(words.empty());
+    return st.error().message;
+}
+}  // namespace
+
+TEST_CASE("config lines become --key=value words, comments and blanks are skipped", "[unit][config]") {
+    std::vector<std::string> words;
+    auto st = parse_config_text("# c\n\n  calib-window = 2.5  # trailing\nsource = sim:seed=3,rate=100\n"
+                                "no-cnn = true\nverbose = false\r\n",
+                                "t.conf", words);
+    INFO((st.ok() ? std::string() : st.error().message));
+    REQUIRE(st.ok());
+    CHECK(words == std::vector<std::string>{"--calib-window=2.5", "--source=sim:seed=3,rate=100", "--no-cnn"});
+}
+
+TEST_CASE("config errors name file:line and say what is wrong", "[unit][config]") {
+    CHECK(config_error("calib-window = 9000\n").rfind("t.conf:1: --calib-window: Value 9000 not in range", 0) == 0);
+    CHECK(config_error("# ok\n\ncolour = red\n") == "t.conf:3: unknown key 'colour'");
+    CHECK(config_error("just words\n") == "t.conf:1: expected key = value");
+    CHECK(config_error("no-cnn = maybe\n") == "t.conf:1: no-cnn wants true or false");
+    CHECK(config_error("config = /etc/x\n") == "t.conf:1: 'config' cannot be set in a config file");
+    CHECK(config_error("max-clients = many\n").rfind("t.conf:1:", 0) == 0);
+    CHECK(config_error("max-clients = 10\n--verbose = true\n").rfind("t.conf:2: '--verbose' is not a key", 0) == 0);
+    CHECK(config_error("socket = /tmp/a\x01 b\n") == "t.conf:1: control character in line");
+    CHECK(config_error("source = sim:\r\rseed=1\r\n") == "t.conf:1: control character in line");
+    CHECK(config_error(std::string("socket = a\0b\n", 13)) == "t.conf:1: control character in line");
+    CHECK(config_error("rt-priority = -1\n").rfind("t.conf:1: --rt-priority:", 0) == 0);
+    CHECK(config_error("socket-group =\n") ==
+          "t.conf:1: socket-group needs a value (leave the line out for the default)");
+    CHECK(config_error("= 3\n").rfind("t.conf:1: '' is not a key", 0) == 0);
+}
+
+TEST_CASE("a value that starts with '-' stays a value", "[unit][config]") {
+    std::vector<std::string> words;
+    REQUIRE(parse_config_text("source = --verbose\n", "t.conf", words).ok());
+    DaemonOptions options;
+    StartupFlags flags;
+    const Startup s = parse_options(words, {}, options, flags);
+    REQUIRE(s.run);
+    CHECK(options.sources == std::vector<std::string>{"--verbose"});
+    CHECK_FALSE(flags.verbose);
+}
+
+TEST_CASE("the command line wins over the file, and its --source replaces the file's", "[unit][config]") {
+    std::vector<std::string> words;
+    REQUIRE(parse_config_text("calib-window = 2\nsource = sim:seed=1\nsource = sim:seed=2\nmax-clients = 9\n", "t",
+                              words)
+                .ok());
+    {
+        DaemonOptions options;
+        StartupFlags flags;
+        REQUIRE(parse_options(words, {"--calib-window", "3", "-v"}, options, flags).run);
+        CHECK(options.calibrator.calib_window_s == 3.0);
+        CHECK(options.server.max_clients == 9);
+        CHECK(options.sources == std::vector<std::string>{"sim:seed=1", "sim:seed=2"});
+        CHECK(flags.verbose);
+        CHECK(options.use_cnn);
+    }
+    {
+        DaemonOptions options;
+        StartupFlags flags;
+        REQUIRE(parse_options(words, {"--source=iio:bmi160", "--no-cnn"}, options, flags).run);
+        CHECK(options.sources == std::vector<std::string>{"iio:bmi160"});
+        CHECK_FALSE(options.use_cnn);
+    }
+    {
+        DaemonOptions options;
+        StartupFlags flags;
+        const Startup s = parse_options(words, {"--max-clients", "0"}, options, flags);
+        CHECK_FALSE(s.run);
+        CHECK(s.exit_code != 0);
+        CHECK(s.error.find("max-clients") != std::string::npos);
+    }
+}
+
+TEST_CASE("gyrod --print-config prints a config file that reads back to the same options", "[unit][config]") {
+    std::vector<std::string> words;
+    REQUIRE(parse_config_text("calib-window = 2.5\nsource = sim:seed=3\ngpio-led = !gpiochip0:4\nno-cnn = true\n",
+                              "t", words)
+                .ok());
+    DaemonOptions options;
+    StartupFlags flags;
+    const Startup first = parse_options(words, {"--print-config", "--socket", "/tmp/x#y"}, options, flags);
+    REQUIRE_FALSE(first.run);
+    CHECK(first.exit_code == 0);
+    CHECK(first.output.find("\ncalib-window = 2.5\n") != std::string::npos);
+    CHECK(first.output.find("\ngpio-led = !gpiochip0:4\n") != std::string::npos);
+    CHECK(first.output.find("\nno-cnn = true\n") != std::string::npos);
+    // '#' would start a comment: such a value is named, not mangled.
+    CHECK(first.output.find("\n# socket: the value cannot be written in a config file\n") != std::string::npos);
+
+    std::vector<std::string> again;
+    REQUIRE(parse_config_text(first.output, "printed", again).ok());
+    DaemonOptions options2;
+    StartupFlags flags2;
+    const Startup second = parse_options(again, {"--print-config", "--socket", "/tmp/x#y"}, options2, flags2);
+    CHECK(second.output == first.output);
+}
+
+TEST_CASE("gyrod --help and --version exit 0 with their text", "[unit][config]") {
+    DaemonOptions options;
+    StartupFlags flags;
+    const Startup help = parse_options({}, {"--help"}, options, flags);
+    CHECK_FALSE(help.run);
+    CHECK(help.exit_code == 0);
+    CHECK(help.output.find("--calib-window") != std::string::npos);
+    const Startup version = parse_options({}, {"--version"}, options, flags);
+    CHECK_FALSE(version.run);
+    CHECK(version.output.find("gyrod ") == 0);
+}
+
+TEST_CASE("a missing config file is an error only when it was asked for", "[unit][config]") {
+    std::vector<std::string> words;
+    CHECK(read_config_file("/nonexistent/gyrod.conf", false, words).ok());
+    auto st = read_config_file("/nonexistent/gyrod.conf", true, words);
+    REQUIRE_FALSE(st.ok());
+    CHECK(st.error().message == "/nonexistent/gyrod.conf: cannot open config file");
+}
