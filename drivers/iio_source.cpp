@@ -560,6 +560,10 @@ bool IioSource::accel_at(int64_t t_ns, Vec3& accel_sensor) const {
         if (a.t_ns[idx] <= t_ns || k + 1 == a.count) break;
         idx = (idx + AccelDevice::kRecent - 1) % AccelDevice::kRecent;
     }
+    // A reading held past a few periods would look, to the stillness test, like
+    // a mean that jumped by one sample's noise: better no accel than a stale one.
+    const double max_age_ns = (2 * opt_.buffer_s + 3.0 / a.rate_hz) * 1e9;
+    if (double(t_ns - a.t_ns[idx]) > max_age_ns) return false;
     accel_sensor = a.value[idx];
     return true;
 }

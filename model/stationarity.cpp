@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace gyrod {
 
@@ -52,6 +53,7 @@ void StationarityDetector::reset() {
     ref_set_ = anchor_set_ = drift_ = false;
     prev_block_ok_ = prev_temp_valid_ = false;
     blk_temp_ = 0;
+    blk_accel_n_ = 0;
     still_run_ = 0;
 }
 
@@ -61,13 +63,29 @@ double StationarityDetector::gyro_noise_rad_s() const {
     return opt_.max_gyro_noise_rad_s;
 }
 
+// Accel came or went: its window restarts from this reading, so the step
+// between readings and zeros is not taken for motion.
+void StationarityDetector::restart_accel(const Vec3& a) {
+    for (int i = 0; i < filled_; ++i) ring_a_[size_t(i)] = a;
+    sum_a_ = a * double(filled_);
+    sumsq_a_ = a.cwiseProduct(a) * double(filled_);
+    blk_a_ = a * double(in_block_);
+    blk_sumsq_a_ = a.cwiseProduct(a) * double(in_block_);
+    anchor_a_dir_ = prev_a_dir_ = Vec3::Zero();
+}
+
 void StationarityDetector::end_block() {
     const double n = w_;
     const Vec3 mean_g = blk_g_ / n, mean_a = blk_a_ / n;
     const double var_g = ((blk_sumsq_g_ / n - mean_g.cwiseProduct(mean_g)) * n / (n - 1)).mean();
     const double var_a = ((blk_sumsq_a_ / n - mean_a.cwiseProduct(mean_a)) * n / (n - 1)).mean();
+    // Only blocks read wholly with accel tell its noise; others (no accel, or
+    // partly restarted) would drag the lower envelope to zero and make the accel
+    // test refuse every still window later.
+    const bool accel_block = blk_accel_n_ == w_;
+    blk_accel_n_ = 0;
     env_g_[size_t(env_head_)] = std::max(var_g, 0.0);
-    env_a_[size_t(env_head_)] = std::max(var_a, 0.0);
+    env_a_[size_t(env_head_)] = accel_block ? std::max(var_a, 0.0) : std::numeric_limits<double>::infinity();
     env_head_ = (env_head_ + 1) % int(env_g_.size());
     env_count_ = std::min(env_count_ + 1, int(env_g_.size()));
     // Lower envelope of block variances, corrected for the downward bias of a
@@ -87,7 +105,7 @@ void StationarityDetector::end_block() {
     const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2
                                                  : std::sqrt(std::max(learned_a_var_, 1e-12))) *
                       std::sqrt(2.0 / n);
-    const bool accel_ok = has_accel_ && mean_a.norm() > 1.0;
+    const bool accel_ok = accel_block && mean_a.norm() > 1.0;
     const Vec3 a_dir = accel_ok ? Vec3(mean_a.normalized()) : Vec3::Zero();
     auto drifted = [&](const Vec3& ref_g, const Vec3& ref_a_dir) {
         if (((mean_g - ref_g).cwiseAbs().array() > opt_.drift_z * sg).any()) return true;
@@ -114,7 +132,7 @@ void StationarityDetector::end_block() {
     block_energy_ok_ = true;
     if (!anchor_set_ || drift_) {
         anchor_g_ = mean_g;
-        anchor_a_dir_ = mean_a.norm() > 1.0 ? Vec3(mean_a.normalized()) : Vec3::Zero();
+        anchor_a_dir_ = accel_ok ? a_dir : Vec3::Zero();
         anchor_set_ = true;
     }
     blk_g_ = blk_a_ = blk_sumsq_g_ = blk_sumsq_a_ = Vec3::Zero();
@@ -126,9 +144,11 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         ref_g_ = s.gyro_rad_s;
         ref_set_ = true;
     }
-    has_accel_ = s.has_accel;
     const Vec3 g = s.gyro_rad_s - ref_g_;
     const Vec3 a = s.has_accel ? s.accel_m_s2 : Vec3::Zero();
+    if (s.has_accel != has_accel_) restart_accel(a);
+    has_accel_ = s.has_accel;
+    if (s.has_accel) ++blk_accel_n_;
     if (filled_ == w_) {
         const Vec3& og = ring_g_[size_t(head_)];
         const Vec3& oa = ring_a_[size_t(head_)];

@@ -50,6 +50,7 @@ public:
 
 private:
     void end_block();
+    void restart_accel(const Vec3& a);
 
     StationarityOptions opt_;
     double rate_hz_;
@@ -76,6 +77,7 @@ private:
     double blk_temp_ = 0, prev_temp_ = 0;
     bool has_temp_ = false, prev_temp_valid_ = false;
     bool has_accel_ = false;
+    int blk_accel_n_ = 0;             // samples of this block that carried accel
     int still_run_ = 0;
     int min_still_samples_;
     int hint_ = 0;

@@ -89,3 +89,30 @@ TEST_CASE("no still block the calibrator accepts overlaps motion above 3 sigma o
         CHECK(checked > 100);
     }
 }
+
+TEST_CASE("accel that stops and comes back neither fakes motion nor blocks stillness afterwards", "[sim][detector]") {
+    // A separate accel device (iio accel=) or a phone stream can lose accel for a
+    // while; the gyro still says the platform is still.
+    SimConfig c;
+    c.seed = 44;
+    c.rate_hz = 200;
+    auto sc = parse_scenario("still:40");
+    REQUIRE(sc.ok());
+    c.scenario = *sc;
+    GyroSimulator sim(c);
+    StationarityDetector det(StationarityOptions{}, c.rate_hz);
+    ImuSample s;
+    SimTruth t;
+    int not_still_after_warmup = 0, still_at_end = 0;
+    const int n = int(40 * c.rate_hz);
+    for (int i = 0; i < n; ++i) {
+        sim.next(s, t);
+        const double t_s = i / c.rate_hz;
+        if ((t_s > 10 && t_s < 13) || (t_s > 20 && t_s < 20.3)) s.has_accel = false;  // two outages
+        const StillDecision d = det.update(s);
+        if (t_s > 3 && !d.still) ++not_still_after_warmup;
+        if (t_s > 35 && d.still) ++still_at_end;
+    }
+    CHECK(not_still_after_warmup == 0);
+    CHECK(still_at_end == int(5 * c.rate_hz) - 1);
+}

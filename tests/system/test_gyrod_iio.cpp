@@ -289,13 +289,18 @@ nlohmann::json device_status(client::Connection& c) {
     return {};
 }
 
-// Reads RATE lines for about `seconds`, returning how many came.
-int rates_for(client::Connection& c, double seconds) {
+// Reads RATE lines for about `seconds`, returning how many came; counts
+// those that said the platform was moving.
+int rates_for(client::Connection& c, double seconds, int* moving = nullptr) {
     int n = 0;
     for (auto t0 = Clock::now(); Clock::now() - t0 < std::chrono::duration<double>(seconds);) {
         auto line = c.read_line(200);
         REQUIRE(line.ok());
-        if (*line && client::line_class(**line) == "RATE") ++n;
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        ++n;
+        if (moving && r->state == "moving") ++*moving;
     }
     return n;
 }
@@ -319,17 +324,18 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     CHECK(carried > 200);
     CHECK(d["source_health"]["accel_stale"] == 0.0);
 
+    // The platform stays still throughout: losing and regaining accel is not motion.
+    int moving = 0;
     g.send_control("stall-accel");
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-    CHECK(rates_for(c, 1.0) > 150);  // 200 Hz gyro, undisturbed
+    CHECK(rates_for(c, 2.5, &moving) > 400);  // 200 Hz gyro, undisturbed
     d = device_status(c);
     CHECK(d["source_health"]["accel_stale"] == 1.0);
     CHECK(g.log().find("no data from accel device fake-accel; gyro rates go on without accel") != std::string::npos);
     const double carried_stalled = d["source_health"]["accel_samples"].get<double>();
 
     g.send_control("resume-accel");
-    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-    CHECK(rates_for(c, 1.0) > 150);
+    CHECK(rates_for(c, 3.0, &moving) > 500);
+    CHECK(moving == 0);
     d = device_status(c);
     CHECK(d["source_health"]["accel_stale"] == 0.0);
     CHECK(d["source_health"]["accel_samples"].get<double>() > carried_stalled + 100);
