@@ -169,8 +169,8 @@ std::string format_mount_matrix(const Mat3& m) {
 
 Result<double> nearest_available_rate(std::string_view available, double wanted_hz) {
     std::vector<double> values;
-    std::string_view rest = available;
-    const bool range = !rest.empty() && rest.find('[') != std::string_view::npos;
+    const std::string_view rest = available;
+    const bool range = rest.find('[') != std::string_view::npos;
     auto bad = [&] {
         return make_error(EINVAL, "cannot parse '" + std::string(available) +
                                       "' as rates (a list of numbers, or [min step max])");

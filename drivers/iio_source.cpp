@@ -455,6 +455,7 @@ Status IioSource::connect() {
 Status IioSource::connect_accel() {
     AccelDevice& a = accel_dev_;
     a = AccelDevice{};
+    accel_stale_.store(false, std::memory_order_relaxed);
     for (unsigned i = 0; i < iio_context_get_devices_count(ctx_) && !a.dev; ++i) {
         iio_device* d = iio_context_get_device(ctx_, i);
         const char* name = iio_device_get_name(d);
@@ -543,17 +544,16 @@ void IioSource::drain_accel() {
         if (count > 0) a.last_data_ns = now;
     }
     const bool stale = double(now - a.last_data_ns) * 1e-9 > opt_.accel_stale_s;
-    if (stale != a.stale)
+    if (stale != accel_stale_.load(std::memory_order_relaxed))
         std::fprintf(stderr, stale ? "gyrod: warning: %s: no data from accel device %s; gyro rates go on without accel\n"
                                    : "gyrod: %s: accel data from %s again\n",
                      device_id_.c_str(), a.name.c_str());
-    a.stale = stale;
-    accel_stale_.store(stale);
+    accel_stale_.store(stale, std::memory_order_relaxed);
 }
 
 bool IioSource::accel_at(int64_t t_ns, Vec3& accel_sensor) const {
     const AccelDevice& a = accel_dev_;
-    if (a.count == 0 || a.stale) return false;
+    if (a.count == 0 || accel_stale_.load(std::memory_order_relaxed)) return false;
     // Newest first: the latest reading at or before t_ns, else the oldest kept.
     size_t idx = (a.next + AccelDevice::kRecent - 1) % AccelDevice::kRecent;
     for (size_t k = 0; k < a.count; ++k) {

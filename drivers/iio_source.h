@@ -133,13 +133,12 @@ private:
         std::array<Vec3, kRecent> value{};
         size_t count = 0, next = 0;
         int64_t last_data_ns = 0;
-        bool stale = false;
     };
     AccelDevice accel_dev_;
     // Shown in health(): samples that carried accel, and the latest |accel|.
     std::atomic<uint64_t> accel_samples_{0};
     std::atomic<double> accel_norm_m_s2_{0};
-    std::atomic<bool> accel_stale_{false};
+    std::atomic<bool> accel_stale_{false};  // written by the reader thread only
 
     SpscRing<Sample> ring_;
     UniqueFd wake_fd_;

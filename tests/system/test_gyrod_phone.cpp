@@ -117,6 +117,22 @@ std::vector<long> align(const std::vector<client::Rate>& rates, const std::vecto
     return idx;
 }
 
+// The phone is stopped: its truth, and where each served sample sits in it.
+// Every served sample must be one the phone sent.
+struct Served {
+    std::vector<TruthRow> truth;
+    std::vector<long> idx;
+};
+Served served_against_truth(PhoneRun& run, const Watched& w, size_t min_rates) {
+    run.phone->stop();
+    Served out{read_truth(run.dir / "truth.csv"), {}};
+    INFO(run.log());
+    REQUIRE(w.rates.size() > min_rates);
+    out.idx = align(w.rates, out.truth);
+    CHECK(std::count(out.idx.begin(), out.idx.end(), -1L) == 0);
+    return out;
+}
+
 nlohmann::json status_of(client::Connection& c) {
     REQUIRE(c.send(R"({"cmd":"status"})").ok());
     for (int i = 0; i < 5000; ++i) {
@@ -146,13 +162,9 @@ TEST_CASE("phone: each format over a pty is auto-detected and served within nois
             PhoneRun run(format, "pty:{dir}/phone", "serial:{dir}/phone,115200,format=auto,rate=200", {sim}, 6.5);
             auto c = run.connect();
             const Watched w = watch_for(c, 4.5);
-            run.phone->stop();
-            const auto truth = read_truth(run.dir / "truth.csv");
+            const auto [truth, idx] = served_against_truth(run, w, 600);
             INFO(run.log());
-            REQUIRE(w.rates.size() > 600);
             CHECK(run.log().find(std::string("format auto-detected as ") + format) != std::string::npos);
-            const auto idx = align(w.rates, truth);
-            CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
             for (size_t i = 1; i < idx.size(); ++i) CHECK(idx[i] == idx[i - 1] + 1);  // none lost
             CHECK(w.rates.back().state == "calibrated");
             check_bias(w.rates.back(), truth);
@@ -179,12 +191,8 @@ TEST_CASE("phone: sensorstream over UDP, hyperimu over TCP in both directions", 
                          cs.gyrod_first);
             auto c = run.connect();
             const Watched w = watch_for(c, 4.5);
-            run.phone->stop();
-            const auto truth = read_truth(run.dir / "truth.csv");
+            const auto truth = served_against_truth(run, w, 600).truth;
             INFO(run.log());
-            REQUIRE(w.rates.size() > 600);
-            const auto idx = align(w.rates, truth);
-            CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
             check_bias(w.rates.back(), truth);
         }
         ++k;
@@ -198,12 +206,8 @@ TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms
     auto c = run.connect();
     const Watched w = watch_for(c, 13.0);
     const nlohmann::json st = status_of(c);
-    run.phone->stop();
-    const auto truth = read_truth(run.dir / "truth.csv");
+    const auto [truth, idx] = served_against_truth(run, w, 2000);
     INFO(run.log());
-    REQUIRE(w.rates.size() > 2000);
-    const auto idx = align(w.rates, truth);
-    CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
     size_t lost = 0;
     for (size_t i = 1; i < idx.size(); ++i)
         if (idx[i] >= 0 && idx[i - 1] >= 0) lost += size_t(idx[i] - idx[i - 1] - 1);
@@ -296,12 +300,8 @@ TEST_CASE("phone: gyro-phone-sim plays a recording as a phone would, gyrod serve
                  {"--file", rec / "rec.csv"}, 6.5, port, true);
     auto c = run.connect();
     const Watched w = watch_for(c, 4.5);
-    run.phone->stop();
-    const auto truth = read_truth(run.dir / "truth.csv");
+    const auto [truth, idx] = served_against_truth(run, w, 600);
     INFO(run.log());
-    REQUIRE(w.rates.size() > 600);
-    const auto idx = align(w.rates, truth);
-    CHECK(std::count(idx.begin(), idx.end(), -1L) == 0);
     // The recording's own true-bias columns.
     std::ifstream in(rec / "rec.csv");
     std::string header, first;
