@@ -27,7 +27,7 @@ void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, 
 // Every option, with its range check; used for the config file too.
 void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-    app.add_option("--source", f.sources, "source URI, repeatable (sim:, file:PATH)")
+    app.add_option("--source", f.sources, "source URI, repeatable (sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:; see docs/)")
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
     app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");

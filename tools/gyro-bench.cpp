@@ -1,6 +1,7 @@
 // gyro-bench: gyrod's latency, throughput, CPU and memory, with a bare relay
 // measured in the same run as the latency baseline. Prints numbers; asserts nothing.
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/timerfd.h>
 #include <sys/un.h>
@@ -53,11 +54,23 @@ bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const
     return false;
 }
 
-int64_t thread_cpu_ns() {
-    timespec ts{};
-    ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+// This thread's user and kernel CPU time, ns.
+struct CpuNs {
+    int64_t user = 0, sys = 0;
+};
+CpuNs thread_cpu_ns() {
+    rusage ru{};
+    ::getrusage(RUSAGE_THREAD, &ru);
+    auto ns = [](const timeval& tv) { return int64_t(tv.tv_sec) * 1'000'000'000 + int64_t(tv.tv_usec) * 1000; };
+    return {ns(ru.ru_utime), ns(ru.ru_stime)};
 }
+
+// CPU use as a percentage of one core, split so the kernel's share (syscalls,
+// wake-ups) shows apart from gyrod's own work.
+struct Usage {
+    double cpu_pct = 0, user_pct = 0, sys_pct = 0;
+    double rss_mib = 0, rss_anon_mib = 0;  // resident in all, and gyrod's own (not shared library pages)
+};
 
 int64_t t_ns_of(const std::string& line) {
     const auto p = line.find("\"t_ns\":");
@@ -100,8 +113,8 @@ double pct(const std::vector<double>& v, double p) {
 
 // The baseline: a bare relay that writes a RATE-shaped line per 1 kHz tick to
 // every connected client through a Unix socket, and does nothing else.
-// `cpu_pct_out`, if given, gets the relay thread's CPU use while serving.
-void relay(const std::string& path, int clients, std::atomic<bool>& stop, double* cpu_pct_out = nullptr) {
+// `usage_out`, if given, gets the relay thread's CPU use while serving.
+void relay(const std::string& path, int clients, std::atomic<bool>& stop, Usage* usage_out = nullptr) {
     int ls = ::socket(AF_UNIX, SOCK_STREAM, 0);
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
@@ -119,7 +132,7 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop, double
     // so both latencies include the timer wake-up.
     const int64_t t0 = monotonic_ns();
     ::timerfd_settime(tfd, 0, &its, nullptr);
-    const int64_t cpu0 = thread_cpu_ns();
+    const CpuNs cpu0 = thread_cpu_ns();
     while (!stop) {
         uint64_t exp;
         if (::read(tfd, &exp, sizeof exp) != sizeof exp) break;
@@ -132,7 +145,13 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop, double
         seq += exp;
         for (int fd : fds) (void)!::send(fd, line, size_t(n), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
-    if (cpu_pct_out) *cpu_pct_out = double(thread_cpu_ns() - cpu0) / double(monotonic_ns() - t0) * 100.0;
+    if (usage_out) {
+        const CpuNs cpu1 = thread_cpu_ns();
+        const double wall_ns = double(monotonic_ns() - t0);
+        usage_out->user_pct = double(cpu1.user - cpu0.user) / wall_ns * 100.0;
+        usage_out->sys_pct = double(cpu1.sys - cpu0.sys) / wall_ns * 100.0;
+        usage_out->cpu_pct = usage_out->user_pct + usage_out->sys_pct;
+    }
     for (int fd : fds) ::close(fd);
     ::close(tfd);
     ::close(ls);
@@ -167,10 +186,6 @@ double throughput(const std::string& socket, int n, bool binary, double seconds)
     return rates[rates.size() / 2];
 }
 
-struct Usage {
-    double cpu_pct = 0, rss_mib = 0;
-};
-
 // `clients` threads that watch and read everything until `stop`.
 std::vector<std::thread> drainers(const std::string& socket, int clients, std::atomic<bool>& stop, bool send_watch) {
     std::vector<std::thread> th;
@@ -193,27 +208,31 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket) {
         const auto close = s.rfind(')');
         std::istringstream in(s.substr(close + 2));
         std::string tok;
-        long long ut = 0, st = 0;
+        std::pair<long long, long long> user_sys{0, 0};
         for (int i = 3; i <= 15 && in >> tok; ++i) {
-            if (i == 14) ut = std::stoll(tok);
-            if (i == 15) st = std::stoll(tok);
+            if (i == 14) user_sys.first = std::stoll(tok);
+            if (i == 15) user_sys.second = std::stoll(tok);
         }
-        return ut + st;
+        return user_sys;
     };
     std::atomic<bool> stop{false};
     auto th = drainers(socket, clients, stop, true);
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-    const long long t0 = ticks();
+    const auto t0 = ticks();
     const int64_t w0 = monotonic_ns();
     std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-    const long long t1 = ticks();
+    const auto t1 = ticks();
     const double wall = double(monotonic_ns() - w0) * 1e-9;
     Usage u;
-    u.cpu_pct = double(t1 - t0) / double(::sysconf(_SC_CLK_TCK)) / wall * 100.0;
+    const double tick_s = 1.0 / double(::sysconf(_SC_CLK_TCK));
+    u.user_pct = double(t1.first - t0.first) * tick_s / wall * 100.0;
+    u.sys_pct = double(t1.second - t0.second) * tick_s / wall * 100.0;
+    u.cpu_pct = u.user_pct + u.sys_pct;
     std::ifstream st("/proc/" + std::to_string(pid) + "/status");
     std::string line;
     while (std::getline(st, line))
         if (line.rfind("VmRSS:", 0) == 0) u.rss_mib = std::stod(line.substr(6)) / 1024.0;
+        else if (line.rfind("RssAnon:", 0) == 0) u.rss_anon_mib = std::stod(line.substr(8)) / 1024.0;
     stop = true;
     for (auto& t : th) t.join();
     return u;
@@ -292,12 +311,15 @@ int main(int argc, char** argv) {
         if (!start_gyrod(g, bin, d, source)) continue;
         const Usage u = usage(g.pid, seconds, 4, d + "/s");
         out["cpu_pct"][key] = u.cpu_pct;
+        out["cpu_user_pct"][key] = u.user_pct;
+        out["cpu_sys_pct"][key] = u.sys_pct;
         out["rss_mib"][key] = u.rss_mib;
+        out["rss_anon_mib"][key] = u.rss_anon_mib;
     }
     {
         std::atomic<bool> stop{false}, drain_stop{false};
         const std::string path = dir + "/relay-cpu.sock";
-        double relay_cpu = 0;
+        Usage relay_cpu;
         std::thread r(relay, path, 4, std::ref(stop), &relay_cpu);
         while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
         auto th = drainers(path, 4, drain_stop, false);
@@ -306,7 +328,9 @@ int main(int argc, char** argv) {
         r.join();
         drain_stop = true;
         for (auto& t : th) t.join();
-        out["cpu_pct"]["relay_1000hz_4clients"] = relay_cpu;
+        out["cpu_pct"]["relay_1000hz_4clients"] = relay_cpu.cpu_pct;
+        out["cpu_user_pct"]["relay_1000hz_4clients"] = relay_cpu.user_pct;
+        out["cpu_sys_pct"]["relay_1000hz_4clients"] = relay_cpu.sys_pct;
     }
     std::filesystem::remove_all(dir);
 
@@ -326,9 +350,16 @@ int main(int argc, char** argv) {
             std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
         std::printf("\n");
     }
-    std::printf("\nwith 4 clients                     CPU %%     RSS MiB\n");
-    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients"})
-        std::printf("  gyrod %-24s %8.2f %10.1f\n", k, out["cpu_pct"].value(k, 0.0), out["rss_mib"].value(k, 0.0));
-    std::printf("  bare relay 1000hz_4clients     %8.2f\n", out["cpu_pct"].value("relay_1000hz_4clients", 0.0));
+    std::printf("\nwith 4 clients                     CPU %%    user %%  kernel %%    RSS MiB  (anon)\n");
+    auto cpu_row = [&](const char* label, const char* k) {
+        std::printf("  %-32s %6.2f %8.2f %9.2f", label, out["cpu_pct"].value(k, 0.0), out["cpu_user_pct"].value(k, 0.0),
+                    out["cpu_sys_pct"].value(k, 0.0));
+    };
+    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients"}) {
+        cpu_row((std::string("gyrod ") + k).c_str(), k);
+        std::printf(" %10.1f %7.1f\n", out["rss_mib"].value(k, 0.0), out["rss_anon_mib"].value(k, 0.0));
+    }
+    cpu_row("bare relay 1000hz_4clients", "relay_1000hz_4clients");
+    std::printf("\n");
     return 0;
 }
