@@ -220,10 +220,15 @@ Status Daemon::setup() {
     watchdog_us_ = systemd::watchdog_interval_us();
     if (watchdog_us_ > 0) GYROD_LOG_INFO("systemd watchdog every %.1f s", double(watchdog_us_) * 1e-6);
 
-    // 7. Housekeeping tick, 4 Hz.
+    // 7. Housekeeping tick (4 Hz by default), fast enough for the watchdog.
     tick_fd_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
+    if (!tick_fd_.valid()) return make_error(errno, std::string("timerfd_create: ") + std::strerror(errno));
+    double tick_s = opt_.housekeeping_period_s;
+    if (watchdog_us_ > 0) tick_s = std::min(tick_s, double(watchdog_us_) * 1e-6 / 4);
+    const auto tick_ns = std::max<int64_t>(int64_t(tick_s * 1e9), 1'000'000);
     itimerspec its{};
-    its.it_interval.tv_nsec = 250000000;
+    its.it_interval.tv_sec = time_t(tick_ns / 1'000'000'000);
+    its.it_interval.tv_nsec = long(tick_ns % 1'000'000'000);
     its.it_value = its.it_interval;
     ::timerfd_settime(tick_fd_.get(), 0, &its, nullptr);
     return loop_.add(tick_fd_.get(), EPOLLIN, [this](uint32_t) {

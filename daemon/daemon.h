@@ -25,6 +25,8 @@ public:
     Status setup();
     // Runs until SIGTERM/SIGINT; returns the process exit code.
     int run();
+    // One event-loop turn, for tests that drive the daemon in-process. False on a fatal loop error.
+    bool step(int timeout_ms) { return loop_.run_once(timeout_ms); }
 
 private:
     struct Device;

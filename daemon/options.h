@@ -34,6 +34,7 @@ struct DaemonOptions {
     StateOptions state;
     CalibratorOptions calibrator;
     double no_data_timeout_s = 1.0;              // no samples this long -> state no-data (s)
+    double housekeeping_period_s = 0.25;         // state writes, stall checks, LED, watchdog (s); at most watchdog/4
     double gyro_noise_density_rad_s_sqrt_hz = 0; // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
     std::string cnn_weights;                     // CNN weight file; "" = the installed default
     bool use_cnn = true;                         // false: classical estimator only

@@ -1,5 +1,5 @@
-// The per-sample path allocates nothing in steady state: source read,
-// calibrator (with the CNN), RATE formatting and fan-out to a watching client;
+// The per-sample path allocates nothing in steady state: the daemon's source
+// read, calibrator (with the CNN), RATE formatting and fan-out to clients;
 // and the phone and IIO sources' read paths.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cinttypes>
 #include <cstdio>
@@ -16,65 +17,51 @@
 
 #include <catch2/catch.hpp>
 
-#include "daemon/event_loop.h"
-#include "daemon/server.h"
-#include "drivers/sim_source.h"
+#include "daemon/daemon.h"
+#include "drivers/source.h"
 #include "drivers/unique_fd.h"
-#include "model/calibrator.h"
 #include "support/alloc_counter.h"
 #include "support/test_support.h"
 
 using namespace gyrod;
 
-TEST_CASE("10 000 samples after warm-up allocate nothing", "[alloc][server]") {
+TEST_CASE("10 000 samples through the real daemon after warm-up allocate nothing", "[alloc][server]") {
     test::TempDir dir;
-    EventLoop loop;
-    REQUIRE(loop.init().ok());
-    ServerOptions so;
-    so.socket_path = dir / "s";
-    Server server(so, loop, {"sim-sim0-s1"}, 200.0, [](const Request&, const ClientInfo&) { return std::string("{}\n"); });
-    REQUIRE(server.listen().ok());
-    auto client = client::Connection::connect(so.socket_path);
-    REQUIRE(client.ok());
-    REQUIRE(client->send(R"({"cmd":"watch"})").ok());
-    for (int i = 0; i < 20; ++i) loop.run_once(10);
-
-    auto src = make_source("sim:seed=1,speed=0");
-    REQUIRE(src.ok());
-    REQUIRE((*src)->open().ok());
-    auto cnn = CnnModel::load(GYROD_WEIGHTS);
-    REQUIRE(cnn.ok());
-    Calibrator cal(CalibratorOptions{}, 200.0, {}, &*cnn);
-    std::vector<Sample> batch(64);
-    const std::string dev = json_quote("sim-sim0-s1");
-    char drain[65536];
-    auto run = [&](int samples) {
-        int done = 0;
-        while (done < samples) {
-            auto r = (*src)->read(batch);
-            REQUIRE(r.ok());
-            for (size_t i = 0; i < *r; ++i) {
-                const Sample& s = batch[i];
-                cal.update(s);
-                const BiasEstimate& e = cal.estimate();
-                const RateRecord rec = make_rate_record(dev, s.seq, s.t_ns, s.gyro_rad_s, e);
-                char plain[512], raw[512];
-                const size_t np = format_rate_prefix(plain, sizeof plain - 64, rec, false);
-                const size_t nr = format_rate_prefix(raw, sizeof raw - 64, rec, true);
-                server.publish(0, rec, {plain, np}, {raw, nr});
-            }
-            server.flush();
-            done += int(*r);
-            while (::recv(client->fd(), drain, sizeof drain, MSG_DONTWAIT) > 0) {
-            }
+    DaemonOptions opt;
+    opt.sources = {"sim:seed=1,speed=0,rate=1000"};  // as fast as the loop pulls
+    opt.server.socket_path = dir / "s";
+    opt.state.state_dir = dir / "state";
+    opt.cnn_weights = GYROD_WEIGHTS;
+    opt.housekeeping_period_s = 3600;  // no tick inside the measurement: it is not the sample path
+    Daemon gyrod_daemon(opt);
+    REQUIRE(gyrod_daemon.setup().ok());
+    // Every way a client can watch: plain, raw, binary and decimated, each
+    // drained after every loop turn so no queue overflows.
+    std::vector<client::Connection> clients;
+    for (const char* watch : {R"({"cmd":"watch"})", R"({"cmd":"watch","raw":true})",
+                              R"({"cmd":"watch","format":"binary"})", R"({"cmd":"watch","rate":10})"}) {
+        auto c = client::Connection::connect(opt.server.socket_path);
+        REQUIRE(c.ok());
+        REQUIRE(c->send(watch).ok());
+        clients.push_back(std::move(*c));
+    }
+    char drain[1 << 16];
+    uint64_t plain_lines = 0;
+    auto run = [&](uint64_t samples) {
+        const uint64_t until = plain_lines + samples;
+        for (int turns = 0; plain_lines < until && turns < 100000; ++turns) {
+            REQUIRE(gyrod_daemon.step(10));
+            for (size_t i = 0; i < clients.size(); ++i)
+                for (ssize_t n; (n = ::recv(clients[i].fd(), drain, sizeof drain, MSG_DONTWAIT)) > 0;)
+                    if (i == 0) plain_lines += uint64_t(std::count(drain, drain + n, '\n'));
         }
+        REQUIRE(plain_lines >= until);
     };
-    run(2000);  // warm-up: calibration, the CNN's first window, queues touched
-    REQUIRE(cal.estimate().state == CalState::Calibrated);
+    run(3000);  // warm-up: clients accepted, calibration and the CNN's first window, queues touched
     const long before = test::allocation_count();
     run(10000);
     const long allocs = test::allocation_count() - before;
-    INFO(allocs << " allocations over 10 000 samples");
+    INFO(allocs << " allocations over " << plain_lines << " lines to the plain client");
     CHECK(allocs == 0);
 }
 
