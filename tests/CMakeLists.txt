@@ -49,7 +49,8 @@ gyrod_test(system_tests system
   system/test_gyrod_product.cpp
   system/test_gyrod_iio.cpp
   system/test_gyrod_phone.cpp
-  system/test_gyrod_systemd.cpp)
+  system/test_gyrod_systemd.cpp
+  system/test_gyrod_replay.cpp)
 gyrod_test(data_tests slow
   system/test_cnn_real_data.cpp)
 gyrod_test(soak_tests slow

@@ -1,0 +1,159 @@
+// System tier, gpsd-style regression: checked-in recordings replayed through
+// the real gyrod binary, compared with checked-in expected output.
+//
+// Each fixture in tests/replay/NAME.csv is replayed twice (two boots sharing a
+// state directory, so the second runs from the first one's prior). What is
+// compared: the calibration state changes gyrod logs, the device's `status`
+// once the recording has ended, and the state file gyrod leaves. Numbers match
+// to a relative 1e-5; the rest must match exactly.
+//
+// After an intended change, regenerate and review the diff:
+//   GYROD_REGENERATE=1 build/tests/system_tests "[replay]"
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "support/test_support.h"
+
+using namespace gyrod;
+
+namespace {
+
+const std::string kReplayDir = std::string(GYROD_SOURCE_DIR) + "/tests/replay";
+
+std::string fmt_num(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.9g", v);
+    return b;
+}
+
+std::string fmt_vec(const nlohmann::json& a) {
+    std::string s = "[";
+    for (size_t i = 0; i < a.size(); ++i) {
+        if (i) s += ' ';
+        s += fmt_num(a[i].get<double>());
+    }
+    s += ']';
+    return s;
+}
+
+// One boot: gyrod replays `csv` as fast as it reads, then reports.
+std::vector<std::string> replay_boot(const test::TempDir& dir, const std::string& csv, int boot) {
+    const std::string log_path = dir / ("log" + std::to_string(boot));
+    test::Process gyrod({GYROD_BIN, "--source", "file:" + csv + ",speed=0", "--socket", dir / "s", "--state-dir",
+                         dir / "state", "--config", "/dev/null"},
+                        log_path);
+    auto c = test::connect_when_up(dir / "s");
+    INFO(test::read_file(log_path));
+    REQUIRE(c.ok());
+    REQUIRE(c->read_line(3000).ok());  // VERSION
+    // The whole recording is read before status is asked.
+    for (int i = 0; i < 400 && test::read_file(log_path).find("end of recording") == std::string::npos; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(test::read_file(log_path).find("end of recording") != std::string::npos);
+    REQUIRE(c->send(R"({"cmd":"status"})").ok());
+    auto line = c->read_line(3000);
+    REQUIRE((line.ok() && *line));
+    const auto status = nlohmann::json::parse(**line);
+    REQUIRE(gyrod.stop() == 0);
+
+    std::vector<std::string> out = {"boot " + std::to_string(boot)};
+    // "gyrod: info: DEVICE: FROM -> TO (bias [...] rad/s, sigma S, still T s)"
+    std::istringstream log(test::read_file(log_path));
+    for (std::string l; std::getline(log, l);)
+        if (l.find(" -> ") != std::string::npos && l.find("(bias [") != std::string::npos) {
+            const size_t dev_end = l.find(": ", std::string("gyrod: info: ").size());
+            REQUIRE(dev_end != std::string::npos);
+            out.push_back("  state " + l.substr(dev_end + 2));
+        }
+    REQUIRE(status["devices"].size() == 1);
+    const auto& d = status["devices"][0];
+    out.push_back("  status state=" + d["state"].get<std::string>() + " method=" + d["method"].get<std::string>() +
+                  " samples=" + std::to_string(d["samples"].get<uint64_t>()) +
+                  " gaps=" + std::to_string(d["gaps"].get<uint64_t>()) +
+                  " nonfinite=" + std::to_string(d["nonfinite"].get<uint64_t>()) +
+                  " rejected=" + std::to_string(d["rejected"].get<uint64_t>()) +
+                  " rate_measured_hz=" + fmt_num(d["rate_measured_hz"].get<double>()) +
+                  " still_s=" + fmt_num(d["still_s"].get<double>()));
+    out.push_back("  status bias=" + fmt_vec(d["bias"]) + " bias_sigma=" + fmt_vec(d["bias_sigma"]));
+    const std::string state_path = dir / ("state/" + d["device"].get<std::string>() + ".state");
+    const auto st = nlohmann::json::parse(test::read_file(state_path));
+    out.push_back("  state-file method=" + st["method"].get<std::string>() + " still_s=" +
+                  fmt_num(st["still_s"].get<double>()) + " history=" + std::to_string(st["history"].size()));
+    out.push_back("  state-file bias=" + fmt_vec(st["bias_rad_s"]) + " sigma=" + fmt_vec(st["sigma_rad_s"]));
+    return out;
+}
+
+std::vector<std::string> split_words(const std::string& line) {
+    std::vector<std::string> w;
+    std::string cur;
+    for (char ch : line) {
+        if (ch == ' ' || ch == '[' || ch == ']' || ch == '(' || ch == ')' || ch == ',' || ch == '=') {
+            if (!cur.empty()) w.push_back(cur);
+            cur.clear();
+            if (ch != ' ') w.emplace_back(1, ch);
+        } else {
+            cur += ch;
+        }
+    }
+    if (!cur.empty()) w.push_back(cur);
+    return w;
+}
+
+// Words equal, or both numbers within a relative 1e-5 (absolute 1e-9).
+bool same_line(const std::string& want, const std::string& got) {
+    const auto a = split_words(want), b = split_words(got);
+    if (a.size() != b.size()) return false;
+    for (size_t i = 0; i < a.size(); ++i) {
+        if (a[i] == b[i]) continue;
+        char *ea = nullptr, *eb = nullptr;
+        const double x = std::strtod(a[i].c_str(), &ea), y = std::strtod(b[i].c_str(), &eb);
+        if (*ea != '\0' || *eb != '\0' || ea == a[i].c_str() || eb == b[i].c_str()) return false;
+        if (std::fabs(x - y) > 1e-9 + 1e-5 * std::max(std::fabs(x), std::fabs(y))) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+TEST_CASE("replay: checked-in recordings through gyrod match their expected output", "[replay]") {
+    const bool regenerate = std::getenv("GYROD_REGENERATE") != nullptr;
+    for (const char* name : {"still-move-still", "xsens-quirks"}) {
+        DYNAMIC_SECTION(name) {
+            test::TempDir dir;
+            const std::string csv = kReplayDir + "/" + name + ".csv";
+            const std::string expected_path = kReplayDir + "/" + name + ".expected";
+            std::vector<std::string> got = {std::string("# ") + name +
+                                            ".csv replayed through gyrod twice (file:...,speed=0); see "
+                                            "tests/system/test_gyrod_replay.cpp"};
+            for (int boot = 1; boot <= 2; ++boot)
+                for (auto& l : replay_boot(dir, csv, boot)) got.push_back(std::move(l));
+            if (regenerate) {
+                std::ofstream f(expected_path);
+                for (const auto& l : got) f << l << "\n";
+                REQUIRE(f.good());
+                WARN("regenerated " << expected_path);
+                continue;
+            }
+            std::ifstream f(expected_path);
+            INFO("no " << expected_path << "; run with GYROD_REGENERATE=1");
+            REQUIRE(f.good());
+            std::vector<std::string> want;
+            for (std::string l; std::getline(f, l);) want.push_back(l);
+            std::string got_text;
+            for (const auto& l : got) got_text += l + "\n";
+            INFO("gyrod produced:\n" << got_text);
+            REQUIRE(want.size() == got.size());
+            for (size_t i = 0; i < want.size(); ++i) {
+                INFO("line " << i + 1 << "\n  expected: " << want[i] << "\n  got:      " << got[i]);
+                CHECK(same_line(want[i], got[i]));
+            }
+        }
+    }
+}
