@@ -62,6 +62,7 @@ Result<size_t> FileSource::read(std::span<Sample> out) {
             offset_ns_ += span;
             due_file_ns -= span;
             next_ = 0;
+            ++loops_played_;
         }
         const ImuSample& s = rec_.samples[next_];
         if (s.t_ns > due_file_ns) break;
@@ -72,6 +73,18 @@ Result<size_t> FileSource::read(std::span<Sample> out) {
         ++n;
     }
     return n;
+}
+
+SourceHealth FileSource::health() const {
+    SourceHealth h;
+    const ImportReport& r = rec_.report;
+    h.extra = {{"rows", double(r.data_rows)},
+               {"rows_kept", double(r.kept)},
+               {"rows_skipped_nonfinite", double(r.skipped_nonfinite)},
+               {"rows_skipped_zero_start", double(r.skipped_zero_start)},
+               {"rows_skipped_malformed", double(r.skipped_malformed)},
+               {"loops_played", double(loops_played_)}};
+    return h;
 }
 
 }  // namespace gyrod

@@ -18,6 +18,8 @@ public:
     double rate_hz() const override { return rec_.rate_hz; }
     const std::string& uri() const override { return uri_; }
     const ImportReport& report() const { return rec_.report; }
+    // The import's row counts (kept, skipped and why) and loops played, for status.
+    SourceHealth health() const override;
 
 private:
     std::string path_;
@@ -29,6 +31,7 @@ private:
     UniqueFd fd_;
     size_t next_ = 0;
     uint64_t seq_ = 0;
+    uint64_t loops_played_ = 0;
     int64_t start_ns_ = 0, offset_ns_ = 0;
 };
 

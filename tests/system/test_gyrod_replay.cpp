@@ -4,8 +4,9 @@
 // Each fixture in tests/replay/NAME.csv is replayed twice (two boots sharing a
 // state directory, so the second runs from the first one's prior). What is
 // compared: the calibration state changes gyrod logs, the device's `status`
-// once the recording has ended, and the state file gyrod leaves. Numbers match
-// to a relative 1e-5; the rest must match exactly.
+// (with the source's health: rows kept and skipped) once the recording has
+// ended, and the state file gyrod leaves. Numbers match to a relative 1e-5;
+// the rest must match exactly.
 //
 // After an intended change, regenerate and review the diff:
 //   GYROD_REGENERATE=1 build/tests/system_tests "[replay]"
@@ -82,6 +83,10 @@ std::vector<std::string> replay_boot(const test::TempDir& dir, const std::string
                   " rate_measured_hz=" + fmt_num(d["rate_measured_hz"].get<double>()) +
                   " still_s=" + fmt_num(d["still_s"].get<double>()));
     out.push_back("  status bias=" + fmt_vec(d["bias"]) + " bias_sigma=" + fmt_vec(d["bias_sigma"]));
+    std::string health = "  health";
+    for (const auto& [key, value] : d["source_health"].items())
+        health += " " + key + "=" + (value.is_number() ? fmt_num(value.get<double>()) : value.dump());
+    out.push_back(health);
     const std::string state_path = dir / ("state/" + d["device"].get<std::string>() + ".state");
     const auto st = nlohmann::json::parse(test::read_file(state_path));
     out.push_back("  state-file method=" + st["method"].get<std::string>() + " still_s=" +
