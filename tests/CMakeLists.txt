@@ -56,5 +56,5 @@ gyrod_test(data_tests slow
 gyrod_test(soak_tests slow
   system/test_gyrod_soak.cpp)
 add_dependencies(soak_tests gyrod)
-add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim)
+add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench)
 add_dependencies(data_tests gyro-train)

@@ -19,7 +19,6 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <thread>
 
 #include "daemon/client.h"
@@ -30,6 +29,7 @@ using gyrod::monotonic_ns;
 
 struct Child {
     pid_t pid = -1;
+    int exit_code = -1;  // when it ended on its own
     ~Child() {
         if (pid > 0) {
             ::kill(pid, SIGTERM);
@@ -38,43 +38,83 @@ struct Child {
     }
 };
 
-bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const std::string& source) {
+// Starts gyrod on `source`, or, with `fake_iio` set, gyro-fake-iio running
+// gyrod beside a fake IIO device (`fake_args`). `gyrod_pid` is gyrod's own pid.
+bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const std::string& source,
+                 pid_t* gyrod_pid = nullptr, const std::string& fake_iio = "",
+                 const std::vector<std::string>& fake_args = {}) {
+    std::vector<std::string> argv;
+    if (!fake_iio.empty()) {
+        argv = {fake_iio};
+        argv.insert(argv.end(), fake_args.begin(), fake_args.end());
+        argv.push_back("--");
+    }
+    for (const std::string& a : {bin, std::string("--source"), source, std::string("--socket"), dir + "/s",
+                                 std::string("--state-dir"), dir + "/state", std::string("--config"),
+                                 std::string("/dev/null")})
+        argv.push_back(a);
     c.pid = ::fork();
     if (c.pid == 0) {
         FILE* f = std::fopen((dir + "/gyrod.log").c_str(), "w");
         if (f) ::dup2(fileno(f), 2);
-        ::execl(bin.c_str(), bin.c_str(), "--source", source.c_str(), "--socket", (dir + "/s").c_str(), "--state-dir",
-                (dir + "/state").c_str(), "--config", "/dev/null", static_cast<char*>(nullptr));
+        std::vector<char*> args;
+        for (auto& a : argv) args.push_back(a.data());
+        args.push_back(nullptr);
+        ::execv(args[0], args.data());
         std::_Exit(127);
     }
     for (int i = 0; i < 200; ++i) {
-        if (std::filesystem::exists(dir + "/s")) return true;
+        if (std::filesystem::exists(dir + "/s")) {
+            if (gyrod_pid) *gyrod_pid = c.pid;
+            if (gyrod_pid && !fake_iio.empty()) {  // gyrod is the fake's only child
+                std::ifstream kids("/proc/" + std::to_string(c.pid) + "/task/" + std::to_string(c.pid) + "/children");
+                if (!(kids >> *gyrod_pid)) return false;
+            }
+            return true;
+        }
+        int status = 0;
+        if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
+            c.pid = -1;
+            c.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+            return false;
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(25));
     }
     return false;
 }
 
-// This thread's user and kernel CPU time, ns.
-struct CpuNs {
-    int64_t user = 0, sys = 0;
-};
-CpuNs thread_cpu_ns() {
-    rusage ru{};
-    ::getrusage(RUSAGE_THREAD, &ru);
-    auto ns = [](const timeval& tv) { return int64_t(tv.tv_sec) * 1'000'000'000 + int64_t(tv.tv_usec) * 1000; };
-    return {ns(ru.ru_utime), ns(ru.ru_stime)};
+// Run time of every thread of `pid` so far (ns), from the scheduler's own
+// accounting; /proc/PID/stat counts whole 10 ms ticks, too coarse at a few %.
+int64_t process_cpu_ns(pid_t pid) {
+    int64_t sum = 0;
+    std::error_code ec;
+    for (const auto& t : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
+        std::ifstream f(t.path() / "schedstat");
+        long long ns = 0;
+        if (f >> ns) sum += ns;
+    }
+    return sum;
 }
 
-// CPU use as a percentage of one core, split so the kernel's share (syscalls,
-// wake-ups) shows apart from gyrod's own work.
+// CPU use as a percentage of one core. (No user/kernel split: on this kernel it
+// is apportioned from tick samples and is noise at these loads.)
 struct Usage {
-    double cpu_pct = 0, user_pct = 0, sys_pct = 0;
+    double cpu_pct = 0;
     double rss_mib = 0, rss_anon_mib = 0;  // resident in all, and gyrod's own (not shared library pages)
 };
 
 int64_t t_ns_of(const std::string& line) {
     const auto p = line.find("\"t_ns\":");
     return p == std::string::npos ? -1 : std::strtoll(line.c_str() + p + 7, nullptr, 10);
+}
+
+// A server that has just bound its path may not be listening yet.
+gyrod::Result<gyrod::client::Connection> connect_retry(const std::string& socket) {
+    for (int i = 0;; ++i) {
+        auto c = gyrod::client::Connection::connect(socket);
+        if (c.ok() || i == 100) return c;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
 }
 
 // n clients watch; each records receive - t_ns for every RATE line after warm-up.
@@ -84,7 +124,7 @@ std::vector<double> latencies_us(const std::string& socket, int n, double second
     std::atomic<int> ready{0};
     for (int i = 0; i < n; ++i)
         th.emplace_back([&, i] {
-            auto c = gyrod::client::Connection::connect(socket);
+            auto c = connect_retry(socket);
             if (!c.ok()) return;
             if (send_watch) {
                 (void)c->read_line(2000);
@@ -112,9 +152,10 @@ double pct(const std::vector<double>& v, double p) {
 }
 
 // The baseline: a bare relay that writes a RATE-shaped line per 1 kHz tick to
-// every connected client through a Unix socket, and does nothing else.
-// `usage_out`, if given, gets the relay thread's CPU use while serving.
-void relay(const std::string& path, int clients, std::atomic<bool>& stop, Usage* usage_out = nullptr) {
+// every connected client through a Unix socket, and does nothing else. (It
+// used to send one line per wake-up, dropping the ticks a late wake-up owed:
+// those are the late samples, so its tail looked better than any forwarder's.)
+void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
     int ls = ::socket(AF_UNIX, SOCK_STREAM, 0);
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
@@ -122,7 +163,11 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop, Usage*
     ::bind(ls, reinterpret_cast<sockaddr*>(&a), sizeof a);
     ::listen(ls, 64);
     std::vector<int> fds;
-    while (int(fds.size()) < clients) fds.push_back(::accept(ls, nullptr, nullptr));
+    while (int(fds.size()) < clients) {
+        const int fd = ::accept(ls, nullptr, nullptr);
+        if (fd >= 0) fds.push_back(fd);
+        else if (stop) return;
+    }
     int tfd = ::timerfd_create(CLOCK_MONOTONIC, 0);
     itimerspec its{};
     its.it_interval.tv_nsec = 1000000;
@@ -132,29 +177,49 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop, Usage*
     // so both latencies include the timer wake-up.
     const int64_t t0 = monotonic_ns();
     ::timerfd_settime(tfd, 0, &its, nullptr);
-    const CpuNs cpu0 = thread_cpu_ns();
+    std::vector<char> lines;
     while (!stop) {
         uint64_t exp;
         if (::read(tfd, &exp, sizeof exp) != sizeof exp) break;
-        char line[400];
-        const int n = std::snprintf(line, sizeof line,
-                                    "{\"class\":\"RATE\",\"device\":\"relay\",\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
-                                    ",\"gyro\":[0.001,0.002,0.003],\"bias\":[0.01,0.02,0.03],"
-                                    "\"bias_sigma\":[1e-4,1e-4,1e-4],\"state\":\"calibrated\"}\n",
-                                    seq, t0 + int64_t(seq + 1) * 1000000);
-        seq += exp;
-        for (int fd : fds) (void)!::send(fd, line, size_t(n), MSG_NOSIGNAL | MSG_DONTWAIT);
-    }
-    if (usage_out) {
-        const CpuNs cpu1 = thread_cpu_ns();
-        const double wall_ns = double(monotonic_ns() - t0);
-        usage_out->user_pct = double(cpu1.user - cpu0.user) / wall_ns * 100.0;
-        usage_out->sys_pct = double(cpu1.sys - cpu0.sys) / wall_ns * 100.0;
-        usage_out->cpu_pct = usage_out->user_pct + usage_out->sys_pct;
+        // Every tick is a sample, a late wake-up forwards all it owes (as gyrod
+        // does), in one send per client.
+        lines.clear();
+        for (uint64_t k = 0; k < exp; ++k, ++seq) {
+            char line[400];
+            const int n = std::snprintf(line, sizeof line,
+                                        "{\"class\":\"RATE\",\"device\":\"relay\",\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
+                                        ",\"gyro\":[0.001,0.002,0.003],\"bias\":[0.01,0.02,0.03],"
+                                        "\"bias_sigma\":[1e-4,1e-4,1e-4],\"state\":\"calibrated\"}\n",
+                                        seq, t0 + int64_t(seq + 1) * 1000000);
+            lines.insert(lines.end(), line, line + n);
+        }
+        for (int fd : fds) (void)!::send(fd, lines.data(), lines.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
     for (int fd : fds) ::close(fd);
     ::close(tfd);
     ::close(ls);
+}
+
+std::atomic<bool> g_relay_stop{false};
+extern "C" void on_relay_term(int) { g_relay_stop = true; }
+
+// The relay runs in a process of its own, as gyrod does, so that waking a
+// client costs both the same switch between address spaces (a thread of this
+// benchmark would share the clients' one, which is much cheaper on a VM).
+bool start_relay(Child& c, const std::string& path, int clients) {
+    c.pid = ::fork();
+    if (c.pid == 0) {
+        struct sigaction sa {};
+        sa.sa_handler = on_relay_term;  // no SA_RESTART: the blocked accept or timer read returns
+        ::sigaction(SIGTERM, &sa, nullptr);
+        relay(path, clients, g_relay_stop);
+        std::_Exit(0);
+    }
+    for (int i = 0; i < 200; ++i) {
+        if (std::filesystem::exists(path)) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return false;
 }
 
 // Median per-client records per second received over `seconds`.
@@ -163,7 +228,7 @@ double throughput(const std::string& socket, int n, bool binary, double seconds)
     std::vector<std::thread> th;
     for (int i = 0; i < n; ++i)
         th.emplace_back([&, i] {
-            auto c = gyrod::client::Connection::connect(socket);
+            auto c = connect_retry(socket);
             if (!c.ok()) return;
             (void)c->read_line(2000);
             (void)c->send(binary ? R"({"cmd":"watch","format":"binary"})" : R"({"cmd":"watch"})");
@@ -191,7 +256,7 @@ std::vector<std::thread> drainers(const std::string& socket, int clients, std::a
     std::vector<std::thread> th;
     for (int i = 0; i < clients; ++i)
         th.emplace_back([&socket, &stop, send_watch] {
-            auto c = gyrod::client::Connection::connect(socket);
+            auto c = connect_retry(socket);
             if (!c.ok()) return;
             if (send_watch) (void)c->send(R"({"cmd":"watch"})");
             char buf[1 << 16];
@@ -201,33 +266,14 @@ std::vector<std::thread> drainers(const std::string& socket, int clients, std::a
     return th;
 }
 
-Usage usage(pid_t pid, double seconds, int clients, const std::string& socket) {
-    auto ticks = [pid] {
-        std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
-        std::string s((std::istreambuf_iterator<char>(f)), {});
-        const auto close = s.rfind(')');
-        std::istringstream in(s.substr(close + 2));
-        std::string tok;
-        std::pair<long long, long long> user_sys{0, 0};
-        for (int i = 3; i <= 15 && in >> tok; ++i) {
-            if (i == 14) user_sys.first = std::stoll(tok);
-            if (i == 15) user_sys.second = std::stoll(tok);
-        }
-        return user_sys;
-    };
+Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, bool send_watch = true) {
     std::atomic<bool> stop{false};
-    auto th = drainers(socket, clients, stop, true);
+    auto th = drainers(socket, clients, stop, send_watch);
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-    const auto t0 = ticks();
-    const int64_t w0 = monotonic_ns();
+    const int64_t cpu0 = process_cpu_ns(pid), w0 = monotonic_ns();
     std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-    const auto t1 = ticks();
-    const double wall = double(monotonic_ns() - w0) * 1e-9;
     Usage u;
-    const double tick_s = 1.0 / double(::sysconf(_SC_CLK_TCK));
-    u.user_pct = double(t1.first - t0.first) * tick_s / wall * 100.0;
-    u.sys_pct = double(t1.second - t0.second) * tick_s / wall * 100.0;
-    u.cpu_pct = u.user_pct + u.sys_pct;
+    u.cpu_pct = double(process_cpu_ns(pid) - cpu0) / double(monotonic_ns() - w0) * 100.0;
     std::ifstream st("/proc/" + std::to_string(pid) + "/status");
     std::string line;
     while (std::getline(st, line))
@@ -246,7 +292,7 @@ int main(int argc, char** argv) {
     bool json_out = false;
     app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();
     app.add_option("--seconds", seconds, "measuring time per case (s)")->capture_default_str();
-    int latency_rounds = 4;
+    int latency_rounds = 10;
     app.add_option("--latency-rounds", latency_rounds, "alternating gyrod/relay latency rounds")
         ->capture_default_str()
         ->check(CLI::Range(1, 100));
@@ -269,14 +315,11 @@ int main(int argc, char** argv) {
         for (int round = 0; round < latency_rounds; ++round) {
             auto g_round = latencies_us(dir + "/lat/s", 16, round_s, true);
             lat_g.insert(lat_g.end(), g_round.begin(), g_round.end());
-            std::atomic<bool> stop{false};
             const std::string path = dir + "/relay" + std::to_string(round) + ".sock";
-            std::thread r(relay, path, 16, std::ref(stop), nullptr);
-            while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+            Child r;
+            if (!start_relay(r, path, 16)) continue;
             auto r_round = latencies_us(path, 16, round_s, false);
             lat_r.insert(lat_r.end(), r_round.begin(), r_round.end());
-            stop = true;
-            r.join();
         }
         std::sort(lat_g.begin(), lat_g.end());
         std::sort(lat_r.begin(), lat_r.end());
@@ -304,33 +347,49 @@ int main(int argc, char** argv) {
         {"1000hz_4clients", "sim:rate=1000"},
         {"1000hz_fifo20_4clients", "sim:rate=1000,fifo=20"},
     };
+    auto record = [&](const char* key, const Usage& u) {
+        out["cpu_pct"][key] = u.cpu_pct;
+        out["rss_mib"][key] = u.rss_mib;
+        out["rss_anon_mib"][key] = u.rss_anon_mib;
+    };
     for (const auto& [key, source] : cpu_cases) {
         const std::string d = dir + "/cpu-" + key;
         std::filesystem::create_directories(d);
         Child g;
         if (!start_gyrod(g, bin, d, source)) continue;
-        const Usage u = usage(g.pid, seconds, 4, d + "/s");
-        out["cpu_pct"][key] = u.cpu_pct;
-        out["cpu_user_pct"][key] = u.user_pct;
-        out["cpu_sys_pct"][key] = u.sys_pct;
-        out["rss_mib"][key] = u.rss_mib;
-        out["rss_anon_mib"][key] = u.rss_anon_mib;
+        record(key, usage(g.pid, seconds, 4, d + "/s"));
+    }
+    // The same at 1 kHz through the real IIO driver and libiio, from a fake
+    // device (root only: it needs a private mount namespace): the default
+    // 20 ms buffer, and a 1 ms buffer, about a wake-up per sample.
+    const std::pair<const char*, const char*> iio_cases[] = {
+        {"iio_1000hz_buffer20ms_4clients", "iio:,buffer_ms=20"},
+        {"iio_1000hz_buffer1ms_4clients", "iio:,buffer_ms=1"},
+    };
+    const std::string fake_iio = std::filesystem::path(bin).parent_path().parent_path() / "tools/gyro-fake-iio";
+    for (const auto& [key, source] : iio_cases) {
+        if (::geteuid() != 0 || !std::filesystem::exists(fake_iio)) {
+            out["skipped"][key] = ::geteuid() != 0 ? "needs root for the fake IIO device" : "no " + fake_iio;
+            continue;
+        }
+        const std::string d = dir + "/cpu-" + key;
+        std::filesystem::create_directories(d);
+        Child g;
+        pid_t gyrod_pid = -1;
+        if (!start_gyrod(g, bin, d, source, &gyrod_pid, fake_iio, {"--sim", "sim:rate=1000"})) {
+            if (g.exit_code == 77) {  // gyro-fake-iio's "cannot make a private mount namespace"
+                out["skipped"][key] = "no private mount namespace for the fake IIO device";
+                continue;
+            }
+            std::fprintf(stderr, "gyro-bench: gyrod on the fake IIO device did not start (exit %d)\n", g.exit_code);
+            return 1;
+        }
+        record(key, usage(gyrod_pid, seconds, 4, d + "/s"));
     }
     {
-        std::atomic<bool> stop{false}, drain_stop{false};
         const std::string path = dir + "/relay-cpu.sock";
-        Usage relay_cpu;
-        std::thread r(relay, path, 4, std::ref(stop), &relay_cpu);
-        while (!std::filesystem::exists(path)) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        auto th = drainers(path, 4, drain_stop, false);
-        std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
-        stop = true;
-        r.join();
-        drain_stop = true;
-        for (auto& t : th) t.join();
-        out["cpu_pct"]["relay_1000hz_4clients"] = relay_cpu.cpu_pct;
-        out["cpu_user_pct"]["relay_1000hz_4clients"] = relay_cpu.user_pct;
-        out["cpu_sys_pct"]["relay_1000hz_4clients"] = relay_cpu.sys_pct;
+        Child r;
+        if (start_relay(r, path, 4)) out["cpu_pct"]["relay_1000hz_4clients"] = usage(r.pid, seconds, 4, path, false).cpu_pct;
     }
     std::filesystem::remove_all(dir);
 
@@ -350,12 +409,17 @@ int main(int argc, char** argv) {
             std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
         std::printf("\n");
     }
-    std::printf("\nwith 4 clients                     CPU %%    user %%  kernel %%    RSS MiB  (anon)\n");
+    std::printf("\nwith 4 clients                           CPU %%    RSS MiB  (anon)\n");
     auto cpu_row = [&](const char* label, const char* k) {
-        std::printf("  %-32s %6.2f %8.2f %9.2f", label, out["cpu_pct"].value(k, 0.0), out["cpu_user_pct"].value(k, 0.0),
-                    out["cpu_sys_pct"].value(k, 0.0));
+        std::printf("  %-38s %6.2f", label, out["cpu_pct"].value(k, 0.0));
     };
-    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients"}) {
+    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients",
+                          "iio_1000hz_buffer20ms_4clients", "iio_1000hz_buffer1ms_4clients"}) {
+        if (!out["cpu_pct"].contains(k)) {
+            std::printf("  gyrod %-32s skipped: %s\n", k,
+                        out.contains("skipped") ? out["skipped"].value(k, "did not start").c_str() : "did not start");
+            continue;
+        }
         cpu_row((std::string("gyrod ") + k).c_str(), k);
         std::printf(" %10.1f %7.1f\n", out["rss_mib"].value(k, 0.0), out["rss_anon_mib"].value(k, 0.0));
     }

@@ -133,7 +133,7 @@ int main(int argc, char** argv) {
     ::sigaction(SIGTERM, &sa, nullptr);
     ::sigaction(SIGINT, &sa, nullptr);
 
-    const int in = control.empty() ? STDIN_FILENO : ::open(control.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+    int in = control.empty() ? STDIN_FILENO : ::open(control.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
     if (in < 0) {
         std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", control.c_str(), std::strerror(errno));
         ::kill(child, SIGTERM);
@@ -147,10 +147,15 @@ int main(int argc, char** argv) {
             ::waitpid(child, &status, 0);
             break;
         }
+        if (in < 0) {  // no control input (closed, or at its end): just wait for the command
+            ::poll(nullptr, 0, 50);
+            continue;
+        }
         pollfd p{in, POLLIN, 0};
-        if (in < 0 || ::poll(&p, 1, 50) <= 0 || !(p.revents & POLLIN)) continue;
+        if (::poll(&p, 1, 50) <= 0) continue;
         char buf[256];
         const ssize_t n = ::read(in, buf, sizeof buf);
+        if (n == 0 && in == STDIN_FILENO) in = -1;  // stdin at its end would poll readable forever
         if (n <= 0) continue;
         pending.append(buf, size_t(n));
         for (size_t nl; (nl = pending.find('\n')) != std::string::npos; pending.erase(0, nl + 1)) {
