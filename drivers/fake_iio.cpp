@@ -12,6 +12,7 @@
 #include <array>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -160,6 +161,7 @@ Status FakeIioDevice::build_tree() {
     if (cfg_.timestamp_clock_writable) ok &= write_text(d + "/current_timestamp_clock", "realtime");
     ok &= write_text(d + "/buffer/enable", "0");
     ok &= write_text(d + "/buffer/length", "0");
+    ok &= write_text(d + "/buffer/watermark", "1");  // the kernel's default; libiio sets it to the buffer's size
     ok &= write_text(d + "/trigger/current_trigger", "");
     if (cfg_.buffered)
         for (const Chan& c : channels_of(cfg_)) {
@@ -235,7 +237,8 @@ void FakeIioDevice::stream() {
     bool enabled_state = false, realtime = true;
     int64_t next_check_ns = 0;
     std::array<Sample, 64> batch{};
-    std::vector<uint8_t> chunk;
+    std::vector<uint8_t> pending;  // encoded scans not yet written: fewer than the watermark
+    long watermark = 1;
     const Mat3 to_sensor = cfg_.mount.transpose();  // the sensor sees the body rate rotated back
     while (!stop_) {
         pollfd p{src->fd(), POLLIN, 0};
@@ -257,6 +260,8 @@ void FakeIioDevice::stream() {
                     }
                 layout = compute_scan_layout(types);
                 realtime = slurp(device_dir() + "/current_timestamp_clock") != "monotonic";
+                watermark = std::max(1L, std::atol(slurp(device_dir() + "/buffer/watermark").c_str()));
+                pending.clear();
             }
             if (!en && enabled_state && fifo_fd_ >= 0) {  // disabled: what was queued is gone
                 uint8_t junk[4096];
@@ -283,10 +288,11 @@ void FakeIioDevice::stream() {
         ::clock_gettime(CLOCK_REALTIME, &rt);
         ::clock_gettime(CLOCK_MONOTONIC, &mono);
         const int64_t mono_to_rt = (int64_t(rt.tv_sec) - int64_t(mono.tv_sec)) * 1'000'000'000 + (rt.tv_nsec - mono.tv_nsec);
-        chunk.assign(*n * layout.scan_bytes, 0);
+        const size_t first = pending.size();
+        pending.resize(first + *n * layout.scan_bytes, 0);
         for (size_t i = 0; i < *n; ++i) {
             const Sample& s = batch[i];
-            uint8_t* scan = chunk.data() + i * layout.scan_bytes;
+            uint8_t* scan = pending.data() + first + i * layout.scan_bytes;
             const Vec3 g = to_sensor * s.gyro_rad_s;
             const Vec3 acc = to_sensor * s.accel_m_s2;
             for (size_t c = 0; c < enabled.size(); ++c) {
@@ -301,15 +307,20 @@ void FakeIioDevice::stream() {
                 for (unsigned k = 0; k < ch.type.repeat; ++k) encode_scan_element(scan + layout.offsets[c], ch.type, v, k);
             }
         }
-        // Whole scans per write, each write <= PIPE_BUF so it is atomic: the
-        // reader never sees a torn scan.
+        // As the kernel's poll does, the reader wakes when `watermark` scans
+        // wait: they are written together, whole scans per write, each write
+        // <= PIPE_BUF so it is atomic and the reader never sees a torn scan.
+        // (A real non-blocking read also gets scans below the watermark; here
+        // they come only in watermark batches.)
+        if (pending.size() < size_t(watermark) * layout.scan_bytes) continue;
         const size_t per_write = std::max<size_t>(1, 4096 / layout.scan_bytes) * layout.scan_bytes;
-        for (size_t off = 0; off < chunk.size(); off += per_write) {
-            const size_t len = std::min(per_write, chunk.size() - off);
-            const ssize_t w = ::write(fifo_fd_, chunk.data() + off, len);
+        for (size_t off = 0; off < pending.size(); off += per_write) {
+            const size_t len = std::min(per_write, pending.size() - off);
+            const ssize_t w = ::write(fifo_fd_, pending.data() + off, len);
             if (w == ssize_t(len)) scans_written_ += len / layout.scan_bytes;
             else scans_dropped_ += len / layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
         }
+        pending.clear();
     }
 }
 

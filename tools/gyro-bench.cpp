@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
@@ -270,10 +271,18 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, b
     std::atomic<bool> stop{false};
     auto th = drainers(socket, clients, stop, send_watch);
     std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-    const int64_t cpu0 = process_cpu_ns(pid), w0 = monotonic_ns();
-    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    // The median over windows of about a second: on a shared VM a burst of
+    // stolen time lands in whichever process was running and inflates one window.
+    const int windows = std::max(1, int(std::lround(seconds)));
+    std::vector<double> pct_per_window;
+    for (int w = 0; w < windows; ++w) {
+        const int64_t cpu0 = process_cpu_ns(pid), w0 = monotonic_ns();
+        std::this_thread::sleep_for(std::chrono::duration<double>(seconds / windows));
+        pct_per_window.push_back(double(process_cpu_ns(pid) - cpu0) / double(monotonic_ns() - w0) * 100.0);
+    }
+    std::sort(pct_per_window.begin(), pct_per_window.end());
     Usage u;
-    u.cpu_pct = double(process_cpu_ns(pid) - cpu0) / double(monotonic_ns() - w0) * 100.0;
+    u.cpu_pct = pct_per_window[pct_per_window.size() / 2];
     std::ifstream st("/proc/" + std::to_string(pid) + "/status");
     std::string line;
     while (std::getline(st, line))
@@ -409,7 +418,7 @@ int main(int argc, char** argv) {
             std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
         std::printf("\n");
     }
-    std::printf("\nwith 4 clients                           CPU %%    RSS MiB  (anon)\n");
+    std::printf("\nwith 4 clients (CPU: median of 1 s windows)   CPU %%    RSS MiB  (anon)\n");
     auto cpu_row = [&](const char* label, const char* k) {
         std::printf("  %-38s %6.2f", label, out["cpu_pct"].value(k, 0.0));
     };
