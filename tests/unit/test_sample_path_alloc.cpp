@@ -4,6 +4,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -33,6 +34,13 @@ TEST_CASE("10 000 samples through the real daemon after warm-up allocate nothing
     opt.state.state_dir = dir / "state";
     opt.cnn_weights = GYROD_WEIGHTS;
     opt.housekeeping_period_s = 3600;  // no tick inside the measurement: it is not the sample path
+    // setup() blocks SIGTERM/SIGINT for its signalfd, for the life of the
+    // process as gyrod wants; give the later cases in this binary their mask back.
+    struct SignalMaskGuard {
+        sigset_t saved;
+        SignalMaskGuard() { ::pthread_sigmask(SIG_SETMASK, nullptr, &saved); }
+        ~SignalMaskGuard() { ::pthread_sigmask(SIG_SETMASK, &saved, nullptr); }
+    } mask_guard;
     Daemon gyrod_daemon(opt);
     REQUIRE(gyrod_daemon.setup().ok());
     // Every way a client can watch: plain, raw, binary and decimated, each
