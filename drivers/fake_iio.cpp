@@ -310,9 +310,7 @@ void FakeIioDevice::stream() {
         // As the kernel's poll does, the reader wakes when `watermark` scans
         // wait: they are written together, whole scans per write, each write
         // <= PIPE_BUF so it is atomic and the reader never sees a torn scan.
-        // (A real non-blocking read also gets scans below the watermark; here
-        // they come only in watermark batches.)
-        if (pending.size() < size_t(watermark) * layout.scan_bytes) continue;
+        if (cfg_.deliver_at_watermark && pending.size() < size_t(watermark) * layout.scan_bytes) continue;
         const size_t per_write = std::max<size_t>(1, 4096 / layout.scan_bytes) * layout.scan_bytes;
         for (size_t off = 0; off < pending.size(); off += per_write) {
             const size_t len = std::min(per_write, pending.size() - off);

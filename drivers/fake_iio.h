@@ -45,6 +45,11 @@ struct FakeIioConfig {
     bool timestamp_clock_writable = true;    // false: current_timestamp_clock is absent
     std::string rates_available;             // sampling_frequency_available; "" = just the sim's rate
     std::string trigger_name;                // "" = no trigger; else a triggerN device of that name
+    // Scans reach the FIFO in batches of buffer/watermark, as a kernel's poll
+    // wakes a blocking reader. A FIFO cannot also give a non-blocking reader
+    // what waits below the watermark, as a kernel does, so a device read that
+    // way (gyrod's separate accel) turns this off.
+    bool deliver_at_watermark = true;
 };
 
 class FakeIioDevice {

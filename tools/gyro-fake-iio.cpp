@@ -96,6 +96,7 @@ int main(int argc, char** argv) {
         accel_cfg.name = accel_device;
         accel_cfg.label.clear();
         accel_cfg.with_gyro = false;
+        accel_cfg.deliver_at_watermark = false;  // gyrod drains it without blocking
         accel_cfg.with_temp = false;
         accel_cfg.trigger_name.clear();
         accel_cfg.mount_attr = cfg.mount_attr.empty() ? "" : "in_accel_mount_matrix";
