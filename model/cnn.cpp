@@ -16,7 +16,6 @@ namespace gyrod {
 
 namespace {
 constexpr double kLeak = 0.1;
-inline double lrelu(double z) { return z > 0 ? z : kLeak * z; }
 inline double lrelu_d(double z) { return z > 0 ? 1.0 : kLeak; }
 int max_len(const CnnArch& a) { return int(a.max_window_s * a.model_rate_hz) + 1; }
 }  // namespace
