@@ -169,24 +169,24 @@ std::string format_mount_matrix(const Mat3& m) {
 
 Result<double> nearest_available_rate(std::string_view available, double wanted_hz) {
     std::vector<double> values;
-    const std::string_view rest = available;
-    const bool range = rest.find('[') != std::string_view::npos;
+    const bool range = available.find('[') != std::string_view::npos;
     auto bad = [&] {
         return make_error(EINVAL, "cannot parse '" + std::string(available) +
                                       "' as rates (a list of numbers, or [min step max])");
     };
     size_t i = 0;
-    auto skip = [&] {
-        while (i < rest.size() && (rest[i] == ' ' || rest[i] == '\t' || rest[i] == '\n' || rest[i] == ',' ||
-                                   (range && (rest[i] == '[' || rest[i] == ']'))))
-            ++i;
+    auto separator = [range](char c) {
+        return c == ' ' || c == '\t' || c == '\n' || c == ',' || (range && (c == '[' || c == ']'));
     };
-    for (skip(); i < rest.size(); skip()) {
+    auto skip = [&] {
+        while (i < available.size() && separator(available[i])) ++i;
+    };
+    for (skip(); i < available.size(); skip()) {
         double v = 0;
-        const auto [end, ec] = std::from_chars(rest.data() + i, rest.data() + rest.size(), v);
+        const auto [end, ec] = std::from_chars(available.data() + i, available.data() + available.size(), v);
         if (ec != std::errc() || !std::isfinite(v) || v <= 0) return bad();
         values.push_back(v);
-        i = size_t(end - rest.data());
+        i = size_t(end - available.data());
         if (values.size() > 256) return bad();
     }
     if (values.empty()) return bad();

@@ -1,12 +1,10 @@
 // gyro-bench: gyrod's latency, throughput, CPU and memory, with a bare relay
 // measured in the same run as the latency baseline. Prints numbers; asserts nothing.
 #include <signal.h>
-#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/timerfd.h>
 #include <sys/un.h>
 #include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
