@@ -1,5 +1,7 @@
 #include "daemon/client.h"
 
+#include <gyrod/binary_record.h>
+
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -18,41 +20,20 @@ std::string line_class(std::string_view line) {
     return j["class"].get<std::string>();
 }
 
-namespace {
-uint64_t get_u(const char* p, int bytes) {
-    uint64_t v = 0;
-    for (int i = 0; i < bytes; ++i) v |= uint64_t(static_cast<unsigned char>(p[i])) << (8 * i);
-    return v;
-}
-double get_f64(const char* p) {
-    const uint64_t u = get_u(p, 8);
-    double d;
-    std::memcpy(&d, &u, 8);
-    return d;
-}
-float get_f32(const char* p) {
-    const uint32_t u = uint32_t(get_u(p, 4));
-    float f;
-    std::memcpy(&f, &u, 4);
-    return f;
-}
-const char* kStates[] = {"prior", "waiting-still", "calibrating", "calibrated", "moving", "tracking"};
-}  // namespace
-
 std::optional<Rate> parse_binary_rate(const char* p, size_t size) {
-    if (size < 96 || get_u(p, 4) != 0x31525947u || get_u(p + 4, 2) != 96) return std::nullopt;
+    wire::BinaryRate b;
+    if (!wire::decode_binary_rate(p, size, b)) return std::nullopt;
     Rate r;
-    r.device = std::to_string(get_u(p + 8, 4));
-    const uint64_t st = get_u(p + 12, 4);
-    r.state = st < 6 ? kStates[st] : "unknown";
-    r.seq = get_u(p + 16, 8);
-    r.t_ns = int64_t(get_u(p + 24, 8));
+    r.device = std::to_string(b.device_index);
+    r.state = wire::state_name(b.state);
+    r.seq = b.seq;
+    r.t_ns = b.t_ns;
     for (int a = 0; a < 3; ++a) {
-        r.gyro[a] = get_f64(p + 32 + 8 * a);
-        r.bias[a] = get_f64(p + 56 + 8 * a);
-        r.bias_sigma[a] = get_f32(p + 80 + 4 * a);
+        r.gyro[a] = b.gyro[a];
+        r.bias[a] = b.bias[a];
+        r.bias_sigma[a] = b.bias_sigma[a];
     }
-    r.drops = get_u(p + 92, 4);
+    r.drops = b.drops;
     return r;
 }
 

@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "drivers/unique_fd.h"
-#include "model/result.h"
+#include "model/base/unique_fd.h"
+#include "model/base/result.h"
 
 namespace gyrod::client {
 

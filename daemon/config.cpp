@@ -2,11 +2,11 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include "daemon/protocol.h"
+#include "model/base/file.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 namespace {
@@ -60,13 +60,6 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
     app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", f.verbose, "debug logging");
-}
-
-std::string_view trim(std::string_view s) {
-    const auto a = s.find_first_not_of(" \t\r");
-    if (a == std::string_view::npos) return {};
-    const auto b = s.find_last_not_of(" \t\r");
-    return s.substr(a, b - a + 1);
 }
 
 bool is_startup_only(std::string_view key) {
@@ -129,15 +122,13 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
         const auto where = [&](const std::string& what) {
             return make_error(EINVAL, origin + ":" + std::to_string(no) + ": " + what);
         };
-        for (char c : raw)
-            if ((static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f)
-                return where("control character in line");
-        std::string_view line = trim(raw.substr(0, raw.find('#')));
+        if (has_control_characters(raw)) return where("control character in line");
+        std::string_view line = trim(raw.substr(0, raw.find('#')), " \t\r");
         if (line.empty()) continue;
         const auto eq = line.find('=');
         if (eq == std::string_view::npos) return where("expected key = value");
-        const std::string key(trim(line.substr(0, eq)));
-        const std::string value(trim(line.substr(eq + 1)));
+        const std::string key(trim(line.substr(0, eq), " \t\r"));
+        const std::string value(trim(line.substr(eq + 1), " \t\r"));
         if (is_startup_only(key)) return where("'" + key + "' cannot be set in a config file");
         if (key.empty() || key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-") != std::string::npos ||
             key.front() == '-')
@@ -167,14 +158,16 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
 }
 
 Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words) {
-    std::error_code ec;
-    if (!required && !std::filesystem::exists(path, ec)) return Ok{};
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return make_error(EACCES, path + ": cannot open config file");
-    std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) return make_error(EIO, path + ": cannot read config file");
-    return parse_config_text(text.str(), path, words);
+    if (path == "/dev/null") return Ok{};  // the usual way to say "no config file"
+    auto text = read_file(path, kMaxConfigFileBytes, "config file");
+    if (!text.ok()) {
+        const int code = text.error().code;
+        if (!required && code == ENOENT) return Ok{};
+        // Not a regular file, or too large: read_file() says which.
+        if (code == EINVAL || code == EFBIG) return text.error();
+        return make_error(code, path + ": cannot open config file");
+    }
+    return parse_config_text(*text, path, words);
 }
 
 Startup parse_options(const std::vector<std::string>& file_words, const std::vector<std::string>& cli_args,

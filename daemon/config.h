@@ -8,11 +8,13 @@
 #include <vector>
 
 #include "daemon/options.h"
-#include "model/result.h"
+#include "model/base/result.h"
 
 namespace gyrod {
 
 inline constexpr const char* kDefaultConfigPath = "/etc/gyrod/gyrod.conf";
+// A config file is a few kB; anything near this is not one.
+constexpr size_t kMaxConfigFileBytes = size_t(1) << 20;
 
 // Settings that steer startup, not the daemon.
 struct StartupFlags {

@@ -1,17 +1,17 @@
 // The gyrod process: sources -> calibrators -> server, with state persisted.
 // Init order (and the reverse at teardown) is fixed and visible in setup().
 #pragma once
-#include <array>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "daemon/device.h"
 #include "daemon/event_loop.h"
 #include "daemon/gpio.h"
 #include "daemon/options.h"
+#include "daemon/protocol.h"
 #include "daemon/server.h"
 #include "daemon/state_store.h"
-#include "drivers/source.h"
 #include "model/cnn.h"
 
 namespace gyrod {
@@ -29,17 +29,40 @@ public:
     bool step(int timeout_ms) { return loop_.run_once(timeout_ms); }
 
 private:
-    struct Device;
+    // setup(), step by step.
+    Status setup_signals();
+    void setup_state_dir();
+    void load_cnn();
+    Status open_devices();
+    Status open_device(const std::string& uri);
+    void setup_realtime();
+    Status setup_gpio();
+    Status setup_server();
+    Status setup_tick();
+
+    // The sample path.
     void on_source(Device& d);
+    void on_source_error(Device& d, const Error& e);
+    void on_data_arrived(Device& d, int64_t now_ns);
+    void on_sample(Device& d, const Sample& s);
+    void log_estimate(Device& d, const BiasEstimate& e);
+
+    // Housekeeping.
     void on_tick();
+    void check_liveness(Device& d, int64_t now_ns);
+    void update_led(int64_t now_ns);
+    void notify_systemd(int64_t now_ns);
     void persist(Device& d, const char* why);
+
+    // Requests.
     std::string handle_request(const Request& r, const ClientInfo& who);
-    std::string status_json(const std::string& only_device) const;
-    std::string device_event(const Device& d, const std::string& message) const;  // a DEVICE line
+    std::string recalibrate(const Request& r, const ClientInfo& who);
+    DaemonStatus status(const std::string& only_device) const;
     std::string status_line() const;  // for systemd's STATUS=
     bool healthy() const;             // samples flowing from every live source
 
     DaemonOptions opt_;
+    Logger log_;
     EventLoop loop_;
     std::unique_ptr<Server> server_;
     StateStore store_;

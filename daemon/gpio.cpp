@@ -42,7 +42,7 @@ bool Debouncer::press(const GpioEdge& e) {
 
 bool status_led_on(CalState state, bool fault, int64_t now_ns) {
     if (fault) return (now_ns / 250'000'000) % 2 == 0;  // 2 Hz
-    return !(state == CalState::Calibrated || state == CalState::Tracking || state == CalState::Moving);
+    return !is_calibrated(state);
 }
 
 namespace {

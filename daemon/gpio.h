@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "model/calibrator.h"
-#include "model/result.h"
+#include "model/base/result.h"
 
 namespace gyrod {
 

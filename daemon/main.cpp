@@ -4,7 +4,7 @@
 
 #include "daemon/config.h"
 #include "daemon/daemon.h"
-#include "daemon/log.h"
+#include "model/base/log.h"
 
 int main(int argc, char** argv) {
     gyrod::DaemonOptions options;
@@ -17,7 +17,7 @@ int main(int argc, char** argv) {
     gyrod::set_log_verbose(flags.verbose);
     gyrod::Daemon daemon(options);
     if (auto st = daemon.setup(); !st.ok()) {
-        GYROD_LOG_ERROR("startup failed: %s", st.error().message.c_str());
+        gyrod::Logger("daemon", "").error("startup failed: %s", st.error().message.c_str());
         return 1;
     }
     return daemon.run();

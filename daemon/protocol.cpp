@@ -1,11 +1,163 @@
 #include "daemon/protocol.h"
 
+#include <gyrod/binary_record.h>
+
 #include <cinttypes>
 #include <cstdio>
-#include <cstring>
 #include <nlohmann/json.hpp>
 
+#ifndef GYROD_VERSION
+#error "GYROD_VERSION comes from CMake's project(VERSION)"
+#endif
+
 namespace gyrod {
+
+const char* const kRelease = GYROD_VERSION;
+
+using nlohmann::json;
+
+// --- Requests ---------------------------------------------------------------
+
+namespace {
+Result<Command> parse_command(const std::string& cmd) {
+    if (cmd == "watch") return Command::Watch;
+    if (cmd == "unwatch") return Command::Unwatch;
+    if (cmd == "status") return Command::Status;
+    if (cmd == "devices") return Command::Devices;
+    if (cmd == "recalibrate") return Command::Recalibrate;
+    if (cmd == "version") return Command::Version;
+    return make_error(EINVAL, "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)");
+}
+
+// One option of a request into r; the error names the option.
+Status parse_option(const std::string& key, const json& value, const std::string& cmd, Request& r) {
+    const bool watch = r.cmd == Command::Watch;
+    if (key == "device" && (watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status)) {
+        if (!value.is_string()) return make_error(EINVAL, "\"device\" must be a string");
+        r.device = value.get<std::string>();
+    } else if (key == "rate" && watch) {
+        if (!value.is_number() || value.get<double>() < 0 || value.get<double>() > 100000)
+            return make_error(EINVAL, "\"rate\" must be a number of Hz in 0..100000");
+        r.rate_hz = value.get<double>();
+    } else if (key == "raw" && watch) {
+        if (!value.is_boolean()) return make_error(EINVAL, "\"raw\" must be true or false");
+        r.raw = value.get<bool>();
+    } else if (key == "format" && watch) {
+        if (!value.is_string() || (value.get<std::string>() != "json" && value.get<std::string>() != "binary"))
+            return make_error(EINVAL, "\"format\" must be \"json\" or \"binary\"");
+        r.format = value.get<std::string>() == "binary" ? WatchFormat::Binary : WatchFormat::Json;
+    } else {
+        return make_error(EINVAL, "unknown option \"" + key + "\" for " + cmd);
+    }
+    return Ok{};
+}
+}  // namespace
+
+Result<Request> parse_request(std::string_view line) {
+    const auto j = json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
+    if (j.is_discarded()) return make_error(EINVAL, "malformed JSON request");
+    if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string())
+        return make_error(EINVAL, "request must be an object with a string \"cmd\"");
+    const std::string cmd = j["cmd"].get<std::string>();
+    auto c = parse_command(cmd);
+    if (!c.ok()) return c.error();
+    Request r;
+    r.cmd = *c;
+    for (const auto& [key, value] : j.items()) {
+        if (key == "cmd") continue;
+        if (auto st = parse_option(key, value, cmd, r); !st.ok()) return st.error();
+    }
+    return r;
+}
+
+// --- Replies ----------------------------------------------------------------
+
+std::string json_quote(std::string_view s) { return json(std::string(s)).dump(); }
+
+std::string error_line(std::string_view message) {
+    return json{{"class", "ERROR"}, {"message", std::string(message)}}.dump() + "\n";
+}
+
+std::string version_line() {
+    return "{\"class\":\"VERSION\",\"release\":\"" + std::string(kRelease) +
+           "\",\"proto\":" + std::to_string(kProtocolVersion) + "}\n";
+}
+
+std::string watch_line(const Request& r) {
+    return "{\"class\":\"WATCH\",\"enable\":true,\"device\":" +
+           (r.device.empty() ? std::string("null") : json_quote(r.device)) + ",\"rate\":" + std::to_string(r.rate_hz) +
+           ",\"raw\":" + (r.raw ? "true" : "false") + ",\"format\":\"" +
+           (r.format == WatchFormat::Binary ? "binary" : "json") + "\"}\n";
+}
+
+std::string unwatch_line() { return "{\"class\":\"WATCH\",\"enable\":false}\n"; }
+
+std::string devices_line(std::span<const DeviceSummary> devices) {
+    json devs = json::array();
+    for (const auto& d : devices) devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}});
+    return json{{"class", "DEVICES"}, {"devices", devs}}.dump() + "\n";
+}
+
+std::string recalibrate_line(std::span<const std::string> device_ids) {
+    return json{{"class", "RECALIBRATE"}, {"devices", std::vector<std::string>(device_ids.begin(), device_ids.end())}}
+               .dump() + "\n";
+}
+
+std::string device_line(std::string_view device_id, std::string_view state, std::string_view message) {
+    return json{{"class", "DEVICE"},
+                {"device", std::string(device_id)},
+                {"state", std::string(state)},
+                {"message", std::string(message)}}
+               .dump() + "\n";
+}
+
+namespace {
+json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+json health_json(const SourceHealth& h) {
+    json j{{"connected", h.connected}, {"reconnects", h.reconnects}, {"stalls", h.stalls},
+           {"overruns", h.overruns},   {"time_errors", h.time_errors}, {"last_error", h.last_error}};
+    for (const auto& [k, v] : h.extra) j[k] = v;
+    return j;
+}
+
+json device_status_json(const DeviceStatus& d) {
+    const BiasEstimate& e = d.estimate;
+    return {{"device", d.summary.id},
+            {"source", d.summary.source_uri},
+            {"rate_hz", d.summary.rate_hz},
+            {"rate_measured_hz", d.rate_measured_hz},
+            {"state", std::string(d.state)},
+            {"method", std::string(to_string(e.method))},
+            {"bias", vec_json(e.bias_rad_s)},
+            {"bias_sigma", vec_json(e.sigma_rad_s)},
+            {"still", e.still},
+            {"still_s", e.still_s},
+            {"calib_window_s", e.calib_window_s},
+            {"samples", d.samples},
+            {"gaps", d.gaps},
+            {"source_health", health_json(d.health)},
+            {"nonfinite", d.nonfinite},
+            {"read_errors", d.read_errors},
+            {"rejected", e.rejected}};
+}
+}  // namespace
+
+std::string status_line(const DaemonStatus& s) {
+    json devs = json::array();
+    for (const auto& d : s.devices) devs.push_back(device_status_json(d));
+    return json{{"class", "STATUS"},
+                {"uptime_s", s.uptime_s},
+                {"clients", s.clients},
+                {"drops", s.drops},
+                {"state_writes", s.state_writes},
+                {"state_write_errors", s.state_write_errors},
+                {"state_unsaved_devices", s.state_unsaved_devices},
+                {"devices", devs}}
+               .dump() + "\n";
+}
+
+// --- The per-sample record --------------------------------------------------
 
 RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
                             const BiasEstimate& e) {
@@ -41,93 +193,27 @@ size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) 
     return size_t(n);
 }
 
-namespace {
-// Little-endian stores, independent of the host's byte order.
-void put_u(char* p, uint64_t v, int bytes) {
-    for (int i = 0; i < bytes; ++i) p[i] = char((v >> (8 * i)) & 0xFF);
+size_t finish_rate_line(char* buf, size_t n, size_t cap, bool with_drops, uint64_t drops) {
+    if (with_drops) return n + size_t(std::snprintf(buf + n, cap - n, ",\"drops\":%" PRIu64 "}\n", drops));
+    buf[n++] = '}';
+    buf[n++] = '\n';
+    return n;
 }
-void put_f64(char* p, double v) {
-    uint64_t u;
-    std::memcpy(&u, &v, 8);
-    put_u(p, u, 8);
-}
-void put_f32(char* p, float v) {
-    uint32_t u;
-    std::memcpy(&u, &v, 4);
-    put_u(p, u, 4);
-}
-}  // namespace
 
-void format_binary(char* o, const RateRecord& r, uint32_t device_index, uint64_t drops) {
-    put_u(o + 0, kBinaryMagic, 4);
-    put_u(o + 4, kBinaryRecordBytes, 2);
-    put_u(o + 6, 0, 2);
-    put_u(o + 8, device_index, 4);
-    put_u(o + 12, r.state_code, 4);
-    put_u(o + 16, r.seq, 8);
-    put_u(o + 24, uint64_t(r.t_ns), 8);
+void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops) {
+    static_assert(int(CalState::Tracking) + 1 == int(wire::kStateCount), "wire state codes follow CalState");
+    wire::BinaryRate b;
+    b.device_index = device_index;
+    b.state = r.state_code;
+    b.seq = r.seq;
+    b.t_ns = r.t_ns;
     for (int a = 0; a < 3; ++a) {
-        put_f64(o + 32 + 8 * a, r.gyro_rad_s[a]);
-        put_f64(o + 56 + 8 * a, r.bias_rad_s[a]);
-        put_f32(o + 80 + 4 * a, float(r.sigma_rad_s[a]));
+        b.gyro[a] = r.gyro_rad_s[a];
+        b.bias[a] = r.bias_rad_s[a];
+        b.bias_sigma[a] = float(r.sigma_rad_s[a]);
     }
-    put_u(o + 92, drops > 0xFFFFFFFFull ? 0xFFFFFFFFull : drops, 4);
-}
-
-std::string json_quote(std::string_view s) { return nlohmann::json(std::string(s)).dump(); }
-
-std::string error_line(std::string_view message) {
-    return nlohmann::json{{"class", "ERROR"}, {"message", std::string(message)}}.dump() + "\n";
-}
-
-std::optional<Request> parse_request(std::string_view line, std::string& error) {
-    const auto j = nlohmann::json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
-    if (j.is_discarded()) {
-        error = "malformed JSON request";
-        return std::nullopt;
-    }
-    if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string()) {
-        error = "request must be an object with a string \"cmd\"";
-        return std::nullopt;
-    }
-    Request r;
-    const std::string cmd = j["cmd"].get<std::string>();
-    if (cmd == "watch") r.cmd = Command::Watch;
-    else if (cmd == "unwatch") r.cmd = Command::Unwatch;
-    else if (cmd == "status") r.cmd = Command::Status;
-    else if (cmd == "devices") r.cmd = Command::Devices;
-    else if (cmd == "recalibrate") r.cmd = Command::Recalibrate;
-    else if (cmd == "version") r.cmd = Command::Version;
-    else {
-        error = "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)";
-        return std::nullopt;
-    }
-    for (const auto& [key, value] : j.items()) {
-        if (key == "cmd") continue;
-        if (key == "device" && (r.cmd == Command::Watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status)) {
-            if (!value.is_string()) { error = "\"device\" must be a string"; return std::nullopt; }
-            r.device = value.get<std::string>();
-        } else if (key == "rate" && r.cmd == Command::Watch) {
-            if (!value.is_number() || value.get<double>() < 0 || value.get<double>() > 100000) {
-                error = "\"rate\" must be a number of Hz in 0..100000";
-                return std::nullopt;
-            }
-            r.rate_hz = value.get<double>();
-        } else if (key == "raw" && r.cmd == Command::Watch) {
-            if (!value.is_boolean()) { error = "\"raw\" must be true or false"; return std::nullopt; }
-            r.raw = value.get<bool>();
-        } else if (key == "format" && r.cmd == Command::Watch) {
-            if (!value.is_string() || (value.get<std::string>() != "json" && value.get<std::string>() != "binary")) {
-                error = "\"format\" must be \"json\" or \"binary\"";
-                return std::nullopt;
-            }
-            r.format = value.get<std::string>();
-        } else {
-            error = "unknown option \"" + key + "\" for " + cmd;
-            return std::nullopt;
-        }
-    }
-    return r;
+    b.drops = drops > 0xFFFFFFFFull ? 0xFFFFFFFFu : uint32_t(drops);
+    wire::encode_binary_rate(b, out);
 }
 
 }  // namespace gyrod

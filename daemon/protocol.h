@@ -1,17 +1,75 @@
-// Protocol v1: newline-delimited JSON (docs/protocol.md). Formatting of the
-// per-sample RATE record is snprintf into a caller buffer: no allocation.
+// Protocol v1 (docs/protocol.md), in one place: every request is parsed here
+// and every line gyrod sends is encoded here, as gpsd keeps its JSON in one
+// file. The per-sample RATE record is snprintf into a caller buffer, or the
+// fixed binary record of <gyrod/binary_record.h>: neither allocates.
 #pragma once
 #include <cstddef>
-#include <optional>
+#include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
+#include "drivers/source.h"
+#include "model/base/result.h"
 #include "model/calibrator.h"
 
 namespace gyrod {
 
 constexpr int kProtocolVersion = 1;
-constexpr const char* kRelease = "0.1.0";
+extern const char* const kRelease;  // the project's version (CMake project(VERSION)), e.g. "0.1.0"
+
+// --- Requests ---------------------------------------------------------------
+
+enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version };
+enum class WatchFormat { Json, Binary };
+
+struct Request {
+    Command cmd = Command::Status;
+    std::string device;                       // "" = all devices (watch, status, recalibrate)
+    double rate_hz = 0;                       // watch: 0 = every sample; else decimate by averaging (Hz)
+    bool raw = false;                         // watch: also send the uncorrected rate
+    WatchFormat format = WatchFormat::Json;   // watch: JSON lines or binary records
+};
+
+// One request line; the error's message goes into an ERROR reply.
+Result<Request> parse_request(std::string_view line);
+
+// --- Replies ----------------------------------------------------------------
+
+std::string json_quote(std::string_view s);
+std::string error_line(std::string_view message);
+std::string version_line();
+std::string watch_line(const Request& watch);  // WATCH enable=true, echoing the options
+std::string unwatch_line();
+
+struct DeviceSummary {
+    std::string id, source_uri;
+    double rate_hz = 0;
+};
+std::string devices_line(std::span<const DeviceSummary> devices);
+std::string recalibrate_line(std::span<const std::string> device_ids);
+// A DEVICE event: data stopped or flows again.
+std::string device_line(std::string_view device_id, std::string_view state, std::string_view message);
+
+struct DeviceStatus {
+    DeviceSummary summary;
+    double rate_measured_hz = 0;
+    std::string_view state;                   // the served state, "no-data" included
+    BiasEstimate estimate;
+    uint64_t samples = 0, gaps = 0, nonfinite = 0, read_errors = 0;
+    SourceHealth health;
+};
+struct DaemonStatus {
+    double uptime_s = 0;
+    size_t clients = 0;
+    uint64_t drops = 0, state_writes = 0, state_write_errors = 0;
+    size_t state_unsaved_devices = 0;
+    std::vector<DeviceStatus> devices;
+};
+std::string status_line(const DaemonStatus& status);
+
+// --- The per-sample record --------------------------------------------------
 
 struct RateRecord {
     std::string_view device_json;  // device id, already JSON-escaped and quoted
@@ -24,15 +82,6 @@ struct RateRecord {
     uint8_t state_code = 0;        // CalState as an integer, for the binary record
 };
 
-// The binary RATE record: 96 bytes, little-endian, no padding (docs/protocol.md).
-//   0 u32 magic 0x31525947 ("GYR1")   4 u16 size (96)     6 u16 flags (0)
-//   8 u32 device index               12 u32 state code   16 u64 seq
-//  24 i64 t_ns                       32 f64 gyro[3]      56 f64 bias[3]
-//  80 f32 bias_sigma[3]              92 u32 drops (saturating)
-constexpr size_t kBinaryRecordBytes = 96;
-constexpr uint32_t kBinaryMagic = 0x31525947u;
-void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops);
-
 // The record of one sample as served: corrected = raw - bias.
 RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
                             const BiasEstimate& estimate);
@@ -40,23 +89,10 @@ RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t 
 // Writes the RATE line without its closing "}\n" (the server appends per-client
 // fields). Returns the length, or 0 if it did not fit.
 size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw);
+// Closes a RATE line at buf + n: ",\"drops\":N}\n" when with_drops, else "}\n". Returns the new length.
+size_t finish_rate_line(char* buf, size_t n, size_t cap, bool with_drops, uint64_t drops);
 
-std::string json_quote(std::string_view s);
-
-enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version };
-
-struct Request {
-    Command cmd = Command::Status;
-    // watch options
-    double rate_hz = 0;            // 0 = every sample; else decimate by averaging
-    bool raw = false;
-    std::string device;            // "" = all devices
-    std::string format = "json";  // or "binary"
-};
-
-// Parses one request line; the error text goes into an ERROR reply.
-std::optional<Request> parse_request(std::string_view line, std::string& error);
-
-std::string error_line(std::string_view message);
+// The binary RATE record, kBinaryRecordBytes long.
+void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops);
 
 }  // namespace gyrod

@@ -1,5 +1,7 @@
 #include "daemon/server.h"
 
+#include <gyrod/binary_record.h>
+
 #include <fcntl.h>
 
 #include <grp.h>
@@ -14,14 +16,15 @@
 #include <cmath>
 #include <cstring>
 
-#include "daemon/log.h"
-#include "drivers/clock.h"
+#include "model/base/log.h"
+#include "model/base/clock.h"
 
 namespace gyrod {
 
 namespace {
 constexpr size_t kSlotBytes = 512;  // one RATE record; lines are ~300 bytes
-}
+const Logger logger("server");
+}  // namespace
 
 struct Server::Client {
     UniqueFd fd;
@@ -76,7 +79,7 @@ Status Server::listen() {
     }
     own_socket_file_ = true;
     if (::chmod(opt_.socket_path.c_str(), opt_.socket_mode) != 0)
-        GYROD_LOG_WARN("%s: chmod: %s", opt_.socket_path.c_str(), std::strerror(errno));
+        logger.warn("%s: chmod: %s", opt_.socket_path.c_str(), std::strerror(errno));
     if (!opt_.socket_group.empty()) {
         const group* g = ::getgrnam(opt_.socket_group.c_str());
         if (!g) return make_error(ENOENT, "socket group '" + opt_.socket_group + "' does not exist");
@@ -118,13 +121,13 @@ void Server::on_accept() {
         UniqueFd fd(::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
         if (!fd.valid()) {
             if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
-                GYROD_LOG_WARN("accept: %s", std::strerror(errno));
+                logger.warn("accept: %s", std::strerror(errno));
             return;
         }
         if (client_count() >= size_t(opt_.max_clients)) {
             const std::string e = error_line("too many clients (max " + std::to_string(opt_.max_clients) + ")");
             (void)!::send(fd.get(), e.data(), e.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-            GYROD_LOG_WARN("refused a client: %d clients already", opt_.max_clients);
+            logger.warn("refused a client: %d clients already", opt_.max_clients);
             continue;
         }
         auto c = std::make_unique<Client>();
@@ -136,7 +139,7 @@ void Server::on_accept() {
             c->info.uid = cred.uid;
             c->info.gid = cred.gid;
         }
-        GYROD_LOG_INFO("client %d connected (pid %d uid %u gid %u)", c->info.id, int(c->info.pid),
+        logger.info("client %d connected (pid %d uid %u gid %u)", c->info.id, int(c->info.pid),
                        unsigned(c->info.uid), unsigned(c->info.gid));
         c->fd = std::move(fd);
         c->slot_data.resize(slots_ * kSlotBytes);
@@ -145,20 +148,19 @@ void Server::on_accept() {
         Client* raw = c.get();
         if (auto st = loop_.add(raw->fd.get(), EPOLLIN | EPOLLRDHUP, [this, raw](uint32_t ev) { on_client(*raw, ev); });
             !st.ok()) {
-            GYROD_LOG_WARN("client %d: %s", raw->info.id, st.error().message.c_str());
+            logger.warn("client %d: %s", raw->info.id, st.error().message.c_str());
             continue;
         }
         clients_.push_back(std::move(c));
         ++clients_served_;
-        queue_ctrl(*raw, "{\"class\":\"VERSION\",\"release\":\"" + std::string(kRelease) +
-                             "\",\"proto\":" + std::to_string(kProtocolVersion) + "}\n");
+        queue_ctrl(*raw, version_line());
         flush_client(*raw);
     }
 }
 
 void Server::kill(Client& c, const char* why) {
     if (c.dead) return;
-    GYROD_LOG_INFO("client %d disconnected: %s (dropped %" PRIu64 ")", c.info.id, why, c.drops);
+    logger.info("client %d disconnected: %s (dropped %" PRIu64 ")", c.info.id, why, c.drops);
     loop_.remove(c.fd.get());
     c.fd.reset();
     c.dead = true;
@@ -209,45 +211,32 @@ void Server::on_client(Client& c, uint32_t events) {
 void Server::handle_line(Client& c, std::string_view line) {
     while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.remove_suffix(1);
     if (line.empty()) return;
-    std::string err;
-    auto req = parse_request(line, err);
-    if (!req) {
-        queue_ctrl(c, error_line(err));
-        return;
+    auto req = parse_request(line);
+    if (!req.ok()) return queue_ctrl(c, error_line(req.error().message));
+    switch (req->cmd) {
+        case Command::Watch: return start_watch(c, *req);
+        case Command::Unwatch:
+            c.watching = false;
+            return queue_ctrl(c, unwatch_line());
+        case Command::Version: return queue_ctrl(c, version_line());
+        default: return queue_ctrl(c, handler_(*req, c.info));
     }
-    if (req->cmd == Command::Watch) {
-        int dev = -1;
-        if (!req->device.empty()) {
-            auto it = std::find(device_ids_.begin(), device_ids_.end(), req->device);
-            if (it == device_ids_.end()) {
-                queue_ctrl(c, error_line("unknown device \"" + req->device + "\""));
-                return;
-            }
-            dev = int(it - device_ids_.begin());
-        }
-        c.watching = true;
-        c.device = dev;
-        c.raw = req->raw;
-        c.binary = req->format == "binary";
-        c.decim_period_ns = req->rate_hz > 0 ? int64_t(1e9 / req->rate_hz) : 0;
-        c.decim.assign(device_ids_.size(), {});
-        queue_ctrl(c, "{\"class\":\"WATCH\",\"enable\":true,\"device\":" +
-                          (req->device.empty() ? std::string("null") : json_quote(req->device)) +
-                          ",\"rate\":" + std::to_string(req->rate_hz) + ",\"raw\":" + (req->raw ? "true" : "false") +
-                          ",\"format\":\"" + req->format + "\"}\n");
-        return;
+}
+
+void Server::start_watch(Client& c, const Request& req) {
+    int dev = -1;
+    if (!req.device.empty()) {
+        auto it = std::find(device_ids_.begin(), device_ids_.end(), req.device);
+        if (it == device_ids_.end()) return queue_ctrl(c, error_line("unknown device \"" + req.device + "\""));
+        dev = int(it - device_ids_.begin());
     }
-    if (req->cmd == Command::Unwatch) {
-        c.watching = false;
-        queue_ctrl(c, "{\"class\":\"WATCH\",\"enable\":false}\n");
-        return;
-    }
-    if (req->cmd == Command::Version) {
-        queue_ctrl(c, "{\"class\":\"VERSION\",\"release\":\"" + std::string(kRelease) +
-                          "\",\"proto\":" + std::to_string(kProtocolVersion) + "}\n");
-        return;
-    }
-    queue_ctrl(c, handler_(*req, c.info));
+    c.watching = true;
+    c.device = dev;
+    c.raw = req.raw;
+    c.binary = req.format == WatchFormat::Binary;
+    c.decim_period_ns = req.rate_hz > 0 ? int64_t(1e9 / req.rate_hz) : 0;
+    c.decim.assign(device_ids_.size(), {});
+    queue_ctrl(c, watch_line(req));
 }
 
 void Server::queue_ctrl(Client& c, std::string text) {
@@ -285,7 +274,7 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         if (c.decim_period_ns == 0 && c.binary) {
             char* slot = push_slot(c);
             format_binary(slot, rec, uint32_t(device), c.drops);
-            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(kBinaryRecordBytes);
+            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(wire::kBinaryRecordBytes);
             continue;
         }
         if (c.decim_period_ns == 0) {
@@ -293,13 +282,8 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
             if (p.empty()) continue;
             char* slot = push_slot(c);
             std::memcpy(slot, p.data(), p.size());
-            size_t n = p.size();
-            if (c.drops > 0) {  // the count shows in every record once anything was lost
-                n += size_t(std::snprintf(slot + n, kSlotBytes - n, ",\"drops\":%" PRIu64 "}\n", c.drops));
-            } else {
-                slot[n++] = '}';
-                slot[n++] = '\n';
-            }
+            // The count shows in every record once anything was lost.
+            const size_t n = finish_rate_line(slot, p.size(), kSlotBytes, c.drops > 0, c.drops);
             c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(n);
             continue;
         }
@@ -322,12 +306,12 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         char* slot = push_slot(c);
         if (c.binary) {
             format_binary(slot, avg, uint32_t(device), c.drops);
-            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(kBinaryRecordBytes);
+            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(wire::kBinaryRecordBytes);
             continue;
         }
         size_t n = format_rate_prefix(slot, kSlotBytes - 48, avg, c.raw);
         if (n == 0) { --c.count; continue; }
-        n += size_t(std::snprintf(slot + n, kSlotBytes - n, ",\"drops\":%" PRIu64 "}\n", c.drops));
+        n = finish_rate_line(slot, n, kSlotBytes, true, c.drops);
         c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(n);
     }
 }

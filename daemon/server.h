@@ -60,6 +60,7 @@ private:
     void on_accept();
     void on_client(Client& c, uint32_t events);
     void handle_line(Client& c, std::string_view line);
+    void start_watch(Client& c, const Request& req);
     void queue_ctrl(Client& c, std::string text);
     void flush_client(Client& c);
     void update_interest(Client& c);

@@ -8,12 +8,11 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
-#include "drivers/unique_fd.h"
-#include "model/crc32.h"
+#include "model/base/crc32.h"
+#include "model/base/file.h"
+#include "model/base/log.h"
 
 namespace gyrod {
 
@@ -101,14 +100,12 @@ std::string StateStore::path_for(const std::string& device_id) const {
 LoadResult StateStore::load(const std::string& device_id) const {
     LoadResult r;
     const std::string path = path_for(device_id);
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-        r.message = errno == ENOENT ? "no stored state (new device)" : path + ": " + std::strerror(errno);
+    auto text = read_file(path, kMaxStateFileBytes, "state file");
+    if (!text.ok()) {
+        r.message = text.error().code == ENOENT ? "no stored state (new device)" : text.error().message;
         return r;
     }
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    auto parsed = parse_state(ss.str());
+    auto parsed = parse_state(*text);
     if (parsed.ok() && parsed->device_id != device_id)
         parsed = make_error(EINVAL, "file belongs to device '" + parsed->device_id + "'");
     if (!parsed.ok()) {
@@ -127,32 +124,14 @@ LoadResult StateStore::load(const std::string& device_id) const {
 
 Status StateStore::save(const DeviceState& state) {
     const std::string path = path_for(state.device_id);
-    const std::string tmp = path + ".tmp";
     const std::string text = serialize_state(state);
-    auto fail = [&](const std::string& what) {
+    Status st = write_file_atomic(path, text, 0600);
+    if (!st.ok() && st.error().code == ENOENT && ::mkdir(dir_.c_str(), 0700) == 0)  // the directory was removed
+        st = write_file_atomic(path, text, 0600);
+    if (!st.ok()) {
         ++write_errors_;
-        const int e = errno;
-        ::unlink(tmp.c_str());
-        return make_error(e, what + ": " + std::strerror(e));
-    };
-    UniqueFd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600));
-    if (!fd.valid() && errno == ENOENT && ::mkdir(dir_.c_str(), 0700) == 0)  // the directory was removed
-        fd.reset(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600));
-    if (!fd.valid()) return fail(tmp);
-    size_t off = 0;
-    while (off < text.size()) {
-        const ssize_t n = ::write(fd.get(), text.data() + off, text.size() - off);
-        if (n < 0) {
-            if (errno == EINTR) continue;
-            return fail(tmp + ": write");
-        }
-        off += size_t(n);
+        return st;
     }
-    if (::fsync(fd.get()) != 0) return fail(tmp + ": fsync");
-    fd.reset();
-    if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(path + ": rename");
-    UniqueFd dir(::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-    if (dir.valid()) ::fsync(dir.get());
     ++writes_;
     return Ok{};
 }
@@ -225,14 +204,13 @@ void StateWriter::run() {
         if (!st.ok()) {
             // Log the first failure and then about once a minute, not every retry.
             if (fails++ % 12 == 0)
-                std::fprintf(stderr, "gyrod: error: %s: state not saved: %s; still serving, retrying every %.0f s\n",
-                             s.device_id.c_str(), st.error().message.c_str(),
-                             std::chrono::duration<double>(retry_interval_).count());
+                Logger("state", s.device_id)
+                    .error("state not saved: %s; still serving, retrying every %.0f s", st.error().message.c_str(),
+                           std::chrono::duration<double>(retry_interval_).count());
             if (!pending_.count(s.device_id)) failed_.emplace(s.device_id, std::move(s));
             retry_at_ = std::chrono::steady_clock::now() + retry_interval_;
         } else if (fails > 0) {
-            std::fprintf(stderr, "gyrod: %s: state saved again after %" PRIu64 " failed attempts\n",
-                         s.device_id.c_str(), fails);
+            Logger("state", s.device_id).notice("state saved again after %" PRIu64 " failed attempts", fails);
             fails = 0;
         }
         busy_ = false;

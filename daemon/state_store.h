@@ -14,11 +14,13 @@
 #include <vector>
 
 #include "model/prior.h"
-#include "model/result.h"
+#include "model/base/result.h"
 
 namespace gyrod {
 
 constexpr int kStateSchema = 1;
+// A state file is a few kB (32 boots of history); anything near this is not one.
+constexpr size_t kMaxStateFileBytes = size_t(1) << 20;
 
 struct DeviceState {
     std::string device_id;

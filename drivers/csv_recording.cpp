@@ -6,8 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
+
+#include "model/base/file.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 namespace {
@@ -18,44 +19,19 @@ std::string lower(std::string_view s) {
     return o;
 }
 
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && (s.front() == ' ' || s.front() == '"' || s.front() == '\'' || s.front() == '\r'))
-        s.remove_prefix(1);
-    while (!s.empty() && (s.back() == ' ' || s.back() == '"' || s.back() == '\'' || s.back() == '\r'))
-        s.remove_suffix(1);
-    return s;
-}
+constexpr std::string_view kBlanks = " \"'\r";  // around CSV fields
 
-void split_fields(std::string_view line, char sep, std::vector<std::string_view>& out) {
+void split_quoted(std::string_view line, char sep, std::vector<std::string_view>& out) {
     out.clear();
     size_t start = 0;
     bool quoted = false;
     for (size_t i = 0; i <= line.size(); ++i) {
         if (i < line.size() && line[i] == '"') quoted = !quoted;
         if (i == line.size() || (line[i] == sep && !quoted)) {
-            out.push_back(trim(line.substr(start, i - start)));
+            out.push_back(trim(line.substr(start, i - start), kBlanks));
             start = i + 1;
         }
     }
-}
-
-enum class Num { Ok, NonFinite, Bad };
-
-Num parse_num(std::string_view s, bool decimal_comma, double& out) {
-    char buf[64];
-    if (s.empty() || s.size() >= sizeof buf) return Num::Bad;
-    size_t n = 0;
-    for (char c : s) buf[n++] = (decimal_comma && c == ',') ? '.' : c;
-    buf[n] = 0;
-    std::string_view v(buf, n);
-    if (!v.empty() && v.front() == '+') v.remove_prefix(1);
-    const std::string l = lower(v);
-    if (l == "nan" || l == "-nan" || l == "inf" || l == "-inf" || l == "infinity" || l == "-infinity")
-        return Num::NonFinite;
-    auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), out);
-    if (ec == std::errc::result_out_of_range) return Num::NonFinite;
-    if (ec != std::errc() || p != v.data() + v.size()) return Num::Bad;
-    return std::isfinite(out) ? Num::Ok : Num::NonFinite;
 }
 
 struct Columns {
@@ -77,7 +53,7 @@ void split_unit(const std::string& h, std::string& base, std::string& unit) {
     const size_t close = h.find(')', open == std::string::npos ? 0 : open);
     if (open != std::string::npos && close != std::string::npos) {
         unit = h.substr(open + 1, close - open - 1);
-        base = std::string(trim(h.substr(0, open)));
+        base = std::string(trim(h.substr(0, open), kBlanks));
     } else {
         unit.clear();
         base = h;
@@ -105,7 +81,7 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
             pos = nl + 1;
             ++line_no;
             if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-            if (!trim(line).empty()) return true;
+            if (!trim(line, kBlanks).empty()) return true;
         }
         return false;
     };
@@ -126,7 +102,7 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
                      : counts[1] >= counts[2] && counts[1] > 0                       ? ';'
                                                                                       : ',';
     std::vector<std::string_view> fields;
-    split_fields(header, sep, fields);
+    split_quoted(header, sep, fields);
     Columns col;
     bool xsens = false;
     for (size_t i = 0; i < fields.size(); ++i) {
@@ -184,7 +160,7 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
     int decimal_comma = -1;  // decided on the first data row
     while (next_line(line)) {
         ++rec.report.data_rows;
-        split_fields(line, sep, fields);
+        split_quoted(line, sep, fields);
         if (decimal_comma < 0) decimal_comma = (sep != ',' && line.find(',') != std::string_view::npos) ? 1 : 0;
         const int needed = std::max({col.time, col.gyro[0], col.gyro[1], col.gyro[2]});
         if (int(fields.size()) <= needed) {
@@ -195,12 +171,12 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
         }
         ImuSample s;
         double t = 0;
-        Num worst = Num::Ok;
+        NumberVerdict worst = NumberVerdict::Ok;
         auto get = [&](int idx, double& v) {
-            if (idx < 0 || idx >= int(fields.size())) { worst = Num::Bad; return; }
-            const Num r = parse_num(fields[size_t(idx)], decimal_comma == 1, v);
-            if (r == Num::Bad) worst = Num::Bad;
-            else if (r == Num::NonFinite && worst == Num::Ok) worst = Num::NonFinite;
+            if (idx < 0 || idx >= int(fields.size())) { worst = NumberVerdict::Bad; return; }
+            const NumberVerdict r = parse_number(fields[size_t(idx)], v, decimal_comma == 1);
+            if (r == NumberVerdict::Bad) worst = NumberVerdict::Bad;
+            else if (r == NumberVerdict::NonFinite && worst == NumberVerdict::Ok) worst = NumberVerdict::NonFinite;
         };
         get(col.time, t);
         for (int a = 0; a < 3; ++a) get(col.gyro[a], s.gyro_rad_s[a]);
@@ -212,13 +188,13 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
         double temp = 0, moving = 0;
         if (col.temp >= 0 && col.temp < int(fields.size()) && !fields[size_t(col.temp)].empty()) get(col.temp, temp);
         if (col.moving >= 0) get(col.moving, moving);
-        if (worst == Num::Bad) {
+        if (worst == NumberVerdict::Bad) {
             ++rec.report.skipped_malformed;
             warn("line " + std::to_string(line_no) + ": unparsable number");
             first_data = false;
             continue;
         }
-        if (worst == Num::NonFinite) {
+        if (worst == NumberVerdict::NonFinite) {
             ++rec.report.skipped_nonfinite;
             warn("line " + std::to_string(line_no) + ": non-finite value (NaN/Inf) skipped");
             first_data = false;
@@ -256,12 +232,10 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
 }
 
 Result<Recording> read_csv_recording(const std::string& path, const CsvImportOptions& options) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return make_error(errno ? errno : ENOENT, path + ": " + std::strerror(errno ? errno : ENOENT));
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    auto r = parse_csv_recording(ss.str(), options);
-    if (!r.ok()) return make_error(r.error().code, path + ": " + r.error().message);
+    auto text = read_file(path, kMaxRecordingBytes, "recording");
+    if (!text.ok()) return text.error();
+    auto r = parse_csv_recording(*text, options);
+    if (!r.ok()) return with_context(r.error(), path + ": ");
     return r;
 }
 

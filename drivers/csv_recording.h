@@ -8,7 +8,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {
@@ -34,6 +34,9 @@ struct Recording {
 struct CsvImportOptions {
     std::optional<double> gyro_unit_rad_per_unit;  // overrides the header (e.g. deg/s = pi/180)
 };
+
+// Larger files are refused before they are read: a recording is read whole.
+constexpr size_t kMaxRecordingBytes = size_t(256) << 20;
 
 Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOptions& options = {});
 Result<Recording> read_csv_recording(const std::string& path, const CsvImportOptions& options = {});

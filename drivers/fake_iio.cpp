@@ -18,7 +18,7 @@
 #include <fstream>
 #include <vector>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
 #include "drivers/source.h"
 
 namespace gyrod {

@@ -15,7 +15,7 @@
 #include <thread>
 
 #include "drivers/iio_scan.h"
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {

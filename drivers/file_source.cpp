@@ -4,10 +4,10 @@
 #include <sys/timerfd.h>
 
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
+#include "model/base/log.h"
 
 namespace gyrod {
 
@@ -22,9 +22,8 @@ Status FileSource::open() {
     rec_ = std::move(*r);
     const ImportReport& rep = rec_.report;
     if (rep.skipped_nonfinite + rep.skipped_zero_start + rep.skipped_malformed > 0)
-        std::fprintf(stderr, "gyrod: %s: skipped %zu non-finite, %zu all-zero start, %zu malformed of %zu rows\n",
-                     path_.c_str(), rep.skipped_nonfinite, rep.skipped_zero_start, rep.skipped_malformed,
-                     rep.data_rows);
+        Logger("file", path_).info("skipped %zu non-finite, %zu all-zero start, %zu malformed of %zu rows",
+                                   rep.skipped_nonfinite, rep.skipped_zero_start, rep.skipped_malformed, rep.data_rows);
     start_ns_ = monotonic_ns();
     offset_ns_ = start_ns_ - rec_.samples.front().t_ns;
     if (speed_ == 0) {

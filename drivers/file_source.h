@@ -3,7 +3,7 @@
 #pragma once
 #include "drivers/csv_recording.h"
 #include "drivers/source.h"
-#include "drivers/unique_fd.h"
+#include "model/base/unique_fd.h"
 
 namespace gyrod {
 

@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {

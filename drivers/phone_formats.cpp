@@ -4,7 +4,8 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <cstring>
+
+#include "model/base/text.h"
 
 namespace gyrod {
 
@@ -17,58 +18,22 @@ struct Fields {
     bool overflow = false;
 };
 
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '"')) s.remove_prefix(1);
-    while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '"' || s.back() == '\r')) s.remove_suffix(1);
-    return s;
-}
+constexpr std::string_view kBlanks = " \t\"\r";  // and the quotes some apps put around fields
+
+bool binary(std::string_view line) { return has_control_characters(line, "\t\r") || !is_ascii(line); }
 
 void split(std::string_view line, char sep, Fields& out) {
-    out.n = 0;
-    out.overflow = false;
-    size_t start = 0;
-    for (size_t i = 0; i <= line.size(); ++i) {
-        if (i == line.size() || line[i] == sep) {
-            if (out.n == kMaxFields) {
-                out.overflow = true;
-                return;
-            }
-            out.f[out.n++] = trim(line.substr(start, i - start));
-            start = i + 1;
-        }
-    }
-}
-
-enum class Num { Ok, Bad, NonFinite };
-
-// Strict number, optionally with a decimal comma; no allocation.
-Num number(std::string_view s, bool decimal_comma, double& out) {
-    if (s.empty()) return Num::Bad;
-    if (s.front() == '+') s.remove_prefix(1);
-    char buf[64];
-    if (s.size() >= sizeof buf) return Num::Bad;
-    std::memcpy(buf, s.data(), s.size());
-    if (decimal_comma)
-        for (size_t i = 0; i < s.size(); ++i)
-            if (buf[i] == ',') buf[i] = '.';
-    // "nan", "inf", "Infinity": recognised so they are counted as such.
-    const char c = char(buf[0] == '-' ? (s.size() > 1 ? buf[1] : 0) : buf[0]);
-    if (c == 'n' || c == 'N' || c == 'i' || c == 'I') {
-        double v = 0;
-        auto [p, ec] = std::from_chars(buf, buf + s.size(), v);
-        return ec == std::errc() && p == buf + s.size() ? Num::NonFinite : Num::Bad;
-    }
-    auto [p, ec] = std::from_chars(buf, buf + s.size(), out);
-    if (ec != std::errc() || p != buf + s.size()) return Num::Bad;
-    return std::isfinite(out) ? Num::Ok : Num::NonFinite;
+    const size_t n = split_fields(line, sep, out.f.data(), kMaxFields, kBlanks);
+    out.overflow = n > kMaxFields;
+    out.n = out.overflow ? kMaxFields : n;
 }
 
 // A numeric field as a line verdict: Sample when it parsed.
 LineVerdict number_field(std::string_view s, bool decimal_comma, double& out) {
-    switch (number(s, decimal_comma, out)) {
-        case Num::Bad: return LineVerdict::BadNumber;
-        case Num::NonFinite: return LineVerdict::NonFinite;
-        case Num::Ok: break;
+    switch (parse_number(s, out, decimal_comma)) {
+        case NumberVerdict::Bad: return LineVerdict::BadNumber;
+        case NumberVerdict::NonFinite: return LineVerdict::NonFinite;
+        case NumberVerdict::Ok: break;
     }
     return LineVerdict::Sample;
 }
@@ -78,12 +43,6 @@ bool is_integer_token(std::string_view s) {
     for (char ch : s)
         if (ch < '0' || ch > '9') return false;
     return true;
-}
-
-LineVerdict bytes_ok(std::string_view line) {
-    for (unsigned char ch : line)
-        if ((ch < 0x20 && ch != '\t' && ch != '\r') || ch >= 0x7f) return LineVerdict::Binary;
-    return LineVerdict::Sample;
 }
 
 LineVerdict vec3(const Fields& f, size_t at, bool decimal_comma, double unit, Vec3& out) {
@@ -174,7 +133,7 @@ LineVerdict parse_sensorstream(std::string_view line, const PhoneLineOptions& o,
         } else {
             for (size_t k = i; k < end; ++k) {  // other sensors: must still be numbers
                 double v = 0;
-                if (number(f.f[k], false, v) == Num::Bad) return LineVerdict::BadNumber;
+                if (parse_number(f.f[k], v) == NumberVerdict::Bad) return LineVerdict::BadNumber;
             }
         }
         i = end;
@@ -257,8 +216,8 @@ LineVerdict parse_phone_line(PhoneFormat format, std::string_view line, const Ph
                              PhoneSample& out) {
     out = PhoneSample{};
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (bytes_ok(line) != LineVerdict::Sample) return LineVerdict::Binary;
-    if (trim(line).empty()) return LineVerdict::Skip;
+    if (binary(line)) return LineVerdict::Binary;
+    if (trim(line, kBlanks).empty()) return LineVerdict::Skip;
     switch (format) {
         case PhoneFormat::HyperImu: return parse_hyperimu(line, options, out);
         case PhoneFormat::SensorStream: return parse_sensorstream(line, options, out);
@@ -271,7 +230,7 @@ LineVerdict parse_phone_line(PhoneFormat format, std::string_view line, const Ph
 
 PhoneFormat detect_phone_format(std::string_view line) {
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (bytes_ok(line) != LineVerdict::Sample || trim(line).empty()) return PhoneFormat::Auto;
+    if (binary(line) || trim(line, kBlanks).empty()) return PhoneFormat::Auto;
     if (line.front() == '@') return PhoneFormat::HyperImu;
     if (line.find('\t') != std::string_view::npos || line.find(';') != std::string_view::npos) return PhoneFormat::Phyphox;
     Fields f;
@@ -284,7 +243,7 @@ PhoneFormat detect_phone_format(std::string_view line) {
     // Sensorstream: a time, then an integer id (3, 4, 5...) followed by values.
     if (f.n >= 5 && is_integer_token(f.f[1]) && !is_integer_token(f.f[2])) return PhoneFormat::SensorStream;
     double t = 0;
-    if (number(f.f[0], false, t) != Num::Ok) return PhoneFormat::Auto;
+    if (parse_number(f.f[0], t) != NumberVerdict::Ok) return PhoneFormat::Auto;
     // HyperIMU stamps Unix milliseconds (13 digits); csv and phyphox use seconds.
     if (t > 1e11 && (f.n - 1) % 3 == 0) return PhoneFormat::HyperImu;
     if (f.n == 4 || f.n == 7) return PhoneFormat::Csv;

@@ -12,7 +12,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {

@@ -14,10 +14,10 @@
 
 #include <cerrno>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 
@@ -44,13 +44,13 @@ speed_t baud_constant(int baud) {
     }
 }
 
-Result<std::pair<std::string, int>> host_port(const std::string& text, const std::string& uri) {
+Result<std::pair<std::string, int>> host_port(const SourceUri& uri) {
+    const std::string& text = uri.path();
     const size_t colon = text.rfind(':');
-    if (colon == std::string::npos) return make_error(EINVAL, "source '" + uri + "': wants HOST:PORT or :PORT");
+    if (colon == std::string::npos) return uri.error("wants HOST:PORT or :PORT");
     const std::string host = text.substr(0, colon), port = text.substr(colon + 1);
-    double p = 0;
-    if (!parse_double(port, p) || p < 1 || p > 65535 || p != std::floor(p))
-        return make_error(EINVAL, "source '" + uri + "': port '" + port + "' is not 1..65535");
+    long long p = 0;
+    if (!parse_int(port, p) || p < 1 || p > 65535) return uri.error("port '" + port + "' is not 1..65535");
     return std::make_pair(host, int(p));
 }
 
@@ -73,99 +73,88 @@ Result<sockaddr_in> resolve(const std::string& host, int port, bool passive) {
 }
 }  // namespace
 
+namespace {
+Status serial_options(SourceUri& uri, PhoneOptions& o) {
+    o.path = uri.path();
+    if (o.path.empty()) return uri.error("serial: wants a device path");
+    if (!uri.positional().empty()) {
+        long long b = 0;
+        if (!parse_int(uri.positional()[0], b) || !baud_constant(int(b)))
+            return uri.error("baud '" + uri.positional()[0] +
+                             "' is not one of 9600 19200 38400 57600 115200 230400 460800 500000 "
+                             "921600 1000000 2000000 3000000 4000000");
+        o.baud = int(b);
+    }
+    std::string parity = "n";
+    uri.take_choice("parity", parity, {"n", "e", "o"});
+    o.parity = parity[0];
+    uri.take("stop", o.stop_bits, 1, 2);
+    uri.take_choice("flow", o.flow, {"none", "rtscts", "xonxoff"});
+    return Ok{};
+}
+
+void line_options(SourceUri& uri, PhoneLineOptions& l) {
+    std::string units = "rad/s", time = "s";
+    uri.take_choice("units", units, {"rad/s", "deg/s"});
+    if (units == "deg/s") l.gyro_unit_rad = kDegToRad;
+    uri.take_choice("time", time, {"s", "ms", "ns"});
+    l.time_unit_s = time == "ms" ? 1e-3 : time == "ns" ? 1e-9 : 1.0;
+    uri.take("sensors", l.hyperimu_sensors, 1, 16);
+    uri.take("gyro", l.hyperimu_gyro_index, 0, 15);
+    uri.take("accel", l.hyperimu_accel_index, -1, 15);
+    uri.take("ts", l.hyperimu_timestamp);
+}
+}  // namespace
+
 Result<PhoneOptions> phone_options_from_uri(SourceUri& uri) {
     PhoneOptions o;
+    using T = PhoneOptions::Transport;
     const std::string& s = uri.scheme();
-    if (s == "serial") o.transport = PhoneOptions::Transport::Serial;
-    else if (s == "udp") o.transport = PhoneOptions::Transport::Udp;
-    else if (s == "tcp") o.transport = PhoneOptions::Transport::Tcp;
-    else o.transport = PhoneOptions::Transport::TcpListen;
-    if (o.transport == PhoneOptions::Transport::Serial) {
-        o.path = uri.path();
-        if (o.path.empty()) return make_error(EINVAL, "source '" + uri.text() + "': serial: wants a device path");
-        if (uri.positional().size() > 1)
-            return make_error(EINVAL, "source '" + uri.text() + "': unexpected '" + uri.positional()[1] + "'");
-        if (!uri.positional().empty()) {
-            double b = 0;
-            if (!parse_double(uri.positional()[0], b) || !baud_constant(int(b)))
-                return make_error(EINVAL, "source '" + uri.text() + "': baud '" + uri.positional()[0] +
-                                              "' is not one of 9600 19200 38400 57600 115200 230400 460800 500000 "
-                                              "921600 1000000 2000000 3000000 4000000");
-            o.baud = int(b);
-        }
-        auto parity = uri.get_string("parity", "n");
-        if (!parity.ok()) return parity.error();
-        if (*parity != "n" && *parity != "e" && *parity != "o")
-            return make_error(EINVAL, "source '" + uri.text() + "': parity wants n, e or o");
-        o.parity = (*parity)[0];
-        auto stop = uri.get_int("stop", 1, 1, 2);
-        if (!stop.ok()) return stop.error();
-        o.stop_bits = int(*stop);
-        auto flow = uri.get_string("flow", "none");
-        if (!flow.ok()) return flow.error();
-        if (*flow != "none" && *flow != "rtscts" && *flow != "xonxoff")
-            return make_error(EINVAL, "source '" + uri.text() + "': flow wants none, rtscts or xonxoff");
-        o.flow = *flow;
+    o.transport = s == "serial" ? T::Serial : s == "udp" ? T::Udp : s == "tcp" ? T::Tcp : T::TcpListen;
+    if (o.transport == T::Serial) {
+        if (auto st = serial_options(uri, o); !st.ok()) return st.error();
     } else {
-        if (!uri.positional().empty())
-            return make_error(EINVAL, "source '" + uri.text() + "': unexpected '" + uri.positional()[0] + "'");
-        auto hp = host_port(uri.path(), uri.text());
+        auto hp = host_port(uri);
         if (!hp.ok()) return hp.error();
         o.host = hp->first;
         o.port = hp->second;
-        if (o.transport == PhoneOptions::Transport::Tcp && o.host.empty()) o.host = "127.0.0.1";
+        if (o.transport == T::Tcp && o.host.empty()) o.host = "127.0.0.1";
     }
-    auto fmt = uri.get_string("format", "auto");
-    if (!fmt.ok()) return fmt.error();
-    auto f = phone_format_from_string(*fmt);
-    if (!f.ok()) return make_error(EINVAL, "source '" + uri.text() + "': " + f.error().message);
+    std::string format = "auto";
+    uri.take("format", format);
+    uri.take("rate", o.nominal_rate_hz, 1, 10000);
+    line_options(uri, o.line);
+    uri.take("device", o.device_name);
+    if (auto st = uri.finish(o.transport == T::Serial ? 1 : 0); !st.ok()) return st.error();
+    auto f = phone_format_from_string(format);
+    if (!f.ok()) return uri.error(f.error().message);
     o.format = *f;
-    auto rate = uri.get_double("rate", 100, 1, 10000);
-    if (!rate.ok()) return rate.error();
-    o.nominal_rate_hz = *rate;
-    auto units = uri.get_string("units", "rad/s");
-    if (!units.ok()) return units.error();
-    if (*units == "deg/s") o.line.gyro_unit_rad = M_PI / 180.0;
-    else if (*units != "rad/s") return make_error(EINVAL, "source '" + uri.text() + "': units wants rad/s or deg/s");
-    auto time = uri.get_string("time", "s");
-    if (!time.ok()) return time.error();
-    if (*time == "ms") o.line.time_unit_s = 1e-3;
-    else if (*time == "ns") o.line.time_unit_s = 1e-9;
-    else if (*time != "s") return make_error(EINVAL, "source '" + uri.text() + "': time wants s, ms or ns");
-    auto sensors = uri.get_int("sensors", 1, 1, 16);
-    if (!sensors.ok()) return sensors.error();
-    o.line.hyperimu_sensors = int(*sensors);
-    auto gyro = uri.get_int("gyro", 0, 0, 15);
-    if (!gyro.ok()) return gyro.error();
-    o.line.hyperimu_gyro_index = int(*gyro);
-    auto accel = uri.get_int("accel", -1, -1, 15);
-    if (!accel.ok()) return accel.error();
-    o.line.hyperimu_accel_index = int(*accel);
     if (o.line.hyperimu_gyro_index >= o.line.hyperimu_sensors || o.line.hyperimu_accel_index >= o.line.hyperimu_sensors)
-        return make_error(EINVAL, "source '" + uri.text() + "': gyro= and accel= must be below sensors=");
-    auto ts = uri.get_int("ts", 1, 0, 1);
-    if (!ts.ok()) return ts.error();
-    o.line.hyperimu_timestamp = *ts != 0;
-    auto dev = uri.get_string("device", "");
-    if (!dev.ok()) return dev.error();
-    o.device_name = *dev;
-    if (auto st = uri.finish(); !st.ok()) return st.error();
+        return uri.error("gyro= and accel= must be below sensors=");
     return o;
 }
 
-PhoneSource::PhoneSource(PhoneOptions options, std::string uri)
-    : opt_(std::move(options)), uri_(std::move(uri)), format_(opt_.format) {
-    std::string name = opt_.device_name;
-    if (name.empty()) {
-        switch (opt_.transport) {
-            case PhoneOptions::Transport::Serial: name = "serial" + opt_.path; break;
-            case PhoneOptions::Transport::Udp: name = "udp-" + std::to_string(opt_.port); break;
-            case PhoneOptions::Transport::Tcp: name = "tcp-" + opt_.host + "-" + std::to_string(opt_.port); break;
-            case PhoneOptions::Transport::TcpListen: name = "tcp-listen-" + std::to_string(opt_.port); break;
-        }
+namespace {
+std::string phone_device_id(const PhoneOptions& o) {
+    if (!o.device_name.empty()) return "phone-" + o.device_name;
+    switch (o.transport) {
+        case PhoneOptions::Transport::Serial: return "phone-serial" + o.path;
+        case PhoneOptions::Transport::Udp: return "phone-udp-" + std::to_string(o.port);
+        case PhoneOptions::Transport::Tcp: return "phone-tcp-" + o.host + "-" + std::to_string(o.port);
+        case PhoneOptions::Transport::TcpListen: return "phone-tcp-listen-" + std::to_string(o.port);
     }
-    device_id_ = "phone-" + name;
+    return "phone";
 }
+}  // namespace
+
+PhoneSource::PhoneSource(PhoneOptions options, std::string uri)
+    : opt_(std::move(options)),
+      uri_(std::move(uri)),
+      device_id_(phone_device_id(opt_)),
+      log_("phone", device_id_),
+      health_(log_),
+      backoff_(opt_.retry_initial_s, opt_.retry_max_s),
+      format_(opt_.format) {}
 
 void PhoneSource::watch(int fd, bool add) {
     if (add) {
@@ -185,39 +174,40 @@ Status PhoneSource::open() {
     epoll_.reset(::epoll_create1(EPOLL_CLOEXEC));
     timer_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
     pending_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
-    if (!epoll_.valid() || !timer_.valid() || !pending_.valid())
-        return make_error(errno, std::string("phone: epoll/timerfd/eventfd: ") + std::strerror(errno));
+    if (!epoll_.valid() || !timer_.valid() || !pending_.valid()) return errno_error("phone: epoll/timerfd/eventfd", errno);
     watch(timer_.get(), true);
     watch(pending_.get(), true);
     using T = PhoneOptions::Transport;
-    if (opt_.transport == T::Udp || opt_.transport == T::TcpListen) {
-        auto addr = resolve(opt_.host, opt_.port, true);
-        if (!addr.ok()) return addr.error();
-        const bool udp = opt_.transport == T::Udp;
-        UniqueFd s(::socket(AF_INET, (udp ? SOCK_DGRAM : SOCK_STREAM) | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-        if (!s.valid()) return make_error(errno, std::string("phone: socket: ") + std::strerror(errno));
-        const int one = 1;
-        ::setsockopt(s.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-        if (::bind(s.get(), reinterpret_cast<const sockaddr*>(&*addr), sizeof *addr) != 0)
-            return make_error(errno, uri_ + ": bind to port " + std::to_string(opt_.port) + ": " + std::strerror(errno));
-        if (!udp && ::listen(s.get(), 4) != 0) return make_error(errno, uri_ + ": listen: " + std::strerror(errno));
-        if (udp) {
-            conn_ = std::move(s);
-            watch(conn_.get(), true);
-        } else {
-            listen_ = std::move(s);
-            watch(listen_.get(), true);
-            health_.connected = false;
-            health_.last_error = "waiting for a phone to connect";
-        }
-        return Ok{};
-    }
+    if (opt_.transport == T::Udp || opt_.transport == T::TcpListen) return bind_local();
     if (opt_.transport == T::Serial && ::access(opt_.path.c_str(), F_OK) != 0)
-        return make_error(errno, uri_ + ": " + opt_.path + ": " + std::strerror(errno));
+        return errno_error(uri_ + ": " + opt_.path, errno);
     if (auto st = connect_now(); !st.ok()) {
         if (opt_.transport == T::Serial) return st;  // a wrong tty is a startup error
-        std::fprintf(stderr, "gyrod: warning: %s: %s; retrying\n", device_id_.c_str(), st.error().message.c_str());
+        health_.fault(st.error().message, "retrying", LogLevel::Warning);
         schedule_retry();
+    }
+    return Ok{};
+}
+
+// udp: and tcp-listen: bind here; a tcp-listen: phone connects later.
+Status PhoneSource::bind_local() {
+    auto addr = resolve(opt_.host, opt_.port, true);
+    if (!addr.ok()) return addr.error();
+    const bool udp = opt_.transport == PhoneOptions::Transport::Udp;
+    UniqueFd s(::socket(AF_INET, (udp ? SOCK_DGRAM : SOCK_STREAM) | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+    if (!s.valid()) return errno_error("phone: socket", errno);
+    const int one = 1;
+    ::setsockopt(s.get(), SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (::bind(s.get(), reinterpret_cast<const sockaddr*>(&*addr), sizeof *addr) != 0)
+        return errno_error(uri_ + ": bind to port " + std::to_string(opt_.port), errno);
+    if (!udp && ::listen(s.get(), 4) != 0) return errno_error(uri_ + ": listen", errno);
+    if (udp) {
+        conn_ = std::move(s);
+        watch(conn_.get(), true);
+    } else {
+        listen_ = std::move(s);
+        watch(listen_.get(), true);
+        health_.waiting("waiting for a phone to connect");
     }
     return Ok{};
 }
@@ -265,16 +255,15 @@ void PhoneSource::adopt_connection() {
     discarding_ = false;
     clock_.reset();
     last_phone_s_ = -1e300;
-    if (!health_.connected) ++health_.reconnects;
-    health_.connected = true;
+    health_.connected("");
 }
 
 void PhoneSource::schedule_retry() {
+    const double delay_s = backoff_.next_s();
     itimerspec its{};
-    its.it_value.tv_sec = time_t(backoff_s_);
-    its.it_value.tv_nsec = long((backoff_s_ - double(its.it_value.tv_sec)) * 1e9);
+    its.it_value.tv_sec = time_t(delay_s);
+    its.it_value.tv_nsec = long((delay_s - double(its.it_value.tv_sec)) * 1e9);
     ::timerfd_settime(timer_.get(), 0, &its, nullptr);
-    backoff_s_ = std::min(backoff_s_ * 2, opt_.retry_max_s);
 }
 
 void PhoneSource::drop_connection(const std::string& why) {
@@ -282,11 +271,8 @@ void PhoneSource::drop_connection(const std::string& why) {
         watch(conn_.get(), false);
         conn_.reset();
     }
-    if (health_.connected || health_.last_error != why)
-        std::fprintf(stderr, "gyrod: warning: %s: %s; serving on, %s\n", device_id_.c_str(), why.c_str(),
-                     opt_.transport == PhoneOptions::Transport::TcpListen ? "waiting for the phone" : "reconnecting");
-    health_.connected = false;
-    health_.last_error = why;
+    const bool listening = opt_.transport == PhoneOptions::Transport::TcpListen;
+    health_.fault(why, listening ? "serving on, waiting for the phone" : "serving on, reconnecting", LogLevel::Warning);
     if (opt_.transport != PhoneOptions::Transport::TcpListen) schedule_retry();
 }
 
@@ -295,14 +281,11 @@ void PhoneSource::on_line(std::string_view line) {
     if (format_ == PhoneFormat::Auto) {
         const PhoneFormat f = detect_phone_format(line);
         if (f == PhoneFormat::Auto) {
-            if (lines_ > 20) {  // undecidable: say so once, keep trying
-                if (lines_ == 21) std::fprintf(stderr, "gyrod: warning: %s: cannot tell the stream's format yet\n", device_id_.c_str());
-            }
+            if (lines_ == 21) log_.warn("cannot tell the stream's format yet");  // once; keep trying
             return;
         }
         format_ = f;
-        std::fprintf(stderr, "gyrod: %s: format auto-detected as %.*s\n", device_id_.c_str(), int(to_string(f).size()),
-                     to_string(f).data());
+        log_.info("format auto-detected as %.*s", int(to_string(f).size()), to_string(f).data());
     }
     PhoneSample ps;
     const LineVerdict v = parse_phone_line(format_, line, opt_.line, ps);
@@ -344,7 +327,7 @@ void PhoneSource::on_line(std::string_view line) {
     if (ready_len_ == ready_.size()) {  // the loop is behind by a whole ring: oldest goes
         ready_head_ = (ready_head_ + 1) % ready_.size();
         --ready_len_;
-        ++health_.overruns;
+        health_.count_overruns(1);
     }
     ready_[(ready_head_ + ready_len_) % ready_.size()] = s;
     ++ready_len_;
@@ -386,7 +369,7 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
             (void)!::read(timer_.get(), &exp, sizeof exp);
             if (!conn_.valid()) {
                 if (auto st = connect_now(); !st.ok()) drop_connection(st.error().message);
-                else std::fprintf(stderr, "gyrod: %s: connected\n", device_id_.c_str());
+                else log_.notice("connected");
             }
         } else if (fd == pending_.get()) {
             uint64_t v;
@@ -395,12 +378,12 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
             UniqueFd c(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
             if (!c.valid()) continue;
             if (conn_.valid()) {
-                std::fprintf(stderr, "gyrod: %s: a new phone connection replaces the old one\n", device_id_.c_str());
+                log_.notice("a new phone connection replaces the old one");
                 watch(conn_.get(), false);
             }
             conn_ = std::move(c);
             adopt_connection();
-            std::fprintf(stderr, "gyrod: %s: phone connected\n", device_id_.c_str());
+            log_.notice("phone connected");
         } else if (conn_.valid() && fd == conn_.get()) {
             const bool hup = evs[i].events & (EPOLLHUP | EPOLLERR);
             // Bounded per wake-up; stop pulling while the ready ring is nearly full.
@@ -408,7 +391,7 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
                 const bool udp = opt_.transport == PhoneOptions::Transport::Udp;
                 const ssize_t got = ::read(conn_.get(), dgram_.data(), dgram_.size());
                 if (got > 0) {
-                    backoff_s_ = 0.1;
+                    backoff_.reset();
                     on_bytes(dgram_.data(), size_t(got), udp);
                     continue;
                 }
@@ -436,7 +419,7 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
 }
 
 SourceHealth PhoneSource::health() const {
-    SourceHealth h = health_;
+    SourceHealth h = health_.snapshot();
     for (int v = 2; v < kLineVerdicts; ++v)
         h.extra.emplace_back("rejected_" + std::string(to_string(LineVerdict(v))), double(verdicts_[v]));
     h.extra.emplace_back("lines", double(lines_));

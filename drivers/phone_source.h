@@ -17,9 +17,10 @@
 #pragma once
 
 #include "drivers/phone_formats.h"
+#include "drivers/reconnect.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
-#include "drivers/unique_fd.h"
+#include "model/base/unique_fd.h"
 #include "model/clock_sync.h"
 
 namespace gyrod {
@@ -37,6 +38,7 @@ struct PhoneOptions {
     PhoneLineOptions line;
     double nominal_rate_hz = 100;  // until the stream's rate is measured (Hz)
     size_t max_line_bytes = 1024;  // longer lines are dropped (bytes)
+    double retry_initial_s = 0.1;  // first reconnect attempt after a loss (s)
     double retry_max_s = 5.0;      // reconnect backoff cap (s)
     std::string device_name;       // state-file id part; "" = derived from the URI
 };
@@ -55,6 +57,7 @@ public:
     SourceHealth health() const override;
 
 private:
+    Status bind_local();           // udp / tcp-listen
     Status connect_now();          // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
     void adopt_connection();       // conn_ is a new link: watch it, reset framing and clock
@@ -65,8 +68,10 @@ private:
 
     PhoneOptions opt_;
     std::string uri_, device_id_;
+    Logger log_;
+    LinkHealth health_;
+    Backoff backoff_;
     UniqueFd epoll_, conn_, listen_, timer_, pending_;  // pending_: an eventfd, set while lines wait
-    double backoff_s_ = 0.1;
     // Framing: a fixed buffer of received bytes, lines cut at '\n'.
     std::vector<char> buf_;
     size_t buf_len_ = 0;
@@ -81,7 +86,6 @@ private:
     double period_s_ = 0;          // measured (median-ish EMA of steps)
     uint64_t next_seq_ = 0;
     int64_t last_t_ns_ = 0;
-    SourceHealth health_;
     uint64_t verdicts_[kLineVerdicts] = {};
     uint64_t duplicates_ = 0, out_of_order_ = 0, gaps_ = 0, lines_ = 0;
 };

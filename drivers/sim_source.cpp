@@ -8,75 +8,57 @@
 #include <cmath>
 #include <cstring>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
 
 namespace gyrod {
 
 namespace {
-Result<Vec3> parse_vec3(SourceUri& uri, std::string_view key) {
-    auto s = uri.get_string(key, "");
-    if (!s.ok()) return s.error();
-    Vec3 v = Vec3::Zero();
-    if (s->empty()) return v;
-    // x:y:z, colon-separated because commas separate URI items.
-    std::string_view rest = *s;
-    for (int i = 0; i < 3; ++i) {
-        const size_t c = rest.find(':');
-        if (!parse_double(rest.substr(0, c), v[i]) || (i < 2 && c == std::string_view::npos) ||
-            (i == 2 && c != std::string_view::npos))
-            return make_error(EINVAL, "source '" + uri.text() + "': " + std::string(key) + " wants X:Y:Z");
-        rest = c == std::string_view::npos ? std::string_view{} : rest.substr(c + 1);
-    }
-    return v;
+// x:y:z, colon-separated because commas separate URI items.
+void take_vec3(SourceUri& uri, std::string_view key, Vec3& out) {
+    std::string text;
+    uri.take(key, text);
+    if (text.empty()) return;
+    std::string_view parts[4];
+    double v[3];
+    if (split_fields(text, ':', parts, 3) != 3 || !parse_double(parts[0], v[0]) || !parse_double(parts[1], v[1]) ||
+        !parse_double(parts[2], v[2]))
+        return uri.fail(std::string(key) + " wants X:Y:Z");
+    out = Vec3(v[0], v[1], v[2]);
 }
 }  // namespace
 
 Result<SimConfig> sim_config_from_uri(SourceUri& uri, SimPacing* pacing_out) {
     SimConfig c;
-    if (!uri.path().empty())
-        return make_error(EINVAL, "source '" + uri.text() + "': sim: takes only key=value options, not '" +
-                                      uri.path() + "'");
-    if (!uri.positional().empty())
-        return make_error(EINVAL, "source '" + uri.text() + "': unexpected '" + uri.positional()[0] + "'");
-#define GYROD_TAKE(expr, target)            \
-    do {                                    \
-        auto r_ = (expr);                   \
-        if (!r_.ok()) return r_.error();    \
-        target = *r_;                       \
-    } while (0)
-    GYROD_TAKE(uri.get_string("device", "sim0"), c.device);
-    GYROD_TAKE(uri.get_int("seed", 1, 0, (1ll << 62)), c.seed);
-    GYROD_TAKE(uri.get_int("boot", 0, 0, 1 << 30), c.boot);
-    GYROD_TAKE(uri.get_double("rate", 200, 10, 8000), c.rate_hz);
+    if (!uri.path().empty()) return uri.error("sim: takes only key=value options, not '" + uri.path() + "'");
+    uri.take("device", c.device);
+    uri.take("seed", c.seed, uint64_t(1) << 62);
+    long long boot = c.boot;
+    uri.take("boot", boot, 0, 1 << 30);
+    c.boot = uint32_t(boot);
+    uri.take("rate", c.rate_hz, 10, 8000);
     SimPacing pacing;
-    GYROD_TAKE(uri.get_double("speed", 1, 0, 1000), pacing.speed);
-    long long fifo = 1;
-    GYROD_TAKE(uri.get_int("fifo", 1, 1, 1000), fifo);
-    pacing.fifo_samples = int(fifo);
-    std::string scenario;
-    GYROD_TAKE(uri.get_string("scenario", "boot-still"), scenario);
-    auto sc = parse_scenario(scenario);
-    if (!sc.ok()) return make_error(EINVAL, "source '" + uri.text() + "': " + sc.error().message);
-    c.scenario = *sc;
+    uri.take("speed", pacing.speed, 0, 1000);
+    uri.take("fifo", pacing.fifo_samples, 1, 1000);
+    std::string scenario = "boot-still";
+    uri.take("scenario", scenario);
     auto& e = c.error;
-    GYROD_TAKE(uri.get_double("noise", e.arw_rad_s_sqrt_hz, 0, 1), e.arw_rad_s_sqrt_hz);
-    GYROD_TAKE(uri.get_double("bi", e.bias_instability_rad_s, 0, 1), e.bias_instability_rad_s);
-    GYROD_TAKE(uri.get_double("rrw", e.rrw_rad_s_sqrt_s, 0, 1), e.rrw_rad_s_sqrt_s);
-    GYROD_TAKE(uri.get_double("quant", e.quantization_rad, 0, 1), e.quantization_rad);
-    GYROD_TAKE(uri.get_double("repeat", e.turn_on_repeatability_rad_s, 0, 1), e.turn_on_repeatability_rad_s);
-    GYROD_TAKE(uri.get_double("spread", e.device_bias_spread_rad_s, 0, 1), e.device_bias_spread_rad_s);
-    GYROD_TAKE(uri.get_double("temp_slope", e.temp_slope_rad_s_per_c, -1, 1), e.temp_slope_rad_s_per_c);
-    GYROD_TAKE(uri.get_double("warmup", c.temp_warmup_c, -50, 50), c.temp_warmup_c);
-    GYROD_TAKE(parse_vec3(uri, "sf"), e.scale_factor);
-    GYROD_TAKE(parse_vec3(uri, "ma"), e.misalignment_rad);
-    long long accel = 1, temp = 1;
-    GYROD_TAKE(uri.get_int("accel", 1, 0, 1), accel);
-    GYROD_TAKE(uri.get_int("temp", 1, 0, 1), temp);
-#undef GYROD_TAKE
-    c.with_accel = accel != 0;
-    c.with_temp = temp != 0;
+    uri.take("noise", e.arw_rad_s_sqrt_hz, 0, 1);
+    uri.take("bi", e.bias_instability_rad_s, 0, 1);
+    uri.take("rrw", e.rrw_rad_s_sqrt_s, 0, 1);
+    uri.take("quant", e.quantization_rad, 0, 1);
+    uri.take("repeat", e.turn_on_repeatability_rad_s, 0, 1);
+    uri.take("spread", e.device_bias_spread_rad_s, 0, 1);
+    uri.take("temp_slope", e.temp_slope_rad_s_per_c, -1, 1);
+    uri.take("warmup", c.temp_warmup_c, -50, 50);
+    take_vec3(uri, "sf", e.scale_factor);
+    take_vec3(uri, "ma", e.misalignment_rad);
+    uri.take("accel", c.with_accel);
+    uri.take("temp", c.with_temp);
     if (auto st = uri.finish(); !st.ok()) return st.error();
-    if (auto st = validate(c); !st.ok()) return make_error(EINVAL, "source '" + uri.text() + "': " + st.error().message);
+    auto sc = parse_scenario(scenario);
+    if (!sc.ok()) return uri.error(sc.error().message);
+    c.scenario = *sc;
+    if (auto st = validate(c); !st.ok()) return uri.error(st.error().message);
     if (pacing_out) *pacing_out = pacing;
     return c;
 }

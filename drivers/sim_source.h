@@ -9,7 +9,7 @@
 #pragma once
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
-#include "drivers/unique_fd.h"
+#include "model/base/unique_fd.h"
 #include "model/gyro_sim.h"
 
 namespace gyrod {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "drivers/sample.h"
-#include "model/result.h"
+#include "model/base/result.h"
 
 namespace gyrod {
 

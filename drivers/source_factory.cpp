@@ -11,27 +11,22 @@ namespace gyrod {
 
 namespace {
 Result<std::unique_ptr<Source>> make_file(SourceUri& uri) {
-    if (uri.path().empty()) return make_error(EINVAL, "source '" + uri.text() + "': file: needs a path");
-    auto speed = uri.get_double("speed", 1, 0, 1000);
-    if (!speed.ok()) return speed.error();
-    auto loop = uri.get_int("loop", 0, 0, 1);
-    if (!loop.ok()) return loop.error();
-    auto units = uri.get_string("units", "");
-    if (!units.ok()) return units.error();
-    CsvImportOptions imp;
-    if (*units == "rad/s") imp.gyro_unit_rad_per_unit = 1.0;
-    else if (*units == "deg/s") imp.gyro_unit_rad_per_unit = kDegToRad;
-    else if (!units->empty())
-        return make_error(EINVAL, "source '" + uri.text() + "': units='" + *units + "' (want rad/s or deg/s)");
-    std::string base = uri.path();
+    if (uri.path().empty()) return uri.error("file: needs a path");
+    double speed = 1;
+    bool loop = false;
+    std::string units, base = uri.path();
     if (auto slash = base.rfind('/'); slash != std::string::npos) base = base.substr(slash + 1);
-    auto device = uri.get_string("device", "file-" + base);
-    if (!device.ok()) return device.error();
+    std::string device = "file-" + base;
+    uri.take("speed", speed, 0, 1000);
+    uri.take("loop", loop);
+    uri.take("units", units);
+    uri.take("device", device);
     if (auto st = uri.finish(); !st.ok()) return st.error();
-    if (!uri.positional().empty())
-        return make_error(EINVAL, "source '" + uri.text() + "': unexpected '" + uri.positional()[0] + "'");
-    return std::unique_ptr<Source>(
-        std::make_unique<FileSource>(uri.path(), *speed, *loop != 0, imp, *device, uri.text()));
+    CsvImportOptions imp;
+    if (units == "rad/s") imp.gyro_unit_rad_per_unit = 1.0;
+    else if (units == "deg/s") imp.gyro_unit_rad_per_unit = kDegToRad;
+    else if (!units.empty()) return uri.error("units='" + units + "' (want rad/s or deg/s)");
+    return std::unique_ptr<Source>(std::make_unique<FileSource>(uri.path(), speed, loop, imp, device, uri.text()));
 }
 }  // namespace
 
@@ -56,8 +51,7 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
         if (!o.ok()) return o.error();
         return std::unique_ptr<Source>(std::make_unique<PhoneSource>(std::move(*o), uri.text()));
     }
-    return make_error(EINVAL, "source '" + std::string(text) + "': unknown scheme '" + uri.scheme() +
-                                  ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
+    return uri.error("unknown scheme '" + uri.scheme() + ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
 }
 
 }  // namespace gyrod

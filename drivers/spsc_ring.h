@@ -1,6 +1,7 @@
 // A single-producer single-consumer ring of fixed capacity, allocated once.
 // The reader thread of a device pushes; the event loop pops. Lock-free: one
-// atomic index each, acquire/release ordering.
+// atomic index each, acquire/release ordering. The capacity is rounded up to
+// a power of two, so an index maps to a slot with a mask.
 #pragma once
 #include <atomic>
 #include <cstddef>
@@ -11,7 +12,7 @@ namespace gyrod {
 template <typename T>
 class SpscRing {
 public:
-    explicit SpscRing(size_t capacity_pow2) : slots_(capacity_pow2), mask_(capacity_pow2 - 1) {}
+    explicit SpscRing(size_t capacity) : slots_(round_up_pow2(capacity)), mask_(slots_.size() - 1) {}
 
     // Producer only. False when full (the caller counts the loss).
     bool push(const T& v) {
@@ -31,6 +32,12 @@ public:
     }
     bool empty() const { return head_.load(std::memory_order_acquire) == tail_.load(std::memory_order_acquire); }
     size_t capacity() const { return slots_.size(); }
+
+    static size_t round_up_pow2(size_t n) {
+        size_t p = 1;
+        while (p < n) p <<= 1;
+        return p;
+    }
 
 private:
     std::vector<T> slots_;

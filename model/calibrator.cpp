@@ -121,9 +121,7 @@ bool Calibrator::update(const ImuSample& s) {
             if (pending_valid_) {
                 commit(pending_, s.t_ns);
                 // Keep the committed raw samples for the CNN's first window.
-                if (cnn_ && first_n_ + size_t(pending_.n) <= first_window_.size() &&
-                    est_.state != CalState::Calibrated && est_.state != CalState::Moving &&
-                    est_.state != CalState::Tracking) {
+                if (cnn_ && first_n_ + size_t(pending_.n) <= first_window_.size() && !is_calibrated(est_.state)) {
                     const auto& raw = block_raw_[1 - cur_raw_];
                     std::copy(raw.begin(), raw.begin() + pending_.n, first_window_.begin() + long(first_n_));
                     first_n_ += size_t(pending_.n);
@@ -139,8 +137,7 @@ bool Calibrator::update(const ImuSample& s) {
         pending_valid_ = false;
     }
 
-    const bool calibrated_once = est_.state == CalState::Calibrated || est_.state == CalState::Moving ||
-                                 est_.state == CalState::Tracking;
+    const bool calibrated_once = is_calibrated(est_.state);
     const Vec3 sigma = sigma_at(s.t_ns);
     if (!calibrated_once) {
         // A good prior finishes early: once sigma is what a calib_window_s mean

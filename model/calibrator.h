@@ -24,6 +24,10 @@ enum class CalState { Prior, WaitingStill, Calibrating, Calibrated, Moving, Trac
 enum class BiasMethod { None, Prior, Mean, Kalman, Cnn, Fused };
 
 std::string_view to_string(CalState s);
+// Calibrated at least once this boot: the states after the first estimate.
+inline bool is_calibrated(CalState s) {
+    return s == CalState::Calibrated || s == CalState::Moving || s == CalState::Tracking;
+}
 std::string_view to_string(BiasMethod m);
 
 struct CalibratorOptions {

@@ -5,12 +5,10 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
-#include "model/crc32.h"
-#include "model/rng.h"
+#include "model/base/crc32.h"
+#include "model/base/rng.h"
 
 namespace gyrod {
 
@@ -319,15 +317,13 @@ std::string CnnModel::serialize() const {
     return j.dump() + "\n";
 }
 
-Status CnnModel::save(const std::string& path) const {
-    std::ofstream f(path, std::ios::binary | std::ios::trunc);
-    if (!f) return make_error(errno, path + ": cannot write");
-    f << serialize();
-    if (!f) return make_error(EIO, path + ": write failed");
-    return Ok{};
+Result<CnnModel> CnnModel::parse(std::string_view text, const std::string& origin) {
+    auto r = parse_weights(text);
+    if (!r.ok() && !origin.empty()) return with_context(r.error(), origin + ": ");
+    return r;
 }
 
-Result<CnnModel> CnnModel::parse(std::string_view text) {
+Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
     using nlohmann::json;
     json j = json::parse(text.begin(), text.end(), nullptr, false);
     if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON weight file (truncated or corrupt?)");
@@ -386,16 +382,6 @@ Result<CnnModel> CnnModel::parse(std::string_view text) {
                 if (v.is_number()) m.windows_s.push_back(v.get<double>());
     }
     return CnnModel(std::move(p), std::move(m));
-}
-
-Result<CnnModel> CnnModel::load(const std::string& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) return make_error(ENOENT, path + ": cannot open weight file");
-    std::ostringstream ss;
-    ss << f.rdbuf();
-    auto r = parse(ss.str());
-    if (!r.ok()) return make_error(r.error().code, path + ": " + r.error().message);
-    return r;
 }
 
 }  // namespace gyrod

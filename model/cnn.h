@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "model/estimators.h"
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {
@@ -99,13 +99,16 @@ struct CnnMetadata {
     std::string normalisation = "box-average to model rate; per-axis mean removed, / MAD sigma; c*tanh(x/c)";
 };
 
+// Weight files are a few hundred kB; anything near this is not one.
+constexpr size_t kMaxWeightFileBytes = size_t(16) << 20;
+
 // A loaded model: parameters plus preallocated buffers, so estimate() allocates nothing.
 class CnnModel {
 public:
-    static Result<CnnModel> load(const std::string& path);
-    static Result<CnnModel> parse(std::string_view text);
+    // The text of a weight file (read by the caller: the model does no I/O);
+    // errors are prefixed with `origin` (the file's path) when given.
+    static Result<CnnModel> parse(std::string_view text, const std::string& origin = "");
     std::string serialize() const;  // with metadata and CRC-32
-    Status save(const std::string& path) const;
 
     CnnModel() = default;
     CnnModel(CnnParams params, CnnMetadata meta);
@@ -117,6 +120,7 @@ public:
     const CnnMetadata& metadata() const { return meta_; }
 
 private:
+    static Result<CnnModel> parse_weights(std::string_view text);
     void reserve();
     CnnParams params_;
     CnnMetadata meta_;

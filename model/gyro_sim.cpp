@@ -1,30 +1,13 @@
 #include "model/gyro_sim.h"
 
+#include "model/base/text.h"
+
 #include <Eigen/Geometry>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 
 namespace gyrod {
 namespace {
-
-std::vector<std::string_view> split(std::string_view s, char sep) {
-    std::vector<std::string_view> out;
-    size_t start = 0;
-    for (size_t i = 0; i <= s.size(); ++i) {
-        if (i == s.size() || s[i] == sep) {
-            out.push_back(s.substr(start, i - start));
-            start = i + 1;
-        }
-    }
-    return out;
-}
-
-bool to_double(std::string_view s, double& out) {
-    if (s.empty()) return false;
-    auto [p, ec] = std::from_chars(s.data(), s.data() + s.size(), out);
-    return ec == std::errc() && p == s.data() + s.size() && std::isfinite(out);
-}
 
 bool to_axis(std::string_view s, Vec3& axis) {
     if (s == "x") axis = Vec3::UnitX();
@@ -66,7 +49,7 @@ Result<Scenario> parse_scenario(std::string_view text) {
         auto bad = [&](const char* why) {
             return make_error(EINVAL, "scenario segment '" + std::string(part) + "': " + why);
         };
-        if (!to_double(f.size() > 1 ? f[1] : "", seg.duration_s) || seg.duration_s <= 0)
+        if (!parse_double(f.size() > 1 ? f[1] : "", seg.duration_s) || seg.duration_s <= 0)
             return bad("needs a positive duration in seconds, e.g. still:3");
         const std::string_view kind = f[0];
         size_t want = 2;
@@ -76,14 +59,14 @@ Result<Scenario> parse_scenario(std::string_view text) {
             seg.kind = kind == "rotate" ? SegmentKind::Rotate : kind == "slow" ? SegmentKind::SlowRotate : SegmentKind::Tap;
             want = 4;
             if (f.size() != 4) return bad("expected KIND:SECONDS:RATE_RAD_S:AXIS");
-            if (!to_double(f[2], seg.rate_rad_s)) return bad("rate is not a number");
+            if (!parse_double(f[2], seg.rate_rad_s)) return bad("rate is not a number");
             if (!to_axis(f[3], seg.axis)) return bad("axis must be x, y, z, xy or xyz");
         } else if (kind == "vib") {
             seg.kind = SegmentKind::Vibration;
             want = 5;
             if (f.size() != 5) return bad("expected vib:SECONDS:AMPLITUDE_RAD_S:FREQ_HZ:AXIS");
-            if (!to_double(f[2], seg.rate_rad_s)) return bad("amplitude is not a number");
-            if (!to_double(f[3], seg.freq_hz) || seg.freq_hz <= 0) return bad("frequency must be positive");
+            if (!parse_double(f[2], seg.rate_rad_s)) return bad("amplitude is not a number");
+            if (!parse_double(f[3], seg.freq_hz) || seg.freq_hz <= 0) return bad("frequency must be positive");
             if (!to_axis(f[4], seg.axis)) return bad("axis must be x, y, z, xy or xyz");
         } else {
             return bad("unknown kind (still, rotate, slow, tap, vib) or preset "

@@ -8,8 +8,8 @@
 #include <string_view>
 #include <vector>
 
-#include "model/result.h"
-#include "model/rng.h"
+#include "model/base/result.h"
+#include "model/base/rng.h"
 #include "model/types.h"
 
 namespace gyrod {

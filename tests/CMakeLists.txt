@@ -9,7 +9,7 @@ set(GYROD_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 function(gyrod_test name tier)
   add_executable(${name} ${ARGN} $<TARGET_OBJECTS:gyrod_test_main>)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::client Catch2::Catch2)
+  target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::lab gyrod::client Catch2::Catch2)
   target_compile_definitions(${name} PRIVATE
     GYROD_BIN="$<TARGET_FILE:gyrod>"
     GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"

@@ -8,20 +8,20 @@ target_link_libraries(gyro-sim PRIVATE gyrod::drivers CLI11::CLI11)
 install(TARGETS gyroctl gyro-sim RUNTIME DESTINATION bin)
 
 add_executable(gyro-eval gyro-eval.cpp)
-target_link_libraries(gyro-eval PRIVATE gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(gyro-eval PRIVATE gyrod::drivers gyrod::lab CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(gyro-eval PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
 
 add_executable(gyro-allan gyro-allan.cpp)
-target_link_libraries(gyro-allan PRIVATE gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(gyro-allan PRIVATE gyrod::drivers gyrod::lab CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 install(TARGETS gyro-eval gyro-allan RUNTIME DESTINATION bin)
 
 add_executable(gyro-train gyro-train.cpp)
-target_link_libraries(gyro-train PRIVATE gyrod::drivers CLI11::CLI11)
+target_link_libraries(gyro-train PRIVATE gyrod::drivers gyrod::lab CLI11::CLI11)
 install(TARGETS gyro-train RUNTIME DESTINATION bin)
 
 add_executable(gyro-cnn-bench gyro-cnn-bench.cpp)
-target_link_libraries(gyro-cnn-bench PRIVATE gyrod::model CLI11::CLI11)
+target_link_libraries(gyro-cnn-bench PRIVATE gyrod::lab CLI11::CLI11)
 target_compile_definitions(gyro-cnn-bench PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
 
 add_executable(gyro-bench gyro-bench.cpp)

@@ -5,7 +5,7 @@
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
-#include "model/allan.h"
+#include "model/lab/allan.h"
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-allan - Allan deviation and IEEE-952 noise terms of a still recording"};

@@ -21,7 +21,8 @@
 #include <thread>
 
 #include "daemon/client.h"
-#include "drivers/clock.h"
+#include <gyrod/binary_record.h>
+#include "model/base/clock.h"
 
 namespace {
 using gyrod::monotonic_ns;
@@ -243,7 +244,7 @@ double throughput(const std::string& socket, int n, bool binary, double seconds)
                 bytes += uint64_t(got);
                 if (!binary) lines += uint64_t(std::count(buf, buf + got, '\n'));
             }
-            rates[size_t(i)] = double(binary ? bytes / 96 : lines) / seconds;
+            rates[size_t(i)] = double(binary ? bytes / gyrod::wire::kBinaryRecordBytes : lines) / seconds;
         });
     for (auto& t : th) t.join();
     std::sort(rates.begin(), rates.end());

@@ -5,8 +5,9 @@
 #include <chrono>
 #include <cstdio>
 
+#include "model/lab/weights_file.h"
 #include "model/cnn.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
     app.add_option("--rate", rate, "sample rate (Hz)")->capture_default_str();
     app.add_option("--reps", reps, "timed batches (median reported)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
-    auto model = gyrod::CnnModel::load(weights);
+    auto model = gyrod::load_weights(weights);
     if (!model.ok()) { std::fprintf(stderr, "gyro-cnn-bench: %s\n", model.error().message.c_str()); return 2; }
     gyrod::Rng rng(1);
     std::vector<gyrod::Vec3> w(size_t(seconds * rate));

@@ -6,7 +6,8 @@
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
-#include "model/evaluation.h"
+#include "model/lab/weights_file.h"
+#include "model/lab/evaluation.h"
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
@@ -80,7 +81,7 @@ int main(int argc, char** argv) {
     std::optional<gyrod::CnnModel> cnn;
     for (const auto& m : methods)
         if ((m == "cnn" || m == "fused") && !cnn) {
-            auto loaded = gyrod::CnnModel::load(weights);
+            auto loaded = gyrod::load_weights(weights);
             if (!loaded.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", loaded.error().message.c_str()); return 2; }
             cnn = std::move(*loaded);
         }

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "drivers/iio_scan.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;

@@ -32,11 +32,11 @@
 #include <fstream>
 #include <string>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
 #include "drivers/source_uri.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 namespace {
 using gyrod::monotonic_ns;

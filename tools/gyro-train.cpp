@@ -8,7 +8,8 @@
 #include <filesystem>
 
 #include "drivers/csv_recording.h"
-#include "model/cnn_train.h"
+#include "model/lab/weights_file.h"
+#include "model/lab/cnn_train.h"
 #include "model/estimators.h"
 
 namespace {
@@ -137,7 +138,7 @@ int main(int argc, char** argv) {
     std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
     meta.created = date;
     gyrod::CnnModel model(p, meta);
-    if (auto st = model.save(out); !st.ok()) { std::fprintf(stderr, "gyro-train: %s\n", st.error().message.c_str()); return 1; }
+    if (auto st = gyrod::save_weights(out, model); !st.ok()) { std::fprintf(stderr, "gyro-train: %s\n", st.error().message.c_str()); return 1; }
     std::printf("wrote %s: %zu parameters, %d epochs, validation RMSE %.4f mrad/s (mean %.4f) in %.0f s\n", out.c_str(),
                 p.count(), rep.epochs_run, rep.val_rmse_mrad_s, rep.val_mean_rmse_mrad_s,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

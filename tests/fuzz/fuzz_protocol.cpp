@@ -8,8 +8,7 @@
 #include "daemon/protocol.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-    std::string error;
-    auto r = gyrod::parse_request(std::string_view(reinterpret_cast<const char*>(data), size), error);
-    if (!r && error.empty()) std::abort();
+    auto r = gyrod::parse_request(std::string_view(reinterpret_cast<const char*>(data), size));
+    if (!r && r.error().message.empty()) std::abort();
     return 0;
 }

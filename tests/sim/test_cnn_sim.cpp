@@ -2,17 +2,18 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "model/lab/weights_file.h"
 #include "model/calibrator.h"
 #include "model/cnn.h"
-#include "model/cnn_train.h"
-#include "model/evaluation.h"
+#include "model/lab/cnn_train.h"
+#include "model/lab/evaluation.h"
 #include "support/sim_boots.h"
 
 using namespace gyrod;
 
 namespace {
 CnnModel shipped() {
-    auto m = CnnModel::load(GYROD_WEIGHTS);
+    auto m = load_weights(GYROD_WEIGHTS);
     REQUIRE(m.ok());
     return std::move(*m);
 }

@@ -3,10 +3,10 @@
 #include <cmath>
 
 #include "drivers/sim_source.h"
-#include "model/allan.h"
+#include "model/lab/allan.h"
 #include "model/calibrator.h"
 #include "model/estimators.h"
-#include "model/evaluation.h"
+#include "model/lab/evaluation.h"
 #include "support/sim_boots.h"
 
 using namespace gyrod;

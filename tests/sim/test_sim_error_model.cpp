@@ -2,7 +2,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "model/allan.h"
+#include "model/lab/allan.h"
 #include "model/gyro_sim.h"
 
 using namespace gyrod;

@@ -2,7 +2,7 @@
 #pragma once
 #include <vector>
 
-#include "model/evaluation.h"
+#include "model/lab/evaluation.h"
 #include "model/gyro_sim.h"
 
 namespace gyrod::test {

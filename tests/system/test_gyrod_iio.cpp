@@ -10,7 +10,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
 #include "drivers/sim_source.h"
 #include "support/test_support.h"
 

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/state_store.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 #include "support/test_support.h"
 
 using namespace gyrod;

@@ -13,7 +13,7 @@
 #include <fstream>
 #include <regex>
 
-#include "drivers/unique_fd.h"
+#include "model/base/unique_fd.h"
 #include "support/test_support.h"
 
 using namespace gyrod;

@@ -5,9 +5,10 @@
 #include <cstdlib>
 #include <new>
 
+#include "model/lab/weights_file.h"
 #include "model/cnn.h"
-#include "model/cnn_train.h"
-#include "model/rng.h"
+#include "model/lab/cnn_train.h"
+#include "model/base/rng.h"
 #include "support/alloc_counter.h"
 
 using namespace gyrod;
@@ -124,7 +125,7 @@ TEST_CASE("weight files round-trip, and wrong, truncated or corrupt files are re
     flipped[flipped.find("fc1_b") + 12] ^= 1;
     CHECK(bad(flipped).find("checksum") != std::string::npos);
     CHECK(bad(R"({"format":"other"})").find("not a gyrod-cnn") != std::string::npos);
-    CHECK_FALSE(CnnModel::load("/nonexistent/weights.json").ok());
+    CHECK_FALSE(load_weights("/nonexistent/weights.json").ok());
 }
 
 TEST_CASE("inference allocates nothing after load", "[cnn][alloc]") {

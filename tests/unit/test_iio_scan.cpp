@@ -4,7 +4,7 @@
 #include <cstring>
 
 #include "drivers/iio_scan.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 using namespace gyrod;
 

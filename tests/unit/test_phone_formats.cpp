@@ -5,7 +5,7 @@
 
 #include "drivers/phone_formats.h"
 #include "model/clock_sync.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 using namespace gyrod;
 

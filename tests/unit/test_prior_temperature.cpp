@@ -4,7 +4,7 @@
 
 #include "model/calibrator.h"
 #include "model/prior.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 
 using namespace gyrod;
 

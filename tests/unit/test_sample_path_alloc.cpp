@@ -20,7 +20,7 @@
 
 #include "daemon/daemon.h"
 #include "drivers/source.h"
-#include "drivers/unique_fd.h"
+#include "model/base/unique_fd.h"
 #include "support/alloc_counter.h"
 #include "support/test_support.h"
 

@@ -3,7 +3,7 @@
 #include <array>
 #include <catch2/catch.hpp>
 
-#include "drivers/clock.h"
+#include "model/base/clock.h"
 #include "drivers/sim_source.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"

@@ -6,7 +6,7 @@
 #include "daemon/protocol.h"
 #include "daemon/state_store.h"
 #include "model/prior.h"
-#include "model/rng.h"
+#include "model/base/rng.h"
 #include "support/test_support.h"
 
 using namespace gyrod;
@@ -88,21 +88,23 @@ TEST_CASE("the prior comes from boot history", "[state][prior]") {
 }
 
 TEST_CASE("requests parse, and bad ones explain themselves", "[protocol]") {
-    std::string err;
-    auto w = parse_request(R"({"cmd":"watch","rate":10,"raw":true,"device":"d"})", err);
+    auto w = parse_request(R"({"cmd":"watch","rate":10,"raw":true,"device":"d"})");
     REQUIRE(w);
     CHECK(w->cmd == Command::Watch);
     CHECK(w->rate_hz == 10);
     CHECK(w->raw);
     CHECK(w->device == "d");
-    CHECK_FALSE(parse_request("{not json", err));
-    CHECK(err == "malformed JSON request");
-    CHECK_FALSE(parse_request(R"({"cmd":"dance"})", err));
-    CHECK(err.find("unknown command") != std::string::npos);
-    CHECK_FALSE(parse_request(R"({"cmd":"watch","rate":"fast"})", err));
-    CHECK_FALSE(parse_request(R"({"cmd":"watch","colour":1})", err));
-    CHECK(err.find("unknown option") != std::string::npos);
-    CHECK_FALSE(parse_request(R"([1,2])", err));
+    auto bad = parse_request("{not json");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message == "malformed JSON request");
+    bad = parse_request(R"({"cmd":"dance"})");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message.find("unknown command") != std::string::npos);
+    CHECK_FALSE(parse_request(R"({"cmd":"watch","rate":"fast"})"));
+    bad = parse_request(R"({"cmd":"watch","colour":1})");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message.find("unknown option") != std::string::npos);
+    CHECK_FALSE(parse_request(R"([1,2])"));
 }
 
 TEST_CASE("RATE records format without allocation into a fixed buffer", "[protocol]") {

@@ -1,4 +1,4 @@
-#include "model/cnn_train.h"
+#include "model/lab/cnn_train.h"
 
 #include <algorithm>
 #include <cmath>

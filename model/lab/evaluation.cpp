@@ -1,4 +1,4 @@
-#include "model/evaluation.h"
+#include "model/lab/evaluation.h"
 
 #include <algorithm>
 #include <cerrno>

@@ -1,7 +1,8 @@
 // Runtime faults as values: an errno-style code plus a human message.
-// Exceptions stop at startup/config boundaries; this is what crosses modules.
+// Exceptions stop at startup and config boundaries; this is what crosses modules.
 #pragma once
 #include <cassert>
+#include <cstring>
 #include <string>
 #include <utility>
 #include <variant>
@@ -36,5 +37,11 @@ struct Ok {};
 using Status = Result<Ok>;
 
 inline Error make_error(int code, std::string message) { return Error{code, std::move(message)}; }
+// The same code with context in front: "iio: bmi160: " + "in_anglvel_scale: ...".
+inline Error with_context(const Error& e, const std::string& context) { return Error{e.code, context + e.message}; }
+// An errno failure of `what`: "what: strerror(errno)".
+inline Error errno_error(const std::string& what, int code) {
+    return Error{code, what + ": " + std::strerror(code)};
+}
 
 }  // namespace gyrod

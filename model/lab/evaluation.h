@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "model/cnn.h"
-#include "model/result.h"
+#include "model/base/result.h"
 #include "model/types.h"
 
 namespace gyrod {

@@ -1,4 +1,4 @@
-#include "model/allan.h"
+#include "model/lab/allan.h"
 
 #include <Eigen/Dense>
 #include <cmath>

@@ -1,0 +1,78 @@
+// One served device, split by job: the source and its calibrator; the
+// counters of what arrived (DeviceStats); whether data flows (liveness);
+// and the calibration record the state file keeps (calibration_record.h).
+#pragma once
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "daemon/calibration_record.h"
+#include "daemon/options.h"
+#include "drivers/source.h"
+#include "model/base/log.h"
+#include "model/calibrator.h"
+
+namespace gyrod {
+
+// What arrived from a source: samples, gaps in its sequence, non-finite
+// values rejected at the door, and the rate measured from sample times.
+class DeviceStats {
+public:
+    // Counts one sample; false when it is rejected (non-finite).
+    bool count(const Sample& s);
+    void count_read_error() { ++read_errors_; }
+    uint64_t samples() const { return samples_; }
+    uint64_t gaps() const { return gaps_; }
+    uint64_t nonfinite() const { return nonfinite_; }
+    uint64_t read_errors() const { return read_errors_; }
+    double rate_measured_hz() const { return rate_measured_hz_; }
+    int64_t last_t_ns() const { return last_t_ns_; }
+    bool has_temp() const { return has_temp_; }
+    double last_temp_c() const { return last_temp_c_; }
+
+private:
+    uint64_t samples_ = 0, gaps_ = 0, nonfinite_ = 0, read_errors_ = 0;
+    uint64_t last_seq_ = 0;
+    bool have_seq_ = false;
+    int64_t last_t_ns_ = 0;
+    double period_ema_s_ = 0, rate_measured_hz_ = 0;
+    bool has_temp_ = false;
+    double last_temp_c_ = 0;
+};
+
+// The calibrator's options for one device: its noise model from the
+// configuration first, then what the source knows, then the device's stored
+// history; otherwise the detector learns it online.
+CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceNoise& source_noise, double rate_hz,
+                                         const DeviceState* stored);
+
+struct Device {
+    static constexpr size_t kBatch = 64;  // samples read per source read()
+
+    Device(int index, std::unique_ptr<Source> source, int history_boots);
+
+    int index;
+    std::unique_ptr<Source> source;
+    std::string id, id_json;             // the state-store key, and it JSON-quoted for RATE lines
+    Logger log;
+    std::unique_ptr<Calibrator> cal;
+    DeviceStats stats;
+    CalibrationRecord record;
+
+    // Liveness: data flowing, stopped (no-data) or ended (a replay finished).
+    int64_t last_arrival_ns = 0;
+    bool no_data = false, ended = false;
+    uint64_t source_generation = 0;      // the source's reopen count, as last seen
+
+    CalState last_state = CalState::Prior;  // for logging state changes
+    uint64_t rejected_logged = 0;
+    std::array<Sample, kBatch> batch{};
+
+    // The state served: "no-data" while data has stopped, else the calibrator's.
+    std::string_view served_state() const;
+    // This boot's calibration as the record wants it.
+    BootCalibration boot_calibration(double unix_s) const;
+};
+
+}  // namespace gyrod
