@@ -45,6 +45,9 @@ struct Columns {
     int temp = -1;
     int bias[3] = {-1, -1, -1};
     int moving = -1;
+    bool xsens = false;
+    bool has_accel() const { return accel[0] >= 0 && accel[1] >= 0 && accel[2] >= 0; }
+    bool has_truth() const { return bias[0] >= 0 && bias[1] >= 0 && bias[2] >= 0; }
 };
 
 // "Gyroscope x (rad/s)" -> base "gyroscope x", unit "rad/s".
@@ -68,27 +71,31 @@ int axis_of(const std::string& base) {
 
 bool starts(const std::string& s, std::string_view p) { return s.rfind(p, 0) == 0; }
 
-}  // namespace
-
-Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOptions& options) {
-    Recording rec;
-    size_t pos = 0, line_no = 0;
-    auto next_line = [&](std::string_view& line) {
-        while (pos < text.size()) {
-            size_t nl = text.find('\n', pos);
-            if (nl == std::string_view::npos) nl = text.size();
-            line = text.substr(pos, nl - pos);
-            pos = nl + 1;
-            ++line_no;
+// Lines without their end, blank ones skipped, with the line number.
+class LineReader {
+public:
+    explicit LineReader(std::string_view text) : text_(text) {}
+    bool next(std::string_view& line) {
+        while (pos_ < text_.size()) {
+            size_t nl = text_.find('\n', pos_);
+            if (nl == std::string_view::npos) nl = text_.size();
+            line = text_.substr(pos_, nl - pos_);
+            pos_ = nl + 1;
+            ++line_no_;
             if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
             if (!trim(line, kBlanks).empty()) return true;
         }
         return false;
-    };
-    std::string_view header;
-    if (!next_line(header)) return make_error(EINVAL, "empty recording: no header line");
+    }
+    size_t line_no() const { return line_no_; }
 
-    // Separator: the most frequent of tab, ';', ',' outside quotes in the header.
+private:
+    std::string_view text_;
+    size_t pos_ = 0, line_no_ = 0;
+};
+
+// The most frequent of tab, ';', ',' outside quotes in the header.
+char detect_separator(std::string_view header) {
     size_t counts[3] = {0, 0, 0};
     bool quoted = false;
     for (char c : header) {
@@ -98,128 +105,92 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
         if (c == ';') ++counts[1];
         if (c == ',') ++counts[2];
     }
-    const char sep = counts[0] >= counts[1] && counts[0] >= counts[2] && counts[0] > 0 ? '\t'
-                     : counts[1] >= counts[2] && counts[1] > 0                       ? ';'
-                                                                                      : ',';
+    if (counts[0] >= counts[1] && counts[0] >= counts[2] && counts[0] > 0) return '\t';
+    return counts[1] >= counts[2] && counts[1] > 0 ? ';' : ',';
+}
+
+void classify_column(const std::string& header_field, int idx, Columns& col) {
+    std::string base, unit;
+    split_unit(header_field, base, unit);
+    const int ax = axis_of(base);
+    if (col.time < 0 && (starts(base, "time") || base == "t" || base == "t_s" || base == "t_ns" || base == "t_ms")) {
+        col.time = idx;
+        if (unit == "ms" || base == "t_ms") col.time_scale = 1e-3;
+        else if (unit == "ns" || base == "t_ns") col.time_scale = 1e-9;
+        else if (unit == "us") col.time_scale = 1e-6;
+    } else if (starts(base, "true_bias") && ax >= 0) {
+        col.bias[ax] = idx;
+    } else if (base == "moving") {
+        col.moving = idx;
+    } else if (ax >= 0 && (starts(base, "gyro") || starts(base, "w_") || starts(base, "omega") ||
+                           starts(base, "angular") || base == "gx" || base == "gy" || base == "gz")) {
+        col.gyro[ax] = idx;
+        if (unit == "rad/s") { col.gyro_scale = 1.0; col.gyro_unit_known = true; }
+        if (unit == "deg/s" || unit == "dps" || unit == "°/s") { col.gyro_scale = kDegToRad; col.gyro_unit_known = true; }
+        if (starts(base, "w_")) col.xsens = true;
+    } else if (ax >= 0 && (starts(base, "acc") || starts(base, "f_") || base == "ax" || base == "ay" || base == "az")) {
+        col.accel[ax] = idx;
+        if (unit == "g") col.accel_scale = kStandardGravity_m_s2;
+    } else if (starts(base, "temp")) {
+        col.temp = idx;
+    }
+}
+
+Result<Columns> parse_header(std::string_view header, char sep, const CsvImportOptions& options, Recording& rec) {
     std::vector<std::string_view> fields;
     split_quoted(header, sep, fields);
     Columns col;
-    bool xsens = false;
-    for (size_t i = 0; i < fields.size(); ++i) {
-        const std::string h = lower(fields[i]);
-        std::string base, unit;
-        split_unit(h, base, unit);
-        const int ax = axis_of(base);
-        const int idx = int(i);
-        if (col.time < 0 && (starts(base, "time") || base == "t" || base == "t_s" || base == "t_ns" || base == "t_ms")) {
-            col.time = idx;
-            if (unit == "ms" || base == "t_ms") col.time_scale = 1e-3;
-            else if (unit == "ns" || base == "t_ns") col.time_scale = 1e-9;
-            else if (unit == "us") col.time_scale = 1e-6;
-        } else if (starts(base, "true_bias") && ax >= 0) {
-            col.bias[ax] = idx;
-        } else if (base == "moving") {
-            col.moving = idx;
-        } else if (ax >= 0 && (starts(base, "gyro") || starts(base, "w_") || starts(base, "omega") ||
-                               starts(base, "angular") || base == "gx" || base == "gy" || base == "gz")) {
-            col.gyro[ax] = idx;
-            if (unit == "rad/s") { col.gyro_scale = 1.0; col.gyro_unit_known = true; }
-            if (unit == "deg/s" || unit == "dps" || unit == "°/s") { col.gyro_scale = kDegToRad; col.gyro_unit_known = true; }
-            if (starts(base, "w_")) xsens = true;
-        } else if (ax >= 0 && (starts(base, "acc") || starts(base, "f_") || base == "ax" || base == "ay" || base == "az")) {
-            col.accel[ax] = idx;
-            if (unit == "g") col.accel_scale = kStandardGravity_m_s2;
-        } else if (starts(base, "temp")) {
-            col.temp = idx;
-        }
-    }
+    for (size_t i = 0; i < fields.size(); ++i) classify_column(lower(fields[i]), int(i), col);
     for (int a = 0; a < 3; ++a)
         if (col.gyro[a] < 0)
             return make_error(EINVAL, "header (line 1) has no gyro " + std::string(1, char('x' + a)) +
                                           " column; expected e.g. \"Gyroscope x (rad/s)\", gyro_x or w_x");
     if (col.time < 0) return make_error(EINVAL, "header (line 1) has no time column (Time, t, t_s, t_ns)");
     const bool phyphox = lower(header).find("gyroscope x") != std::string::npos;
-    rec.format = phyphox ? "phyphox" : xsens ? "xsens-dot" : "generic";
-    if (options.gyro_unit_rad_per_unit) {
-        col.gyro_scale = *options.gyro_unit_rad_per_unit;
-    } else if (!col.gyro_unit_known) {
-        if (xsens) {
-            col.gyro_scale = kDegToRad;  // Xsens DOT exports w_* in deg/s
-        } else {
-            rec.report.warnings.push_back("no gyro unit in the header; assuming rad/s");
-        }
-    }
-    bool has_accel = col.accel[0] >= 0 && col.accel[1] >= 0 && col.accel[2] >= 0;
-    const bool has_truth = col.bias[0] >= 0 && col.bias[1] >= 0 && col.bias[2] >= 0;
+    rec.format = phyphox ? "phyphox" : col.xsens ? "xsens-dot" : "generic";
+    if (options.gyro_unit_rad_per_unit) col.gyro_scale = *options.gyro_unit_rad_per_unit;
+    else if (!col.gyro_unit_known && col.xsens) col.gyro_scale = kDegToRad;  // Xsens DOT exports w_* in deg/s
+    else if (!col.gyro_unit_known) rec.report.warnings.push_back("no gyro unit in the header; assuming rad/s");
+    return col;
+}
 
-    auto warn = [&](std::string msg) {
-        if (rec.report.warnings.size() < 20) rec.report.warnings.push_back(std::move(msg));
+// One data row's numbers; the worst verdict of the fields it needs.
+struct Row {
+    ImuSample sample;
+    double t_s = 0;
+    Vec3 truth = Vec3::Zero();
+    double moving = 0;
+    NumberVerdict worst = NumberVerdict::Ok;
+};
+
+void parse_row(const std::vector<std::string_view>& fields, const Columns& col, bool decimal_comma, Row& row) {
+    auto get = [&](int idx, double& v) {
+        if (idx < 0 || idx >= int(fields.size())) {
+            row.worst = NumberVerdict::Bad;
+            return;
+        }
+        const NumberVerdict r = parse_number(fields[size_t(idx)], v, decimal_comma);
+        if (r == NumberVerdict::Bad) row.worst = NumberVerdict::Bad;
+        else if (r == NumberVerdict::NonFinite && row.worst == NumberVerdict::Ok) row.worst = NumberVerdict::NonFinite;
     };
-    std::string_view line;
-    bool first_data = true;
-    int decimal_comma = -1;  // decided on the first data row
-    while (next_line(line)) {
-        ++rec.report.data_rows;
-        split_quoted(line, sep, fields);
-        if (decimal_comma < 0) decimal_comma = (sep != ',' && line.find(',') != std::string_view::npos) ? 1 : 0;
-        const int needed = std::max({col.time, col.gyro[0], col.gyro[1], col.gyro[2]});
-        if (int(fields.size()) <= needed) {
-            ++rec.report.skipped_malformed;
-            warn("line " + std::to_string(line_no) + ": " + std::to_string(fields.size()) + " fields, too few");
-            first_data = false;
-            continue;
-        }
-        ImuSample s;
-        double t = 0;
-        NumberVerdict worst = NumberVerdict::Ok;
-        auto get = [&](int idx, double& v) {
-            if (idx < 0 || idx >= int(fields.size())) { worst = NumberVerdict::Bad; return; }
-            const NumberVerdict r = parse_number(fields[size_t(idx)], v, decimal_comma == 1);
-            if (r == NumberVerdict::Bad) worst = NumberVerdict::Bad;
-            else if (r == NumberVerdict::NonFinite && worst == NumberVerdict::Ok) worst = NumberVerdict::NonFinite;
-        };
-        get(col.time, t);
-        for (int a = 0; a < 3; ++a) get(col.gyro[a], s.gyro_rad_s[a]);
-        if (has_accel)
-            for (int a = 0; a < 3; ++a) get(col.accel[a], s.accel_m_s2[a]);
-        Vec3 truth = Vec3::Zero();
-        if (has_truth)
-            for (int a = 0; a < 3; ++a) get(col.bias[a], truth[a]);
-        double temp = 0, moving = 0;
-        if (col.temp >= 0 && col.temp < int(fields.size()) && !fields[size_t(col.temp)].empty()) get(col.temp, temp);
-        if (col.moving >= 0) get(col.moving, moving);
-        if (worst == NumberVerdict::Bad) {
-            ++rec.report.skipped_malformed;
-            warn("line " + std::to_string(line_no) + ": unparsable number");
-            first_data = false;
-            continue;
-        }
-        if (worst == NumberVerdict::NonFinite) {
-            ++rec.report.skipped_nonfinite;
-            warn("line " + std::to_string(line_no) + ": non-finite value (NaN/Inf) skipped");
-            first_data = false;
-            continue;
-        }
-        if (first_data && s.gyro_rad_s.isZero(0) && (!has_accel || s.accel_m_s2.isZero(0))) {
-            ++rec.report.skipped_zero_start;
-            warn("line " + std::to_string(line_no) + ": all-zero first row (start-up artefact) skipped");
-            first_data = false;
-            continue;
-        }
-        first_data = false;
-        s.t_ns = int64_t(std::llround(t * col.time_scale * 1e9));
-        s.gyro_rad_s *= col.gyro_scale;
-        s.has_accel = has_accel;
-        s.accel_m_s2 *= col.accel_scale;
-        s.has_temp = col.temp >= 0;
-        s.temp_c = temp;
-        rec.samples.push_back(s);
-        if (has_truth) {
-            rec.true_bias_rad_s.push_back(truth);
-            rec.true_moving.push_back(moving != 0 ? 1 : 0);
-        }
-    }
-    rec.report.kept = rec.samples.size();
+    get(col.time, row.t_s);
+    for (int a = 0; a < 3; ++a) get(col.gyro[a], row.sample.gyro_rad_s[a]);
+    if (col.has_accel())
+        for (int a = 0; a < 3; ++a) get(col.accel[a], row.sample.accel_m_s2[a]);
+    if (col.has_truth())
+        for (int a = 0; a < 3; ++a) get(col.bias[a], row.truth[a]);
+    double temp = 0;
+    if (col.temp >= 0 && col.temp < int(fields.size()) && !fields[size_t(col.temp)].empty()) get(col.temp, temp);
+    if (col.moving >= 0) get(col.moving, row.moving);
+    ImuSample& s = row.sample;
+    s.t_ns = int64_t(std::llround(row.t_s * col.time_scale * 1e9));
+    s.has_accel = col.has_accel();
+    s.has_temp = col.temp >= 0;
+    s.temp_c = temp;
+}
+
+// The rate from the median time step; the samples must move forward in time.
+Status set_rate(Recording& rec) {
     if (rec.samples.size() < 2) return make_error(EINVAL, "recording has fewer than two usable samples");
     std::vector<int64_t> dt;
     dt.reserve(rec.samples.size());
@@ -228,6 +199,56 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
     const int64_t med = dt[dt.size() / 2];
     if (med <= 0) return make_error(EINVAL, "recording time column does not increase");
     rec.rate_hz = 1e9 / double(med);
+    return Ok{};
+}
+
+}  // namespace
+
+Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOptions& options) {
+    Recording rec;
+    LineReader lines(text);
+    std::string_view line;
+    if (!lines.next(line)) return make_error(EINVAL, "empty recording: no header line");
+    const char sep = detect_separator(line);
+    auto col = parse_header(line, sep, options, rec);
+    if (!col.ok()) return col.error();
+    auto skip = [&](size_t& counter, const std::string& why) {
+        ++counter;
+        if (rec.report.warnings.size() < 20) rec.report.warnings.push_back("line " + std::to_string(lines.line_no()) + ": " + why);
+    };
+    std::vector<std::string_view> fields;
+    bool first_data = true;
+    int decimal_comma = -1;  // decided on the first data row
+    const int needed = std::max({col->time, col->gyro[0], col->gyro[1], col->gyro[2]});
+    for (; lines.next(line); first_data = false) {
+        ++rec.report.data_rows;
+        split_quoted(line, sep, fields);
+        if (decimal_comma < 0) decimal_comma = (sep != ',' && line.find(',') != std::string_view::npos) ? 1 : 0;
+        if (int(fields.size()) <= needed) {
+            skip(rec.report.skipped_malformed, std::to_string(fields.size()) + " fields, too few");
+            continue;
+        }
+        Row row;
+        parse_row(fields, *col, decimal_comma == 1, row);
+        ImuSample& s = row.sample;
+        if (row.worst == NumberVerdict::Bad) {
+            skip(rec.report.skipped_malformed, "unparsable number");
+        } else if (row.worst == NumberVerdict::NonFinite) {
+            skip(rec.report.skipped_nonfinite, "non-finite value (NaN/Inf) skipped");
+        } else if (first_data && s.gyro_rad_s.isZero(0) && (!s.has_accel || s.accel_m_s2.isZero(0))) {
+            skip(rec.report.skipped_zero_start, "all-zero first row (start-up artefact) skipped");
+        } else {
+            s.gyro_rad_s *= col->gyro_scale;
+            s.accel_m_s2 *= col->accel_scale;
+            rec.samples.push_back(s);
+            if (col->has_truth()) {
+                rec.true_bias_rad_s.push_back(row.truth);
+                rec.true_moving.push_back(row.moving != 0 ? 1 : 0);
+            }
+        }
+    }
+    rec.report.kept = rec.samples.size();
+    if (auto st = set_rate(rec); !st.ok()) return st.error();
     return rec;
 }
 

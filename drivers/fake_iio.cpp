@@ -226,100 +226,119 @@ Status FakeIioDevice::restore(bool buffered) {
     return build_tree();
 }
 
+// What the streaming thread knows of the reader's configuration.
+struct FakeIioDevice::StreamState {
+    std::vector<Chan> all, enabled;
+    ScanLayout layout;
+    bool enabled_state = false, realtime = true;
+    int64_t next_check_ns = 0;
+    std::vector<uint8_t> pending;  // encoded scans not yet written: fewer than the watermark
+    long watermark = 1;
+    Mat3 to_sensor;                // the sensor sees the body rate rotated back
+};
+
 void FakeIioDevice::stream() {
     auto made = make_source(cfg_.sim_uri);
     if (!made.ok()) return;
     std::unique_ptr<Source> src = std::move(*made);
     if (!src->open().ok()) return;
-    const std::vector<Chan> all = channels_of(cfg_);
-    std::vector<Chan> enabled;
-    ScanLayout layout;
-    bool enabled_state = false, realtime = true;
-    int64_t next_check_ns = 0;
+    StreamState st;
+    st.all = channels_of(cfg_);
+    st.to_sensor = cfg_.mount.transpose();
     std::array<Sample, 64> batch{};
-    std::vector<uint8_t> pending;  // encoded scans not yet written: fewer than the watermark
-    long watermark = 1;
-    const Mat3 to_sensor = cfg_.mount.transpose();  // the sensor sees the body rate rotated back
     while (!stop_) {
         pollfd p{src->fd(), POLLIN, 0};
         if (::poll(&p, 1, 20) <= 0) continue;
         auto n = src->read(batch);
         if (!n.ok() || *n == 0) continue;
         std::lock_guard<std::mutex> lock(mu_);
-        const int64_t now = monotonic_ns();
-        if (present_ && now >= next_check_ns) {  // what the reader configured, as a driver would see it
-            next_check_ns = now + 10'000'000;
-            const bool en = slurp(device_dir() + "/buffer/enable") == "1";
-            if (en && !enabled_state) {
-                enabled.clear();
-                std::vector<ScanType> types;
-                for (const Chan& c : all)
-                    if (slurp(device_dir() + "/scan_elements/" + c.file + "_en") == "1") {
-                        enabled.push_back(c);
-                        types.push_back(c.type);
-                    }
-                layout = compute_scan_layout(types);
-                realtime = slurp(device_dir() + "/current_timestamp_clock") != "monotonic";
-                watermark = std::max(1L, std::atol(slurp(device_dir() + "/buffer/watermark").c_str()));
-                pending.clear();
-            }
-            if (!en && enabled_state && fifo_fd_ >= 0) {  // disabled: what was queued is gone
-                uint8_t junk[4096];
-                while (::read(fifo_fd_, junk, sizeof junk) > 0) {
-                }
-            }
-            enabled_state = en;
-        }
-        if (present_ && !cfg_.buffered && !stalled_) {  // no buffer: the latest values sit in _raw
-            const Sample& last = batch[*n - 1];
-            const Vec3 g = to_sensor * last.gyro_rad_s;
-            const char* xyz[] = {"x", "y", "z"};
-            for (int a = 0; a < 3; ++a)
-                write_text(device_dir() + "/in_anglvel_" + xyz[a] + "_raw",
-                           std::to_string(std::llround(g[a] / cfg_.gyro_scale - cfg_.gyro_offset)));
+        follow_reader(st, monotonic_ns());
+        const std::span<const Sample> samples(batch.data(), *n);
+        if (present_ && !cfg_.buffered && !stalled_) {
+            write_raw(st, samples.back());
             scans_written_ += *n;
             continue;
         }
-        if (!present_ || !enabled_state || stalled_ || fifo_fd_ < 0 || layout.scan_bytes == 0) {
+        if (!present_ || !st.enabled_state || stalled_ || fifo_fd_ < 0 || st.layout.scan_bytes == 0) {
             scans_dropped_ += *n;
             continue;
         }
-        timespec rt{}, mono{};
-        ::clock_gettime(CLOCK_REALTIME, &rt);
-        ::clock_gettime(CLOCK_MONOTONIC, &mono);
-        const int64_t mono_to_rt = (int64_t(rt.tv_sec) - int64_t(mono.tv_sec)) * 1'000'000'000 + (rt.tv_nsec - mono.tv_nsec);
-        const size_t first = pending.size();
-        pending.resize(first + *n * layout.scan_bytes, 0);
-        for (size_t i = 0; i < *n; ++i) {
-            const Sample& s = batch[i];
-            uint8_t* scan = pending.data() + first + i * layout.scan_bytes;
-            const Vec3 g = to_sensor * s.gyro_rad_s;
-            const Vec3 acc = to_sensor * s.accel_m_s2;
-            for (size_t c = 0; c < enabled.size(); ++c) {
-                const Chan& ch = enabled[c];
-                int64_t v = 0;
-                switch (ch.kind) {
-                    case 0: v = std::llround(g[ch.axis] / cfg_.gyro_scale - cfg_.gyro_offset); break;
-                    case 1: v = std::llround(acc[ch.axis] / cfg_.accel_scale); break;
-                    case 2: v = std::llround(s.temp_c * 1000.0 / kTempScale - kTempOffset); break;
-                    default: v = s.t_ns + (realtime ? mono_to_rt : 0); break;
-                }
-                for (unsigned k = 0; k < ch.type.repeat; ++k) encode_scan_element(scan + layout.offsets[c], ch.type, v, k);
-            }
-        }
-        // As the kernel's poll does, the reader wakes when `watermark` scans
-        // wait: they are written together, whole scans per write, each write
-        // <= PIPE_BUF so it is atomic and the reader never sees a torn scan.
-        if (cfg_.deliver_at_watermark && pending.size() < size_t(watermark) * layout.scan_bytes) continue;
-        const size_t per_write = std::max<size_t>(1, 4096 / layout.scan_bytes) * layout.scan_bytes;
-        for (size_t off = 0; off < pending.size(); off += per_write) {
-            const size_t len = std::min(per_write, pending.size() - off);
-            const ssize_t w = ::write(fifo_fd_, pending.data() + off, len);
-            if (w == ssize_t(len)) scans_written_ += len / layout.scan_bytes;
-            else scans_dropped_ += len / layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
-        }
-        pending.clear();
+        encode(st, samples);
+        deliver(st);
     }
+}
+
+// What the reader configured, as a driver would see it, checked every 10 ms.
+void FakeIioDevice::follow_reader(StreamState& st, int64_t now) {
+    if (!present_ || now < st.next_check_ns) return;
+    st.next_check_ns = now + 10'000'000;
+    const bool en = slurp(device_dir() + "/buffer/enable") == "1";
+    if (en && !st.enabled_state) {
+        st.enabled.clear();
+        std::vector<ScanType> types;
+        for (const Chan& c : st.all)
+            if (slurp(device_dir() + "/scan_elements/" + c.file + "_en") == "1") {
+                st.enabled.push_back(c);
+                types.push_back(c.type);
+            }
+        st.layout = compute_scan_layout(types);
+        st.realtime = slurp(device_dir() + "/current_timestamp_clock") != "monotonic";
+        st.watermark = std::max(1L, std::atol(slurp(device_dir() + "/buffer/watermark").c_str()));
+        st.pending.clear();
+    }
+    if (!en && st.enabled_state && fifo_fd_ >= 0) {  // disabled: what was queued is gone
+        uint8_t junk[4096];
+        while (::read(fifo_fd_, junk, sizeof junk) > 0) {
+        }
+    }
+    st.enabled_state = en;
+}
+
+// No buffer: the latest values sit in _raw.
+void FakeIioDevice::write_raw(const StreamState& st, const Sample& last) {
+    const Vec3 g = st.to_sensor * last.gyro_rad_s;
+    const char* xyz[] = {"x", "y", "z"};
+    for (int a = 0; a < 3; ++a)
+        write_text(device_dir() + "/in_anglvel_" + xyz[a] + "_raw",
+                   std::to_string(std::llround(g[a] / cfg_.gyro_scale - cfg_.gyro_offset)));
+}
+
+void FakeIioDevice::encode(StreamState& st, std::span<const Sample> samples) {
+    const int64_t mono_to_rt = clock_ns(CLOCK_REALTIME) - clock_ns(CLOCK_MONOTONIC);
+    const size_t first = st.pending.size();
+    st.pending.resize(first + samples.size() * st.layout.scan_bytes, 0);
+    for (size_t i = 0; i < samples.size(); ++i) {
+        const Sample& s = samples[i];
+        uint8_t* scan = st.pending.data() + first + i * st.layout.scan_bytes;
+        const Vec3 g = st.to_sensor * s.gyro_rad_s;
+        const Vec3 acc = st.to_sensor * s.accel_m_s2;
+        for (size_t c = 0; c < st.enabled.size(); ++c) {
+            const Chan& ch = st.enabled[c];
+            int64_t v = 0;
+            switch (ch.kind) {
+                case 0: v = std::llround(g[ch.axis] / cfg_.gyro_scale - cfg_.gyro_offset); break;
+                case 1: v = std::llround(acc[ch.axis] / cfg_.accel_scale); break;
+                case 2: v = std::llround(s.temp_c * 1000.0 / kTempScale - kTempOffset); break;
+                default: v = s.t_ns + (st.realtime ? mono_to_rt : 0); break;
+            }
+            for (unsigned k = 0; k < ch.type.repeat; ++k) encode_scan_element(scan + st.layout.offsets[c], ch.type, v, k);
+        }
+    }
+}
+
+// As the kernel's poll does, the reader wakes when `watermark` scans wait:
+// they are written together, whole scans per write, each write <= PIPE_BUF
+// so it is atomic and the reader never sees a torn scan.
+void FakeIioDevice::deliver(StreamState& st) {
+    if (cfg_.deliver_at_watermark && st.pending.size() < size_t(st.watermark) * st.layout.scan_bytes) return;
+    const size_t per_write = std::max<size_t>(1, 4096 / st.layout.scan_bytes) * st.layout.scan_bytes;
+    for (size_t off = 0; off < st.pending.size(); off += per_write) {
+        const size_t len = std::min(per_write, st.pending.size() - off);
+        const ssize_t w = ::write(fifo_fd_, st.pending.data() + off, len);
+        if (w == ssize_t(len)) scans_written_ += len / st.layout.scan_bytes;
+        else scans_dropped_ += len / st.layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
+    }
+    st.pending.clear();
 }
 
 }  // namespace gyrod

@@ -11,10 +11,12 @@
 #include <atomic>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <thread>
 
 #include "drivers/iio_scan.h"
+#include "drivers/sample.h"
 #include "model/base/result.h"
 #include "model/types.h"
 
@@ -74,9 +76,13 @@ public:
     std::string read_attr(const std::string& rel) const;  // "" if absent
 
 private:
+    struct StreamState;
     Status build_tree();
     void stream();
-    void refresh_layout();
+    void follow_reader(StreamState& st, int64_t now_ns);
+    void write_raw(const StreamState& st, const Sample& last);
+    void encode(StreamState& st, std::span<const Sample> samples);
+    void deliver(StreamState& st);
 
     FakeIioConfig cfg_;
     std::atomic<bool> stop_{false}, stalled_{false};

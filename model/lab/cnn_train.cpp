@@ -145,72 +145,119 @@ Eval evaluate_set(const CnnParams& p, const std::vector<TrainSample>& data, cons
 }
 }  // namespace
 
+namespace {
+void shuffle(std::vector<size_t>& v, Rng& rng) {
+    for (size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[size_t(rng.uniform() * double(i))]);
+}
+
+// Adam over every tensor but sigma_scale (fitted after training).
+class Adam {
+public:
+    Adam(CnnParams& params, const TrainOptions& o) : o_(o), m_(params), v_(params), pt_(params.tensors()) {
+        zero(m_);
+        zero(v_);
+        mt_ = m_.tensors();
+        vt_ = v_.tensors();
+    }
+    // One step with the mean of the workers' gradients, summed in a fixed order.
+    void step(std::vector<CnnParams>& grads, double scale) {
+        ++step_;
+        std::vector<decltype(pt_)> gt;
+        for (auto& g : grads) gt.push_back(g.tensors());
+        const double c1 = 1.0 - std::pow(o_.beta1, double(step_)), c2 = 1.0 - std::pow(o_.beta2, double(step_));
+        for (size_t k = 0; k < pt_.size(); ++k) {
+            if (pt_[k].first == "sigma_scale") continue;
+            std::vector<double>& P = *pt_[k].second;
+            for (size_t i = 0; i < P.size(); ++i) {
+                double g = 0;
+                for (const auto& t : gt) g += (*t[k].second)[i];
+                g *= scale;
+                double& mi = (*mt_[k].second)[i];
+                double& vi = (*vt_[k].second)[i];
+                mi = o_.beta1 * mi + (1 - o_.beta1) * g;
+                vi = o_.beta2 * vi + (1 - o_.beta2) * g * g;
+                P[i] -= o_.lr * (mi / c1) / (std::sqrt(vi / c2) + o_.eps);
+            }
+        }
+    }
+
+private:
+    const TrainOptions& o_;
+    CnnParams m_, v_;
+    std::vector<std::pair<std::string, std::vector<double>*>> pt_, mt_, vt_;
+    long step_ = 0;
+};
+
+// Gradients of one minibatch [b0, b1): worker t takes every threads-th sample.
+double batch_gradients(const CnnParams& params, const std::vector<TrainSample>& data, const std::vector<size_t>& train,
+                       size_t b0, size_t b1, std::vector<CnnParams>& grads, std::vector<CnnWorkspace>& wss) {
+    const size_t threads = grads.size();
+    std::vector<double> losses(threads, 0.0);
+    auto work = [&](size_t t) {
+        zero(grads[t]);
+        CnnOutput out;
+        Vec3 dc, dv;
+        for (size_t i = b0 + t; i < b1; i += threads) {
+            const TrainSample& s = data[train[i]];
+            cnn_forward(params, s.in, wss[t], out);
+            losses[t] += cnn_sample_loss(out, s.target, dc, dv);
+            cnn_backward(params, s.in, wss[t], dc, dv, grads[t]);
+        }
+    };
+    std::vector<std::thread> pool;
+    for (size_t t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+    double loss = 0;
+    for (double l : losses) loss += l;
+    return loss;
+}
+
+// Post-hoc sigma calibration on the validation split: the scale that puts
+// 68.3 % of errors within 1 sigma (the log-variance head alone runs wide).
+void calibrate_sigma(CnnParams& params, const std::vector<TrainSample>& data, const std::vector<size_t>& val,
+                     CnnWorkspace& ws) {
+    std::vector<double> ratios;
+    CnnOutput out;
+    for (size_t i : val) {
+        cnn_forward(params, data[i].in, ws, out);
+        for (int a = 0; a < 3; ++a)
+            ratios.push_back(std::abs(out.correction[a] - data[i].target[a]) / std::exp(0.5 * out.log_var[a]));
+    }
+    if (ratios.empty()) return;
+    const size_t q = size_t(0.683 * double(ratios.size()));
+    std::nth_element(ratios.begin(), ratios.begin() + long(q), ratios.end());
+    params.sigma_scale[0] = std::clamp(ratios[q], 0.1, 10.0);
+}
+}  // namespace
+
 TrainReport train_cnn(CnnParams& params, std::vector<TrainSample>& data, const TrainOptions& o) {
     TrainReport rep;
     Rng rng(o.seed);
     std::vector<size_t> order(data.size());
     std::iota(order.begin(), order.end(), 0);
-    for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[size_t(rng.uniform() * double(i))]);
+    shuffle(order, rng);
     const size_t n_val = size_t(double(data.size()) * o.val_fraction);
-    std::vector<size_t> val(order.begin(), order.begin() + long(n_val));
+    const std::vector<size_t> val(order.begin(), order.begin() + long(n_val));
     std::vector<size_t> train(order.begin() + long(n_val), order.end());
     int max_len = 1;
     for (const auto& s : data) max_len = std::max(max_len, s.in.length);
 
-    const int threads = std::max(1, o.threads);
-    std::vector<CnnParams> grads(size_t(threads), params);
-    std::vector<CnnWorkspace> wss(static_cast<size_t>(threads));
+    const size_t threads = size_t(std::max(1, o.threads));
+    std::vector<CnnParams> grads(threads, params);
+    std::vector<CnnWorkspace> wss(threads);
     for (auto& ws : wss) ws.reserve(params.arch, max_len);
-    CnnParams m = params, v = params, best = params;
-    zero(m);
-    zero(v);
-    auto pt = params.tensors();
-    auto mt = m.tensors();
-    auto vt = v.tensors();
-    std::vector<decltype(pt)> gt;
-    for (auto& g : grads) gt.push_back(g.tensors());
+    Adam adam(params, o);
+    CnnParams best = params;
     double best_val = 1e300;
     int since_best = 0;
-    long step = 0;
     for (int epoch = 0; epoch < o.epochs; ++epoch) {
-        for (size_t i = train.size(); i > 1; --i) std::swap(train[i - 1], train[size_t(rng.uniform() * double(i))]);
+        shuffle(train, rng);
         double train_loss = 0;
         for (size_t b0 = 0; b0 < train.size(); b0 += size_t(o.batch)) {
             const size_t b1 = std::min(train.size(), b0 + size_t(o.batch));
-            std::vector<double> losses(size_t(threads), 0.0);
-            auto work = [&](int t) {
-                zero(grads[size_t(t)]);
-                CnnOutput out;
-                Vec3 dc, dv;
-                for (size_t i = b0 + size_t(t); i < b1; i += size_t(threads)) {
-                    const TrainSample& s = data[train[i]];
-                    cnn_forward(params, s.in, wss[size_t(t)], out);
-                    losses[size_t(t)] += cnn_sample_loss(out, s.target, dc, dv);
-                    cnn_backward(params, s.in, wss[size_t(t)], dc, dv, grads[size_t(t)]);
-                }
-            };
-            std::vector<std::thread> pool;
-            for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-            work(0);
-            for (auto& th : pool) th.join();
-            for (double l : losses) train_loss += l;
-            ++step;
-            const double scale = 1.0 / double(b1 - b0);
-            const double c1 = 1.0 - std::pow(o.beta1, double(step)), c2 = 1.0 - std::pow(o.beta2, double(step));
-            for (size_t k = 0; k < pt.size(); ++k) {
-                if (pt[k].first == "sigma_scale") continue;  // fitted after training
-                std::vector<double>& P = *pt[k].second;
-                for (size_t i = 0; i < P.size(); ++i) {
-                    double g = 0;
-                    for (int t = 0; t < threads; ++t) g += (*gt[size_t(t)][k].second)[i];  // fixed order
-                    g *= scale;
-                    double& mi = (*mt[k].second)[i];
-                    double& vi = (*vt[k].second)[i];
-                    mi = o.beta1 * mi + (1 - o.beta1) * g;
-                    vi = o.beta2 * vi + (1 - o.beta2) * g * g;
-                    P[i] -= o.lr * (mi / c1) / (std::sqrt(vi / c2) + o.eps);
-                }
-            }
+            train_loss += batch_gradients(params, data, train, b0, b1, grads, wss);
+            adam.step(grads, 1.0 / double(b1 - b0));
         }
         const Eval ev = evaluate_set(params, data, val, wss[0]);
         rep.epochs_run = epoch + 1;
@@ -224,22 +271,7 @@ TrainReport train_cnn(CnnParams& params, std::vector<TrainSample>& data, const T
         }
     }
     params = best;
-    // Post-hoc sigma calibration on the validation split: the scale that puts
-    // 68.3 % of errors within 1 sigma (the log-variance head alone runs wide).
-    {
-        std::vector<double> ratios;
-        CnnOutput out;
-        for (size_t i : val) {
-            cnn_forward(params, data[i].in, wss[0], out);
-            for (int a = 0; a < 3; ++a)
-                ratios.push_back(std::abs(out.correction[a] - data[i].target[a]) / std::exp(0.5 * out.log_var[a]));
-        }
-        if (!ratios.empty()) {
-            const size_t q = size_t(0.683 * double(ratios.size()));
-            std::nth_element(ratios.begin(), ratios.begin() + long(q), ratios.end());
-            params.sigma_scale[0] = std::clamp(ratios[q], 0.1, 10.0);
-        }
-    }
+    calibrate_sigma(params, data, val, wss[0]);
     const Eval ev = evaluate_set(params, data, val, wss[0]);
     rep.best_val_loss = ev.loss;
     rep.val_rmse_mrad_s = ev.se_cnn;

@@ -65,7 +65,8 @@ std::vector<size_t> window_starts(size_t len, size_t win, bool power_up) {
 
 }  // namespace
 
-Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
+namespace {
+Status validate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
     if (recs.empty()) return make_error(EINVAL, "no recordings to evaluate");
     for (const auto& m : opt.methods)
         if (!is_known_method(m))
@@ -74,78 +75,109 @@ Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOp
             return make_error(EINVAL, "method '" + m + "' needs a weight file");
     for (double t : opt.windows_s)
         if (!(t > 0)) return make_error(EINVAL, "window lengths must be positive");
-
-    // Labels: the long-window mean of each recording.
-    std::vector<Vec3> labels;
-    double shortest_s = 1e300;
-    for (const auto& r : recs) {
+    for (const auto& r : recs)
         if (r.rate_hz <= 0 || r.gyro_rad_s.size() < 2) return make_error(EINVAL, "a recording is empty or has no rate");
+    return Ok{};
+}
+
+// The label of each recording: its known bias, else its long-window mean.
+std::vector<Vec3> labels_of(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
+    std::vector<Vec3> labels;
+    for (const auto& r : recs) {
         size_t n = r.gyro_rad_s.size();
         if (opt.label_seconds > 0) n = std::min(n, size_t(opt.label_seconds * r.rate_hz));
         labels.push_back(r.label_rad_s ? *r.label_rad_s
                                        : estimate_mean(std::span<const Vec3>(r.gyro_rad_s.data(), n)).bias_rad_s);
-        shortest_s = std::min(shortest_s, double(r.gyro_rad_s.size()) / r.rate_hz);
     }
-    // Priors per recording, from the labels of up to prior_boots earlier ones.
-    std::vector<BiasPrior> priors(recs.size());
-    if (opt.prior_boots > 0) {
-        PriorOptions po;
-        po.default_repeatability_rad_s = opt.default_repeatability_rad_s;
-        for (size_t i = 0; i < recs.size(); ++i) {
-            std::vector<BootRecord> hist;
-            for (size_t j = i >= size_t(opt.prior_boots) ? i - size_t(opt.prior_boots) : 0; j < i; ++j)
-                hist.push_back({labels[j], Vec3::Constant(1e-5), 0, false, 0, 0});
-            priors[i] = prior_from_history(hist, po);
-        }
+    return labels;
+}
+
+// Priors per recording, from the labels of up to prior_boots earlier ones.
+std::vector<BiasPrior> priors_of(const std::vector<Vec3>& labels, const EvalOptions& opt) {
+    std::vector<BiasPrior> priors(labels.size());
+    if (opt.prior_boots <= 0) return priors;
+    PriorOptions po;
+    po.default_repeatability_rad_s = opt.default_repeatability_rad_s;
+    for (size_t i = 0; i < labels.size(); ++i) {
+        std::vector<BootRecord> hist;
+        for (size_t j = i >= size_t(opt.prior_boots) ? i - size_t(opt.prior_boots) : 0; j < i; ++j)
+            hist.push_back({labels[j], Vec3::Constant(1e-5), 0, false, 0, 0});
+        priors[i] = prior_from_history(hist, po);
+    }
+    return priors;
+}
+
+// Scores every method and T for one protocol (all windows, or the power-up one).
+class ProtocolScorer {
+public:
+    ProtocolScorer(const std::vector<EvalRecording>& recs, const std::vector<Vec3>& labels,
+                   const std::vector<BiasPrior>& priors, const EvalOptions& opt, bool power_up)
+        : recs_(recs), labels_(labels), priors_(priors), opt_(opt), power_up_(power_up) {
+        double shortest_s = 1e300;
+        for (const auto& r : recs) shortest_s = std::min(shortest_s, double(r.gyro_rad_s.size()) / r.rate_hz);
+        // The mean's RMSE over a grid of T, for the equivalent averaging time.
+        for (double t = 0.1; t <= std::min(60.0, shortest_s / 2) * 1.0001; t *= 1.25) grid_.push_back(t);
+        for (double t : grid_) grid_rmse_.push_back(score("mean", t).rmse_mrad_s());
     }
 
-    // The mean's RMSE over a grid of T, for the equivalent averaging time.
-    std::vector<double> grid;
-    for (double t = 0.1; t <= std::min(60.0, shortest_s / 2) * 1.0001; t *= 1.25) grid.push_back(t);
-
-    EvalResult out;
-    out.recordings = recs.size();
-    std::vector<double> scratch;
-    for (const bool power_up : {false, true}) {
-        const std::string proto = power_up ? "power-up" : "all";
-        auto score = [&](const std::string& method, double t) {
-            Scorer sc;
-            for (size_t i = size_t(std::max(0, opt.min_prior_boots)); i < recs.size(); ++i) {
-                const auto& g = recs[i].gyro_rad_s;
-                const size_t win = size_t(std::llround(t * recs[i].rate_hz));
-                for (size_t s : window_starts(g.size(), win, power_up))
-                    sc.add(estimate(method, std::span<const Vec3>(g.data() + s, win), recs[i].rate_hz, priors[i],
-                                    opt.cnn, scratch) -
-                           labels[i]);
-            }
-            return sc;
-        };
-        std::vector<double> grid_rmse;
-        for (double t : grid) grid_rmse.push_back(score("mean", t).rmse_mrad_s());
-        auto equiv = [&](double rmse) -> std::optional<double> {
-            // Walk the (noisy, mostly decreasing) curve for the first crossing; log-log interpolation.
-            for (size_t k = 1; k < grid.size(); ++k) {
-                const double a = grid_rmse[k - 1], b = grid_rmse[k];
-                if ((a - rmse) * (b - rmse) <= 0 && a > 0 && b > 0 && a != b) {
-                    const double f = std::log(rmse / a) / std::log(b / a);
-                    return grid[k - 1] * std::pow(grid[k] / grid[k - 1], f);
-                }
-            }
-            return std::nullopt;
-        };
-        for (double t : opt.windows_s) {
+    void fill(std::map<std::string, std::map<std::string, EvalCell>>& table) {
+        for (double t : opt_.windows_s) {
             const Scorer base = score("mean", t);
-            for (const auto& m : opt.methods) {
+            for (const auto& m : opt_.methods) {
                 const Scorer sc = m == "mean" ? base : score(m, t);
                 EvalCell cell;
                 cell.windows = sc.n;
                 cell.rmse_mrad_s = sc.rmse_mrad_s();
                 cell.gamma_pct = base.rmse_mrad_s() > 0 ? cell.rmse_mrad_s / base.rmse_mrad_s() * 100 : 0;
-                cell.equiv_s = m == "mean" ? std::optional<double>(t) : equiv(cell.rmse_mrad_s);
-                if (sc.n > 0) out.protocols[proto][m][window_key(t)] = cell;
+                cell.equiv_s = m == "mean" ? std::optional<double>(t) : equivalent_s(cell.rmse_mrad_s);
+                if (sc.n > 0) table[m][window_key(t)] = cell;
             }
         }
     }
+
+private:
+    Scorer score(const std::string& method, double t) {
+        Scorer sc;
+        for (size_t i = size_t(std::max(0, opt_.min_prior_boots)); i < recs_.size(); ++i) {
+            const auto& g = recs_[i].gyro_rad_s;
+            const size_t win = size_t(std::llround(t * recs_[i].rate_hz));
+            for (size_t s : window_starts(g.size(), win, power_up_))
+                sc.add(estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz, priors_[i],
+                                opt_.cnn, scratch_) -
+                       labels_[i]);
+        }
+        return sc;
+    }
+
+    // The first crossing of the (noisy, mostly decreasing) mean curve; log-log interpolation.
+    std::optional<double> equivalent_s(double rmse) const {
+        for (size_t k = 1; k < grid_.size(); ++k) {
+            const double a = grid_rmse_[k - 1], b = grid_rmse_[k];
+            if ((a - rmse) * (b - rmse) <= 0 && a > 0 && b > 0 && a != b) {
+                const double f = std::log(rmse / a) / std::log(b / a);
+                return grid_[k - 1] * std::pow(grid_[k] / grid_[k - 1], f);
+            }
+        }
+        return std::nullopt;
+    }
+
+    const std::vector<EvalRecording>& recs_;
+    const std::vector<Vec3>& labels_;
+    const std::vector<BiasPrior>& priors_;
+    const EvalOptions& opt_;
+    bool power_up_;
+    std::vector<double> grid_, grid_rmse_, scratch_;
+};
+}  // namespace
+
+Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
+    if (auto st = validate(recs, opt); !st.ok()) return st.error();
+    const std::vector<Vec3> labels = labels_of(recs, opt);
+    const std::vector<BiasPrior> priors = priors_of(labels, opt);
+    EvalResult out;
+    out.recordings = recs.size();
+    for (const bool power_up : {false, true})
+        ProtocolScorer(recs, labels, priors, opt, power_up).fill(out.protocols[power_up ? "power-up" : "all"]);
     return out;
 }
 
