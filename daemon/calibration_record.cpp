@@ -40,8 +40,10 @@ std::optional<DeviceState> CalibrationRecord::next_state(const BootCalibration& 
     if (calibrated_this_boot_) {
         // This boot's entry: replace it if already written this boot, else append.
         const BootRecord b{s.bias_rad_s, s.sigma_rad_s, boot.temp_c, boot.has_temp, s.unix_s, s.still_s};
-        if (boot_entry_written_) s.history.back() = b;
-        else s.history.push_back(b);
+        if (boot_entry_written_)
+            s.history.back() = b;
+        else
+            s.history.push_back(b);
         while (int(s.history.size()) > history_boots_) s.history.erase(s.history.begin());
         boot_entry_written_ = true;
     }

@@ -20,11 +20,11 @@ namespace gyrod {
 // What this boot knows, as the calibrator and the sample stream say it.
 struct BootCalibration {
     BiasEstimate estimate;
-    Vec3 sigma_now_rad_s = Vec3::Zero();   // sigma at the latest sample (process noise included)
+    Vec3 sigma_now_rad_s = Vec3::Zero();  // sigma at the latest sample (process noise included)
     double noise_density_rad_s_sqrt_hz = 0;
     bool has_temp = false;
     double temp_c = 0;
-    double unix_s = 0;                     // wall time now
+    double unix_s = 0;  // wall time now
 };
 
 class CalibrationRecord {

@@ -6,8 +6,8 @@
 #include <string>
 #include <string_view>
 
-#include "model/base/unique_fd.h"
 #include "model/base/result.h"
+#include "model/base/unique_fd.h"
 
 namespace gyrod::client {
 
@@ -19,7 +19,7 @@ struct Rate {
     double bias[3] = {0, 0, 0};        // (rad/s)
     double bias_sigma[3] = {0, 0, 0};  // (rad/s)
     bool has_raw = false;
-    double raw[3] = {0, 0, 0};         // uncorrected (rad/s)
+    double raw[3] = {0, 0, 0};  // uncorrected (rad/s)
     std::string state;
     uint64_t drops = 0;
 };

@@ -15,7 +15,7 @@ namespace {
 struct Flags {
     std::vector<std::string> sources;
     bool verbose = false, no_cnn = false, print_config = false;
-    std::string config;
+    std::string config, debug;
 };
 
 // An option with its range [lo, hi] and its default shown in --help.
@@ -27,7 +27,8 @@ void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, 
 // Every option, with its range check; used for the config file too.
 void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-    app.add_option("--source", f.sources, "source URI, repeatable (sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:; see docs/)")
+    app.add_option("--source", f.sources,
+                   "source URI, repeatable (sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:; see docs/)")
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
     app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");
@@ -39,16 +40,19 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
            "disconnect a client whose queue stays full this long, s", 0.1, 3600.0);
     ranged(app, "--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
            "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
-    ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0, 1.0);
+    ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0,
+           1.0);
     ranged(app, "--rrw", opt.calibrator.rrw_rad_s_sqrt_s, "gyro rate random walk K, rad/s/sqrt(s)", 0.0, 1.0);
-    ranged(app, "--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s", 1e-4, 10.0);
-    ranged(app, "--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s", 1e-7, 1.0);
+    ranged(app, "--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s", 1e-4,
+           10.0);
+    ranged(app, "--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s", 1e-7,
+           1.0);
     ranged(app, "--repeatability", opt.state.default_repeatability_rad_s,
            "turn-on bias repeatability assumed until the device's history tells, rad/s", 1e-6, 1.0);
     ranged(app, "--state-write-interval", opt.state.min_write_interval_s,
            "least time between steady-state writes of the state file, s", 0.0, 86400.0);
-    ranged(app, "--state-retry-interval", opt.state.write_retry_interval_s,
-           "retry a failed state write this often, s", 0.1, 3600.0);
+    ranged(app, "--state-retry-interval", opt.state.write_retry_interval_s, "retry a failed state write this often, s",
+           0.1, 3600.0);
     ranged(app, "--history-boots", opt.state.history_boots, "boots remembered per device", 1, 1000);
     ranged(app, "--no-data-timeout", opt.no_data_timeout_s, "no samples this long is state no-data, s", 0.01, 3600.0);
     ranged(app, "--rt-priority", opt.rt_priority, "SCHED_FIFO priority and mlockall (0: off)", 0, 99);
@@ -60,6 +64,8 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
     app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", f.verbose, "debug logging");
+    app.add_option("--debug", f.debug,
+                   "debug logging for these categories only: daemon, server, state, gpio, iio, phone, file or all");
 }
 
 bool is_startup_only(std::string_view key) {
@@ -148,9 +154,7 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
         try {
             std::vector<std::string> args = {word};
             check.parse(args);
-        } catch (const CLI::Error& e) {
-            return where(e.what());
-        }
+        } catch (const CLI::Error& e) { return where(e.what()); }
         out.push_back(std::move(word));
     }
     words.insert(words.end(), out.begin(), out.end());
@@ -176,8 +180,8 @@ Startup parse_options(const std::vector<std::string>& file_words, const std::vec
     CLI::App app{"gyrod - IMU gyro bias calibration daemon", "gyrod"};
     app.set_version_flag("--version", std::string("gyrod ") + kRelease);
     add_options(app, options, f);
-    app.add_option("--config", f.config, std::string("config file of key = value lines (default ") +
-                                             kDefaultConfigPath + ")");
+    app.add_option("--config", f.config,
+                   std::string("config file of key = value lines (default ") + kDefaultConfigPath + ")");
     app.add_flag("--print-config", f.print_config, "print the effective configuration and exit");
 
     // --source repeats, so it would add to the file's list; the command line replaces it instead.
@@ -203,6 +207,7 @@ Startup parse_options(const std::vector<std::string>& file_words, const std::vec
     if (!f.sources.empty()) options.sources = f.sources;
     options.use_cnn = !f.no_cnn;
     flags.verbose = f.verbose;
+    flags.debug_categories = f.debug;
     flags.print_config = f.print_config;
     if (f.print_config) {
         s.output = format_config(app, options.sources);

@@ -18,8 +18,9 @@ constexpr size_t kMaxConfigFileBytes = size_t(1) << 20;
 
 // Settings that steer startup, not the daemon.
 struct StartupFlags {
-    bool verbose = false;       // debug logging
-    bool print_config = false;  // print the effective configuration and exit
+    bool verbose = false;          // debug logging
+    std::string debug_categories;  // debug logging for these categories ("iio,server")
+    bool print_config = false;     // print the effective configuration and exit
 };
 
 // Config text to `--key=value` words. origin names the text in errors
@@ -31,7 +32,7 @@ Status read_config_file(const std::string& path, bool required, std::vector<std:
 
 // What main does next.
 struct Startup {
-    bool run = false;    // false: exit with exit_code (help, version, --print-config or an error)
+    bool run = false;  // false: exit with exit_code (help, version, --print-config or an error)
     int exit_code = 0;
     std::string output;  // for stdout: help, version or the effective configuration
     std::string error;   // for stderr

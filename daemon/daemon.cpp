@@ -25,14 +25,14 @@ Daemon::~Daemon() = default;
 
 Status Daemon::setup() {
     start_ns_ = monotonic_ns();
-    if (auto st = setup_signals(); !st.ok()) return st;   // 1. event loop and signals
-    setup_state_dir();                                    // 2. state directory and its writer thread
-    load_cnn();                                           // 3. the CNN for the first still window
-    if (auto st = open_devices(); !st.ok()) return st;    // 4. sources, each with its state and calibrator
-    setup_realtime();                                     // 5. SCHED_FIFO and locked memory, once sources are open
-    if (auto st = setup_gpio(); !st.ok()) return st;      // 6. status LED, button, stationary input
-    if (auto st = setup_server(); !st.ok()) return st;    // 7. the socket (bound or passed by systemd)
-    return setup_tick();                                  // 8. housekeeping, fast enough for the watchdog
+    if (auto st = setup_signals(); !st.ok()) return st;  // 1. event loop and signals
+    setup_state_dir();                                   // 2. state directory and its writer thread
+    load_cnn();                                          // 3. the CNN for the first still window
+    if (auto st = open_devices(); !st.ok()) return st;   // 4. sources, each with its state and calibrator
+    setup_realtime();                                    // 5. SCHED_FIFO and locked memory, once sources are open
+    if (auto st = setup_gpio(); !st.ok()) return st;     // 6. status LED, button, stationary input
+    if (auto st = setup_server(); !st.ok()) return st;   // 7. the socket (bound or passed by systemd)
+    return setup_tick();                                 // 8. housekeeping, fast enough for the watchdog
 }
 
 Status Daemon::setup_signals() {
@@ -47,7 +47,8 @@ Status Daemon::setup_signals() {
     if (!signal_fd_.valid()) return errno_error("signalfd", errno);
     return loop_.add(signal_fd_.get(), EPOLLIN, [this](uint32_t) {
         signalfd_siginfo si{};
-        while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si) log_.notice("signal %u: shutting down", si.ssi_signo);
+        while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si)
+            log_.notice("signal %u: shutting down", si.ssi_signo);
         loop_.stop();
     });
 }
@@ -88,8 +89,10 @@ Status Daemon::open_device(const std::string& uri) {
     for (const auto& other : devices_)
         if (other->id == d->id) return make_error(EINVAL, "two sources have the same device id " + d->id);
     LoadResult lr = store_.load(d->id);
-    if (lr.corrupt) d->log.error("%s; starting without a prior", lr.message.c_str());
-    else d->log.info("%s", lr.message.c_str());
+    if (lr.corrupt)
+        d->log.error("%s; starting without a prior", lr.message.c_str());
+    else
+        d->log.info("%s", lr.message.c_str());
     if (lr.state) d->record.restore(std::move(*lr.state));
     PriorOptions po;
     po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
@@ -116,9 +119,10 @@ void Daemon::setup_realtime() {
     sched_param sp{};
     sp.sched_priority = opt_.rt_priority;
     if (::sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
-        log_.error("--rt-priority %d: SCHED_FIFO not permitted (%s); needs CAP_SYS_NICE or "
-                   "CPUSchedulingPolicy=fifo in the unit; running without it",
-                   opt_.rt_priority, std::strerror(errno));
+        log_.error(
+            "--rt-priority %d: SCHED_FIFO not permitted (%s); needs CAP_SYS_NICE or "
+            "CPUSchedulingPolicy=fifo in the unit; running without it",
+            opt_.rt_priority, std::strerror(errno));
     else
         log_.info("real time: SCHED_FIFO priority %d", opt_.rt_priority);
     if (::mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
@@ -135,11 +139,12 @@ Status Daemon::setup_gpio() {
     if (auto st = gpio_->open(warnings); !st.ok()) return st;
     for (const auto& w : warnings) gpio_log.error("%s", w.c_str());
     if (gpio_->button_fd() >= 0)
-        if (auto st = loop_.add(gpio_->button_fd(), EPOLLIN, [this, gpio_log](uint32_t) {
-                if (!gpio_->on_button()) return;
-                gpio_log.notice("recalibrate button pressed: recalibration requested");
-                for (auto& d : devices_) d->cal->recalibrate();
-            });
+        if (auto st = loop_.add(gpio_->button_fd(), EPOLLIN,
+                                [this, gpio_log](uint32_t) {
+                                    if (!gpio_->on_button()) return;
+                                    gpio_log.notice("recalibrate button pressed: recalibration requested");
+                                    for (auto& d : devices_) d->cal->recalibrate();
+                                });
             !st.ok())
             return st;
     auto apply_hint = [this, gpio_log] {
@@ -162,8 +167,9 @@ Status Daemon::setup_server() {
         ids.push_back(d->id);
         max_rate = std::max(max_rate, d->source->rate_hz());
     }
-    server_ = std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
-                                       [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
+    server_ =
+        std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
+                                 [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
     std::string sd_error;
     const int passed = systemd::take_listen_fd(opt_.server.systemd_socket_name, sd_error);
     if (!sd_error.empty()) log_.warn("socket activation: %s", sd_error.c_str());
@@ -291,8 +297,8 @@ void Daemon::check_liveness(Device& d, int64_t now) {
     d.no_data = true;
     d.log.warn("no data for %.1f s", opt_.no_data_timeout_s);
     const SourceHealth h = d.source->health();
-    server_->notify_watchers(d.index,
-                             device_line(d.id, d.served_state(), h.last_error.empty() || h.connected ? "no data" : h.last_error));
+    server_->notify_watchers(
+        d.index, device_line(d.id, d.served_state(), h.last_error.empty() || h.connected ? "no data" : h.last_error));
 }
 
 void Daemon::on_tick() {
@@ -398,8 +404,8 @@ std::string Daemon::status_line() const {
     for (const auto& dp : devices_) {
         const BiasEstimate& e = dp->cal->estimate();
         const std::string_view state = dp->served_state();
-        std::snprintf(buf, sizeof buf, "%s%s %.*s %.1f/%.1f s", out.empty() ? "" : "; ", dp->id.c_str(), int(state.size()),
-                      state.data(), std::min(e.still_s, e.calib_window_s), e.calib_window_s);
+        std::snprintf(buf, sizeof buf, "%s%s %.*s %.1f/%.1f s", out.empty() ? "" : "; ", dp->id.c_str(),
+                      int(state.size()), state.data(), std::min(e.still_s, e.calib_window_s), e.calib_window_s);
         out += buf;
     }
     std::snprintf(buf, sizeof buf, ", %zu client%s", server_->client_count(), server_->client_count() == 1 ? "" : "s");

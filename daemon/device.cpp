@@ -37,7 +37,8 @@ CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceN
     if (density == 0 && stored) density = stored->gyro_noise_density_rad_s_sqrt_hz;
     if (c.bias_instability_rad_s == 0) c.bias_instability_rad_s = sn.bias_instability_rad_s;
     if (c.rrw_rad_s_sqrt_s == 0) c.rrw_rad_s_sqrt_s = sn.rrw_rad_s_sqrt_s;
-    if (c.stationarity.gyro_noise_rad_s == 0 && density > 0) c.stationarity.gyro_noise_rad_s = density * std::sqrt(rate_hz);
+    if (c.stationarity.gyro_noise_rad_s == 0 && density > 0)
+        c.stationarity.gyro_noise_rad_s = density * std::sqrt(rate_hz);
     return c;
 }
 

@@ -54,7 +54,7 @@ struct Device {
 
     int index;
     std::unique_ptr<Source> source;
-    std::string id, id_json;             // the state-store key, and it JSON-quoted for RATE lines
+    std::string id, id_json;  // the state-store key, and it JSON-quoted for RATE lines
     Logger log;
     std::unique_ptr<Calibrator> cal;
     DeviceStats stats;
@@ -63,7 +63,7 @@ struct Device {
     // Liveness: data flowing, stopped (no-data) or ended (a replay finished).
     int64_t last_arrival_ns = 0;
     bool no_data = false, ended = false;
-    uint64_t source_generation = 0;      // the source's reopen count, as last seen
+    uint64_t source_generation = 0;  // the source's reopen count, as last seen
 
     CalState last_state = CalState::Prior;  // for logging state changes
     uint64_t rejected_logged = 0;

@@ -8,8 +8,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "model/base/unique_fd.h"
 #include "model/base/result.h"
+#include "model/base/unique_fd.h"
 
 namespace gyrod {
 

@@ -54,16 +54,13 @@ public:
         try {
             line_.set_value(0);
             line_.release();
-        } catch (...) {
-        }
+        } catch (...) {}
     }
     Status set(bool on) override {
         try {
             line_.set_value(on ? 1 : 0);
             return Ok{};
-        } catch (const std::exception& e) {
-            return make_error(EIO, std::string("gpio set: ") + e.what());
-        }
+        } catch (const std::exception& e) { return make_error(EIO, std::string("gpio set: ") + e.what()); }
     }
 
 private:
@@ -76,15 +73,12 @@ public:
     ~LibgpiodInput() override {
         try {
             line_.release();
-        } catch (...) {
-        }
+        } catch (...) {}
     }
     int fd() const override {
         try {
             return line_.event_get_fd();
-        } catch (...) {
-            return -1;
-        }
+        } catch (...) { return -1; }
     }
     Result<size_t> read_edges(std::span<GpioEdge> out) override {
         size_t n = 0;
@@ -94,17 +88,13 @@ public:
                 // The line was requested with the active-low flag, so edges are logical already.
                 out[n++] = {ev.event_type == gpiod::line_event::RISING_EDGE, int64_t(ev.timestamp.count())};
             }
-        } catch (const std::exception& e) {
-            return make_error(EIO, std::string("gpio event: ") + e.what());
-        }
+        } catch (const std::exception& e) { return make_error(EIO, std::string("gpio event: ") + e.what()); }
         return n;
     }
     Result<bool> level() override {
         try {
             return line_.get_value() != 0;
-        } catch (const std::exception& e) {
-            return make_error(EIO, std::string("gpio read: ") + e.what());
-        }
+        } catch (const std::exception& e) { return make_error(EIO, std::string("gpio read: ") + e.what()); }
     }
 
 private:
@@ -161,9 +151,7 @@ private:
         } catch (const std::system_error& e) {
             return make_error(e.code().value() ? e.code().value() : ENOENT,
                               "gpio " + l.text + ": cannot open chip '" + l.chip + "': " + e.what());
-        } catch (const std::exception& e) {
-            return make_error(ENOENT, "gpio " + l.text + ": " + e.what());
-        }
+        } catch (const std::exception& e) { return make_error(ENOENT, "gpio " + l.text + ": " + e.what()); }
     }
     std::string consumer_;
 };

@@ -13,23 +13,23 @@
 #include <string>
 #include <vector>
 
-#include "model/calibrator.h"
 #include "model/base/result.h"
+#include "model/calibrator.h"
 
 namespace gyrod {
 
 struct GpioLine {
-    std::string chip;          // "" when found by line name
+    std::string chip;  // "" when found by line name
     unsigned offset = 0;
-    std::string name;          // line name, when no chip is given
+    std::string name;  // line name, when no chip is given
     bool active_low = false;
-    std::string text;          // as configured, for messages
+    std::string text;  // as configured, for messages
 };
 Result<GpioLine> parse_gpio_line(const std::string& text);
 
 struct GpioEdge {
-    bool active = false;       // the logical level after the edge (active-low applied)
-    int64_t t_ns = 0;          // kernel timestamp of the edge
+    bool active = false;  // the logical level after the edge (active-low applied)
+    int64_t t_ns = 0;     // kernel timestamp of the edge
 };
 
 class GpioOutput {
@@ -41,9 +41,9 @@ public:
 class GpioInput {
 public:
     virtual ~GpioInput() = default;
-    virtual int fd() const = 0;                                  // readable when edges are queued
+    virtual int fd() const = 0;  // readable when edges are queued
     virtual Result<size_t> read_edges(std::span<GpioEdge> out) = 0;
-    virtual Result<bool> level() = 0;                            // logical level now
+    virtual Result<bool> level() = 0;  // logical level now
 };
 
 class GpioAccess {
@@ -78,11 +78,11 @@ bool status_led_on(CalState state, bool fault, int64_t now_ns);
 inline int stationary_hint(bool asserted) { return asserted ? +1 : -1; }
 
 struct GpioOptions {
-    std::string led;             // status LED line ("" = none)
-    std::string button;          // recalibrate button line
-    std::string stationary;      // "platform is stationary" input line
-    double debounce_s = 0.05;    // button debounce (s)
-    bool required = false;       // a missing chip or line is fatal instead of a warning
+    std::string led;           // status LED line ("" = none)
+    std::string button;        // recalibrate button line
+    std::string stationary;    // "platform is stationary" input line
+    double debounce_s = 0.05;  // button debounce (s)
+    bool required = false;     // a missing chip or line is fatal instead of a warning
 };
 
 // The three lines and their behaviour, on any GpioAccess.

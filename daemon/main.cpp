@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
     if (!startup.run) return startup.exit_code;
 
     gyrod::set_log_verbose(flags.verbose);
+    gyrod::set_log_debug_categories(flags.debug_categories);
     gyrod::Daemon daemon(options);
     if (auto st = daemon.setup(); !st.ok()) {
         gyrod::Logger("daemon", "").error("startup failed: %s", st.error().message.c_str());

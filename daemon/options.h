@@ -10,22 +10,22 @@ namespace gyrod {
 
 struct ServerOptions {
     std::string socket_path = "/run/gyrod/gyrod.sock";  // Unix socket to serve
-    unsigned socket_mode = 0660;                 // permissions of the socket file
-    std::string socket_group;                    // group owning the socket ("" = unchanged)
-    std::string systemd_socket_name = "gyrod";   // FileDescriptorName= of a socket-activated listener
-    double client_queue_s = 1.0;                 // per-client queue length, in seconds of data (s)
-    int max_queue_slots = 8192;                  // upper bound on the queue length (records)
-    int max_clients = 64;                        // connections beyond this are refused (-)
-    size_t max_request_bytes = 4096;             // longer request lines get an ERROR (bytes)
-    double client_stall_timeout_s = 5.0;         // a client full this long is disconnected (s)
+    unsigned socket_mode = 0660;                        // permissions of the socket file
+    std::string socket_group;                           // group owning the socket ("" = unchanged)
+    std::string systemd_socket_name = "gyrod";          // FileDescriptorName= of a socket-activated listener
+    double client_queue_s = 1.0;                        // per-client queue length, in seconds of data (s)
+    int max_queue_slots = 8192;                         // upper bound on the queue length (records)
+    int max_clients = 64;                               // connections beyond this are refused (-)
+    size_t max_request_bytes = 4096;                    // longer request lines get an ERROR (bytes)
+    double client_stall_timeout_s = 5.0;                // a client full this long is disconnected (s)
 };
 
 struct StateOptions {
-    std::string state_dir = "/var/lib/gyrod";    // one state file per device
-    double min_write_interval_s = 60.0;          // steady-state rate limit of writes (s)
-    double write_retry_interval_s = 5.0;         // a failed write is retried this often (s)
-    int history_boots = 32;                      // boots remembered for the prior (-)
-    double default_repeatability_rad_s = 5e-3;   // turn-on repeatability before history knows (rad/s)
+    std::string state_dir = "/var/lib/gyrod";   // one state file per device
+    double min_write_interval_s = 60.0;         // steady-state rate limit of writes (s)
+    double write_retry_interval_s = 5.0;        // a failed write is retried this often (s)
+    int history_boots = 32;                     // boots remembered for the prior (-)
+    double default_repeatability_rad_s = 5e-3;  // turn-on repeatability before history knows (rad/s)
 };
 
 struct DaemonOptions {
@@ -33,13 +33,13 @@ struct DaemonOptions {
     ServerOptions server;
     StateOptions state;
     CalibratorOptions calibrator;
-    double no_data_timeout_s = 1.0;              // no samples this long -> state no-data (s)
-    double housekeeping_period_s = 0.25;         // state writes, stall checks, LED, watchdog (s); at most watchdog/4
-    double gyro_noise_density_rad_s_sqrt_hz = 0; // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
-    std::string cnn_weights;                     // CNN weight file; "" = the installed default
-    bool use_cnn = true;                         // false: classical estimator only
-    int rt_priority = 0;                         // SCHED_FIFO priority 1..99 and mlockall; 0 = normal scheduling
-    GpioOptions gpio;                            // status LED, recalibrate button, stationary input
+    double no_data_timeout_s = 1.0;               // no samples this long -> state no-data (s)
+    double housekeeping_period_s = 0.25;          // state writes, stall checks, LED, watchdog (s); at most watchdog/4
+    double gyro_noise_density_rad_s_sqrt_hz = 0;  // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
+    std::string cnn_weights;                      // CNN weight file; "" = the installed default
+    bool use_cnn = true;                          // false: classical estimator only
+    int rt_priority = 0;                          // SCHED_FIFO priority 1..99 and mlockall; 0 = normal scheduling
+    GpioOptions gpio;                             // status LED, recalibrate button, stationary input
 };
 
 }  // namespace gyrod

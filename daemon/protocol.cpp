@@ -26,7 +26,8 @@ Result<Command> parse_command(const std::string& cmd) {
     if (cmd == "devices") return Command::Devices;
     if (cmd == "recalibrate") return Command::Recalibrate;
     if (cmd == "version") return Command::Version;
-    return make_error(EINVAL, "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)");
+    return make_error(EINVAL,
+                      "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)");
 }
 
 // One option of a request into r; the error names the option.
@@ -100,7 +101,8 @@ std::string devices_line(std::span<const DeviceSummary> devices) {
 
 std::string recalibrate_line(std::span<const std::string> device_ids) {
     return json{{"class", "RECALIBRATE"}, {"devices", std::vector<std::string>(device_ids.begin(), device_ids.end())}}
-               .dump() + "\n";
+               .dump() +
+           "\n";
 }
 
 std::string device_line(std::string_view device_id, std::string_view state, std::string_view message) {
@@ -108,14 +110,15 @@ std::string device_line(std::string_view device_id, std::string_view state, std:
                 {"device", std::string(device_id)},
                 {"state", std::string(state)},
                 {"message", std::string(message)}}
-               .dump() + "\n";
+               .dump() +
+           "\n";
 }
 
 namespace {
 json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 json health_json(const SourceHealth& h) {
-    json j{{"connected", h.connected}, {"reconnects", h.reconnects}, {"stalls", h.stalls},
+    json j{{"connected", h.connected}, {"reconnects", h.reconnects},   {"stalls", h.stalls},
            {"overruns", h.overruns},   {"time_errors", h.time_errors}, {"last_error", h.last_error}};
     for (const auto& [k, v] : h.extra) j[k] = v;
     return j;
@@ -154,7 +157,8 @@ std::string status_line(const DaemonStatus& s) {
                 {"state_write_errors", s.state_write_errors},
                 {"state_unsaved_devices", s.state_unsaved_devices},
                 {"devices", devs}}
-               .dump() + "\n";
+               .dump() +
+           "\n";
 }
 
 // --- The per-sample record --------------------------------------------------
@@ -181,8 +185,7 @@ size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) 
                           "\"state\":\"%.*s\"",
                           int(r.device_json.size()), r.device_json.data(), r.seq, r.t_ns, r.gyro_rad_s.x(),
                           r.gyro_rad_s.y(), r.gyro_rad_s.z(), r.bias_rad_s.x(), r.bias_rad_s.y(), r.bias_rad_s.z(),
-                          r.sigma_rad_s.x(), r.sigma_rad_s.y(), r.sigma_rad_s.z(), int(r.state.size()),
-                          r.state.data());
+                          r.sigma_rad_s.x(), r.sigma_rad_s.y(), r.sigma_rad_s.z(), int(r.state.size()), r.state.data());
     if (n < 0 || size_t(n) >= cap) return 0;
     if (raw) {
         const int m = std::snprintf(buf + n, cap - size_t(n), ",\"raw\":[%.9g,%.9g,%.9g]", r.raw_rad_s.x(),

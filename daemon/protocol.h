@@ -26,10 +26,10 @@ enum class WatchFormat { Json, Binary };
 
 struct Request {
     Command cmd = Command::Status;
-    std::string device;                       // "" = all devices (watch, status, recalibrate)
-    double rate_hz = 0;                       // watch: 0 = every sample; else decimate by averaging (Hz)
-    bool raw = false;                         // watch: also send the uncorrected rate
-    WatchFormat format = WatchFormat::Json;   // watch: JSON lines or binary records
+    std::string device;                      // "" = all devices (watch, status, recalibrate)
+    double rate_hz = 0;                      // watch: 0 = every sample; else decimate by averaging (Hz)
+    bool raw = false;                        // watch: also send the uncorrected rate
+    WatchFormat format = WatchFormat::Json;  // watch: JSON lines or binary records
 };
 
 // One request line; the error's message goes into an ERROR reply.
@@ -55,7 +55,7 @@ std::string device_line(std::string_view device_id, std::string_view state, std:
 struct DeviceStatus {
     DeviceSummary summary;
     double rate_measured_hz = 0;
-    std::string_view state;                   // the served state, "no-data" included
+    std::string_view state;  // the served state, "no-data" included
     BiasEstimate estimate;
     uint64_t samples = 0, gaps = 0, nonfinite = 0, read_errors = 0;
     SourceHealth health;
@@ -75,11 +75,11 @@ struct RateRecord {
     std::string_view device_json;  // device id, already JSON-escaped and quoted
     uint64_t seq = 0;
     int64_t t_ns = 0;
-    Vec3 gyro_rad_s;               // corrected
-    Vec3 raw_rad_s;                // uncorrected (sent with raw=true)
+    Vec3 gyro_rad_s;  // corrected
+    Vec3 raw_rad_s;   // uncorrected (sent with raw=true)
     Vec3 bias_rad_s, sigma_rad_s;
     std::string_view state;
-    uint8_t state_code = 0;        // CalState as an integer, for the binary record
+    uint8_t state_code = 0;  // CalState as an integer, for the binary record
 };
 
 // The record of one sample as served: corrected = raw - bias.

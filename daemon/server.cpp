@@ -16,8 +16,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "model/base/log.h"
 #include "model/base/clock.h"
+#include "model/base/log.h"
 
 namespace gyrod {
 
@@ -29,19 +29,23 @@ const Logger logger("server");
 struct Server::Client {
     UniqueFd fd;
     ClientInfo info;
-    std::string in;                   // partial request line
-    bool discarding = false;          // inside an over-long line
-    std::string ctrl;                 // replies, sent before queued records
+    std::string in;           // partial request line
+    bool discarding = false;  // inside an over-long line
+    std::string ctrl;         // replies, sent before queued records
     size_t ctrl_off = 0;
-    std::vector<char> slot_data;      // slots_ * kSlotBytes
+    std::vector<char> slot_data;  // slots_ * kSlotBytes
     std::vector<uint16_t> slot_len;
     size_t head = 0, count = 0, head_off = 0;
     bool watching = false;
-    int device = -1;                  // -1 = all
+    int device = -1;  // -1 = all
     bool raw = false;
-    bool binary = false;              // fixed little-endian records instead of JSON lines
-    int64_t decim_period_ns = 0;      // 0 = every sample
-    struct Decim { Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero(); int n = 0; int64_t start_ns = 0, last_ns = 0; };
+    bool binary = false;          // fixed little-endian records instead of JSON lines
+    int64_t decim_period_ns = 0;  // 0 = every sample
+    struct Decim {
+        Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero();
+        int n = 0;
+        int64_t start_ns = 0, last_ns = 0;
+    };
     std::vector<Decim> decim;
     uint64_t drops = 0;
     int64_t full_since_ns = 0;
@@ -49,8 +53,8 @@ struct Server::Client {
     bool dead = false;
 };
 
-Server::Server(const ServerOptions& options, EventLoop& loop, std::vector<std::string> device_ids,
-               double max_rate_hz, RequestHandler handler)
+Server::Server(const ServerOptions& options, EventLoop& loop, std::vector<std::string> device_ids, double max_rate_hz,
+               RequestHandler handler)
     : opt_(options), loop_(loop), device_ids_(std::move(device_ids)), handler_(std::move(handler)) {
     slots_ = size_t(std::clamp(std::ceil(opt_.client_queue_s * max_rate_hz), 16.0, double(opt_.max_queue_slots)));
 }
@@ -84,8 +88,8 @@ Status Server::listen() {
         const group* g = ::getgrnam(opt_.socket_group.c_str());
         if (!g) return make_error(ENOENT, "socket group '" + opt_.socket_group + "' does not exist");
         if (::chown(opt_.socket_path.c_str(), uid_t(-1), g->gr_gid) != 0)
-            return make_error(errno, opt_.socket_path + ": chown to group " + opt_.socket_group + ": " +
-                                         std::strerror(errno));
+            return make_error(errno,
+                              opt_.socket_path + ": chown to group " + opt_.socket_group + ": " + std::strerror(errno));
     }
     if (::listen(fd.get(), 64) != 0) return make_error(errno, std::string("listen: ") + std::strerror(errno));
     return adopt(fd.release());
@@ -139,8 +143,8 @@ void Server::on_accept() {
             c->info.uid = cred.uid;
             c->info.gid = cred.gid;
         }
-        logger.info("client %d connected (pid %d uid %u gid %u)", c->info.id, int(c->info.pid),
-                       unsigned(c->info.uid), unsigned(c->info.gid));
+        logger.info("client %d connected (pid %d uid %u gid %u)", c->info.id, int(c->info.pid), unsigned(c->info.uid),
+                    unsigned(c->info.gid));
         c->fd = std::move(fd);
         c->slot_data.resize(slots_ * kSlotBytes);
         c->slot_len.resize(slots_);
@@ -177,7 +181,10 @@ void Server::on_client(Client& c, uint32_t events) {
         char buf[4096];
         for (;;) {
             const ssize_t n = ::read(c.fd.get(), buf, sizeof buf);
-            if (n == 0) { kill(c, "closed by peer"); return; }
+            if (n == 0) {
+                kill(c, "closed by peer");
+                return;
+            }
             if (n < 0) {
                 if (errno == EAGAIN || errno == EWOULDBLOCK) break;
                 if (errno == EINTR) continue;
@@ -204,7 +211,10 @@ void Server::on_client(Client& c, uint32_t events) {
             }
         }
     }
-    if (events & (EPOLLHUP | EPOLLERR)) { kill(c, "hang-up"); return; }
+    if (events & (EPOLLHUP | EPOLLERR)) {
+        kill(c, "hang-up");
+        return;
+    }
     flush_client(c);
 }
 
@@ -215,9 +225,7 @@ void Server::handle_line(Client& c, std::string_view line) {
     if (!req.ok()) return queue_ctrl(c, error_line(req.error().message));
     switch (req->cmd) {
         case Command::Watch: return start_watch(c, *req);
-        case Command::Unwatch:
-            c.watching = false;
-            return queue_ctrl(c, unwatch_line());
+        case Command::Unwatch: c.watching = false; return queue_ctrl(c, unwatch_line());
         case Command::Version: return queue_ctrl(c, version_line());
         default: return queue_ctrl(c, handler_(*req, c.info));
     }
@@ -310,7 +318,10 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
             continue;
         }
         size_t n = format_rate_prefix(slot, kSlotBytes - 48, avg, c.raw);
-        if (n == 0) { --c.count; continue; }
+        if (n == 0) {
+            --c.count;
+            continue;
+        }
         n = finish_rate_line(slot, n, kSlotBytes, true, c.drops);
         c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(n);
     }
@@ -332,8 +343,8 @@ void Server::flush_client(Client& c) {
     for (;;) {
         // Replies first, but never in the middle of a record.
         if (c.head_off == 0 && c.ctrl_off < c.ctrl.size()) {
-            const ssize_t n = ::send(c.fd.get(), c.ctrl.data() + c.ctrl_off, c.ctrl.size() - c.ctrl_off,
-                                     MSG_NOSIGNAL | MSG_DONTWAIT);
+            const ssize_t n =
+                ::send(c.fd.get(), c.ctrl.data() + c.ctrl_off, c.ctrl.size() - c.ctrl_off, MSG_NOSIGNAL | MSG_DONTWAIT);
             if (n < 0) {
                 if (errno == EAGAIN || errno == EWOULDBLOCK) break;
                 if (errno == EINTR) continue;
@@ -341,7 +352,10 @@ void Server::flush_client(Client& c) {
                 return;
             }
             c.ctrl_off += size_t(n);
-            if (c.ctrl_off == c.ctrl.size()) { c.ctrl.clear(); c.ctrl_off = 0; }
+            if (c.ctrl_off == c.ctrl.size()) {
+                c.ctrl.clear();
+                c.ctrl_off = 0;
+            }
             continue;
         }
         if (c.count == 0) break;

@@ -33,14 +33,21 @@ bool get_vec(const json& j, const char* key, Vec3& out) {
 json body(const DeviceState& s) {
     json h = json::array();
     for (const auto& b : s.history) {
-        json e{{"bias_rad_s", vec(b.bias_rad_s)}, {"sigma_rad_s", vec(b.sigma_rad_s)}, {"unix_s", b.unix_s},
+        json e{{"bias_rad_s", vec(b.bias_rad_s)},
+               {"sigma_rad_s", vec(b.sigma_rad_s)},
+               {"unix_s", b.unix_s},
                {"still_s", b.still_s}};
         if (b.has_temp) e["temp_c"] = b.temp_c;
         h.push_back(e);
     }
-    json j{{"schema", kStateSchema},   {"device", s.device_id},     {"bias_rad_s", vec(s.bias_rad_s)},
-           {"sigma_rad_s", vec(s.sigma_rad_s)}, {"unix_s", s.unix_s}, {"method", s.method},
-           {"still_s", s.still_s},     {"history", h},
+    json j{{"schema", kStateSchema},
+           {"device", s.device_id},
+           {"bias_rad_s", vec(s.bias_rad_s)},
+           {"sigma_rad_s", vec(s.sigma_rad_s)},
+           {"unix_s", s.unix_s},
+           {"method", s.method},
+           {"still_s", s.still_s},
+           {"history", h},
            {"noise", {{"gyro_noise_density_rad_s_sqrt_hz", s.gyro_noise_density_rad_s_sqrt_hz}}}};
     if (s.has_temp) j["temp_c"] = s.temp_c;
     return j;
@@ -74,7 +81,10 @@ Result<DeviceState> parse_state(std::string_view text) {
     s.unix_s = j.value("unix_s", 0.0);
     s.method = j.value("method", std::string());
     s.still_s = j.value("still_s", 0.0);
-    if (j.contains("temp_c") && j["temp_c"].is_number()) { s.temp_c = j["temp_c"].get<double>(); s.has_temp = true; }
+    if (j.contains("temp_c") && j["temp_c"].is_number()) {
+        s.temp_c = j["temp_c"].get<double>();
+        s.has_temp = true;
+    }
     if (j.contains("noise") && j["noise"].is_object())
         s.gyro_noise_density_rad_s_sqrt_hz = j["noise"].value("gyro_noise_density_rad_s_sqrt_hz", 0.0);
     if (j.contains("history") && j["history"].is_array()) {
@@ -84,7 +94,10 @@ Result<DeviceState> parse_state(std::string_view text) {
                 return make_error(EINVAL, "bad history entry");
             b.unix_s = e.value("unix_s", 0.0);
             b.still_s = e.value("still_s", 0.0);
-            if (e.contains("temp_c") && e["temp_c"].is_number()) { b.temp_c = e["temp_c"].get<double>(); b.has_temp = true; }
+            if (e.contains("temp_c") && e["temp_c"].is_number()) {
+                b.temp_c = e["temp_c"].get<double>();
+                b.has_temp = true;
+            }
             s.history.push_back(b);
         }
     }
@@ -93,7 +106,8 @@ Result<DeviceState> parse_state(std::string_view text) {
 
 std::string StateStore::path_for(const std::string& device_id) const {
     std::string name;
-    for (char c : device_id) name += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+    for (char c : device_id)
+        name += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
     return dir_ + "/" + name + ".state";
 }
 

@@ -9,12 +9,12 @@
 #include <map>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
-#include "model/prior.h"
 #include "model/base/result.h"
+#include "model/prior.h"
 
 namespace gyrod {
 
@@ -31,7 +31,7 @@ struct DeviceState {
     double unix_s = 0;
     std::string method;
     double still_s = 0;
-    std::vector<BootRecord> history;          // oldest first
+    std::vector<BootRecord> history;  // oldest first
     double gyro_noise_density_rad_s_sqrt_hz = 0;
 };
 

@@ -115,9 +115,12 @@ void classify_column(const std::string& header_field, int idx, Columns& col) {
     const int ax = axis_of(base);
     if (col.time < 0 && (starts(base, "time") || base == "t" || base == "t_s" || base == "t_ns" || base == "t_ms")) {
         col.time = idx;
-        if (unit == "ms" || base == "t_ms") col.time_scale = 1e-3;
-        else if (unit == "ns" || base == "t_ns") col.time_scale = 1e-9;
-        else if (unit == "us") col.time_scale = 1e-6;
+        if (unit == "ms" || base == "t_ms")
+            col.time_scale = 1e-3;
+        else if (unit == "ns" || base == "t_ns")
+            col.time_scale = 1e-9;
+        else if (unit == "us")
+            col.time_scale = 1e-6;
     } else if (starts(base, "true_bias") && ax >= 0) {
         col.bias[ax] = idx;
     } else if (base == "moving") {
@@ -125,8 +128,14 @@ void classify_column(const std::string& header_field, int idx, Columns& col) {
     } else if (ax >= 0 && (starts(base, "gyro") || starts(base, "w_") || starts(base, "omega") ||
                            starts(base, "angular") || base == "gx" || base == "gy" || base == "gz")) {
         col.gyro[ax] = idx;
-        if (unit == "rad/s") { col.gyro_scale = 1.0; col.gyro_unit_known = true; }
-        if (unit == "deg/s" || unit == "dps" || unit == "°/s") { col.gyro_scale = kDegToRad; col.gyro_unit_known = true; }
+        if (unit == "rad/s") {
+            col.gyro_scale = 1.0;
+            col.gyro_unit_known = true;
+        }
+        if (unit == "deg/s" || unit == "dps" || unit == "°/s") {
+            col.gyro_scale = kDegToRad;
+            col.gyro_unit_known = true;
+        }
         if (starts(base, "w_")) col.xsens = true;
     } else if (ax >= 0 && (starts(base, "acc") || starts(base, "f_") || base == "ax" || base == "ay" || base == "az")) {
         col.accel[ax] = idx;
@@ -148,9 +157,12 @@ Result<Columns> parse_header(std::string_view header, char sep, const CsvImportO
     if (col.time < 0) return make_error(EINVAL, "header (line 1) has no time column (Time, t, t_s, t_ns)");
     const bool phyphox = lower(header).find("gyroscope x") != std::string::npos;
     rec.format = phyphox ? "phyphox" : col.xsens ? "xsens-dot" : "generic";
-    if (options.gyro_unit_rad_per_unit) col.gyro_scale = *options.gyro_unit_rad_per_unit;
-    else if (!col.gyro_unit_known && col.xsens) col.gyro_scale = kDegToRad;  // Xsens DOT exports w_* in deg/s
-    else if (!col.gyro_unit_known) rec.report.warnings.push_back("no gyro unit in the header; assuming rad/s");
+    if (options.gyro_unit_rad_per_unit)
+        col.gyro_scale = *options.gyro_unit_rad_per_unit;
+    else if (!col.gyro_unit_known && col.xsens)
+        col.gyro_scale = kDegToRad;  // Xsens DOT exports w_* in deg/s
+    else if (!col.gyro_unit_known)
+        rec.report.warnings.push_back("no gyro unit in the header; assuming rad/s");
     return col;
 }
 
@@ -170,8 +182,10 @@ void parse_row(const std::vector<std::string_view>& fields, const Columns& col, 
             return;
         }
         const NumberVerdict r = parse_number(fields[size_t(idx)], v, decimal_comma);
-        if (r == NumberVerdict::Bad) row.worst = NumberVerdict::Bad;
-        else if (r == NumberVerdict::NonFinite && row.worst == NumberVerdict::Ok) row.worst = NumberVerdict::NonFinite;
+        if (r == NumberVerdict::Bad)
+            row.worst = NumberVerdict::Bad;
+        else if (r == NumberVerdict::NonFinite && row.worst == NumberVerdict::Ok)
+            row.worst = NumberVerdict::NonFinite;
     };
     get(col.time, row.t_s);
     for (int a = 0; a < 3; ++a) get(col.gyro[a], row.sample.gyro_rad_s[a]);
@@ -214,7 +228,8 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
     if (!col.ok()) return col.error();
     auto skip = [&](size_t& counter, const std::string& why) {
         ++counter;
-        if (rec.report.warnings.size() < 20) rec.report.warnings.push_back("line " + std::to_string(lines.line_no()) + ": " + why);
+        if (rec.report.warnings.size() < 20)
+            rec.report.warnings.push_back("line " + std::to_string(lines.line_no()) + ": " + why);
     };
     std::vector<std::string_view> fields;
     bool first_data = true;
@@ -264,8 +279,9 @@ Status write_csv_recording(const std::string& path, const std::vector<ImuSample>
                            const std::vector<Vec3>* true_bias, const std::vector<unsigned char>* moving) {
     FILE* f = std::fopen(path.c_str(), "w");
     if (!f) return make_error(errno, path + ": " + std::strerror(errno));
-    std::fprintf(f, "t_s,gyro_x (rad/s),gyro_y (rad/s),gyro_z (rad/s),accel_x (m/s^2),accel_y (m/s^2),"
-                    "accel_z (m/s^2),temp (degC)");
+    std::fprintf(f,
+                 "t_s,gyro_x (rad/s),gyro_y (rad/s),gyro_z (rad/s),accel_x (m/s^2),accel_y (m/s^2),"
+                 "accel_z (m/s^2),temp (degC)");
     if (true_bias) std::fprintf(f, ",true_bias_x (rad/s),true_bias_y (rad/s),true_bias_z (rad/s),moving");
     std::fprintf(f, "\n");
     for (size_t i = 0; i < samples.size(); ++i) {

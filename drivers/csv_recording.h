@@ -14,20 +14,20 @@
 namespace gyrod {
 
 struct ImportReport {
-    size_t data_rows = 0;          // rows after the header
+    size_t data_rows = 0;  // rows after the header
     size_t kept = 0;
-    size_t skipped_nonfinite = 0;  // NaN / Inf anywhere in a used column
-    size_t skipped_zero_start = 0; // the all-zero first row (start-up artefact)
-    size_t skipped_malformed = 0;  // too few fields or unparsable numbers
+    size_t skipped_nonfinite = 0;       // NaN / Inf anywhere in a used column
+    size_t skipped_zero_start = 0;      // the all-zero first row (start-up artefact)
+    size_t skipped_malformed = 0;       // too few fields or unparsable numbers
     std::vector<std::string> warnings;  // human-readable, with line numbers
 };
 
 struct Recording {
-    std::string format;                     // "phyphox", "xsens-dot", "generic"
-    std::vector<ImuSample> samples;         // t_ns from the file's time column (t0 kept)
-    std::vector<Vec3> true_bias_rad_s;      // present only in gyro-sim exports
-    std::vector<unsigned char> true_moving; // likewise
-    double rate_hz = 0;                     // from the median time step
+    std::string format;                      // "phyphox", "xsens-dot", "generic"
+    std::vector<ImuSample> samples;          // t_ns from the file's time column (t0 kept)
+    std::vector<Vec3> true_bias_rad_s;       // present only in gyro-sim exports
+    std::vector<unsigned char> true_moving;  // likewise
+    double rate_hz = 0;                      // from the median time step
     ImportReport report;
 };
 

@@ -18,8 +18,8 @@
 #include <fstream>
 #include <vector>
 
-#include "model/base/clock.h"
 #include "drivers/source.h"
+#include "model/base/clock.h"
 
 namespace gyrod {
 
@@ -49,7 +49,7 @@ struct Chan {
     std::string file;  // scan_elements prefix, e.g. "in_anglvel_x"
     int index;
     ScanType type;
-    int kind;          // 0 gyro, 1 accel, 2 temp, 3 timestamp
+    int kind;  // 0 gyro, 1 accel, 2 temp, 3 timestamp
     int axis;
 };
 
@@ -89,7 +89,8 @@ Status FakeIioDevice::enter_private_namespace() {
     const Node nodes[] = {{"/dev/null", 1, 3},   {"/dev/zero", 1, 5},    {"/dev/full", 1, 7},
                           {"/dev/random", 1, 8}, {"/dev/urandom", 1, 9}, {"/dev/tty", 5, 0}};
     for (const Node& n : nodes) {
-        if (::mknod(n.path, S_IFCHR | 0666, makedev(n.major, n.minor)) != 0) return sys_error(std::string("mknod ") + n.path);
+        if (::mknod(n.path, S_IFCHR | 0666, makedev(n.major, n.minor)) != 0)
+            return sys_error(std::string("mknod ") + n.path);
         ::chmod(n.path, 0666);
     }
     (void)!::symlink("/proc/self/fd", "/dev/fd");
@@ -108,9 +109,7 @@ FakeIioDevice::~FakeIioDevice() {
     if (fifo_fd_ >= 0) ::close(fifo_fd_);
 }
 
-std::string FakeIioDevice::device_dir() const {
-    return cfg_.sysfs_root + "/iio:device" + std::to_string(cfg_.number);
-}
+std::string FakeIioDevice::device_dir() const { return cfg_.sysfs_root + "/iio:device" + std::to_string(cfg_.number); }
 std::string FakeIioDevice::node_path() const { return cfg_.dev_root + "/iio:device" + std::to_string(cfg_.number); }
 
 std::string FakeIioDevice::read_attr(const std::string& rel) const { return slurp(device_dir() + "/" + rel); }
@@ -234,7 +233,7 @@ struct FakeIioDevice::StreamState {
     int64_t next_check_ns = 0;
     std::vector<uint8_t> pending;  // encoded scans not yet written: fewer than the watermark
     long watermark = 1;
-    Mat3 to_sensor;                // the sensor sees the body rate rotated back
+    Mat3 to_sensor;  // the sensor sees the body rate rotated back
 };
 
 void FakeIioDevice::stream() {
@@ -288,8 +287,7 @@ void FakeIioDevice::follow_reader(StreamState& st, int64_t now) {
     }
     if (!en && st.enabled_state && fifo_fd_ >= 0) {  // disabled: what was queued is gone
         uint8_t junk[4096];
-        while (::read(fifo_fd_, junk, sizeof junk) > 0) {
-        }
+        while (::read(fifo_fd_, junk, sizeof junk) > 0) {}
     }
     st.enabled_state = en;
 }
@@ -321,7 +319,8 @@ void FakeIioDevice::encode(StreamState& st, std::span<const Sample> samples) {
                 case 2: v = std::llround(s.temp_c * 1000.0 / kTempScale - kTempOffset); break;
                 default: v = s.t_ns + (st.realtime ? mono_to_rt : 0); break;
             }
-            for (unsigned k = 0; k < ch.type.repeat; ++k) encode_scan_element(scan + st.layout.offsets[c], ch.type, v, k);
+            for (unsigned k = 0; k < ch.type.repeat; ++k)
+                encode_scan_element(scan + st.layout.offsets[c], ch.type, v, k);
         }
     }
 }
@@ -335,8 +334,10 @@ void FakeIioDevice::deliver(StreamState& st) {
     for (size_t off = 0; off < st.pending.size(); off += per_write) {
         const size_t len = std::min(per_write, st.pending.size() - off);
         const ssize_t w = ::write(fifo_fd_, st.pending.data() + off, len);
-        if (w == ssize_t(len)) scans_written_ += len / st.layout.scan_bytes;
-        else scans_dropped_ += len / st.layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
+        if (w == ssize_t(len))
+            scans_written_ += len / st.layout.scan_bytes;
+        else
+            scans_dropped_ += len / st.layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
     }
     st.pending.clear();
 }

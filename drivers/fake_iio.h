@@ -25,28 +25,28 @@ namespace gyrod {
 struct FakeIioConfig {
     std::string sysfs_root = "/sys/bus/iio/devices";
     std::string dev_root = "/dev";
-    int number = 0;                          // iio:deviceN
+    int number = 0;  // iio:deviceN
     std::string name = "fake-gyro";
-    std::string label;                       // "" = no label file
-    std::string sim_uri = "sim:";            // what the device measures (its rate is the device's)
-    ScanType gyro_type;                      // default le:s16/16>>0
-    double gyro_scale = 0.000266316;         // rad/s per LSB (bmi160 at 500 dps)
-    std::string gyro_scale_text;             // written instead of gyro_scale when set (garbage tests)
-    bool per_axis_scale = false;             // in_anglvel_x_scale... instead of in_anglvel_scale
-    double gyro_offset = 0;                  // LSB
-    Mat3 mount = Mat3::Identity();           // sensor -> body, as the driver reports it
+    std::string label;                                   // "" = no label file
+    std::string sim_uri = "sim:";                        // what the device measures (its rate is the device's)
+    ScanType gyro_type;                                  // default le:s16/16>>0
+    double gyro_scale = 0.000266316;                     // rad/s per LSB (bmi160 at 500 dps)
+    std::string gyro_scale_text;                         // written instead of gyro_scale when set (garbage tests)
+    bool per_axis_scale = false;                         // in_anglvel_x_scale... instead of in_anglvel_scale
+    double gyro_offset = 0;                              // LSB
+    Mat3 mount = Mat3::Identity();                       // sensor -> body, as the driver reports it
     std::string mount_attr = "in_anglvel_mount_matrix";  // or "mount_matrix"; "" = none
-    bool with_gyro = true;                   // false: an accel-only device (for accel=)
+    bool with_gyro = true;                               // false: an accel-only device (for accel=)
     bool with_accel = true;
-    ScanType accel_type;                     // default le:s16/16>>0
-    double accel_scale = 0.000598550;        // m/s^2 per LSB (bmi160 at 2 g)
+    ScanType accel_type;               // default le:s16/16>>0
+    double accel_scale = 0.000598550;  // m/s^2 per LSB (bmi160 at 2 g)
     bool with_temp = false;
-    ScanType temp_type;                      // default le:s16/16>>0
+    ScanType temp_type;  // default le:s16/16>>0
     bool with_timestamp = true;
-    bool buffered = true;                    // false: only _raw attributes
-    bool timestamp_clock_writable = true;    // false: current_timestamp_clock is absent
-    std::string rates_available;             // sampling_frequency_available; "" = just the sim's rate
-    std::string trigger_name;                // "" = no trigger; else a triggerN device of that name
+    bool buffered = true;                  // false: only _raw attributes
+    bool timestamp_clock_writable = true;  // false: current_timestamp_clock is absent
+    std::string rates_available;           // sampling_frequency_available; "" = just the sim's rate
+    std::string trigger_name;              // "" = no trigger; else a triggerN device of that name
     // Scans reach the FIFO in batches of buffer/watermark, as a kernel's poll
     // wakes a blocking reader. A FIFO cannot also give a non-blocking reader
     // what waits below the watermark, as a kernel does, so a device read that
@@ -64,10 +64,11 @@ public:
     explicit FakeIioDevice(FakeIioConfig config);
     ~FakeIioDevice();
 
-    Status create();   // the sysfs tree, the FIFO and the streaming thread
-    void stall(bool stalled);  // stop producing scans (time still passes)
-    Status remove();   // the device disappears: tree and node gone, the reader sees EOF
-    Status restore(bool buffered = true);  // it comes back, fresh (buffer disabled, channels off); buffered=false: a different, unbuffered driver
+    Status create();                       // the sysfs tree, the FIFO and the streaming thread
+    void stall(bool stalled);              // stop producing scans (time still passes)
+    Status remove();                       // the device disappears: tree and node gone, the reader sees EOF
+    Status restore(bool buffered = true);  // it comes back, fresh (buffer disabled, channels off); buffered=false: a
+                                           // different, unbuffered driver
 
     uint64_t scans_written() const { return scans_written_.load(); }
     uint64_t scans_dropped() const { return scans_dropped_.load(); }

@@ -13,7 +13,11 @@ namespace gyrod {
 
 FileSource::FileSource(std::string path, double speed, bool loop, CsvImportOptions import, std::string device_id,
                        std::string uri)
-    : path_(std::move(path)), speed_(speed), loop_(loop), import_(import), device_id_(std::move(device_id)),
+    : path_(std::move(path)),
+      speed_(speed),
+      loop_(loop),
+      import_(import),
+      device_id_(std::move(device_id)),
       uri_(std::move(uri)) {}
 
 Status FileSource::open() {
@@ -22,8 +26,9 @@ Status FileSource::open() {
     rec_ = std::move(*r);
     const ImportReport& rep = rec_.report;
     if (rep.skipped_nonfinite + rep.skipped_zero_start + rep.skipped_malformed > 0)
-        Logger("file", path_).info("skipped %zu non-finite, %zu all-zero start, %zu malformed of %zu rows",
-                                   rep.skipped_nonfinite, rep.skipped_zero_start, rep.skipped_malformed, rep.data_rows);
+        Logger("file", path_)
+            .info("skipped %zu non-finite, %zu all-zero start, %zu malformed of %zu rows", rep.skipped_nonfinite,
+                  rep.skipped_zero_start, rep.skipped_malformed, rep.data_rows);
     start_ns_ = monotonic_ns();
     offset_ns_ = start_ns_ - rec_.samples.front().t_ns;
     if (speed_ == 0) {

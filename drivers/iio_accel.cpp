@@ -13,7 +13,8 @@ Status IioAccelCompanion::connect(iio_context* ctx, double gyro_rate_hz) {
     count_ = next_ = 0;
     stale_.store(false, std::memory_order_relaxed);
     iio_device* dev = iio::find_device(ctx, opt_.device);
-    if (!dev) return make_error(ENODEV, "iio: accel=" + opt_.device + ": no such device; " + iio::describe_devices(ctx));
+    if (!dev)
+        return make_error(ENODEV, "iio: accel=" + opt_.device + ": no such device; " + iio::describe_devices(ctx));
     name_ = iio::display_name(dev);
     (void)iio::find_xyz(dev, IIO_ACCEL, axes_);  // a missing axis stays null and is refused below
     for (int k = 0; k < 3; ++k) {
@@ -61,8 +62,10 @@ void IioAccelCompanion::drain() {
     }
     const bool stale = double(now - last_data_ns_) * 1e-9 > opt_.stale_s;
     if (stale != stale_.load(std::memory_order_relaxed)) {
-        if (stale) log_.warn("no data from accel device %s; gyro rates go on without accel", name_.c_str());
-        else log_.notice("accel data from %s again", name_.c_str());
+        if (stale)
+            log_.warn("no data from accel device %s; gyro rates go on without accel", name_.c_str());
+        else
+            log_.notice("accel data from %s again", name_.c_str());
     }
     stale_.store(stale, std::memory_order_relaxed);
 }

@@ -13,9 +13,9 @@
 namespace gyrod {
 
 struct IioAccelOptions {
-    std::string device;           // name or label
-    double stale_s = 1.0;         // no readings this long: samples go out without accel (s)
-    double buffer_s = 0.020;      // one drain covers at most this long (s)
+    std::string device;       // name or label
+    double stale_s = 1.0;     // no readings this long: samples go out without accel (s)
+    double buffer_s = 0.020;  // one drain covers at most this long (s)
     bool has_mount_override = false;
     Mat3 mount_override = Mat3::Identity();
 };

@@ -24,8 +24,8 @@ Status IioBufferReader::open(iio_device* dev, const std::string& dev_name, size_
                                  (trigger_hint ? " (does the device need a trigger? name one with trigger=)" : ""));
     }
     if (int r = iio_buffer_set_blocking_mode(buf_, blocking); r < 0)
-        return make_error(-r, "iio: " + dev_name + ": " + (blocking ? "blocking" : "non-blocking") +
-                                  " mode: " + iio::errno_text(r));
+        return make_error(
+            -r, "iio: " + dev_name + ": " + (blocking ? "blocking" : "non-blocking") + " mode: " + iio::errno_text(r));
     const ptrdiff_t step = iio_buffer_step(buf_);
     if (step > 0 && size_t(step) != scan_bytes_)
         log.warn("libiio sizes a scan at %td bytes, the kernel at %zu; using the kernel's", step, scan_bytes_);

@@ -247,7 +247,8 @@ void select_timestamp_clock(iio_device* dev, const Logger& log, Timestamp& ts) {
 
 Result<size_t> enable_and_place(iio_device* dev, const std::string& dev_name, std::vector<Channel*> channels,
                                 Timestamp* ts) {
-    for (unsigned c = 0; c < iio_device_get_channels_count(dev); ++c) iio_channel_disable(iio_device_get_channel(dev, c));
+    for (unsigned c = 0; c < iio_device_get_channels_count(dev); ++c)
+        iio_channel_disable(iio_device_get_channel(dev, c));
     for (Channel* c : channels) iio_channel_enable(c->ch);
     if (ts && ts->present()) {
         iio_channel_enable(ts->ch);

@@ -31,7 +31,7 @@ struct Timestamp {
     iio_channel* ch = nullptr;  // nullptr: no timestamps, arrival times are used
     ScanType type;
     size_t offset_bytes = 0;
-    int clock = -1;             // clockid to map from; -1: already CLOCK_MONOTONIC
+    int clock = -1;  // clockid to map from; -1: already CLOCK_MONOTONIC
     bool present() const { return ch != nullptr; }
 };
 
@@ -68,7 +68,7 @@ Status read_mount(const iio_device* dev, const std::string& dev_name, std::initi
 // returns the rate the driver applied (fallback_hz if it does not say).
 Result<double> apply_rate(iio_device* dev, const std::string& dev_name, double wanted_hz, const Logger& log,
                           std::initializer_list<std::string> freq_files = {"in_anglvel_sampling_frequency",
-                                                                          "sampling_frequency"});
+                                                                           "sampling_frequency"});
 
 // Timestamps on CLOCK_MONOTONIC where the clock is selectable; otherwise the
 // clock to map them from. An unknown clock drops the timestamps.

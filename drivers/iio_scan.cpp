@@ -37,12 +37,18 @@ Result<ScanType> parse_scan_type(std::string_view text) {
         return make_error(EINVAL, m);
     };
     ScanType t;
-    if (take(s, "le:")) t.big_endian = false;
-    else if (take(s, "be:")) t.big_endian = true;
-    else return bad("wants le: or be:");
-    if (take(s, "s")) t.is_signed = true;
-    else if (take(s, "u")) t.is_signed = false;
-    else return bad("wants s or u after the endianness");
+    if (take(s, "le:"))
+        t.big_endian = false;
+    else if (take(s, "be:"))
+        t.big_endian = true;
+    else
+        return bad("wants le: or be:");
+    if (take(s, "s"))
+        t.is_signed = true;
+    else if (take(s, "u"))
+        t.is_signed = false;
+    else
+        return bad("wants s or u after the endianness");
     if (!take_uint(s, t.bits) || !take(s, "/") || !take_uint(s, t.storage_bits)) return bad("wants BITS/STORAGE");
     if (take(s, "X")) {
         if (!take_uint(s, t.repeat) || t.repeat < 1) return bad("wants a repeat count >= 1 after X");
@@ -136,7 +142,8 @@ Result<Mat3> parse_mount_matrix(std::string_view text, double tolerance) {
         s = semi == std::string_view::npos ? std::string_view{} : s.substr(semi + 1);
         for (int c = 0; c < 3; ++c) {
             const size_t comma = row.find(',');
-            if ((c < 2) != (comma != std::string_view::npos)) return bad("wants three numbers per row separated by ','");
+            if ((c < 2) != (comma != std::string_view::npos))
+                return bad("wants three numbers per row separated by ','");
             std::string_view cell = row.substr(0, comma);
             while (!cell.empty() && cell.front() == ' ') cell.remove_prefix(1);
             while (!cell.empty() && cell.back() == ' ') cell.remove_suffix(1);
@@ -171,8 +178,8 @@ Result<double> nearest_available_rate(std::string_view available, double wanted_
     std::vector<double> values;
     const bool range = available.find('[') != std::string_view::npos;
     auto bad = [&] {
-        return make_error(EINVAL, "cannot parse '" + std::string(available) +
-                                      "' as rates (a list of numbers, or [min step max])");
+        return make_error(
+            EINVAL, "cannot parse '" + std::string(available) + "' as rates (a list of numbers, or [min step max])");
     };
     size_t i = 0;
     auto separator = [range](char c) {

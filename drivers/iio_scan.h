@@ -56,7 +56,8 @@ struct ChannelConversion {
     double offset_lsb = 0;
 };
 inline double convert_channel(const uint8_t* scan, const ChannelConversion& c) {
-    if (c.type.repeat == 1) return (double(decode_scan_element(scan + c.offset_bytes, c.type)) + c.offset_lsb) * c.scale;
+    if (c.type.repeat == 1)
+        return (double(decode_scan_element(scan + c.offset_bytes, c.type)) + c.offset_lsb) * c.scale;
     double sum = 0;
     for (unsigned k = 0; k < c.type.repeat; ++k) sum += double(decode_scan_element(scan + c.offset_bytes, c.type, k));
     return (sum / c.type.repeat + c.offset_lsb) * c.scale;

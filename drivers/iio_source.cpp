@@ -135,9 +135,10 @@ Status IioSource::find_device() {
 Status IioSource::find_channels() {
     if (!iio::find_xyz(dev_, IIO_ANGL_VEL, gyro_))
         for (int a = 0; a < 3; ++a)
-            if (!gyro_[a].ch) return make_error(ENODEV, "iio: " + dev_name_ + ": anglvel axis " + "xyz"[a] + " missing");
-    buffered_ = iio::is_scan_element(gyro_[0].ch) && iio::is_scan_element(gyro_[1].ch) &&
-                iio::is_scan_element(gyro_[2].ch);
+            if (!gyro_[a].ch)
+                return make_error(ENODEV, "iio: " + dev_name_ + ": anglvel axis " + "xyz"[a] + " missing");
+    buffered_ =
+        iio::is_scan_element(gyro_[0].ch) && iio::is_scan_element(gyro_[1].ch) && iio::is_scan_element(gyro_[2].ch);
     // A device that had a buffer and comes back without one is still appearing
     // (its sysfs groups are not all there); polling its _raw files now would
     // serve whatever they hold. Try again later.
@@ -163,7 +164,8 @@ Status IioSource::read_calibration() {
         const char axis[2] = {"xyz"[a], 0};
         if (auto st = iio::read_conversion(dev_, dev_name_, gyro_[a], "anglvel", axis, buffered_); !st.ok()) return st;
         if (has_accel_)
-            if (auto st = iio::read_conversion(dev_, dev_name_, accel_[a], "accel", axis, buffered_); !st.ok()) return st;
+            if (auto st = iio::read_conversion(dev_, dev_name_, accel_[a], "accel", axis, buffered_); !st.ok())
+                return st;
     }
     if (has_temp_)
         if (auto st = iio::read_conversion(dev_, dev_name_, temp_, "temp", nullptr, buffered_); !st.ok()) return st;
@@ -196,8 +198,8 @@ Status IioSource::start_buffer() {
         if (!trig || !iio_device_is_trigger(trig))
             return make_error(ENODEV, "iio: no trigger named '" + opt_.trigger + "'; " + iio::describe_devices(ctx_));
         if (int r = iio_device_set_trigger(dev_, trig); r < 0)
-            return make_error(-r, "iio: " + dev_name_ + ": cannot attach trigger " + opt_.trigger + ": " +
-                                      iio::errno_text(r));
+            return make_error(
+                -r, "iio: " + dev_name_ + ": cannot attach trigger " + opt_.trigger + ": " + iio::errno_text(r));
     }
     std::vector<iio::Channel*> wanted = {&gyro_[0], &gyro_[1], &gyro_[2]};
     if (has_accel_) wanted.insert(wanted.end(), {&accel_[0], &accel_[1], &accel_[2]});

@@ -38,20 +38,20 @@
 namespace gyrod {
 
 struct IioOptions {
-    std::string device;             // name or label; "" = first device with anglvel channels
-    std::string context_uri;        // libiio context URI; "" = local
-    double rate_hz = 0;             // sampling_frequency to set; 0 = leave the device's
-    std::string trigger;            // trigger to attach; "" = leave as is
-    std::string accel_device;       // separate accel device, name or label; "" = the gyro device's own accel
-    double accel_stale_s = 1.0;     // no accel readings this long: samples go out without accel (s)
+    std::string device;          // name or label; "" = first device with anglvel channels
+    std::string context_uri;     // libiio context URI; "" = local
+    double rate_hz = 0;          // sampling_frequency to set; 0 = leave the device's
+    std::string trigger;         // trigger to attach; "" = leave as is
+    std::string accel_device;    // separate accel device, name or label; "" = the gyro device's own accel
+    double accel_stale_s = 1.0;  // no accel readings this long: samples go out without accel (s)
     bool has_mount_override = false;
     Mat3 mount_override = Mat3::Identity();  // sensor -> body rotation
-    double buffer_s = 0.020;        // one refill covers at most this long (s)
-    double refill_timeout_s = 0.5;  // a refill with no data this long is a stall (s)
-    double reopen_after_s = 5.0;    // a stall this long reopens the device (s)
-    double retry_initial_s = 0.1;   // first reconnect attempt after a loss (s)
-    double retry_max_s = 5.0;       // reconnect backoff cap (s)
-    double poll_hz = 100;           // _raw polling rate when the device has no buffer (Hz)
+    double buffer_s = 0.020;                 // one refill covers at most this long (s)
+    double refill_timeout_s = 0.5;           // a refill with no data this long is a stall (s)
+    double reopen_after_s = 5.0;             // a stall this long reopens the device (s)
+    double retry_initial_s = 0.1;            // first reconnect attempt after a loss (s)
+    double retry_max_s = 5.0;                // reconnect backoff cap (s)
+    double poll_hz = 100;                    // _raw polling rate when the device has no buffer (Hz)
 };
 
 Result<IioOptions> iio_options_from_uri(SourceUri& uri);
@@ -81,20 +81,20 @@ private:
     Status start_buffer();
     void disconnect();
 
-    void run();                           // the reader thread
-    bool reconnect(Backoff& backoff);     // false if stopping
+    void run();                        // the reader thread
+    bool reconnect(Backoff& backoff);  // false if stopping
     void on_refill_timeout(double stalled_s);
     void read_scans(size_t n_bytes);
     void poll_once();
     void emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor, bool has_temp,
               double temp_c);
     void wake();
-    bool sleep_for(double seconds);       // false if stopping
+    bool sleep_for(double seconds);  // false if stopping
 
     IioOptions opt_;
     std::string uri_, device_id_;
     Logger log_;
-    std::atomic<double> rate_hz_{0};      // applied; written by connect(), read by the loop
+    std::atomic<double> rate_hz_{0};  // applied; written by connect(), read by the loop
 
     // Reader-thread state (and open(), before the thread starts).
     iio_context* ctx_ = nullptr;
@@ -103,7 +103,7 @@ private:
     iio::Channel gyro_[3], accel_[3], temp_;
     iio::Timestamp ts_;
     bool has_accel_ = false, has_temp_ = false, buffered_ = true;
-    bool opened_buffered_ = false;        // the first open had a buffer; later ones must too
+    bool opened_buffered_ = false;  // the first open had a buffer; later ones must too
     Mat3 mount_gyro_ = Mat3::Identity(), mount_accel_ = Mat3::Identity();
     IioBufferReader reader_;
     IioPolledReader polled_;
@@ -111,7 +111,7 @@ private:
     int64_t last_t_ns_ = 0;
     uint64_t next_seq_ = 0;
     bool stalled_ = false;
-    bool after_outage_ = false;           // the next time jump is the outage, not an overrun
+    bool after_outage_ = false;  // the next time jump is the outage, not an overrun
 
     // Shown in health(): samples that carried accel, and the latest |accel|.
     std::atomic<uint64_t> accel_samples_{0};
@@ -120,7 +120,7 @@ private:
     SpscRing<Sample> ring_;
     UniqueFd wake_fd_;
     std::thread thread_;
-    mutable std::mutex mu_;               // reader_ against cancel, and the stop condition
+    mutable std::mutex mu_;  // reader_ against cancel, and the stop condition
     std::condition_variable stop_cv_;
     std::atomic<bool> stop_{false};
     std::atomic<uint64_t> generation_{0};

@@ -115,7 +115,8 @@ LineVerdict parse_sensorstream(std::string_view line, const PhoneLineOptions& o,
         // 6 orientation, 7 linear acceleration, 8 gravity); for other ids the values
         // run until the next integer token (ids are printed without a decimal point).
         size_t end = i;
-        if (id == 1 || (id >= 3 && id <= 8)) end = std::min(f.n, i + 3);
+        if (id == 1 || (id >= 3 && id <= 8))
+            end = std::min(f.n, i + 3);
         else
             while (end < f.n && !is_integer_token(f.f[end])) ++end;
         const size_t count = end - i;
@@ -145,8 +146,10 @@ LineVerdict parse_sensorstream(std::string_view line, const PhoneLineOptions& o,
 LineVerdict parse_phyphox(std::string_view line, const PhoneLineOptions& o, PhoneSample& out) {
     // Separator: tab or ';' if present (then ',' may be the decimal mark), else ','.
     char sep = ',';
-    if (line.find('\t') != std::string_view::npos) sep = '\t';
-    else if (line.find(';') != std::string_view::npos) sep = ';';
+    if (line.find('\t') != std::string_view::npos)
+        sep = '\t';
+    else if (line.find(';') != std::string_view::npos)
+        sep = ';';
     Fields f;
     split(line, sep, f);
     if (f.overflow) return LineVerdict::FieldCount;
@@ -192,8 +195,8 @@ std::string_view to_string(PhoneFormat f) {
 }
 
 Result<PhoneFormat> phone_format_from_string(std::string_view s) {
-    for (PhoneFormat f : {PhoneFormat::HyperImu, PhoneFormat::SensorStream, PhoneFormat::Phyphox, PhoneFormat::Csv,
-                          PhoneFormat::Auto})
+    for (PhoneFormat f :
+         {PhoneFormat::HyperImu, PhoneFormat::SensorStream, PhoneFormat::Phyphox, PhoneFormat::Csv, PhoneFormat::Auto})
         if (s == to_string(f)) return f;
     return make_error(EINVAL, "unknown format '" + std::string(s) + "' (hyperimu, sensorstream, phyphox, csv, auto)");
 }
@@ -232,7 +235,8 @@ PhoneFormat detect_phone_format(std::string_view line) {
     if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
     if (binary(line) || trim(line, kBlanks).empty()) return PhoneFormat::Auto;
     if (line.front() == '@') return PhoneFormat::HyperImu;
-    if (line.find('\t') != std::string_view::npos || line.find(';') != std::string_view::npos) return PhoneFormat::Phyphox;
+    if (line.find('\t') != std::string_view::npos || line.find(';') != std::string_view::npos)
+        return PhoneFormat::Phyphox;
     Fields f;
     split(line, ',', f);
     if (f.overflow || f.n == 0) return PhoneFormat::Auto;

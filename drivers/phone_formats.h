@@ -22,14 +22,14 @@ std::string_view to_string(PhoneFormat f);
 Result<PhoneFormat> phone_format_from_string(std::string_view s);
 
 enum class LineVerdict {
-    Sample,       // gyro (and maybe accel and a phone time) parsed
-    Skip,         // a header, comment, blank line or an event without gyro: not an error
-    TooLong,      // longer than the framing limit (counted by the framer)
-    Binary,       // control or non-ASCII bytes
-    FieldCount,   // wrong number of fields (truncated lines land here)
-    BadNumber,    // a field that is not a number
-    NonFinite,    // NaN or Inf
-    Absurd,       // |rate| beyond the limit (35 rad/s), or a time that goes nowhere
+    Sample,      // gyro (and maybe accel and a phone time) parsed
+    Skip,        // a header, comment, blank line or an event without gyro: not an error
+    TooLong,     // longer than the framing limit (counted by the framer)
+    Binary,      // control or non-ASCII bytes
+    FieldCount,  // wrong number of fields (truncated lines land here)
+    BadNumber,   // a field that is not a number
+    NonFinite,   // NaN or Inf
+    Absurd,      // |rate| beyond the limit (35 rad/s), or a time that goes nowhere
 };
 constexpr int kLineVerdicts = 8;
 std::string_view to_string(LineVerdict v);
@@ -46,7 +46,7 @@ struct PhoneLineOptions {
 
 struct PhoneSample {
     bool has_time = false;
-    double phone_time_s = 0;           // the phone's clock, seconds (any epoch)
+    double phone_time_s = 0;  // the phone's clock, seconds (any epoch)
     Vec3 gyro_rad_s = Vec3::Zero();
     bool has_accel = false;
     Vec3 accel_m_s2 = Vec3::Zero();

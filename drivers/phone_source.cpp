@@ -174,7 +174,8 @@ Status PhoneSource::open() {
     epoll_.reset(::epoll_create1(EPOLL_CLOEXEC));
     timer_.reset(::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC));
     pending_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
-    if (!epoll_.valid() || !timer_.valid() || !pending_.valid()) return errno_error("phone: epoll/timerfd/eventfd", errno);
+    if (!epoll_.valid() || !timer_.valid() || !pending_.valid())
+        return errno_error("phone: epoll/timerfd/eventfd", errno);
     watch(timer_.get(), true);
     watch(pending_.get(), true);
     using T = PhoneOptions::Transport;
@@ -368,8 +369,10 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
             uint64_t exp;
             (void)!::read(timer_.get(), &exp, sizeof exp);
             if (!conn_.valid()) {
-                if (auto st = connect_now(); !st.ok()) drop_connection(st.error().message);
-                else log_.notice("connected");
+                if (auto st = connect_now(); !st.ok())
+                    drop_connection(st.error().message);
+                else
+                    log_.notice("connected");
             }
         } else if (fd == pending_.get()) {
             uint64_t v;

@@ -27,13 +27,13 @@ namespace gyrod {
 
 struct PhoneOptions {
     enum class Transport { Serial, Udp, Tcp, TcpListen } transport = Transport::Udp;
-    std::string path;             // serial device
-    std::string host;             // tcp peer or bind address ("" = any)
+    std::string path;  // serial device
+    std::string host;  // tcp peer or bind address ("" = any)
     int port = 0;
     int baud = 115200;
-    char parity = 'n';            // n, e, o
+    char parity = 'n';  // n, e, o
     int stop_bits = 1;
-    std::string flow = "none";    // none, rtscts, xonxoff
+    std::string flow = "none";  // none, rtscts, xonxoff
     PhoneFormat format = PhoneFormat::Auto;
     PhoneLineOptions line;
     double nominal_rate_hz = 100;  // until the stream's rate is measured (Hz)
@@ -57,10 +57,10 @@ public:
     SourceHealth health() const override;
 
 private:
-    Status bind_local();           // udp / tcp-listen
-    Status connect_now();          // serial open / tcp connect; schedules a retry on failure
+    Status bind_local();   // udp / tcp-listen
+    Status connect_now();  // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
-    void adopt_connection();       // conn_ is a new link: watch it, reset framing and clock
+    void adopt_connection();  // conn_ is a new link: watch it, reset framing and clock
     void schedule_retry();
     void on_bytes(const char* data, size_t n, bool datagram);
     void on_line(std::string_view line);
@@ -75,7 +75,7 @@ private:
     // Framing: a fixed buffer of received bytes, lines cut at '\n'.
     std::vector<char> buf_;
     size_t buf_len_ = 0;
-    bool discarding_ = false;      // inside an over-long line: drop to the next newline
+    bool discarding_ = false;  // inside an over-long line: drop to the next newline
     std::vector<char> dgram_;
     // Parsed samples waiting for room in the caller's span.
     std::vector<Sample> ready_;
@@ -83,7 +83,7 @@ private:
     PhoneFormat format_;
     ClockSync clock_;
     double last_phone_s_ = -1e300;
-    double period_s_ = 0;          // measured (median-ish EMA of steps)
+    double period_s_ = 0;  // measured (median-ish EMA of steps)
     uint64_t next_seq_ = 0;
     int64_t last_t_ns_ = 0;
     uint64_t verdicts_[kLineVerdicts] = {};

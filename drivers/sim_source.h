@@ -16,8 +16,8 @@ namespace gyrod {
 
 // How samples are handed out, apart from what they contain.
 struct SimPacing {
-    double speed = 1;          // 1 real time, X scaled, 0 as fast as read
-    int fifo_samples = 1;      // samples per wake-up (FIFO watermark), 1..1000
+    double speed = 1;      // 1 real time, X scaled, 0 as fast as read
+    int fifo_samples = 1;  // samples per wake-up (FIFO watermark), 1..1000
 };
 
 // Parses the sim: options into a simulator config (also used by gyro-sim and tests).

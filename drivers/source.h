@@ -24,11 +24,11 @@ struct SourceNoise {
 // cannot fail this way.
 struct SourceHealth {
     bool connected = true;
-    uint64_t reconnects = 0;      // times the device came back after a loss
-    uint64_t stalls = 0;          // reads that timed out with no data
-    uint64_t overruns = 0;        // samples lost before gyrod saw them (timestamp jumps, full hand-off)
-    uint64_t time_errors = 0;     // non-increasing device timestamps, repaired
-    std::string last_error;       // the latest fault, "" if none
+    uint64_t reconnects = 0;   // times the device came back after a loss
+    uint64_t stalls = 0;       // reads that timed out with no data
+    uint64_t overruns = 0;     // samples lost before gyrod saw them (timestamp jumps, full hand-off)
+    uint64_t time_errors = 0;  // non-increasing device timestamps, repaired
+    std::string last_error;    // the latest fault, "" if none
     // Source-specific figures (rejected lines per reason, clock skew, ...), for status.
     std::vector<std::pair<std::string, double>> extra;
 };

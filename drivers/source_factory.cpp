@@ -23,9 +23,12 @@ Result<std::unique_ptr<Source>> make_file(SourceUri& uri) {
     uri.take("device", device);
     if (auto st = uri.finish(); !st.ok()) return st.error();
     CsvImportOptions imp;
-    if (units == "rad/s") imp.gyro_unit_rad_per_unit = 1.0;
-    else if (units == "deg/s") imp.gyro_unit_rad_per_unit = kDegToRad;
-    else if (!units.empty()) return uri.error("units='" + units + "' (want rad/s or deg/s)");
+    if (units == "rad/s")
+        imp.gyro_unit_rad_per_unit = 1.0;
+    else if (units == "deg/s")
+        imp.gyro_unit_rad_per_unit = kDegToRad;
+    else if (!units.empty())
+        return uri.error("units='" + units + "' (want rad/s or deg/s)");
     return std::unique_ptr<Source>(std::make_unique<FileSource>(uri.path(), speed, loop, imp, device, uri.text()));
 }
 }  // namespace
@@ -51,7 +54,8 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
         if (!o.ok()) return o.error();
         return std::unique_ptr<Source>(std::make_unique<PhoneSource>(std::move(*o), uri.text()));
     }
-    return uri.error("unknown scheme '" + uri.scheme() + ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
+    return uri.error("unknown scheme '" + uri.scheme() +
+                     ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
 }
 
 }  // namespace gyrod

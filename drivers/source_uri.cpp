@@ -19,8 +19,7 @@ Result<SourceUri> SourceUri::parse(std::string_view text) {
     SourceUri u;
     u.text_ = std::string(text);
     const size_t colon = text.find(':');
-    if (colon == std::string_view::npos || colon == 0)
-        return u.error("expected scheme:..., e.g. sim: or file:run.csv");
+    if (colon == std::string_view::npos || colon == 0) return u.error("expected scheme:..., e.g. sim: or file:run.csv");
     u.scheme_ = std::string(text.substr(0, colon));
     std::string_view rest = text.substr(colon + 1);
     bool first = true;
@@ -91,14 +90,18 @@ void SourceUri::take(std::string_view key, std::string& out) { out = *get_string
 
 void SourceUri::take(std::string_view key, double& out, double min, double max) {
     auto r = get_double(key, out, min, max);
-    if (r.ok()) out = *r;
-    else if (!first_error_) first_error_ = r.error();
+    if (r.ok())
+        out = *r;
+    else if (!first_error_)
+        first_error_ = r.error();
 }
 
 void SourceUri::take(std::string_view key, long long& out, long long min, long long max) {
     auto r = get_int(key, out, min, max);
-    if (r.ok()) out = *r;
-    else if (!first_error_) first_error_ = r.error();
+    if (r.ok())
+        out = *r;
+    else if (!first_error_)
+        first_error_ = r.error();
 }
 
 void SourceUri::take(std::string_view key, int& out, int min, int max) {

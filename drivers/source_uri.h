@@ -25,7 +25,7 @@ public:
 
     const std::string& text() const { return text_; }
     const std::string& scheme() const { return scheme_; }
-    const std::string& path() const { return path_; }              // first item without '='
+    const std::string& path() const { return path_; }                           // first item without '='
     const std::vector<std::string>& positional() const { return positional_; }  // later items without '='
 
     // One key each; `out` keeps its value (the default) when the key is absent.

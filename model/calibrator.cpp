@@ -38,8 +38,12 @@ double CalibratorOptions::process_noise_rad_s_sqrt_s() const {
 }
 
 Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior, CnnModel* cnn)
-    : opt_(options), rate_hz_(rate_hz), q_(options.process_noise_rad_s_sqrt_s()),
-      detector_(options.stationarity, rate_hz), prior_(prior), cnn_(cnn) {
+    : opt_(options),
+      rate_hz_(rate_hz),
+      q_(options.process_noise_rad_s_sqrt_s()),
+      detector_(options.stationarity, rate_hz),
+      prior_(prior),
+      cnn_(cnn) {
     block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
     if (cnn_) {
         first_window_.assign(size_t(std::ceil(opt_.calib_window_s * rate_hz)) + size_t(block_n_), Vec3::Zero());
@@ -181,8 +185,10 @@ void Calibrator::run_cnn() {
     Vec3 x = prior_.valid ? est_prior_bias_ : w.bias_rad_s;
     Vec3 P = prior_.valid ? est_prior_P_ : Vec3::Constant(1e300);
     for (int a = 0; a < 3; ++a) {
-        if (prior_.valid) fuse_gated(x[a], P[a], w.bias_rad_s[a], w.sigma_rad_s[a] * w.sigma_rad_s[a]);
-        else P[a] = w.sigma_rad_s[a] * w.sigma_rad_s[a];
+        if (prior_.valid)
+            fuse_gated(x[a], P[a], w.bias_rad_s[a], w.sigma_rad_s[a] * w.sigma_rad_s[a]);
+        else
+            P[a] = w.sigma_rad_s[a] * w.sigma_rad_s[a];
     }
     est_.bias_rad_s = x;
     P_ = P;

@@ -39,16 +39,16 @@ struct CalibratorOptions {
     double max_abs_bias_rad_s = 0.2;              // sanity limit: larger estimates are rejected (rad/s)
     double unknown_bias_sigma_rad_s = 0.05;       // sigma of the bias when nothing is known (rad/s)
     double bias_random_walk_rad_s_sqrt_s = 2e-6;  // bias process noise floor (rad/s/sqrt(s))
-    double rrw_rad_s_sqrt_s = 0;                  // K of the device, when known: adds to the process noise (rad/s/sqrt(s))
-    double bias_instability_rad_s = 0;            // B of the device, when known: adds as a random walk reaching
-                                                  // twice the flicker floor's variance in 100 s (rad/s)
-    double process_noise_rad_s_sqrt_s() const;    // the combined random-walk density used (rad/s/sqrt(s))
+    double rrw_rad_s_sqrt_s = 0;        // K of the device, when known: adds to the process noise (rad/s/sqrt(s))
+    double bias_instability_rad_s = 0;  // B of the device, when known: adds as a random walk reaching
+                                        // twice the flicker floor's variance in 100 s (rad/s)
+    double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
 };
 
 // What the model knows before this boot's data (from the state store).
 struct BiasPrior {
     bool valid = false;
-    Vec3 bias_rad_s = Vec3::Zero();              // at temp_ref_c when has_temp_model
+    Vec3 bias_rad_s = Vec3::Zero();  // at temp_ref_c when has_temp_model
     Vec3 sigma_rad_s = Vec3::Zero();
     bool has_temp_model = false;
     Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
@@ -61,11 +61,11 @@ struct BiasEstimate {
     Vec3 sigma_rad_s = Vec3::Zero();
     CalState state = CalState::Prior;
     BiasMethod method = BiasMethod::None;
-    bool still = false;            // detector, after hysteresis
-    double still_s = 0;            // still time committed to the estimate this boot (s)
-    double calib_window_s = 0;     // still time needed for `calibrated` (s)
-    uint64_t updates = 0;          // committed still blocks
-    uint64_t rejected = 0;         // blocks or samples rejected by sanity limits
+    bool still = false;         // detector, after hysteresis
+    double still_s = 0;         // still time committed to the estimate this boot (s)
+    double calib_window_s = 0;  // still time needed for `calibrated` (s)
+    uint64_t updates = 0;       // committed still blocks
+    uint64_t rejected = 0;      // blocks or samples rejected by sanity limits
 };
 
 class Calibrator {
@@ -93,7 +93,10 @@ private:
         Vec3 sum = Vec3::Zero();
         int n = 0;
         int64_t first_ns = 0, last_ns = 0;
-        void clear() { sum.setZero(); n = 0; }
+        void clear() {
+            sum.setZero();
+            n = 0;
+        }
     };
     void commit(const Block& b, int64_t t_ns);
     void run_cnn();
@@ -102,18 +105,18 @@ private:
 
     CalibratorOptions opt_;
     double rate_hz_;
-    double q_;              // process noise density (rad/s/sqrt(s))
+    double q_;  // process noise density (rad/s/sqrt(s))
     StationarityDetector detector_;
     BiasPrior prior_;
-    Vec3 P_;                // bias variance per axis (rad/s)^2
+    Vec3 P_;  // bias variance per axis (rad/s)^2
     int64_t t_update_ns_ = 0;
     bool have_time_ = false;
     Block current_, pending_;
     CnnModel* cnn_ = nullptr;
     Vec3 est_prior_bias_ = Vec3::Zero(), est_prior_P_ = Vec3::Zero();
-    std::vector<Vec3> first_window_;   // raw samples of the committed blocks, up to calib_window_s
+    std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
-    std::vector<Vec3> block_raw_[2];   // raw samples of the current and pending block
+    std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block
     int cur_raw_ = 0;
     bool pending_valid_ = false;
     int block_n_;

@@ -11,8 +11,8 @@
 namespace gyrod {
 
 struct ClockSyncOptions {
-    double bucket_s = 1.0;   // remote-time span of one minimum (s)
-    int buckets = 30;        // minima kept for the fit (<= 64)
+    double bucket_s = 1.0;  // remote-time span of one minimum (s)
+    int buckets = 30;       // minima kept for the fit (<= 64)
 };
 
 class ClockSync {

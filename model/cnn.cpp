@@ -53,9 +53,10 @@ void CnnParams::init_random(uint64_t seed) {
 }
 
 std::vector<std::pair<std::string, std::vector<double>*>> CnnParams::tensors() {
-    return {{"conv1_w", &conv1_w}, {"conv1_b", &conv1_b}, {"conv2_w", &conv2_w}, {"conv2_b", &conv2_b},
-            {"fc1_w", &fc1_w},     {"fc1_b", &fc1_b},     {"bias_w", &bias_w},   {"bias_b", &bias_b},
-            {"logvar_w", &logvar_w}, {"logvar_b", &logvar_b}, {"gate_w", &gate_w},   {"gate_b", &gate_b},
+    return {{"conv1_w", &conv1_w},        {"conv1_b", &conv1_b}, {"conv2_w", &conv2_w},
+            {"conv2_b", &conv2_b},        {"fc1_w", &fc1_w},     {"fc1_b", &fc1_b},
+            {"bias_w", &bias_w},          {"bias_b", &bias_b},   {"logvar_w", &logvar_w},
+            {"logvar_b", &logvar_b},      {"gate_w", &gate_w},   {"gate_b", &gate_b},
             {"sigma_scale", &sigma_scale}};
 }
 
@@ -228,7 +229,8 @@ void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws
         }
 }
 
-bool cnn_prepare(const CnnArch& a, std::span<const Vec3> w, double rate_hz, CnnInput& in, std::vector<double>& scratch) {
+bool cnn_prepare(const CnnArch& a, std::span<const Vec3> w, double rate_hz, CnnInput& in,
+                 std::vector<double>& scratch) {
     if (rate_hz < a.model_rate_hz * 0.99) return false;
     const double duration = double(w.size()) / rate_hz;
     const int L = int(duration * a.model_rate_hz + 1e-9);
@@ -302,14 +304,25 @@ std::string CnnModel::serialize() const {
     json j;
     j["format"] = "gyrod-cnn";
     j["version"] = meta_.format_version;
-    j["arch"] = {{"c1", a.c1}, {"c2", a.c2}, {"kernel", a.kernel}, {"hidden", a.hidden},
-                 {"model_rate_hz", a.model_rate_hz}, {"clip", a.clip}, {"max_window_s", a.max_window_s},
-                 {"layers", "conv1d(3,c1,k)+lrelu, maxpool2, conv1d(c1,c2,k)+lrelu, global mean+max pool, "
-                            "fc(2*c2+7,hidden)+lrelu, fc(hidden,3) residual, fc(hidden,3) log-variance, fc(hidden,3) gate on (huber-mean)"}};
-    j["metadata"] = {{"training_command", meta_.training_command}, {"seed", meta_.seed},
-                     {"data", meta_.data_description}, {"windows_s", meta_.windows_s},
-                     {"normalisation", meta_.normalisation}, {"created", meta_.created},
-                     {"val_rmse_mrad_s", meta_.val_rmse_mrad_s}, {"val_mean_rmse_mrad_s", meta_.val_mean_rmse_mrad_s}};
+    j["arch"] = {{"c1", a.c1},
+                 {"c2", a.c2},
+                 {"kernel", a.kernel},
+                 {"hidden", a.hidden},
+                 {"model_rate_hz", a.model_rate_hz},
+                 {"clip", a.clip},
+                 {"max_window_s", a.max_window_s},
+                 {"layers",
+                  "conv1d(3,c1,k)+lrelu, maxpool2, conv1d(c1,c2,k)+lrelu, global mean+max pool, "
+                  "fc(2*c2+7,hidden)+lrelu, fc(hidden,3) residual, fc(hidden,3) log-variance, fc(hidden,3) gate on "
+                  "(huber-mean)"}};
+    j["metadata"] = {{"training_command", meta_.training_command},
+                     {"seed", meta_.seed},
+                     {"data", meta_.data_description},
+                     {"windows_s", meta_.windows_s},
+                     {"normalisation", meta_.normalisation},
+                     {"created", meta_.created},
+                     {"val_rmse_mrad_s", meta_.val_rmse_mrad_s},
+                     {"val_mean_rmse_mrad_s", meta_.val_mean_rmse_mrad_s}};
     for (const auto& [name, t] : params_.tensors()) j["params"][name] = *t;
     char sum[16];
     std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));

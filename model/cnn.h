@@ -18,21 +18,21 @@
 #include <string>
 #include <vector>
 
-#include "model/estimators.h"
 #include "model/base/result.h"
+#include "model/estimators.h"
 #include "model/types.h"
 
 namespace gyrod {
 
 struct CnnArch {
-    int c1 = 8;             // channels after conv1 (-)
-    int c2 = 16;            // channels after conv2 (-)
-    int kernel = 5;         // conv kernel length, samples at the model rate (-)
-    int hidden = 32;        // fully connected hidden units (-)
-    double model_rate_hz = 50.0;  // windows are resampled to this rate (Hz)
-    double clip = 8.0;      // soft clip of normalised inputs (robust sigmas)
-    double max_window_s = 60.0;   // longest window inference accepts (s)
-    int extra_features() const { return 7; }   // huber diff (3), median diff (3), log T
+    int c1 = 8;                               // channels after conv1 (-)
+    int c2 = 16;                              // channels after conv2 (-)
+    int kernel = 5;                           // conv kernel length, samples at the model rate (-)
+    int hidden = 32;                          // fully connected hidden units (-)
+    double model_rate_hz = 50.0;              // windows are resampled to this rate (Hz)
+    double clip = 8.0;                        // soft clip of normalised inputs (robust sigmas)
+    double max_window_s = 60.0;               // longest window inference accepts (s)
+    int extra_features() const { return 7; }  // huber diff (3), median diff (3), log T
     int head_inputs() const { return 2 * c2 + extra_features(); }
 };
 
@@ -43,8 +43,8 @@ struct CnnParams {
         gate_b;
     std::vector<double> sigma_scale;  // post-hoc calibration of sigma (1 value), fitted after training, not by Adam
 
-    void init_shapes();                // sizes from arch, zeros
-    void init_random(uint64_t seed);   // He-style initialisation; heads start at zero
+    void init_shapes();               // sizes from arch, zeros
+    void init_random(uint64_t seed);  // He-style initialisation; heads start at zero
     size_t count() const;
     // Name and storage of each tensor, in file order.
     std::vector<std::pair<std::string, std::vector<double>*>> tensors();
@@ -54,16 +54,16 @@ struct CnnParams {
 // The network input for one window, after resampling and normalisation,
 // plus what is needed to turn outputs into a bias. Preallocated by the model.
 struct CnnInput {
-    int length = 0;                    // samples at the model rate
-    std::vector<double> x;             // [3][max_len], channel-major
-    Vec3 mean = Vec3::Zero();          // window mean (rad/s)
-    Vec3 sigma_mean = Vec3::Zero();    // s / sqrt(n) per axis (rad/s)
-    std::array<double, 7> extra{};     // head's extra features
+    int length = 0;                  // samples at the model rate
+    std::vector<double> x;           // [3][max_len], channel-major
+    Vec3 mean = Vec3::Zero();        // window mean (rad/s)
+    Vec3 sigma_mean = Vec3::Zero();  // s / sqrt(n) per axis (rad/s)
+    std::array<double, 7> extra{};   // head's extra features
 };
 
 struct CnnOutput {
-    Vec3 correction = Vec3::Zero();    // in sigma_mean units
-    Vec3 gate = Vec3::Zero();          // sigmoid of the gate logits
+    Vec3 correction = Vec3::Zero();  // in sigma_mean units
+    Vec3 gate = Vec3::Zero();        // sigmoid of the gate logits
     Vec3 log_var = Vec3::Zero();
     Vec3 bias_rad_s = Vec3::Zero();
     Vec3 sigma_rad_s = Vec3::Zero();

@@ -10,12 +10,18 @@ namespace gyrod {
 namespace {
 
 bool to_axis(std::string_view s, Vec3& axis) {
-    if (s == "x") axis = Vec3::UnitX();
-    else if (s == "y") axis = Vec3::UnitY();
-    else if (s == "z") axis = Vec3::UnitZ();
-    else if (s == "xy") axis = Vec3(1, 1, 0).normalized();
-    else if (s == "xyz") axis = Vec3(1, 1, 1).normalized();
-    else return false;
+    if (s == "x")
+        axis = Vec3::UnitX();
+    else if (s == "y")
+        axis = Vec3::UnitY();
+    else if (s == "z")
+        axis = Vec3::UnitZ();
+    else if (s == "xy")
+        axis = Vec3(1, 1, 0).normalized();
+    else if (s == "xyz")
+        axis = Vec3(1, 1, 1).normalized();
+    else
+        return false;
     return true;
 }
 
@@ -56,7 +62,9 @@ Result<Scenario> parse_scenario(std::string_view text) {
         if (kind == "still") {
             seg.kind = SegmentKind::Still;
         } else if (kind == "rotate" || kind == "slow" || kind == "tap") {
-            seg.kind = kind == "rotate" ? SegmentKind::Rotate : kind == "slow" ? SegmentKind::SlowRotate : SegmentKind::Tap;
+            seg.kind = kind == "rotate" ? SegmentKind::Rotate
+                       : kind == "slow" ? SegmentKind::SlowRotate
+                                        : SegmentKind::Tap;
             want = 4;
             if (f.size() != 4) return bad("expected KIND:SECONDS:RATE_RAD_S:AXIS");
             if (!parse_double(f[2], seg.rate_rad_s)) return bad("rate is not a number");
@@ -69,8 +77,9 @@ Result<Scenario> parse_scenario(std::string_view text) {
             if (!parse_double(f[3], seg.freq_hz) || seg.freq_hz <= 0) return bad("frequency must be positive");
             if (!to_axis(f[4], seg.axis)) return bad("axis must be x, y, z, xy or xyz");
         } else {
-            return bad("unknown kind (still, rotate, slow, tap, vib) or preset "
-                       "(boot-still, boot-moving, taps, vibration, slow, mixed)");
+            return bad(
+                "unknown kind (still, rotate, slow, tap, vib) or preset "
+                "(boot-still, boot-moving, taps, vibration, slow, mixed)");
         }
         if (f.size() != want) return bad("wrong number of fields");
         sc.segments.push_back(seg);
@@ -123,8 +132,8 @@ GyroSimulator::GyroSimulator(const SimConfig& config) : cfg_(config), dt_s_(1.0 
         const double s0 = std::sqrt(var_term);
         gm_state_.push_back(Vec3(init_rng.normal(0, s0), init_rng.normal(0, s0), init_rng.normal(0, s0)));
     }
-    R_world_body_ = (Eigen::AngleAxisd(tilt_.x(), Vec3::UnitX()) * Eigen::AngleAxisd(tilt_.y(), Vec3::UnitY()))
-                        .toRotationMatrix();
+    R_world_body_ =
+        (Eigen::AngleAxisd(tilt_.x(), Vec3::UnitX()) * Eigen::AngleAxisd(tilt_.y(), Vec3::UnitY())).toRotationMatrix();
     double t = 0;
     for (const auto& s : cfg_.scenario.segments) {
         seg_start_s_.push_back(t);
@@ -143,9 +152,7 @@ Vec3 GyroSimulator::motion_rate(double t_s, bool& moving) const {
             case SegmentKind::Still: return Vec3::Zero();
             case SegmentKind::Rotate:
             case SegmentKind::SlowRotate: moving = true; return s.rate_rad_s * s.axis;
-            case SegmentKind::Tap:
-                moving = true;
-                return s.rate_rad_s * std::sin(kPi * local / s.duration_s) * s.axis;
+            case SegmentKind::Tap: moving = true; return s.rate_rad_s * std::sin(kPi * local / s.duration_s) * s.axis;
             case SegmentKind::Vibration:
                 moving = true;
                 return s.rate_rad_s * std::sin(2 * kPi * s.freq_hz * local) * s.axis;
@@ -168,8 +175,8 @@ void GyroSimulator::next(ImuSample& out, SimTruth& truth) {
     const double rrw_step = e.rrw_rad_s_sqrt_s * std::sqrt(dt_s_);
     for (int a = 0; a < 3; ++a) rrw_state_[a] += rrw_step * noise_rng_.normal();
     const double temp_c = cfg_.temp_start_c + cfg_.temp_warmup_c * (1.0 - std::exp(-t_s / cfg_.temp_warmup_tau_s));
-    const Vec3 bias = turn_on_bias_ + flicker + rrw_state_ +
-                      Vec3::Constant(e.temp_slope_rad_s_per_c * (temp_c - cfg_.temp_start_c));
+    const Vec3 bias =
+        turn_on_bias_ + flicker + rrw_state_ + Vec3::Constant(e.temp_slope_rad_s_per_c * (temp_c - cfg_.temp_start_c));
 
     bool moving = false;
     const Vec3 rate = motion_rate(t_s, moving);

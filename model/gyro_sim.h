@@ -16,13 +16,13 @@ namespace gyrod {
 
 // Error model of one device. Units are in each comment.
 struct GyroErrorModel {
-    double arw_rad_s_sqrt_hz = 1.0e-3;          // N: white rate noise density (rad/s/sqrt(Hz)); Allan sigma(1 s) = N
-    double bias_instability_rad_s = 1.0e-4;     // B: Allan flicker floor is 0.664*B (rad/s)
-    double rrw_rad_s_sqrt_s = 1.0e-6;           // K: rate random walk (rad/s/sqrt(s)); Allan K*sqrt(tau/3)
-    double quantization_rad = 0.0;              // Q: IEEE-952 quantization coefficient (rad), step = Q*sqrt(12); 0 = off
-    Vec3 scale_factor = Vec3::Zero();           // diagonal of M_SF (unitless; 1e-3 = 1000 ppm)
-    Vec3 misalignment_rad = Vec3::Zero();       // (x,y,z) of the skew-symmetric M_MA (rad)
-    double device_bias_spread_rad_s = 0.02;     // spread of the per-device mean turn-on bias, per axis (rad/s)
+    double arw_rad_s_sqrt_hz = 1.0e-3;       // N: white rate noise density (rad/s/sqrt(Hz)); Allan sigma(1 s) = N
+    double bias_instability_rad_s = 1.0e-4;  // B: Allan flicker floor is 0.664*B (rad/s)
+    double rrw_rad_s_sqrt_s = 1.0e-6;        // K: rate random walk (rad/s/sqrt(s)); Allan K*sqrt(tau/3)
+    double quantization_rad = 0.0;           // Q: IEEE-952 quantization coefficient (rad), step = Q*sqrt(12); 0 = off
+    Vec3 scale_factor = Vec3::Zero();        // diagonal of M_SF (unitless; 1e-3 = 1000 ppm)
+    Vec3 misalignment_rad = Vec3::Zero();    // (x,y,z) of the skew-symmetric M_MA (rad)
+    double device_bias_spread_rad_s = 0.02;  // spread of the per-device mean turn-on bias, per axis (rad/s)
     double turn_on_repeatability_rad_s = 5e-3;  // per-boot spread around the device mean, per axis (rad/s)
     double temp_slope_rad_s_per_c = 0.0;        // bias temperature coefficient, per axis (rad/s/degC)
     double accel_noise_m_s2_sqrt_hz = 2.0e-3;   // accel white noise density (m/s^2/sqrt(Hz))
@@ -36,10 +36,10 @@ enum class SegmentKind { Still, Rotate, Tap, Vibration, SlowRotate };
 // One piece of a motion script. After the last segment the platform stays still.
 struct Segment {
     SegmentKind kind = SegmentKind::Still;
-    double duration_s = 1.0;       // (s)
-    double rate_rad_s = 0.0;       // rotate/slow: constant rate; tap: peak rate; vibration: amplitude (rad/s)
-    Vec3 axis = Vec3::UnitZ();     // unit rotation axis, body frame
-    double freq_hz = 0.0;          // vibration frequency (Hz)
+    double duration_s = 1.0;    // (s)
+    double rate_rad_s = 0.0;    // rotate/slow: constant rate; tap: peak rate; vibration: amplitude (rad/s)
+    Vec3 axis = Vec3::UnitZ();  // unit rotation axis, body frame
+    double freq_hz = 0.0;       // vibration frequency (Hz)
 };
 
 struct Scenario {
@@ -52,18 +52,18 @@ struct Scenario {
 Result<Scenario> parse_scenario(std::string_view text);
 
 struct SimConfig {
-    std::string device = "sim0";     // device name; with seed, names one physical device
-    uint64_t seed = 1;               // device seed: same device + seed = same device across boots
-    uint32_t boot = 0;               // power cycle index: draws a new turn-on bias
-    double rate_hz = 200.0;          // output data rate (Hz), 10..8000
+    std::string device = "sim0";  // device name; with seed, names one physical device
+    uint64_t seed = 1;            // device seed: same device + seed = same device across boots
+    uint32_t boot = 0;            // power cycle index: draws a new turn-on bias
+    double rate_hz = 200.0;       // output data rate (Hz), 10..8000
     GyroErrorModel error;
-    Scenario scenario;               // empty = still forever
+    Scenario scenario;  // empty = still forever
     bool with_accel = true;
     bool with_temp = true;
-    double temp_start_c = 25.0;      // temperature at power-up (degC)
-    double temp_warmup_c = 0.0;      // self-heating rise towards which temperature settles (degC)
-    double temp_warmup_tau_s = 120.0;// self-heating time constant (s)
-    double max_tilt_rad = 0.2;       // random static tilt of the platform, per axis (rad)
+    double temp_start_c = 25.0;        // temperature at power-up (degC)
+    double temp_warmup_c = 0.0;        // self-heating rise towards which temperature settles (degC)
+    double temp_warmup_tau_s = 120.0;  // self-heating time constant (s)
+    double max_tilt_rad = 0.2;         // random static tilt of the platform, per axis (rad)
 };
 
 Status validate(const SimConfig& config);
@@ -103,7 +103,7 @@ private:
     std::vector<Vec3> gm_state_;             // per term, per axis
     Vec3 rrw_state_ = Vec3::Zero();
     Vec3 angle_true_ = Vec3::Zero(), angle_quant_prev_ = Vec3::Zero();
-    Mat3 R_world_body_;                      // attitude, for gravity in the body frame
+    Mat3 R_world_body_;  // attitude, for gravity in the body frame
     Vec3 tilt_;
     std::vector<double> seg_start_s_;
 };

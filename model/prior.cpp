@@ -32,10 +32,10 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
     std::vector<double> temps;
     for (const auto& h : history)
         if (h.has_temp) temps.push_back(h.temp_c);
-    const bool slope_ok = int(temps.size()) >= options.min_boots_for_slope && temps.size() == n &&
-                          *std::max_element(temps.begin(), temps.end()) -
-                                  *std::min_element(temps.begin(), temps.end()) >=
-                              options.min_temp_span_c;
+    const bool slope_ok =
+        int(temps.size()) >= options.min_boots_for_slope && temps.size() == n &&
+        *std::max_element(temps.begin(), temps.end()) - *std::min_element(temps.begin(), temps.end()) >=
+            options.min_temp_span_c;
     if (slope_ok) {
         p.has_temp_model = true;
         p.temp_ref_c = median(temps);
@@ -48,15 +48,16 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
             for (size_t i = 0; i < n; ++i)
                 for (size_t j = i + 1; j < n; ++j) {
                     const double dt = history[j].temp_c - history[i].temp_c;
-                    if (std::abs(dt) > 0.5) slopes.push_back((history[j].bias_rad_s[a] - history[i].bias_rad_s[a]) / dt);
+                    if (std::abs(dt) > 0.5)
+                        slopes.push_back((history[j].bias_rad_s[a] - history[i].bias_rad_s[a]) / dt);
                 }
             const double slope = slopes.empty() ? 0.0 : median(slopes);
             std::vector<double> at_ref, residuals;
             for (const auto& h : history) at_ref.push_back(h.bias_rad_s[a] - slope * (h.temp_c - p.temp_ref_c));
             const double center = median(at_ref);
             for (double v : at_ref) residuals.push_back(v - center);
-            double spread = int(n) >= options.min_boots_for_spread ? robust_spread(residuals)
-                                                                   : options.default_repeatability_rad_s;
+            double spread =
+                int(n) >= options.min_boots_for_spread ? robust_spread(residuals) : options.default_repeatability_rad_s;
             p.bias_rad_s[a] = center;
             p.sigma_rad_s[a] = spread * std::sqrt(1.0 + 1.0 / double(n));
             p.temp_slope_rad_s_per_c[a] = slope;

@@ -12,16 +12,16 @@ struct BootRecord {
     Vec3 sigma_rad_s = Vec3::Zero();
     double temp_c = 0;
     bool has_temp = false;
-    double unix_s = 0;     // wall time the estimate was made (s)
-    double still_s = 0;    // still time behind it (s)
+    double unix_s = 0;   // wall time the estimate was made (s)
+    double still_s = 0;  // still time behind it (s)
 };
 
 struct PriorOptions {
     double default_repeatability_rad_s = 5e-3;  // turn-on spread before history can tell (rad/s)
     int min_boots_for_spread = 3;               // boots needed to estimate the spread (-)
-    double aging_rad_s_sqrt_day = 2e-4;         // drift of the turn-on mean with time since the last boot (rad/s/sqrt(day))
-    int min_boots_for_slope = 4;                // boots with temperature needed to learn a slope (-)
-    double min_temp_span_c = 3.0;               // temperature spread of those boots needed (degC)
+    double aging_rad_s_sqrt_day = 2e-4;  // drift of the turn-on mean with time since the last boot (rad/s/sqrt(day))
+    int min_boots_for_slope = 4;         // boots with temperature needed to learn a slope (-)
+    double min_temp_span_c = 3.0;        // temperature spread of those boots needed (degC)
 };
 
 // One scalar Kalman update with innovation gating: when the measurement z

@@ -7,12 +7,12 @@
 namespace gyrod {
 
 double normal_quantile(double p) {
-    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                               1.383577518672690e+02, -3.066479806614716e+01, 2.506628277459239e+00};
+    static const double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,  -2.759285104469687e+02,
+                               1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
     static const double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
                                6.680131188771972e+01, -1.328068155288572e+01};
     static const double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                               -2.549732539343734e+00, 4.374664141464968e+00, 2.938163982698783e+00};
+                               -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
     static const double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
                                3.754408661907416e+00};
     p = std::clamp(p, 1e-300, 1.0 - 1e-16);
@@ -102,8 +102,7 @@ void StationarityDetector::end_block() {
 
     // Drift of this block's mean against the start of the still stretch.
     const double sg = gyro_noise_rad_s() * std::sqrt(2.0 / n);
-    const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2
-                                                 : std::sqrt(std::max(learned_a_var_, 1e-12))) *
+    const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 : std::sqrt(std::max(learned_a_var_, 1e-12))) *
                       std::sqrt(2.0 / n);
     const bool accel_ok = accel_block && mean_a.norm() > 1.0;
     const Vec3 a_dir = accel_ok ? Vec3(mean_a.normalized()) : Vec3::Zero();
@@ -121,7 +120,8 @@ void StationarityDetector::end_block() {
     // Temperature stability: a sensor warming fast is drifting, whatever the gyro says.
     if (has_temp_) {
         const double temp = blk_temp_ / n;
-        if (prev_temp_valid_ && std::abs(temp - prev_temp_) > opt_.max_temp_rate_c_per_s * (n / rate_hz_)) drift_ = true;
+        if (prev_temp_valid_ && std::abs(temp - prev_temp_) > opt_.max_temp_rate_c_per_s * (n / rate_hz_))
+            drift_ = true;
         prev_temp_ = temp;
         prev_temp_valid_ = true;
     }
@@ -152,19 +152,25 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
     if (filled_ == w_) {
         const Vec3& og = ring_g_[size_t(head_)];
         const Vec3& oa = ring_a_[size_t(head_)];
-        sum_g_ -= og; sumsq_g_ -= og.cwiseProduct(og);
-        sum_a_ -= oa; sumsq_a_ -= oa.cwiseProduct(oa);
+        sum_g_ -= og;
+        sumsq_g_ -= og.cwiseProduct(og);
+        sum_a_ -= oa;
+        sumsq_a_ -= oa.cwiseProduct(oa);
     } else {
         ++filled_;
     }
     ring_g_[size_t(head_)] = g;
     ring_a_[size_t(head_)] = a;
     head_ = (head_ + 1) % w_;
-    sum_g_ += g; sumsq_g_ += g.cwiseProduct(g);
-    sum_a_ += a; sumsq_a_ += a.cwiseProduct(a);
+    sum_g_ += g;
+    sumsq_g_ += g.cwiseProduct(g);
+    sum_a_ += a;
+    sumsq_a_ += a.cwiseProduct(a);
 
-    blk_g_ += g; blk_sumsq_g_ += g.cwiseProduct(g);
-    blk_a_ += a; blk_sumsq_a_ += a.cwiseProduct(a);
+    blk_g_ += g;
+    blk_sumsq_g_ += g.cwiseProduct(g);
+    blk_a_ += a;
+    blk_sumsq_a_ += a.cwiseProduct(a);
     has_temp_ = s.has_temp;
     blk_temp_ += s.has_temp ? s.temp_c : 0.0;
     if (++in_block_ == w_) end_block();
@@ -193,8 +199,14 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         d.raw_still = energy_ok && !drift_;
         d.confidence = std::clamp(1.0 - stat / chi_threshold_, 0.0, 1.0) * (drift_ ? 0.0 : 1.0);
     }
-    if (hint_ > 0) { d.raw_still = true; d.confidence = 1.0; }
-    if (hint_ < 0) { d.raw_still = false; d.confidence = 0.0; }
+    if (hint_ > 0) {
+        d.raw_still = true;
+        d.confidence = 1.0;
+    }
+    if (hint_ < 0) {
+        d.raw_still = false;
+        d.confidence = 0.0;
+    }
     still_run_ = d.raw_still ? still_run_ + 1 : 0;
     // Only clear motion (twice the threshold) starts a new stretch; energy
     // hovering at the threshold (slow rotation) keeps the drift references.

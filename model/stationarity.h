@@ -7,7 +7,7 @@
 //  - an optional external hint (GPIO parking brake, ...) that forces the decision;
 //  - hysteresis: still only after min_still_s of consecutive still windows.
 // Limitation: a perfectly constant rotation about the gravity axis, or below
-// the accel drift floor, is indistinguishable from bias (see docs/model.md).
+// the accel drift floor, is indistinguishable from bias (see docs/architecture.md, "The model").
 #pragma once
 #include <vector>
 
@@ -16,23 +16,23 @@
 namespace gyrod {
 
 struct StationarityOptions {
-    double window_s = 0.25;                 // sliding window and drift block length (s)
-    double false_alarm_prob = 1e-4;         // P(moving | still) per window test (-)
-    double drift_z = 5.0;                   // block-mean drift threshold in standard errors (-)
-    double min_still_s = 0.1;               // still must hold this long before it is reported (s)
-    double gyro_noise_rad_s = 0.0;          // per-sample white noise sigma (rad/s); 0 = learn online
-    double accel_noise_m_s2 = 0.0;          // per-sample accel noise sigma (m/s^2); 0 = learn online
-    double max_gyro_noise_rad_s = 0.05;     // cap on the learned gyro noise (rad/s)
-    double max_accel_noise_m_s2 = 0.3;      // cap on the learned accel noise (m/s^2)
-    int envelope_blocks = 64;               // history of block variances for the lower envelope (-)
-    double max_temp_rate_c_per_s = 0.05;    // faster temperature change between blocks is not still (degC/s)
+    double window_s = 0.25;               // sliding window and drift block length (s)
+    double false_alarm_prob = 1e-4;       // P(moving | still) per window test (-)
+    double drift_z = 5.0;                 // block-mean drift threshold in standard errors (-)
+    double min_still_s = 0.1;             // still must hold this long before it is reported (s)
+    double gyro_noise_rad_s = 0.0;        // per-sample white noise sigma (rad/s); 0 = learn online
+    double accel_noise_m_s2 = 0.0;        // per-sample accel noise sigma (m/s^2); 0 = learn online
+    double max_gyro_noise_rad_s = 0.05;   // cap on the learned gyro noise (rad/s)
+    double max_accel_noise_m_s2 = 0.3;    // cap on the learned accel noise (m/s^2)
+    int envelope_blocks = 64;             // history of block variances for the lower envelope (-)
+    double max_temp_rate_c_per_s = 0.05;  // faster temperature change between blocks is not still (degC/s)
 };
 
 struct StillDecision {
-    bool ready = false;       // the window is full, so the test means something
-    bool still = false;       // after hysteresis
-    bool raw_still = false;   // this window's test alone
-    double confidence = 0;    // 0..1, margin of the statistic below its threshold
+    bool ready = false;      // the window is full, so the test means something
+    bool still = false;      // after hysteresis
+    bool raw_still = false;  // this window's test alone
+    double confidence = 0;   // 0..1, margin of the statistic below its threshold
 };
 
 class StationarityDetector {
@@ -44,7 +44,7 @@ public:
     void set_hint(int hint) { hint_ = hint; }
     void reset();
 
-    double gyro_noise_rad_s() const;         // per-sample sigma in use
+    double gyro_noise_rad_s() const;  // per-sample sigma in use
     double gyro_noise_density_rad_s_sqrt_hz() const { return gyro_noise_rad_s() / std::sqrt(rate_hz_); }
     int window_samples() const { return w_; }
 
@@ -54,14 +54,14 @@ private:
 
     StationarityOptions opt_;
     double rate_hz_;
-    int w_;                           // samples per window
+    int w_;  // samples per window
     std::vector<Vec3> ring_g_, ring_a_;
     int head_ = 0, filled_ = 0;
-    Vec3 ref_g_ = Vec3::Zero();       // offset to keep running sums well conditioned
+    Vec3 ref_g_ = Vec3::Zero();  // offset to keep running sums well conditioned
     Vec3 sum_g_ = Vec3::Zero(), sumsq_g_ = Vec3::Zero();
     Vec3 sum_a_ = Vec3::Zero(), sumsq_a_ = Vec3::Zero();
     bool ref_set_ = false;
-    double chi_threshold_ = 0;        // on sum of normalised variances * (W-1)
+    double chi_threshold_ = 0;  // on sum of normalised variances * (W-1)
     // Blocks.
     int in_block_ = 0;
     Vec3 blk_g_ = Vec3::Zero(), blk_a_ = Vec3::Zero();
@@ -77,7 +77,7 @@ private:
     double blk_temp_ = 0, prev_temp_ = 0;
     bool has_temp_ = false, prev_temp_valid_ = false;
     bool has_accel_ = false;
-    int blk_accel_n_ = 0;             // samples of this block that carried accel
+    int blk_accel_n_ = 0;  // samples of this block that carried accel
     int still_run_ = 0;
     int min_still_samples_;
     int hint_ = 0;

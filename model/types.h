@@ -10,10 +10,10 @@ using Mat3 = Eigen::Matrix3d;
 
 // One IMU reading in the body frame, as the model consumes it.
 struct ImuSample {
-    int64_t t_ns = 0;                      // CLOCK_MONOTONIC (or a source clock mapped to it), ns
-    Vec3 gyro_rad_s = Vec3::Zero();        // angular rate, body frame after the mount matrix, rad/s
-    Vec3 accel_m_s2 = Vec3::Zero();        // specific force, body frame, m/s^2 (valid if has_accel)
-    double temp_c = 0.0;                   // sensor temperature, degC (valid if has_temp)
+    int64_t t_ns = 0;                // CLOCK_MONOTONIC (or a source clock mapped to it), ns
+    Vec3 gyro_rad_s = Vec3::Zero();  // angular rate, body frame after the mount matrix, rad/s
+    Vec3 accel_m_s2 = Vec3::Zero();  // specific force, body frame, m/s^2 (valid if has_accel)
+    double temp_c = 0.0;             // sensor temperature, degC (valid if has_temp)
     bool has_accel = false;
     bool has_temp = false;
 };

@@ -27,34 +27,52 @@ function(gyrod_test name tier)
 endfunction()
 
 gyrod_test(unit_tests unit
-  unit/test_config.cpp
-  unit/test_source_uri.cpp
-  unit/test_iio_scan.cpp
-  unit/test_phone_formats.cpp
-  unit/test_gpio.cpp
-  unit/test_csv.cpp
-  unit/test_state_protocol.cpp
-  unit/test_prior_temperature.cpp
+  unit/test_calibration_record.cpp
+  unit/test_calibrator.cpp
+  unit/test_clock_sync.cpp
   unit/test_cnn.cpp
+  unit/test_config.cpp
+  unit/test_csv_recording.cpp
+  unit/test_event_loop.cpp
+  unit/test_file.cpp
+  unit/test_gpio.cpp
+  unit/test_iio_scan.cpp
+  unit/test_log.cpp
+  unit/test_phone_formats.cpp
+  unit/test_prior.cpp
+  unit/test_protocol.cpp
   unit/test_sample_path_alloc.cpp
+  unit/test_server.cpp
+  unit/test_sim_source.cpp
+  unit/test_source_uri.cpp
+  unit/test_spsc_ring.cpp
+  unit/test_state_store.cpp
+  unit/test_stationarity.cpp
+  unit/test_text.cpp
   support/alloc_counter.cpp)
 gyrod_test(sim_tests sim
-  sim/test_sim_error_model.cpp
-  sim/test_sim_pipeline.cpp
-  sim/test_estimation.cpp
+  sim/test_cnn_sim.cpp
   sim/test_detector.cpp
-  sim/test_cnn_sim.cpp)
+  sim/test_estimation.cpp
+  sim/test_sim_error_model.cpp
+  sim/test_sim_pipeline.cpp)
 gyrod_test(system_tests system
-  system/test_gyrod_sim.cpp
-  system/test_gyrod_product.cpp
+  system/test_gyro_bench.cpp
+  system/test_gyrod_config.cpp
   system/test_gyrod_iio.cpp
   system/test_gyrod_phone.cpp
-  system/test_gyrod_systemd.cpp
-  system/test_gyrod_replay.cpp)
-gyrod_test(data_tests slow
-  system/test_cnn_real_data.cpp)
-gyrod_test(soak_tests slow
-  system/test_gyrod_soak.cpp)
-add_dependencies(soak_tests gyrod)
+  system/test_gyrod_protocol.cpp
+  system/test_gyrod_replay.cpp
+  system/test_gyrod_server.cpp
+  system/test_gyrod_sim.cpp
+  system/test_gyrod_state.cpp
+  system/test_gyrod_systemd.cpp)
+# The slow tier runs once, in the release pass: real-data retraining, the
+# 60 s soak, 200 SIGKILLs of gyrod.
+gyrod_test(slow_tests slow
+  slow/test_cnn_real_data.cpp
+  slow/test_gyrod_crash.cpp
+  slow/test_gyrod_soak.cpp)
+add_dependencies(slow_tests gyrod gyro-train)
+
 add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench)
-add_dependencies(data_tests gyro-train)

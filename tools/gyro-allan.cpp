@@ -24,18 +24,30 @@ int main(int argc, char** argv) {
     double rate_hz = 0;
     if (!sim_uri.empty()) {
         auto uri = gyrod::SourceUri::parse(sim_uri);
-        if (!uri.ok()) { std::fprintf(stderr, "gyro-allan: %s\n", uri.error().message.c_str()); return 2; }
+        if (!uri.ok()) {
+            std::fprintf(stderr, "gyro-allan: %s\n", uri.error().message.c_str());
+            return 2;
+        }
         auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-        if (!cfg.ok()) { std::fprintf(stderr, "gyro-allan: %s\n", cfg.error().message.c_str()); return 2; }
+        if (!cfg.ok()) {
+            std::fprintf(stderr, "gyro-allan: %s\n", cfg.error().message.c_str());
+            return 2;
+        }
         gyrod::GyroSimulator sim(*cfg);
         rate_hz = cfg->rate_hz;
         rates.resize(size_t(seconds * rate_hz));
         gyrod::ImuSample s;
         gyrod::SimTruth t;
-        for (auto& r : rates) { sim.next(s, t); r = s.gyro_rad_s; }
+        for (auto& r : rates) {
+            sim.next(s, t);
+            r = s.gyro_rad_s;
+        }
     } else if (!file.empty()) {
         auto rec = gyrod::read_csv_recording(file);
-        if (!rec.ok()) { std::fprintf(stderr, "gyro-allan: %s\n", rec.error().message.c_str()); return 2; }
+        if (!rec.ok()) {
+            std::fprintf(stderr, "gyro-allan: %s\n", rec.error().message.c_str());
+            return 2;
+        }
         rate_hz = rec->rate_hz;
         for (const auto& s : rec->samples) rates.push_back(s.gyro_rad_s);
     } else {
@@ -49,7 +61,8 @@ int main(int argc, char** argv) {
         j["rate_hz"] = rate_hz;
         j["samples"] = rates.size();
         for (const auto& p : adev)
-            j["adev"].push_back({{"tau_s", p.tau_s}, {"adev_rad_s", {p.adev_rad_s.x(), p.adev_rad_s.y(), p.adev_rad_s.z()}}});
+            j["adev"].push_back(
+                {{"tau_s", p.tau_s}, {"adev_rad_s", {p.adev_rad_s.x(), p.adev_rad_s.y(), p.adev_rad_s.z()}}});
         auto v = [](const gyrod::Vec3& x) { return nlohmann::json::array({x.x(), x.y(), x.z()}); };
         j["fit"] = {{"arw_rad_s_sqrt_hz", v(fit.arw_rad_s_sqrt_hz)},
                     {"bias_instability_rad_s", v(fit.bias_instability_rad_s)},

@@ -11,8 +11,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cmath>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -20,8 +20,8 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "daemon/client.h"
 #include <gyrod/binary_record.h>
+#include "daemon/client.h"
 #include "model/base/clock.h"
 
 namespace {
@@ -49,9 +49,9 @@ bool start_gyrod(Child& c, const std::string& bin, const std::string& dir, const
         argv.insert(argv.end(), fake_args.begin(), fake_args.end());
         argv.push_back("--");
     }
-    for (const std::string& a : {bin, std::string("--source"), source, std::string("--socket"), dir + "/s",
-                                 std::string("--state-dir"), dir + "/state", std::string("--config"),
-                                 std::string("/dev/null")})
+    for (const std::string& a :
+         {bin, std::string("--source"), source, std::string("--socket"), dir + "/s", std::string("--state-dir"),
+          dir + "/state", std::string("--config"), std::string("/dev/null")})
         argv.push_back(a);
     c.pid = ::fork();
     if (c.pid == 0) {
@@ -165,8 +165,10 @@ void relay(const std::string& path, int clients, std::atomic<bool>& stop) {
     std::vector<int> fds;
     while (int(fds.size()) < clients) {
         const int fd = ::accept(ls, nullptr, nullptr);
-        if (fd >= 0) fds.push_back(fd);
-        else if (stop) return;
+        if (fd >= 0)
+            fds.push_back(fd);
+        else if (stop)
+            return;
     }
     int tfd = ::timerfd_create(CLOCK_MONOTONIC, 0);
     itimerspec its{};
@@ -260,8 +262,7 @@ std::vector<std::thread> drainers(const std::string& socket, int clients, std::a
             if (!c.ok()) return;
             if (send_watch) (void)c->send(R"({"cmd":"watch"})");
             char buf[1 << 16];
-            while (!stop && ::recv(c->fd(), buf, sizeof buf, 0) > 0) {
-            }
+            while (!stop && ::recv(c->fd(), buf, sizeof buf, 0) > 0) {}
         });
     return th;
 }
@@ -285,8 +286,10 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, b
     std::ifstream st("/proc/" + std::to_string(pid) + "/status");
     std::string line;
     while (std::getline(st, line))
-        if (line.rfind("VmRSS:", 0) == 0) u.rss_mib = std::stod(line.substr(6)) / 1024.0;
-        else if (line.rfind("RssAnon:", 0) == 0) u.rss_anon_mib = std::stod(line.substr(8)) / 1024.0;
+        if (line.rfind("VmRSS:", 0) == 0)
+            u.rss_mib = std::stod(line.substr(6)) / 1024.0;
+        else if (line.rfind("RssAnon:", 0) == 0)
+            u.rss_anon_mib = std::stod(line.substr(8)) / 1024.0;
     stop = true;
     for (auto& t : th) t.join();
     return u;
@@ -318,7 +321,10 @@ int main(int argc, char** argv) {
     {
         std::filesystem::create_directories(dir + "/lat");
         Child g;
-        if (!start_gyrod(g, bin, dir + "/lat", "sim:rate=1000")) { std::fprintf(stderr, "gyro-bench: gyrod did not start\n"); return 1; }
+        if (!start_gyrod(g, bin, dir + "/lat", "sim:rate=1000")) {
+            std::fprintf(stderr, "gyro-bench: gyrod did not start\n");
+            return 1;
+        }
         const double round_s = std::max(0.5, 2 * seconds / latency_rounds);
         for (int round = 0; round < latency_rounds; ++round) {
             auto g_round = latencies_us(dir + "/lat/s", 16, round_s, true);
@@ -344,7 +350,8 @@ int main(int argc, char** argv) {
             std::filesystem::create_directories(d);
             Child g;
             if (!start_gyrod(g, bin, d, "sim:speed=0,accel=0,temp=0")) continue;
-            out["samples_per_s"][binary ? "binary" : "json"][std::to_string(n)] = throughput(d + "/s", n, binary, seconds);
+            out["samples_per_s"][binary ? "binary" : "json"][std::to_string(n)] =
+                throughput(d + "/s", n, binary, seconds);
         }
 
     // 3. CPU and RSS with 4 clients: at 200 Hz and 1 kHz with a wake-up per
@@ -397,7 +404,8 @@ int main(int argc, char** argv) {
     {
         const std::string path = dir + "/relay-cpu.sock";
         Child r;
-        if (start_relay(r, path, 4)) out["cpu_pct"]["relay_1000hz_4clients"] = usage(r.pid, seconds, 4, path, false).cpu_pct;
+        if (start_relay(r, path, 4))
+            out["cpu_pct"]["relay_1000hz_4clients"] = usage(r.pid, seconds, 4, path, false).cpu_pct;
     }
     std::filesystem::remove_all(dir);
 
@@ -413,8 +421,7 @@ int main(int argc, char** argv) {
     std::printf("throughput, median per client (samples/s)   1 client   16 clients   64 clients\n");
     for (const char* f : {"json", "binary"}) {
         std::printf("  %-41s", f);
-        for (const char* n : {"1", "16", "64"})
-            std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
+        for (const char* n : {"1", "16", "64"}) std::printf(" %11.0f", out["samples_per_s"][f].value(n, 0.0));
         std::printf("\n");
     }
     std::printf("\nwith 4 clients (CPU: median of 1 s windows)   CPU %%    RSS MiB  (anon)\n");

@@ -5,9 +5,9 @@
 #include <chrono>
 #include <cstdio>
 
-#include "model/lab/weights_file.h"
-#include "model/cnn.h"
 #include "model/base/rng.h"
+#include "model/cnn.h"
+#include "model/lab/weights_file.h"
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
@@ -20,7 +20,10 @@ int main(int argc, char** argv) {
     app.add_option("--reps", reps, "timed batches (median reported)")->capture_default_str();
     CLI11_PARSE(app, argc, argv);
     auto model = gyrod::load_weights(weights);
-    if (!model.ok()) { std::fprintf(stderr, "gyro-cnn-bench: %s\n", model.error().message.c_str()); return 2; }
+    if (!model.ok()) {
+        std::fprintf(stderr, "gyro-cnn-bench: %s\n", model.error().message.c_str());
+        return 2;
+    }
     gyrod::Rng rng(1);
     std::vector<gyrod::Vec3> w(size_t(seconds * rate));
     for (auto& v : w) v = gyrod::Vec3(0.01 + rng.normal(0, 0.014), rng.normal(0, 0.014), rng.normal(0, 0.014));
@@ -29,17 +32,21 @@ int main(int argc, char** argv) {
         for (int r = 0; r < reps; ++r) {
             const auto a = std::chrono::steady_clock::now();
             for (int i = 0; i < calls; ++i) fn();
-            t.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - a).count() / calls);
+            t.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - a).count() /
+                        calls);
         }
         std::nth_element(t.begin(), t.begin() + long(t.size() / 2), t.end());
         return t[t.size() / 2];
     };
     gyrod::WindowEstimate e;
     volatile double sink = 0;
-    const double cnn_us = time_us([&] { model->estimate(w, rate, e); sink = sink + e.bias_rad_s.x(); });
+    const double cnn_us = time_us([&] {
+        model->estimate(w, rate, e);
+        sink = sink + e.bias_rad_s.x();
+    });
     const double mean_us = time_us([&] { sink = sink + gyrod::estimate_mean(w).bias_rad_s.x(); });
-    std::printf("window %.1f s at %.0f Hz (%zu samples), one thread, median of %d x %d calls\n", seconds, rate, w.size(),
-                reps, calls);
+    std::printf("window %.1f s at %.0f Hz (%zu samples), one thread, median of %d x %d calls\n", seconds, rate,
+                w.size(), reps, calls);
     std::printf("cnn   %10.1f us per window\nmean  %10.1f us per window\nratio %10.1f x\n", cnn_us, mean_us,
                 cnn_us / mean_us);
     return 0;

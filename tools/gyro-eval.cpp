@@ -1,13 +1,13 @@
 // gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
-#include "model/lab/weights_file.h"
 #include "model/lab/evaluation.h"
+#include "model/lab/weights_file.h"
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
@@ -20,7 +20,8 @@ int main(int argc, char** argv) {
     bool json_out = false, sim_label_mean = false;
     std::string weights = GYROD_DEFAULT_WEIGHTS;
     app.add_option("--weights", weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
-    app.add_flag("--sim-label-mean", sim_label_mean, "score simulated boots against their long-window mean, not the truth");
+    app.add_flag("--sim-label-mean", sim_label_mean,
+                 "score simulated boots against their long-window mean, not the truth");
     app.add_option("recordings", files, "CSV recordings (in boot order with --prior-boots)");
     app.add_option("--windows", windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
     app.add_option("--methods", methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
@@ -38,11 +39,17 @@ int main(int argc, char** argv) {
     std::vector<gyrod::EvalRecording> recs;
     if (sim_boots > 0) {
         for (int b = 0; b < sim_boots; ++b) {
-            auto uri = gyrod::SourceUri::parse(sim_options + (sim_options.back() == ':' ? "" : ",") + "boot=" +
-                                               std::to_string(b));
-            if (!uri.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", uri.error().message.c_str()); return 2; }
+            auto uri = gyrod::SourceUri::parse(sim_options + (sim_options.back() == ':' ? "" : ",") +
+                                               "boot=" + std::to_string(b));
+            if (!uri.ok()) {
+                std::fprintf(stderr, "gyro-eval: %s\n", uri.error().message.c_str());
+                return 2;
+            }
             auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-            if (!cfg.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", cfg.error().message.c_str()); return 2; }
+            if (!cfg.ok()) {
+                std::fprintf(stderr, "gyro-eval: %s\n", cfg.error().message.c_str());
+                return 2;
+            }
             gyrod::GyroSimulator sim(*cfg);
             gyrod::EvalRecording r;
             r.rate_hz = cfg->rate_hz;
@@ -62,11 +69,16 @@ int main(int argc, char** argv) {
     }
     for (const auto& f : files) {
         auto rec = gyrod::read_csv_recording(f);
-        if (!rec.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", rec.error().message.c_str()); return 2; }
+        if (!rec.ok()) {
+            std::fprintf(stderr, "gyro-eval: %s\n", rec.error().message.c_str());
+            return 2;
+        }
         const auto& rep = rec->report;
-        std::fprintf(stderr, "gyro-eval: %s: %zu samples at %.1f Hz (%s); skipped %zu non-finite, %zu zero-start, %zu malformed\n",
-                     f.c_str(), rep.kept, rec->rate_hz, rec->format.c_str(), rep.skipped_nonfinite,
-                     rep.skipped_zero_start, rep.skipped_malformed);
+        std::fprintf(
+            stderr,
+            "gyro-eval: %s: %zu samples at %.1f Hz (%s); skipped %zu non-finite, %zu zero-start, %zu malformed\n",
+            f.c_str(), rep.kept, rec->rate_hz, rec->format.c_str(), rep.skipped_nonfinite, rep.skipped_zero_start,
+            rep.skipped_malformed);
         gyrod::EvalRecording r;
         r.rate_hz = rec->rate_hz;
         for (const auto& s : rec->samples) r.gyro_rad_s.push_back(s.gyro_rad_s);
@@ -82,12 +94,18 @@ int main(int argc, char** argv) {
     for (const auto& m : methods)
         if ((m == "cnn" || m == "fused") && !cnn) {
             auto loaded = gyrod::load_weights(weights);
-            if (!loaded.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", loaded.error().message.c_str()); return 2; }
+            if (!loaded.ok()) {
+                std::fprintf(stderr, "gyro-eval: %s\n", loaded.error().message.c_str());
+                return 2;
+            }
             cnn = std::move(*loaded);
         }
     opt.cnn = cnn ? &*cnn : nullptr;
     auto res = gyrod::evaluate(recs, opt);
-    if (!res.ok()) { std::fprintf(stderr, "gyro-eval: %s\n", res.error().message.c_str()); return 2; }
+    if (!res.ok()) {
+        std::fprintf(stderr, "gyro-eval: %s\n", res.error().message.c_str());
+        return 2;
+    }
 
     if (json_out) {
         nlohmann::json j;
@@ -95,10 +113,11 @@ int main(int argc, char** argv) {
         for (const auto& [proto, by_method] : res->protocols)
             for (const auto& [m, by_t] : by_method)
                 for (const auto& [t, c] : by_t)
-                    j["protocols"][proto][m][t] = {{"rmse_mrad_s", c.rmse_mrad_s},
-                                                   {"gamma_pct", c.gamma_pct},
-                                                   {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
-                                                   {"windows", c.windows}};
+                    j["protocols"][proto][m][t] = {
+                        {"rmse_mrad_s", c.rmse_mrad_s},
+                        {"gamma_pct", c.gamma_pct},
+                        {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
+                        {"windows", c.windows}};
         std::puts(j.dump(1).c_str());
         return 0;
     }
@@ -118,8 +137,10 @@ int main(int argc, char** argv) {
                 auto c = mit->second.find(gyrod::window_key(t));
                 if (c == mit->second.end()) continue;
                 char eq[32];
-                if (c->second.equiv_s) std::snprintf(eq, sizeof eq, "%.2f", *c->second.equiv_s);
-                else std::snprintf(eq, sizeof eq, "out of range");
+                if (c->second.equiv_s)
+                    std::snprintf(eq, sizeof eq, "%.2f", *c->second.equiv_s);
+                else
+                    std::snprintf(eq, sizeof eq, "out of range");
                 std::printf("%-8s %6g %14.4f %9.1f %10s %8zu\n", m.c_str(), t, c->second.rmse_mrad_s,
                             c->second.gamma_pct, eq, c->second.windows);
             }

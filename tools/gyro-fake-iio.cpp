@@ -47,11 +47,13 @@ int main(int argc, char** argv) {
     std::vector<std::string> command;
     app.add_option("--name", cfg.name, "device name")->capture_default_str();
     app.add_option("--label", cfg.label, "device label (none by default)");
-    app.add_option("--sim", cfg.sim_uri, "what the device measures; its rate= is the device's rate")->capture_default_str();
+    app.add_option("--sim", cfg.sim_uri, "what the device measures; its rate= is the device's rate")
+        ->capture_default_str();
     app.add_option("--type", gyro_type, "anglvel scan type, as the kernel prints it")->capture_default_str();
     app.add_option("--accel-type", accel_type, "accel scan type")->capture_default_str();
     app.add_option("--scale", cfg.gyro_scale, "anglvel scale, rad/s per LSB")->capture_default_str();
-    app.add_option("--scale-text", cfg.gyro_scale_text, "write this text as the scale instead (to test bad sysfs values)");
+    app.add_option("--scale-text", cfg.gyro_scale_text,
+                   "write this text as the scale instead (to test bad sysfs values)");
     app.add_flag("--per-axis-scale", cfg.per_axis_scale, "in_anglvel_{x,y,z}_scale instead of in_anglvel_scale");
     app.add_option("--offset", cfg.gyro_offset, "anglvel offset, LSB")->capture_default_str();
     app.add_option("--mount", mount, "mount matrix 'a, b, c; d, e, f; g, h, i' (sensor -> body)");
@@ -63,8 +65,9 @@ int main(int argc, char** argv) {
     app.add_flag("--no-buffer", no_buffer, "no buffer support: _raw attributes only");
     app.add_flag("--fixed-clock", fixed_clock, "no current_timestamp_clock: timestamps on CLOCK_REALTIME");
     app.add_option("--trigger", cfg.trigger_name, "also create a trigger device of this name");
-    app.add_option("--rates-available", cfg.rates_available,
-                   "sampling_frequency_available text, e.g. '50 100 200 400' or '[10 10 400]' (default: the sim's rate)");
+    app.add_option(
+        "--rates-available", cfg.rates_available,
+        "sampling_frequency_available text, e.g. '50 100 200 400' or '[10 10 400]' (default: the sim's rate)");
     std::string accel_device;
     app.add_option("--accel-device", accel_device,
                    "put the accel channels on a second device of this name (iio:device1), as split IMU drivers do");
@@ -162,18 +165,32 @@ int main(int argc, char** argv) {
         for (size_t nl; (nl = pending.find('\n')) != std::string::npos; pending.erase(0, nl + 1)) {
             const std::string cmd = pending.substr(0, nl);
             gyrod::Status st = gyrod::Ok{};
-            if (cmd == "stall") dev.stall(true);
-            else if (cmd == "resume") dev.stall(false);
-            else if (cmd == "remove") st = dev.remove();
-            else if (cmd == "restore") st = dev.restore();
-            else if (cmd == "restore-unbuffered") st = dev.restore(false);
-            else if (cmd == "stall-accel" && accel) accel->stall(true);
-            else if (cmd == "resume-accel" && accel) accel->stall(false);
-            else if (cmd == "quit") ::kill(child, SIGTERM);
-            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: unknown control '%s' (stall, resume, remove, restore, restore-unbuffered, stall-accel, resume-accel, quit)\n", cmd.c_str());
-            if (!st.ok()) std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", cmd.c_str(), st.error().message.c_str());
-            else if (!cmd.empty()) std::fprintf(stderr, "gyro-fake-iio: %s done (%llu scans written, %llu dropped)\n", cmd.c_str(),
-                                                (unsigned long long)dev.scans_written(), (unsigned long long)dev.scans_dropped());
+            if (cmd == "stall")
+                dev.stall(true);
+            else if (cmd == "resume")
+                dev.stall(false);
+            else if (cmd == "remove")
+                st = dev.remove();
+            else if (cmd == "restore")
+                st = dev.restore();
+            else if (cmd == "restore-unbuffered")
+                st = dev.restore(false);
+            else if (cmd == "stall-accel" && accel)
+                accel->stall(true);
+            else if (cmd == "resume-accel" && accel)
+                accel->stall(false);
+            else if (cmd == "quit")
+                ::kill(child, SIGTERM);
+            else if (!cmd.empty())
+                std::fprintf(stderr,
+                             "gyro-fake-iio: unknown control '%s' (stall, resume, remove, restore, restore-unbuffered, "
+                             "stall-accel, resume-accel, quit)\n",
+                             cmd.c_str());
+            if (!st.ok())
+                std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", cmd.c_str(), st.error().message.c_str());
+            else if (!cmd.empty())
+                std::fprintf(stderr, "gyro-fake-iio: %s done (%llu scans written, %llu dropped)\n", cmd.c_str(),
+                             (unsigned long long)dev.scans_written(), (unsigned long long)dev.scans_dropped());
         }
     }
     return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

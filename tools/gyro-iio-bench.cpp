@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
         const double memcpy_rate = best_rate(reps, scans, [&] { std::memcpy(copy.data(), buf.data(), buf.size()); });
         double sink = 0;
         for (size_t i = 0; i < scans; i += 997) sink += gyro_out[i].x() + double(t_out[i] & 1) + copy[i];
-        std::printf("%-18s %14.3g %14.3g %8.3f%s\n", gyro, decode, memcpy_rate, decode / memcpy_rate, sink == 1.5 ? " " : "");
+        std::printf("%-18s %14.3g %14.3g %8.3f%s\n", gyro, decode, memcpy_rate, decode / memcpy_rate,
+                    sink == 1.5 ? " " : "");
     }
     return 0;
 }

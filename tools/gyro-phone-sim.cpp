@@ -32,10 +32,10 @@
 #include <fstream>
 #include <string>
 
-#include "model/base/clock.h"
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
 #include "drivers/source_uri.h"
+#include "model/base/clock.h"
 #include "model/base/rng.h"
 
 namespace {
@@ -48,8 +48,7 @@ void sleep_until(int64_t t_ns) {
     timespec ts{};
     ts.tv_sec = t_ns / 1'000'000'000;
     ts.tv_nsec = t_ns % 1'000'000'000;
-    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {}
 }
 
 struct Link {
@@ -100,7 +99,8 @@ struct Link {
                 const int one = 1;
                 ::setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
                 peer.sin_addr.s_addr = htonl(INADDR_ANY);
-                if (::bind(listen_fd, reinterpret_cast<sockaddr*>(&peer), sizeof peer) != 0 || ::listen(listen_fd, 1) != 0)
+                if (::bind(listen_fd, reinterpret_cast<sockaddr*>(&peer), sizeof peer) != 0 ||
+                    ::listen(listen_fd, 1) != 0)
                     return false;
                 std::fprintf(stderr, "gyro-phone-sim: listening on port %d\n", port);
             }
@@ -121,9 +121,12 @@ struct Link {
     void send(const std::string& line) {
         if (fd < 0) return;
         ssize_t n;
-        if (kind == "udp") n = ::sendto(fd, line.data(), line.size(), 0, reinterpret_cast<sockaddr*>(&peer), sizeof peer);
-        else if (kind == "pty") n = ::write(fd, line.data(), line.size());
-        else n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
+        if (kind == "udp")
+            n = ::sendto(fd, line.data(), line.size(), 0, reinterpret_cast<sockaddr*>(&peer), sizeof peer);
+        else if (kind == "pty")
+            n = ::write(fd, line.data(), line.size());
+        else
+            n = ::send(fd, line.data(), line.size(), MSG_NOSIGNAL);
         if (n != ssize_t(line.size())) ++dropped;
     }
 };
@@ -140,13 +143,13 @@ std::string garbage_line(gyrod::Rng& rng, const std::string& valid) {
         }
         case 1: return valid.substr(0, valid.size() / 2) + "\n";  // truncated
         case 2: return std::string(3000, '7') + "\n";             // over-long
-        case 3: {                                                  // NaN in a field
+        case 3: {                                                 // NaN in a field
             std::string g = valid;
             const size_t c = g.find(',');
             return c == std::string::npos ? "nan\n" : g.substr(0, c + 1) + "nan" + g.substr(g.find(',', c + 1));
         }
         case 4: return "1,2,3,4,5,6,7,8,9,10,11\n";  // wrong field count
-        default: {                                    // absurd magnitude
+        default: {                                   // absurd magnitude
             std::string g = valid;
             const size_t c = g.rfind(',');
             return g.substr(0, c + 1) + "999.0\n";
@@ -250,8 +253,10 @@ int main(int argc, char** argv) {
     for (uint64_t i = 0; i < total && (gen || i < rec.size()) && !g_stop; ++i) {
         gyrod::ImuSample s;
         gyrod::SimTruth t;
-        if (gen) gen->next(s, t);
-        else s = rec[i];
+        if (gen)
+            gen->next(s, t);
+        else
+            s = rec[i];
         const int64_t t_true = gen ? s.t_ns : t0 + int64_t(double(i) / rate_hz * 1e9);
         const double phone_s = phone_epoch_s + double(t_true - t0) * 1e-9 * (1 + skew_ppm * 1e-6);
         int64_t send_at = t_true + (jitter_ms > 0 ? int64_t(std::abs(normal()) * jitter_ms * 1e6) : 0);
@@ -286,8 +291,8 @@ int main(int argc, char** argv) {
             for (char* p = line; *p; ++p)
                 if (*p == '.') *p = ',';  // the European variant: ';' separator, decimal comma
         } else
-            std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f\n", phone_s, g.x(), g.y(), g.z(), a.x(),
-                          a.y(), a.z());
+            std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f\n", phone_s, g.x(), g.y(), g.z(),
+                          a.x(), a.y(), a.z());
         if (garbage_pct > 0 && rng.uniform() * 100 < garbage_pct) {
             link.send(garbage_line(rng, line));
             ++garbage;
@@ -311,7 +316,8 @@ int main(int argc, char** argv) {
                   << t.bias_rad_s.y() << ',' << t.bias_rad_s.z() << '\n';
         if (truth.is_open()) truth.flush();  // a reader may look at any moment
     }
-    std::fprintf(stderr, "gyro-phone-sim: done, %llu garbage lines, %llu duplicated, %llu reordered, %llu writes dropped\n",
+    std::fprintf(stderr,
+                 "gyro-phone-sim: done, %llu garbage lines, %llu duplicated, %llu reordered, %llu writes dropped\n",
                  (unsigned long long)garbage, (unsigned long long)duplicated, (unsigned long long)reordered,
                  (unsigned long long)link.dropped);
     link.close_hard();

@@ -25,9 +25,15 @@ int main(int argc, char** argv) {
     std::string text = "sim:device=" + device + ",seed=" + std::to_string(seed) + ",boot=" + std::to_string(boot) +
                        ",rate=" + std::to_string(rate) + ",scenario=" + scenario + (extra.empty() ? "" : "," + extra);
     auto uri = gyrod::SourceUri::parse(text);
-    if (!uri.ok()) { std::fprintf(stderr, "gyro-sim: %s\n", uri.error().message.c_str()); return 2; }
+    if (!uri.ok()) {
+        std::fprintf(stderr, "gyro-sim: %s\n", uri.error().message.c_str());
+        return 2;
+    }
     auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-    if (!cfg.ok()) { std::fprintf(stderr, "gyro-sim: %s\n", cfg.error().message.c_str()); return 2; }
+    if (!cfg.ok()) {
+        std::fprintf(stderr, "gyro-sim: %s\n", cfg.error().message.c_str());
+        return 2;
+    }
     gyrod::GyroSimulator sim(*cfg);
     if (truth_only) {
         const gyrod::Vec3 b = sim.turn_on_bias();

@@ -8,9 +8,9 @@
 #include <filesystem>
 
 #include "drivers/csv_recording.h"
-#include "model/lab/weights_file.h"
-#include "model/lab/cnn_train.h"
 #include "model/estimators.h"
+#include "model/lab/cnn_train.h"
+#include "model/lab/weights_file.h"
 
 namespace {
 struct Real {
@@ -58,13 +58,17 @@ int main(int argc, char** argv) {
     to.seed = uint64_t(seed) + 2000;
     if (!quiet)
         to.on_epoch = [](int e, double tl, double vl, double vr) {
-            std::fprintf(stderr, "epoch %3d  train loss %.4f  val loss %.4f  val RMSE %.4f mrad/s\n", e + 1, tl, vl, vr);
+            std::fprintf(stderr, "epoch %3d  train loss %.4f  val loss %.4f  val RMSE %.4f mrad/s\n", e + 1, tl, vl,
+                         vr);
         };
 
     std::vector<Real> real;
     for (const auto& f : real_files) {
         auto rec = gyrod::read_csv_recording(f);
-        if (!rec.ok()) { std::fprintf(stderr, "gyro-train: %s\n", rec.error().message.c_str()); return 2; }
+        if (!rec.ok()) {
+            std::fprintf(stderr, "gyro-train: %s\n", rec.error().message.c_str());
+            return 2;
+        }
         Real r{std::filesystem::path(f).filename().string(), {}, rec->rate_hz};
         for (const auto& s : rec->samples) r.gyro.push_back(s.gyro_rad_s);
         real.push_back(std::move(r));
@@ -73,7 +77,10 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
 
     if (loo) {
-        if (real.size() < 2) { std::fprintf(stderr, "gyro-train: --loo needs at least two --real recordings\n"); return 2; }
+        if (real.size() < 2) {
+            std::fprintf(stderr, "gyro-train: --loo needs at least two --real recordings\n");
+            return 2;
+        }
         const std::vector<double> Ts = {1, 3, 6, 10};
         std::vector<double> se_cnn(Ts.size(), 0), se_mean(Ts.size(), 0);
         std::vector<size_t> count(Ts.size(), 0);
@@ -104,7 +111,8 @@ int main(int argc, char** argv) {
                     real.size());
         std::printf("%6s %16s %16s %9s %8s\n", "T [s]", "CNN [mrad/s]", "mean [mrad/s]", "ratio", "windows");
         for (size_t k = 0; k < Ts.size(); ++k) {
-            const double c = std::sqrt(se_cnn[k] / double(count[k])) * 1e3, m = std::sqrt(se_mean[k] / double(count[k])) * 1e3;
+            const double c = std::sqrt(se_cnn[k] / double(count[k])) * 1e3,
+                         m = std::sqrt(se_mean[k] / double(count[k])) * 1e3;
             std::printf("%6g %16.4f %16.4f %9.3f %8zu\n", Ts[k], c, m, c / m, count[k]);
         }
         std::fprintf(stderr, "gyro-train: %.0f s\n",
@@ -138,7 +146,10 @@ int main(int argc, char** argv) {
     std::strftime(date, sizeof date, "%Y-%m-%d", std::gmtime(&now));
     meta.created = date;
     gyrod::CnnModel model(p, meta);
-    if (auto st = gyrod::save_weights(out, model); !st.ok()) { std::fprintf(stderr, "gyro-train: %s\n", st.error().message.c_str()); return 1; }
+    if (auto st = gyrod::save_weights(out, model); !st.ok()) {
+        std::fprintf(stderr, "gyro-train: %s\n", st.error().message.c_str());
+        return 1;
+    }
     std::printf("wrote %s: %zu parameters, %d epochs, validation RMSE %.4f mrad/s (mean %.4f) in %.0f s\n", out.c_str(),
                 p.count(), rep.epochs_run, rep.val_rmse_mrad_s, rep.val_mean_rmse_mrad_s,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

@@ -14,33 +14,38 @@ volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
 void print_rate(const gyrod::client::Rate& r, int64_t t0_ns) {
-    std::printf("%-14s %-13s t=%9.3f s  gyro [%+9.5f %+9.5f %+9.5f] rad/s  bias [%+8.3f %+8.3f %+8.3f] "
-                "+/- [%.3f %.3f %.3f] mrad/s%s\n",
-                r.device.c_str(), r.state.c_str(), double(r.t_ns - t0_ns) * 1e-9, r.gyro[0], r.gyro[1], r.gyro[2],
-                r.bias[0] * 1e3, r.bias[1] * 1e3, r.bias[2] * 1e3, r.bias_sigma[0] * 1e3, r.bias_sigma[1] * 1e3,
-                r.bias_sigma[2] * 1e3, r.drops ? (" drops=" + std::to_string(r.drops)).c_str() : "");
+    std::printf(
+        "%-14s %-13s t=%9.3f s  gyro [%+9.5f %+9.5f %+9.5f] rad/s  bias [%+8.3f %+8.3f %+8.3f] "
+        "+/- [%.3f %.3f %.3f] mrad/s%s\n",
+        r.device.c_str(), r.state.c_str(), double(r.t_ns - t0_ns) * 1e-9, r.gyro[0], r.gyro[1], r.gyro[2],
+        r.bias[0] * 1e3, r.bias[1] * 1e3, r.bias[2] * 1e3, r.bias_sigma[0] * 1e3, r.bias_sigma[1] * 1e3,
+        r.bias_sigma[2] * 1e3, r.drops ? (" drops=" + std::to_string(r.drops)).c_str() : "");
     std::fflush(stdout);
 }
 
 void print_status(const std::string& line) {
     const auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded()) { std::puts(line.c_str()); return; }
+    if (j.is_discarded()) {
+        std::puts(line.c_str());
+        return;
+    }
     std::printf("uptime %.1f s, %d clients, %llu drops, %llu state writes, %llu write errors%s\n",
                 j.value("uptime_s", 0.0), j.value("clients", 0), (unsigned long long)j.value("drops", 0ull),
-                (unsigned long long)j.value("state_writes", 0ull), (unsigned long long)j.value("state_write_errors", 0ull),
+                (unsigned long long)j.value("state_writes", 0ull),
+                (unsigned long long)j.value("state_write_errors", 0ull),
                 j.value("state_unsaved_devices", 0) > 0 ? " (newest state NOT saved, retrying)" : "");
     for (const auto& d : j.value("devices", nlohmann::json::array())) {
         const auto b = d.value("bias", std::vector<double>{0, 0, 0});
         const auto s = d.value("bias_sigma", std::vector<double>{0, 0, 0});
-        std::printf("%s  %s  (%s)\n  state %s, method %s, still %.2f/%.2f s\n"
-                    "  bias [%+.4f %+.4f %+.4f] +/- [%.4f %.4f %.4f] mrad/s\n"
-                    "  rate %.1f Hz (measured %.1f), samples %llu, gaps %llu, non-finite %llu\n",
-                    d.value("device", "").c_str(), d.value("source", "").c_str(), d.value("method", "").c_str(),
-                    d.value("state", "").c_str(), d.value("method", "").c_str(), d.value("still_s", 0.0),
-                    d.value("calib_window_s", 0.0), b[0] * 1e3, b[1] * 1e3, b[2] * 1e3, s[0] * 1e3, s[1] * 1e3,
-                    s[2] * 1e3, d.value("rate_hz", 0.0), d.value("rate_measured_hz", 0.0),
-                    (unsigned long long)d.value("samples", 0ull), (unsigned long long)d.value("gaps", 0ull),
-                    (unsigned long long)d.value("nonfinite", 0ull));
+        std::printf(
+            "%s  %s  (%s)\n  state %s, method %s, still %.2f/%.2f s\n"
+            "  bias [%+.4f %+.4f %+.4f] +/- [%.4f %.4f %.4f] mrad/s\n"
+            "  rate %.1f Hz (measured %.1f), samples %llu, gaps %llu, non-finite %llu\n",
+            d.value("device", "").c_str(), d.value("source", "").c_str(), d.value("method", "").c_str(),
+            d.value("state", "").c_str(), d.value("method", "").c_str(), d.value("still_s", 0.0),
+            d.value("calib_window_s", 0.0), b[0] * 1e3, b[1] * 1e3, b[2] * 1e3, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3,
+            d.value("rate_hz", 0.0), d.value("rate_measured_hz", 0.0), (unsigned long long)d.value("samples", 0ull),
+            (unsigned long long)d.value("gaps", 0ull), (unsigned long long)d.value("nonfinite", 0ull));
     }
 }
 }  // namespace
@@ -100,8 +105,10 @@ int main(int argc, char** argv) {
             return 2;
         }
         const std::string cls = gyrod::client::line_class(**line);
-        if (json_out || cls != "STATUS") std::puts((*line)->c_str());
-        else print_status(**line);
+        if (json_out || cls != "STATUS")
+            std::puts((*line)->c_str());
+        else
+            print_status(**line);
         return cls == "ERROR" ? 1 : 0;
     }
     signal(SIGINT, on_signal);
@@ -141,7 +148,8 @@ int main(int argc, char** argv) {
         }
         if (t0 == 0) t0 = r->t_ns;
         if (r->state != last_state) {
-            if (!last_state.empty()) std::printf("--- %s: %s -> %s\n", r->device.c_str(), last_state.c_str(), r->state.c_str());
+            if (!last_state.empty())
+                std::printf("--- %s: %s -> %s\n", r->device.c_str(), last_state.c_str(), r->state.c_str());
             last_state = r->state;
         }
         print_rate(*r, t0);

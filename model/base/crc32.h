@@ -7,7 +7,9 @@ namespace gyrod {
 
 inline uint32_t crc32(std::string_view data) {
     static const auto table = [] {
-        struct T { uint32_t v[256]; } t{};
+        struct T {
+            uint32_t v[256];
+        } t{};
         for (uint32_t i = 0; i < 256; ++i) {
             uint32_t c = i;
             for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;

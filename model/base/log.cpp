@@ -60,8 +60,9 @@ void Logger::vlog(LogLevel level, const char* fmt, va_list ap) const {
     const int saved_errno = errno;  // callers format strerror(errno) after logging, at times
     char line[1200];
     const char* sep = subject_.empty() ? "" : ": ";
-    int n = journal() ? std::snprintf(line, sizeof line, "<%d>%s%s", int(level), subject_.c_str(), sep)
-                      : std::snprintf(line, sizeof line, "%s: %s: %s%s", g_program, level_name(level), subject_.c_str(), sep);
+    int n = journal()
+                ? std::snprintf(line, sizeof line, "<%d>%s%s", int(level), subject_.c_str(), sep)
+                : std::snprintf(line, sizeof line, "%s: %s: %s%s", g_program, level_name(level), subject_.c_str(), sep);
     if (n < 0) n = 0;
     if (size_t(n) < sizeof line - 1) {
         const int m = std::vsnprintf(line + n, sizeof line - size_t(n) - 1, fmt, ap);
@@ -79,10 +80,10 @@ void Logger::vlog(LogLevel level, const char* fmt, va_list ap) const {
     errno = saved_errno;
 }
 
-#define GYROD_LOG_AT(LEVEL)            \
-    va_list ap;                        \
-    va_start(ap, fmt);                 \
-    vlog(LEVEL, fmt, ap);              \
+#define GYROD_LOG_AT(LEVEL) \
+    va_list ap;             \
+    va_start(ap, fmt);      \
+    vlog(LEVEL, fmt, ap);   \
     va_end(ap)
 
 void Logger::error(const char* fmt, ...) const { GYROD_LOG_AT(LogLevel::Error); }

@@ -16,7 +16,10 @@ inline uint64_t splitmix64(uint64_t& state) {
 
 // FNV-1a, to turn names (device ids) into seeds.
 inline uint64_t hash_name(std::string_view s, uint64_t h = 1469598103934665603ull) {
-    for (unsigned char c : s) { h ^= c; h *= 1099511628211ull; }
+    for (unsigned char c : s) {
+        h ^= c;
+        h *= 1099511628211ull;
+    }
     return h;
 }
 
@@ -37,14 +40,21 @@ public:
     uint64_t next_u64() {
         const uint64_t result = rotl(s_[1] * 5, 7) * 9;
         const uint64_t t = s_[1] << 17;
-        s_[2] ^= s_[0]; s_[3] ^= s_[1]; s_[1] ^= s_[2]; s_[0] ^= s_[3];
-        s_[2] ^= t; s_[3] = rotl(s_[3], 45);
+        s_[2] ^= s_[0];
+        s_[3] ^= s_[1];
+        s_[1] ^= s_[2];
+        s_[0] ^= s_[3];
+        s_[2] ^= t;
+        s_[3] = rotl(s_[3], 45);
         return result;
     }
     double uniform() { return double(next_u64() >> 11) * (1.0 / 9007199254740992.0); }  // [0,1)
     double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
     double normal() {
-        if (has_spare_) { has_spare_ = false; return spare_; }
+        if (has_spare_) {
+            has_spare_ = false;
+            return spare_;
+        }
         double u, v, s;
         do {
             u = 2.0 * uniform() - 1.0;

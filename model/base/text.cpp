@@ -48,9 +48,7 @@ NumberVerdict parse_number(std::string_view s, double& out, bool decimal_comma) 
     return NumberVerdict::Ok;
 }
 
-bool parse_double(std::string_view s, double& out) {
-    return parse_number(trim(s, " \t"), out) == NumberVerdict::Ok;
-}
+bool parse_double(std::string_view s, double& out) { return parse_number(trim(s, " \t"), out) == NumberVerdict::Ok; }
 
 bool parse_int(std::string_view s, long long& out) {
     if (!s.empty() && s.front() == '+') s.remove_prefix(1);

@@ -58,7 +58,10 @@ NoiseFit fit_noise_terms(const std::vector<AllanPoint>& adev) {
             coef = A.completeOrthogonalDecomposition().solve(b);
             bool changed = false;
             for (int j = 0; j < 4; ++j)
-                if (use[j] && coef[j] < 0) { use[j] = false; changed = true; }
+                if (use[j] && coef[j] < 0) {
+                    use[j] = false;
+                    changed = true;
+                }
             if (!changed) break;
         }
         for (int j = 0; j < 4; ++j)

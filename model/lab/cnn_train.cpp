@@ -41,7 +41,8 @@ void add_disturbance(std::vector<Vec3>& w, double rate_hz, const DisturbanceOpti
             if (t >= 0 && t < len_s) w[i] += rate * axis;
         }
     } else {  // vibration
-        const double f = rng.uniform(5, 30), amp = rng.uniform(0.005, o.vib_amp_rad_s_max), ph = rng.uniform(0, 2 * kPi);
+        const double f = rng.uniform(5, 30), amp = rng.uniform(0.005, o.vib_amp_rad_s_max),
+                     ph = rng.uniform(0, 2 * kPi);
         for (size_t i = 0; i < w.size(); ++i) w[i] += amp * std::sin(2 * kPi * f * double(i) / rate_hz + ph) * axis;
     }
 }

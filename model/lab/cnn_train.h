@@ -31,11 +31,11 @@ struct DisturbanceOptions {
 void add_disturbance(std::vector<Vec3>& window, double rate_hz, const DisturbanceOptions& o, Rng& rng);
 
 struct SimDataOptions {
-    int windows = 8000;                            // windows to generate (-)
-    std::vector<double> windows_s = {1, 3, 6, 10}; // T, drawn uniformly (s)
+    int windows = 8000;                             // windows to generate (-)
+    std::vector<double> windows_s = {1, 3, 6, 10};  // T, drawn uniformly (s)
     std::vector<double> rates_hz = {50, 100, 200, 400};
-    double arw_min = 3e-4, arw_max = 5e-3;         // N range, log-uniform (rad/s/sqrt(Hz))
-    double bi_min = 1e-5, bi_max = 3e-4;           // B range, log-uniform (rad/s)
+    double arw_min = 3e-4, arw_max = 5e-3;  // N range, log-uniform (rad/s/sqrt(Hz))
+    double bi_min = 1e-5, bi_max = 3e-4;    // B range, log-uniform (rad/s)
     DisturbanceOptions disturbance;
     uint64_t seed = 1;
 };
@@ -46,9 +46,9 @@ void build_sim_dataset(const CnnArch& arch, const SimDataOptions& o, std::vector
 
 struct RealDataOptions {
     std::vector<double> windows_s = {1, 3, 6, 10};
-    int copies = 20;                    // augmented copies per window (paper: 100) (-)
-    double aug_bias_sigma_rad_s = 0.01; // additive bias per copy (rad/s)
-    double aug_noise_max_rad_s = 0.01;  // additive white noise per copy, sigma up to (rad/s)
+    int copies = 20;                     // augmented copies per window (paper: 100) (-)
+    double aug_bias_sigma_rad_s = 0.01;  // additive bias per copy (rad/s)
+    double aug_noise_max_rad_s = 0.01;   // additive white noise per copy, sigma up to (rad/s)
     DisturbanceOptions disturbance;
     uint64_t seed = 2;
 };
@@ -59,13 +59,13 @@ void build_real_dataset(const CnnArch& arch, const std::vector<std::vector<Vec3>
                         const RealDataOptions& o, std::vector<TrainSample>& out);
 
 struct TrainOptions {
-    int epochs = 40;             // upper bound (-)
-    int batch = 64;              // minibatch size (-)
-    double lr = 3e-3;            // Adam step (-)
+    int epochs = 40;   // upper bound (-)
+    int batch = 64;    // minibatch size (-)
+    double lr = 3e-3;  // Adam step (-)
     double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
-    int patience = 6;            // epochs without validation improvement before stopping (-)
-    double val_fraction = 0.2;   // 80:20 split (-)
-    int threads = 2;             // gradient workers (-)
+    int patience = 6;           // epochs without validation improvement before stopping (-)
+    double val_fraction = 0.2;  // 80:20 split (-)
+    int threads = 2;            // gradient workers (-)
     uint64_t seed = 1;
     std::function<void(int epoch, double train_loss, double val_loss, double val_rmse_mrad_s)> on_epoch;
 };

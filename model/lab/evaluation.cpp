@@ -34,8 +34,8 @@ struct Scorer {
 };
 
 // Estimate from one window with one method. `prior` is used by kalman only.
-Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior,
-              CnnModel* cnn, std::vector<double>& scratch) {
+Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
+              std::vector<double>& scratch) {
     if (method == "median") return estimate_median(w, scratch).bias_rad_s;
     if (method == "huber") return estimate_huber(w, scratch).bias_rad_s;
     WindowEstimate m = estimate_mean(w);

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "model/cnn.h"
 #include "model/base/result.h"
+#include "model/cnn.h"
 #include "model/types.h"
 
 namespace gyrod {
@@ -21,13 +21,13 @@ struct EvalRecording {
 };
 
 struct EvalOptions {
-    std::vector<double> windows_s = {1, 3, 6, 10};   // T values (s)
+    std::vector<double> windows_s = {1, 3, 6, 10};                             // T values (s)
     std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};  // also cnn, fused
-    double label_seconds = 0;                         // label = mean of the first N s; 0 = whole recording
-    int prior_boots = 0;                              // >0: recordings are boots of one device, in order
-    int min_prior_boots = 0;                          // boots with fewer earlier boots feed history only
-    double default_repeatability_rad_s = 5e-3;        // prior spread before history can tell (rad/s)
-    CnnModel* cnn = nullptr;                          // for the cnn and fused methods
+    double label_seconds = 0;                   // label = mean of the first N s; 0 = whole recording
+    int prior_boots = 0;                        // >0: recordings are boots of one device, in order
+    int min_prior_boots = 0;                    // boots with fewer earlier boots feed history only
+    double default_repeatability_rad_s = 5e-3;  // prior spread before history can tell (rad/s)
+    CnnModel* cnn = nullptr;                    // for the cnn and fused methods
 };
 
 struct EvalCell {

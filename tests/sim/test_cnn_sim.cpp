@@ -1,12 +1,12 @@
-// The shipped CNN on simulated boots (issue 4 acceptance), fixed seeds.
+// The shipped CNN on simulated boots, fixed seeds.
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "model/lab/weights_file.h"
 #include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/lab/cnn_train.h"
 #include "model/lab/evaluation.h"
+#include "model/lab/weights_file.h"
 #include "support/sim_boots.h"
 
 using namespace gyrod;

@@ -1,4 +1,4 @@
-// Stationarity detector and calibrator acceptance over a scenario set (issue 3).
+// Stationarity detector and calibrator acceptance over a scenario set.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <deque>
@@ -48,10 +48,14 @@ TEST_CASE("the detector scores a per-sample F1 of at least 0.98 over the scenari
             const bool truth = truth_still.front();
             truth_still.pop_front();
             if (i < size_t(2 * c.rate_hz)) continue;  // start-up: the window is filling
-            if (d.still && truth) ++tp;
-            else if (d.still && !truth) ++fp;
-            else if (!d.still && truth) ++fn;
-            else ++tn;
+            if (d.still && truth)
+                ++tp;
+            else if (d.still && !truth)
+                ++fp;
+            else if (!d.still && truth)
+                ++fn;
+            else
+                ++tn;
         }
         const double precision = double(tp) / double(tp + fp), recall = double(tp) / double(tp + fn);
         const double f1 = 2 * precision * recall / (precision + recall);

@@ -1,11 +1,11 @@
-// Issue 3 acceptance on simulated boots, fixed seeds.
+// Classical estimators and the Kalman prior on simulated boots, fixed seeds.
 #include <catch2/catch.hpp>
 #include <cmath>
 
 #include "drivers/sim_source.h"
-#include "model/lab/allan.h"
 #include "model/calibrator.h"
 #include "model/estimators.h"
+#include "model/lab/allan.h"
 #include "model/lab/evaluation.h"
 #include "support/sim_boots.h"
 
@@ -40,8 +40,7 @@ TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[si
     }
 }
 
-TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s",
-          "[sim][estimation]") {
+TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s", "[sim][estimation]") {
     // Repeatability = a tenth of the 1 s mean error.
     auto recs = test::sim_boots(white_device(32, 1e-4), 40, 61);
     EvalOptions o;

@@ -2,8 +2,8 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "model/lab/allan.h"
 #include "model/gyro_sim.h"
+#include "model/lab/allan.h"
 
 using namespace gyrod;
 

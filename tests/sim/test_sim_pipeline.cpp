@@ -30,7 +30,8 @@ Run run(const std::string& uri_text, double seconds, const BiasPrior& prior = {}
     for (int i = 0; i < int(seconds * cfg->rate_hz); ++i) {
         sim.next(s, t);
         cal.update(s);
-        if (r.t_calibrated_s < 0 && cal.estimate().state == CalState::Calibrated) r.t_calibrated_s = double(i) / cfg->rate_hz;
+        if (r.t_calibrated_s < 0 && cal.estimate().state == CalState::Calibrated)
+            r.t_calibrated_s = double(i) / cfg->rate_hz;
     }
     r.est = cal.estimate();
     r.true_bias = t.bias_rad_s;

@@ -2,8 +2,8 @@
 #pragma once
 #include <vector>
 
-#include "model/lab/evaluation.h"
 #include "model/gyro_sim.h"
+#include "model/lab/evaluation.h"
 
 namespace gyrod::test {
 

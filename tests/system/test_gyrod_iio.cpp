@@ -10,8 +10,8 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
-#include "model/base/clock.h"
 #include "drivers/sim_source.h"
+#include "model/base/clock.h"
 #include "support/test_support.h"
 
 using namespace gyrod;
@@ -25,15 +25,15 @@ struct FakeIioGyrod {
     std::string socket = dir / "s";
     std::unique_ptr<test::Process> proc;
 
-    FakeIioGyrod(const std::vector<std::string>& fake_args, const std::string& source = "iio:",
-                 const std::vector<std::string>& gyrod_args = {}) {
+    FakeIioGyrod(const std::vector<std::string>& fake_args,
+                 const std::string& source = "iio:", const std::vector<std::string>& gyrod_args = {}) {
         if (::geteuid() != 0) test::skip("fake IIO devices need root (a private mount namespace for the sysfs tree)");
         REQUIRE(::mkfifo(control.c_str(), 0600) == 0);
         std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-fake-iio", "--control", control};
         argv.insert(argv.end(), fake_args.begin(), fake_args.end());
-        for (const std::string& a : {std::string("--"), std::string(GYROD_BIN), std::string("--source"), source,
-                                     std::string("--socket"), socket, std::string("--state-dir"), dir / "state",
-                                     std::string("--config"), std::string("/dev/null")})
+        for (const std::string& a :
+             {std::string("--"), std::string(GYROD_BIN), std::string("--source"), source, std::string("--socket"),
+              socket, std::string("--state-dir"), dir / "state", std::string("--config"), std::string("/dev/null")})
             argv.push_back(a);
         argv.insert(argv.end(), gyrod_args.begin(), gyrod_args.end());
         proc = std::make_unique<test::Process>(argv, dir / "log");
@@ -124,7 +124,7 @@ TEST_CASE("IIO: rates served from fake devices match the simulator's truth for e
         double scale;
     };
     const Layout layouts[] = {
-        {"le:s16/16>>0", 0.000266316}, {"be:s16/16>>0", 0.000266316}, {"le:s32/32>>0", 1e-6},
+        {"le:s16/16>>0", 0.000266316}, {"be:s16/16>>0", 0.000266316},   {"le:s32/32>>0", 1e-6},
         {"le:s12/16>>4", 0.0005},      {"le:s16/16X2>>0", 0.000266316}, {"be:u16/16>>0", 0.000266316},
     };
     int seed = 60;
@@ -212,8 +212,10 @@ TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected,
                 const std::string cls = client::line_class(**line);
                 if (cls == "DEVICE") {
                     const auto j = nlohmann::json::parse(**line);
-                    if (j["state"] == "no-data") no_data = true;
-                    else if (no_data) back = true;
+                    if (j["state"] == "no-data")
+                        no_data = true;
+                    else if (no_data)
+                        back = true;
                 }
                 if (cls == "RATE" && back) ++rates_after;
             }
@@ -229,7 +231,8 @@ TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected,
     const auto after = calibrated_rates(a, 50);
     const Vec3 truth = truth_bias(sim);
     for (int i = 0; i < 3; ++i) {
-        INFO("axis " << i << " before " << before.back().bias[i] << " after " << after.back().bias[i] << " truth " << truth[i]);
+        INFO("axis " << i << " before " << before.back().bias[i] << " after " << after.back().bias[i] << " truth "
+                     << truth[i]);
         CHECK(std::abs(after.back().bias[i] - truth[i]) < 4 * after.back().bias_sigma[i] + 3e-4);
     }
     const std::string log = g.log();
@@ -352,8 +355,7 @@ TEST_CASE("IIO: accel= naming no device is a startup error listing the devices f
 }
 
 TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio]") {
-    FakeIioGyrod g({"--sim", "sim:seed=76,rate=200", "--rates-available", "50 100 200 400"},
-                   "iio:fake-gyro,rate=250");
+    FakeIioGyrod g({"--sim", "sim:seed=76,rate=200", "--rates-available", "50 100 200 400"}, "iio:fake-gyro,rate=250");
     auto c = g.connect();
     const auto d = device_status(c);
     INFO(g.log());

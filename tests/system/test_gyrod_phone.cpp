@@ -28,8 +28,8 @@ std::vector<TruthRow> read_truth(const std::string& path) {
         TruthRow r{};
         char c;
         std::istringstream s(line);
-        if (s >> r.t_ns >> c >> r.gyro.x() >> c >> r.gyro.y() >> c >> r.gyro.z() >> c >> r.bias.x() >> c >> r.bias.y() >> c >>
-            r.bias.z())
+        if (s >> r.t_ns >> c >> r.gyro.x() >> c >> r.gyro.y() >> c >> r.gyro.z() >> c >> r.bias.x() >> c >>
+            r.bias.y() >> c >> r.bias.z())
             out.push_back(r);
     }
     return out;
@@ -50,11 +50,18 @@ struct PhoneRun {
         };
         to = expand(to);
         source = expand(source);
-        std::vector<std::string> pa = {std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim", "--format", format, "--to", to,
-                                       "--seconds", std::to_string(seconds), "--truth", dir / "truth.csv"};
+        std::vector<std::string> pa = {std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim",
+                                       "--format",
+                                       format,
+                                       "--to",
+                                       to,
+                                       "--seconds",
+                                       std::to_string(seconds),
+                                       "--truth",
+                                       dir / "truth.csv"};
         pa.insert(pa.end(), phone_args.begin(), phone_args.end());
-        const std::vector<std::string> ga = {GYROD_BIN, "--source", source, "--socket", socket, "--state-dir",
-                                             dir / "state", "--config", "/dev/null"};
+        const std::vector<std::string> ga = {GYROD_BIN,     "--source",    source,     "--socket", socket,
+                                             "--state-dir", dir / "state", "--config", "/dev/null"};
         if (gyrod_first) {
             gyrod = std::make_unique<test::Process>(ga, dir / "gyrod.log");
             std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -147,7 +154,8 @@ nlohmann::json status_of(client::Connection& c) {
 void check_bias(const client::Rate& last, const std::vector<TruthRow>& truth) {
     REQUIRE(!truth.empty());
     for (int a = 0; a < 3; ++a) {
-        INFO("axis " << a << " served " << last.bias[a] << " truth " << truth.back().bias[a] << " sigma " << last.bias_sigma[a]);
+        INFO("axis " << a << " served " << last.bias[a] << " truth " << truth.back().bias[a] << " sigma "
+                     << last.bias_sigma[a]);
         CHECK(std::abs(last.bias[a] - truth.back().bias[a]) < 4 * last.bias_sigma[a] + 1e-4);
     }
 }
@@ -199,10 +207,11 @@ TEST_CASE("phone: sensorstream over UDP, hyperimu over TCP in both directions", 
     }
 }
 
-TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms jitter map to < 2 ms", "[system][phone]") {
-    PhoneRun run("hyperimu", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=hyperimu,rate=200",
-                 {"--sim=sim:seed=95,rate=200,bi=0,rrw=0", "--garbage-pct", "10", "--skew-ppm", "200", "--jitter-ms", "5"},
-                 15);
+TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms jitter map to < 2 ms",
+          "[system][phone]") {
+    PhoneRun run(
+        "hyperimu", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=hyperimu,rate=200",
+        {"--sim=sim:seed=95,rate=200,bi=0,rrw=0", "--garbage-pct", "10", "--skew-ppm", "200", "--jitter-ms", "5"}, 15);
     auto c = run.connect();
     const Watched w = watch_for(c, 13.0);
     const nlohmann::json st = status_of(c);
@@ -218,14 +227,15 @@ TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms
         if (i > 0) REQUIRE(w.rates[i].t_ns > w.rates[i - 1].t_ns);
         if (idx[i] < 0) continue;
         const TruthRow& t = truth[size_t(idx[i])];
-        if (t.t_ns - truth.front().t_ns > int64_t(10e9)) err_ms.push_back(std::abs(double(w.rates[i].t_ns - t.t_ns)) * 1e-6);
+        if (t.t_ns - truth.front().t_ns > int64_t(10e9))
+            err_ms.push_back(std::abs(double(w.rates[i].t_ns - t.t_ns)) * 1e-6);
     }
     REQUIRE(err_ms.size() > 300);
     std::sort(err_ms.begin(), err_ms.end());
     const double median = err_ms[err_ms.size() / 2];
     INFO("median |t error| after 10 s " << median << " ms, p90 " << err_ms[err_ms.size() * 9 / 10] << " ms");
-    std::fprintf(stderr, "phone clock mapping: median |t error| after 10 s %.3f ms, p90 %.3f ms over %zu samples\n", median,
-                 err_ms[err_ms.size() * 9 / 10], err_ms.size());
+    std::fprintf(stderr, "phone clock mapping: median |t error| after 10 s %.3f ms, p90 %.3f ms over %zu samples\n",
+                 median, err_ms[err_ms.size() * 9 / 10], err_ms.size());
     CHECK(median < 2.0);
     const auto& h = st["devices"][0]["source_health"];
     INFO(h.dump());
@@ -289,15 +299,16 @@ TEST_CASE("phone: gyro-phone-sim plays a recording as a phone would, gyrod serve
     test::TempDir rec;
     int st = 0;
     {
-        test::Process sim({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "8", "--seed", "4", "-o", rec / "rec.csv"},
-                          rec / "sim.log");
+        test::Process sim(
+            {std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "8", "--seed", "4", "-o", rec / "rec.csv"},
+            rec / "sim.log");
         for (int i = 0; i < 400 && sim.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
         st = sim.stop();
     }
     REQUIRE(st == 0);
     const int port = 50000 + int(::getpid() % 10000);
-    PhoneRun run("csv", "udp:127.0.0.1:{port}", "udp:127.0.0.1:{port},format=csv,rate=200",
-                 {"--file", rec / "rec.csv"}, 6.5, port, true);
+    PhoneRun run("csv", "udp:127.0.0.1:{port}", "udp:127.0.0.1:{port},format=csv,rate=200", {"--file", rec / "rec.csv"},
+                 6.5, port, true);
     auto c = run.connect();
     const Watched w = watch_for(c, 4.5);
     const auto [truth, idx] = served_against_truth(run, w, 600);

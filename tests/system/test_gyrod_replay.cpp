@@ -79,9 +79,8 @@ std::vector<std::string> replay_boot(const test::TempDir& dir, const std::string
                   " samples=" + std::to_string(d["samples"].get<uint64_t>()) +
                   " gaps=" + std::to_string(d["gaps"].get<uint64_t>()) +
                   " nonfinite=" + std::to_string(d["nonfinite"].get<uint64_t>()) +
-                  " rejected=" + std::to_string(d["rejected"].get<uint64_t>()) +
-                  " rate_measured_hz=" + fmt_num(d["rate_measured_hz"].get<double>()) +
-                  " still_s=" + fmt_num(d["still_s"].get<double>()));
+                  " rejected=" + std::to_string(d["rejected"].get<uint64_t>()) + " rate_measured_hz=" +
+                  fmt_num(d["rate_measured_hz"].get<double>()) + " still_s=" + fmt_num(d["still_s"].get<double>()));
     out.push_back("  status bias=" + fmt_vec(d["bias"]) + " bias_sigma=" + fmt_vec(d["bias_sigma"]));
     std::string health = "  health";
     for (const auto& [key, value] : d["source_health"].items())

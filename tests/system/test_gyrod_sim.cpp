@@ -52,8 +52,7 @@ std::string reply(client::Connection& c, const std::string& request, const std::
 }
 }  // namespace
 
-TEST_CASE("gyrod serves VERSION, RATE lines at the source rate, and a bias within 3 sigma of the truth",
-          "[system]") {
+TEST_CASE("gyrod serves VERSION, RATE lines at the source rate, and a bias within 3 sigma of the truth", "[system]") {
     const std::string uri = "sim:seed=21,rate=200";
     Gyrod g({uri});
     auto c = connect(g);
@@ -89,7 +88,8 @@ TEST_CASE("gyrod serves VERSION, RATE lines at the source rate, and a bias withi
     SimTruth t;
     for (uint64_t i = 0; i <= last.seq; ++i) sim.next(s, t);
     for (int a = 0; a < 3; ++a) {
-        INFO("axis " << a << " bias " << last.bias[a] << " truth " << t.bias_rad_s[a] << " sigma " << last.bias_sigma[a]);
+        INFO("axis " << a << " bias " << last.bias[a] << " truth " << t.bias_rad_s[a] << " sigma "
+                     << last.bias_sigma[a]);
         CHECK(std::abs(last.bias[a] - t.bias_rad_s[a]) < 3 * last.bias_sigma[a]);
         // Corrected rate = raw - bias: near zero on a still platform.
         CHECK(std::abs(last.gyro[a]) < 0.1);

@@ -79,11 +79,12 @@ TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 only whi
                          "udp:127.0.0.1:" + std::to_string(port), "--seconds", "4", "--sim", "sim:seed=3,rate=200"},
                         dir / "phone.log");
     const auto t0 = Clock::now();
-    test::Process act({"/usr/bin/systemd-socket-activate", "-l", dir / "activated.sock", "--fdname=gyrod", "-E",
-                       "NOTIFY_SOCKET=" + (dir / "notify"), "-E", "WATCHDOG_USEC=1000000", GYROD_BIN, "--config",
-                       "/dev/null", "--source", "udp:127.0.0.1:" + std::to_string(port) + ",format=sensorstream,rate=200",
-                       "--socket", dir / "own.sock", "--state-dir", dir / "state"},
-                      dir / "gyrod.log");
+    test::Process act(
+        {"/usr/bin/systemd-socket-activate", "-l", dir / "activated.sock", "--fdname=gyrod", "-E",
+         "NOTIFY_SOCKET=" + (dir / "notify"), "-E", "WATCHDOG_USEC=1000000", GYROD_BIN, "--config", "/dev/null",
+         "--source", "udp:127.0.0.1:" + std::to_string(port) + ",format=sensorstream,rate=200", "--socket",
+         dir / "own.sock", "--state-dir", dir / "state"},
+        dir / "gyrod.log");
     // systemd-socket-activate starts gyrod on the first connection.
     auto c = test::connect_when_up(dir / "activated.sock");
     INFO(test::read_file(dir / "gyrod.log"));
@@ -129,12 +130,13 @@ TEST_CASE("systemd: the unit files verify and the service's exposure is at most 
     std::ofstream(dir / "gyrod.service") << unit;
     std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.socket", dir / "gyrod.socket");
     int st = 0;
-    const std::string verify = run_capture("systemd-analyze verify " + (dir / "gyrod.service") + " " + (dir / "gyrod.socket"), st);
+    const std::string verify =
+        run_capture("systemd-analyze verify " + (dir / "gyrod.service") + " " + (dir / "gyrod.socket"), st);
     INFO(verify);
     CHECK(st == 0);
     CHECK(verify.find("gyrod") == std::string::npos);  // no complaint names our units
-    const std::string sec =
-        run_capture("systemd-analyze security --offline=yes " + std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service", st);
+    const std::string sec = run_capture(
+        "systemd-analyze security --offline=yes " + std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service", st);
     std::smatch m;
     REQUIRE(std::regex_search(sec, m, std::regex("Overall exposure level for gyrod.service: ([0-9.]+)")));
     const double exposure = std::stod(m[1]);
@@ -151,16 +153,18 @@ TEST_CASE("cmake --install into a DESTDIR puts everything in its FHS place", "[s
     INFO(out);
     REQUIRE(st == 0);
     // Relative to the configured prefix (/usr by default) and sysconfdir (/etc then).
-    const std::string prefix = std::string(GYROD_INSTALL_PREFIX).substr(1), etc = std::string(GYROD_INSTALL_SYSCONFDIR).substr(1);
-    for (const std::string f : {"sbin/gyrod", "bin/gyroctl", "bin/gyro-sim", "bin/gyro-phone-sim", "bin/gyro-fake-iio",
-                                "lib/systemd/system/gyrod.service", "lib/systemd/system/gyrod.socket",
-                                "lib/udev/rules.d/70-gyrod.rules", "lib/sysusers.d/gyrod.conf", "lib/tmpfiles.d/gyrod.conf",
-                                "share/gyrod/gyrod-cnn.json", "share/doc/gyrod/README.md"}) {
+    const std::string prefix = std::string(GYROD_INSTALL_PREFIX).substr(1),
+                      etc = std::string(GYROD_INSTALL_SYSCONFDIR).substr(1);
+    for (const std::string f :
+         {"sbin/gyrod", "bin/gyroctl", "bin/gyro-sim", "bin/gyro-phone-sim", "bin/gyro-fake-iio",
+          "lib/systemd/system/gyrod.service", "lib/systemd/system/gyrod.socket", "lib/udev/rules.d/70-gyrod.rules",
+          "lib/sysusers.d/gyrod.conf", "lib/tmpfiles.d/gyrod.conf", "share/gyrod/gyrod-cnn.json",
+          "share/doc/gyrod/README.md"}) {
         INFO(prefix + "/" + f);
         CHECK(std::filesystem::exists(dir / (prefix + "/" + f)));
     }
     CHECK(std::filesystem::exists(dir / (etc + "/gyrod/gyrod.conf")));
-    struct stat s{};
+    struct stat s {};
     REQUIRE(::stat((dir / (prefix + "/sbin/gyrod")).c_str(), &s) == 0);
     CHECK((s.st_mode & S_IXUSR) != 0);
     const std::string unit = test::read_file(dir / (prefix + "/lib/systemd/system/gyrod.service"));
@@ -177,9 +181,10 @@ TEST_CASE("GPIO lines that do not exist: a clear error and serving on, or a star
           "[system][gpio]") {
     test::TempDir dir;
     {
-        test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s", "--state-dir",
-                         dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-button", "NO_SUCH_BUTTON"},
-                        dir / "log");
+        test::Process p(
+            {GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s", "--state-dir",
+             dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-button", "NO_SUCH_BUTTON"},
+            dir / "log");
         auto c = test::connect_when_up(dir / "s");
         REQUIRE(c.ok());
         auto v = c->read_line(3000);
@@ -190,8 +195,8 @@ TEST_CASE("GPIO lines that do not exist: a clear error and serving on, or a star
         CHECK(log.find("recalibrate button: gpio line named 'NO_SUCH_BUTTON' not found") != std::string::npos);
         CHECK(log.find("running without it") != std::string::npos);
     }
-    test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s2", "--state-dir",
-                     dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-required"},
+    test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=5", "--socket", dir / "s2",
+                     "--state-dir", dir / "state", "--gpio-led", "gpiochip-none:4", "--gpio-required"},
                     dir / "log2");
     for (int i = 0; i < 200 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
     CHECK(p.stop() == 1);

@@ -5,10 +5,10 @@
 #include <cstdlib>
 #include <new>
 
-#include "model/lab/weights_file.h"
+#include "model/base/rng.h"
 #include "model/cnn.h"
 #include "model/lab/cnn_train.h"
-#include "model/base/rng.h"
+#include "model/lab/weights_file.h"
 #include "support/alloc_counter.h"
 
 using namespace gyrod;

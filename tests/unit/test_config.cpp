@@ -17,9 +17,10 @@ std::string config_error(const std::string& text) {
 
 TEST_CASE("config lines become --key=value words, comments and blanks are skipped", "[unit][config]") {
     std::vector<std::string> words;
-    auto st = parse_config_text("# c\n\n  calib-window = 2.5  # trailing\nsource = sim:seed=3,rate=100\n"
-                                "no-cnn = true\nverbose = false\r\n",
-                                "t.conf", words);
+    auto st = parse_config_text(
+        "# c\n\n  calib-window = 2.5  # trailing\nsource = sim:seed=3,rate=100\n"
+        "no-cnn = true\nverbose = false\r\n",
+        "t.conf", words);
     INFO((st.ok() ? std::string() : st.error().message));
     REQUIRE(st.ok());
     CHECK(words == std::vector<std::string>{"--calib-window=2.5", "--source=sim:seed=3,rate=100", "--no-cnn"});
@@ -55,9 +56,9 @@ TEST_CASE("a value that starts with '-' stays a value", "[unit][config]") {
 
 TEST_CASE("the command line wins over the file, and its --source replaces the file's", "[unit][config]") {
     std::vector<std::string> words;
-    REQUIRE(parse_config_text("calib-window = 2\nsource = sim:seed=1\nsource = sim:seed=2\nmax-clients = 9\n", "t",
-                              words)
-                .ok());
+    REQUIRE(
+        parse_config_text("calib-window = 2\nsource = sim:seed=1\nsource = sim:seed=2\nmax-clients = 9\n", "t", words)
+            .ok());
     {
         DaemonOptions options;
         StartupFlags flags;
@@ -87,8 +88,8 @@ TEST_CASE("the command line wins over the file, and its --source replaces the fi
 
 TEST_CASE("gyrod --print-config prints a config file that reads back to the same options", "[unit][config]") {
     std::vector<std::string> words;
-    REQUIRE(parse_config_text("calib-window = 2.5\nsource = sim:seed=3\ngpio-led = !gpiochip0:4\nno-cnn = true\n",
-                              "t", words)
+    REQUIRE(parse_config_text("calib-window = 2.5\nsource = sim:seed=3\ngpio-led = !gpiochip0:4\nno-cnn = true\n", "t",
+                              words)
                 .ok());
     DaemonOptions options;
     StartupFlags flags;

@@ -90,10 +90,15 @@ TEST_CASE("the button is debounced on kernel timestamps: bounce gives one press"
     const int64_t ms = 1'000'000;
     int presses = 0;
     // Press with contact bounce, release with bounce, press again later.
-    for (auto [active, t] : std::vector<std::pair<bool, int64_t>>{
-             {true, 1000 * ms}, {false, 1002 * ms}, {true, 1003 * ms}, {false, 1005 * ms}, {true, 1007 * ms},
-             {false, 1300 * ms}, {true, 1301 * ms}, {false, 1302 * ms},
-             {true, 2000 * ms}})
+    for (auto [active, t] : std::vector<std::pair<bool, int64_t>>{{true, 1000 * ms},
+                                                                  {false, 1002 * ms},
+                                                                  {true, 1003 * ms},
+                                                                  {false, 1005 * ms},
+                                                                  {true, 1007 * ms},
+                                                                  {false, 1300 * ms},
+                                                                  {true, 1301 * ms},
+                                                                  {false, 1302 * ms},
+                                                                  {true, 2000 * ms}})
         presses += d.press({active, t}) ? 1 : 0;
     CHECK(presses == 2);
 }

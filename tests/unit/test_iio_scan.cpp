@@ -18,7 +18,8 @@ TEST_CASE("every scan type the kernel can print parses and formats back identica
                         for (unsigned repeat : {1u, 2u, 4u}) {
                             char text[64];
                             if (repeat > 1)
-                                std::snprintf(text, sizeof text, "%s:%c%u/%uX%u>>%u", endian, sign, bits, storage, repeat, shift);
+                                std::snprintf(text, sizeof text, "%s:%c%u/%uX%u>>%u", endian, sign, bits, storage,
+                                              repeat, shift);
                             else
                                 std::snprintf(text, sizeof text, "%s:%c%u/%u>>%u", endian, sign, bits, storage, shift);
                             auto t = parse_scan_type(text);
@@ -39,10 +40,29 @@ TEST_CASE("every scan type the kernel can print parses and formats back identica
 }
 
 TEST_CASE("malformed scan types are rejected with a message naming the text", "[iio][scan]") {
-    for (const char* bad : {"", "le", "le:", "xe:s16/16>>0", "LE:s16/16>>0", "le:x16/16>>0", "le:S16/16>>0",
-                            "le:s16/16", "le:s16>>0", "le:s/16>>0", "le:s17/16>>0", "le:s16/24>>0", "le:s0/16>>0",
-                            "le:s16/16>>1", "le:s12/16>>5", "le:s16/16X0>>0", "le:s16/16X>>0", "le:s16/16>>0junk",
-                            "le:s-1/16>>0", " le:s16/16>>0", "le:s16/16>>-1", "le:s16/16>0", "le:s99999999999/16>>0",
+    for (const char* bad : {"",
+                            "le",
+                            "le:",
+                            "xe:s16/16>>0",
+                            "LE:s16/16>>0",
+                            "le:x16/16>>0",
+                            "le:S16/16>>0",
+                            "le:s16/16",
+                            "le:s16>>0",
+                            "le:s/16>>0",
+                            "le:s17/16>>0",
+                            "le:s16/24>>0",
+                            "le:s0/16>>0",
+                            "le:s16/16>>1",
+                            "le:s12/16>>5",
+                            "le:s16/16X0>>0",
+                            "le:s16/16X>>0",
+                            "le:s16/16>>0junk",
+                            "le:s-1/16>>0",
+                            " le:s16/16>>0",
+                            "le:s16/16>>-1",
+                            "le:s16/16>0",
+                            "le:s99999999999/16>>0",
                             "le:s16/16X2000>>0"}) {
         INFO("'" << bad << "'");
         auto t = parse_scan_type(bad);
@@ -93,7 +113,9 @@ TEST_CASE("encode and decode are inverse over every type, clamping out-of-range 
                         for (int i = 0; i < 50; ++i) {
                             const double u = rng.uniform();
                             const int64_t lo = scan_type_min(t), hi = scan_type_max(t);
-                            const int64_t v = i == 0 ? lo : i == 1 ? hi : int64_t(double(lo) + u * (double(hi) - double(lo)));
+                            const int64_t v = i == 0   ? lo
+                                              : i == 1 ? hi
+                                                       : int64_t(double(lo) + u * (double(hi) - double(lo)));
                             std::memset(buf, 0xa5, sizeof buf);
                             encode_scan_element(buf, t, v, 1);
                             CHECK(decode_scan_element(buf, t, 1) == std::clamp(v, lo, hi));
@@ -150,9 +172,10 @@ TEST_CASE("mount matrices parse in the kernel's format and malformed ones are re
     char text[128];
     std::snprintf(text, sizeof text, "%.9f, %.9f, 0; %.9f, %.9f, 0; 0, 0, 1", c, -s, s, c);
     CHECK(parse_mount_matrix(text).ok());
-    for (const char* bad : {"", "1, 0, 0; 0, 1, 0", "1, 0, 0; 0, 1, 0; 0, 0", "1, 0, 0; 0, 1, 0; 0, 0, 1; 0, 0, 0",
-                            "1 0 0; 0 1 0; 0 0 1", "1, 0, 0; 0, x, 0; 0, 0, 1", "2, 0, 0; 0, 1, 0; 0, 0, 1",
-                            "1, 1, 0; 0, 1, 0; 0, 0, 1", "nan, 0, 0; 0, 1, 0; 0, 0, 1", "1, 0, 0, 0; 0, 1, 0; 0, 0, 1"}) {
+    for (const char* bad :
+         {"", "1, 0, 0; 0, 1, 0", "1, 0, 0; 0, 1, 0; 0, 0", "1, 0, 0; 0, 1, 0; 0, 0, 1; 0, 0, 0", "1 0 0; 0 1 0; 0 0 1",
+          "1, 0, 0; 0, x, 0; 0, 0, 1", "2, 0, 0; 0, 1, 0; 0, 0, 1", "1, 1, 0; 0, 1, 0; 0, 0, 1",
+          "nan, 0, 0; 0, 1, 0; 0, 0, 1", "1, 0, 0, 0; 0, 1, 0; 0, 0, 1"}) {
         INFO("'" << bad << "'");
         auto r = parse_mount_matrix(bad);
         REQUIRE_FALSE(r.ok());
@@ -178,8 +201,8 @@ TEST_CASE("rate= is rounded to what sampling_frequency_available offers, as the 
     CHECK(near("[10 10 400]", 1) == 10);
     CHECK(near("[10 10 400]", 9000) == 400);
     CHECK(near("[12.5 12.5 100]\n", 40) == 37.5);
-    for (const char* bad : {"", "  \n", "fast", "100 Hz", "[10 10]", "[400 10 10]", "0 100", "-5 10", "nan",
-                            "[10 0 400]", "100,200x"}) {
+    for (const char* bad :
+         {"", "  \n", "fast", "100 Hz", "[10 10]", "[400 10 10]", "0 100", "-5 10", "nan", "[10 0 400]", "100,200x"}) {
         INFO("'" << bad << "'");
         auto r = nearest_available_rate(bad, 100);
         REQUIRE_FALSE(r.ok());

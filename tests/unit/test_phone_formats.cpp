@@ -1,11 +1,9 @@
 // Phone line parsers on fixtures shaped like what the apps document, bad
-// lines by reason, format detection, and the clock mapping.
+// lines by reason, and format detection.
 #include <catch2/catch.hpp>
 #include <cmath>
 
 #include "drivers/phone_formats.h"
-#include "model/clock_sync.h"
-#include "model/base/rng.h"
 
 using namespace gyrod;
 
@@ -43,8 +41,9 @@ TEST_CASE("hyperimu lines: Unix ms then triples in the configured order, info an
 
 TEST_CASE("sensorstream datagrams are parsed by sensor id, not position", "[phone]") {
     PhoneSample s;
-    REQUIRE(parse(PhoneFormat::SensorStream, "86523.41236, 3, 0.059,0.098,9.826, 4, -0.001,0.002,0.000, 5, 12.1,-3.0,40.2", s) ==
-            LineVerdict::Sample);
+    REQUIRE(parse(PhoneFormat::SensorStream,
+                  "86523.41236, 3, 0.059,0.098,9.826, 4, -0.001,0.002,0.000, 5, 12.1,-3.0,40.2",
+                  s) == LineVerdict::Sample);
     CHECK(s.phone_time_s == Approx(86523.41236));
     CHECK(s.gyro_rad_s.isApprox(Vec3(-0.001, 0.002, 0.0)));
     CHECK(s.has_accel);
@@ -61,10 +60,12 @@ TEST_CASE("sensorstream datagrams are parsed by sensor id, not position", "[phon
 
 TEST_CASE("phyphox lines in each separator and decimal variant", "[phone]") {
     PhoneSample s;
-    CHECK(parse(PhoneFormat::Phyphox, "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z (rad/s)\"", s) ==
-          LineVerdict::Skip);
-    for (const char* line : {"1.250,0.01,-0.02,0.03", "1.250\t0.01\t-0.02\t0.03", "1,250;0,01;-0,02;0,03",
-                             "1,250\t0,01\t-0,02\t0,03", "1.250;0.01;-0.02;0.03", "\"1.250\",\"0.01\",\"-0.02\",\"0.03\""}) {
+    CHECK(parse(PhoneFormat::Phyphox,
+                "\"Time (s)\",\"Gyroscope x (rad/s)\",\"Gyroscope y (rad/s)\",\"Gyroscope z (rad/s)\"",
+                s) == LineVerdict::Skip);
+    for (const char* line :
+         {"1.250,0.01,-0.02,0.03", "1.250\t0.01\t-0.02\t0.03", "1,250;0,01;-0,02;0,03", "1,250\t0,01\t-0,02\t0,03",
+          "1.250;0.01;-0.02;0.03", "\"1.250\",\"0.01\",\"-0.02\",\"0.03\""}) {
         INFO(line);
         REQUIRE(parse(PhoneFormat::Phyphox, line, s) == LineVerdict::Sample);
         CHECK(s.phone_time_s == Approx(1.25));
@@ -87,7 +88,7 @@ TEST_CASE("csv lines with units and time scales", "[phone]") {
     CHECK(parse(PhoneFormat::Csv, "", s) == LineVerdict::Skip);
     CHECK(parse(PhoneFormat::Csv, "0.5,0.1,0.2,0.3,0", s) == LineVerdict::FieldCount);
     CHECK(parse(PhoneFormat::Csv, std::string("0.5,0.1,\x01\xff,0.3"), s) == LineVerdict::Binary);
-    CHECK(parse(PhoneFormat::Csv, std::string(100, ',') , s) == LineVerdict::FieldCount);
+    CHECK(parse(PhoneFormat::Csv, std::string(100, ','), s) == LineVerdict::FieldCount);
 }
 
 TEST_CASE("the format is detected from the first lines", "[phone]") {
@@ -101,29 +102,4 @@ TEST_CASE("the format is detected from the first lines", "[phone]") {
     CHECK(detect_phone_format("") == PhoneFormat::Auto);
     CHECK(phone_format_from_string("sensorstream").ok());
     CHECK_FALSE(phone_format_from_string("morse").ok());
-}
-
-TEST_CASE("clock mapping: 200 ppm skew and 5 ms half-normal jitter map within 2 ms after 10 s", "[phone][clock]") {
-    Rng rng(3);
-    ClockSync sync;
-    const int64_t local0 = 5'000'000'000;
-    std::vector<double> err_ms;
-    int64_t last = 0;
-    for (int i = 0; i < 200 * 30; ++i) {
-        const int64_t t_true = local0 + int64_t(i) * 5'000'000;
-        const double phone_s = 86523.0 + double(t_true - local0) * 1e-9 * (1 + 200e-6);
-        const double u1 = std::max(rng.uniform(), 1e-12), u2 = rng.uniform();
-        const double jitter = std::abs(std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2)) * 5e-3;
-        const int64_t arrival = t_true + 100'000 + int64_t(jitter * 1e9);
-        const int64_t mapped = sync.map(phone_s, arrival);
-        CHECK(mapped <= arrival);
-        if (i > 0) CHECK(mapped > last - 2'000'000);
-        last = mapped;
-        if (i > 200 * 10) err_ms.push_back(std::abs(double(mapped - t_true)) * 1e-6);
-    }
-    std::sort(err_ms.begin(), err_ms.end());
-    INFO("median " << err_ms[err_ms.size() / 2] << " ms, max " << err_ms.back() << " ms, skew " << sync.skew_ppm());
-    CHECK(err_ms[err_ms.size() / 2] < 2.0);
-    CHECK(err_ms.back() < 5.0);
-    CHECK(sync.skew_ppm() == Approx(-200).margin(20));
 }

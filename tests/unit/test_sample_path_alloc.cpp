@@ -107,10 +107,17 @@ TEST_CASE("10 000 phone lines over UDP after warm-up allocate nothing, bad lines
             int n;
             // One bad line in 16: NaN, garbage, a missing field.
             switch (line_no % 64) {
-                case 13: n = std::snprintf(line, sizeof line, "%" PRIu64 ",0.001,nan,0.003\n", 1'700'000'000'000 + line_no * 5); break;
+                case 13:
+                    n = std::snprintf(line, sizeof line, "%" PRIu64 ",0.001,nan,0.003\n",
+                                      1'700'000'000'000 + line_no * 5);
+                    break;
                 case 29: n = std::snprintf(line, sizeof line, "not a sensor line at all\n"); break;
-                case 45: n = std::snprintf(line, sizeof line, "%" PRIu64 ",0.001,-0.002\n", 1'700'000'000'000 + line_no * 5); break;
-                case 61: n = std::snprintf(line, sizeof line, "%" PRIu64 ",1e400,0,0\n", 1'700'000'000'000 + line_no * 5); break;
+                case 45:
+                    n = std::snprintf(line, sizeof line, "%" PRIu64 ",0.001,-0.002\n", 1'700'000'000'000 + line_no * 5);
+                    break;
+                case 61:
+                    n = std::snprintf(line, sizeof line, "%" PRIu64 ",1e400,0,0\n", 1'700'000'000'000 + line_no * 5);
+                    break;
                 default:
                     n = std::snprintf(line, sizeof line, "%" PRIu64 ",0.001,-0.002,0.003\n",
                                       1'700'000'000'000 + line_no * 5);

@@ -25,11 +25,11 @@ struct BinaryRate {
     uint32_t device_index = 0;  // order of the DEVICES reply
     uint32_t state = 0;         // index into kStateNames
     uint64_t seq = 0;
-    int64_t t_ns = 0;           // CLOCK_MONOTONIC, ns
-    double gyro[3] = {0, 0, 0};        // corrected rate, rad/s
-    double bias[3] = {0, 0, 0};        // rad/s
-    float bias_sigma[3] = {0, 0, 0};   // rad/s
-    uint32_t drops = 0;         // this client's drops so far, saturating
+    int64_t t_ns = 0;                 // CLOCK_MONOTONIC, ns
+    double gyro[3] = {0, 0, 0};       // corrected rate, rad/s
+    double bias[3] = {0, 0, 0};       // rad/s
+    float bias_sigma[3] = {0, 0, 0};  // rad/s
+    uint32_t drops = 0;               // this client's drops so far, saturating
 };
 
 namespace detail {

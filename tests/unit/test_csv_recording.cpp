@@ -69,7 +69,8 @@ TEST_CASE("deg/s headers are converted and non-finite and zero rows are counted"
     CHECK(r->samples[0].has_accel);
     CHECK(r->samples[0].accel_m_s2.z() == Approx(9.8));
 
-    auto g = parse_csv_recording("t,Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s)\n0,180,0,0\n1,90,0,0\n");
+    auto g =
+        parse_csv_recording("t,Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s)\n0,180,0,0\n1,90,0,0\n");
     REQUIRE(g.ok());
     CHECK(g->samples[0].gyro_rad_s.x() == Approx(kPi));
 }

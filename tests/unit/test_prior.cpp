@@ -1,10 +1,9 @@
-// The prior's temperature model and aging, and the detector's temperature input.
+// The prior from earlier boots: its spread, its temperature model, its aging.
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "model/calibrator.h"
-#include "model/prior.h"
 #include "model/base/rng.h"
+#include "model/prior.h"
 
 using namespace gyrod;
 
@@ -15,8 +14,7 @@ std::vector<BootRecord> warm_history(int n, double slope, Rng& rng) {
         BootRecord b;
         b.temp_c = 15.0 + 25.0 * double(i) / (n - 1);
         b.has_temp = true;
-        for (int a = 0; a < 3; ++a)
-            b.bias_rad_s[a] = 0.01 * (a + 1) + slope * (b.temp_c - 25.0) + rng.normal(0, 5e-5);
+        for (int a = 0; a < 3; ++a) b.bias_rad_s[a] = 0.01 * (a + 1) + slope * (b.temp_c - 25.0) + rng.normal(0, 5e-5);
         b.sigma_rad_s = Vec3::Constant(5e-5);
         b.unix_s = 1e9 + i * 86400.0;
         h.push_back(b);
@@ -24,6 +22,20 @@ std::vector<BootRecord> warm_history(int n, double slope, Rng& rng) {
     return h;
 }
 }  // namespace
+
+TEST_CASE("the prior comes from boot history", "[state][prior]") {
+    std::vector<BootRecord> h;
+    CHECK_FALSE(prior_from_history(h, {}).valid);
+    h.push_back({Vec3(0.01, 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
+    auto one = prior_from_history(h, {});
+    REQUIRE(one.valid);
+    CHECK(one.sigma_rad_s.x() > 5e-3);  // default repeatability before history can tell
+    for (int i = 0; i < 9; ++i)
+        h.push_back({Vec3(0.01 + 1e-4 * (i % 3 - 1), 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
+    auto many = prior_from_history(h, {});
+    CHECK(many.bias_rad_s.x() == Approx(0.01).margin(1e-4));
+    CHECK(many.sigma_rad_s.x() < 1e-3);
+}
 
 TEST_CASE("a bias-vs-temperature slope is learned from history and shifts the prior", "[prior][temperature]") {
     Rng rng(51);
@@ -62,53 +74,4 @@ TEST_CASE("time since the last boot widens the prior", "[prior]") {
     CHECK(fresh.sigma_rad_s.x() < old.sigma_rad_s.x());
     // 400 days at 2e-4 rad/s/sqrt(day): about 4e-3 rad/s of added spread.
     CHECK(old.sigma_rad_s.x() == Approx(std::sqrt(std::pow(no_clock.sigma_rad_s.x(), 2) + 4e-8 * 400)).epsilon(0.01));
-}
-
-TEST_CASE("a fast temperature change is not still, a steady one is", "[detector][temperature]") {
-    for (double rate_c_per_s : {0.0, 1.0}) {
-        StationarityDetector det(StationarityOptions{}, 200.0);
-        Rng rng(53);
-        int still = 0;
-        for (int i = 0; i < 2000; ++i) {
-            ImuSample s;
-            s.t_ns = int64_t(i) * 5000000;
-            s.gyro_rad_s = Vec3(0.01 + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
-            s.has_temp = true;
-            s.temp_c = 25.0 + rate_c_per_s * i / 200.0;
-            still += det.update(s).still ? 1 : 0;
-        }
-        INFO("dT/dt " << rate_c_per_s << " degC/s: still for " << still << " of 2000 samples");
-        if (rate_c_per_s == 0.0) CHECK(still > 1800);
-        else CHECK(still < 200);
-    }
-}
-
-TEST_CASE("B and K of the device add to the bias process noise", "[calibrator]") {
-    CalibratorOptions o;
-    const double floor = o.process_noise_rad_s_sqrt_s();
-    CHECK(floor == Approx(o.bias_random_walk_rad_s_sqrt_s));
-    o.rrw_rad_s_sqrt_s = 1e-5;
-    o.bias_instability_rad_s = 1e-4;
-    CHECK(o.process_noise_rad_s_sqrt_s() > 1e-5);
-    CHECK(o.process_noise_rad_s_sqrt_s() == Approx(std::sqrt(floor * floor + 1e-10 + 2 * std::pow(0.664e-4, 2) / 100)));
-}
-
-TEST_CASE("the external stationary hint forces the decision either way", "[detector][hint]") {
-    for (int hint : {+1, -1}) {
-        StationarityDetector det(StationarityOptions{}, 200.0);
-        det.set_hint(hint);
-        Rng rng(54);
-        int still = 0;
-        for (int i = 0; i < 1000; ++i) {
-            ImuSample s;
-            s.t_ns = int64_t(i) * 5000000;
-            // Vibrating when the hint says still; quiet when it says moving.
-            const double amp = hint > 0 ? 0.3 * std::sin(i * 0.7) : 0.0;
-            s.gyro_rad_s = Vec3(amp + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
-            still += det.update(s).still ? 1 : 0;
-        }
-        INFO("hint " << hint << ": still for " << still << " of 1000");
-        if (hint > 0) CHECK(still > 900);
-        else CHECK(still == 0);
-    }
 }

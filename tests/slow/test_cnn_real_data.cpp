@@ -10,8 +10,14 @@ TEST_CASE("leave-one-recording-out on the Xsens DOT data: CNN RMSE(T) <= 1.05x t
     const std::string dir = gyrod::test::shared_data_dir() + "/xsens-dot";
     if (!std::filesystem::exists(dir)) gyrod::test::skip("no real recordings at " + dir + " (set GYROD_DATA_DIR)");
     gyrod::test::TempDir tmp;
-    std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-train", "--loo", "-q", "--sim-windows", "3000",
-                                     "--real-copies", "4", "--real"};
+    std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-train",
+                                     "--loo",
+                                     "-q",
+                                     "--sim-windows",
+                                     "3000",
+                                     "--real-copies",
+                                     "4",
+                                     "--real"};
     for (int i = 1; i <= 6; ++i) argv.push_back(dir + "/x_stat_" + std::to_string(i) + ".csv");
     {
         gyrod::test::Process p(argv, tmp / "out");

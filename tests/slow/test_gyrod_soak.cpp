@@ -47,7 +47,8 @@ nlohmann::json status(const std::string& socket) {
 }
 }  // namespace
 
-TEST_CASE("soak: 60 s at 1 kHz with clients joining, leaving and stalling, nothing lost, nothing leaks", "[system][soak][slow]") {
+TEST_CASE("soak: 60 s at 1 kHz with clients joining, leaving and stalling, nothing lost, nothing leaks",
+          "[system][soak][slow]") {
     test::TempDir dir;
     const std::string socket = dir / "s";
     test::Process p({GYROD_BIN, "--config", "/dev/null", "--source", "sim:seed=99,rate=1000", "--socket", socket,

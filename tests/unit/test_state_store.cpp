@@ -1,11 +1,15 @@
+// The state store: files that round-trip with a checksum, corrupt ones set
+// aside, write errors as values, and writes that a SIGKILL never tears.
+#include <signal.h>
+#include <sys/wait.h>
+
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "daemon/protocol.h"
 #include "daemon/state_store.h"
-#include "model/prior.h"
 #include "model/base/rng.h"
 #include "support/test_support.h"
 
@@ -50,10 +54,14 @@ TEST_CASE("corrupt, truncated or tampered state is moved aside", "[state]") {
     const std::string text = serialize_state(example());
     const std::string path = store.path_for("sim-sim0-s1");
     const std::vector<std::string> bad = {
-        text.substr(0, text.size() / 2),           // truncated
-        "\x01\x02garbage\xff",                     // garbage
-        [&] { std::string t = text; t[t.find("0.01")] = '9'; return t; }(),  // bit flip, checksum mismatch
-        "",                                        // empty
+        text.substr(0, text.size() / 2),  // truncated
+        "\x01\x02garbage\xff",            // garbage
+        [&] {
+            std::string t = text;
+            t[t.find("0.01")] = '9';
+            return t;
+        }(),  // bit flip, checksum mismatch
+        "",   // empty
     };
     for (const auto& content : bad) {
         std::ofstream(path, std::ios::binary) << content;
@@ -72,62 +80,6 @@ TEST_CASE("an unwritable state directory is an error value", "[state]") {
     REQUIRE_FALSE(st.ok());
     CHECK(st.error().message.find("/nonexistent/dir") != std::string::npos);
     CHECK(store.write_errors() == 1);
-}
-
-TEST_CASE("the prior comes from boot history", "[state][prior]") {
-    std::vector<BootRecord> h;
-    CHECK_FALSE(prior_from_history(h, {}).valid);
-    h.push_back({Vec3(0.01, 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
-    auto one = prior_from_history(h, {});
-    REQUIRE(one.valid);
-    CHECK(one.sigma_rad_s.x() > 5e-3);  // default repeatability before history can tell
-    for (int i = 0; i < 9; ++i) h.push_back({Vec3(0.01 + 1e-4 * (i % 3 - 1), 0, 0), Vec3::Constant(1e-4), 0, false, 0, 1});
-    auto many = prior_from_history(h, {});
-    CHECK(many.bias_rad_s.x() == Approx(0.01).margin(1e-4));
-    CHECK(many.sigma_rad_s.x() < 1e-3);
-}
-
-TEST_CASE("requests parse, and bad ones explain themselves", "[protocol]") {
-    auto w = parse_request(R"({"cmd":"watch","rate":10,"raw":true,"device":"d"})");
-    REQUIRE(w);
-    CHECK(w->cmd == Command::Watch);
-    CHECK(w->rate_hz == 10);
-    CHECK(w->raw);
-    CHECK(w->device == "d");
-    auto bad = parse_request("{not json");
-    CHECK_FALSE(bad);
-    CHECK(bad.error().message == "malformed JSON request");
-    bad = parse_request(R"({"cmd":"dance"})");
-    CHECK_FALSE(bad);
-    CHECK(bad.error().message.find("unknown command") != std::string::npos);
-    CHECK_FALSE(parse_request(R"({"cmd":"watch","rate":"fast"})"));
-    bad = parse_request(R"({"cmd":"watch","colour":1})");
-    CHECK_FALSE(bad);
-    CHECK(bad.error().message.find("unknown option") != std::string::npos);
-    CHECK_FALSE(parse_request(R"([1,2])"));
-}
-
-TEST_CASE("RATE records format without allocation into a fixed buffer", "[protocol]") {
-    RateRecord r;
-    const std::string dev = json_quote("sim-a");
-    r.device_json = dev;
-    r.seq = 42;
-    r.t_ns = 123456789;
-    r.gyro_rad_s = Vec3(1e-3, -2e-3, 3e-3);
-    r.raw_rad_s = Vec3(1, 2, 3);
-    r.bias_rad_s = Vec3(0.01, 0.02, 0.03);
-    r.sigma_rad_s = Vec3::Constant(1e-4);
-    r.state = "calibrated";
-    char buf[512];
-    const size_t n = format_rate_prefix(buf, sizeof buf, r, true);
-    REQUIRE(n > 0);
-    const std::string line = std::string(buf, n) + "}";
-    auto j = nlohmann::json::parse(line);
-    CHECK(j["class"] == "RATE");
-    CHECK(j["seq"] == 42);
-    CHECK(j["gyro"][1].get<double>() == Approx(-2e-3));
-    CHECK(j["raw"][2].get<double>() == Approx(3));
-    CHECK(format_rate_prefix(buf, 40, r, false) == 0);  // too small: refused, not truncated
 }
 
 TEST_CASE("SIGKILL at random moments during state writes leaves the old or the new state", "[state][crash]") {

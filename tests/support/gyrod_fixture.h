@@ -1,0 +1,63 @@
+// The real gyrod binary for the system tier: start it in a temp dir, connect,
+// watch until calibrated.
+#pragma once
+#include <dirent.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "support/test_support.h"
+
+namespace gyrod::test {
+
+// gyrod serving `source` on dir/s with its state in dir/state and its log in dir/log.
+inline std::unique_ptr<Process> start_gyrod(const TempDir& dir, const std::string& source,
+                                            std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {GYROD_BIN,     "--socket", dir / "s", "--state-dir",
+                                     dir / "state", "--source", source};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<Process>(argv, dir / "log");
+}
+
+// Connected to dir/s, past the VERSION line.
+inline client::Connection connect_gyrod(const TempDir& dir) {
+    auto c = connect_when_up(dir / "s");
+    INFO(read_file(dir / "log"));
+    REQUIRE(c.ok());
+    auto v = c->read_line(3000);
+    REQUIRE((v.ok() && *v));
+    return std::move(*c);
+}
+
+// Watches until `calibrated`; returns the first RATE and the sample time (s) it took.
+inline std::pair<client::Rate, double> watch_until_calibrated(client::Connection& c) {
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::optional<client::Rate> first;
+    const auto start = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - start < std::chrono::seconds(15)) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        if (!first) first = r;
+        if (r->state == "calibrated") return {*first, double(r->t_ns - first->t_ns) * 1e-9};
+    }
+    FAIL("never calibrated");
+    return {};
+}
+
+inline int count_fds(pid_t pid) {
+    int n = 0;
+    DIR* d = ::opendir(("/proc/" + std::to_string(pid) + "/fd").c_str());
+    if (!d) return -1;
+    while (::readdir(d)) ++n;
+    ::closedir(d);
+    return n;
+}
+
+}  // namespace gyrod::test

@@ -1,0 +1,116 @@
+// System tier, state: the bias restored at restart, a garbage state file set
+// aside, an unwritable state directory survived; the real gyrod binary.
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "daemon/state_store.h"
+#include "support/gyrod_fixture.h"
+
+using namespace gyrod;
+
+TEST_CASE("restart restores the bias, and the second boot calibrates faster thanks to the prior", "[system][state]") {
+    test::TempDir dir;
+    const std::vector<std::string> opts = {"--repeatability", "2e-4"};
+    double first_s = 0;
+    double stored_x = 0;
+    {
+        auto p = test::start_gyrod(dir, "sim:seed=31,boot=0,repeat=1e-4", opts);
+        auto c = test::connect_gyrod(dir);
+        auto [rate, t] = test::watch_until_calibrated(c);
+        CHECK(rate.state != "calibrated");
+        first_s = t;
+        REQUIRE(p->stop() == 0);
+        auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
+        stored_x = st["bias_rad_s"][0].get<double>();
+        REQUIRE(st["history"].size() == 1);
+    }
+    {
+        auto p = test::start_gyrod(dir, "sim:seed=31,boot=1,repeat=1e-4", opts);
+        auto c = test::connect_gyrod(dir);
+        auto [rate, t] = test::watch_until_calibrated(c);
+        // Served at once from the stored state.
+        CHECK(rate.state == "prior");
+        CHECK(rate.bias[0] == Approx(stored_x).margin(1e-12));
+        INFO("first boot " << first_s << " s, second boot " << t << " s to calibrated");
+        CHECK(t < first_s);
+        REQUIRE(p->stop() == 0);
+        auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
+        CHECK(st["history"].size() == 2);
+        // A good prior finishes before a CNN-sized window: prior fused with still blocks.
+        CHECK((st["method"] == "kalman" || st["method"] == "fused"));
+    }
+}
+
+TEST_CASE("a garbage state file is set aside and startup proceeds", "[system][state]") {
+    test::TempDir dir;
+    std::filesystem::create_directories(dir / "state");
+    std::ofstream(dir / "state/sim-sim0-s35.state") << "{\"schema\":1,\"trunc";
+    auto p = test::start_gyrod(dir, "sim:seed=35");
+    auto c = test::connect_gyrod(dir);
+    test::watch_until_calibrated(c);
+    CHECK(std::filesystem::exists(dir / "state/sim-sim0-s35.state.corrupt"));
+    CHECK(test::read_file(dir / "log").find("moved aside") != std::string::npos);
+}
+
+TEST_CASE("an unwritable state directory gives a clear error, gyrod serves on, and the state is saved once it is back",
+          "[system][state]") {
+    test::TempDir dir;
+    auto p = test::start_gyrod(dir, "sim:seed=45", {"--state-write-interval", "0.5", "--state-retry-interval", "0.3"});
+    auto c = test::connect_gyrod(dir);
+    test::watch_until_calibrated(c);
+    const std::string file = dir / "state/sim-sim0-s45.state";
+    for (int i = 0; i < 100 && !std::filesystem::exists(file); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(std::filesystem::exists(file));
+    // The directory goes away and a plain file takes its place: every write fails.
+    std::filesystem::remove_all(dir / "state");
+    std::ofstream(dir / "state") << "not a directory\n";
+    auto status = [&] {
+        auto s = test::connect_gyrod(dir);
+        REQUIRE(s.send(R"({"cmd":"status"})").ok());
+        for (int i = 0; i < 10; ++i) {
+            auto line = s.read_line(3000);
+            REQUIRE(line.ok());
+            if (*line && client::line_class(**line) == "STATUS") return nlohmann::json::parse(**line);
+        }
+        FAIL("no STATUS");
+        return nlohmann::json{};
+    };
+    nlohmann::json j;
+    for (int i = 0; i < 60; ++i) {
+        j = status();
+        if (j["state_write_errors"].get<uint64_t>() >= 3) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    INFO(j.dump());
+    CHECK(j["state_write_errors"].get<uint64_t>() >= 3);
+    CHECK(j["state_unsaved_devices"] == 1);
+    // Rates still flow to the watching client.
+    int rates = 0;
+    for (int i = 0; i < 400 && rates < 100; ++i) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (*line && client::parse_rate(**line)) ++rates;
+    }
+    CHECK(rates == 100);
+    const std::string log = test::read_file(dir / "log");
+    CHECK(log.find("state not saved") != std::string::npos);
+    CHECK(log.find("still serving, retrying") != std::string::npos);
+    // The directory comes back (gyrod recreates it): the newest state lands.
+    std::filesystem::remove(dir / "state");
+    for (int i = 0; i < 100 && !std::filesystem::exists(file); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(std::filesystem::exists(file));
+    CHECK(parse_state(test::read_file(file)).ok());
+    for (int i = 0; i < 50; ++i) {
+        j = status();
+        if (j["state_unsaved_devices"] == 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    CHECK(j["state_unsaved_devices"] == 0);
+    CHECK(test::read_file(dir / "log").find("state saved again") != std::string::npos);
+}

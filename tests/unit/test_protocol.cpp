@@ -1,0 +1,50 @@
+// Protocol v1: request parsing and the per-sample RATE record.
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "daemon/protocol.h"
+
+using namespace gyrod;
+
+TEST_CASE("requests parse, and bad ones explain themselves", "[protocol]") {
+    auto w = parse_request(R"({"cmd":"watch","rate":10,"raw":true,"device":"d"})");
+    REQUIRE(w);
+    CHECK(w->cmd == Command::Watch);
+    CHECK(w->rate_hz == 10);
+    CHECK(w->raw);
+    CHECK(w->device == "d");
+    auto bad = parse_request("{not json");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message == "malformed JSON request");
+    bad = parse_request(R"({"cmd":"dance"})");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message.find("unknown command") != std::string::npos);
+    CHECK_FALSE(parse_request(R"({"cmd":"watch","rate":"fast"})"));
+    bad = parse_request(R"({"cmd":"watch","colour":1})");
+    CHECK_FALSE(bad);
+    CHECK(bad.error().message.find("unknown option") != std::string::npos);
+    CHECK_FALSE(parse_request(R"([1,2])"));
+}
+
+TEST_CASE("RATE records format without allocation into a fixed buffer", "[protocol]") {
+    RateRecord r;
+    const std::string dev = json_quote("sim-a");
+    r.device_json = dev;
+    r.seq = 42;
+    r.t_ns = 123456789;
+    r.gyro_rad_s = Vec3(1e-3, -2e-3, 3e-3);
+    r.raw_rad_s = Vec3(1, 2, 3);
+    r.bias_rad_s = Vec3(0.01, 0.02, 0.03);
+    r.sigma_rad_s = Vec3::Constant(1e-4);
+    r.state = "calibrated";
+    char buf[512];
+    const size_t n = format_rate_prefix(buf, sizeof buf, r, true);
+    REQUIRE(n > 0);
+    const std::string line = std::string(buf, n) + "}";
+    auto j = nlohmann::json::parse(line);
+    CHECK(j["class"] == "RATE");
+    CHECK(j["seq"] == 42);
+    CHECK(j["gyro"][1].get<double>() == Approx(-2e-3));
+    CHECK(j["raw"][2].get<double>() == Approx(3));
+    CHECK(format_rate_prefix(buf, 40, r, false) == 0);  // too small: refused, not truncated
+}

@@ -1,0 +1,51 @@
+// The stationarity detector's inputs beside the gyro: temperature and the external hint.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "model/base/rng.h"
+#include "model/stationarity.h"
+
+using namespace gyrod;
+
+TEST_CASE("a fast temperature change is not still, a steady one is", "[detector][temperature]") {
+    for (double rate_c_per_s : {0.0, 1.0}) {
+        StationarityDetector det(StationarityOptions{}, 200.0);
+        Rng rng(53);
+        int still = 0;
+        for (int i = 0; i < 2000; ++i) {
+            ImuSample s;
+            s.t_ns = int64_t(i) * 5000000;
+            s.gyro_rad_s = Vec3(0.01 + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+            s.has_temp = true;
+            s.temp_c = 25.0 + rate_c_per_s * i / 200.0;
+            still += det.update(s).still ? 1 : 0;
+        }
+        INFO("dT/dt " << rate_c_per_s << " degC/s: still for " << still << " of 2000 samples");
+        if (rate_c_per_s == 0.0)
+            CHECK(still > 1800);
+        else
+            CHECK(still < 200);
+    }
+}
+
+TEST_CASE("the external stationary hint forces the decision either way", "[detector][hint]") {
+    for (int hint : {+1, -1}) {
+        StationarityDetector det(StationarityOptions{}, 200.0);
+        det.set_hint(hint);
+        Rng rng(54);
+        int still = 0;
+        for (int i = 0; i < 1000; ++i) {
+            ImuSample s;
+            s.t_ns = int64_t(i) * 5000000;
+            // Vibrating when the hint says still; quiet when it says moving.
+            const double amp = hint > 0 ? 0.3 * std::sin(i * 0.7) : 0.0;
+            s.gyro_rad_s = Vec3(amp + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+            still += det.update(s).still ? 1 : 0;
+        }
+        INFO("hint " << hint << ": still for " << still << " of 1000");
+        if (hint > 0)
+            CHECK(still > 900);
+        else
+            CHECK(still == 0);
+    }
+}
