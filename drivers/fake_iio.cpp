@@ -44,7 +44,11 @@ std::string slurp(const std::string& path) {
     return s;
 }
 
+}  // namespace
+
 // Scan channels of the fake, bmi160-like: accel 0..2, anglvel 3..5, temp 6, timestamp 7.
+// (Named, not anonymous: FakeIioDevice::StreamState holds them.)
+namespace fake_iio_detail {
 struct Chan {
     std::string file;  // scan_elements prefix, e.g. "in_anglvel_x"
     int index;
@@ -69,7 +73,11 @@ std::vector<Chan> channels_of(const FakeIioConfig& c) {
     }
     return v;
 }
+}  // namespace fake_iio_detail
+using fake_iio_detail::Chan;
+using fake_iio_detail::channels_of;
 
+namespace {
 constexpr double kTempScale = 1.953125;  // milli degC per LSB
 constexpr double kTempOffset = 11776;    // LSB: raw 0 is 23 degC
 }  // namespace

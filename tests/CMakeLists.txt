@@ -1,6 +1,9 @@
 include(GNUInstallDirs)
 # Three tiers: unit (one area), sim (whole pipeline on the simulated device),
-# system (the real gyrod binary over real sockets). Exit code 77 = skipped.
+# system (the real gyrod binary over real sockets), and the slow tier run once.
+# Exit code 77 = skipped. Test cases tagged [threads] (code with threads of its
+# own: the IIO reader, the state writer, the trainer) also carry the label
+# `threads`, which the ThreadSanitizer pass runs.
 add_library(gyrod_test_main OBJECT test_main.cpp)
 target_link_libraries(gyrod_test_main PUBLIC Catch2::Catch2)
 
@@ -20,7 +23,11 @@ function(gyrod_test name tier)
     GYROD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
     GYROD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}")
   # -w NoTests: a name that selects no test fails instead of passing empty.
-  catch_discover_tests(${name}
+  catch_discover_tests(${name} TEST_SPEC "[threads]"
+    TEST_PREFIX "${tier}:"
+    EXTRA_ARGS -w NoTests
+    PROPERTIES LABELS "${tier};threads" SKIP_RETURN_CODE 77 TIMEOUT 600)
+  catch_discover_tests(${name} TEST_SPEC "~[threads]"
     TEST_PREFIX "${tier}:"
     EXTRA_ARGS -w NoTests
     PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
@@ -75,4 +82,8 @@ gyrod_test(slow_tests slow
   slow/test_gyrod_soak.cpp)
 add_dependencies(slow_tests gyrod gyro-train)
 
+add_dependencies(unit_tests gyrod gyro-fake-iio)
 add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench)
+
+# It replaces operator new and delete for the whole binary: a unit of its own.
+set_source_files_properties(support/alloc_counter.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

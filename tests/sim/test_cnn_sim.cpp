@@ -106,7 +106,7 @@ TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x a
     CHECK(fused_1 <= 0.5 * cnn_1);  // the prior does the work the window alone cannot
 }
 
-TEST_CASE("retraining with the same seed reproduces the validation RMSE", "[sim][cnn][train]") {
+TEST_CASE("retraining with the same seed reproduces the validation RMSE", "[sim][cnn][train][threads]") {
     auto run = [] {
         CnnArch arch;
         SimDataOptions so;

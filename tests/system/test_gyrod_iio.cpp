@@ -118,7 +118,8 @@ void check_against_truth(const std::vector<client::Rate>& rates, const Vec3& tru
 
 }  // namespace
 
-TEST_CASE("IIO: rates served from fake devices match the simulator's truth for every scan layout", "[system][iio]") {
+TEST_CASE("IIO: rates served from fake devices match the simulator's truth for every scan layout",
+          "[system][iio][threads]") {
     struct Layout {
         const char* type;
         double scale;
@@ -164,7 +165,7 @@ TEST_CASE("IIO: rates served from fake devices match the simulator's truth for e
 }
 
 TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and a realtime clock are applied",
-          "[system][iio]") {
+          "[system][iio][threads]") {
     const std::string mount = "0, 1, 0; -1, 0, 0; 0, 0, 1";
     SECTION("mount_matrix attribute, per-axis scale, timestamps on CLOCK_REALTIME") {
         const std::string sim = "sim:seed=70,rate=200,bi=0,rrw=0";
@@ -188,7 +189,7 @@ TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and
 }
 
 TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected, no-data, then data, bias kept",
-          "[system][iio][faults]") {
+          "[system][iio][faults][threads]") {
     const std::string sim = "sim:seed=72,rate=200,bi=0,rrw=0";
     FakeIioGyrod g({"--sim", sim});
     auto a = g.connect();
@@ -243,7 +244,7 @@ TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected,
 }
 
 TEST_CASE("IIO: a device that comes back without its buffer is not polled in its place, and is used again once whole",
-          "[system][iio][faults]") {
+          "[system][iio][faults][threads]") {
     FakeIioGyrod g({"--sim", "sim:seed=74,rate=200,bi=0,rrw=0"});
     auto c = g.connect();
     calibrated_rates(c, 10);
@@ -310,7 +311,7 @@ int rates_for(client::Connection& c, double seconds, int* moving = nullptr) {
 }  // namespace
 
 TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro rates flow on when it stops",
-          "[system][iio][accel]") {
+          "[system][iio][accel][threads]") {
     const std::string sim = "sim:seed=75,rate=200,bi=0,rrw=0";
     FakeIioGyrod g({"--sim", sim, "--accel-device", "fake-accel", "--mount", "0, 1, 0; -1, 0, 0; 0, 0, 1"},
                    "iio:fake-gyro,accel=fake-accel");
@@ -345,7 +346,8 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     CHECK(g.log().find("accel data from fake-accel again") != std::string::npos);
 }
 
-TEST_CASE("IIO: accel= naming no device is a startup error listing the devices found", "[system][iio][accel]") {
+TEST_CASE("IIO: accel= naming no device is a startup error listing the devices found",
+          "[system][iio][accel][threads]") {
     FakeIioGyrod g({}, "iio:fake-gyro,accel=bmi999-accel");
     const int code = g.exit_code();
     const std::string log = g.log();
@@ -354,7 +356,7 @@ TEST_CASE("IIO: accel= naming no device is a startup error listing the devices f
     CHECK(log.find("accel=bmi999-accel: no such device; found iio:device0 (fake-gyro") != std::string::npos);
 }
 
-TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio]") {
+TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio][threads]") {
     FakeIioGyrod g({"--sim", "sim:seed=76,rate=200", "--rates-available", "50 100 200 400"}, "iio:fake-gyro,rate=250");
     auto c = g.connect();
     const auto d = device_status(c);
@@ -364,7 +366,8 @@ TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[
                        "200 Hz") != std::string::npos);
 }
 
-TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash", "[system][iio]") {
+TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash",
+          "[system][iio][threads]") {
     FakeIioGyrod g({"--scale-text", "0.00026x garbage"});
     const int code = g.exit_code();
     const std::string log = g.log();
@@ -373,7 +376,8 @@ TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the 
     CHECK(log.find("in_anglvel_scale: cannot parse '0.00026x garbage' as a number") != std::string::npos);
 }
 
-TEST_CASE("IIO: a wrong device name lists what was found, a device without a buffer is polled", "[system][iio]") {
+TEST_CASE("IIO: a wrong device name lists what was found, a device without a buffer is polled",
+          "[system][iio][threads]") {
     {
         FakeIioGyrod g({}, "iio:bmi999");
         const int code = g.exit_code();

@@ -121,7 +121,7 @@ TEST_CASE("malformed and over-long requests get ERROR and the connection stays u
     CHECK(got_rate);
 }
 
-TEST_CASE("SIGTERM shuts gyrod down cleanly and persists the bias", "[system]") {
+TEST_CASE("SIGTERM shuts gyrod down cleanly and persists the bias", "[system][threads]") {
     Gyrod g({"sim:seed=23"});
     auto c = connect(g);
     REQUIRE(c.send(R"({"cmd":"watch"})").ok());

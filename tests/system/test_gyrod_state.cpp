@@ -12,7 +12,8 @@
 
 using namespace gyrod;
 
-TEST_CASE("restart restores the bias, and the second boot calibrates faster thanks to the prior", "[system][state]") {
+TEST_CASE("restart restores the bias, and the second boot calibrates faster thanks to the prior",
+          "[system][state][threads]") {
     test::TempDir dir;
     const std::vector<std::string> opts = {"--repeatability", "2e-4"};
     double first_s = 0;
@@ -57,7 +58,7 @@ TEST_CASE("a garbage state file is set aside and startup proceeds", "[system][st
 }
 
 TEST_CASE("an unwritable state directory gives a clear error, gyrod serves on, and the state is saved once it is back",
-          "[system][state]") {
+          "[system][state][threads]") {
     test::TempDir dir;
     auto p = test::start_gyrod(dir, "sim:seed=45", {"--state-write-interval", "0.5", "--state-retry-interval", "0.3"});
     auto c = test::connect_gyrod(dir);

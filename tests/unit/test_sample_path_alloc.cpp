@@ -142,7 +142,7 @@ TEST_CASE("10 000 phone lines over UDP after warm-up allocate nothing, bad lines
 // The IIO path: the reader thread's buffer refills and scan decoding, the
 // hand-off ring and the event-loop side's drain. Needs a fake device, so the
 // case re-runs itself inside gyro-fake-iio's private mount namespace.
-TEST_CASE("IIO: 10 000 samples through a fake device after warm-up allocate nothing", "[alloc][iio]") {
+TEST_CASE("IIO: 10 000 samples through a fake device after warm-up allocate nothing", "[alloc][iio][threads]") {
     static const char* kInside = "GYROD_ALLOC_TEST_INSIDE_FAKE_IIO";
     if (std::getenv(kInside) == nullptr) {
         if (::geteuid() != 0) test::skip("fake IIO devices need root (a private mount namespace for the sysfs tree)");

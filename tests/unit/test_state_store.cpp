@@ -114,3 +114,26 @@ TEST_CASE("SIGKILL at random moments during state writes leaves the old or the n
     }
     CHECK(kills == 200);
 }
+
+TEST_CASE("state writer: a failed write is retried until the directory is back, and the newest state wins",
+          "[state][threads]") {
+    test::TempDir dir;
+    const std::string state_dir = dir / "state";
+    std::ofstream(state_dir) << "a file where the directory should be\n";
+    StateStore store(state_dir);
+    StateWriter writer(store, 0.05);
+    DeviceState s = example();
+    writer.submit(s);
+    for (int i = 0; i < 200 && writer.failing() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    CHECK(writer.failing() == 1);
+    CHECK(store.write_errors() >= 1);
+    s.still_s = 99;
+    writer.submit(s);  // supersedes the failed one
+    std::filesystem::remove(state_dir);
+    for (int i = 0; i < 400 && writer.failing() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    writer.flush();
+    CHECK(writer.failing() == 0);
+    auto r = store.load(s.device_id);
+    REQUIRE(r.state);
+    CHECK(r.state->still_s == 99);
+}
