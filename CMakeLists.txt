@@ -17,6 +17,7 @@ endif()
 option(GYROD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GYROD_WERROR "Treat warnings as errors" ON)
 option(GYROD_TESTS "Build the tests" ON)
+option(GYROD_SLOW_TESTS "Build the slow tier (real-data retraining, soak, 200 SIGKILLs)" ON)
 option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threads)" OFF)
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 

@@ -1,9 +1,7 @@
 include(GNUInstallDirs)
 # Three tiers: unit (one area), sim (whole pipeline on the simulated device),
 # system (the real gyrod binary over real sockets), and the slow tier run once.
-# Exit code 77 = skipped. Test cases tagged [threads] (code with threads of its
-# own: the IIO reader, the state writer, the trainer) also carry the label
-# `threads`, which the ThreadSanitizer pass runs.
+# Exit code 77 = skipped.
 add_library(gyrod_test_main OBJECT test_main.cpp)
 target_link_libraries(gyrod_test_main PUBLIC Catch2::Catch2)
 
@@ -11,6 +9,13 @@ set(GYROD_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 
 function(gyrod_test name tier)
   add_executable(${name} ${ARGN} $<TARGET_OBJECTS:gyrod_test_main>)
+  # A test binary is a unity build everywhere (half its compile time; every
+  # build sees the same units). The slow tier starts first, beside the rest.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  set(cost 1)
+  if(tier STREQUAL "slow")
+    set(cost 1000)
+  endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::lab gyrod::client Catch2::Catch2)
   target_compile_definitions(${name} PRIVATE
@@ -23,14 +28,20 @@ function(gyrod_test name tier)
     GYROD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
     GYROD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}")
   # -w NoTests: a name that selects no test fails instead of passing empty.
-  catch_discover_tests(${name} TEST_SPEC "[threads]"
-    TEST_PREFIX "${tier}:"
-    EXTRA_ARGS -w NoTests
-    PROPERTIES LABELS "${tier};threads" SKIP_RETURN_CODE 77 TIMEOUT 600)
-  catch_discover_tests(${name} TEST_SPEC "~[threads]"
-    TEST_PREFIX "${tier}:"
-    EXTRA_ARGS -w NoTests
-    PROPERTIES LABELS ${tier} SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # Catch tags that become CTest labels: [threads] (run under ThreadSanitizer
+  # too) and [install] (needs every target built: the release pass only).
+  foreach(spec "[threads]" "[install]~[threads]" "~[threads]~[install]")
+    set(labels ${tier})
+    if(spec MATCHES "^\\[threads\\]")
+      list(APPEND labels threads)
+    elseif(spec MATCHES "^\\[install\\]")
+      list(APPEND labels install)
+    endif()
+    catch_discover_tests(${name} TEST_SPEC "${spec}"
+      TEST_PREFIX "${tier}:"
+      EXTRA_ARGS -w NoTests
+      PROPERTIES LABELS "${labels}" SKIP_RETURN_CODE 77 TIMEOUT 600 COST ${cost})
+  endforeach()
 endfunction()
 
 gyrod_test(unit_tests unit
@@ -75,12 +86,14 @@ gyrod_test(system_tests system
   system/test_gyrod_state.cpp
   system/test_gyrod_systemd.cpp)
 # The slow tier runs once, in the release pass: real-data retraining, the
-# 60 s soak, 200 SIGKILLs of gyrod.
-gyrod_test(slow_tests slow
-  slow/test_cnn_real_data.cpp
-  slow/test_gyrod_crash.cpp
-  slow/test_gyrod_soak.cpp)
-add_dependencies(slow_tests gyrod gyro-train)
+# 60 s soak, 200 SIGKILLs of gyrod. Sanitizer builds leave it out.
+if(GYROD_SLOW_TESTS)
+  gyrod_test(slow_tests slow
+    slow/test_cnn_real_data.cpp
+    slow/test_gyrod_crash.cpp
+    slow/test_gyrod_soak.cpp)
+  add_dependencies(slow_tests gyrod gyro-train)
+endif()
 
 add_dependencies(unit_tests gyrod gyro-fake-iio)
 add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench)
