@@ -28,19 +28,22 @@ function(gyrod_test name tier)
     GYROD_INSTALL_PREFIX="${CMAKE_INSTALL_PREFIX}"
     GYROD_INSTALL_SYSCONFDIR="${CMAKE_INSTALL_FULL_SYSCONFDIR}")
   # -w NoTests: a name that selects no test fails instead of passing empty.
-  # Catch tags that become CTest labels: [threads] (run under ThreadSanitizer
-  # too) and [install] (needs every target built: the release pass only).
+  # Catch tags that become part of the CTest label: [threads] (run under
+  # ThreadSanitizer too) gives "TIER_threads", [install] (needs every target
+  # built: the release pass only) "TIER_install". -L TIER still selects all of
+  # a tier, -L threads the threaded tests of every tier. (One label per test:
+  # a list would not survive Catch's discovery script.)
   foreach(spec "[threads]" "[install]~[threads]" "~[threads]~[install]")
-    set(labels ${tier})
+    set(label ${tier})
     if(spec MATCHES "^\\[threads\\]")
-      list(APPEND labels threads)
+      set(label ${tier}_threads)
     elseif(spec MATCHES "^\\[install\\]")
-      list(APPEND labels install)
+      set(label ${tier}_install)
     endif()
     catch_discover_tests(${name} TEST_SPEC "${spec}"
       TEST_PREFIX "${tier}:"
       EXTRA_ARGS -w NoTests
-      PROPERTIES LABELS "${labels}" SKIP_RETURN_CODE 77 TIMEOUT 600 COST ${cost})
+      PROPERTIES LABELS ${label} SKIP_RETURN_CODE 77 TIMEOUT 600 COST ${cost})
   endforeach()
 endfunction()
 
