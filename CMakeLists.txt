@@ -64,6 +64,7 @@ add_subdirectory(drivers)
 add_subdirectory(daemon)
 add_subdirectory(tools)
 add_subdirectory(systemd)
+add_subdirectory(docs)
 
 if(GYROD_FUZZ)
   add_subdirectory(tests/fuzz)

@@ -7,6 +7,7 @@ add_library(gyrod_daemon STATIC
   event_loop.cpp
   gpio.cpp
   protocol.cpp
+  record_queue.cpp
   server.cpp
   state_store.cpp
   systemd.cpp
@@ -24,11 +25,21 @@ target_compile_definitions(gyrod_daemon PRIVATE
   GYROD_WEIGHTS_SOURCE="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
 install(FILES ${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json DESTINATION ${CMAKE_INSTALL_DATADIR}/gyrod)
 
-# Client library used by gyroctl, the tools and the tests.
-add_library(gyrod_client STATIC client.cpp)
+# libgyrod-client, the SDK: gyroctl, the tools and the tests use it too.
+# Only the public API (<gyrod/client.h>) is exported.
+add_library(gyrod_client SHARED client.cpp)
 add_library(gyrod::client ALIAS gyrod_client)
-target_include_directories(gyrod_client PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(gyrod_client PUBLIC nlohmann_json::nlohmann_json)
+set_target_properties(gyrod_client PROPERTIES
+  OUTPUT_NAME gyrod-client
+  VERSION ${PROJECT_VERSION}
+  SOVERSION 0
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_compile_definitions(gyrod_client PRIVATE GYROD_CLIENT_BUILD)
+target_include_directories(gyrod_client PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(gyrod_client PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(gyrod main.cpp)
 target_link_libraries(gyrod PRIVATE gyrod::daemon)

@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <map>
 #include <sstream>
 
 #include "daemon/protocol.h"
@@ -97,6 +98,20 @@ std::string format_config(const CLI::App& app, const std::vector<std::string>& s
             out += "# " + name + " =   (unset)\n";
         else
             line(name, value);
+    }
+    return out;
+}
+
+// What each option was given as, for telling what a reload changes.
+std::map<std::string, std::string> settings_of(const CLI::App& app) {
+    std::map<std::string, std::string> out;
+    for (const CLI::Option* o : app.get_options()) {
+        if (o->get_lnames().empty()) continue;
+        const std::string& name = o->get_lnames().front();
+        if (name == "source" || is_startup_only(name) || o->count() == 0) continue;
+        std::string value;
+        for (const std::string& r : o->results()) value += (value.empty() ? "" : " ") + r;
+        out[name] = o->get_expected_max() == 0 ? "true" : value;
     }
     return out;
 }
@@ -206,6 +221,7 @@ Startup parse_options(const std::vector<std::string>& file_words, const std::vec
     }
     if (!f.sources.empty()) options.sources = f.sources;
     options.use_cnn = !f.no_cnn;
+    s.settings = settings_of(app);
     flags.verbose = f.verbose;
     flags.debug_categories = f.debug;
     flags.print_config = f.print_config;
@@ -217,24 +233,31 @@ Startup parse_options(const std::vector<std::string>& file_words, const std::vec
     return s;
 }
 
-Startup parse_command_line(int argc, const char* const* argv, DaemonOptions& options, StartupFlags& flags) {
-    std::vector<std::string> args;
-    for (int i = 1; i < argc; ++i) args.emplace_back(argv[i]);
+ConfigSource config_source(int argc, const char* const* argv) {
+    ConfigSource c;
+    for (int i = 1; i < argc; ++i) c.cli_args.emplace_back(argv[i]);
     // The file is read before the full parse, so find --config first.
-    std::string config = kDefaultConfigPath;
-    bool config_given = false;
-    for (size_t i = 0; i < args.size(); ++i) {
-        if (args[i] == "--config" && i + 1 < args.size()) {
-            config = args[++i];
-            config_given = true;
-        } else if (args[i].rfind("--config=", 0) == 0) {
-            config = args[i].substr(9);
-            config_given = true;
+    for (size_t i = 0; i < c.cli_args.size(); ++i) {
+        const std::string& a = c.cli_args[i];
+        if (a == "--config" && i + 1 < c.cli_args.size()) {
+            c.path = c.cli_args[++i];
+            c.required = true;
+        } else if (a.rfind("--config=", 0) == 0) {
+            c.path = a.substr(9);
+            c.required = true;
         }
     }
+    return c;
+}
+
+Startup load_options(const ConfigSource& source, DaemonOptions& options, StartupFlags& flags) {
     std::vector<std::string> words;
-    if (auto st = read_config_file(config, config_given, words); !st.ok()) return fail(st.error().message);
-    return parse_options(words, args, options, flags);
+    if (auto st = read_config_file(source.path, source.required, words); !st.ok()) return fail(st.error().message);
+    return parse_options(words, source.cli_args, options, flags);
+}
+
+Startup parse_command_line(int argc, const char* const* argv, DaemonOptions& options, StartupFlags& flags) {
+    return load_options(config_source(argc, argv), options, flags);
 }
 
 }  // namespace gyrod

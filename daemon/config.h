@@ -3,6 +3,7 @@
 // is read line by line so that every error names file:line; the values are then
 // parsed and range-checked with the same rules as the flags.
 #pragma once
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,9 +35,20 @@ Status read_config_file(const std::string& path, bool required, std::vector<std:
 struct Startup {
     bool run = false;  // false: exit with exit_code (help, version, --print-config or an error)
     int exit_code = 0;
-    std::string output;  // for stdout: help, version or the effective configuration
-    std::string error;   // for stderr
+    std::string output;                           // for stdout: help, version or the effective configuration
+    std::string error;                            // for stderr
+    std::map<std::string, std::string> settings;  // every option given (file or command line), but sources
 };
+
+// Where the configuration comes from: kept, so that a reload reads it the same way.
+struct ConfigSource {
+    std::string path = kDefaultConfigPath;
+    bool required = false;  // --config given: the file must exist
+    std::vector<std::string> cli_args;
+};
+ConfigSource config_source(int argc, const char* const* argv);
+// Reads the file (again) and parses it with the command line.
+Startup load_options(const ConfigSource& source, DaemonOptions& options, StartupFlags& flags);
 
 // file_words (from the config file) then cli_args (argv without the program
 // name). --source on the command line replaces the file's sources.

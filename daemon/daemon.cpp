@@ -8,6 +8,7 @@
 #include <sys/timerfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
@@ -16,23 +17,29 @@
 #include "daemon/systemd.h"
 #include "model/base/clock.h"
 #include "model/base/file.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 
-Daemon::Daemon(DaemonOptions options) : opt_(std::move(options)), log_("daemon", ""), store_(opt_.state.state_dir) {}
+Daemon::Daemon(DaemonOptions options, ConfigSource config, std::map<std::string, std::string> settings)
+    : opt_(std::move(options)),
+      config_(std::move(config)),
+      settings_(std::move(settings)),
+      log_("daemon", ""),
+      store_(opt_.state.state_dir) {}
 
 Daemon::~Daemon() = default;
 
 Status Daemon::setup() {
     start_ns_ = monotonic_ns();
-    if (auto st = setup_signals(); !st.ok()) return st;  // 1. event loop and signals
-    setup_state_dir();                                   // 2. state directory and its writer thread
-    load_cnn();                                          // 3. the CNN for the first still window
-    if (auto st = open_devices(); !st.ok()) return st;   // 4. sources, each with its state and calibrator
-    setup_realtime();                                    // 5. SCHED_FIFO and locked memory, once sources are open
-    if (auto st = setup_gpio(); !st.ok()) return st;     // 6. status LED, button, stationary input
-    if (auto st = setup_server(); !st.ok()) return st;   // 7. the socket (bound or passed by systemd)
-    return setup_tick();                                 // 8. housekeeping, fast enough for the watchdog
+    if (auto st = setup_signals(); !st.ok()) return st;           // 1. event loop and signals
+    setup_state_dir();                                            // 2. state directory and its writer thread
+    load_cnn();                                                   // 3. the CNN for the first still window
+    if (auto st = add_configured_devices(); !st.ok()) return st;  // 4. the sources; those there start now
+    setup_realtime();                                             // 5. SCHED_FIFO and locked memory
+    if (auto st = setup_gpio(); !st.ok()) return st;              // 6. status LED, button, stationary input
+    if (auto st = setup_server(); !st.ok()) return st;            // 7. the socket (bound or passed by systemd)
+    return setup_tick();                                          // 8. housekeeping, fast enough for the watchdog
 }
 
 Status Daemon::setup_signals() {
@@ -41,16 +48,24 @@ Status Daemon::setup_signals() {
     sigemptyset(&mask);
     sigaddset(&mask, SIGTERM);
     sigaddset(&mask, SIGINT);
+    sigaddset(&mask, SIGHUP);
     sigprocmask(SIG_BLOCK, &mask, nullptr);
     ::signal(SIGPIPE, SIG_IGN);
     signal_fd_.reset(::signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC));
     if (!signal_fd_.valid()) return errno_error("signalfd", errno);
-    return loop_.add(signal_fd_.get(), EPOLLIN, [this](uint32_t) {
-        signalfd_siginfo si{};
-        while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si)
-            log_.notice("signal %u: shutting down", si.ssi_signo);
+    return loop_.add(signal_fd_.get(), EPOLLIN, [this](uint32_t) { on_signal(); });
+}
+
+void Daemon::on_signal() {
+    signalfd_siginfo si{};
+    while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si) {
+        if (si.ssi_signo == SIGHUP) {
+            (void)reload("SIGHUP");
+            continue;
+        }
+        log_.notice("signal %u: shutting down", si.ssi_signo);
         loop_.stop();
-    });
+    }
 }
 
 void Daemon::setup_state_dir() {
@@ -75,42 +90,19 @@ void Daemon::load_cnn() {
               (unsigned long long)cnn_->metadata().seed);
 }
 
-Status Daemon::open_devices() {
-    for (const std::string& uri : opt_.sources)
-        if (auto st = open_device(uri); !st.ok()) return st;
-    return Ok{};
-}
-
-Status Daemon::open_device(const std::string& uri) {
-    auto src = make_source(uri);
-    if (!src.ok()) return src.error();
-    if (auto st = (*src)->open(); !st.ok()) return make_error(st.error().code, uri + ": " + st.error().message);
-    auto d = std::make_unique<Device>(int(devices_.size()), std::move(*src), opt_.state.history_boots);
-    for (const auto& other : devices_)
-        if (other->id == d->id) return make_error(EINVAL, "two sources have the same device id " + d->id);
-    LoadResult lr = store_.load(d->id);
-    if (lr.corrupt)
-        d->log.error("%s; starting without a prior", lr.message.c_str());
-    else
-        d->log.info("%s", lr.message.c_str());
-    if (lr.state) d->record.restore(std::move(*lr.state));
-    PriorOptions po;
-    po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
-    const BiasPrior prior = d->record.prior(po, unix_now_s());
-    const double rate = d->source->rate_hz();
-    const DeviceState* stored = d->record.stored() ? &*d->record.stored() : nullptr;
-    d->cal = std::make_unique<Calibrator>(calibrator_options_for(opt_, d->source->noise(), rate, stored), rate, prior,
-                                          cnn_.get());
-    if (prior.valid)
-        d->log.info("prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", prior.bias_rad_s.x(),
-                    prior.bias_rad_s.y(), prior.bias_rad_s.z(), prior.sigma_rad_s.x(), prior.sigma_rad_s.y(),
-                    prior.sigma_rad_s.z(), stored->history.size());
-    Device* raw = d.get();
-    if (d->source->fd() >= 0)
-        if (auto st = loop_.add(d->source->fd(), EPOLLIN, [this, raw](uint32_t) { on_source(*raw); }); !st.ok())
-            return st;
-    d->log.info("opened %s at %.1f Hz", uri.c_str(), rate);
-    devices_.push_back(std::move(d));
+// A URI that does not parse is a configuration error, fatal at startup; a
+// device that is not there yet is not.
+Status Daemon::add_configured_devices() {
+    for (const std::string& uri : opt_.sources) {
+        auto src = make_source(uri);
+        if (!src.ok()) return src.error();
+        for (const auto& other : devices_)
+            if (other->configured_id == (*src)->device_id())
+                return make_error(EINVAL, "two sources have the same device id " + other->configured_id);
+        add_device(uri, std::move(*src));
+    }
+    const int64_t now = monotonic_ns();
+    for (auto& d : devices_) start_device(*d, now);
     return Ok{};
 }
 
@@ -143,13 +135,16 @@ Status Daemon::setup_gpio() {
                                 [this, gpio_log](uint32_t) {
                                     if (!gpio_->on_button()) return;
                                     gpio_log.notice("recalibrate button pressed: recalibration requested");
-                                    for (auto& d : devices_) d->cal->recalibrate();
+                                    for (auto& d : devices_)
+                                        if (d->cal) d->cal->recalibrate();
                                 });
             !st.ok())
             return st;
     auto apply_hint = [this, gpio_log] {
         if (auto hint = gpio_->stationary_hint_now()) {
-            for (auto& d : devices_) d->cal->set_stationary_hint(*hint);
+            stationary_hint_ = *hint;
+            for (auto& d : devices_)
+                if (d->cal) d->cal->set_stationary_hint(*hint);
             gpio_log.info("stationary input %s: calibration %s", *hint > 0 ? "asserted" : "released",
                           *hint > 0 ? "allowed, platform declared still" : "not allowed");
         }
@@ -161,15 +156,10 @@ Status Daemon::setup_gpio() {
 }
 
 Status Daemon::setup_server() {
-    std::vector<std::string> ids;
-    double max_rate = 1;
-    for (const auto& d : devices_) {
-        ids.push_back(d->id);
-        max_rate = std::max(max_rate, d->source->rate_hz());
-    }
-    server_ =
-        std::make_unique<Server>(opt_.server, loop_, ids, max_rate,
-                                 [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
+    server_ = std::make_unique<Server>(
+        opt_.server, loop_, [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
+    for (const auto& d : devices_) server_->set_device(d->index, d->id);
+    update_max_rate();
     std::string sd_error;
     const int passed = systemd::take_listen_fd(opt_.server.systemd_socket_name, sd_error);
     if (!sd_error.empty()) log_.warn("socket activation: %s", sd_error.c_str());
@@ -203,6 +193,89 @@ Status Daemon::setup_tick() {
     });
 }
 
+// --- A device's life --------------------------------------------------------
+
+Device& Daemon::add_device(const std::string& uri, std::unique_ptr<Source> source) {
+    devices_.push_back(std::make_unique<Device>(next_index_++, uri, std::move(source)));
+    Device& d = *devices_.back();
+    if (server_) server_->set_device(d.index, d.id);
+    return d;
+}
+
+void Daemon::start_device(Device& d, int64_t now) {
+    if (auto st = d.source->open(); !st.ok()) {
+        const double wait_s = d.start_backoff.next_s();
+        if (st.error().message != d.start_error)
+            d.log.warn("cannot start %s: %s; trying again in %.0f s, serving on", d.uri.c_str(),
+                       st.error().message.c_str(), wait_s);
+        d.start_error = st.error().message;
+        d.next_start_ns = now + s_to_ns(wait_s);
+        return;
+    }
+    d.started = true;
+    d.start_error.clear();
+    d.start_backoff.reset();
+    Device* raw = &d;
+    if (d.source->fd() >= 0)
+        if (auto st = loop_.add(d.source->fd(), EPOLLIN, [this, raw](uint32_t) { on_source(*raw); }); !st.ok())
+            d.log.error("%s", st.error().message.c_str());
+    d.log.info("opened %s", d.uri.c_str());
+}
+
+// At the first sample: the id and rate are final, so the state file is read
+// and the calibrator made.
+void Daemon::attach_calibration(Device& d) {
+    const std::string id = d.source->device_id();
+    if (id != d.id) {
+        if (find_device(id)) {
+            d.log.error("is the same device as %s (id %s); stopping it", d.uri.c_str(), id.c_str());
+            d.start_error = "the same device id as another source: " + id;
+            stop_device(d, "duplicate");
+            d.next_start_ns = INT64_MAX;  // a configuration matter: until a reload
+            return;
+        }
+        d.set_id(id);
+        if (server_) server_->set_device(d.index, id);
+    }
+    LoadResult lr = store_.load(d.id);
+    if (lr.corrupt)
+        d.log.error("%s; starting without a prior", lr.message.c_str());
+    else
+        d.log.info("%s", lr.message.c_str());
+    d.record = std::make_unique<CalibrationRecord>(d.id, opt_.state.history_boots);
+    if (lr.state) d.record->restore(std::move(*lr.state));
+    PriorOptions po;
+    po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
+    const BiasPrior prior = d.record->prior(po, unix_now_s());
+    const double rate = d.source->rate_hz() > 0 ? d.source->rate_hz() : 100.0;
+    const DeviceState* stored = d.record->stored() ? &*d.record->stored() : nullptr;
+    d.cal = std::make_unique<Calibrator>(calibrator_options_for(opt_, d.source->noise(), rate, stored), rate, prior,
+                                         cnn_.get());
+    d.cal->set_stationary_hint(stationary_hint_);
+    d.last_state = d.cal->estimate().state;
+    if (prior.valid)
+        d.log.info("prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", prior.bias_rad_s.x(),
+                   prior.bias_rad_s.y(), prior.bias_rad_s.z(), prior.sigma_rad_s.x(), prior.sigma_rad_s.y(),
+                   prior.sigma_rad_s.z(), stored->history.size());
+    d.log.info("calibrating at %.1f Hz", rate);
+    update_max_rate();
+}
+
+// Persists what it learned, then closes the source; a start may follow.
+void Daemon::stop_device(Device& d, const char* why) {
+    if (d.cal) persist(d, why);
+    if (d.started && d.source && d.source->fd() >= 0) loop_.remove(d.source->fd());
+    d.started = false;
+    d.source.reset();
+}
+
+void Daemon::update_max_rate() {
+    double max_rate = 1;
+    for (const auto& d : devices_)
+        if (d->source && d->started) max_rate = std::max(max_rate, d->source->rate_hz());
+    if (server_) server_->set_max_rate(max_rate > 1 ? max_rate : 1000.0);  // unknown yet: room for a fast one
+}
+
 // --- The sample path: no allocation, no blocking, no disk. -------------------
 
 void Daemon::on_source(Device& d) {
@@ -213,6 +286,7 @@ void Daemon::on_source(Device& d) {
         const size_t n = *r;
         if (n == 0) break;
         on_data_arrived(d, monotonic_ns());
+        if (!d.cal) return;  // stopped: a duplicate device
         for (size_t i = 0; i < n; ++i) on_sample(d, d.batch[i]);
         server_->flush();
         if (n < d.batch.size()) break;
@@ -231,6 +305,11 @@ void Daemon::on_source_error(Device& d, const Error& e) {
 }
 
 void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
+    if (!d.cal) {
+        attach_calibration(d);
+        if (!d.cal) return;
+        server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing"));
+    }
     d.last_arrival_ns = now_ns;
     if (const uint64_t gen = d.source->generation(); gen != d.source_generation) {
         // The device was lost and reopened: it may have been power-cycled, so its
@@ -252,9 +331,9 @@ void Daemon::on_sample(Device& d, const Sample& s) {
     Calibrator& cal = *d.cal;
     if (cal.update(s)) {
         const BiasEstimate& e = cal.estimate();
-        log_estimate(d, e);
+        log_estimate(d, e, d.last_arrival_ns);
         // Persisted on the tick, never on the sample path.
-        d.record.on_update(e, cal.take_calibration_done());
+        d.record->on_update(e, cal.take_calibration_done());
     }
     const BiasEstimate& e = cal.estimate();
     if (e.rejected != d.rejected_logged && (e.rejected & (e.rejected - 1)) == 0)  // 1, 2, 4, 8, ...
@@ -272,31 +351,41 @@ void Daemon::on_sample(Device& d, const Sample& s) {
     server_->publish(d.index, rec, {plain, np}, {raw, nr});
 }
 
-void Daemon::log_estimate(Device& d, const BiasEstimate& e) {
+// Calibration steps are logged at info. Changes into moving or tracking repeat
+// as long as the platform moves: at info one line per 10 s, with a count of
+// the others, which go to debug.
+void Daemon::log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns) {
     if (e.state == d.last_state) return;
     const std::string_view from = to_string(d.last_state), to = to_string(e.state);
-    d.log.info("%.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, still %.2f s)", int(from.size()), from.data(),
-               int(to.size()), to.data(), e.bias_rad_s.x(), e.bias_rad_s.y(), e.bias_rad_s.z(),
-               e.sigma_rad_s.maxCoeff(), e.still_s);
     d.last_state = e.state;
+    char line[256];
+    std::snprintf(line, sizeof line, "%.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, still %.2f s)",
+                  int(from.size()), from.data(), int(to.size()), to.data(), e.bias_rad_s.x(), e.bias_rad_s.y(),
+                  e.bias_rad_s.z(), e.sigma_rad_s.maxCoeff(), e.still_s);
+    if (e.state != CalState::Moving && e.state != CalState::Tracking) return d.log.info("%s", line);
+    uint64_t held = 0;
+    if (!d.motion_log.should_log(now_ns, held)) return d.log.debug("%s", line);
+    if (held == 0) return d.log.info("%s", line);
+    d.log.info("%s; %" PRIu64 " moving/tracking changes since the last such line", line, held);
 }
 
 // --- Housekeeping ----------------------------------------------------------
 
 void Daemon::persist(Device& d, const char* why) {
-    auto s = d.record.next_state(d.boot_calibration(unix_now_s()), monotonic_ns());
+    if (!d.cal || !d.record) return;
+    auto s = d.record->next_state(d.boot_calibration(unix_now_s()), monotonic_ns());
     if (!s) return;
     writer_->submit(std::move(*s));  // written (temp, fsync, rename) on the writer thread
     d.log.info("state queued for writing (%s), %" PRIu64 " writes so far", why, store_.writes());
 }
 
 void Daemon::check_liveness(Device& d, int64_t now) {
-    if (d.ended || d.no_data || d.last_arrival_ns == 0 ||
+    if (!d.cal || d.ended || d.no_data || d.last_arrival_ns == 0 ||
         double(now - d.last_arrival_ns) * 1e-9 <= opt_.no_data_timeout_s)
         return;
     d.no_data = true;
     d.log.warn("no data for %.1f s", opt_.no_data_timeout_s);
-    const SourceHealth h = d.source->health();
+    const SourceHealth h = d.health();
     server_->notify_watchers(
         d.index, device_line(d.id, d.served_state(), h.last_error.empty() || h.connected ? "no data" : h.last_error));
 }
@@ -304,8 +393,11 @@ void Daemon::check_liveness(Device& d, int64_t now) {
 void Daemon::on_tick() {
     const int64_t now = monotonic_ns();
     for (auto& dp : devices_) {
-        check_liveness(*dp, now);
-        if (const char* why = dp->record.due(now, opt_.state.min_write_interval_s)) persist(*dp, why);
+        Device& d = *dp;
+        if (!d.started && d.source && now >= d.next_start_ns) start_device(d, now);
+        check_liveness(d, now);
+        if (d.record)
+            if (const char* why = d.record->due(now, opt_.state.min_write_interval_s)) persist(d, why);
     }
     server_->housekeeping(now);
     update_led(now);
@@ -319,27 +411,138 @@ void Daemon::update_led(int64_t now) {
     CalState worst = CalState::Tracking;
     bool fault = writer_ && writer_->failing() > 0;
     for (const auto& dp : devices_) {
-        const CalState s = dp->cal->estimate().state;
-        fault |= dp->no_data;
+        const CalState s = dp->estimate().state;
+        fault |= dp->no_data || !dp->cal;
         if (!is_calibrated(s)) worst = s;
     }
     gpio_->update_led(worst, fault, now);
 }
 
+// STATUS= when it changes; WATCHDOG=1 at half the interval, for as long as
+// this loop turns: a device without data is a state, a wedged loop a restart.
 void Daemon::notify_systemd(int64_t now) {
     if (std::string s = status_line(); s != last_status_) {
         last_status_ = std::move(s);
         systemd::notify_status(last_status_);
     }
-    // Watchdog pings at half the interval, only while samples flow: a wedged
-    // device or loop gets gyrod restarted.
-    if (watchdog_us_ > 0 && healthy() && now - last_watchdog_ns_ >= int64_t(watchdog_us_) * 500) {
+    if (watchdog_us_ > 0 && now - last_watchdog_ns_ >= int64_t(watchdog_us_) * 500) {
         systemd::notify_watchdog();
         last_watchdog_ns_ = now;
     }
 }
 
+// --- Reload ----------------------------------------------------------------
+
+std::string Daemon::reload(const std::string& origin) {
+    DaemonOptions fresh;
+    StartupFlags flags;
+    const Startup s = load_options(config_, fresh, flags);
+    std::string problem =
+        s.run ? "" : std::string(trim(s.error.rfind("gyrod: ", 0) == 0 ? s.error.substr(7) : s.error));
+    std::vector<std::unique_ptr<Source>> sources;
+    for (size_t i = 0; problem.empty() && i < fresh.sources.size(); ++i) {
+        auto src = make_source(fresh.sources[i]);
+        if (!src.ok())
+            problem = src.error().message;
+        else
+            sources.push_back(std::move(*src));
+    }
+    if (!problem.empty()) {
+        log_.error("reload (%s) refused: %s; the running configuration stays", origin.c_str(), problem.c_str());
+        return error_line("reload refused: " + problem);
+    }
+    ReloadReport report;
+    report_settings(s.settings, report);
+    // What devices started from now on use, and what applies at once.
+    opt_.calibrator = fresh.calibrator;
+    opt_.gyro_noise_density_rad_s_sqrt_hz = fresh.gyro_noise_density_rad_s_sqrt_hz;
+    opt_.state.history_boots = fresh.state.history_boots;
+    opt_.state.default_repeatability_rad_s = fresh.state.default_repeatability_rad_s;
+    opt_.state.min_write_interval_s = fresh.state.min_write_interval_s;
+    opt_.no_data_timeout_s = fresh.no_data_timeout_s;
+    set_log_verbose(flags.verbose);
+    set_log_debug_categories(flags.debug_categories);
+    apply_sources(fresh.sources, std::move(sources), report);
+    opt_.sources = fresh.sources;
+    settings_ = s.settings;
+    log_.notice("reload (%s): %zu added, %zu removed, %zu restarted, %zu unchanged%s", origin.c_str(),
+                report.added.size(), report.removed.size(), report.restarted.size(), report.unchanged.size(),
+                report.needs_restart.empty() ? "" : "; some settings take effect at the next start");
+    return reload_line(report);
+}
+
+// Unchanged URIs keep their device (its calibration, clients and sequence);
+// a URI naming the same device id differently restarts it; the rest come and go.
+void Daemon::apply_sources(const std::vector<std::string>& uris, std::vector<std::unique_ptr<Source>> fresh,
+                           ReloadReport& report) {
+    std::vector<bool> used(uris.size(), false);
+    auto find = [&](auto&& match) -> int {
+        for (size_t j = 0; j < uris.size(); ++j)
+            if (!used[j] && match(j)) return int(j);
+        return -1;
+    };
+    std::vector<Device*> pending;
+    for (auto& d : devices_) {
+        const int j = find([&](size_t k) { return uris[k] == d->uri; });
+        if (j >= 0) {
+            used[size_t(j)] = true;
+            report.unchanged.push_back(d->id);
+        } else {
+            pending.push_back(d.get());
+        }
+    }
+    const int64_t now = monotonic_ns();
+    for (Device* d : pending) {
+        const int j = find([&](size_t k) { return fresh[k]->device_id() == d->configured_id; });
+        stop_device(*d, j >= 0 ? "restarted by a reload" : "removed by a reload");
+        server_->notify_watchers(
+            d->index, device_line(d->id, "no-data", j >= 0 ? "restarted by a reload" : "removed by a reload"));
+        if (j < 0) {
+            report.removed.push_back(d->id);
+            server_->set_device(d->index, "");
+            devices_.erase(std::find_if(devices_.begin(), devices_.end(), [d](const auto& p) { return p.get() == d; }));
+            continue;
+        }
+        used[size_t(j)] = true;
+        const int index = d->index;
+        *d = Device(index, uris[size_t(j)], std::move(fresh[size_t(j)]));
+        server_->set_device(index, d->id);
+        report.restarted.push_back(d->id);
+        start_device(*d, now);
+    }
+    for (size_t j = 0; j < uris.size(); ++j) {
+        if (used[j]) continue;
+        Device& d = add_device(uris[j], std::move(fresh[j]));
+        report.added.push_back(d.id);
+        start_device(d, now);
+    }
+    update_max_rate();
+}
+
+// Settings that cannot change under a running gyrod.
+void Daemon::report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report) {
+    static const char* const kAtRestart[] = {
+        "socket",       "socket-group",         "state-dir",     "rt-priority",   "gpio-led",
+        "gpio-button",  "gpio-stationary",      "gpio-debounce", "gpio-required", "max-clients",
+        "client-queue", "client-stall-timeout", "weights",       "no-cnn",        "state-retry-interval"};
+    for (const char* key : kAtRestart) {
+        const auto a = settings_.find(key);
+        const auto b = fresh.find(key);
+        const bool differ = (a == settings_.end()) != (b == fresh.end()) ||
+                            (a != settings_.end() && b != fresh.end() && a->second != b->second);
+        if (!differ) continue;
+        report.needs_restart.emplace_back(key);
+        log_.warn("reload: %s changed; it takes effect when gyrod starts again", key);
+    }
+}
+
 // --- Requests --------------------------------------------------------------
+
+Device* Daemon::find_device(const std::string& id) {
+    for (auto& d : devices_)
+        if (d->id == id) return d.get();
+    return nullptr;
+}
 
 DaemonStatus Daemon::status(const std::string& only) const {
     DaemonStatus s;
@@ -353,34 +556,34 @@ DaemonStatus Daemon::status(const std::string& only) const {
         const Device& d = *dp;
         if (!only.empty() && only != d.id) continue;
         DeviceStatus ds;
-        ds.summary = {d.id, d.source->uri(), d.source->rate_hz()};
+        ds.summary = {d.id, d.uri, d.source ? d.source->rate_hz() : 0.0, d.index};
         ds.rate_measured_hz = d.stats.rate_measured_hz();
         ds.state = d.served_state();
-        ds.estimate = d.cal->estimate();
+        ds.estimate = d.estimate();
         ds.samples = d.stats.samples();
         ds.gaps = d.stats.gaps();
         ds.nonfinite = d.stats.nonfinite();
         ds.read_errors = d.stats.read_errors();
-        ds.health = d.source->health();
+        ds.health = d.health();
         s.devices.push_back(std::move(ds));
     }
     return s;
 }
 
 std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
-    if (!r.device.empty()) {
-        bool found = false;
-        for (const auto& d : devices_) found |= d->id == r.device;
-        if (!found) return error_line("unknown device \"" + r.device + "\"");
-    }
+    if (!r.device.empty() && !find_device(r.device)) return error_line("unknown device \"" + r.device + "\"");
     switch (r.cmd) {
         case Command::Status: return gyrod::status_line(status(r.device));
         case Command::Devices: {
             std::vector<DeviceSummary> list;
-            for (const auto& d : devices_) list.push_back({d->id, d->source->uri(), d->source->rate_hz()});
+            for (const auto& d : devices_)
+                list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index});
             return devices_line(list);
         }
         case Command::Recalibrate: return recalibrate(r, who);
+        case Command::Reload:
+            log_.notice("reload requested by client %d (pid %d uid %u)", who.id, int(who.pid), unsigned(who.uid));
+            return reload("client " + std::to_string(who.id));
         default: return error_line("unsupported command");
     }
 }
@@ -388,7 +591,7 @@ std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
 std::string Daemon::recalibrate(const Request& r, const ClientInfo& who) {
     std::vector<std::string> done;
     for (auto& d : devices_) {
-        if (!r.device.empty() && r.device != d->id) continue;
+        if ((!r.device.empty() && r.device != d->id) || !d->cal) continue;
         d->cal->recalibrate();
         d->last_state = d->cal->estimate().state;
         d->log.notice("recalibration requested by client %d (pid %d)", who.id, int(who.pid));
@@ -402,7 +605,7 @@ std::string Daemon::status_line() const {
     std::string out;
     char buf[160];
     for (const auto& dp : devices_) {
-        const BiasEstimate& e = dp->cal->estimate();
+        const BiasEstimate e = dp->estimate();
         const std::string_view state = dp->served_state();
         std::snprintf(buf, sizeof buf, "%s%s %.*s %.1f/%.1f s", out.empty() ? "" : "; ", dp->id.c_str(),
                       int(state.size()), state.data(), std::min(e.still_s, e.calib_window_s), e.calib_window_s);
@@ -412,16 +615,9 @@ std::string Daemon::status_line() const {
     return out + buf;
 }
 
-bool Daemon::healthy() const {
-    // Samples flowing from every live source, and the loop turning (we are in it).
-    for (const auto& dp : devices_)
-        if (!dp->ended && (dp->no_data || dp->last_arrival_ns == 0)) return false;
-    return true;
-}
-
 int Daemon::run() {
     last_status_ = status_line();
-    systemd::notify_ready(last_status_);  // every source open, the socket bound
+    systemd::notify_ready(last_status_);  // the configuration is valid and the socket bound
     while (loop_.running())
         if (!loop_.run_once(1000)) {
             log_.error("event loop failed: %s", std::strerror(errno));

@@ -1,10 +1,17 @@
 // The gyrod process: sources -> calibrators -> server, with state persisted.
 // Init order (and the reverse at teardown) is fixed and visible in setup().
+//
+// gyrod never takes itself down for a device: a source that cannot start is
+// listed as no-data with its reason and started again later, and the systemd
+// watchdog is fed while the event loop turns, whatever the devices do.
+// SIGHUP (or a reload request) reads the configuration again and applies it.
 #pragma once
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "daemon/config.h"
 #include "daemon/device.h"
 #include "daemon/event_loop.h"
 #include "daemon/gpio.h"
@@ -18,10 +25,12 @@ namespace gyrod {
 
 class Daemon {
 public:
-    explicit Daemon(DaemonOptions options);
+    // `config` and `settings` (what startup read) are kept for reloads.
+    explicit Daemon(DaemonOptions options, ConfigSource config = {}, std::map<std::string, std::string> settings = {});
     ~Daemon();
 
-    // Opens sources, loads state, binds the socket. Errors are fatal at startup.
+    // Makes the sources, loads the CNN, binds the socket. Errors (a bad URI,
+    // an unusable socket) are fatal at startup; a device that is not there is not.
     Status setup();
     // Runs until SIGTERM/SIGINT; returns the process exit code.
     int run();
@@ -33,19 +42,26 @@ private:
     Status setup_signals();
     void setup_state_dir();
     void load_cnn();
-    Status open_devices();
-    Status open_device(const std::string& uri);
+    Status add_configured_devices();
     void setup_realtime();
     Status setup_gpio();
     Status setup_server();
     Status setup_tick();
+    void on_signal();
+
+    // A device's life: added, started (its source opened, or retried later),
+    // calibrated from its first sample, stopped.
+    Device& add_device(const std::string& uri, std::unique_ptr<Source> source);
+    void start_device(Device& d, int64_t now_ns);
+    void attach_calibration(Device& d);
+    void stop_device(Device& d, const char* why);
 
     // The sample path.
     void on_source(Device& d);
     void on_source_error(Device& d, const Error& e);
     void on_data_arrived(Device& d, int64_t now_ns);
     void on_sample(Device& d, const Sample& s);
-    void log_estimate(Device& d, const BiasEstimate& e);
+    void log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns);
 
     // Housekeeping.
     void on_tick();
@@ -53,24 +69,35 @@ private:
     void update_led(int64_t now_ns);
     void notify_systemd(int64_t now_ns);
     void persist(Device& d, const char* why);
+    void update_max_rate();
+
+    // Reload: the configuration again, applied device by device.
+    std::string reload(const std::string& origin);
+    void apply_sources(const std::vector<std::string>& uris, std::vector<std::unique_ptr<Source>> fresh,
+                       ReloadReport& report);
+    void report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report);
 
     // Requests.
     std::string handle_request(const Request& r, const ClientInfo& who);
     std::string recalibrate(const Request& r, const ClientInfo& who);
+    Device* find_device(const std::string& id);
     DaemonStatus status(const std::string& only_device) const;
     std::string status_line() const;  // for systemd's STATUS=
-    bool healthy() const;             // samples flowing from every live source
 
     DaemonOptions opt_;
+    ConfigSource config_;
+    std::map<std::string, std::string> settings_;
     Logger log_;
     EventLoop loop_;
     std::unique_ptr<Server> server_;
     StateStore store_;
     std::unique_ptr<StateWriter> writer_;  // fsync off the event loop
     std::vector<std::unique_ptr<Device>> devices_;
+    int next_index_ = 0;
     std::unique_ptr<CnnModel> cnn_;
     std::unique_ptr<GpioAccess> gpio_access_;
     std::unique_ptr<GpioController> gpio_;
+    int stationary_hint_ = 0;  // the GPIO input's, for calibrators made later
     UniqueFd signal_fd_, tick_fd_;
     int64_t start_ns_ = 0;
     uint64_t watchdog_us_ = 0;

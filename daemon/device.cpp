@@ -42,15 +42,27 @@ CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceN
     return c;
 }
 
-Device::Device(int index_, std::unique_ptr<Source> source_, int history_boots)
-    : index(index_),
-      source(std::move(source_)),
-      id(source->device_id()),
-      id_json(json_quote(id)),
-      log("daemon", id),
-      record(id, history_boots) {}
+Device::Device(int index_, std::string uri_, std::unique_ptr<Source> source_)
+    : index(index_), uri(std::move(uri_)), source(std::move(source_)), log("daemon", "") {
+    configured_id = source->device_id();
+    set_id(configured_id);
+}
 
-std::string_view Device::served_state() const { return no_data ? "no-data" : to_string(cal->estimate().state); }
+void Device::set_id(const std::string& new_id) {
+    id = new_id;
+    id_json = json_quote(id);
+    log.set_subject(id);
+}
+
+std::string_view Device::served_state() const { return no_data || !cal ? "no-data" : to_string(cal->estimate().state); }
+
+SourceHealth Device::health() const {
+    if (started) return source->health();
+    SourceHealth h;
+    h.connected = false;
+    h.last_error = start_error;
+    return h;
+}
 
 BootCalibration Device::boot_calibration(double unix_s) const {
     BootCalibration b;

@@ -9,6 +9,7 @@
 
 #include "daemon/calibration_record.h"
 #include "daemon/options.h"
+#include "drivers/reconnect.h"
 #include "drivers/source.h"
 #include "model/base/log.h"
 #include "model/calibrator.h"
@@ -47,18 +48,32 @@ private:
 CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceNoise& source_noise, double rate_hz,
                                          const DeviceState* stored);
 
+// One configured source and everything gyrod keeps of it. A device is
+// started (its source opened) and, from its first sample on, calibrated: its
+// id and rate are final then, so that is when its state file is read and its
+// calibrator made. Until then it is listed as no-data, with the reason.
 struct Device {
     static constexpr size_t kBatch = 64;  // samples read per source read()
 
-    Device(int index, std::unique_ptr<Source> source, int history_boots);
+    Device(int index, std::string uri, std::unique_ptr<Source> source);
 
-    int index;
+    int index;  // stable for the life of the process (DEVICES, the binary record)
+    std::string uri;
+    std::string configured_id;  // the id its URI names: what a reload matches on
     std::unique_ptr<Source> source;
     std::string id, id_json;  // the state-store key, and it JSON-quoted for RATE lines
     Logger log;
+
+    // Starting: a source that cannot open now is tried again, 1 s growing to 30 s.
+    bool started = false;
+    std::string start_error;
+    Backoff start_backoff{1.0, 30.0};
+    int64_t next_start_ns = 0;
+
+    // Calibration, from the first sample on.
     std::unique_ptr<Calibrator> cal;
+    std::unique_ptr<CalibrationRecord> record;
     DeviceStats stats;
-    CalibrationRecord record;
 
     // Liveness: data flowing, stopped (no-data) or ended (a replay finished).
     int64_t last_arrival_ns = 0;
@@ -66,13 +81,19 @@ struct Device {
     uint64_t source_generation = 0;  // the source's reopen count, as last seen
 
     CalState last_state = CalState::Prior;  // for logging state changes
+    LogRateLimit motion_log{10.0};          // moving <-> tracking changes at info: one line per 10 s
     uint64_t rejected_logged = 0;
     std::array<Sample, kBatch> batch{};
 
-    // The state served: "no-data" while data has stopped, else the calibrator's.
+    // The state served: "no-data" until the first sample and while data has
+    // stopped, else the calibrator's.
     std::string_view served_state() const;
-    // This boot's calibration as the record wants it.
+    BiasEstimate estimate() const { return cal ? cal->estimate() : BiasEstimate{}; }
+    // The source's health, or why it has not started.
+    SourceHealth health() const;
+    // This boot's calibration as the record wants it (calibrated devices only).
     BootCalibration boot_calibration(double unix_s) const;
+    void set_id(const std::string& new_id);
 };
 
 }  // namespace gyrod

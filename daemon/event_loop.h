@@ -1,5 +1,7 @@
 // A single-threaded epoll loop. Handlers are registered at setup and looked
-// up by fd; dispatch allocates nothing.
+// up by fd; dispatch allocates nothing. Each registration carries a serial
+// number in the event, so an event for an fd that was closed and reused in
+// the same batch never reaches the new owner's handler.
 #pragma once
 #include <sys/epoll.h>
 
@@ -25,13 +27,23 @@ public:
     bool run_once(int timeout_ms);
     void stop() { running_ = false; }
     bool running() const { return running_; }
+    // Loop turns so far: the watchdog's proof of life.
+    uint64_t turns() const { return turns_; }
 
 private:
+    struct Registration {
+        Handler handler;
+        uint32_t serial = 0;
+    };
+    static uint64_t token(int fd, uint32_t serial) { return (uint64_t(serial) << 32) | uint32_t(fd); }
+
     UniqueFd epfd_;
-    std::unordered_map<int, Handler> handlers_;
+    std::unordered_map<int, Registration> handlers_;
     std::vector<Handler> graveyard_;  // removed during dispatch; destroyed after it
+    uint32_t next_serial_ = 1;
     bool dispatching_ = false;
     bool running_ = true;
+    uint64_t turns_ = 0;
 };
 
 }  // namespace gyrod

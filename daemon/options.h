@@ -18,6 +18,9 @@ struct ServerOptions {
     int max_clients = 64;                               // connections beyond this are refused (-)
     size_t max_request_bytes = 4096;                    // longer request lines get an ERROR (bytes)
     double client_stall_timeout_s = 5.0;                // a client full this long is disconnected (s)
+    int accepts_per_wake = 8;   // connections taken per wake-up: a connect loop cannot starve the rest (-)
+    double idle_drop_s = 60.0;  // a client neither watching nor asking this long may give its place (s)
+    size_t max_reply_bytes = size_t(1) << 20;  // replies queued for a client that does not read them, at most (bytes)
 };
 
 struct StateOptions {

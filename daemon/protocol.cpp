@@ -26,8 +26,9 @@ Result<Command> parse_command(const std::string& cmd) {
     if (cmd == "devices") return Command::Devices;
     if (cmd == "recalibrate") return Command::Recalibrate;
     if (cmd == "version") return Command::Version;
-    return make_error(EINVAL,
-                      "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, version)");
+    if (cmd == "reload") return Command::Reload;
+    return make_error(
+        EINVAL, "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, reload, version)");
 }
 
 // One option of a request into r; the error names the option.
@@ -95,12 +96,20 @@ std::string unwatch_line() { return "{\"class\":\"WATCH\",\"enable\":false}\n"; 
 
 std::string devices_line(std::span<const DeviceSummary> devices) {
     json devs = json::array();
-    for (const auto& d : devices) devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}});
+    for (const auto& d : devices)
+        devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}, {"index", d.index}});
     return json{{"class", "DEVICES"}, {"devices", devs}}.dump() + "\n";
 }
 
 std::string recalibrate_line(std::span<const std::string> device_ids) {
     return json{{"class", "RECALIBRATE"}, {"devices", std::vector<std::string>(device_ids.begin(), device_ids.end())}}
+               .dump() +
+           "\n";
+}
+
+std::string reload_line(const ReloadReport& r) {
+    return json{{"class", "RELOAD"},        {"added", r.added},         {"removed", r.removed},
+                {"restarted", r.restarted}, {"unchanged", r.unchanged}, {"needs_restart", r.needs_restart}}
                .dump() +
            "\n";
 }

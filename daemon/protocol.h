@@ -21,7 +21,7 @@ extern const char* const kRelease;  // the project's version (CMake project(VERS
 
 // --- Requests ---------------------------------------------------------------
 
-enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version };
+enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version, Reload };
 enum class WatchFormat { Json, Binary };
 
 struct Request {
@@ -46,9 +46,16 @@ std::string unwatch_line();
 struct DeviceSummary {
     std::string id, source_uri;
     double rate_hz = 0;
+    int index = 0;  // stable while gyrod runs: the binary record's device index
 };
 std::string devices_line(std::span<const DeviceSummary> devices);
 std::string recalibrate_line(std::span<const std::string> device_ids);
+// What a reload did, by device id; and the settings that wait for a restart.
+struct ReloadReport {
+    std::vector<std::string> added, removed, restarted, unchanged, needs_restart;
+};
+std::string reload_line(const ReloadReport& report);
+
 // A DEVICE event: data stopped or flows again.
 std::string device_line(std::string_view device_id, std::string_view state, std::string_view message);
 

@@ -1,15 +1,13 @@
 #include "daemon/server.h"
 
-#include <gyrod/binary_record.h>
-
 #include <fcntl.h>
-
 #include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/uio.h>
 #include <sys/un.h>
 
+#include <gyrod/binary_record.h>
 #include <algorithm>
 #include <cerrno>
 #include <cinttypes>
@@ -22,20 +20,42 @@
 namespace gyrod {
 
 namespace {
-constexpr size_t kSlotBytes = 512;  // one RATE record; lines are ~300 bytes
 const Logger logger("server");
+constexpr size_t kMinQueueRecords = 16;
+
+Result<sockaddr_un> unix_address(const std::string& path) {
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    if (path.size() >= sizeof addr.sun_path) return make_error(ENAMETOOLONG, "socket path too long: " + path);
+    std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+    return addr;
+}
+
+// What is at the socket path now: nothing, a stale socket (safe to replace),
+// a live gyrod, or something that is not ours to remove.
+Status check_socket_path(const std::string& path, const sockaddr_un& addr) {
+    struct stat st {};
+    if (::lstat(path.c_str(), &st) != 0) return errno == ENOENT ? Status(Ok{}) : errno_error(path, errno);
+    if (!S_ISSOCK(st.st_mode))
+        return make_error(EEXIST, path + ": exists and is not a socket; refusing to replace it (--socket)");
+    UniqueFd probe(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+    if (::connect(probe.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0)
+        return make_error(EADDRINUSE, path + ": another gyrod is serving this socket");
+    if (::unlink(path.c_str()) != 0 && errno != ENOENT) return errno_error(path + ": removing the stale socket", errno);
+    logger.notice("%s: replaced a stale socket", path.c_str());
+    return Ok{};
+}
 }  // namespace
 
 struct Server::Client {
+    explicit Client(ChunkPool& pool) : queue(pool) {}
     UniqueFd fd;
     ClientInfo info;
     std::string in;           // partial request line
     bool discarding = false;  // inside an over-long line
     std::string ctrl;         // replies, sent before queued records
     size_t ctrl_off = 0;
-    std::vector<char> slot_data;  // slots_ * kSlotBytes
-    std::vector<uint16_t> slot_len;
-    size_t head = 0, count = 0, head_off = 0;
+    RecordQueue queue;
     bool watching = false;
     int device = -1;  // -1 = all
     bool raw = false;
@@ -49,49 +69,48 @@ struct Server::Client {
     std::vector<Decim> decim;
     uint64_t drops = 0;
     int64_t full_since_ns = 0;
-    bool want_out = false;
+    int64_t last_active_ns = 0;              // connect, request or watch
+    bool peer_closed = false;                // the client closed its sending side
+    bool want_in = true;                     // false once the peer closed its side
+    uint32_t events = EPOLLIN | EPOLLRDHUP;  // as registered with the loop
     bool dead = false;
 };
 
-Server::Server(const ServerOptions& options, EventLoop& loop, std::vector<std::string> device_ids, double max_rate_hz,
-               RequestHandler handler)
-    : opt_(options), loop_(loop), device_ids_(std::move(device_ids)), handler_(std::move(handler)) {
-    slots_ = size_t(std::clamp(std::ceil(opt_.client_queue_s * max_rate_hz), 16.0, double(opt_.max_queue_slots)));
-}
+Server::Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler)
+    : opt_(options), loop_(loop), handler_(std::move(handler)) {}
 
 Server::~Server() {
-    if (own_socket_file_) ::unlink(opt_.socket_path.c_str());
+    if (!own_socket_file_) return;
+    // Only the socket we made: not a file someone put there since.
+    struct stat st {};
+    if (::lstat(opt_.socket_path.c_str(), &st) == 0 && S_ISSOCK(st.st_mode) && st.st_dev == socket_dev_ &&
+        st.st_ino == socket_ino_)
+        ::unlink(opt_.socket_path.c_str());
 }
 
 Status Server::listen() {
-    sockaddr_un addr{};
-    addr.sun_family = AF_UNIX;
-    if (opt_.socket_path.size() >= sizeof addr.sun_path)
-        return make_error(ENAMETOOLONG, "socket path too long: " + opt_.socket_path);
-    std::memcpy(addr.sun_path, opt_.socket_path.c_str(), opt_.socket_path.size() + 1);
+    auto addr = unix_address(opt_.socket_path);
+    if (!addr.ok()) return addr.error();
     UniqueFd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
-    if (!fd.valid()) return make_error(errno, std::string("socket: ") + std::strerror(errno));
-    if (::bind(fd.get(), reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-        if (errno != EADDRINUSE) return make_error(errno, opt_.socket_path + ": bind: " + std::strerror(errno));
-        // A socket file exists: live daemon, or stale from a crash?
-        UniqueFd probe(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
-        if (::connect(probe.get(), reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0)
-            return make_error(EADDRINUSE, opt_.socket_path + ": another gyrod is serving this socket");
-        ::unlink(opt_.socket_path.c_str());
-        if (::bind(fd.get(), reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0)
-            return make_error(errno, opt_.socket_path + ": bind: " + std::strerror(errno));
-    }
+    if (!fd.valid()) return errno_error("socket", errno);
+    if (auto st = check_socket_path(opt_.socket_path, *addr); !st.ok()) return st;
+    if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&*addr), sizeof *addr) != 0)
+        return errno_error(opt_.socket_path + ": bind", errno);
     own_socket_file_ = true;
+    struct stat st {};
+    if (::lstat(opt_.socket_path.c_str(), &st) == 0) {
+        socket_dev_ = st.st_dev;
+        socket_ino_ = st.st_ino;
+    }
     if (::chmod(opt_.socket_path.c_str(), opt_.socket_mode) != 0)
         logger.warn("%s: chmod: %s", opt_.socket_path.c_str(), std::strerror(errno));
     if (!opt_.socket_group.empty()) {
         const group* g = ::getgrnam(opt_.socket_group.c_str());
         if (!g) return make_error(ENOENT, "socket group '" + opt_.socket_group + "' does not exist");
         if (::chown(opt_.socket_path.c_str(), uid_t(-1), g->gr_gid) != 0)
-            return make_error(errno,
-                              opt_.socket_path + ": chown to group " + opt_.socket_group + ": " + std::strerror(errno));
+            return errno_error(opt_.socket_path + ": chown to group " + opt_.socket_group, errno);
     }
-    if (::listen(fd.get(), 64) != 0) return make_error(errno, std::string("listen: ") + std::strerror(errno));
+    if (::listen(fd.get(), 64) != 0) return errno_error("listen", errno);
     return adopt(fd.release());
 }
 
@@ -100,9 +119,22 @@ Status Server::adopt(int listen_fd) {
     // systemd passes it blocking; accept() runs until EAGAIN, so it must not block.
     const int flags = ::fcntl(listen_fd, F_GETFL);
     if (flags < 0 || ::fcntl(listen_fd, F_SETFL, flags | O_NONBLOCK) != 0)
-        return make_error(errno, std::string("passed socket: fcntl: ") + std::strerror(errno));
+        return errno_error("passed socket: fcntl", errno);
     ::fcntl(listen_fd, F_SETFD, FD_CLOEXEC);
     return loop_.add(listen_fd_.get(), EPOLLIN, [this](uint32_t) { on_accept(); });
+}
+
+void Server::set_device(int index, const std::string& id) {
+    if (index < 0) return;
+    if (size_t(index) >= device_ids_.size()) device_ids_.resize(size_t(index) + 1);
+    device_ids_[size_t(index)] = id;
+}
+
+void Server::set_max_rate(double rate_hz) { max_rate_hz_ = std::max(1.0, rate_hz); }
+
+size_t Server::queue_records() const {
+    const double want = std::ceil(opt_.client_queue_s * max_rate_hz_);
+    return size_t(std::clamp(want, double(kMinQueueRecords), double(std::max<int>(opt_.max_queue_slots, 16))));
 }
 
 size_t Server::client_count() const {
@@ -121,45 +153,63 @@ void Server::wanted_formats(int device, bool& plain, bool& raw) const {
 }
 
 void Server::on_accept() {
-    for (;;) {
+    const int64_t now = monotonic_ns();
+    for (int i = 0; i < std::max(1, opt_.accepts_per_wake); ++i) {
         UniqueFd fd(::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
         if (!fd.valid()) {
             if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
                 logger.warn("accept: %s", std::strerror(errno));
-            return;
+            break;
         }
-        if (client_count() >= size_t(opt_.max_clients)) {
+        if (client_count() >= size_t(opt_.max_clients) && !make_room(now)) {
             const std::string e = error_line("too many clients (max " + std::to_string(opt_.max_clients) + ")");
             (void)!::send(fd.get(), e.data(), e.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
             logger.warn("refused a client: %d clients already", opt_.max_clients);
             continue;
         }
-        auto c = std::make_unique<Client>();
-        c->info.id = next_id_++;
-        ucred cred{};
-        socklen_t len = sizeof cred;
-        if (::getsockopt(fd.get(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0) {
-            c->info.pid = cred.pid;
-            c->info.uid = cred.uid;
-            c->info.gid = cred.gid;
-        }
-        logger.info("client %d connected (pid %d uid %u gid %u)", c->info.id, int(c->info.pid), unsigned(c->info.uid),
-                    unsigned(c->info.gid));
-        c->fd = std::move(fd);
-        c->slot_data.resize(slots_ * kSlotBytes);
-        c->slot_len.resize(slots_);
-        c->in.reserve(opt_.max_request_bytes + 1);
-        Client* raw = c.get();
-        if (auto st = loop_.add(raw->fd.get(), EPOLLIN | EPOLLRDHUP, [this, raw](uint32_t ev) { on_client(*raw, ev); });
-            !st.ok()) {
-            logger.warn("client %d: %s", raw->info.id, st.error().message.c_str());
-            continue;
-        }
-        clients_.push_back(std::move(c));
-        ++clients_served_;
-        queue_ctrl(*raw, version_line());
-        flush_client(*raw);
+        add_client(std::move(fd));
     }
+    reap();
+}
+
+bool Server::make_room(int64_t now) {
+    Client* idlest = nullptr;
+    for (auto& c : clients_)
+        if (!c->dead && !c->watching && double(now - c->last_active_ns) * 1e-9 >= opt_.idle_drop_s &&
+            (!idlest || c->last_active_ns < idlest->last_active_ns))
+            idlest = c.get();
+    if (!idlest) return false;
+    char why[96];
+    std::snprintf(why, sizeof why, "idle for %.0f s, its place given to a new client",
+                  double(now - idlest->last_active_ns) * 1e-9);
+    kill(*idlest, why);
+    return true;
+}
+
+void Server::add_client(UniqueFd fd) {
+    auto c = std::make_unique<Client>(pool_);
+    c->info.id = next_id_++;
+    c->last_active_ns = monotonic_ns();
+    ucred cred{};
+    socklen_t len = sizeof cred;
+    if (::getsockopt(fd.get(), SOL_SOCKET, SO_PEERCRED, &cred, &len) == 0) {
+        c->info.pid = cred.pid;
+        c->info.uid = cred.uid;
+        c->info.gid = cred.gid;
+    }
+    c->fd = std::move(fd);
+    Client* raw = c.get();
+    if (auto st = loop_.add(raw->fd.get(), EPOLLIN | EPOLLRDHUP, [this, raw](uint32_t ev) { on_client(*raw, ev); });
+        !st.ok()) {
+        logger.warn("client %d: %s", raw->info.id, st.error().message.c_str());
+        return;
+    }
+    logger.info("client %d connected (pid %d uid %u gid %u)", raw->info.id, int(raw->info.pid), unsigned(raw->info.uid),
+                unsigned(raw->info.gid));
+    clients_.push_back(std::move(c));
+    ++clients_served_;
+    queue_ctrl(*raw, version_line());
+    flush_client(*raw);
 }
 
 void Server::kill(Client& c, const char* why) {
@@ -167,65 +217,83 @@ void Server::kill(Client& c, const char* why) {
     logger.info("client %d disconnected: %s (dropped %" PRIu64 ")", c.info.id, why, c.drops);
     loop_.remove(c.fd.get());
     c.fd.reset();
+    c.queue.clear();
     c.dead = true;
+    any_dead_ = true;
 }
 
+// Closed clients go at once, at the end of whatever closed them.
 void Server::reap() {
+    if (!any_dead_) return;
+    any_dead_ = false;
     clients_.erase(std::remove_if(clients_.begin(), clients_.end(), [](const auto& c) { return c->dead; }),
                    clients_.end());
 }
 
 void Server::on_client(Client& c, uint32_t events) {
     if (c.dead) return;
-    if (events & EPOLLIN) {
-        char buf[4096];
-        for (;;) {
-            const ssize_t n = ::read(c.fd.get(), buf, sizeof buf);
-            if (n == 0) {
-                kill(c, "closed by peer");
-                return;
-            }
-            if (n < 0) {
-                if (errno == EAGAIN || errno == EWOULDBLOCK) break;
-                if (errno == EINTR) continue;
-                kill(c, std::strerror(errno));
-                return;
-            }
-            for (ssize_t i = 0; i < n; ++i) {
-                const char ch = buf[i];
-                if (ch == '\n') {
-                    if (!c.discarding) handle_line(c, c.in);
-                    c.discarding = false;
+    if ((events & EPOLLIN) && c.want_in && !read_requests(c)) {
+        reap();
+        return;
+    }
+    if (events & (EPOLLHUP | EPOLLERR)) {
+        kill(c, "hang-up");
+        reap();
+        return;
+    }
+    flush_client(c);
+    reap();
+}
+
+bool Server::read_requests(Client& c) {
+    char buf[4096];
+    for (;;) {
+        const ssize_t n = ::read(c.fd.get(), buf, sizeof buf);
+        if (n == 0) {  // the peer closed its side: answer what it asked, then close
+            c.peer_closed = true;
+            c.want_in = false;
+            finish_if_done(c);
+            return !c.dead;
+        }
+        if (n < 0) {
+            if (errno == EAGAIN || errno == EWOULDBLOCK) return true;
+            if (errno == EINTR) continue;
+            kill(c, std::strerror(errno));
+            return false;
+        }
+        for (ssize_t i = 0; i < n; ++i) {
+            const char ch = buf[i];
+            if (ch == '\n') {
+                if (!c.discarding) handle_line(c, c.in);
+                c.discarding = false;
+                c.in.clear();
+                if (c.dead) return false;
+            } else if (!c.discarding) {
+                if (c.in.size() >= opt_.max_request_bytes) {
+                    queue_ctrl(c, error_line("request longer than " + std::to_string(opt_.max_request_bytes) +
+                                             " bytes refused"));
+                    c.discarding = true;
                     c.in.clear();
-                    if (c.dead) return;
-                } else if (!c.discarding) {
-                    if (c.in.size() >= opt_.max_request_bytes) {
-                        queue_ctrl(c, error_line("request longer than " + std::to_string(opt_.max_request_bytes) +
-                                                 " bytes refused"));
-                        c.discarding = true;
-                        c.in.clear();
-                    } else {
-                        c.in.push_back(ch);
-                    }
+                } else {
+                    c.in.push_back(ch);
                 }
             }
         }
     }
-    if (events & (EPOLLHUP | EPOLLERR)) {
-        kill(c, "hang-up");
-        return;
-    }
-    flush_client(c);
 }
 
 void Server::handle_line(Client& c, std::string_view line) {
     while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.remove_suffix(1);
     if (line.empty()) return;
+    c.last_active_ns = monotonic_ns();
     auto req = parse_request(line);
     if (!req.ok()) return queue_ctrl(c, error_line(req.error().message));
     switch (req->cmd) {
         case Command::Watch: return start_watch(c, *req);
-        case Command::Unwatch: c.watching = false; return queue_ctrl(c, unwatch_line());
+        case Command::Unwatch:
+            c.watching = false;
+            c.queue.clear();
+            return queue_ctrl(c, unwatch_line());
         case Command::Version: return queue_ctrl(c, version_line());
         default: return queue_ctrl(c, handler_(*req, c.info));
     }
@@ -242,8 +310,9 @@ void Server::start_watch(Client& c, const Request& req) {
     c.device = dev;
     c.raw = req.raw;
     c.binary = req.format == WatchFormat::Binary;
-    c.decim_period_ns = req.rate_hz > 0 ? int64_t(1e9 / req.rate_hz) : 0;
-    c.decim.assign(device_ids_.size(), {});
+    c.decim_period_ns = req.rate_hz > 0 ? int64_t(std::llround(1e9 / req.rate_hz)) : 0;
+    c.decim.assign(std::max<size_t>(device_ids_.size(), 1), {});
+    c.queue.set_capacity(queue_records());  // the queue borrows chunks only as records arrive
     queue_ctrl(c, watch_line(req));
 }
 
@@ -252,78 +321,69 @@ void Server::queue_ctrl(Client& c, std::string text) {
         c.ctrl.clear();
         c.ctrl_off = 0;
     }
-    if (c.ctrl.size() > 1 << 20) return;  // a client that never reads its replies gets no more
+    if (c.ctrl.size() > opt_.max_reply_bytes) return;  // a client that never reads its replies gets no more
     c.ctrl += text;
 }
 
-char* Server::push_slot(Client& c) {
-    if (c.count == slots_) {
-        // Full: drop the oldest record not yet started.
+// One record into c's queue; full: the oldest goes, and is counted.
+void Server::push_record(Client& c, const RateRecord& rec, int device, std::string_view prefix) {
+    bool dropped = false;
+    char* slot = c.queue.push(dropped);
+    if (dropped) {
         ++c.drops;
         ++total_drops_;
         if (c.full_since_ns == 0) c.full_since_ns = now_ns_ ? now_ns_ : monotonic_ns();
-        if (c.head_off > 0 && c.count >= 2) {
-            const size_t second = (c.head + 1) % slots_;
-            std::memcpy(&c.slot_data[second * kSlotBytes], &c.slot_data[c.head * kSlotBytes], kSlotBytes);
-            c.slot_len[second] = c.slot_len[c.head];
-        }
-        c.head = (c.head + 1) % slots_;
-        --c.count;
     }
-    const size_t tail = (c.head + c.count) % slots_;
-    ++c.count;
-    return &c.slot_data[tail * kSlotBytes];
+    if (!slot) return;
+    if (c.binary) {
+        format_binary(slot, rec, uint32_t(device), c.drops);
+        c.queue.commit(wire::kBinaryRecordBytes);
+        return;
+    }
+    size_t n = prefix.size();
+    if (n > 0) {
+        std::memcpy(slot, prefix.data(), n);
+    } else {
+        n = format_rate_prefix(slot, kRecordBytes - 48, rec, c.raw);
+        if (n == 0) return c.queue.cancel_push();
+    }
+    // The count shows in every record once anything was lost; decimated watches always carry it.
+    c.queue.commit(finish_rate_line(slot, n, kRecordBytes, c.drops > 0 || c.decim_period_ns != 0, c.drops));
+}
+
+// Decimation by averaging over each output period.
+void Server::push_decimated(Client& c, const RateRecord& rec, int device) {
+    if (size_t(device) >= c.decim.size()) c.decim.resize(size_t(device) + 1);
+    auto& d = c.decim[size_t(device)];
+    if (d.n == 0) d.start_ns = d.last_ns = rec.t_ns;
+    d.gyro += rec.gyro_rad_s;
+    d.raw += rec.raw_rad_s;
+    d.bias += rec.bias_rad_s;
+    ++d.n;
+    // n samples cover n sample periods: emit once they span the output period.
+    const int64_t span_ns = rec.t_ns - d.start_ns + (rec.t_ns - d.last_ns);
+    d.last_ns = rec.t_ns;
+    if (d.n < 2 || span_ns < c.decim_period_ns) return;
+    RateRecord avg = rec;
+    avg.gyro_rad_s = d.gyro / d.n;
+    avg.raw_rad_s = d.raw / d.n;
+    avg.bias_rad_s = d.bias / d.n;  // so raw - bias = gyro holds for the averaged record too
+    d = {};
+    push_record(c, avg, device, {});
 }
 
 void Server::publish(int device, const RateRecord& rec, std::string_view prefix, std::string_view raw_prefix) {
     for (auto& cp : clients_) {
         Client& c = *cp;
         if (c.dead || !c.watching || (c.device >= 0 && c.device != device)) continue;
-        if (c.decim_period_ns == 0 && c.binary) {
-            char* slot = push_slot(c);
-            format_binary(slot, rec, uint32_t(device), c.drops);
-            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(wire::kBinaryRecordBytes);
-            continue;
-        }
-        if (c.decim_period_ns == 0) {
+        if (c.decim_period_ns != 0) {
+            push_decimated(c, rec, device);
+        } else if (c.binary) {
+            push_record(c, rec, device, {});
+        } else {
             const std::string_view p = c.raw ? raw_prefix : prefix;
-            if (p.empty()) continue;
-            char* slot = push_slot(c);
-            std::memcpy(slot, p.data(), p.size());
-            // The count shows in every record once anything was lost.
-            const size_t n = finish_rate_line(slot, p.size(), kSlotBytes, c.drops > 0, c.drops);
-            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(n);
-            continue;
+            if (!p.empty()) push_record(c, rec, device, p);
         }
-        // Decimation by averaging over each output period.
-        auto& d = c.decim[size_t(device)];
-        if (d.n == 0) d.start_ns = d.last_ns = rec.t_ns;
-        d.gyro += rec.gyro_rad_s;
-        d.raw += rec.raw_rad_s;
-        d.bias += rec.bias_rad_s;
-        ++d.n;
-        // n samples cover n sample periods: emit once they span the output period.
-        const int64_t span_ns = rec.t_ns - d.start_ns + (rec.t_ns - d.last_ns);
-        d.last_ns = rec.t_ns;
-        if (d.n < 2 || span_ns < c.decim_period_ns) continue;
-        RateRecord avg = rec;
-        avg.gyro_rad_s = d.gyro / d.n;
-        avg.raw_rad_s = d.raw / d.n;
-        avg.bias_rad_s = d.bias / d.n;  // so raw - bias = gyro holds for the averaged record too
-        d = {};
-        char* slot = push_slot(c);
-        if (c.binary) {
-            format_binary(slot, avg, uint32_t(device), c.drops);
-            c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(wire::kBinaryRecordBytes);
-            continue;
-        }
-        size_t n = format_rate_prefix(slot, kSlotBytes - 48, avg, c.raw);
-        if (n == 0) {
-            --c.count;
-            continue;
-        }
-        n = finish_rate_line(slot, n, kSlotBytes, true, c.drops);
-        c.slot_len[(c.head + c.count - 1) % slots_] = uint16_t(n);
     }
 }
 
@@ -335,21 +395,21 @@ void Server::notify_watchers(int device, const std::string& line) {
 
 void Server::flush() {
     for (auto& c : clients_)
-        if (!c->dead && (c->count > 0 || c->ctrl_off < c->ctrl.size())) flush_client(*c);
+        if (!c->dead && (!c->queue.empty() || c->ctrl_off < c->ctrl.size())) flush_client(*c);
+    reap();
 }
 
 void Server::flush_client(Client& c) {
     if (c.dead) return;
     for (;;) {
         // Replies first, but never in the middle of a record.
-        if (c.head_off == 0 && c.ctrl_off < c.ctrl.size()) {
+        if (!c.queue.head_started() && c.ctrl_off < c.ctrl.size()) {
             const ssize_t n =
                 ::send(c.fd.get(), c.ctrl.data() + c.ctrl_off, c.ctrl.size() - c.ctrl_off, MSG_NOSIGNAL | MSG_DONTWAIT);
             if (n < 0) {
                 if (errno == EAGAIN || errno == EWOULDBLOCK) break;
                 if (errno == EINTR) continue;
-                kill(c, std::strerror(errno));
-                return;
+                return kill(c, std::strerror(errno));
             }
             c.ctrl_off += size_t(n);
             if (c.ctrl_off == c.ctrl.size()) {
@@ -358,47 +418,38 @@ void Server::flush_client(Client& c) {
             }
             continue;
         }
-        if (c.count == 0) break;
+        if (c.queue.empty()) break;
         iovec iov[64];
-        int k = 0;
-        for (size_t i = 0; i < c.count && k < 64; ++i, ++k) {
-            const size_t s = (c.head + i) % slots_;
-            const size_t off = i == 0 ? c.head_off : 0;
-            iov[k].iov_base = &c.slot_data[s * kSlotBytes + off];
-            iov[k].iov_len = c.slot_len[s] - off;
-        }
         msghdr msg{};
         msg.msg_iov = iov;
-        msg.msg_iovlen = size_t(k);
-        ssize_t n = ::sendmsg(c.fd.get(), &msg, MSG_NOSIGNAL | MSG_DONTWAIT);
+        msg.msg_iovlen = size_t(c.queue.gather(iov, 64));
+        const ssize_t n = ::sendmsg(c.fd.get(), &msg, MSG_NOSIGNAL | MSG_DONTWAIT);
         if (n < 0) {
             if (errno == EAGAIN || errno == EWOULDBLOCK) break;
             if (errno == EINTR) continue;
-            kill(c, std::strerror(errno));
-            return;
+            return kill(c, std::strerror(errno));
         }
-        while (n > 0 && c.count > 0) {
-            const size_t left = c.slot_len[c.head] - c.head_off;
-            if (size_t(n) >= left) {
-                n -= ssize_t(left);
-                c.head = (c.head + 1) % slots_;
-                --c.count;
-                c.head_off = 0;
-            } else {
-                c.head_off += size_t(n);
-                n = 0;
-            }
-        }
+        c.queue.consume(size_t(n));
     }
-    if (c.count < slots_ / 2) c.full_since_ns = 0;
-    update_interest(c);
+    if (c.queue.size() < c.queue.capacity() / 2) c.full_since_ns = 0;
+    finish_if_done(c);
+    if (!c.dead) update_interest(c);
+}
+
+// A half-closed client that is not watching is done once its replies are out.
+void Server::finish_if_done(Client& c) {
+    if (c.dead || !c.peer_closed || c.watching) return;
+    if (c.ctrl_off < c.ctrl.size()) return;
+    kill(c, "closed by peer");
 }
 
 void Server::update_interest(Client& c) {
-    const bool want = c.count > 0 || c.ctrl_off < c.ctrl.size();
-    if (want == c.want_out) return;
-    c.want_out = want;
-    (void)loop_.modify(c.fd.get(), EPOLLIN | EPOLLRDHUP | (want ? EPOLLOUT : 0u));
+    const bool want_out = !c.queue.empty() || c.ctrl_off < c.ctrl.size();
+    // After the peer closed its side, EPOLLIN would report that forever.
+    const uint32_t events = (c.want_in ? EPOLLIN | EPOLLRDHUP : 0u) | (want_out ? EPOLLOUT : 0u);
+    if (events == c.events) return;
+    c.events = events;
+    (void)loop_.modify(c.fd.get(), events);
 }
 
 void Server::housekeeping(int64_t now_ns) {
@@ -408,6 +459,8 @@ void Server::housekeeping(int64_t now_ns) {
         if (!c->dead && c->full_since_ns != 0 && now_ns - c->full_since_ns > timeout_ns)
             kill(*c, "stalled: queue full past the stall timeout");
     reap();
+    // Keep what a few queues need; give the rest of a burst back.
+    pool_.trim(8);
 }
 
 }  // namespace gyrod

@@ -1,8 +1,16 @@
-// The Unix socket server. Non-blocking throughout: every client has a bounded
-// queue of fixed-size records allocated at connect; when it is full the oldest
-// record is dropped and counted, and a client that stays full past a timeout
-// is disconnected. publish() never waits on any client.
+// The Unix socket server. Non-blocking throughout, and bounded for hostile
+// clients (docs/protocol.md, "Client limits"):
+//  - each watching client has a queue of records (record_queue.h) that grows
+//    with what it has queued, to about client_queue_s of data; when it is full
+//    the oldest record is dropped and counted, and a client full past the
+//    stall timeout is disconnected. publish() never waits on any client.
+//  - at most accepts_per_wake connections are taken per wake-up, so a client
+//    connecting in a loop cannot starve the rest; a closed client is freed at
+//    once; an idle client (no watch, no request for idle_drop_s) gives its
+//    place to a new one when all places are taken.
+//  - a client that closes its sending side still gets its pending replies.
 #pragma once
+#include <sys/stat.h>
 #include <sys/types.h>
 
 #include <functional>
@@ -13,6 +21,7 @@
 #include "daemon/event_loop.h"
 #include "daemon/options.h"
 #include "daemon/protocol.h"
+#include "daemon/record_queue.h"
 
 namespace gyrod {
 
@@ -25,18 +34,23 @@ struct ClientInfo {
 
 class Server {
 public:
-    // Answers a request (not watch/unwatch, which the server handles itself),
-    // returning the reply line(s).
+    // Answers a request (not watch/unwatch/version, which the server handles
+    // itself), returning the reply line(s).
     using RequestHandler = std::function<std::string(const Request&, const ClientInfo&)>;
 
-    Server(const ServerOptions& options, EventLoop& loop, std::vector<std::string> device_ids, double max_rate_hz,
-           RequestHandler handler);
+    Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler);
     ~Server();
 
-    // Binds and listens on options.socket_path (replacing a stale socket file).
+    // Binds and listens on options.socket_path. A file already there is
+    // replaced only when it is a socket that no live gyrod answers on.
     Status listen();
     // Serves on an already-listening socket (socket activation).
     Status adopt(int listen_fd);
+
+    // The devices clients can watch by id, by device index ("" = none there).
+    void set_device(int index, const std::string& id);
+    // The fastest device's rate: queues hold client_queue_s of it.
+    void set_max_rate(double rate_hz);
 
     // Queues one sample for every client watching device `device`. `prefix` is
     // the RATE line without its closing brace, and raw_prefix the same with raw.
@@ -46,7 +60,7 @@ public:
     void notify_watchers(int device, const std::string& line);
     // Writes what can be written now. Call after a batch of publish().
     void flush();
-    // Stall timeouts and deferred removal; call about once a second.
+    // Stall timeouts; call about once a second.
     void housekeeping(int64_t now_ns);
 
     size_t client_count() const;
@@ -54,28 +68,39 @@ public:
     void wanted_formats(int device, bool& plain, bool& raw) const;
     uint64_t total_drops() const { return total_drops_; }
     uint64_t clients_served() const { return clients_served_; }
+    size_t queue_chunks() const { return pool_.chunks(); }
 
 private:
     struct Client;
     void on_accept();
+    bool make_room(int64_t now_ns);  // drops the longest-idle idle client; false if none
+    void add_client(UniqueFd fd);
     void on_client(Client& c, uint32_t events);
+    bool read_requests(Client& c);  // false when the peer closed its side or failed
     void handle_line(Client& c, std::string_view line);
     void start_watch(Client& c, const Request& req);
     void queue_ctrl(Client& c, std::string text);
+    void push_record(Client& c, const RateRecord& rec, int device, std::string_view prefix);
+    void push_decimated(Client& c, const RateRecord& rec, int device);
     void flush_client(Client& c);
+    void finish_if_done(Client& c);
     void update_interest(Client& c);
     void kill(Client& c, const char* why);
     void reap();
-    char* push_slot(Client& c);
+    size_t queue_records() const;
 
     ServerOptions opt_;
     EventLoop& loop_;
-    std::vector<std::string> device_ids_;
+    std::vector<std::string> device_ids_;  // by device index
     RequestHandler handler_;
     UniqueFd listen_fd_;
     bool own_socket_file_ = false;
-    size_t slots_;
+    dev_t socket_dev_ = 0;
+    ino_t socket_ino_ = 0;
+    double max_rate_hz_ = 1;
+    ChunkPool pool_;  // before clients_: their queues borrow from it
     std::vector<std::unique_ptr<Client>> clients_;
+    bool any_dead_ = false;
     int next_id_ = 1;
     uint64_t total_drops_ = 0, clients_served_ = 0;
     int64_t now_ns_ = 0;

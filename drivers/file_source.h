@@ -14,7 +14,7 @@ public:
     Status open() override;
     int fd() const override { return fd_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
-    const std::string& device_id() const override { return device_id_; }
+    std::string device_id() const override { return device_id_; }
     double rate_hz() const override { return rec_.rate_hz; }
     const std::string& uri() const override { return uri_; }
     const ImportReport& report() const { return rec_.report; }

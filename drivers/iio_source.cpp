@@ -74,26 +74,20 @@ IioSource::~IioSource() {
     disconnect();
 }
 
+// Connecting is the reader thread's job, the first time too: a network
+// context can take seconds to answer, and the event loop must not wait.
 Status IioSource::open() {
+    if (thread_.joinable()) return Ok{};
     wake_fd_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
     if (!wake_fd_.valid()) return errno_error("iio: eventfd", errno);
-    // The first connection is made here, so a wrong name or a bad attribute is a
-    // clear startup error; later ones (after a loss) are the reader thread's.
-    if (auto st = connect(); !st.ok()) {
-        disconnect();
-        return st;
-    }
-    opened_buffered_ = buffered_;
-    if (opt_.device.empty()) {
-        // Resolved now; keep it so a reconnect finds the same device.
-        opt_.device = dev_name_;
-        device_id_ = iio_device_id(dev_name_, opt_.context_uri);
-        log_.set_subject(device_id_);
-        health_.set_subject(device_id_);
-    }
-    health_.connected("");
+    health_.waiting("connecting");
     thread_ = std::thread([this] { run(); });
     return Ok{};
+}
+
+std::string IioSource::device_id() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return device_id_;
 }
 
 Status IioSource::connect() {
@@ -228,14 +222,18 @@ bool IioSource::sleep_for(double seconds) {
     return !stop_cv_.wait_for(lock, std::chrono::duration<double>(seconds), [this] { return stop_.load(); });
 }
 
-bool IioSource::reconnect(Backoff& backoff) {
-    if (!sleep_for(backoff.next_s())) return false;
+// One attempt; on failure, the wait before the next. False if stopping.
+bool IioSource::try_connect(Backoff& backoff) {
     if (auto st = connect(); !st.ok()) {
         disconnect();
         health_.fault(st.error().message);
-        return true;
+        return sleep_for(backoff.next_s());
     }
     backoff.reset();
+    if (!ever_connected_) {
+        on_first_connect();
+        return true;
+    }
     char how[160];
     std::snprintf(how, sizeof how, "device is back (%s at %g Hz)", dev_name_.c_str(), rate_hz());
     health_.connected(how);
@@ -244,12 +242,28 @@ bool IioSource::reconnect(Backoff& backoff) {
     return true;
 }
 
+void IioSource::on_first_connect() {
+    ever_connected_ = true;
+    opened_buffered_ = buffered_;
+    if (opt_.device.empty()) {
+        // Found by its channels: keep the name, so a reconnect finds the same device.
+        opt_.device = dev_name_;
+        std::lock_guard<std::mutex> lock(mu_);
+        device_id_ = iio_device_id(dev_name_, opt_.context_uri);
+        log_.set_subject(device_id_);
+        health_.set_subject(device_id_);
+    }
+    log_.info("connected to %s at %g Hz", dev_name_.c_str(), rate_hz());
+    health_.connected("");
+}
+
 void IioSource::run() {
-    Backoff backoff(opt_.retry_initial_s, opt_.retry_max_s);
+    // Not found yet: 1 s growing to 30 s. Lost after working: back quickly.
+    Backoff first(1.0, 30.0), again(opt_.retry_initial_s, opt_.retry_max_s);
     double stalled_s = 0;
     while (!stop_) {
         if (!ctx_) {
-            if (!reconnect(backoff)) break;
+            if (!try_connect(ever_connected_ ? again : first)) break;
             stalled_s = 0;
             continue;
         }

@@ -64,7 +64,7 @@ public:
     Status open() override;
     int fd() const override { return wake_fd_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
-    const std::string& device_id() const override { return device_id_; }
+    std::string device_id() const override;
     double rate_hz() const override { return rate_hz_.load(std::memory_order_relaxed); }
     const std::string& uri() const override { return uri_; }
     SourceHealth health() const override;
@@ -81,8 +81,9 @@ private:
     Status start_buffer();
     void disconnect();
 
-    void run();                        // the reader thread
-    bool reconnect(Backoff& backoff);  // false if stopping
+    void run();                          // the reader thread
+    bool try_connect(Backoff& backoff);  // false if stopping
+    void on_first_connect();
     void on_refill_timeout(double stalled_s);
     void read_scans(size_t n_bytes);
     void poll_once();
@@ -103,7 +104,8 @@ private:
     iio::Channel gyro_[3], accel_[3], temp_;
     iio::Timestamp ts_;
     bool has_accel_ = false, has_temp_ = false, buffered_ = true;
-    bool opened_buffered_ = false;  // the first open had a buffer; later ones must too
+    bool ever_connected_ = false;
+    bool opened_buffered_ = false;  // the first connection had a buffer; later ones must too
     Mat3 mount_gyro_ = Mat3::Identity(), mount_accel_ = Mat3::Identity();
     IioBufferReader reader_;
     IioPolledReader polled_;
@@ -120,7 +122,7 @@ private:
     SpscRing<Sample> ring_;
     UniqueFd wake_fd_;
     std::thread thread_;
-    mutable std::mutex mu_;  // reader_ against cancel, and the stop condition
+    mutable std::mutex mu_;  // reader_ against cancel, device_id_, and the stop condition
     std::condition_variable stop_cv_;
     std::atomic<bool> stop_{false};
     std::atomic<uint64_t> generation_{0};

@@ -51,7 +51,7 @@ public:
     Status open() override;
     int fd() const override { return epoll_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
-    const std::string& device_id() const override { return device_id_; }
+    std::string device_id() const override { return device_id_; }
     double rate_hz() const override { return opt_.nominal_rate_hz; }
     const std::string& uri() const override { return uri_; }
     SourceHealth health() const override;

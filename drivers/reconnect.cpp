@@ -18,7 +18,7 @@ void LinkHealth::waiting(const std::string& what) {
 void LinkHealth::connected(const std::string& how) {
     std::lock_guard<std::mutex> lock(mu_);
     if (!h_.connected) {
-        if (ever_connected_ || !h_.last_error.empty()) ++h_.reconnects;
+        if (ever_connected_) ++h_.reconnects;  // back after a loss, not the first connection
         if (!how.empty()) log_.notice("%s", how.c_str());
     }
     h_.connected = true;

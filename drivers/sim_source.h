@@ -30,7 +30,7 @@ public:
     Status open() override;
     int fd() const override { return fd_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
-    const std::string& device_id() const override { return device_id_; }
+    std::string device_id() const override { return device_id_; }
     double rate_hz() const override { return sim_.config().rate_hz; }
     SourceNoise noise() const override {
         const auto& e = sim_.config().error;

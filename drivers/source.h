@@ -1,5 +1,11 @@
-// A device that produces Samples. Opened once; read from the event loop when
-// fd() is readable. It knows nothing of bias or clients.
+// A device that produces Samples, read from the event loop when fd() is
+// readable. It knows nothing of bias or clients.
+//
+// open() starts it. An error means it cannot start now (the tty or the
+// recording is not there, the port is taken): the daemon lists the device as
+// no-data with that reason and calls open() again later. A source whose
+// device may be lost afterwards (IIO, phone links) reconnects by itself and
+// tells how it goes in health().
 #pragma once
 #include <memory>
 #include <span>
@@ -44,8 +50,10 @@ public:
     // means the stream ended (replay finished); other errors are faults.
     virtual Result<size_t> read(std::span<Sample> out) = 0;
 
-    // Stable across boots: the key into the state store.
-    virtual const std::string& device_id() const = 0;
+    // Stable across boots: the key into the state store. Known once a sample
+    // has arrived; before that it may still change (an IIO device found by
+    // its channels is named when it is found).
+    virtual std::string device_id() const = 0;
     virtual double rate_hz() const = 0;
     virtual SourceNoise noise() const { return {}; }
     virtual const std::string& uri() const = 0;

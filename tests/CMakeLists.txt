@@ -85,9 +85,11 @@ gyrod_test(system_tests system
   system/test_gyrod_protocol.cpp
   system/test_gyrod_replay.cpp
   system/test_gyrod_server.cpp
+  system/test_gyrod_service.cpp
   system/test_gyrod_sim.cpp
   system/test_gyrod_state.cpp
-  system/test_gyrod_systemd.cpp)
+  system/test_gyrod_systemd.cpp
+  system/test_man_pages.cpp)
 # The slow tier runs once, in the release pass: real-data retraining, the
 # 60 s soak, 200 SIGKILLs of gyrod. Sanitizer builds leave it out.
 if(GYROD_SLOW_TESTS)

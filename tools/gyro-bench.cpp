@@ -21,7 +21,7 @@
 #include <thread>
 
 #include <gyrod/binary_record.h>
-#include "daemon/client.h"
+#include <gyrod/client.h>
 #include "model/base/clock.h"
 
 namespace {
@@ -109,7 +109,7 @@ int64_t t_ns_of(const std::string& line) {
 }
 
 // A server that has just bound its path may not be listening yet.
-gyrod::Result<gyrod::client::Connection> connect_retry(const std::string& socket) {
+gyrod::client::Result<gyrod::client::Connection> connect_retry(const std::string& socket) {
     for (int i = 0;; ++i) {
         auto c = gyrod::client::Connection::connect(socket);
         if (c.ok() || i == 100) return c;

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     CLI::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
     gyrod::FakeIioConfig cfg;
     std::string gyro_type = "le:s16/16>>0", accel_type = "le:s16/16>>0", mount, control;
-    bool no_accel = false, no_timestamp = false, no_buffer = false, fixed_clock = false;
+    bool no_accel = false, no_timestamp = false, no_buffer = false, fixed_clock = false, absent = false;
     std::vector<std::string> command;
     app.add_option("--name", cfg.name, "device name")->capture_default_str();
     app.add_option("--label", cfg.label, "device label (none by default)");
@@ -72,6 +72,7 @@ int main(int argc, char** argv) {
     app.add_option("--accel-device", accel_device,
                    "put the accel channels on a second device of this name (iio:device1), as split IMU drivers do");
     app.add_option("--control", control, "FIFO to read control lines from (default: stdin)");
+    app.add_flag("--absent", absent, "the gyro is not there at start: it appears at the first 'restore'");
     app.add_option("command", command, "command to run beside the fake device (after --)")->required();
     app.positionals_at_end();
     CLI11_PARSE(app, argc, argv);
@@ -122,6 +123,13 @@ int main(int argc, char** argv) {
     }
     std::fprintf(stderr, "gyro-fake-iio: %s (%s, %s) streaming %s\n", dev.device_dir().c_str(), cfg.name.c_str(),
                  gyro_type.c_str(), cfg.sim_uri.c_str());
+    if (absent) {
+        if (auto st = dev.remove(); !st.ok()) {
+            std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
+            return 1;
+        }
+        std::fprintf(stderr, "gyro-fake-iio: the gyro is absent until 'restore'\n");
+    }
 
     const pid_t child = ::fork();
     if (child == 0) {

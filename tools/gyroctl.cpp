@@ -1,19 +1,39 @@
-// gyroctl: talk to gyrod. watch | status | devices | recalibrate, --json for raw lines.
+// gyroctl: talk to gyrod. watch | status | devices | recalibrate | reload | wait;
+// --json prints the protocol's lines. Built on libgyrod-client.
+//
+// Exit codes: 0 done; 1 gyrod refused the request, or wait timed out;
+// 2 gyrod could not be reached (or the device is unknown to wait).
 #include <signal.h>
 
+#include <gyrod/client.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#include "daemon/client.h"
-
 namespace {
+namespace gc = gyrod::client;
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-void print_rate(const gyrod::client::Rate& r, int64_t t0_ns) {
+struct Options {
+    std::string socket_path = gc::kDefaultSocket;
+    bool json_out = false;
+    std::string device;
+    gc::WatchOptions watch;
+    double seconds = 0;
+    long long count = 0;
+    std::string state = "calibrated";
+    double timeout_s = 60;
+};
+
+int fail(const gc::Error& e, int code) {
+    std::fprintf(stderr, "gyroctl: %s\n", e.message.c_str());
+    return code;
+}
+
+void print_rate(const gc::Rate& r, int64_t t0_ns) {
     std::printf(
         "%-14s %-13s t=%9.3f s  gyro [%+9.5f %+9.5f %+9.5f] rad/s  bias [%+8.3f %+8.3f %+8.3f] "
         "+/- [%.3f %.3f %.3f] mrad/s%s\n",
@@ -23,94 +43,52 @@ void print_rate(const gyrod::client::Rate& r, int64_t t0_ns) {
     std::fflush(stdout);
 }
 
-void print_status(const std::string& line) {
-    const auto j = nlohmann::json::parse(line, nullptr, false);
-    if (j.is_discarded()) {
-        std::puts(line.c_str());
-        return;
-    }
-    std::printf("uptime %.1f s, %d clients, %llu drops, %llu state writes, %llu write errors%s\n",
-                j.value("uptime_s", 0.0), j.value("clients", 0), (unsigned long long)j.value("drops", 0ull),
-                (unsigned long long)j.value("state_writes", 0ull),
-                (unsigned long long)j.value("state_write_errors", 0ull),
-                j.value("state_unsaved_devices", 0) > 0 ? " (newest state NOT saved, retrying)" : "");
-    for (const auto& d : j.value("devices", nlohmann::json::array())) {
-        const auto b = d.value("bias", std::vector<double>{0, 0, 0});
-        const auto s = d.value("bias_sigma", std::vector<double>{0, 0, 0});
+void print_status(const gc::DaemonStatus& s) {
+    std::printf("uptime %.1f s, %llu clients, %llu drops, %llu state writes, %llu write errors%s\n", s.uptime_s,
+                (unsigned long long)s.clients, (unsigned long long)s.drops, (unsigned long long)s.state_writes,
+                (unsigned long long)s.state_write_errors,
+                s.state_unsaved_devices > 0 ? " (newest state NOT saved, retrying)" : "");
+    for (const auto& d : s.devices) {
         std::printf(
             "%s  %s  (%s)\n  state %s, method %s, still %.2f/%.2f s\n"
             "  bias [%+.4f %+.4f %+.4f] +/- [%.4f %.4f %.4f] mrad/s\n"
             "  rate %.1f Hz (measured %.1f), samples %llu, gaps %llu, non-finite %llu\n",
-            d.value("device", "").c_str(), d.value("source", "").c_str(), d.value("method", "").c_str(),
-            d.value("state", "").c_str(), d.value("method", "").c_str(), d.value("still_s", 0.0),
-            d.value("calib_window_s", 0.0), b[0] * 1e3, b[1] * 1e3, b[2] * 1e3, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3,
-            d.value("rate_hz", 0.0), d.value("rate_measured_hz", 0.0), (unsigned long long)d.value("samples", 0ull),
-            (unsigned long long)d.value("gaps", 0ull), (unsigned long long)d.value("nonfinite", 0ull));
+            d.id.c_str(), d.source.c_str(), d.method.c_str(), d.state.c_str(), d.method.c_str(), d.still_s,
+            d.calib_window_s, d.bias[0] * 1e3, d.bias[1] * 1e3, d.bias[2] * 1e3, d.bias_sigma[0] * 1e3,
+            d.bias_sigma[1] * 1e3, d.bias_sigma[2] * 1e3, d.rate_hz, d.rate_measured_hz, (unsigned long long)d.samples,
+            (unsigned long long)d.gaps, (unsigned long long)d.nonfinite);
+        if (d.state == "no-data" && !d.last_error.empty()) std::printf("  no data: %s\n", d.last_error.c_str());
     }
 }
-}  // namespace
 
-int main(int argc, char** argv) {
-    CLI::App app{"gyroctl - control and watch gyrod"};
-    std::string socket_path = "/run/gyrod/gyrod.sock";
-    bool json_out = false;
-    app.add_option("--socket", socket_path, "gyrod socket")->capture_default_str();
-    app.add_flag("--json", json_out, "print the raw JSON lines");
-    app.require_subcommand(1);
-    auto* watch = app.add_subcommand("watch", "stream corrected rates");
-    double rate = 0, seconds = 0;
-    long long count = 0;
-    bool raw = false;
-    std::string device;
-    watch->add_option("--rate", rate, "decimate to this many lines per second (averaging)");
-    watch->add_flag("--raw", raw, "include uncorrected rates");
-    watch->add_option("--device", device, "only this device");
-    watch->add_option("--count", count, "stop after this many RATE lines");
-    watch->add_option("--seconds", seconds, "stop after this long");
-    auto* status = app.add_subcommand("status", "daemon and device status");
-    status->add_option("--device", device, "only this device");
-    app.add_subcommand("devices", "list devices");
-    auto* recal = app.add_subcommand("recalibrate", "restart calibration");
-    recal->add_option("--device", device, "only this device");
-    CLI11_PARSE(app, argc, argv);
+// One request and its reply line: status, devices, recalibrate, reload.
+int run_request(gc::Client& c, const std::string& cmd, const Options& o) {
+    nlohmann::json req{{"cmd", cmd}};
+    if (!o.device.empty()) req["device"] = o.device;
+    const char* reply = cmd == "status"    ? "STATUS"
+                        : cmd == "devices" ? "DEVICES"
+                        : cmd == "reload"  ? "RELOAD"
+                                           : "RECALIBRATE";
+    auto line = c.request(req.dump(), reply, cmd == "reload" ? 15000 : 5000);
+    if (!line.ok()) {
+        if (o.json_out && line.error().code == gc::Errc::refused)
+            std::puts(nlohmann::json{{"class", "ERROR"}, {"message", line.error().message}}.dump().c_str());
+        return fail(line.error(), line.error().code == gc::Errc::refused ? 1 : 2);
+    }
+    if (cmd == "status" && !o.json_out) {
+        auto s = c.status(o.device);
+        if (!s.ok()) return fail(s.error(), 2);
+        print_status(*s);
+    } else {
+        std::puts(line->c_str());
+    }
+    return 0;
+}
 
-    auto conn = gyrod::client::Connection::connect(socket_path);
-    if (!conn.ok()) {
-        std::fprintf(stderr, "gyroctl: cannot connect: %s\n", conn.error().message.c_str());
-        return 2;
-    }
-    auto version = conn->read_line(2000);
-    if (!version.ok() || !*version) {
-        std::fprintf(stderr, "gyroctl: no VERSION from gyrod\n");
-        return 2;
-    }
-    if (json_out) std::puts((*version)->c_str());
-
-    nlohmann::json req;
-    const std::string cmd = app.get_subcommands().front()->get_name();
-    req["cmd"] = cmd;
-    if (!device.empty()) req["device"] = device;
-    if (cmd == "watch") {
-        if (rate > 0) req["rate"] = rate;
-        if (raw) req["raw"] = true;
-    }
-    if (auto st = conn->send(req.dump()); !st.ok()) {
-        std::fprintf(stderr, "gyroctl: %s\n", st.error().message.c_str());
-        return 2;
-    }
-    if (cmd != "watch") {
-        auto line = conn->read_line(5000);
-        if (!line.ok() || !*line) {
-            std::fprintf(stderr, "gyroctl: no reply\n");
-            return 2;
-        }
-        const std::string cls = gyrod::client::line_class(**line);
-        if (json_out || cls != "STATUS")
-            std::puts((*line)->c_str());
-        else
-            print_status(**line);
-        return cls == "ERROR" ? 1 : 0;
-    }
+int run_watch(gc::Client& c, const Options& o) {
+    gc::WatchOptions w = o.watch;
+    w.device = o.device;
+    if (auto st = c.watch(w); !st.ok()) return fail(st.error(), st.error().code == gc::Errc::refused ? 1 : 2);
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     const auto start = std::chrono::steady_clock::now();
@@ -118,42 +96,87 @@ int main(int argc, char** argv) {
     int64_t t0 = 0;
     std::string last_state;
     while (!g_stop) {
-        if (seconds > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= seconds)
+        if (o.seconds > 0 &&
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= o.seconds)
             break;
-        auto line = conn->read_line(200);
-        if (!line.ok()) {
-            std::fprintf(stderr, "gyroctl: %s\n", line.error().message.c_str());
-            return 1;
-        }
-        if (!*line) continue;
-        if (json_out) {
-            std::puts((*line)->c_str());
+        auto item = c.next(200);
+        if (!item.ok()) return fail(item.error(), 1);
+        if (!*item) continue;
+        if (auto* ev = std::get_if<gc::DeviceEvent>(&**item)) {
+            std::printf("--- %s: %s (%s)\n", ev->device.c_str(), ev->state.c_str(), ev->message.c_str());
+            last_state = ev->state;
             std::fflush(stdout);
-            if (gyrod::client::line_class(**line) == "RATE" && count > 0 && ++got >= count) break;
             continue;
         }
-        auto r = gyrod::client::parse_rate(**line);
-        if (!r) {
-            const std::string cls = gyrod::client::line_class(**line);
-            if (cls == "ERROR") std::fprintf(stderr, "gyroctl: %s\n", (*line)->c_str());
-            if (cls == "DEVICE") {
-                const auto j = nlohmann::json::parse(**line, nullptr, false);
-                if (!j.is_discarded())
-                    std::printf("--- %s: %s (%s)\n", j.value("device", "").c_str(), j.value("state", "").c_str(),
-                                j.value("message", "").c_str());
-                last_state = j.is_discarded() ? last_state : j.value("state", last_state);
-                std::fflush(stdout);
+        const auto& r = std::get<gc::Rate>(**item);
+        if (o.json_out) {
+            nlohmann::json j{{"class", "RATE"},
+                             {"device", r.device},
+                             {"seq", r.seq},
+                             {"t_ns", r.t_ns},
+                             {"gyro", {r.gyro[0], r.gyro[1], r.gyro[2]}},
+                             {"bias", {r.bias[0], r.bias[1], r.bias[2]}},
+                             {"bias_sigma", {r.bias_sigma[0], r.bias_sigma[1], r.bias_sigma[2]}},
+                             {"state", r.state}};
+            if (r.has_raw) j["raw"] = {r.raw[0], r.raw[1], r.raw[2]};
+            if (r.drops) j["drops"] = r.drops;
+            std::puts(j.dump().c_str());
+            std::fflush(stdout);
+        } else {
+            if (t0 == 0) t0 = r.t_ns;
+            if (r.state != last_state) {
+                if (!last_state.empty())
+                    std::printf("--- %s: %s -> %s\n", r.device.c_str(), last_state.c_str(), r.state.c_str());
+                last_state = r.state;
             }
-            continue;
+            print_rate(r, t0);
         }
-        if (t0 == 0) t0 = r->t_ns;
-        if (r->state != last_state) {
-            if (!last_state.empty())
-                std::printf("--- %s: %s -> %s\n", r->device.c_str(), last_state.c_str(), r->state.c_str());
-            last_state = r->state;
-        }
-        print_rate(*r, t0);
-        if (count > 0 && ++got >= count) break;
+        if (o.count > 0 && ++got >= o.count) break;
     }
     return 0;
+}
+
+// 0 reached, 1 timed out, 2 unknown device (or gyrod gone).
+int run_wait(gc::Client& c, const Options& o) {
+    auto st = c.wait_for_state(o.device, o.state, o.timeout_s > 0 ? o.timeout_s : 1e9);
+    if (st.ok()) return 0;
+    return fail(st.error(), st.error().code == gc::Errc::timeout ? 1 : 2);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyroctl - control and watch gyrod"};
+    Options o;
+    app.add_option("--socket", o.socket_path, "gyrod socket")->capture_default_str();
+    app.add_flag("--json", o.json_out, "print the raw JSON lines");
+    app.require_subcommand(1);
+    auto* watch = app.add_subcommand("watch", "stream corrected rates");
+    watch->add_option("--rate", o.watch.rate_hz, "decimate to this many lines per second (averaging)");
+    watch->add_flag("--raw", o.watch.raw, "include uncorrected rates");
+    watch->add_option("--device", o.device, "only this device");
+    watch->add_option("--count", o.count, "stop after this many RATE lines");
+    watch->add_option("--seconds", o.seconds, "stop after this long");
+    auto* status = app.add_subcommand("status", "daemon and device status");
+    status->add_option("--device", o.device, "only this device");
+    app.add_subcommand("devices", "list devices");
+    auto* recal = app.add_subcommand("recalibrate", "restart calibration");
+    recal->add_option("--device", o.device, "only this device");
+    app.add_subcommand("reload", "gyrod reads its configuration again and applies it");
+    auto* wait = app.add_subcommand(
+        "wait", "wait until the devices reach a state: exit 0, 1 on timeout, 2 when gyrod cannot be reached");
+    wait->add_option("--device", o.device, "only this device (default: every device)");
+    wait->add_option("--state", o.state, "calibrated (which moving and tracking also count as), or any state")
+        ->capture_default_str();
+    wait->add_option("--timeout", o.timeout_s, "give up after this long, s (0: never)")->capture_default_str();
+    CLI11_PARSE(app, argc, argv);
+
+    auto c = gc::Client::connect(o.socket_path);
+    if (!c.ok()) return fail(c.error(), 2);
+    if (o.json_out)
+        std::printf("{\"class\":\"VERSION\",\"release\":\"%s\",\"proto\":%d}\n", c->version().release.c_str(),
+                    c->version().proto);
+    const std::string cmd = app.get_subcommands().front()->get_name();
+    if (cmd == "watch") return run_watch(*c, o);
+    if (cmd == "wait") return run_wait(*c, o);
+    return run_request(*c, cmd, o);
 }

@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +50,25 @@ inline std::pair<client::Rate, double> watch_until_calibrated(client::Connection
     }
     FAIL("never calibrated");
     return {};
+}
+
+// Sends `request` and returns the first reply line of `want_class` (RATE lines skipped).
+inline std::string request_reply(client::Connection& c, const std::string& request, const std::string& want_class,
+                                 int timeout_ms = 5000) {
+    REQUIRE(c.send(request).ok());
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (std::chrono::steady_clock::now() < until) {
+        auto line = c.read_line(200);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) == want_class) return **line;
+    }
+    FAIL("no " << want_class << " reply to " << request);
+    return {};
+}
+
+// gyrod's STATUS reply.
+inline nlohmann::json status_json(client::Connection& c) {
+    return nlohmann::json::parse(request_reply(c, R"({"cmd":"status"})", "STATUS"));
 }
 
 inline int count_fds(pid_t pid) {

@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "daemon/client.h"
+#include <gyrod/client.h>
 
 namespace gyrod::test {
 
@@ -99,7 +99,7 @@ private:
 };
 
 // Connects, retrying while the daemon starts; reads the VERSION line.
-inline Result<client::Connection> connect_when_up(const std::string& socket, double timeout_s = 10.0) {
+inline client::Result<client::Connection> connect_when_up(const std::string& socket, double timeout_s = 10.0) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     for (;;) {
         auto c = client::Connection::connect(socket);

@@ -39,13 +39,6 @@ struct FakeIioGyrod {
         proc = std::make_unique<test::Process>(argv, dir / "log");
     }
     std::string log() const { return test::read_file(dir / "log"); }
-    // For a gyrod expected to fail at startup: its exit code (SKIPPED without a namespace).
-    int exit_code() {
-        for (int i = 0; i < 200 && proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
-        const int code = proc->stop();
-        if (code == 77) test::skip("gyro-fake-iio could not make a private mount namespace: " + log());
-        return code;
-    }
     void send_control(const std::string& cmd) {
         const int fd = ::open(control.c_str(), O_WRONLY | O_NONBLOCK);
         REQUIRE(fd >= 0);
@@ -308,6 +301,25 @@ int rates_for(client::Connection& c, double seconds, int* moving = nullptr) {
     }
     return n;
 }
+
+// gyrod serves on with the device listed no-data, `reason` in its source
+// health and in the log.
+void expect_no_data_with(FakeIioGyrod& g, const std::string& reason) {
+    auto c = g.connect();
+    nlohmann::json d;
+    for (int i = 0; i < 50; ++i) {
+        d = device_status(c);
+        if (d["source_health"]["last_error"].get<std::string>().find(reason) != std::string::npos) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    INFO(d.dump() << "\n" << g.log());
+    CHECK(d["state"] == "no-data");
+    CHECK(d["source_health"]["connected"] == false);
+    CHECK(d["source_health"]["last_error"].get<std::string>().find(reason) != std::string::npos);
+    CHECK(g.log().find(reason) != std::string::npos);
+    CHECK(g.proc->running());
+}
+
 }  // namespace
 
 TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro rates flow on when it stops",
@@ -346,14 +358,10 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     CHECK(g.log().find("accel data from fake-accel again") != std::string::npos);
 }
 
-TEST_CASE("IIO: accel= naming no device is a startup error listing the devices found",
+TEST_CASE("IIO: accel= naming no device lists the device as no-data with the devices found, and gyrod serves on",
           "[system][iio][accel][threads]") {
     FakeIioGyrod g({}, "iio:fake-gyro,accel=bmi999-accel");
-    const int code = g.exit_code();
-    const std::string log = g.log();
-    INFO(log);
-    CHECK(code == 1);
-    CHECK(log.find("accel=bmi999-accel: no such device; found iio:device0 (fake-gyro") != std::string::npos);
+    expect_no_data_with(g, "accel=bmi999-accel: no such device; found iio:device0 (fake-gyro");
 }
 
 TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio][threads]") {
@@ -366,26 +374,18 @@ TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[
                        "200 Hz") != std::string::npos);
 }
 
-TEST_CASE("IIO: garbage in in_anglvel_scale is a clear startup error naming the file, not a crash",
+TEST_CASE("IIO: garbage in in_anglvel_scale is a no-data reason naming the file, not a crash",
           "[system][iio][threads]") {
     FakeIioGyrod g({"--scale-text", "0.00026x garbage"});
-    const int code = g.exit_code();
-    const std::string log = g.log();
-    INFO(log);
-    CHECK(code == 1);
-    CHECK(log.find("in_anglvel_scale: cannot parse '0.00026x garbage' as a number") != std::string::npos);
+    expect_no_data_with(g, "in_anglvel_scale: cannot parse '0.00026x garbage' as a number");
 }
 
-TEST_CASE("IIO: a wrong device name lists what was found, a device without a buffer is polled",
+TEST_CASE("IIO: a wrong device name is a no-data reason listing what was found, a device without a buffer is polled",
           "[system][iio][threads]") {
     {
         FakeIioGyrod g({}, "iio:bmi999");
-        const int code = g.exit_code();
-        const std::string log = g.log();
-        INFO(log);
-        CHECK(code == 1);
-        CHECK(log.find("no device named 'bmi999'") != std::string::npos);
-        CHECK(log.find("found iio:device0 (fake-gyro, anglvel)") != std::string::npos);
+        expect_no_data_with(g, "no device named 'bmi999'");
+        CHECK(g.log().find("found iio:device0 (fake-gyro, anglvel)") != std::string::npos);
     }
     {
         const std::string sim = "sim:seed=73,rate=200,bi=0,rrw=0";
@@ -413,9 +413,17 @@ TEST_CASE("IIO: a wrong device name lists what was found, a device without a buf
         }
         CHECK(rate);
         FakeIioGyrod bad({"--trigger", "fake-gyro-dev0"}, "iio:fake-gyro,trigger=nope");
-        for (int i = 0; i < 200 && bad.proc->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
-        CHECK(bad.proc->stop() == 1);
-        INFO(bad.log());
-        CHECK(bad.log().find("no trigger named 'nope'") != std::string::npos);
+        expect_no_data_with(bad, "no trigger named 'nope'");
     }
+}
+
+TEST_CASE("IIO: a gyro absent at start is listed no-data, found when it appears, and calibrates",
+          "[system][iio][threads]") {
+    FakeIioGyrod g({"--absent", "--sim", "sim:seed=79,rate=200,bi=0,rrw=0"}, "iio:fake-gyro");
+    expect_no_data_with(g, "no device named 'fake-gyro'");
+    g.send_control("restore");
+    auto c = g.connect();
+    const auto rates = calibrated_rates(c, 200);
+    check_against_truth(rates, truth_bias("sim:seed=79,rate=200,bi=0,rrw=0"), 0.000266316);
+    CHECK(g.log().find("connected to fake-gyro at 200 Hz") != std::string::npos);
 }

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "drivers/sim_source.h"
-#include "support/test_support.h"
+#include "support/gyrod_fixture.h"
 
 using namespace gyrod;
 using Clock = std::chrono::steady_clock;
@@ -140,17 +140,6 @@ Served served_against_truth(PhoneRun& run, const Watched& w, size_t min_rates) {
     return out;
 }
 
-nlohmann::json status_of(client::Connection& c) {
-    REQUIRE(c.send(R"({"cmd":"status"})").ok());
-    for (int i = 0; i < 5000; ++i) {
-        auto line = c.read_line(2000);
-        REQUIRE((line.ok() && *line));
-        if (client::line_class(**line) == "STATUS") return nlohmann::json::parse(**line);
-    }
-    FAIL("no STATUS");
-    return {};
-}
-
 void check_bias(const client::Rate& last, const std::vector<TruthRow>& truth) {
     REQUIRE(!truth.empty());
     for (int a = 0; a < 3; ++a) {
@@ -214,7 +203,7 @@ TEST_CASE("phone: 10 % garbage lines lose no valid sample, 200 ppm skew and 5 ms
         {"--sim=sim:seed=95,rate=200,bi=0,rrw=0", "--garbage-pct", "10", "--skew-ppm", "200", "--jitter-ms", "5"}, 15);
     auto c = run.connect();
     const Watched w = watch_for(c, 13.0);
-    const nlohmann::json st = status_of(c);
+    const nlohmann::json st = test::status_json(c);
     const auto [truth, idx] = served_against_truth(run, w, 2000);
     INFO(run.log());
     size_t lost = 0;
@@ -285,7 +274,7 @@ TEST_CASE("phone: duplicated and reordered lines are dropped and counted, the se
                  {"--sim=sim:seed=98,rate=200,bi=0,rrw=0", "--dup-pct", "5", "--reorder-pct", "5"}, 6);
     auto c = run.connect();
     const Watched w = watch_for(c, 4.0);
-    const nlohmann::json st = status_of(c);
+    const nlohmann::json st = test::status_json(c);
     INFO(run.log());
     REQUIRE(w.rates.size() > 500);
     for (size_t i = 1; i < w.rates.size(); ++i) REQUIRE(w.rates[i].t_ns > w.rates[i - 1].t_ns);

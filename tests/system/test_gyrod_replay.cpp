@@ -47,8 +47,9 @@ std::string fmt_vec(const nlohmann::json& a) {
 // One boot: gyrod replays `csv` as fast as it reads, then reports.
 std::vector<std::string> replay_boot(const test::TempDir& dir, const std::string& csv, int boot) {
     const std::string log_path = dir / ("log" + std::to_string(boot));
+    // --debug=daemon: the repeated moving/tracking changes go to debug, and every change is compared.
     test::Process gyrod({GYROD_BIN, "--source", "file:" + csv + ",speed=0", "--socket", dir / "s", "--state-dir",
-                         dir / "state", "--config", "/dev/null"},
+                         dir / "state", "--config", "/dev/null", "--debug=daemon"},
                         log_path);
     auto c = test::connect_when_up(dir / "s");
     INFO(test::read_file(log_path));
@@ -65,7 +66,7 @@ std::vector<std::string> replay_boot(const test::TempDir& dir, const std::string
     REQUIRE(gyrod.stop() == 0);
 
     std::vector<std::string> out = {"boot " + std::to_string(boot)};
-    // "gyrod: info: DEVICE: FROM -> TO (bias [...] rad/s, sigma S, still T s)"
+    // "gyrod: info: DEVICE: FROM -> TO (bias [...] rad/s, sigma S, still T s)" (or debug)
     std::istringstream log(test::read_file(log_path));
     for (std::string l; std::getline(log, l);)
         if (l.find(" -> ") != std::string::npos && l.find("(bias [") != std::string::npos) {

@@ -69,12 +69,13 @@ struct NotifySocket {
 };
 }  // namespace
 
-TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 only while samples flow", "[system][systemd]") {
+TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 while the loop turns, data or not",
+          "[system][systemd]") {
     if (!have("systemd-socket-activate")) test::skip("systemd-socket-activate is not installed");
     test::TempDir dir;
     NotifySocket notify(dir / "notify");
     const int port = 30000 + int(::getpid() % 20000);
-    // The phone streams for 4 s, then stops: the source stalls.
+    // The phone streams for 4 s, then stops: the source stalls, and gyrod serves on.
     test::Process phone({std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim", "--format", "sensorstream", "--to",
                          "udp:127.0.0.1:" + std::to_string(port), "--seconds", "4", "--sim", "sim:seed=3,rate=200"},
                         dir / "phone.log");
@@ -97,11 +98,12 @@ TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 only whi
     CHECK(test::read_file(dir / "gyrod.log").find("serving on the socket systemd passed") != std::string::npos);
     CHECK_FALSE(std::filesystem::exists(dir / "own.sock"));  // it used the passed socket, not its own
 
-    bool ready = false, status_clients = false;
+    bool ready = false, status_clients = false, no_data_status = false;
     std::vector<double> pings;
     for (const auto& [t, m] : msgs) {
         if (m.find("READY=1") != std::string::npos) ready = true;
         if (m.find("STATUS=") != std::string::npos && m.find("client") != std::string::npos) status_clients = true;
+        if (m.find("STATUS=") != std::string::npos && m.find("no-data") != std::string::npos) no_data_status = true;
         if (m.find("WATCHDOG=1") != std::string::npos) pings.push_back(t);
     }
     std::string all;
@@ -109,18 +111,47 @@ TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 only whi
     INFO(all);
     CHECK(ready);
     CHECK(status_clients);
-    // Pings at half the 1 s interval while data flows (the first ~4 s), none once it stalls.
-    REQUIRE(pings.size() >= 3);
-    const double last_ping = pings.back();
-    CHECK(last_ping < 6.0);
-    CHECK(msgs.back().first > last_ping);  // still alive and reporting (STATUS no-data) after the last ping
-    bool no_data_status = false;
-    for (const auto& [t, m] : msgs)
-        if (m.find("STATUS=") != std::string::npos && m.find("no-data") != std::string::npos) no_data_status = true;
-    CHECK(no_data_status);
+    CHECK(no_data_status);  // the stall is a state, told to systemd
+    // Pings at half the 1 s interval all along: before, during and after the stall.
+    REQUIRE(pings.size() >= 8);
+    CHECK(pings.back() > 6.5);
+    for (size_t i = 1; i < pings.size(); ++i) CHECK(pings[i] - pings[i - 1] < 0.9);
 }
 
-TEST_CASE("systemd: the unit files verify and the service's exposure is at most 2.0", "[system][systemd]") {
+TEST_CASE("systemd: a tcp-listen source without a peer keeps the watchdog fed, a stopped loop does not",
+          "[system][systemd]") {
+    test::TempDir dir;
+    NotifySocket notify(dir / "notify");
+    const int port = 30000 + int((::getpid() + 7) % 20000);
+    const auto t0 = Clock::now();
+    ::setenv("NOTIFY_SOCKET", (dir / "notify").c_str(), 1);
+    ::setenv("WATCHDOG_USEC", "1000000", 1);
+    test::Process gyrod(
+        {GYROD_BIN, "--config", "/dev/null", "--source", "tcp-listen:127.0.0.1:" + std::to_string(port) + ",format=csv",
+         "--socket", dir / "s", "--state-dir", dir / "state"},
+        dir / "gyrod.log");
+    ::unsetenv("NOTIFY_SOCKET");
+    ::unsetenv("WATCHDOG_USEC");
+    // Three seconds of no peer at all, then the loop stopped for two, then on again.
+    auto before = notify.collect(3.0, t0);
+    ::kill(gyrod.pid(), SIGSTOP);
+    auto stopped = notify.collect(2.0, t0);
+    ::kill(gyrod.pid(), SIGCONT);
+    auto after = notify.collect(2.0, t0);
+    auto count = [](const std::vector<std::pair<double, std::string>>& m) {
+        int n = 0;
+        for (const auto& [t, s] : m) n += s.find("WATCHDOG=1") != std::string::npos;
+        return n;
+    };
+    INFO(test::read_file(dir / "gyrod.log"));
+    CHECK(count(before) >= 4);
+    CHECK(count(stopped) <= 1);  // one may have been on its way when the signal came
+    CHECK(count(after) >= 3);
+    CHECK(gyrod.running());
+}
+
+TEST_CASE("systemd: the unit files verify, the service reloads by SIGHUP, and its exposure is at most 2.0",
+          "[system][systemd]") {
     if (!have("systemd-analyze")) test::skip("systemd-analyze is not installed");
     test::TempDir dir;
     // verify wants ExecStart= to exist: point it at the built binary.
@@ -128,13 +159,25 @@ TEST_CASE("systemd: the unit files verify and the service's exposure is at most 
     std::string unit((std::istreambuf_iterator<char>(in)), {});
     unit = std::regex_replace(unit, std::regex("/usr/sbin/gyrod"), GYROD_BIN);
     std::ofstream(dir / "gyrod.service") << unit;
-    std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.socket", dir / "gyrod.socket");
+    std::ifstream win(std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod-wait-calibrated.service");
+    std::string wait_unit((std::istreambuf_iterator<char>(win)), {});
+    wait_unit =
+        std::regex_replace(wait_unit, std::regex("/usr/bin/gyroctl"), std::string(GYROD_TOOLS_DIR) + "/gyroctl");
+    std::ofstream(dir / "gyrod-wait-calibrated.service") << wait_unit;
+    for (const char* f : {"gyrod.socket", "gyrod-calibrated.target"})
+        std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/systemd/" + f, dir / f);
     int st = 0;
+    // Documentation=man:... must resolve: the pages built beside the binaries.
     const std::string verify =
-        run_capture("systemd-analyze verify " + (dir / "gyrod.service") + " " + (dir / "gyrod.socket"), st);
+        run_capture("MANPATH=" + std::string(GYROD_BUILD_DIR) + "/man systemd-analyze verify " +
+                        (dir / "gyrod.service") + " " + (dir / "gyrod.socket") + " " +
+                        (dir / "gyrod-wait-calibrated.service") + " " + (dir / "gyrod-calibrated.target"),
+                    st);
     INFO(verify);
     CHECK(st == 0);
     CHECK(verify.find("gyrod") == std::string::npos);  // no complaint names our units
+    CHECK(unit.find("ExecReload=/bin/kill -HUP $MAINPID") != std::string::npos);
+    CHECK(unit.find("Documentation=man:gyrod(8)") != std::string::npos);
     const std::string sec = run_capture(
         "systemd-analyze security --offline=yes " + std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service", st);
     std::smatch m;
@@ -157,9 +200,10 @@ TEST_CASE("cmake --install into a DESTDIR puts everything in its FHS place", "[s
                       etc = std::string(GYROD_INSTALL_SYSCONFDIR).substr(1);
     for (const std::string f :
          {"sbin/gyrod", "bin/gyroctl", "bin/gyro-sim", "bin/gyro-phone-sim", "bin/gyro-fake-iio",
-          "lib/systemd/system/gyrod.service", "lib/systemd/system/gyrod.socket", "lib/udev/rules.d/70-gyrod.rules",
-          "lib/sysusers.d/gyrod.conf", "lib/tmpfiles.d/gyrod.conf", "share/gyrod/gyrod-cnn.json",
-          "share/doc/gyrod/README.md"}) {
+          "lib/systemd/system/gyrod.service", "lib/systemd/system/gyrod.socket",
+          "lib/systemd/system/gyrod-wait-calibrated.service", "lib/systemd/system/gyrod-calibrated.target",
+          "lib/udev/rules.d/70-gyrod.rules", "lib/sysusers.d/gyrod.conf", "lib/tmpfiles.d/gyrod.conf",
+          "share/gyrod/gyrod-cnn.json", "share/doc/gyrod/README.md"}) {
         INFO(prefix + "/" + f);
         CHECK(std::filesystem::exists(dir / (prefix + "/" + f)));
     }

@@ -5,7 +5,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "daemon/client.h"
+#include <gyrod/client.h>
 #include "daemon/event_loop.h"
 #include "daemon/protocol.h"
 #include "daemon/server.h"
@@ -26,11 +26,13 @@ struct ServerRig {
         REQUIRE(loop.init().ok());
         opt.socket_path = dir / "s";
         opt.max_request_bytes = max_request_bytes;
-        server = std::make_unique<Server>(opt, loop, std::vector<std::string>{"dev-a", "dev-b"}, rate_hz,
-                                          [this](const Request&, const ClientInfo&) {
-                                              ++handled;
-                                              return std::string("{\"class\":\"STATUS\"}\n");
-                                          });
+        server = std::make_unique<Server>(opt, loop, [this](const Request&, const ClientInfo&) {
+            ++handled;
+            return std::string("{\"class\":\"STATUS\"}\n");
+        });
+        server->set_device(0, "dev-a");
+        server->set_device(1, "dev-b");
+        server->set_max_rate(rate_hz);
         REQUIRE(server->listen().ok());
     }
     void turn(int times = 3) {

@@ -1,0 +1,225 @@
+// libgyrod-client: a C++ client of gyrod, the IMU gyro bias daemon, over its
+// Unix socket (protocol v1, gyrod-protocol(7)). This header and the others in
+// <gyrod/> stand alone: they include only the standard library.
+//
+//   auto c = gyrod::client::Client::connect();          // /run/gyrod/gyrod.sock
+//   if (!c) { std::cerr << c.error().message; return; }
+//   c->wait_calibrated("", 30);                          // every device, 30 s at most
+//   c->watch({.rate_hz = 10});
+//   while (auto item = c->next(1000))
+//       if (*item)
+//           if (auto* r = std::get_if<gyrod::client::Rate>(&**item)) use(r->gyro);
+//
+// A Client is one connection; it is not thread-safe (use one per thread).
+// Errors are values (Result), typed by Errc; nothing throws.
+#pragma once
+#include <cassert>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#if defined(GYROD_CLIENT_BUILD)
+#define GYROD_CLIENT_API __attribute__((visibility("default")))
+#else
+#define GYROD_CLIENT_API
+#endif
+
+namespace gyrod::client {
+
+inline constexpr const char* kDefaultSocket = "/run/gyrod/gyrod.sock";
+inline constexpr int kProtocolVersion = 1;  // what this library speaks
+
+// --- Errors -----------------------------------------------------------------
+
+enum class Errc {
+    connect_failed = 1,  // no gyrod at the socket (system_errno says why: ENOENT, ECONNREFUSED, EACCES)
+    closed,              // gyrod closed the connection
+    timeout,             // no answer (or no state reached) in time
+    protocol,            // a line that is not protocol v1
+    version_mismatch,    // gyrod speaks another protocol version
+    refused,             // gyrod answered with an ERROR line; message is its text
+    io,                  // a send or receive failed (system_errno)
+};
+GYROD_CLIENT_API const char* to_string(Errc code);
+
+struct Error {
+    Errc code = Errc::io;
+    int system_errno = 0;
+    std::string message;  // for people: what failed and why
+};
+
+template <class T>
+class Result {
+public:
+    Result(T value) : v_(std::move(value)) {}      // NOLINT: implicit on purpose
+    Result(Error error) : v_(std::move(error)) {}  // NOLINT
+    bool ok() const { return v_.index() == 0; }
+    explicit operator bool() const { return ok(); }
+    T& value() {
+        assert(ok());
+        return std::get<0>(v_);
+    }
+    const T& value() const {
+        assert(ok());
+        return std::get<0>(v_);
+    }
+    T& operator*() { return value(); }
+    const T& operator*() const { return value(); }
+    T* operator->() { return &value(); }
+    const T* operator->() const { return &value(); }
+    const Error& error() const {
+        assert(!ok());
+        return std::get<1>(v_);
+    }
+
+private:
+    std::variant<T, Error> v_;
+};
+
+struct Ok {};
+using Status = Result<Ok>;
+
+// --- What gyrod sends ---------------------------------------------------------
+
+struct Version {
+    std::string release;  // gyrod's version, e.g. "0.2.0"
+    int proto = 0;        // protocol version
+};
+
+// One served sample: RATE (JSON) or a binary record.
+struct Rate {
+    std::string device;                // id (JSON), or the device index as text (binary)
+    uint64_t seq = 0;                  // per device; a jump means samples were lost
+    int64_t t_ns = 0;                  // CLOCK_MONOTONIC, ns
+    double gyro[3] = {0, 0, 0};        // corrected angular rate, body frame (rad/s)
+    double bias[3] = {0, 0, 0};        // the bias removed (rad/s)
+    double bias_sigma[3] = {0, 0, 0};  // its 1-sigma (rad/s)
+    bool has_raw = false;
+    double raw[3] = {0, 0, 0};  // uncorrected rate, with raw=true (rad/s)
+    std::string state;          // prior, waiting-still, calibrating, calibrated, moving, tracking
+    uint64_t drops = 0;         // records this client lost by reading too slowly
+};
+
+// A DEVICE event: a device's data stopped, flows again, or it was removed.
+struct DeviceEvent {
+    std::string device, state, message;
+};
+
+using WatchItem = std::variant<Rate, DeviceEvent>;
+
+struct DeviceInfo {
+    std::string id, source;  // the device id, and its source URI
+    double rate_hz = 0;
+    int index = 0;  // the binary record's device index
+};
+
+struct DeviceStatus {
+    std::string id, source, state, method;  // state "no-data" while a device has none
+    double rate_hz = 0, rate_measured_hz = 0;
+    double bias[3] = {0, 0, 0}, bias_sigma[3] = {0, 0, 0};  // rad/s
+    bool still = false;
+    double still_s = 0, calib_window_s = 0;
+    uint64_t samples = 0, gaps = 0, nonfinite = 0, rejected = 0;
+    bool connected = false;  // the source's link
+    std::string last_error;  // why a device has no data, when it says
+};
+
+struct DaemonStatus {
+    double uptime_s = 0;
+    uint64_t clients = 0, drops = 0, state_writes = 0, state_write_errors = 0, state_unsaved_devices = 0;
+    std::vector<DeviceStatus> devices;
+    std::string json;  // the STATUS line as gyrod sent it, for fields this library does not name
+};
+
+struct WatchOptions {
+    std::string device;   // "" = every device
+    double rate_hz = 0;   // 0 = every sample; else averaged to this rate (Hz)
+    bool raw = false;     // also the uncorrected rate (JSON only)
+    bool binary = false;  // fixed 96-byte records instead of JSON lines
+};
+
+// True for the states a calibrated device is in: calibrated, moving, tracking.
+GYROD_CLIENT_API bool is_calibrated_state(std::string_view state);
+
+// --- The protocol's lines ---------------------------------------------------
+
+// A RATE line; nullopt for any other class or a malformed line.
+GYROD_CLIENT_API std::optional<Rate> parse_rate(std::string_view line);
+// One binary record (<gyrod/binary_record.h>); nullopt if the magic or size is wrong.
+GYROD_CLIENT_API std::optional<Rate> parse_binary_rate(const char* record, size_t size);
+// The "class" of a line, or "" if it is not a JSON object with one.
+GYROD_CLIENT_API std::string line_class(std::string_view line);
+
+// A connection that sends request lines and reads reply lines and records.
+class GYROD_CLIENT_API Connection {
+public:
+    static Result<Connection> connect(const std::string& socket_path = kDefaultSocket);
+    Connection(Connection&& other) noexcept;
+    Connection& operator=(Connection&& other) noexcept;
+    Connection(const Connection&) = delete;
+    Connection& operator=(const Connection&) = delete;
+    ~Connection();
+
+    Status send(std::string_view request_line);  // appends '\n' if missing
+    // One line without its '\n'; nullopt on timeout; Errc::closed at EOF.
+    Result<std::optional<std::string>> read_line(int timeout_ms);
+    // Exactly n bytes (binary records); nullopt on timeout.
+    Result<std::optional<std::string>> read_bytes(size_t n, int timeout_ms);
+    // The next byte without taking it ('{' starts a line, 'G' a binary record); nullopt on timeout.
+    Result<std::optional<char>> peek(int timeout_ms);
+    int fd() const { return fd_; }
+
+private:
+    explicit Connection(int fd) : fd_(fd) {}
+    Result<bool> fill(int timeout_ms);
+    int fd_ = -1;
+    std::string buf_;
+    size_t scan_ = 0;
+};
+
+// --- The client -------------------------------------------------------------
+
+class GYROD_CLIENT_API Client {
+public:
+    // Connects and reads gyrod's VERSION line: Errc::version_mismatch when it
+    // speaks another protocol version.
+    static Result<Client> connect(const std::string& socket_path = kDefaultSocket, int timeout_ms = 2000);
+    const Version& version() const { return version_; }
+
+    Result<DaemonStatus> status(const std::string& device = "", int timeout_ms = 5000);
+    Result<std::vector<DeviceInfo>> devices(int timeout_ms = 5000);
+    // The devices whose calibration restarts.
+    Result<std::vector<std::string>> recalibrate(const std::string& device = "", int timeout_ms = 5000);
+    // gyrod reads its configuration again; the RELOAD line says what changed.
+    Result<std::string> reload(int timeout_ms = 10000);
+
+    // From now on, next() returns records: Rate lines (or binary records) and DEVICE events.
+    Status watch(const WatchOptions& options = {}, int timeout_ms = 5000);
+    Status unwatch(int timeout_ms = 5000);
+    // The next record; nullopt when none came within timeout_ms.
+    Result<std::optional<WatchItem>> next(int timeout_ms);
+
+    // Until `device` ("" = every device) is calibrated (calibrated, moving or
+    // tracking), or in `state` for wait_for_state(); Errc::timeout after timeout_s.
+    Status wait_calibrated(const std::string& device, double timeout_s);
+    Status wait_for_state(const std::string& device, const std::string& state, double timeout_s);
+
+    // The connection underneath, for requests this library does not name.
+    Connection& connection() { return conn_; }
+    // One request line, and the reply line of `reply_class` (Errc::refused for an ERROR).
+    Result<std::string> request(const std::string& line, const std::string& reply_class, int timeout_ms);
+
+private:
+    explicit Client(Connection conn) : conn_(std::move(conn)) {}
+    Connection conn_;
+    Version version_;
+    bool binary_ = false;
+    std::vector<std::string> pending_;  // DEVICE events read while waiting for a reply
+};
+
+}  // namespace gyrod::client

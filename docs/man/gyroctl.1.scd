@@ -1,0 +1,71 @@
+gyroctl(1)
+
+# NAME
+
+gyroctl - watch and control gyrod
+
+# SYNOPSIS
+
+*gyroctl* [*--socket* _PATH_] [*--json*] _COMMAND_ [_OPTIONS_]
+
+# DESCRIPTION
+
+*gyroctl* talks to *gyrod*(8) over its Unix socket (*gyrod-protocol*(7)).
+
+# OPTIONS
+
+*-h*, *--help*
+	Print the options (of a command, after it) and exit.
+
+*--socket* _PATH_
+	gyrod's socket (default /run/gyrod/gyrod.sock).
+
+*--json*
+	Print the protocol's lines as they come instead of text.
+
+# COMMANDS
+
+*watch* [*--rate* _HZ_] [*--raw*] [*--device* _ID_] [*--count* _N_] [*--seconds* _S_]
+	Stream corrected rates with the bias and its sigma, and the state changes.
+	*--rate* averages to that many lines per second; *--raw* adds the
+	uncorrected rate; *--count* and *--seconds* stop after that many lines or
+	that long.
+
+*status* [*--device* _ID_]
+	gyrod's and each device's status: state, method, bias and sigma, rates,
+	counters, and why a device has no data.
+
+*devices*
+	The devices, their sources and rates.
+
+*recalibrate* [*--device* _ID_]
+	Calibration starts again at the next stillness.
+
+*reload*
+	gyrod reads its configuration again and applies it (as SIGHUP does); the
+	reply says which devices were added, removed, restarted or left, and which
+	settings wait for a restart.
+
+*wait* [*--device* _ID_] [*--state* _STATE_] [*--timeout* _S_]
+	Wait until every device (or _ID_) is in _STATE_; *calibrated* (the
+	default) is also reached by moving and tracking, which follow it.
+	*--timeout* gives up after _S_ seconds (default 60, 0 never). For units:
+	*gyrod-wait-calibrated.service* runs it before *gyrod-calibrated.target*.
+
+# EXIT STATUS
+
+0: done (for *wait*: the state is reached). 1: gyrod refused the request, or
+*wait* timed out. 2: gyrod could not be reached, or *wait* was given a device
+gyrod does not know.
+
+# EXAMPLES
+
+```
+gyroctl watch --rate 5
+gyroctl --json status
+gyroctl wait --timeout 30 && start-navigation
+```
+
+# SEE ALSO
+
+*gyrod*(8), *gyrod.conf*(5), *gyrod-protocol*(7)

@@ -1,0 +1,107 @@
+gyrod-protocol(7)
+
+# NAME
+
+gyrod-protocol - the protocol gyrod serves on its Unix socket, version 1
+
+# DESCRIPTION
+
+Newline-delimited JSON over a Unix stream socket (default
+_/run/gyrod/gyrod.sock_, mode 0660, group gyrod). Every line gyrod sends is a
+JSON object with a *class*. Usable by hand:
+
+```
+socat - UNIX-CONNECT:/run/gyrod/gyrod.sock
+```
+
+On connect gyrod sends *{"class":"VERSION","release":"0.2.0","proto":1}*.
+*proto* changes only with incompatible changes; new fields and classes may be
+added within a version, so a client ignores what it does not know.
+
+# REQUESTS
+
+One JSON object per line, with a string *cmd*. A key given twice, an unknown
+key, or a value out of range is an ERROR; the connection stays.
+
+*{"cmd":"watch"}*
+	*WATCH*, then one *RATE* line per sample of every device. Options:
+	*"device":"ID"* (one device), *"rate":HZ* (0, every sample, or 0.01 to
+	100000: the corrected rate, raw rate and bias averaged over each period),
+	*"raw":true* (the uncorrected rate too), *"format":"binary"* (fixed
+	records, below).
+
+*{"cmd":"unwatch"}*
+	*{"class":"WATCH","enable":false}*; records stop.
+
+*{"cmd":"status"}* [*"device"*]
+	*STATUS*: uptime, clients, drops, state writes, and per device its source,
+	rates, state, method, bias and sigma, still time, counters and the
+	source's health (*connected*, *reconnects*, *stalls*, *overruns*,
+	*time_errors*, *last_error*, and the source's own figures).
+
+*{"cmd":"devices"}*
+	*DEVICES*: each device's id, source URI, rate and index.
+
+*{"cmd":"recalibrate"}* [*"device"*]
+	*RECALIBRATE* with the devices whose calibration restarts.
+
+*{"cmd":"reload"}*
+	gyrod reads its configuration again: *RELOAD* with the devices *added*,
+	*removed*, *restarted* and *unchanged*, and the settings that
+	*needs_restart*; or an ERROR naming file:line, and nothing changes.
+
+*{"cmd":"version"}*
+	*VERSION* again.
+
+# REPLIES AND EVENTS
+
+*RATE*
+	*device*, *seq* (per device; a jump means lost samples), *t_ns*
+	(CLOCK_MONOTONIC), *gyro* (corrected rate, body frame, rad/s), *bias*,
+	*bias_sigma* (rad/s), *state* (prior, waiting-still, calibrating,
+	calibrated, moving, tracking), *raw* with raw=true, and *drops* once this
+	client has lost records by reading too slowly.
+
+*DEVICE*
+	*device*, *state*, *message*: a device's data stopped (state no-data, with
+	the reason), flows (again), or the device was removed or restarted by a
+	reload. RATE lines pause in between; the connection stays.
+
+*ERROR*
+	*message*: what was wrong with a request.
+
+# BINARY RECORDS
+
+With *"format":"binary"*, each sample is a 96-byte little-endian record after
+the WATCH line: u32 magic 0x31525947 ("GYR1"), u16 size 96, u16 flags 0, u32
+device index (as in DEVICES), u32 state code (0 prior, 1 waiting-still, 2
+calibrating, 3 calibrated, 4 moving, 5 tracking), u64 seq, i64 t_ns, f64[3]
+gyro, f64[3] bias, f32[3] bias sigma, u32 drops (saturating). Replies still
+come as JSON lines: a line starts with *{*, a record with the magic.
+_<gyrod/binary_record.h>_ decodes one.
+
+# CLIENT LIMITS
+
+*Queue*: a watching client is sent records as fast as it reads; what it has
+not read waits in a queue of about *client-queue* seconds (default 1) of the
+fastest device's samples, at least 16 and at most 8192 records. When the queue
+is full the oldest record is dropped and counted (*drops*); a client full for
+*client-stall-timeout* seconds (default 5) is disconnected. Memory grows with
+what a client has queued, not at connect.
+
+*Clients*: at most *max-clients* (default 64). When all places are taken, a
+client that has neither watched nor asked anything for 60 s gives its place to
+the new one (and gyrod logs it); else the new client gets an ERROR and is
+closed. gyrod accepts at most 8 connections per wake-up, so a client
+connecting in a loop cannot starve the others.
+
+*Requests*: at most 4096 bytes a line; a longer line gets an ERROR and is
+discarded up to its newline. Replies not read are kept up to 1 MiB.
+
+*Half-close*: a client that closes its sending side still gets the replies to
+what it asked, then the connection closes (a watching client is served until
+it closes the connection).
+
+# SEE ALSO
+
+*gyrod*(8), *gyroctl*(1)

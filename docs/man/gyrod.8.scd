@@ -1,0 +1,193 @@
+gyrod(8)
+
+# NAME
+
+gyrod - IMU gyro bias calibration daemon
+
+# SYNOPSIS
+
+*gyrod* [*--config* _FILE_] [*--source* _URI_]... [_OPTIONS_]
+
+# DESCRIPTION
+
+Low-cost MEMS gyros wake up with a new bias at every power-up. *gyrod* reads
+gyros (Linux IIO devices, phone sensor streams, recordings or a simulated
+device), detects when the platform is still, estimates the bias from the first
+still second (a small CNN fused with the bias remembered from earlier boots of
+the same device), refines it whenever the platform is still again, keeps it in
+a state file per device, and serves bias-corrected angular rates with the bias
+and its uncertainty to any number of clients on a Unix socket
+(*gyrod-protocol*(7)).
+
+Options come from the configuration file (*gyrod.conf*(5)) and the command
+line, which wins; a *--source* on the command line replaces the file's sources.
+
+# SOURCES
+
+One *--source* per device:
+
+*sim:*[_key_=_value_,...]
+	A simulated gyro following the seed paper's error model (seed=, rate=,
+	scenario=, noise=, bi=, rrw=, ...).
+
+*file:*_PATH_[,speed=_X_][,loop=1][,units=deg/s][,device=_ID_]
+	A recording (phyphox, Xsens DOT or generic CSV), replayed; speed=0 is as
+	fast as it is read.
+
+*iio:*[_NAME_][@_CONTEXT_][,rate=_HZ_][,trigger=_T_][,mount=_M_][,accel=_NAME_][,buffer_ms=_MS_]
+	A Linux IIO gyro through libiio. Without a name, the first device with
+	angular-rate channels.
+
+*serial:*_TTY_[,_BAUD_], *udp:*[_ADDR_]:_PORT_, *tcp:*_HOST_:_PORT_, *tcp-listen:*[_ADDR_]:_PORT_
+	A phone's sensor-streaming app; format=hyperimu, sensorstream, phyphox,
+	csv or auto.
+
+# OPTIONS
+
+*-h*, *--help*
+	Print the options and exit.
+
+*--version*
+	Print the version and exit.
+
+*--config* _FILE_
+	The configuration file (default /etc/gyrod/gyrod.conf; a missing default
+	file is no error). */dev/null* reads none.
+
+*--print-config*
+	Print the effective configuration, as a file that reads back the same, and
+	exit.
+
+*--source* _URI_
+	A device; repeatable.
+
+*--socket* _PATH_
+	The Unix socket to serve (default /run/gyrod/gyrod.sock). A file already
+	there is replaced only when it is a socket no live gyrod answers on. Under
+	systemd's socket activation the passed socket is used instead.
+
+*--socket-group* _GROUP_
+	The group that owns the socket (mode 0660).
+
+*--state-dir* _DIR_
+	Where the state files are kept, one per device (default /var/lib/gyrod).
+
+*--calib-window* _S_
+	Still seconds that make the first estimate (default 1).
+
+*--target-sigma* _RAD/S_
+	Refining stops once the bias sigma is below this (default 0.0001).
+
+*--max-bias* _RAD/S_
+	Bias estimates beyond this are rejected as absurd (default 0.2).
+
+*--noise-density* _N_
+	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
+	the device's history, or learns it (default 0).
+
+*--bias-instability* _B_
+	The gyro's bias instability, rad/s (default 0: unknown).
+
+*--rrw* _K_
+	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown).
+
+*--repeatability* _RAD/S_
+	The turn-on bias spread assumed until a device's history tells (default
+	0.005).
+
+*--history-boots* _N_
+	Boots remembered per device for the prior (default 32).
+
+*--state-write-interval* _S_
+	Least time between steady-state writes of a state file (default 60).
+
+*--state-retry-interval* _S_
+	A failed state write is tried again this often (default 5).
+
+*--no-data-timeout* _S_
+	A device without samples this long is in state no-data (default 1).
+
+*--max-clients* _N_
+	Clients served at once (default 64); beyond, an idle one gives its place,
+	else the new one is refused.
+
+*--client-queue* _S_
+	Each watching client's queue, in seconds of data (default 1).
+
+*--client-stall-timeout* _S_
+	A client whose queue stays full this long is disconnected (default 5).
+
+*--weights* _FILE_
+	The CNN weight file (default: the installed one).
+
+*--no-cnn*
+	Classical estimator only.
+
+*--rt-priority* _N_
+	SCHED_FIFO priority 1..99 with locked memory; 0 is normal scheduling.
+
+*--gpio-led* _LINE_, *--gpio-button* _LINE_, *--gpio-stationary* _LINE_
+	GPIO lines: CHIP:OFFSET (gpiochip0:17) or a line name, *!* for active-low.
+	The LED is on while calibrating, off once calibrated and blinks on a fault
+	(a device without data, a state that cannot be saved); the button
+	recalibrates; the stationary input declares the platform still while
+	asserted and forbids calibration while released.
+
+*--gpio-debounce* _S_
+	Button debounce (default 0.05).
+
+*--gpio-required*
+	A configured GPIO line that is missing fails the start instead of a
+	warning.
+
+*-v*, *--verbose*
+	Debug lines from every module.
+
+*--debug* _CATEGORIES_
+	Debug lines from these modules only: daemon, server, state, gpio, iio,
+	phone, file, or all.
+
+# SIGNALS
+
+*SIGTERM*, *SIGINT*
+	Save every device's state and exit.
+
+*SIGHUP*
+	Read the configuration again (as *gyroctl reload* does). Sources added
+	start, removed ones stop, changed ones restart; unchanged devices keep
+	their calibration, their clients and their sequence numbers. An invalid
+	file is refused with file:line in the log, and the running configuration
+	stays. Settings that cannot change in a running gyrod (the socket, the
+	state directory, GPIO, client limits, the CNN) are reported as taking effect
+	at the next start.
+
+# SERVICE
+
+As a systemd service (*gyrod.service*, *gyrod.socket*), gyrod runs as user
+gyrod, sends READY=1 once its configuration is valid and its socket bound
+(whether its devices are there or not), and feeds the watchdog while its event
+loop turns. A device that is missing, unplugged or not yet connected is a
+device state (no-data, with the reason, in STATUS and DEVICE lines, STATUS=
+and the LED), never a restart; it is tried again, 1 s growing to 30 s, and
+calibrates once it appears. *gyrod-calibrated.target* is reached once every
+device is calibrated (*gyrod-wait-calibrated.service*, *gyroctl wait*).
+
+# EXIT STATUS
+
+0 on a clean shutdown; 1 when the configuration or the socket is unusable at
+startup; 70 on an internal error.
+
+# FILES
+
+_/etc/gyrod/gyrod.conf_
+	The configuration (*gyrod.conf*(5)).
+
+_/var/lib/gyrod/ID.state_
+	A device's state: bias, sigma, noise density, the history of its boots.
+
+_/run/gyrod/gyrod.sock_
+	The client socket.
+
+# SEE ALSO
+
+*gyroctl*(1), *gyrod.conf*(5), *gyrod-protocol*(7)

@@ -1,0 +1,85 @@
+gyrod.conf(5)
+
+# NAME
+
+gyrod.conf - gyrod's configuration file
+
+# SYNOPSIS
+
+_/etc/gyrod/gyrod.conf_
+
+# DESCRIPTION
+
+One setting per line, *key = value*. The keys are *gyrod*(8)'s long options
+without the leading dashes; *#* starts a comment; blank lines are skipped.
+*source* repeats, one device each; every other key may be given once (a key
+given twice is an error that names it). A flag (*no-cnn*, *gpio-required*,
+*verbose*) takes *true* or *false*. Every value is range-checked as the option
+is, and an error names file:line. Options on the command line win over the
+file, and a *--source* there replaces the file's sources.
+*gyrod --print-config* prints the effective configuration in this format, and
+*systemctl reload gyrod* (SIGHUP) reads the file again.
+
+# KEYS
+
+*source* = _URI_
+	A device (*gyrod*(8), SOURCES). Repeatable.
+
+*socket* = _PATH_, *socket-group* = _GROUP_, *state-dir* = _DIR_
+	Where gyrod serves and keeps its state.
+
+*calib-window* = _S_, *target-sigma* = _RAD/S_, *max-bias* = _RAD/S_
+	The first estimate's still time, when refining stops, and the sanity limit
+	on a bias.
+
+*noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
+	The gyro's noise model (0: from the source, the history, or learned).
+
+*repeatability* = _RAD/S_, *history-boots* = _N_
+	The prior: the turn-on spread assumed at first, and the boots remembered.
+
+*state-write-interval* = _S_, *state-retry-interval* = _S_
+	How often a state file is written in steady state, and retried on failure.
+
+*no-data-timeout* = _S_
+	Silence that puts a device in state no-data.
+
+*max-clients* = _N_, *client-queue* = _S_, *client-stall-timeout* = _S_
+	Client limits (*gyrod-protocol*(7), CLIENT LIMITS).
+
+*weights* = _FILE_, *no-cnn* = _BOOL_
+	The CNN weight file, or the classical estimator only.
+
+*rt-priority* = _N_
+	SCHED_FIFO priority with locked memory (0: off).
+
+*gpio-led*, *gpio-button*, *gpio-stationary* = _LINE_; *gpio-debounce* = _S_; *gpio-required* = _BOOL_
+	GPIO: CHIP:OFFSET or a line name, *!* for active-low.
+
+*verbose* = _BOOL_, *debug* = _CATEGORIES_
+	Debug lines from every module, or from daemon, server, state, gpio, iio,
+	phone, file.
+
+# RELOAD
+
+On a reload, sources and the settings of devices that start from then on take
+effect (calib-window, target-sigma, max-bias, the noise model, repeatability,
+history-boots), as do no-data-timeout, state-write-interval, verbose and debug.
+socket, socket-group, state-dir, rt-priority, the GPIO lines, max-clients,
+client-queue, client-stall-timeout, state-retry-interval, weights and no-cnn
+take effect at the next start, and the reload says so.
+
+# EXAMPLE
+
+```
+# The board's two IMUs, and a phone on USB.
+source = iio:bmi160
+source = iio:lsm6dsx
+source = serial:/dev/serial/by-id/usb-Google_Pixel_7_1A2B3C-if00,115200,format=hyperimu
+calib-window = 1.0
+gpio-led = gpiochip0:17
+```
+
+# SEE ALSO
+
+*gyrod*(8), *gyroctl*(1)

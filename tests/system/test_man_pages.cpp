@@ -1,0 +1,99 @@
+// The man pages keep up with the programs: every option --help lists is on
+// its page, every config key in gyrod.conf(5), every request in gyrod-protocol(7).
+#include <catch2/catch.hpp>
+#include <regex>
+#include <set>
+#include <string>
+
+#include "support/test_support.h"
+
+using namespace gyrod;
+
+namespace {
+std::string help_of(const std::vector<std::string>& argv) {
+    test::TempDir dir;
+    test::Process p(argv, dir / "help");
+    for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    REQUIRE(p.stop() == 0);
+    return test::read_file(dir / "help");
+}
+
+std::set<std::string> long_options(const std::string& help) {
+    std::set<std::string> out;
+    const std::regex opt("--([a-z][a-z0-9-]*)");
+    for (auto it = std::sregex_iterator(help.begin(), help.end(), opt); it != std::sregex_iterator(); ++it)
+        out.insert((*it)[1]);
+    return out;
+}
+
+std::string page(const std::string& name) {
+    const std::string text = test::read_file(std::string(GYROD_SOURCE_DIR) + "/docs/man/" + name + ".scd");
+    REQUIRE(!text.empty());
+    return text;
+}
+}  // namespace
+
+TEST_CASE("man: every gyrod option is in gyrod(8), and every config key in gyrod.conf(5)", "[system][man]") {
+    const std::set<std::string> opts = long_options(help_of({GYROD_BIN, "--help"}));
+    REQUIRE(opts.size() > 20);
+    const std::string man8 = page("gyrod.8"), man5 = page("gyrod.conf.5");
+    for (const std::string& o : opts) {
+        INFO("--" << o);
+        CHECK(man8.find("*--" + o + "*") != std::string::npos);
+        if (o == "help" || o == "version" || o == "config" || o == "print-config") continue;
+        CHECK(man5.find("*" + o + "*") != std::string::npos);
+    }
+}
+
+TEST_CASE("man: every gyroctl command and option is in gyroctl(1)", "[system][man]") {
+    const std::string gyroctl = std::string(GYROD_TOOLS_DIR) + "/gyroctl";
+    const std::string help = help_of({gyroctl, "--help"});
+    const std::string man1 = page("gyroctl.1");
+    std::set<std::string> commands;
+    const std::regex cmd("\n  ([a-z]+) {2,}");
+    const std::string subs = help.substr(help.find("Subcommands:"));
+    for (auto it = std::sregex_iterator(subs.begin(), subs.end(), cmd); it != std::sregex_iterator(); ++it)
+        commands.insert((*it)[1]);
+    REQUIRE(commands.count("wait") == 1);
+    for (const std::string& c : commands) {
+        INFO(c);
+        CHECK(man1.find("*" + c + "*") != std::string::npos);
+        for (const std::string& o : long_options(help_of({gyroctl, c, "--help"}))) {
+            INFO(c << " --" << o);
+            CHECK(man1.find("*--" + o + "*") != std::string::npos);
+        }
+    }
+    for (const std::string& o : long_options(help)) {
+        INFO("--" << o);
+        CHECK(man1.find("*--" + o + "*") != std::string::npos);
+    }
+}
+
+TEST_CASE("man: every request gyrod parses is in gyrod-protocol(7)", "[system][man]") {
+    const std::string man7 = page("gyrod-protocol.7");
+    // The ERROR for an unknown command lists them all.
+    test::TempDir dir;
+    test::Process p(
+        {GYROD_BIN, "--config", "/dev/null", "--source", "sim:", "--socket", dir / "s", "--state-dir", dir / "state"},
+        dir / "log");
+    auto c = test::connect_when_up(dir / "s");
+    REQUIRE(c.ok());
+    REQUIRE(c->read_line(3000).ok());
+    REQUIRE(c->send(R"({"cmd":"fly"})").ok());
+    std::string error;
+    for (int i = 0; i < 20 && error.empty(); ++i) {
+        auto line = c->read_line(1000);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) == "ERROR") error = **line;
+    }
+    std::smatch m;
+    REQUIRE(std::regex_search(error, m, std::regex("\\(([a-z, ]+)\\)")));
+    std::string list = m[1];
+    for (size_t pos = 0; pos < list.size();) {
+        const size_t comma = list.find(',', pos);
+        const std::string name = list.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+        INFO(name);
+        CHECK(man7.find("{\"cmd\":\"" + name + "\"}") != std::string::npos);
+        pos = comma == std::string::npos ? list.size() : comma + 2;
+    }
+}
