@@ -239,7 +239,8 @@ struct FakeIioDevice::StreamState {
     ScanLayout layout;
     bool enabled_state = false, realtime = true;
     int64_t next_check_ns = 0;
-    std::vector<uint8_t> pending;  // encoded scans not yet written: fewer than the watermark
+    std::vector<uint8_t> pending;         // encoded scans not yet written: fewer than the watermark, or not due
+    std::vector<int64_t> pending_due_ns;  // when each pending scan may go (delivery_delay_s)
     long watermark = 1;
     Mat3 to_sensor;  // the sensor sees the body rate rotated back
 };
@@ -292,6 +293,7 @@ void FakeIioDevice::follow_reader(StreamState& st, int64_t now) {
         st.realtime = slurp(device_dir() + "/current_timestamp_clock") != "monotonic";
         st.watermark = std::max(1L, std::atol(slurp(device_dir() + "/buffer/watermark").c_str()));
         st.pending.clear();
+        st.pending_due_ns.clear();
     }
     if (!en && st.enabled_state && fifo_fd_ >= 0) {  // disabled: what was queued is gone
         uint8_t junk[4096];
@@ -311,6 +313,8 @@ void FakeIioDevice::write_raw(const StreamState& st, const Sample& last) {
 
 void FakeIioDevice::encode(StreamState& st, std::span<const Sample> samples) {
     const int64_t mono_to_rt = clock_ns(CLOCK_REALTIME) - clock_ns(CLOCK_MONOTONIC);
+    const int64_t due = monotonic_ns() + s_to_ns(cfg_.delivery_delay_s);
+    st.pending_due_ns.insert(st.pending_due_ns.end(), samples.size(), due);
     const size_t first = st.pending.size();
     st.pending.resize(first + samples.size() * st.layout.scan_bytes, 0);
     for (size_t i = 0; i < samples.size(); ++i) {
@@ -338,16 +342,22 @@ void FakeIioDevice::encode(StreamState& st, std::span<const Sample> samples) {
 // so it is atomic and the reader never sees a torn scan.
 void FakeIioDevice::deliver(StreamState& st) {
     if (cfg_.deliver_at_watermark && st.pending.size() < size_t(st.watermark) * st.layout.scan_bytes) return;
+    // Only the scans that are due: a delivery delay holds the rest back.
+    const int64_t now = monotonic_ns();
+    size_t due = 0;
+    while (due < st.pending_due_ns.size() && st.pending_due_ns[due] <= now) ++due;
+    const size_t bytes = due * st.layout.scan_bytes;
     const size_t per_write = std::max<size_t>(1, 4096 / st.layout.scan_bytes) * st.layout.scan_bytes;
-    for (size_t off = 0; off < st.pending.size(); off += per_write) {
-        const size_t len = std::min(per_write, st.pending.size() - off);
+    for (size_t off = 0; off < bytes; off += per_write) {
+        const size_t len = std::min(per_write, bytes - off);
         const ssize_t w = ::write(fifo_fd_, st.pending.data() + off, len);
         if (w == ssize_t(len))
             scans_written_ += len / st.layout.scan_bytes;
         else
             scans_dropped_ += len / st.layout.scan_bytes;  // pipe full: the reader is behind (an overrun)
     }
-    st.pending.clear();
+    st.pending.erase(st.pending.begin(), st.pending.begin() + long(bytes));
+    st.pending_due_ns.erase(st.pending_due_ns.begin(), st.pending_due_ns.begin() + long(due));
 }
 
 }  // namespace gyrod

@@ -52,6 +52,7 @@ struct FakeIioConfig {
     // what waits below the watermark, as a kernel does, so a device read that
     // way (gyrod's separate accel) turns this off.
     bool deliver_at_watermark = true;
+    double delivery_delay_s = 0;  // scans reach the reader this late (a loaded machine, a slow bus) (s)
 };
 
 class FakeIioDevice {

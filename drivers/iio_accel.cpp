@@ -70,7 +70,7 @@ void IioAccelCompanion::drain() {
     stale_.store(stale, std::memory_order_relaxed);
 }
 
-bool IioAccelCompanion::at(int64_t t_ns, Vec3& accel_sensor) const {
+bool IioAccelCompanion::at(int64_t t_ns, Vec3& accel_sensor, int64_t& reading_t_ns) const {
     if (count_ == 0 || stale_.load(std::memory_order_relaxed)) return false;
     // Newest first: the latest reading at or before t_ns, else the oldest kept.
     size_t idx = (next_ + kRecent - 1) % kRecent;
@@ -83,6 +83,7 @@ bool IioAccelCompanion::at(int64_t t_ns, Vec3& accel_sensor) const {
     const double max_age_ns = (2 * opt_.buffer_s + 3.0 / rate_hz_) * 1e9;
     if (double(t_ns - t_ns_[idx]) > max_age_ns) return false;
     accel_sensor = value_[idx];
+    reading_t_ns = t_ns_[idx];
     return true;
 }
 

@@ -33,7 +33,9 @@ public:
     void drain();
     // The latest reading at or before t_ns, in the sensor frame; false when
     // there is none fresh enough.
-    bool at(int64_t t_ns, Vec3& accel_sensor) const;
+    // reading_t_ns is when it was taken: a reading held for several gyro samples
+    // keeps its time, so the detector counts it once.
+    bool at(int64_t t_ns, Vec3& accel_sensor, int64_t& reading_t_ns) const;
     const Mat3& mount() const { return mount_; }
     bool stale() const { return stale_.load(std::memory_order_relaxed); }
     const std::string& name() const { return name_; }

@@ -324,8 +324,9 @@ void IioSource::read_scans(size_t n_bytes) {
                        convert_channel(p, accel_[2].conv));
         const double temp_c = has_temp_ ? convert_channel(p, temp_.conv) * 1e-3 : 0;  // IIO temperature is milli degC
         bool with_accel = has_accel_;
-        if (separate_accel) with_accel = accel_dev_.at(t_ns, acc);
-        emit(g, t_ns, with_accel, acc, has_temp_, temp_c);
+        int64_t accel_t_ns = 0;  // the scan's own
+        if (separate_accel) with_accel = accel_dev_.at(t_ns, acc, accel_t_ns);
+        emit(g, t_ns, with_accel, acc, accel_t_ns, has_temp_, temp_c);
     });
 }
 
@@ -337,13 +338,13 @@ void IioSource::poll_once() {
         return;
     }
     after_outage_ = true;  // polling jitter is not an overrun
-    emit(s.gyro_sensor, monotonic_ns(), s.has_accel, s.accel_sensor, s.has_temp, s.temp_c);
+    emit(s.gyro_sensor, monotonic_ns(), s.has_accel, s.accel_sensor, 0, s.has_temp, s.temp_c);
     wake();
     (void)sleep_for(1.0 / rate_hz());
 }
 
-void IioSource::emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor, bool has_temp,
-                     double temp_c) {
+void IioSource::emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor,
+                     int64_t accel_t_ns, bool has_temp, double temp_c) {
     Sample s;
     const double period_ns = 1e9 / rate_hz();
     if (last_t_ns_ != 0) {
@@ -367,6 +368,7 @@ void IioSource::emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, cons
     s.has_accel = has_accel;
     if (has_accel) {
         s.accel_m_s2 = mount_accel_ * accel_sensor;
+        s.accel_t_ns = accel_t_ns;
         accel_samples_.fetch_add(1, std::memory_order_relaxed);
         accel_norm_m_s2_.store(s.accel_m_s2.norm(), std::memory_order_relaxed);
     }

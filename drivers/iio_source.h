@@ -87,8 +87,8 @@ private:
     void on_refill_timeout(double stalled_s);
     void read_scans(size_t n_bytes);
     void poll_once();
-    void emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor, bool has_temp,
-              double temp_c);
+    void emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, const Vec3& accel_sensor, int64_t accel_t_ns,
+              bool has_temp, double temp_c);
     void wake();
     bool sleep_for(double seconds);  // false if stopping
 

@@ -54,6 +54,9 @@ void StationarityDetector::reset() {
     prev_block_ok_ = prev_temp_valid_ = false;
     blk_temp_ = 0;
     blk_accel_n_ = 0;
+    head_a_ = filled_a_ = 0;
+    since_accel_ = 0;
+    last_accel_t_ns_ = INT64_MIN;
     still_run_ = 0;
 }
 
@@ -63,26 +66,44 @@ double StationarityDetector::gyro_noise_rad_s() const {
     return opt_.max_gyro_noise_rad_s;
 }
 
-// Accel came or went: its window restarts from this reading, so the step
-// between readings and zeros is not taken for motion.
-void StationarityDetector::restart_accel(const Vec3& a) {
-    for (int i = 0; i < filled_; ++i) ring_a_[size_t(i)] = a;
-    sum_a_ = a * double(filled_);
-    sumsq_a_ = a.cwiseProduct(a) * double(filled_);
-    blk_a_ = a * double(in_block_);
-    blk_sumsq_a_ = a.cwiseProduct(a) * double(in_block_);
+// Accel is a stream of its own: a reading counts once, however many gyro
+// samples carry it (a separate accel device read late holds its latest
+// reading across several), so repeats never shrink the noise it shows.
+void StationarityDetector::push_accel(const Vec3& a) {
+    if (filled_a_ == w_) {
+        const Vec3& old = ring_a_[size_t(head_a_)];
+        sum_a_ -= old;
+        sumsq_a_ -= old.cwiseProduct(old);
+    } else {
+        ++filled_a_;
+    }
+    ring_a_[size_t(head_a_)] = a;
+    head_a_ = (head_a_ + 1) % w_;
+    sum_a_ += a;
+    sumsq_a_ += a.cwiseProduct(a);
+    blk_a_ += a;
+    blk_sumsq_a_ += a.cwiseProduct(a);
+    ++blk_accel_n_;
+}
+
+// No reading for a whole window: the accel window starts again when one comes.
+void StationarityDetector::drop_accel() {
+    head_a_ = filled_a_ = 0;
+    sum_a_ = sumsq_a_ = Vec3::Zero();
     anchor_a_dir_ = prev_a_dir_ = Vec3::Zero();
 }
 
 void StationarityDetector::end_block() {
     const double n = w_;
-    const Vec3 mean_g = blk_g_ / n, mean_a = blk_a_ / n;
+    const Vec3 mean_g = blk_g_ / n;
     const double var_g = ((blk_sumsq_g_ / n - mean_g.cwiseProduct(mean_g)) * n / (n - 1)).mean();
-    const double var_a = ((blk_sumsq_a_ / n - mean_a.cwiseProduct(mean_a)) * n / (n - 1)).mean();
-    // Only blocks read wholly with accel tell its noise; others (no accel, or
-    // partly restarted) would drag the lower envelope to zero and make the accel
-    // test refuse every still window later.
-    const bool accel_block = blk_accel_n_ == w_;
+    // Only blocks with (nearly) a reading per sample tell the accel noise;
+    // sparse ones would drag the lower envelope down and make the accel test
+    // refuse every still window later.
+    const double na = std::max(blk_accel_n_, 2);
+    const Vec3 mean_a = blk_a_ / na;
+    const double var_a = ((blk_sumsq_a_ / na - mean_a.cwiseProduct(mean_a)) * na / (na - 1)).mean();
+    const bool accel_block = blk_accel_n_ >= std::max(8, int(0.9 * w_));
     blk_accel_n_ = 0;
     env_g_[size_t(env_head_)] = std::max(var_g, 0.0);
     env_a_[size_t(env_head_)] = accel_block ? std::max(var_a, 0.0) : std::numeric_limits<double>::infinity();
@@ -145,32 +166,28 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         ref_set_ = true;
     }
     const Vec3 g = s.gyro_rad_s - ref_g_;
-    const Vec3 a = s.has_accel ? s.accel_m_s2 : Vec3::Zero();
-    if (s.has_accel != has_accel_) restart_accel(a);
-    has_accel_ = s.has_accel;
-    if (s.has_accel) ++blk_accel_n_;
+    // A reading of its own, or the one the last sample carried (accel_t_ns tells; 0 = this scan's).
+    if (s.has_accel && (s.accel_t_ns == 0 || s.accel_t_ns != last_accel_t_ns_)) {
+        last_accel_t_ns_ = s.accel_t_ns;
+        since_accel_ = 0;
+        push_accel(s.accel_m_s2);
+    } else if (++since_accel_ == w_) {
+        drop_accel();
+    }
     if (filled_ == w_) {
         const Vec3& og = ring_g_[size_t(head_)];
-        const Vec3& oa = ring_a_[size_t(head_)];
         sum_g_ -= og;
         sumsq_g_ -= og.cwiseProduct(og);
-        sum_a_ -= oa;
-        sumsq_a_ -= oa.cwiseProduct(oa);
     } else {
         ++filled_;
     }
     ring_g_[size_t(head_)] = g;
-    ring_a_[size_t(head_)] = a;
     head_ = (head_ + 1) % w_;
     sum_g_ += g;
     sumsq_g_ += g.cwiseProduct(g);
-    sum_a_ += a;
-    sumsq_a_ += a.cwiseProduct(a);
 
     blk_g_ += g;
     blk_sumsq_g_ += g.cwiseProduct(g);
-    blk_a_ += a;
-    blk_sumsq_a_ += a.cwiseProduct(a);
     has_temp_ = s.has_temp;
     blk_temp_ += s.has_temp ? s.temp_c : 0.0;
     if (++in_block_ == w_) end_block();
@@ -185,8 +202,8 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         const Vec3 mean = sum_g_ / n;
         const Vec3 var = (sumsq_g_ / n - mean.cwiseProduct(mean)) * n;  // sum of squares about mean
         const double sigma2 = std::pow(gyro_noise_rad_s(), 2);
-        double stat = var.sum() / sigma2;  // ~ chi2(3(W-1)) when still
-        if (s.has_accel) {
+        double stat = var.sum() / sigma2;                    // ~ chi2(3(W-1)) when still
+        if (filled_a_ == w_ && since_accel_ < w_ / 4 + 2) {  // a full window of readings, and a recent one
             const Vec3 am = sum_a_ / n;
             const Vec3 av = (sumsq_a_ / n - am.cwiseProduct(am)) * n;
             const double sa2 = opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 * opt_.accel_noise_m_s2

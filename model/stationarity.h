@@ -50,7 +50,8 @@ public:
 
 private:
     void end_block();
-    void restart_accel(const Vec3& a);
+    void push_accel(const Vec3& a);
+    void drop_accel();
 
     StationarityOptions opt_;
     double rate_hz_;
@@ -76,8 +77,10 @@ private:
     Vec3 prev_g_ = Vec3::Zero(), prev_a_dir_ = Vec3::Zero();
     double blk_temp_ = 0, prev_temp_ = 0;
     bool has_temp_ = false, prev_temp_valid_ = false;
-    bool has_accel_ = false;
-    int blk_accel_n_ = 0;  // samples of this block that carried accel
+    int head_a_ = 0, filled_a_ = 0;  // the accel window: distinct readings
+    int64_t last_accel_t_ns_ = INT64_MIN;
+    int since_accel_ = 0;  // samples since the last new accel reading
+    int blk_accel_n_ = 0;  // accel readings in this block
     int still_run_ = 0;
     int min_still_samples_;
     int hint_ = 0;

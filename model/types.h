@@ -13,6 +13,7 @@ struct ImuSample {
     int64_t t_ns = 0;                // CLOCK_MONOTONIC (or a source clock mapped to it), ns
     Vec3 gyro_rad_s = Vec3::Zero();  // angular rate, body frame after the mount matrix, rad/s
     Vec3 accel_m_s2 = Vec3::Zero();  // specific force, body frame, m/s^2 (valid if has_accel)
+    int64_t accel_t_ns = 0;          // when that accel reading was taken; 0 = with the gyro (the same scan)
     double temp_c = 0.0;             // sensor temperature, degC (valid if has_temp)
     bool has_accel = false;
     bool has_temp = false;

@@ -72,6 +72,9 @@ int main(int argc, char** argv) {
     app.add_option("--accel-device", accel_device,
                    "put the accel channels on a second device of this name (iio:device1), as split IMU drivers do");
     app.add_option("--control", control, "FIFO to read control lines from (default: stdin)");
+    double accel_delay_ms = 0;
+    app.add_option("--accel-delay-ms", accel_delay_ms,
+                   "the --accel-device's scans reach the reader this late, as on a loaded machine (ms)");
     app.add_flag("--absent", absent, "the gyro is not there at start: it appears at the first 'restore'");
     app.add_option("command", command, "command to run beside the fake device (after --)")->required();
     app.positionals_at_end();
@@ -101,6 +104,7 @@ int main(int argc, char** argv) {
         accel_cfg.label.clear();
         accel_cfg.with_gyro = false;
         accel_cfg.deliver_at_watermark = false;  // gyrod drains it without blocking
+        accel_cfg.delivery_delay_s = accel_delay_ms * 1e-3;
         accel_cfg.with_temp = false;
         accel_cfg.trigger_name.clear();
         accel_cfg.mount_attr = cfg.mount_attr.empty() ? "" : "in_accel_mount_matrix";

@@ -120,3 +120,47 @@ TEST_CASE("accel that stops and comes back neither fakes motion nor blocks still
     CHECK(not_still_after_warmup == 0);
     CHECK(still_at_end == int(5 * c.rate_hz) - 1);
 }
+
+TEST_CASE("accel readings that arrive late and are held across gyro samples do not fake motion", "[sim][detector]") {
+    // A separate accel device read beside the gyro (iio accel=) on a loaded
+    // machine: each gyro sample carries the latest accel reading that has
+    // arrived, which may be a few samples old and the same as the last one's.
+    SimConfig c;
+    c.seed = 45;
+    c.rate_hz = 200;
+    auto sc = parse_scenario("still:60");
+    REQUIRE(sc.ok());
+    c.scenario = *sc;
+    GyroSimulator sim(c);
+    StationarityDetector det(StationarityOptions{}, c.rate_hz);
+    Rng rng(7);
+    std::vector<ImuSample> accel_log;  // every accel reading, by sample index
+    int not_still = 0, decisions = 0;
+    double lateness_s = 0;
+    const int n = int(60 * c.rate_hz);
+    for (int i = 0; i < n; ++i) {
+        ImuSample s;
+        SimTruth t;
+        sim.next(s, t);
+        accel_log.push_back(s);
+        const double t_s = i / c.rate_hz;
+        if (i % 200 == 0) lateness_s = rng.uniform(0.0, 0.05);  // load comes and goes
+        // The reader drains the accel device once per 20 ms refill: readings older
+        // than `lateness` have arrived; the gyro sample gets the latest of them.
+        const int refill_end = (i / 4) * 4 + 3;
+        const int newest = std::min(i, int(std::floor(refill_end - lateness_s * c.rate_hz)));
+        if (newest >= 0 && double(i - newest) / c.rate_hz <= 0.055) {
+            s.accel_m_s2 = accel_log[size_t(newest)].accel_m_s2;
+            s.accel_t_ns = accel_log[size_t(newest)].t_ns;
+        } else {
+            s.has_accel = false;
+        }
+        const StillDecision d = det.update(s);
+        if (t_s > 5) {
+            ++decisions;
+            not_still += !d.still;
+        }
+    }
+    INFO(not_still << " of " << decisions << " decisions after warm-up said moving");
+    CHECK(not_still == 0);
+}

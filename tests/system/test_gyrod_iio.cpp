@@ -358,6 +358,24 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     CHECK(g.log().find("accel data from fake-accel again") != std::string::npos);
 }
 
+TEST_CASE(
+    "IIO: accel readings that reach gyrod 40 ms late, held across gyro samples, do not make a still platform moving",
+    "[system][iio][accel][threads]") {
+    const std::string sim = "sim:seed=78,rate=200,bi=0,rrw=0";
+    FakeIioGyrod g({"--sim", sim, "--accel-device", "fake-accel", "--accel-delay-ms", "40"},
+                   "iio:fake-gyro,accel=fake-accel");
+    auto c = g.connect();
+    const auto rates = calibrated_rates(c, 100);
+    check_against_truth(rates, truth_bias(sim), 0.000266316);
+    int moving = 0;
+    CHECK(rates_for(c, 6.0, &moving) > 1000);
+    const auto d = device_status(c);
+    INFO(d.dump() << "\n" << g.log());
+    CHECK(d["source_health"]["accel_samples"].get<double>() > 1000);  // accel was attached, late
+    CHECK(d["source_health"]["accel_stale"] == 0.0);
+    CHECK(moving == 0);
+}
+
 TEST_CASE("IIO: accel= naming no device lists the device as no-data with the devices found, and gyrod serves on",
           "[system][iio][accel][threads]") {
     FakeIioGyrod g({}, "iio:fake-gyro,accel=bmi999-accel");
