@@ -238,6 +238,11 @@ void Daemon::attach_calibration(Device& d) {
         if (server_) server_->set_device(d.index, id);
     }
     LoadResult lr = store_.load(d.id);
+    // State files kept under an id an earlier gyrod gave this device move to its id now.
+    for (const std::string& old : d.source->legacy_ids()) {
+        if (lr.state || lr.corrupt) break;
+        if (LoadResult m = store_.migrate(old, d.id); m.state || !m.message.empty()) lr = std::move(m);
+    }
     if (lr.corrupt)
         d.log.error("%s; starting without a prior", lr.message.c_str());
     else

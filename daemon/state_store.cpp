@@ -136,6 +136,24 @@ LoadResult StateStore::load(const std::string& device_id) const {
     return r;
 }
 
+LoadResult StateStore::migrate(const std::string& old_id, const std::string& new_id) {
+    LoadResult r;
+    const std::string old_path = path_for(old_id);
+    if (old_id == new_id || !is_regular_file(old_path)) return r;
+    LoadResult old = load(old_id);
+    if (!old.state) return old;  // corrupt ones are set aside by load()
+    old.state->device_id = new_id;
+    if (auto st = save(*old.state); !st.ok()) {
+        r.message = "cannot migrate " + old_path + ": " + st.error().message;
+        return r;
+    }
+    const std::string aside = old_path + ".migrated";
+    ::rename(old_path.c_str(), aside.c_str());
+    r.state = std::move(old.state);
+    r.message = "migrated the state of " + old_id + " to " + path_for(new_id) + " (the old file is " + aside + ")";
+    return r;
+}
+
 Status StateStore::save(const DeviceState& state) {
     const std::string path = path_for(state.device_id);
     const std::string text = serialize_state(state);

@@ -46,6 +46,9 @@ public:
     explicit StateStore(std::string dir) : dir_(std::move(dir)) {}
     std::string path_for(const std::string& device_id) const;
     LoadResult load(const std::string& device_id) const;
+    // The state a device had under an older id: loaded, written under the new
+    // id, and the old file kept aside as *.migrated. Empty when there is none.
+    LoadResult migrate(const std::string& old_id, const std::string& new_id);
     Status save(const DeviceState& state);
     uint64_t writes() const { return writes_; }
     uint64_t write_errors() const { return write_errors_; }

@@ -118,6 +118,14 @@ FakeIioDevice::~FakeIioDevice() {
 }
 
 std::string FakeIioDevice::device_dir() const { return cfg_.sysfs_root + "/iio:device" + std::to_string(cfg_.number); }
+// With a parent, the device lives under it and devices/iio:deviceN links
+// there, as in the kernel's sysfs (/sys/bus/iio/devices/iio:device0 ->
+// ../../../devices/.../i2c-1/1-0068/iio:device0).
+std::string FakeIioDevice::real_dir() const {
+    if (cfg_.parent.empty()) return device_dir();
+    return cfg_.sysfs_root + "/../.fake-devices/" + cfg_.parent + "/iio:device" + std::to_string(cfg_.number);
+}
+
 std::string FakeIioDevice::node_path() const { return cfg_.dev_root + "/iio:device" + std::to_string(cfg_.number); }
 
 std::string FakeIioDevice::read_attr(const std::string& rel) const { return slurp(device_dir() + "/" + rel); }
@@ -125,11 +133,12 @@ std::string FakeIioDevice::read_attr(const std::string& rel) const { return slur
 Status FakeIioDevice::build_tree() {
     // Built aside and renamed into place, as the kernel shows a device only
     // once its attribute groups exist; a reader never sees half a device.
-    const std::string final_dir = device_dir();
+    const std::string final_dir = real_dir();
     const std::string d = cfg_.sysfs_root + "/../.fake-iio-staging-" + std::to_string(cfg_.number);
     std::error_code ec;
     fs::remove_all(d, ec);
     fs::remove_all(final_dir, ec);
+    fs::remove(device_dir(), ec);
     fs::create_directories(d + "/buffer", ec);
     if (cfg_.buffered) fs::create_directories(d + "/scan_elements", ec);
     fs::create_directories(d + "/trigger", ec);
@@ -192,8 +201,14 @@ Status FakeIioDevice::build_tree() {
         if (fd < 0) return sys_error("open " + node);
         fifo_fd_ = fd;
     }
+    if (!cfg_.parent.empty()) fs::create_directories(fs::path(final_dir).parent_path(), ec);
     fs::rename(d, final_dir, ec);
     if (ec) return make_error(ec.value(), "rename " + d + " to " + final_dir + ": " + ec.message());
+    if (!cfg_.parent.empty()) {
+        fs::create_symlink("../.fake-devices/" + cfg_.parent + "/iio:device" + std::to_string(cfg_.number), device_dir(),
+                           ec);
+        if (ec) return make_error(ec.value(), "symlink " + device_dir() + ": " + ec.message());
+    }
     present_ = true;
     return Ok{};
 }
@@ -221,7 +236,8 @@ Status FakeIioDevice::remove() {
     const std::string gone = cfg_.sysfs_root + "/../.fake-iio-removed-" + std::to_string(cfg_.number);
     std::error_code ec;
     fs::remove_all(gone, ec);
-    fs::rename(device_dir(), gone, ec);
+    if (!cfg_.parent.empty()) fs::remove(device_dir(), ec);
+    fs::rename(real_dir(), gone, ec);
     if (ec) return make_error(ec.value(), device_dir() + ": " + ec.message());
     fs::remove_all(gone, ec);
     return Ok{};

@@ -28,6 +28,7 @@ struct FakeIioConfig {
     int number = 0;  // iio:deviceN
     std::string name = "fake-gyro";
     std::string label;                                   // "" = no label file
+    std::string parent;                                  // bus address of the parent device ("1-0068"); "" = none
     std::string sim_uri = "sim:";                        // what the device measures (its rate is the device's)
     ScanType gyro_type;                                  // default le:s16/16>>0
     double gyro_scale = 0.000266316;                     // rad/s per LSB (bmi160 at 500 dps)
@@ -73,12 +74,13 @@ public:
 
     uint64_t scans_written() const { return scans_written_.load(); }
     uint64_t scans_dropped() const { return scans_dropped_.load(); }
-    std::string device_dir() const;
+    std::string device_dir() const;  // sysfs_root/iio:deviceN (a link into the parent's directory with a parent)
     std::string node_path() const;
     std::string read_attr(const std::string& rel) const;  // "" if absent
 
 private:
     struct StreamState;
+    std::string real_dir() const;
     Status build_tree();
     void stream();
     void follow_reader(StreamState& st, int64_t now_ns);

@@ -2,6 +2,7 @@
 
 #include <iio.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -109,6 +110,21 @@ std::string display_name(const iio_device* dev) {
     const char* label = iio_device_get_label(dev);
     const char* name = iio_device_get_name(dev);
     return label ? label : (name ? name : iio_device_get_id(dev));
+}
+
+std::string parent_bus_address(const iio_device* dev, const std::string& sysfs_devices) {
+    char target[512];
+    const std::string link = sysfs_devices + "/" + iio_device_get_id(dev);
+    const ssize_t n = ::readlink(link.c_str(), target, sizeof target - 1);
+    if (n <= 0) return {};
+    std::string t(target, size_t(n));
+    const size_t last = t.rfind('/');
+    if (last == std::string::npos || last == 0) return {};
+    const size_t prev = t.rfind('/', last - 1);
+    const std::string parent = t.substr(prev == std::string::npos ? 0 : prev + 1, last - (prev == std::string::npos ? 0 : prev + 1));
+    // Devices with no bus parent sit under .../iio/ or directly under devices/.
+    if (parent.empty() || parent == "." || parent == ".." || parent == "iio" || parent == "devices") return {};
+    return parent;
 }
 
 iio_channel* find_channel(iio_device* d, int type, int mod) {

@@ -46,6 +46,10 @@ iio_device* find_first_gyro(iio_context* ctx);
 // Label, else name, else the id: how gyrod calls the device.
 std::string display_name(const iio_device* dev);
 bool has_gyro_channels(const iio_device* dev);
+// The bus address of the device's parent in the local sysfs ("1-0068" for an
+// I2C chip at 0x68 on bus 1, "spi0.0"): what identifies the chip across boots
+// and iio:deviceN renumbering. "" when it cannot be told (a network context).
+std::string parent_bus_address(const iio_device* dev, const std::string& sysfs_devices = "/sys/bus/iio/devices");
 
 iio_channel* find_channel(iio_device* dev, int iio_chan_type, int iio_modifier);
 // The x, y, z input channels of a type (anglvel, accel); false if one is missing.

@@ -44,9 +44,22 @@ Result<IioOptions> iio_options_from_uri(SourceUri& uri) {
 }
 
 namespace {
-// Stable across boots and across iio:deviceN renumbering: the name (or label), not the number.
+// Until the device is found: what the URI names.
 std::string iio_device_id(const std::string& device, const std::string& context_uri) {
     return "iio-" + (device.empty() ? std::string("auto") : device) + (context_uri.empty() ? "" : "@" + context_uri);
+}
+
+// Once found: what identifies the hardware across boots, replugs and
+// iio:deviceN renumbering. Its label if it has one (a device-tree label names
+// the chip's place on the board); else its name and its parent's bus address
+// (two chips of one model on a board differ there); else its name.
+std::string stable_iio_id(const iio_device* dev, const std::string& context_uri) {
+    const std::string ctx = context_uri.empty() ? "" : "@" + context_uri;
+    if (const char* label = iio_device_get_label(dev); label && *label) return "iio-" + std::string(label) + ctx;
+    const char* name = iio_device_get_name(dev);
+    const std::string base = "iio-" + std::string(name ? name : iio_device_get_id(dev));
+    const std::string bus = context_uri.empty() ? iio::parent_bus_address(dev) : "";
+    return base + (bus.empty() ? "" : "-" + bus) + ctx;
 }
 
 IioAccelOptions accel_options(const IioOptions& o) {
@@ -88,6 +101,14 @@ Status IioSource::open() {
 std::string IioSource::device_id() const {
     std::lock_guard<std::mutex> lock(mu_);
     return device_id_;
+}
+
+std::vector<std::string> IioSource::legacy_ids() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<std::string> out;
+    for (const auto& id : legacy_ids_)
+        if (id != device_id_ && std::find(out.begin(), out.end(), id) == out.end()) out.push_back(id);
+    return out;
 }
 
 Status IioSource::connect() {
@@ -245,11 +266,13 @@ bool IioSource::try_connect(Backoff& backoff) {
 void IioSource::on_first_connect() {
     ever_connected_ = true;
     opened_buffered_ = buffered_;
-    if (opt_.device.empty()) {
-        // Found by its channels: keep the name, so a reconnect finds the same device.
-        opt_.device = dev_name_;
+    legacy_ids_ = {iio_device_id(opt_.device.empty() ? dev_name_ : opt_.device, opt_.context_uri),
+                   iio_device_id(dev_name_, opt_.context_uri)};
+    // Found by its channels: keep the name, so a reconnect finds the same device.
+    if (opt_.device.empty()) opt_.device = dev_name_;
+    {
         std::lock_guard<std::mutex> lock(mu_);
-        device_id_ = iio_device_id(dev_name_, opt_.context_uri);
+        device_id_ = stable_iio_id(dev_, opt_.context_uri);
         log_.set_subject(device_id_);
         health_.set_subject(device_id_);
     }

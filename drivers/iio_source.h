@@ -65,6 +65,7 @@ public:
     int fd() const override { return wake_fd_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
     std::string device_id() const override;
+    std::vector<std::string> legacy_ids() const override;
     double rate_hz() const override { return rate_hz_.load(std::memory_order_relaxed); }
     const std::string& uri() const override { return uri_; }
     SourceHealth health() const override;
@@ -105,6 +106,7 @@ private:
     iio::Timestamp ts_;
     bool has_accel_ = false, has_temp_ = false, buffered_ = true;
     bool ever_connected_ = false;
+    std::vector<std::string> legacy_ids_;  // under mu_
     bool opened_buffered_ = false;  // the first connection had a buffer; later ones must too
     Mat3 mount_gyro_ = Mat3::Identity(), mount_accel_ = Mat3::Identity();
     IioBufferReader reader_;

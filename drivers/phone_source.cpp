@@ -12,6 +12,10 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <dirent.h>
+#include <limits.h>
+#include <stdlib.h>
+
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -147,6 +151,47 @@ std::string phone_device_id(const PhoneOptions& o) {
 }
 }  // namespace
 
+std::string serial_device_id(const std::string& tty_path, const std::vector<std::string>& link_dirs) {
+    char tty_real[PATH_MAX];
+    if (!::realpath(tty_path.c_str(), tty_real)) return {};
+    const char* kinds[] = {"", "path-"};  // by-id names the device itself; by-path only the port it is in
+    for (size_t k = 0; k < link_dirs.size(); ++k) {
+        DIR* dir = ::opendir(link_dirs[k].c_str());
+        if (!dir) continue;
+        std::string found;
+        for (dirent* e; (e = ::readdir(dir)) != nullptr;) {
+            if (e->d_name[0] == '.') continue;
+            char real[PATH_MAX];
+            const std::string link = link_dirs[k] + "/" + e->d_name;
+            if (::realpath(link.c_str(), real) && std::strcmp(real, tty_real) == 0 && (found.empty() || e->d_name < found))
+                found = e->d_name;
+        }
+        ::closedir(dir);
+        if (!found.empty()) return "phone-serial-" + std::string(kinds[std::min<size_t>(k, 1)]) + found;
+    }
+    return {};
+}
+
+// A tty's id from what identifies the phone, not its number: USB numbering
+// changes across boots and replugs, and another phone may take the number.
+void PhoneSource::identify_serial() {
+    if (!opt_.device_name.empty() || identified_) return;
+    identified_ = true;
+    const std::string id = serial_device_id(opt_.path, {"/dev/serial/by-id", "/dev/serial/by-path"});
+    if (id.empty()) {
+        log_.warn("no /dev/serial/by-id or by-path link names %s: its id is the tty path, which can change across "
+                  "boots and replugs; name the phone with device= so that its calibration follows it",
+                  opt_.path.c_str());
+        return;
+    }
+    if (id == device_id_) return;
+    legacy_ids_ = {device_id_};
+    device_id_ = id;
+    log_.set_subject(id);
+    health_.set_subject(id);
+    log_.info("identified as %s", id.c_str());
+}
+
 PhoneSource::PhoneSource(PhoneOptions options, std::string uri)
     : opt_(std::move(options)),
       uri_(std::move(uri)),
@@ -154,7 +199,10 @@ PhoneSource::PhoneSource(PhoneOptions options, std::string uri)
       log_("phone", device_id_),
       health_(log_),
       backoff_(opt_.retry_initial_s, opt_.retry_max_s),
-      format_(opt_.format) {}
+      format_(opt_.format) {
+    if (opt_.device_name.empty() && opt_.transport != PhoneOptions::Transport::Serial)
+        log_.warn("its id is only the port; name the phone with device=NAME so that its calibration follows the phone");
+}
 
 void PhoneSource::watch(int fd, bool add) {
     if (add) {
@@ -236,6 +284,7 @@ Status PhoneSource::connect_now() {
                 return make_error(errno, opt_.path + ": tcsetattr: " + std::strerror(errno));
         }  // not a tty (a FIFO, say): read it as it is
         conn_ = std::move(fd);
+        identify_serial();
     } else {  // tcp client
         auto addr = resolve(opt_.host, opt_.port, false);
         if (!addr.ok()) return addr.error();

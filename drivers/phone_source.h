@@ -45,6 +45,12 @@ struct PhoneOptions {
 
 Result<PhoneOptions> phone_options_from_uri(SourceUri& uri);
 
+// The id of the phone at tty_path from the udev links that resolve to it:
+// "phone-serial-usb-Google_Pixel_7_1A2B3C-if00" for a by-id link (vendor,
+// product and serial number), "phone-serial-path-..." for a by-path link (the
+// USB port); "" when none does. link_dirs: by-id first, then by-path.
+std::string serial_device_id(const std::string& tty_path, const std::vector<std::string>& link_dirs);
+
 class PhoneSource final : public Source {
 public:
     PhoneSource(PhoneOptions options, std::string uri);
@@ -52,12 +58,14 @@ public:
     int fd() const override { return epoll_.get(); }
     Result<size_t> read(std::span<Sample> out) override;
     std::string device_id() const override { return device_id_; }
+    std::vector<std::string> legacy_ids() const override { return legacy_ids_; }
     double rate_hz() const override { return opt_.nominal_rate_hz; }
     const std::string& uri() const override { return uri_; }
     SourceHealth health() const override;
 
 private:
     Status bind_local();   // udp / tcp-listen
+    void identify_serial();  // the tty by its udev links
     Status connect_now();  // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
     void adopt_connection();  // conn_ is a new link: watch it, reset framing and clock
@@ -70,6 +78,8 @@ private:
     std::string uri_, device_id_;
     Logger log_;
     LinkHealth health_;
+    std::vector<std::string> legacy_ids_;
+    bool identified_ = false;
     Backoff backoff_;
     UniqueFd epoll_, conn_, listen_, timer_, pending_;  // pending_: an eventfd, set while lines wait
     // Framing: a fixed buffer of received bytes, lines cut at '\n'.

@@ -54,6 +54,9 @@ public:
     // has arrived; before that it may still change (an IIO device found by
     // its channels is named when it is found).
     virtual std::string device_id() const = 0;
+    // Ids earlier versions of gyrod gave this device, whose state files are
+    // migrated to device_id() (docs/architecture.md, "Device identity").
+    virtual std::vector<std::string> legacy_ids() const { return {}; }
     virtual double rate_hz() const = 0;
     virtual SourceNoise noise() const { return {}; }
     virtual const std::string& uri() const = 0;

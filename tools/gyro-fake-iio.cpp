@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
     std::vector<std::string> command;
     app.add_option("--name", cfg.name, "device name")->capture_default_str();
     app.add_option("--label", cfg.label, "device label (none by default)");
+    app.add_option("--parent", cfg.parent, "bus address of the parent device, e.g. 1-0068 (none by default)");
     app.add_option("--sim", cfg.sim_uri, "what the device measures; its rate= is the device's rate")
         ->capture_default_str();
     app.add_option("--type", gyro_type, "anglvel scan type, as the kernel prints it")->capture_default_str();

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <nlohmann/json.hpp>
 
+#include "daemon/state_store.h"
 #include "drivers/sim_source.h"
 #include "model/base/clock.h"
 #include "support/test_support.h"
@@ -444,4 +445,39 @@ TEST_CASE("IIO: a gyro absent at start is listed no-data, found when it appears,
     const auto rates = calibrated_rates(c, 200);
     check_against_truth(rates, truth_bias("sim:seed=79,rate=200,bi=0,rrw=0"), 0.000266316);
     CHECK(g.log().find("connected to fake-gyro at 200 Hz") != std::string::npos);
+}
+
+TEST_CASE("IIO: a device is named by its label, else its name and parent bus address; an old state file follows it",
+          "[system][iio][threads]") {
+    {
+        FakeIioGyrod g({"--label", "imu-left"}, "iio:imu-left");
+        auto c = g.connect();
+        const auto rates = calibrated_rates(c, 10);
+        CHECK(rates.back().device == "iio-imu-left");
+    }
+    // State kept under the id an earlier gyrod used (the name alone) moves to the new one.
+    test::TempDir state;
+    DeviceState old;
+    old.device_id = "iio-fake-gyro";
+    old.bias_rad_s = Vec3(0.011, -0.022, 0.033);
+    old.sigma_rad_s = Vec3::Constant(2e-4);
+    old.history.push_back({old.bias_rad_s, old.sigma_rad_s, 0, false, 1.7e9, 3});
+    REQUIRE(StateStore(state.path()).save(old).ok());
+    FakeIioGyrod g({"--parent", "1-0068", "--sim", "sim:seed=80,rate=200"}, "iio:fake-gyro",
+                   {"--state-dir", state.path()});  // the last --state-dir wins
+    auto c = g.connect();
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::optional<client::Rate> first;
+    for (int i = 0; i < 200 && !first; ++i) {
+        auto line = c.read_line(1000);
+        REQUIRE(line.ok());
+        if (*line) first = client::parse_rate(**line);
+    }
+    REQUIRE(first);
+    INFO(g.log());
+    CHECK(first->device == "iio-fake-gyro-1-0068");
+    CHECK(first->bias[1] == Approx(-0.022).margin(1e-9));  // the prior, served from the first sample
+    CHECK(g.log().find("migrated the state of iio-fake-gyro") != std::string::npos);
+    CHECK(std::filesystem::exists(state / "iio-fake-gyro-1-0068.state"));
+    CHECK(std::filesystem::exists(state / "iio-fake-gyro.state.migrated"));
 }

@@ -1,9 +1,13 @@
 // Source URIs: how they split, and errors that name the offending part.
 #include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
 
+#include "drivers/phone_source.h"
 #include "drivers/sim_source.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
@@ -67,4 +71,24 @@ TEST_CASE("sim scenario scripts parse and reject nonsense", "[uri][sim]") {
     CHECK_FALSE(parse_scenario("rotate:2:0.5:w").ok());
     CHECK_FALSE(parse_scenario("vib:2:0.2:0:x").ok());
     CHECK(parse_scenario("mixed").ok());
+}
+
+TEST_CASE("a serial phone is named by its udev by-id link, else its by-path link, not by its tty number", "[uri][phone]") {
+    test::TempDir dir;
+    const std::string tty = dir / "ttyACM3", other = dir / "ttyACM4";
+    std::ofstream(tty) << "";
+    std::ofstream(other) << "";
+    std::filesystem::create_directories(dir / "by-id");
+    std::filesystem::create_directories(dir / "by-path");
+    std::filesystem::create_symlink(other, dir / "by-id/usb-Other_Phone_99-if00");
+    std::filesystem::create_symlink(tty, dir / "by-path/pci-0000:00:14.0-usb-0:2:1.0");
+    const std::vector<std::string> dirs = {dir / "by-id", dir / "by-path"};
+    CHECK(serial_device_id(tty, dirs) == "phone-serial-path-pci-0000:00:14.0-usb-0:2:1.0");
+    std::filesystem::create_symlink(tty, dir / "by-id/usb-Google_Pixel_7_1A2B3C-if00");
+    CHECK(serial_device_id(tty, dirs) == "phone-serial-usb-Google_Pixel_7_1A2B3C-if00");
+    // The link itself given as the path resolves to the same tty.
+    CHECK(serial_device_id(dir / "by-id/usb-Google_Pixel_7_1A2B3C-if00", dirs) ==
+          "phone-serial-usb-Google_Pixel_7_1A2B3C-if00");
+    CHECK(serial_device_id(dir / "ttyUSB9", dirs).empty());
+    CHECK(serial_device_id(other, {dir / "none"}).empty());
 }

@@ -137,3 +137,22 @@ TEST_CASE("state writer: a failed write is retried until the directory is back, 
     REQUIRE(r.state);
     CHECK(r.state->still_s == 99);
 }
+
+TEST_CASE("a state file under a device's old id moves to its new id, the old one kept aside", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState s = example();
+    s.device_id = "phone-serial/dev/ttyACM0";
+    REQUIRE(store.save(s).ok());
+    auto m = store.migrate("phone-serial/dev/ttyACM0", "phone-serial-usb-Google_Pixel_7_1A2B3C-if00");
+    REQUIRE(m.state);
+    CHECK(m.state->device_id == "phone-serial-usb-Google_Pixel_7_1A2B3C-if00");
+    CHECK(m.message.find("migrated the state of phone-serial/dev/ttyACM0") != std::string::npos);
+    auto again = store.load("phone-serial-usb-Google_Pixel_7_1A2B3C-if00");
+    REQUIRE(again.state);
+    CHECK(again.state->bias_rad_s.y() == Approx(-0.02));
+    CHECK(again.state->history.size() == 1);
+    CHECK_FALSE(std::filesystem::exists(store.path_for("phone-serial/dev/ttyACM0")));
+    CHECK(std::filesystem::exists(store.path_for("phone-serial/dev/ttyACM0") + ".migrated"));
+    CHECK_FALSE(store.migrate("phone-serial/dev/ttyACM0", "x").state);  // nothing left to move
+}
