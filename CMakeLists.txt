@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(gyrod VERSION 0.1.0 LANGUAGES CXX)
+project(gyrod VERSION 0.2.0 LANGUAGES CXX)
 
 # A system daemon: FHS places by default (/usr/sbin, /etc/gyrod, /usr/lib/systemd/system).
 if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
@@ -56,6 +56,18 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBIIO REQUIRED IMPORTED_TARGET libiio>=0.24)
+
+# The one version: gyrod/version.h, regenerated at every build (git describe).
+set(GYROD_GENERATED_INCLUDE ${PROJECT_BINARY_DIR}/include)
+add_custom_target(gyrod_version
+  COMMAND ${CMAKE_COMMAND} -DVERSION=${PROJECT_VERSION} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DOUTPUT=${GYROD_GENERATED_INCLUDE}/gyrod/version.h -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${GYROD_GENERATED_INCLUDE}/gyrod/version.h
+  COMMENT "gyrod/version.h")
+function(gyrod_uses_version target)
+  add_dependencies(${target} gyrod_version)
+  target_include_directories(${target} PRIVATE ${GYROD_GENERATED_INCLUDE})
+endfunction()
 
 # One library per folder; dependencies point one way:
 #   model  <-  drivers  <-  daemon  <-  tools

@@ -20,9 +20,13 @@ target_link_libraries(gyrod_daemon PUBLIC gyrod::drivers gyrod::model nlohmann_j
                       PRIVATE CLI11::CLI11 PkgConfig::LIBSYSTEMD PkgConfig::LIBGPIODCXX)
 include(GNUInstallDirs)
 target_compile_definitions(gyrod_daemon PRIVATE
-  GYROD_VERSION="${PROJECT_VERSION}"
   GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"
-  GYROD_WEIGHTS_SOURCE="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+  GYROD_WEIGHTS_BESIDE="../${CMAKE_INSTALL_DATADIR}/gyrod/gyrod-cnn.json")
+# The build tree has the installed layout for the weights too: build/daemon/gyrod
+# finds build/share/gyrod/gyrod-cnn.json as /usr/sbin/gyrod finds /usr/share/gyrod/.
+configure_file(${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json
+               ${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/gyrod/gyrod-cnn.json COPYONLY)
+gyrod_uses_version(gyrod_daemon)
 install(FILES ${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json DESTINATION ${CMAKE_INSTALL_DATADIR}/gyrod)
 
 # libgyrod-client, the SDK: gyroctl, the tools and the tests use it too.
@@ -40,6 +44,27 @@ target_include_directories(gyrod_client PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(gyrod_client PRIVATE nlohmann_json::nlohmann_json)
+gyrod_uses_version(gyrod_client)
+set_target_properties(gyrod_client PROPERTIES EXPORT_NAME client)
+
+# The SDK as integrators get it: the library, <gyrod/*.h>, pkg-config
+# (gyrod-client.pc) and CMake (find_package(gyrod-client) -> gyrod::client).
+install(TARGETS gyrod_client EXPORT gyrod-client-targets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} NAMELINK_COMPONENT dev)
+install(FILES include/gyrod/client.h include/gyrod/binary_record.h ${GYROD_GENERATED_INCLUDE}/gyrod/version.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/gyrod COMPONENT dev)
+configure_file(gyrod-client.pc.in ${CMAKE_CURRENT_BINARY_DIR}/gyrod-client.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gyrod-client.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT dev)
+include(CMakePackageConfigHelpers)
+install(EXPORT gyrod-client-targets NAMESPACE gyrod:: FILE gyrod-client-targets.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gyrod-client COMPONENT dev)
+configure_package_config_file(gyrod-client-config.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/gyrod-client-config.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gyrod-client)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/gyrod-client-config-version.cmake
+                                 VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/gyrod-client-config.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/gyrod-client-config-version.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/gyrod-client COMPONENT dev)
 
 add_executable(gyrod main.cpp)
 target_link_libraries(gyrod PRIVATE gyrod::daemon)

@@ -1,5 +1,6 @@
 #include <gyrod/binary_record.h>
 #include <gyrod/client.h>
+#include <gyrod/version.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -52,6 +53,8 @@ const char* to_string(Errc code) {
     }
     return "?";
 }
+
+const char* library_version() { return GYROD_VERSION_FULL; }
 
 bool is_calibrated_state(std::string_view s) { return s == "calibrated" || s == "moving" || s == "tracking"; }
 

@@ -74,11 +74,29 @@ void Daemon::setup_state_dir() {
     writer_ = std::make_unique<StateWriter>(store_, opt_.state.write_retry_interval_s);
 }
 
+namespace {
+// Beside the binary, in the installed layout (prefix/sbin/gyrod and
+// prefix/share/gyrod/), so a build tree and any prefix find theirs; else the
+// configured install path.
+std::string default_weights_path() {
+    char exe[4096];
+    const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n > 0) {
+        std::string dir(exe, size_t(n));
+        dir = dir.substr(0, dir.rfind('/'));
+        char real[4096];
+        const std::string beside = dir + "/" + GYROD_WEIGHTS_BESIDE;
+        if (is_regular_file(beside) && ::realpath(beside.c_str(), real)) return real;
+    }
+    return GYROD_WEIGHTS_INSTALLED;
+}
+}  // namespace
+
 // Without usable weights, the classical estimator serves alone.
 void Daemon::load_cnn() {
     if (!opt_.use_cnn) return;
     std::string path = opt_.cnn_weights;
-    if (path.empty()) path = is_regular_file(GYROD_WEIGHTS_INSTALLED) ? GYROD_WEIGHTS_INSTALLED : GYROD_WEIGHTS_SOURCE;
+    if (path.empty()) path = default_weights_path();
     auto text = read_file(path, kMaxWeightFileBytes, "weight file");
     auto m = text.ok() ? CnnModel::parse(*text, path) : Result<CnnModel>(text.error());
     if (!m.ok()) {

@@ -6,13 +6,11 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#ifndef GYROD_VERSION
-#error "GYROD_VERSION comes from CMake's project(VERSION)"
-#endif
+#include <gyrod/version.h>
 
 namespace gyrod {
 
-const char* const kRelease = GYROD_VERSION;
+const char* const kRelease = GYROD_VERSION_FULL;
 
 using nlohmann::json;
 

@@ -17,6 +17,7 @@ function(gyrod_test name tier)
     set(cost 1000)
   endif()
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gyrod_uses_version(${name})
   target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::lab gyrod::client Catch2::Catch2)
   target_compile_definitions(${name} PRIVATE
     GYROD_BIN="$<TARGET_FILE:gyrod>"

@@ -39,3 +39,9 @@ target_link_libraries(gyro-iio-bench PRIVATE gyrod::drivers CLI11::CLI11)
 add_executable(gyro-phone-sim gyro-phone-sim.cpp)
 target_link_libraries(gyro-phone-sim PRIVATE gyrod::drivers CLI11::CLI11 util)
 install(TARGETS gyro-phone-sim RUNTIME DESTINATION bin)
+
+# Every program says its version (--version): the project's, with git describe.
+foreach(tool gyroctl gyro-sim gyro-eval gyro-allan gyro-train gyro-cnn-bench gyro-bench gyro-fake-iio gyro-iio-bench
+             gyro-phone-sim)
+  gyrod_uses_version(${tool})
+endforeach()

@@ -1,5 +1,6 @@
 // gyro-allan: overlapping Allan deviation of a still recording, and a fit of N, B, K (Q).
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -9,6 +10,7 @@
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-allan - Allan deviation and IEEE-952 noise terms of a still recording"};
+    app.set_version_flag("--version", std::string("gyro-allan ") + GYROD_VERSION_FULL);
     std::string file, sim_uri;
     double seconds = 600;
     int per_decade = 10;

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -298,6 +299,7 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, b
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
+    app.set_version_flag("--version", std::string("gyro-bench ") + GYROD_VERSION_FULL);
     std::string bin = GYROD_BIN_PATH;
     double seconds = 5;
     bool json_out = false;

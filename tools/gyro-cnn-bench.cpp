@@ -1,6 +1,7 @@
 // gyro-cnn-bench: CNN inference time on a T-second window against the plain
 // mean of the same window, in the same run (medians of repeated batches).
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,6 +12,7 @@
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
+    app.set_version_flag("--version", std::string("gyro-cnn-bench ") + GYROD_VERSION_FULL);
     std::string weights = GYROD_DEFAULT_WEIGHTS;
     double seconds = 10, rate = 200;
     int reps = 9, calls = 200;

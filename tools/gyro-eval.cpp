@@ -1,5 +1,6 @@
 // gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -11,6 +12,7 @@
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
+    app.set_version_flag("--version", std::string("gyro-eval ") + GYROD_VERSION_FULL);
     std::vector<std::string> files;
     std::vector<double> windows = {1, 3, 6, 10};
     std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};

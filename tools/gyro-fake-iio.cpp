@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -41,6 +42,7 @@ bool parse_type(const std::string& text, gyrod::ScanType& out) {
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
+    app.set_version_flag("--version", std::string("gyro-fake-iio ") + GYROD_VERSION_FULL);
     gyrod::FakeIioConfig cfg;
     std::string gyro_type = "le:s16/16>>0", accel_type = "le:s16/16>>0", mount, control;
     bool no_accel = false, no_timestamp = false, no_buffer = false, fixed_clock = false, absent = false;

@@ -2,6 +2,7 @@
 // against a plain memcpy of the same buffer measured in the same run.
 // Prints numbers; asserts nothing.
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -28,6 +29,7 @@ double best_rate(int reps, size_t scans, const auto& fn) {
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-iio-bench - IIO scan decoding against memcpy"};
+    app.set_version_flag("--version", std::string("gyro-iio-bench ") + GYROD_VERSION_FULL);
     size_t scans = 200000;
     int reps = 7;
     app.add_option("--scans", scans, "scans per pass")->capture_default_str();

@@ -25,6 +25,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -160,6 +161,7 @@ std::string garbage_line(gyrod::Rng& rng, const std::string& valid) {
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
+    app.set_version_flag("--version", std::string("gyro-phone-sim ") + GYROD_VERSION_FULL);
     std::string sim = "sim:", file, format = "hyperimu", to, truth_path;
     double seconds = 30, skew_ppm = 0, jitter_ms = 0, garbage_pct = 0, unplug_at = -1, unplug_for = 1;
     double dup_pct = 0, reorder_pct = 0;

@@ -1,5 +1,6 @@
 // gyro-sim: writes a simulated recording (with the true bias) to CSV.
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <cstdio>
 
 #include "drivers/csv_recording.h"
@@ -7,6 +8,7 @@
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-sim - write a simulated gyro recording with its true bias"};
+    app.set_version_flag("--version", std::string("gyro-sim ") + GYROD_VERSION_FULL);
     std::string scenario = "boot-still", out = "-", extra, device = "sim0";
     double seconds = 60, rate = 200;
     long long seed = 1, boot = 0;

@@ -2,6 +2,7 @@
 // recordings, and writes a versioned weight file. --loo scores it
 // leave-one-recording-out on the real recordings instead.
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -33,6 +34,7 @@ std::vector<gyrod::TrainSample> dataset(const gyrod::CnnArch& arch, const gyrod:
 
 int main(int argc, char** argv) {
     CLI::App app{"gyro-train - train the gyrod bias CNN"};
+    app.set_version_flag("--version", std::string("gyro-train ") + GYROD_VERSION_FULL);
     std::string out = "model/weights/gyrod-cnn.json";
     std::vector<std::string> real_files;
     gyrod::SimDataOptions sim;

@@ -7,6 +7,7 @@
 
 #include <gyrod/client.h>
 #include <CLI/CLI.hpp>
+#include <gyrod/version.h>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -146,6 +147,7 @@ int run_wait(gc::Client& c, const Options& o) {
 
 int main(int argc, char** argv) {
     CLI::App app{"gyroctl - control and watch gyrod"};
+    app.set_version_flag("--version", std::string("gyroctl ") + GYROD_VERSION_FULL);
     Options o;
     app.add_option("--socket", o.socket_path, "gyrod socket")->capture_default_str();
     app.add_flag("--json", o.json_out, "print the raw JSON lines");

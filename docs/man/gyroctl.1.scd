@@ -17,6 +17,9 @@ gyroctl - watch and control gyrod
 *-h*, *--help*
 	Print the options (of a command, after it) and exit.
 
+*--version*
+	Print the version and exit.
+
 *--socket* _PATH_
 	gyrod's socket (default /run/gyrod/gyrod.sock).
 

@@ -447,7 +447,7 @@ TEST_CASE("IIO: a gyro absent at start is listed no-data, found when it appears,
     CHECK(g.log().find("connected to fake-gyro at 200 Hz") != std::string::npos);
 }
 
-TEST_CASE("IIO: a device is named by its label, else its name and parent bus address; an old state file follows it",
+TEST_CASE("IIO: a device is named by its label, else its name and parent bus address, and an old state file follows it",
           "[system][iio][threads]") {
     {
         FakeIioGyrod g({"--label", "imu-left"}, "iio:imu-left");

@@ -5,6 +5,7 @@
 #include <set>
 #include <string>
 
+#include "gyrod/version.h"
 #include "support/test_support.h"
 
 using namespace gyrod;
@@ -95,5 +96,27 @@ TEST_CASE("man: every request gyrod parses is in gyrod-protocol(7)", "[system][m
         INFO(name);
         CHECK(man7.find("{\"cmd\":\"" + name + "\"}") != std::string::npos);
         pos = comma == std::string::npos ? list.size() : comma + 2;
+    }
+}
+
+TEST_CASE("every program answers --version with its name and the project's version", "[system][man]") {
+    const std::string tools = GYROD_TOOLS_DIR;
+    const std::vector<std::string> programs = {GYROD_BIN,
+                                               tools + "/gyroctl",
+                                               tools + "/gyro-sim",
+                                               tools + "/gyro-phone-sim",
+                                               tools + "/gyro-fake-iio",
+                                               tools + "/gyro-train",
+                                               tools + "/gyro-eval",
+                                               tools + "/gyro-allan",
+                                               tools + "/gyro-bench",
+                                               tools + "/gyro-iio-bench",
+                                               tools + "/gyro-cnn-bench"};
+    for (const std::string& program : programs) {
+        const std::string name = program.substr(program.rfind('/') + 1);
+        INFO(name);
+        const std::string out = help_of({program, "--version"});
+        CHECK(out.rfind(name + " " GYROD_VERSION, 0) == 0);
+        CHECK(out.find('\n') == out.size() - 1);
     }
 }

@@ -143,6 +143,9 @@ struct WatchOptions {
     bool binary = false;  // fixed 96-byte records instead of JSON lines
 };
 
+// The version this library was built as (<gyrod/version.h>), e.g. "0.2.0".
+GYROD_CLIENT_API const char* library_version();
+
 // True for the states a calibrated device is in: calibrated, moving, tracking.
 GYROD_CLIENT_API bool is_calibrated_state(std::string_view state);
 
