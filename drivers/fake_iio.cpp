@@ -205,8 +205,8 @@ Status FakeIioDevice::build_tree() {
     fs::rename(d, final_dir, ec);
     if (ec) return make_error(ec.value(), "rename " + d + " to " + final_dir + ": " + ec.message());
     if (!cfg_.parent.empty()) {
-        fs::create_symlink("../.fake-devices/" + cfg_.parent + "/iio:device" + std::to_string(cfg_.number), device_dir(),
-                           ec);
+        fs::create_symlink("../.fake-devices/" + cfg_.parent + "/iio:device" + std::to_string(cfg_.number),
+                           device_dir(), ec);
         if (ec) return make_error(ec.value(), "symlink " + device_dir() + ": " + ec.message());
     }
     present_ = true;

@@ -121,7 +121,8 @@ std::string parent_bus_address(const iio_device* dev, const std::string& sysfs_d
     const size_t last = t.rfind('/');
     if (last == std::string::npos || last == 0) return {};
     const size_t prev = t.rfind('/', last - 1);
-    const std::string parent = t.substr(prev == std::string::npos ? 0 : prev + 1, last - (prev == std::string::npos ? 0 : prev + 1));
+    const std::string parent =
+        t.substr(prev == std::string::npos ? 0 : prev + 1, last - (prev == std::string::npos ? 0 : prev + 1));
     // Devices with no bus parent sit under .../iio/ or directly under devices/.
     if (parent.empty() || parent == "." || parent == ".." || parent == "iio" || parent == "devices") return {};
     return parent;

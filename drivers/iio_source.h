@@ -107,7 +107,7 @@ private:
     bool has_accel_ = false, has_temp_ = false, buffered_ = true;
     bool ever_connected_ = false;
     std::vector<std::string> legacy_ids_;  // under mu_
-    bool opened_buffered_ = false;  // the first connection had a buffer; later ones must too
+    bool opened_buffered_ = false;         // the first connection had a buffer; later ones must too
     Mat3 mount_gyro_ = Mat3::Identity(), mount_accel_ = Mat3::Identity();
     IioBufferReader reader_;
     IioPolledReader polled_;

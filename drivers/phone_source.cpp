@@ -163,7 +163,8 @@ std::string serial_device_id(const std::string& tty_path, const std::vector<std:
             if (e->d_name[0] == '.') continue;
             char real[PATH_MAX];
             const std::string link = link_dirs[k] + "/" + e->d_name;
-            if (::realpath(link.c_str(), real) && std::strcmp(real, tty_real) == 0 && (found.empty() || e->d_name < found))
+            if (::realpath(link.c_str(), real) && std::strcmp(real, tty_real) == 0 &&
+                (found.empty() || e->d_name < found))
                 found = e->d_name;
         }
         ::closedir(dir);
@@ -179,9 +180,10 @@ void PhoneSource::identify_serial() {
     identified_ = true;
     const std::string id = serial_device_id(opt_.path, {"/dev/serial/by-id", "/dev/serial/by-path"});
     if (id.empty()) {
-        log_.warn("no /dev/serial/by-id or by-path link names %s: its id is the tty path, which can change across "
-                  "boots and replugs; name the phone with device= so that its calibration follows it",
-                  opt_.path.c_str());
+        log_.warn(
+            "no /dev/serial/by-id or by-path link names %s: its id is the tty path, which can change across "
+            "boots and replugs; name the phone with device= so that its calibration follows it",
+            opt_.path.c_str());
         return;
     }
     if (id == device_id_) return;

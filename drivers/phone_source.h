@@ -64,9 +64,9 @@ public:
     SourceHealth health() const override;
 
 private:
-    Status bind_local();   // udp / tcp-listen
+    Status bind_local();     // udp / tcp-listen
     void identify_serial();  // the tty by its udev links
-    Status connect_now();  // serial open / tcp connect; schedules a retry on failure
+    Status connect_now();    // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
     void adopt_connection();  // conn_ is a new link: watch it, reset framing and clock
     void schedule_retry();

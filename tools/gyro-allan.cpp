@@ -1,6 +1,6 @@
 // gyro-allan: overlapping Allan deviation of a still recording, and a fit of N, B, K (Q).
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 

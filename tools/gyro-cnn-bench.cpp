@@ -1,7 +1,7 @@
 // gyro-cnn-bench: CNN inference time on a T-second window against the plain
 // mean of the same window, in the same run (medians of repeated batches).
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

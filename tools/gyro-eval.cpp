@@ -1,6 +1,6 @@
 // gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <optional>

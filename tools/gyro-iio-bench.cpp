@@ -1,8 +1,8 @@
 // gyro-iio-bench: IIO scan decoding throughput (scans/s) for several layouts,
 // against a plain memcpy of the same buffer measured in the same run.
 // Prints numbers; asserts nothing.
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -1,6 +1,6 @@
 // gyro-sim: writes a simulated recording (with the true bias) to CSV.
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <cstdio>
 
 #include "drivers/csv_recording.h"

@@ -1,8 +1,8 @@
 // gyro-train: trains the bias CNN on simulated boots plus real still
 // recordings, and writes a versioned weight file. --loo scores it
 // leave-one-recording-out on the real recordings instead.
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <ctime>

@@ -6,8 +6,8 @@
 #include <signal.h>
 
 #include <gyrod/client.h>
-#include <CLI/CLI.hpp>
 #include <gyrod/version.h>
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>

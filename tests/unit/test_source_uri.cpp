@@ -73,7 +73,8 @@ TEST_CASE("sim scenario scripts parse and reject nonsense", "[uri][sim]") {
     CHECK(parse_scenario("mixed").ok());
 }
 
-TEST_CASE("a serial phone is named by its udev by-id link, else its by-path link, not by its tty number", "[uri][phone]") {
+TEST_CASE("a serial phone is named by its udev by-id link, else its by-path link, not by its tty number",
+          "[uri][phone]") {
     test::TempDir dir;
     const std::string tty = dir / "ttyACM3", other = dir / "ttyACM4";
     std::ofstream(tty) << "";
