@@ -19,6 +19,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
     CLI::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
     app.set_version_flag("--version", std::string("gyro-fake-iio ") + GYROD_VERSION_FULL);
     gyrod::FakeIioConfig cfg;
-    std::string gyro_type = "le:s16/16>>0", accel_type = "le:s16/16>>0", mount, control;
+    std::string gyro_type = "le:s16/16>>0", accel_type = "le:s16/16>>0", mount, control, root;
     bool no_accel = false, no_timestamp = false, no_buffer = false, fixed_clock = false, absent = false;
     std::vector<std::string> command;
     app.add_option("--name", cfg.name, "device name")->capture_default_str();
@@ -79,6 +80,10 @@ int main(int argc, char** argv) {
     app.add_option("--accel-delay-ms", accel_delay_ms,
                    "the --accel-device's scans reach the reader this late, as on a loaded machine (ms)");
     app.add_flag("--absent", absent, "the gyro is not there at start: it appears at the first 'restore'");
+    app.add_option("--root", root,
+                   "build the fake under DIR/sys/bus/iio/devices and DIR/dev in this mount namespace, for a root of "
+                   "the caller's own (a boot test's); no private namespace")
+        ->type_name("DIR");
     app.add_option("command", command, "command to run beside the fake device (after --)")->required();
     app.positionals_at_end();
     CLI11_PARSE(app, argc, argv);
@@ -96,7 +101,16 @@ int main(int argc, char** argv) {
         cfg.mount = *m;
     }
 
-    if (auto st = gyrod::FakeIioDevice::enter_private_namespace(); !st.ok()) {
+    if (!root.empty()) {
+        cfg.sysfs_root = root + "/sys/bus/iio/devices";
+        cfg.dev_root = root + "/dev";
+        std::error_code ec;
+        std::filesystem::create_directories(cfg.sysfs_root, ec);
+        if (ec) {
+            std::fprintf(stderr, "gyro-fake-iio: %s: %s\n", cfg.sysfs_root.c_str(), ec.message().c_str());
+            return 1;
+        }
+    } else if (auto st = gyrod::FakeIioDevice::enter_private_namespace(); !st.ok()) {
         std::fprintf(stderr, "gyro-fake-iio: %s\n", st.error().message.c_str());
         return 77;  // the test harness's "skipped"
     }

@@ -167,10 +167,10 @@ TEST_CASE("systemd: the unit files verify, the service reloads by SIGHUP, and it
     for (const char* f : {"gyrod.socket", "gyrod-calibrated.target"})
         std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/systemd/" + f, dir / f);
     int st = 0;
-    // Documentation=man:... must resolve: the pages built beside the binaries.
+    // Documentation=man:... is checked below against the pages built beside
+    // the binaries, not through man(1), whose lookup depends on the machine.
     const std::string verify =
-        run_capture("MANPATH=" + std::string(GYROD_BUILD_DIR) + "/man systemd-analyze verify " +
-                        (dir / "gyrod.service") + " " + (dir / "gyrod.socket") + " " +
+        run_capture("systemd-analyze verify --man=no " + (dir / "gyrod.service") + " " + (dir / "gyrod.socket") + " " +
                         (dir / "gyrod-wait-calibrated.service") + " " + (dir / "gyrod-calibrated.target"),
                     st);
     INFO(verify);
@@ -178,6 +178,17 @@ TEST_CASE("systemd: the unit files verify, the service reloads by SIGHUP, and it
     CHECK(verify.find("gyrod") == std::string::npos);  // no complaint names our units
     CHECK(unit.find("ExecReload=/bin/kill -HUP $MAINPID") != std::string::npos);
     CHECK(unit.find("Documentation=man:gyrod(8)") != std::string::npos);
+    const std::regex man_ref("man:([a-z.-]+)\\(([0-9])\\)");
+    int pages = 0;
+    for (const std::string& text : {unit, wait_unit})
+        for (auto it = std::sregex_iterator(text.begin(), text.end(), man_ref); it != std::sregex_iterator(); ++it) {
+            const std::string page = std::string(GYROD_BUILD_DIR) + "/man/man" + (*it)[2].str() + "/" + (*it)[1].str() +
+                                     "." + (*it)[2].str();
+            INFO(page);
+            CHECK(std::filesystem::is_regular_file(page));
+            ++pages;
+        }
+    CHECK(pages >= 3);
     const std::string sec = run_capture(
         "systemd-analyze security --offline=yes " + std::string(GYROD_SOURCE_DIR) + "/systemd/gyrod.service", st);
     std::smatch m;

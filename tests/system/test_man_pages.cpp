@@ -14,9 +14,13 @@ namespace {
 std::string help_of(const std::vector<std::string>& argv) {
     test::TempDir dir;
     test::Process p(argv, dir / "help");
-    for (int i = 0; i < 100 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    REQUIRE(p.stop() == 0);
-    return test::read_file(dir / "help");
+    // Generous: the machine is shared, and a loaded one must not fail this.
+    for (int i = 0; i < 500 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const int status = p.stop();
+    const std::string out = test::read_file(dir / "help");
+    INFO(argv[0] << " printed: " << out);
+    REQUIRE(status == 0);
+    return out;
 }
 
 std::set<std::string> long_options(const std::string& help) {
@@ -116,6 +120,7 @@ TEST_CASE("every program answers --version with its name and the project's versi
         const std::string name = program.substr(program.rfind('/') + 1);
         INFO(name);
         const std::string out = help_of({program, "--version"});
+        INFO("printed: " << out);
         CHECK(out.rfind(name + " " GYROD_VERSION, 0) == 0);
         CHECK(out.find('\n') == out.size() - 1);
     }
