@@ -3,7 +3,9 @@
 include(GNUInstallDirs)
 set(GYROD_UNITDIR "lib/systemd/system" CACHE PATH "systemd system unit directory (relative to the prefix)")
 set(GYROD_UDEVDIR "lib/udev/rules.d" CACHE PATH "udev rules directory (relative to the prefix)")
-# The unit names the installed binary.
+# The unit names the installed binary. (file(READ) is not a dependency by
+# itself: an edited unit must reconfigure.)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS gyrod.service gyrod-wait-calibrated.service)
 file(READ gyrod.service unit)
 string(REPLACE "/usr/sbin/gyrod" "${CMAKE_INSTALL_FULL_SBINDIR}/gyrod" unit "${unit}")
 string(REPLACE "/etc/gyrod/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/gyrod/" unit "${unit}")

@@ -106,3 +106,11 @@ add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-si
 
 # It replaces operator new and delete for the whole binary: a unit of its own.
 set_source_files_properties(support/alloc_counter.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+
+# The boot test: the installed units under the real systemd, as PID 1 of a
+# PID namespace of its own on a copy-on-write root (tests/boot/). It installs
+# the build, so it belongs to the release pass only (label system_install).
+add_test(NAME "system:boot: the installed gyrod under a real systemd (activation, sandbox, calibrated target, reload, restart, watchdog)"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/boot/gyrod-boot-test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties("system:boot: the installed gyrod under a real systemd (activation, sandbox, calibrated target, reload, restart, watchdog)"
+                     PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 420 COST 900)

@@ -1,0 +1,338 @@
+#!/usr/bin/env bash
+# Boots the real systemd with the installed gyrod units and checks the
+# service's promises under it: socket activation, READY=1, the sandbox it
+# runs in (user, capabilities, seccomp, no new privileges), data from a fake
+# IIO gyro through the real libiio, gyrod-calibrated.target reached only once
+# every device is calibrated, reload by SIGHUP without a restart, state kept
+# across a restart, and a wedged gyrod restarted by the watchdog.
+#
+#   gyrod-boot-test.sh BUILD_DIR        exit 0 passed, 1 failed, 77 skipped
+#
+# It never touches the machine's root: systemd runs as PID 1 of a PID
+# namespace of its own, with an overlay of / as its root (pivot_root) whose
+# upper layer is a tmpfs in a mount namespace of its own, in cgroups made for
+# it and removed after. The isolation is proven before anything is installed
+# into the overlay. GYROD_BOOT_KEEP=1 keeps a failed boot for a look.
+#
+# What it cannot prove here: DeviceAllow=char-iio. The fake IIO node is a
+# FIFO, which the device cgroup does not govern, and this kernel has no IIO
+# major to make a real node with. The test checks that systemd accepted the
+# unit's device policy, and that the fake's data reach clients through it.
+set -uo pipefail
+
+skip() { echo "SKIPPED: $*"; exit 77; }
+fail() { echo "FAILED: $*"; exit 1; }
+
+# ---------------------------------------------------------------- inner part
+# PID 1 of the new PID namespace, in the new mount namespace: builds the root
+# and becomes systemd. Arguments: --inner BUILD SCRATCH PORT.
+if [[ "${1:-}" == "--inner" ]]; then
+  build=$2 scratch=$3 port=$4
+  set -e
+  mount -t tmpfs -o mode=0755,size=4g gyrod-boot "$scratch"
+  mkdir "$scratch/upper" "$scratch/work" "$scratch/root"
+  mount -t overlay overlay -o "lowerdir=/,upperdir=$scratch/upper,workdir=$scratch/work" "$scratch/root"
+  root=$scratch/root
+  # The isolation, before anything else: a write into the new root must not
+  # reach the machine's /tmp.
+  marker="gyrod-boot-isolation-$$-$RANDOM$RANDOM"
+  touch "$root/tmp/$marker"
+  if [[ -e "/tmp/$marker" ]]; then
+    rm -f "/tmp/$marker"
+    echo "FAILED: the overlay writes through to the machine's /tmp; stopping before anything else"
+    exit 1
+  fi
+  rm "$root/tmp/$marker"
+  echo "isolation: a file written in the new root's /tmp is not in the machine's /tmp"
+
+  DESTDIR=$root cmake --install "$build" >/dev/null
+  chroot "$root" ldconfig
+  chroot "$root" systemd-sysusers >/dev/null
+
+  mount -t proc proc "$root/proc"
+  mount --rbind /sys "$root/sys"
+  mount -t tmpfs -o mode=0755 gyrod-boot-sysbus "$root/sys/bus"
+  mount -t tmpfs -o mode=0755,nosuid gyrod-boot-dev "$root/dev"
+  for node in null zero full random urandom tty; do
+    touch "$root/dev/$node"
+    mount --bind "/dev/$node" "$root/dev/$node"
+  done
+  mkdir "$root/dev/shm" "$root/dev/pts"
+  mount -t tmpfs -o mode=1777 gyrod-boot-shm "$root/dev/shm"
+  mount -t devpts -o newinstance,ptmxmode=0666,mode=0620 devpts "$root/dev/pts"
+  ln -s pts/ptmx "$root/dev/ptmx"
+  ln -s /proc/self/fd "$root/dev/fd"
+  mount -t tmpfs -o mode=0755 gyrod-boot-run "$root/run"
+  mount -t tmpfs -o mode=1777 gyrod-boot-tmp "$root/tmp"
+
+  # The new root becomes / (pivot_root, not chroot: systemd's namespacing of
+  # units, PrivateDevices= among it, wants / to be a mount of its own), and
+  # the machine's root is detached from this namespace.
+  cd "$root"
+  mkdir .host-root
+  pivot_root . .host-root
+  cd /
+  umount -l /.host-root
+  rmdir /.host-root
+
+  # The fake gyro, as the kernel and udev would present it: the installed
+  # rule's RUN command gives group gyrod what libiio writes, and the node
+  # gets the rule's GROUP and MODE.
+  mkfifo /run/fake-iio-control
+  /usr/bin/gyro-fake-iio --root / --name bmi160 --parent 1-0068 --sim "sim:rate=200,seed=11" \
+    --control /run/fake-iio-control -- sleep infinity >/run/fake-iio.log 2>&1 &
+  for _ in $(seq 100); do [[ -p "/dev/iio:device0" ]] && break; sleep 0.05; done
+  [[ -p "/dev/iio:device0" ]] || { cat /run/fake-iio.log; echo "FAILED: no fake IIO device"; exit 1; }
+  run_cmd=$(sed -n 's/.*RUN+="\(.*\)"$/\1/p' /usr/lib/udev/rules.d/70-gyrod.rules | head -1)
+  [[ -n "$run_cmd" ]] || { echo "FAILED: no RUN+= in 70-gyrod.rules"; exit 1; }
+  eval "${run_cmd//%p//bus/iio/devices/iio:device0}"
+  chgrp gyrod /dev/iio:device0
+  chmod 0660 /dev/iio:device0
+
+  mkdir -p /etc/gyrod /etc/systemd/system
+  cat >/etc/gyrod/gyrod.conf <<EOF
+source = sim:seed=3
+source = iio:bmi160
+source = tcp-listen:127.0.0.1:$port,format=hyperimu,device=boot-phone
+calib-window = 1.0
+EOF
+  cat >/etc/systemd/system/gyrod-test.target <<EOF
+[Unit]
+Description=gyrod boot test
+Wants=gyrod.socket
+After=gyrod.socket
+EOF
+  # Its log goes to the journal in the new root (shown when a check fails).
+  exec env container=gyrod-boot-test /lib/systemd/systemd --system \
+    --unit=gyrod-test.target --log-target=journal --log-level=info --show-status=no
+fi
+
+# ---------------------------------------------------------------- outer part
+[[ $# -eq 1 ]] || { echo "usage: $0 BUILD_DIR" >&2; exit 2; }
+build=$(realpath "$1")
+self=$(realpath "$0")
+[[ $(id -u) -eq 0 ]] || skip "needs root (mount and PID namespaces, chroot)"
+for tool in unshare nsenter chroot cmake python3; do
+  command -v "$tool" >/dev/null || skip "$tool is not installed"
+done
+[[ -x /lib/systemd/systemd ]] || skip "systemd is not installed"
+grep -qw overlay /proc/filesystems || skip "the kernel has no overlay filesystem"
+[[ -x "$build/daemon/gyrod" ]] || fail "$build/daemon/gyrod is not built"
+unshare --mount --pid --fork true 2>/dev/null || skip "unshare --mount --pid is not permitted here"
+if [[ "$(cat /proc/1/comm)" == systemd ]] && [[ -z "${GYROD_BOOT_SCOPE:-}" ]]; then
+  # Under a systemd host, a delegated scope of its own for the nested one.
+  command -v systemd-run >/dev/null || skip "systemd-run is not installed"
+  GYROD_BOOT_SCOPE=1 exec systemd-run --quiet --scope -p Delegate=yes --setenv=GYROD_BOOT_SCOPE=1 "$self" "$build"
+fi
+
+deadline=$((SECONDS + 300))  # the whole test, however slow the machine
+scratch=$(mktemp -d /tmp/gyrod-boot.XXXXXX)
+port=$((20000 + RANDOM % 20000))
+cgroups=()
+pid1=
+unshare_pid=
+
+cleanup() {
+  if [[ -n "$pid1" ]]; then kill -KILL "$pid1" 2>/dev/null; fi
+  if [[ -n "$unshare_pid" ]]; then wait "$unshare_pid" 2>/dev/null; fi
+  # The nested systemd's cgroups, deepest first, once their processes are gone.
+  for _ in $(seq 50); do
+    local left=0
+    for cg in "${cgroups[@]}"; do
+      [[ -d "$cg" ]] || continue
+      find "$cg" -depth -type d -exec rmdir {} + 2>/dev/null
+      [[ -d "$cg" ]] && left=1
+    done
+    [[ $left -eq 0 ]] && break
+    sleep 0.1
+  done
+  for cg in "${cgroups[@]}"; do [[ -d "$cg" ]] && echo "warning: cgroup $cg could not be removed"; done
+  rmdir "$scratch" 2>/dev/null || echo "warning: $scratch is not empty"
+}
+trap cleanup EXIT
+
+# A cgroup of its own in every hierarchy, below the one this script is in,
+# so the nested systemd manages that subtree only.
+if [[ -z "${GYROD_BOOT_SCOPE:-}" ]]; then
+  while IFS=: read -r _ controllers path; do
+    hierarchy=${controllers#name=}
+    [[ -z "$controllers" ]] && hierarchy=unified
+    base=/sys/fs/cgroup/$hierarchy
+    [[ "$hierarchy" == unified && ! -d $base ]] && base=/sys/fs/cgroup
+    [[ -d "$base$path" ]] || continue
+    cg="$base${path%/}/gyrod-boot-$$"
+    mkdir "$cg" 2>/dev/null && cgroups+=("$cg")
+  done </proc/self/cgroup
+fi
+
+(
+  for cg in "${cgroups[@]}"; do echo "$BASHPID" >"$cg/cgroup.procs" 2>/dev/null; done
+  exec unshare --mount --propagation private --pid --fork "$self" --inner "$build" "$scratch" "$port"
+) >"$scratch.console" 2>&1 &
+unshare_pid=$!
+console=$scratch.console
+trap 'cleanup; rm -f "$console"' EXIT
+
+# PID 1 of the new namespace is unshare's child; it becomes systemd.
+for _ in $(seq 600); do
+  pid1=$(cat "/proc/$unshare_pid/task/$unshare_pid/children" 2>/dev/null | awk '{print $1}')
+  [[ -n "$pid1" && "$(cat "/proc/$pid1/comm" 2>/dev/null)" == systemd ]] && break
+  kill -0 "$unshare_pid" 2>/dev/null || { cat "$console"; fail "the root was not built (above)"; }
+  sleep 0.1
+done
+[[ "$(cat "/proc/$pid1/comm" 2>/dev/null)" == systemd ]] || { cat "$console"; fail "systemd did not start"; }
+echo "systemd is PID 1 of its own namespace (host PID $pid1)"
+
+inside() { nsenter -t "$pid1" -m -p -r -w "$@"; }
+prop() { inside systemctl show -p "$2" --value "$1" 2>/dev/null; }
+status_json() { inside gyroctl --json status 2>/dev/null; }
+checks=0
+check() {  # check DESCRIPTION COMMAND...: a failed check ends the test
+  if "${@:2}"; then
+    echo "ok: $1"
+    checks=$((checks + 1))
+  else
+    echo "--- systemd console:"
+    tail -n 60 "$console"
+    echo "--- gyrod status:"
+    inside systemctl status --no-pager gyrod.service 2>&1 | tail -n 30
+    inside systemctl status --no-pager gyrod-wait-calibrated.service gyrod-calibrated.target 2>&1 | tail -n 30
+    inside journalctl --no-pager -n 40 -o short-monotonic 2>&1
+    [[ -n "${GYROD_BOOT_KEEP:-}" ]] && { echo "kept for a look: nsenter -t $pid1 -m -p -r -w"; sleep infinity; }
+    fail "$1"
+  fi
+}
+wait_for() {  # wait_for SECONDS COMMAND...: true once COMMAND is
+  local until=$((SECONDS + $1))
+  shift
+  while ((SECONDS < until && SECONDS < deadline)); do
+    "$@" && return 0
+    sleep 0.5
+  done
+  "$@"
+}
+quietly() { "$@" >/dev/null 2>&1; }
+booted() {
+  local s
+  s=$(inside systemctl is-system-running 2>/dev/null)
+  [[ "$s" == running || "$s" == degraded ]]
+}
+is_active() { [[ "$(inside systemctl is-active "$1" 2>/dev/null)" == active ]]; }
+is_inactive() { [[ "$(inside systemctl is-active "$1" 2>/dev/null)" == inactive ]]; }
+
+# device_state JSON ID: the state of device ID in a STATUS reply
+device_state() {
+  python3 -c 'import json,sys
+for line in sys.stdin:
+    line = line.strip()
+    if not line: continue
+    r = json.loads(line)
+    for d in r.get("devices", []):
+        if d.get("device") == sys.argv[1]: print(d.get("state"), d.get("samples", 0))' "$1"
+}
+samples_of() { status_json | device_state "$1" | awk '{print $2}'; }
+has_samples() { local n; n=$(samples_of "$1"); [[ -n "$n" && "$n" -gt "$2" ]]; }
+state_of() { status_json | device_state "$1" | awk '{print $1}'; }
+is_state() { [[ "$(state_of "$1")" == "$2" ]]; }
+
+check "systemd reaches running (or degraded) in the new root" wait_for 90 booted
+inside systemctl --failed --no-legend --plain 2>/dev/null | sed 's/^/  failed unit (container, not ours): /'
+check "gyrod.socket is listening" is_active gyrod.socket
+check "gyrod.service has not started before a client connects" is_inactive gyrod.service
+socket_mode=$(inside stat -c '%a %U:%G' /run/gyrod/gyrod.sock)
+check "the socket is 0660 root:gyrod (it is $socket_mode)" test "$socket_mode" = "660 root:gyrod"
+
+# Socket activation: the first client, a user of group gyrod without root,
+# starts gyrod and is answered.
+gid_gyrod=$(inside getent group gyrod | cut -d: -f3)
+as_client() { inside setpriv --reuid=65534 --regid=65534 --groups="$gid_gyrod" --inh-caps=-all "$@"; }
+dir_mode=$(inside stat -c '%a %U:%G' /run/gyrod)
+check "/run/gyrod is 0750 gyrod:gyrod before gyrod starts (it is $dir_mode)" test "$dir_mode" = "750 gyrod:gyrod"
+status=$(as_client gyroctl --json status 2>&1)
+check "a client of group gyrod (uid 65534) gets STATUS through the activated socket" grep -q '"class":"STATUS"' <<<"$status"
+check "gyrod.service is active after that connection" wait_for 20 is_active gyrod.service
+check "READY=1 came (SubState running)" test "$(prop gyrod.service SubState)" = running
+check "STATUS= text is set" test -n "$(prop gyrod.service StatusText)"
+echo "  StatusText: $(prop gyrod.service StatusText)"
+main_pid=$(prop gyrod.service MainPID)
+check "a MainPID" test "${main_pid:-0}" -gt 0
+proc_status=$(inside cat "/proc/$main_pid/status")
+uid_gyrod=$(inside id -u gyrod)
+field() { awk -v k="$1:" '$1 == k {print $2}' <<<"$proc_status"; }
+check "gyrod runs as user gyrod (uid $uid_gyrod)" test "$(field Uid)" = "$uid_gyrod"
+check "gyrod has no new privileges" test "$(field NoNewPrivs)" = 1
+check "gyrod has no effective capabilities" test "$(field CapEff)" = 0000000000000000
+check "gyrod has no bounding capabilities" test "$(field CapBnd)" = 0000000000000000
+check "gyrod runs under a seccomp filter" test "$(field Seccomp)" = 2
+check "systemd took the unit's device policy (DevicePolicy=closed)" test "$(prop gyrod.service DevicePolicy)" = closed
+
+# Data: the sim and the fake IIO gyro through the real libiio.
+check "the sim device is flowing" wait_for 20 has_samples sim-sim0-s3 200
+check "the fake IIO gyro (iio:bmi160) delivers samples through libiio" wait_for 20 has_samples iio-bmi160-1-0068 200
+check "the fake gyro calibrates" wait_for 30 is_state iio-bmi160-1-0068 calibrated
+
+# gyrod-calibrated.target waits for every device: the phone is not there yet.
+inside systemctl start --no-block gyrod-wait-calibrated.service
+sleep 5
+check "gyrod-calibrated.target is not reached while the phone sends nothing" is_inactive gyrod-calibrated.target
+check "the phone is no-data meanwhile" is_state phone-boot-phone no-data
+
+# The watchdog is fed while a tcp-listen source waits for its peer.
+pid_before=$(prop gyrod.service MainPID)
+sleep 25  # 2.5 WatchdogSec
+check "no restart in 30 s with a peerless tcp-listen source (NRestarts 0, same MainPID)" \
+  test "$(prop gyrod.service NRestarts)/$(prop gyrod.service MainPID)" = "0/$pid_before"
+
+# The phone connects: every device calibrated, the target is reached.
+inside gyro-phone-sim --sim "sim:rate=100,seed=5" --to "tcp:127.0.0.1:$port" --seconds 40 >/dev/null 2>&1 &
+phone_pid=$!
+check "gyrod-calibrated.target is reached once the phone is calibrated too" wait_for 40 is_active gyrod-calibrated.target
+check "gyrod-wait-calibrated.service exited 0" test "$(prop gyrod-wait-calibrated.service Result)" = success
+
+# Reload: a source added, the process kept.
+inside sh -c 'echo "source = sim:seed=4" >>/etc/gyrod/gyrod.conf'
+inside systemctl reload gyrod.service
+check "systemctl reload adds the new source" wait_for 15 has_samples sim-sim0-s4 10
+check "reload kept the process (same MainPID, NRestarts 0)" \
+  test "$(prop gyrod.service NRestarts)/$(prop gyrod.service MainPID)" = "0/$pid_before"
+kill "$phone_pid" 2>/dev/null
+
+# State survives a restart: the files are there, and the prior is used.
+state_files=$(inside sh -c 'ls /var/lib/gyrod | wc -l')
+check "state files were written to /var/lib/gyrod ($state_files)" test "$state_files" -ge 2
+owner=$(inside stat -c '%U %a' /var/lib/gyrod)
+check "the state directory is gyrod's, 0700 (it is $owner)" test "$owner" = "gyrod 700"
+restart_s=$(date +%s)
+inside systemctl restart gyrod.service
+check "gyrod is active again after a restart" wait_for 20 is_active gyrod.service
+client_status() { as_client gyroctl status >/dev/null 2>&1; }
+check "the socket survives the restart, for group gyrod's clients too" client_status
+check "after the restart the fake gyro calibrates again" wait_for 30 is_state iio-bmi160-1-0068 calibrated
+prior_line() {
+  inside journalctl -u gyrod.service --no-pager -o cat --since "@$restart_s" 2>/dev/null |
+    grep -m1 "iio-bmi160-1-0068.*prior bias.*from [1-9][0-9]* boots"
+}
+if inside systemctl is-active --quiet systemd-journald.service; then
+  check "the restarted gyrod loaded the remembered bias (journal: prior ... from N boots)" wait_for 10 quietly prior_line
+  echo "  $(prior_line)"
+else
+  history=$(inside python3 -c 'import json; print(len(json.load(open("/var/lib/gyrod/iio-bmi160-1-0068.state"))["history"]))')
+  check "the state file kept its boot history ($history)" test "${history:-0}" -ge 1
+fi
+
+# The watchdog: a wedged gyrod (SIGSTOP) is killed and started again.
+pid_before=$(prop gyrod.service MainPID)
+restarts_before=$(prop gyrod.service NRestarts)
+inside kill -STOP "$pid_before"
+restarted() { [[ "$(prop gyrod.service NRestarts)" -gt "$restarts_before" ]] && is_active gyrod.service; }
+check "a stopped gyrod is restarted by the watchdog (WatchdogSec=10)" wait_for 60 restarted
+check "with a new MainPID" test "$(prop gyrod.service MainPID)" != "$pid_before"
+watchdog_line() { inside journalctl --no-pager -o cat 2>/dev/null | grep -m1 "gyrod.service: Watchdog timeout"; }
+if inside systemctl is-active --quiet systemd-journald.service; then
+  check "the journal names the watchdog as the cause" wait_for 5 quietly watchdog_line
+  echo "  $(watchdog_line)"
+fi
+check "and it serves again" wait_for 20 has_samples sim-sim0-s3 50
+
+echo "PASSED: $checks checks under systemd $(inside systemctl --version | head -1 | awk '{print $2}')"
+exit 0
