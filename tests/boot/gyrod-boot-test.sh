@@ -265,6 +265,22 @@ check "gyrod has no effective capabilities" test "$(field CapEff)" = 00000000000
 check "gyrod has no bounding capabilities" test "$(field CapBnd)" = 0000000000000000
 check "gyrod runs under a seccomp filter" test "$(field Seccomp)" = 2
 check "systemd took the unit's device policy (DevicePolicy=closed)" test "$(prop gyrod.service DevicePolicy)" = closed
+# The device cgroup systemd made for gyrod (cgroup v1; v2 uses a BPF program).
+devices_cg=$(inside cat "/proc/$main_pid/cgroup" | awk -F: '$2 == "devices" {print $3}')
+if [[ -n "$devices_cg" && -r "/sys/fs/cgroup/devices$devices_cg/devices.list" ]]; then
+  devices_list=$(cat "/sys/fs/cgroup/devices$devices_cg/devices.list")
+  echo "  gyrod's device cgroup allows: $(tr '\n' ' ' <<<"$devices_list")"
+  check "the device cgroup is closed (no 'a *:* rwm')" test -z "$(grep '^a ' <<<"$devices_list")"
+  iio_major=$(awk '$2 == "iio" {print $1}' /proc/devices)
+  if [[ -n "$iio_major" ]]; then
+    check "DeviceAllow=char-iio lets gyrod read and write IIO nodes (major $iio_major)" \
+      grep -q "^c $iio_major:\* rw" <<<"$devices_list"
+  else
+    echo "  not proven here: DeviceAllow=char-iio (this kernel has no iio major; the fake node is a FIFO)"
+  fi
+else
+  echo "  not proven here: the device cgroup (no cgroup v1 devices controller)"
+fi
 
 # Data: the sim and the fake IIO gyro through the real libiio.
 check "the sim device is flowing" wait_for 20 has_samples sim-sim0-s3 200
