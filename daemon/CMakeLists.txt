@@ -40,6 +40,8 @@ set_target_properties(gyrod_client PROPERTIES
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 target_compile_definitions(gyrod_client PRIVATE GYROD_CLIENT_BUILD)
+target_link_options(gyrod_client PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/gyrod-client.map")
+set_property(TARGET gyrod_client APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/gyrod-client.map)
 target_include_directories(gyrod_client PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

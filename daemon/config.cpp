@@ -39,6 +39,9 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     ranged(app, "--client-queue", opt.server.client_queue_s, "per-client queue, seconds of data", 0.05, 60.0);
     ranged(app, "--client-stall-timeout", opt.server.client_stall_timeout_s,
            "disconnect a client whose queue stays full this long, s", 0.1, 3600.0);
+    ranged(app, "--client-idle-drop", opt.server.idle_drop_s,
+           "with every place taken, a client that neither watched nor asked this long gives its place, s", 1.0,
+           86400.0);
     ranged(app, "--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
            "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
     ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0,
@@ -133,6 +136,7 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
     CLI::App check;
     add_options(check, scratch, scratch_flags);
     int no = 0;
+    std::map<std::string, int> first_line;  // key -> the line it was first given on
     for (size_t pos = 0; pos < text.size();) {
         ++no;
         size_t nl = text.find('\n', pos);
@@ -157,6 +161,10 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
 
         const CLI::Option* option = check.get_option_no_throw("--" + key);
         if (option == nullptr) return where("unknown key '" + key + "'");
+        // Only list keys (source) repeat; a second value of any other would
+        // silently win over the first.
+        if (const auto [it, fresh] = first_line.emplace(key, no); !fresh && option->get_expected_max() <= 1)
+            return where("'" + key + "' is given twice (first on line " + std::to_string(it->second) + ")");
         std::string word = "--" + key;
         if (option->get_expected_max() == 0) {
             if (value != "true" && value != "false") return where(key + " wants true or false");

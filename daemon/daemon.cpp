@@ -71,6 +71,8 @@ void Daemon::on_signal() {
 void Daemon::setup_state_dir() {
     if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST)
         log_.warn("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(), std::strerror(errno));
+    if (auto st = store_.check_dir(); !st.ok())
+        log_.error("%s; serving without persistence", st.error().message.c_str());
     writer_ = std::make_unique<StateWriter>(store_, opt_.state.write_retry_interval_s);
 }
 
@@ -350,7 +352,7 @@ void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
 }
 
 void Daemon::on_sample(Device& d, const Sample& s) {
-    if (!d.stats.count(s)) return;
+    if (!d.stats.count(s, opt_.max_abs_rate_rad_s)) return;
     Calibrator& cal = *d.cal;
     if (cal.update(s)) {
         const BiasEstimate& e = cal.estimate();
@@ -545,9 +547,10 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, std::vector<std
 // Settings that cannot change under a running gyrod.
 void Daemon::report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report) {
     static const char* const kAtRestart[] = {
-        "socket",       "socket-group",         "state-dir",     "rt-priority",   "gpio-led",
-        "gpio-button",  "gpio-stationary",      "gpio-debounce", "gpio-required", "max-clients",
-        "client-queue", "client-stall-timeout", "weights",       "no-cnn",        "state-retry-interval"};
+        "socket",           "socket-group", "state-dir",       "rt-priority",
+        "gpio-led",         "gpio-button",  "gpio-stationary", "gpio-debounce",
+        "gpio-required",    "max-clients",  "client-queue",    "client-stall-timeout",
+        "client-idle-drop", "weights",      "no-cnn",          "state-retry-interval"};
     for (const char* key : kAtRestart) {
         const auto a = settings_.find(key);
         const auto b = fresh.find(key);
@@ -586,6 +589,8 @@ DaemonStatus Daemon::status(const std::string& only) const {
         ds.samples = d.stats.samples();
         ds.gaps = d.stats.gaps();
         ds.nonfinite = d.stats.nonfinite();
+        ds.absurd = d.stats.absurd();
+        ds.out_of_time = d.stats.out_of_time();
         ds.read_errors = d.stats.read_errors();
         ds.health = d.health();
         s.devices.push_back(std::move(ds));

@@ -6,9 +6,17 @@
 
 namespace gyrod {
 
-bool DeviceStats::count(const Sample& s) {
+bool DeviceStats::count(const Sample& s, double max_abs_rate_rad_s) {
     if (!s.gyro_rad_s.allFinite() || (s.has_accel && !s.accel_m_s2.allFinite())) {
         ++nonfinite_;  // rejected at the door
+        return false;
+    }
+    if (s.gyro_rad_s.cwiseAbs().maxCoeff() > max_abs_rate_rad_s) {
+        ++absurd_;  // beyond any gyro's range: a broken source, not a rotation
+        return false;
+    }
+    if (have_seq_ && s.t_ns <= last_t_ns_) {
+        ++out_of_time_;  // the sources' time policy should have caught it
         return false;
     }
     if (have_seq_ && s.seq != last_seq_ + 1) gaps_ += s.seq > last_seq_ ? s.seq - last_seq_ - 1 : 1;

@@ -16,16 +16,20 @@
 
 namespace gyrod {
 
-// What arrived from a source: samples, gaps in its sequence, non-finite
-// values rejected at the door, and the rate measured from sample times.
+// What arrived from a source: samples, gaps in its sequence, what the door
+// rejects for every source alike (non-finite values, rates beyond the sanity
+// limit, times that do not move forward), and the rate measured from sample
+// times.
 class DeviceStats {
 public:
-    // Counts one sample; false when it is rejected (non-finite).
-    bool count(const Sample& s);
+    // Counts one sample; false when it is rejected.
+    bool count(const Sample& s, double max_abs_rate_rad_s);
     void count_read_error() { ++read_errors_; }
     uint64_t samples() const { return samples_; }
     uint64_t gaps() const { return gaps_; }
     uint64_t nonfinite() const { return nonfinite_; }
+    uint64_t absurd() const { return absurd_; }
+    uint64_t out_of_time() const { return out_of_time_; }
     uint64_t read_errors() const { return read_errors_; }
     double rate_measured_hz() const { return rate_measured_hz_; }
     int64_t last_t_ns() const { return last_t_ns_; }
@@ -33,7 +37,7 @@ public:
     double last_temp_c() const { return last_temp_c_; }
 
 private:
-    uint64_t samples_ = 0, gaps_ = 0, nonfinite_ = 0, read_errors_ = 0;
+    uint64_t samples_ = 0, gaps_ = 0, nonfinite_ = 0, absurd_ = 0, out_of_time_ = 0, read_errors_ = 0;
     uint64_t last_seq_ = 0;
     bool have_seq_ = false;
     int64_t last_t_ns_ = 0;

@@ -37,6 +37,7 @@ struct DaemonOptions {
     StateOptions state;
     CalibratorOptions calibrator;
     double no_data_timeout_s = 1.0;               // no samples this long -> state no-data (s)
+    double max_abs_rate_rad_s = 35.0;             // any source: a larger rate (2000 deg/s) is rejected (rad/s)
     double housekeeping_period_s = 0.25;          // state writes, stall checks, LED, watchdog (s); at most watchdog/4
     double gyro_noise_density_rad_s_sqrt_hz = 0;  // N of the gyro (rad/s/sqrt(Hz)); 0 = from source, history or online
     std::string cnn_weights;                      // CNN weight file; "" = the installed default

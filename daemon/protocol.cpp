@@ -2,6 +2,7 @@
 
 #include <gyrod/binary_record.h>
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -36,8 +37,11 @@ Status parse_option(const std::string& key, const json& value, const std::string
         if (!value.is_string()) return make_error(EINVAL, "\"device\" must be a string");
         r.device = value.get<std::string>();
     } else if (key == "rate" && watch) {
-        if (!value.is_number() || value.get<double>() < 0 || value.get<double>() > 100000)
-            return make_error(EINVAL, "\"rate\" must be a number of Hz in 0..100000");
+        // 0 is the source's own rate; below kMinWatchRateHz the decimation
+        // period would not fit its integer nanoseconds.
+        if (!value.is_number() || !(value.get<double>() == 0 ||
+                                    (value.get<double>() >= kMinWatchRateHz && value.get<double>() <= kMaxWatchRateHz)))
+            return make_error(EINVAL, "\"rate\" must be 0 (the source's rate) or a number of Hz in 0.01..100000");
         r.rate_hz = value.get<double>();
     } else if (key == "raw" && watch) {
         if (!value.is_boolean()) return make_error(EINVAL, "\"raw\" must be true or false");
@@ -54,8 +58,21 @@ Status parse_option(const std::string& key, const json& value, const std::string
 }  // namespace
 
 Result<Request> parse_request(std::string_view line) {
-    const auto j = json::parse(line.begin(), line.end(), nullptr, /*allow_exceptions=*/false);
+    // A key given twice is an error, not "the last one wins": the parser
+    // reports each key of the (flat) request object as it reads it.
+    std::vector<std::string> keys;
+    std::string duplicate;
+    const json::parser_callback_t on_key = [&](int depth, json::parse_event_t event, json& parsed) {
+        if (event == json::parse_event_t::key && depth == 1 && duplicate.empty()) {
+            const std::string& key = parsed.get_ref<const std::string&>();
+            if (std::find(keys.begin(), keys.end(), key) != keys.end()) duplicate = key;
+            keys.push_back(key);
+        }
+        return true;
+    };
+    const auto j = json::parse(line.begin(), line.end(), on_key, /*allow_exceptions=*/false);
     if (j.is_discarded()) return make_error(EINVAL, "malformed JSON request");
+    if (!duplicate.empty()) return make_error(EINVAL, "\"" + duplicate + "\" is given twice");
     if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string())
         return make_error(EINVAL, "request must be an object with a string \"cmd\"");
     const std::string cmd = j["cmd"].get<std::string>();
@@ -148,6 +165,8 @@ json device_status_json(const DeviceStatus& d) {
             {"gaps", d.gaps},
             {"source_health", health_json(d.health)},
             {"nonfinite", d.nonfinite},
+            {"absurd", d.absurd},
+            {"out_of_time", d.out_of_time},
             {"read_errors", d.read_errors},
             {"rejected", e.rejected}};
 }

@@ -17,7 +17,9 @@
 namespace gyrod {
 
 constexpr int kProtocolVersion = 1;
-extern const char* const kRelease;  // the project's version (CMake project(VERSION)), e.g. "0.1.0"
+constexpr double kMinWatchRateHz = 0.01;    // watch "rate" range, 0 aside (Hz)
+constexpr double kMaxWatchRateHz = 100000;  // (Hz)
+extern const char* const kRelease;          // the project's version (CMake project(VERSION)), e.g. "0.1.0"
 
 // --- Requests ---------------------------------------------------------------
 
@@ -64,7 +66,7 @@ struct DeviceStatus {
     double rate_measured_hz = 0;
     std::string_view state;  // the served state, "no-data" included
     BiasEstimate estimate;
-    uint64_t samples = 0, gaps = 0, nonfinite = 0, read_errors = 0;
+    uint64_t samples = 0, gaps = 0, nonfinite = 0, absurd = 0, out_of_time = 0, read_errors = 0;
     SourceHealth health;
 };
 struct DaemonStatus {

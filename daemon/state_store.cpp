@@ -111,8 +111,29 @@ std::string StateStore::path_for(const std::string& device_id) const {
     return dir_ + "/" + name + ".state";
 }
 
+Status StateStore::check_dir() {
+    struct stat st {};
+    if (::stat(dir_.c_str(), &st) != 0) return Ok{};  // made, or reported, at the first write
+    char why[256] = "";
+    if (!S_ISDIR(st.st_mode))
+        std::snprintf(why, sizeof why, "state dir %s is not a directory", dir_.c_str());
+    else if (st.st_uid != ::geteuid() && st.st_uid != 0)
+        std::snprintf(why, sizeof why, "state dir %s belongs to uid %u, not to gyrod (uid %u)", dir_.c_str(),
+                      unsigned(st.st_uid), unsigned(::geteuid()));
+    else if ((st.st_mode & (S_IWGRP | S_IWOTH)) != 0)
+        std::snprintf(why, sizeof why, "state dir %s is writable by %s (mode %04o); chmod 0700 it", dir_.c_str(),
+                      (st.st_mode & S_IWOTH) ? "others" : "its group", unsigned(st.st_mode & 07777));
+    unsafe_ = why;
+    if (unsafe_.empty()) return Ok{};
+    return make_error(EPERM, unsafe_);
+}
+
 LoadResult StateStore::load(const std::string& device_id) const {
     LoadResult r;
+    if (!unsafe_.empty()) {
+        r.message = unsafe_ + ": not read";
+        return r;
+    }
     const std::string path = path_for(device_id);
     auto text = read_file(path, kMaxStateFileBytes, "state file");
     if (!text.ok()) {
@@ -138,6 +159,7 @@ LoadResult StateStore::load(const std::string& device_id) const {
 
 LoadResult StateStore::migrate(const std::string& old_id, const std::string& new_id) {
     LoadResult r;
+    if (!unsafe_.empty()) return r;
     const std::string old_path = path_for(old_id);
     if (old_id == new_id || !is_regular_file(old_path)) return r;
     LoadResult old = load(old_id);
@@ -155,6 +177,10 @@ LoadResult StateStore::migrate(const std::string& old_id, const std::string& new
 }
 
 Status StateStore::save(const DeviceState& state) {
+    if (!unsafe_.empty()) {
+        ++write_errors_;
+        return make_error(EPERM, unsafe_ + ": not written");
+    }
     const std::string path = path_for(state.device_id);
     const std::string text = serialize_state(state);
     Status st = write_file_atomic(path, text, 0600);

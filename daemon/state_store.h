@@ -44,6 +44,10 @@ struct LoadResult {
 class StateStore {
 public:
     explicit StateStore(std::string dir) : dir_(std::move(dir)) {}
+    // The directory must be ours (or root's) and not writable by group or
+    // others, who could plant or swap state files: else nothing is read from
+    // or written to it, and this says why. Call once at startup.
+    Status check_dir();
     std::string path_for(const std::string& device_id) const;
     LoadResult load(const std::string& device_id) const;
     // The state a device had under an older id: loaded, written under the new
@@ -56,6 +60,7 @@ public:
 
 private:
     std::string dir_;
+    std::string unsafe_;  // why the directory is not used, "" when it is
     std::atomic<uint64_t> writes_{0}, write_errors_{0};
 };
 

@@ -11,6 +11,7 @@ add_library(gyrod_drivers STATIC
   phone_formats.cpp
   phone_source.cpp
   reconnect.cpp
+  time_guard.cpp
   sim_source.cpp
   source_factory.cpp
   source_uri.cpp

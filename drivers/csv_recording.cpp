@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "drivers/source.h"
+#include "drivers/time_guard.h"
 #include "model/base/file.h"
 #include "model/base/text.h"
 
@@ -197,10 +199,29 @@ void parse_row(const std::vector<std::string_view>& fields, const Columns& col, 
     if (col.temp >= 0 && col.temp < int(fields.size()) && !fields[size_t(col.temp)].empty()) get(col.temp, temp);
     if (col.moving >= 0) get(col.moving, row.moving);
     ImuSample& s = row.sample;
-    s.t_ns = int64_t(std::llround(row.t_s * col.time_scale * 1e9));
+    // Beyond int64 nanoseconds (about 292 years) a time is malformed.
+    const double t_s = row.t_s * col.time_scale;
+    if (!(std::fabs(t_s) < 9e9)) row.worst = NumberVerdict::Bad;
+    s.t_ns = std::fabs(t_s) < 9e9 ? int64_t(std::llround(t_s * 1e9)) : 0;
     s.has_accel = col.has_accel();
     s.has_temp = col.temp >= 0;
     s.temp_c = temp;
+}
+
+// The time policy on one row: false to skip it; t_ns is shifted in place.
+bool follow_time(TimeGuard& guard, int64_t& t_ns, Recording& rec, int64_t& shift_ns, int64_t& last_step_ns) {
+    const TimeGuard::Verdict v = guard.check(t_ns, TimeGuard::kNoArrival);
+    if (v == TimeGuard::Verdict::TimeError) return false;
+    const int64_t prev = rec.samples.empty() ? 0 : rec.samples.back().t_ns;
+    if (v == TimeGuard::Verdict::NewBase) {
+        shift_ns = prev + std::max<int64_t>(last_step_ns, 1) - t_ns;
+        if (rec.report.warnings.size() < 20)
+            rec.report.warnings.push_back("row " + std::to_string(rec.report.data_rows) +
+                                          ": a new time base; later rows follow on from the last one kept");
+    }
+    t_ns += shift_ns;
+    if (!rec.samples.empty()) last_step_ns = t_ns - prev;
+    return true;
 }
 
 // The rate from the median time step; the samples must move forward in time.
@@ -213,6 +234,12 @@ Status set_rate(Recording& rec) {
     const int64_t med = dt[dt.size() / 2];
     if (med <= 0) return make_error(EINVAL, "recording time column does not increase");
     rec.rate_hz = 1e9 / double(med);
+    if (rec.rate_hz < kMinSourceRateHz || rec.rate_hz > kMaxSourceRateHz) {
+        char why[128];
+        std::snprintf(why, sizeof why, "recording rate %.6g Hz is outside %g..%g Hz", rec.rate_hz, kMinSourceRateHz,
+                      kMaxSourceRateHz);
+        return make_error(EINVAL, why);
+    }
     return Ok{};
 }
 
@@ -232,11 +259,17 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
             rec.report.warnings.push_back("line " + std::to_string(lines.line_no()) + ": " + why);
     };
     std::vector<std::string_view> fields;
+    // The shared time policy: rows back in time or jumping ahead are
+    // skipped; a new time base (a spliced file) is adopted after a few rows,
+    // and shifted to follow on from the last row kept.
+    TimeGuard time_guard;
+    int64_t shift_ns = 0, last_step_ns = 0;
     bool first_data = true;
     int decimal_comma = -1;  // decided on the first data row
     const int needed = std::max({col->time, col->gyro[0], col->gyro[1], col->gyro[2]});
     for (; lines.next(line); first_data = false) {
-        ++rec.report.data_rows;
+        if (++rec.report.data_rows > kMaxRecordingRows)
+            return make_error(EFBIG, "recording has more than " + std::to_string(kMaxRecordingRows) + " rows");
         split_quoted(line, sep, fields);
         if (decimal_comma < 0) decimal_comma = (sep != ',' && line.find(',') != std::string_view::npos) ? 1 : 0;
         if (int(fields.size()) <= needed) {
@@ -252,6 +285,8 @@ Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOpti
             skip(rec.report.skipped_nonfinite, "non-finite value (NaN/Inf) skipped");
         } else if (first_data && s.gyro_rad_s.isZero(0) && (!s.has_accel || s.accel_m_s2.isZero(0))) {
             skip(rec.report.skipped_zero_start, "all-zero first row (start-up artefact) skipped");
+        } else if (!follow_time(time_guard, s.t_ns, rec, shift_ns, last_step_ns)) {
+            skip(rec.report.skipped_time, "time goes back or jumps ahead: row skipped");
         } else {
             s.gyro_rad_s *= col->gyro_scale;
             s.accel_m_s2 *= col->accel_scale;

@@ -19,6 +19,7 @@ struct ImportReport {
     size_t skipped_nonfinite = 0;       // NaN / Inf anywhere in a used column
     size_t skipped_zero_start = 0;      // the all-zero first row (start-up artefact)
     size_t skipped_malformed = 0;       // too few fields or unparsable numbers
+    size_t skipped_time = 0;            // time back or jumping ahead (the shared time policy)
     std::vector<std::string> warnings;  // human-readable, with line numbers
 };
 
@@ -37,6 +38,7 @@ struct CsvImportOptions {
 
 // Larger files are refused before they are read: a recording is read whole.
 constexpr size_t kMaxRecordingBytes = size_t(256) << 20;
+constexpr size_t kMaxRecordingRows = size_t(1) << 22;  // about 4.2 million (5.8 h at 200 Hz)
 
 Result<Recording> parse_csv_recording(std::string_view text, const CsvImportOptions& options = {});
 Result<Recording> read_csv_recording(const std::string& path, const CsvImportOptions& options = {});

@@ -25,10 +25,11 @@ Status FileSource::open() {
     if (!r.ok()) return r.error();
     rec_ = std::move(*r);
     const ImportReport& rep = rec_.report;
-    if (rep.skipped_nonfinite + rep.skipped_zero_start + rep.skipped_malformed > 0)
+    if (rep.skipped_nonfinite + rep.skipped_zero_start + rep.skipped_malformed + rep.skipped_time > 0)
         Logger("file", path_)
-            .info("skipped %zu non-finite, %zu all-zero start, %zu malformed of %zu rows", rep.skipped_nonfinite,
-                  rep.skipped_zero_start, rep.skipped_malformed, rep.data_rows);
+            .info("skipped %zu non-finite, %zu all-zero start, %zu malformed, %zu out of time of %zu rows",
+                  rep.skipped_nonfinite, rep.skipped_zero_start, rep.skipped_malformed, rep.skipped_time,
+                  rep.data_rows);
     start_ns_ = monotonic_ns();
     offset_ns_ = start_ns_ - rec_.samples.front().t_ns;
     if (speed_ == 0) {
@@ -82,11 +83,13 @@ Result<size_t> FileSource::read(std::span<Sample> out) {
 SourceHealth FileSource::health() const {
     SourceHealth h;
     const ImportReport& r = rec_.report;
+    h.time_errors = r.skipped_time;
     h.extra = {{"rows", double(r.data_rows)},
                {"rows_kept", double(r.kept)},
                {"rows_skipped_nonfinite", double(r.skipped_nonfinite)},
                {"rows_skipped_zero_start", double(r.skipped_zero_start)},
                {"rows_skipped_malformed", double(r.skipped_malformed)},
+               {"rows_skipped_time", double(r.skipped_time)},
                {"loops_played", double(loops_played_)}};
     return h;
 }

@@ -259,6 +259,7 @@ bool IioSource::try_connect(Backoff& backoff) {
     std::snprintf(how, sizeof how, "device is back (%s at %g Hz)", dev_name_.c_str(), rate_hz());
     health_.connected(how);
     after_outage_ = true;
+    time_guard_.reset();  // a re-probed device may stamp from a new base
     generation_.fetch_add(1, std::memory_order_release);
     return true;
 }
@@ -370,12 +371,21 @@ void IioSource::emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, cons
                      int64_t accel_t_ns, bool has_temp, double temp_c) {
     Sample s;
     const double period_ns = 1e9 / rate_hz();
+    // The shared time policy: a timestamp back or jumping ahead (a clock
+    // step, a driver bug) is dropped and counted; a new base after a few.
+    const TimeGuard::Verdict verdict = time_guard_.check(t_ns, monotonic_ns());
+    if (verdict == TimeGuard::Verdict::TimeError) {
+        health_.count_time_error();
+        return;
+    }
+    if (verdict == TimeGuard::Verdict::NewBase) {
+        log_.notice("timestamps jumped by %.3f s: following the new time base", double(t_ns - last_t_ns_) * 1e-9);
+        after_outage_ = true;  // no overrun counted across the jump
+        last_t_ns_ = 0;
+    }
     if (last_t_ns_ != 0) {
         const double dt = double(t_ns - last_t_ns_);
-        if (dt <= 0) {  // a clock step or a driver bug: keep the sample, repair its time
-            health_.count_time_error();
-            t_ns = last_t_ns_ + int64_t(period_ns);
-        } else if (dt > 1.5 * period_ns) {
+        if (dt > 1.5 * period_ns) {
             // Samples missing: the sequence jumps so the loop counts the gap; outside
             // an outage they were lost in the kernel buffer (an overrun).
             const auto missing = uint64_t(std::llround(dt / period_ns)) - 1;

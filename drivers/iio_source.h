@@ -33,6 +33,7 @@
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
 #include "drivers/spsc_ring.h"
+#include "drivers/time_guard.h"
 #include "model/base/unique_fd.h"
 
 namespace gyrod {
@@ -113,6 +114,7 @@ private:
     IioPolledReader polled_;
     IioAccelCompanion accel_dev_;
     int64_t last_t_ns_ = 0;
+    TimeGuard time_guard_;
     uint64_t next_seq_ = 0;
     bool stalled_ = false;
     bool after_outage_ = false;  // the next time jump is the outage, not an overrun

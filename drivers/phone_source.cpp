@@ -306,6 +306,7 @@ void PhoneSource::adopt_connection() {
     buf_len_ = 0;
     discarding_ = false;
     clock_.reset();
+    time_guard_.reset();
     last_phone_s_ = -1e300;
     health_.connected("");
 }
@@ -326,6 +327,27 @@ void PhoneSource::drop_connection(const std::string& why) {
     const bool listening = opt_.transport == PhoneOptions::Transport::TcpListen;
     health_.fault(why, listening ? "serving on, waiting for the phone" : "serving on, reconnecting", LogLevel::Warning);
     if (opt_.transport != PhoneOptions::Transport::TcpListen) schedule_retry();
+}
+
+// The shared time policy on the phone's own clock: a line back in time (a
+// reordered datagram) or far ahead is dropped and counted; a phone clock that
+// restarted becomes the new base after a few consistent lines.
+bool PhoneSource::accept_phone_time(double phone_time_s, int64_t arrival_ns) {
+    // Beyond int64 nanoseconds (about 292 years) no clock is plausible.
+    const int64_t t_ns = std::fabs(phone_time_s) < 9e9 ? int64_t(std::llround(phone_time_s * 1e9)) : INT64_MIN;
+    const TimeGuard::Verdict v =
+        t_ns == INT64_MIN ? TimeGuard::Verdict::TimeError : time_guard_.check(t_ns, arrival_ns);
+    if (v == TimeGuard::Verdict::TimeError) {
+        if (phone_time_s < last_phone_s_) ++out_of_order_;
+        health_.count_time_error();
+        return false;
+    }
+    if (v == TimeGuard::Verdict::NewBase) {
+        log_.notice("the phone's clock jumped by %.3f s: following its new time base", phone_time_s - last_phone_s_);
+        clock_.reset();
+        last_phone_s_ = -1e300;  // no gap across the jump
+    }
+    return true;
 }
 
 void PhoneSource::on_line(std::string_view line) {
@@ -350,10 +372,7 @@ void PhoneSource::on_line(std::string_view line) {
             ++duplicates_;
             return;
         }
-        if (ps.phone_time_s < last_phone_s_) {
-            ++out_of_order_;
-            return;
-        }
+        if (!accept_phone_time(ps.phone_time_s, arrival)) return;
         if (last_phone_s_ > -1e299) {
             const double dt = ps.phone_time_s - last_phone_s_;
             const double nominal = period_s_ > 0 ? period_s_ : 1.0 / opt_.nominal_rate_hz;

@@ -20,6 +20,7 @@
 #include "drivers/reconnect.h"
 #include "drivers/source.h"
 #include "drivers/source_uri.h"
+#include "drivers/time_guard.h"
 #include "model/base/unique_fd.h"
 #include "model/clock_sync.h"
 
@@ -69,6 +70,7 @@ private:
     Status connect_now();    // serial open / tcp connect; schedules a retry on failure
     void drop_connection(const std::string& why);
     void adopt_connection();  // conn_ is a new link: watch it, reset framing and clock
+    bool accept_phone_time(double phone_time_s, int64_t arrival_ns);  // the time policy; false: drop the line
     void schedule_retry();
     void on_bytes(const char* data, size_t n, bool datagram);
     void on_line(std::string_view line);
@@ -92,6 +94,7 @@ private:
     size_t ready_head_ = 0, ready_len_ = 0;
     PhoneFormat format_;
     ClockSync clock_;
+    TimeGuard time_guard_;  // phone time back or jumping: dropped, counted, a new base adopted
     double last_phone_s_ = -1e300;
     double period_s_ = 0;  // measured (median-ish EMA of steps)
     uint64_t next_seq_ = 0;

@@ -19,6 +19,10 @@
 
 namespace gyrod {
 
+// Source rates any driver accepts (a recording's, a URI's rate=) (Hz).
+constexpr double kMinSourceRateHz = 1;
+constexpr double kMaxSourceRateHz = 100000;
+
 // What a source knows of its own noise; zero means unknown.
 struct SourceNoise {
     double gyro_noise_density_rad_s_sqrt_hz = 0;  // white noise density N (rad/s/sqrt(Hz))
@@ -33,7 +37,7 @@ struct SourceHealth {
     uint64_t reconnects = 0;   // times the device came back after a loss
     uint64_t stalls = 0;       // reads that timed out with no data
     uint64_t overruns = 0;     // samples lost before gyrod saw them (timestamp jumps, full hand-off)
-    uint64_t time_errors = 0;  // non-increasing device timestamps, repaired
+    uint64_t time_errors = 0;  // timestamps back or jumping ahead, not served (drivers/time_guard.h)
     std::string last_error;    // the latest fault, "" if none
     // Source-specific figures (rejected lines per reason, clock skew, ...), for status.
     std::vector<std::pair<std::string, double>> extra;

@@ -71,6 +71,7 @@ gyrod_test(unit_tests unit
   unit/test_state_store.cpp
   unit/test_stationarity.cpp
   unit/test_text.cpp
+  unit/test_time_guard.cpp
   support/alloc_counter.cpp)
 gyrod_test(sim_tests sim
   sim/test_cnn_sim.cpp
@@ -81,6 +82,7 @@ gyrod_test(sim_tests sim
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
   system/test_gyrod_config.cpp
+  system/test_gyrod_hostile.cpp
   system/test_gyrod_iio.cpp
   system/test_gyrod_phone.cpp
   system/test_gyrod_protocol.cpp
@@ -114,3 +116,9 @@ add_test(NAME "system:boot: the installed gyrod under a real systemd (activation
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/boot/gyrod-boot-test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties("system:boot: the installed gyrod under a real systemd (activation, sandbox, calibrated target, reload, restart, watchdog)"
                      PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 420 COST 900)
+
+# The SDK as integrators get it: built against a DESTDIR install (tests/sdk/).
+add_test(NAME "system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk/consumer-test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties("system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
+                     PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 300 COST 50)

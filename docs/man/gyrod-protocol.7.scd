@@ -90,8 +90,8 @@ is full the oldest record is dropped and counted (*drops*); a client full for
 what a client has queued, not at connect.
 
 *Clients*: at most *max-clients* (default 64). When all places are taken, a
-client that has neither watched nor asked anything for 60 s gives its place to
-the new one (and gyrod logs it); else the new client gets an ERROR and is
+client that has neither watched nor asked anything for *client-idle-drop*
+seconds (default 60) gives its place to the new one (and gyrod logs it); else the new client gets an ERROR and is
 closed. gyrod accepts at most 8 connections per wake-up, so a client
 connecting in a loop cannot starve the others.
 

@@ -117,6 +117,10 @@ One *--source* per device:
 *--client-stall-timeout* _S_
 	A client whose queue stays full this long is disconnected (default 5).
 
+*--client-idle-drop* _S_
+	When every place is taken, a client that has neither watched nor asked
+	anything this long gives its place to a new one (default 60).
+
 *--weights* _FILE_
 	The CNN weight file (default: the installed one).
 

@@ -44,7 +44,7 @@ file, and a *--source* there replaces the file's sources.
 *no-data-timeout* = _S_
 	Silence that puts a device in state no-data.
 
-*max-clients* = _N_, *client-queue* = _S_, *client-stall-timeout* = _S_
+*max-clients* = _N_, *client-queue* = _S_, *client-stall-timeout* = _S_, *client-idle-drop* = _S_
 	Client limits (*gyrod-protocol*(7), CLIENT LIMITS).
 
 *weights* = _FILE_, *no-cnn* = _BOOL_
@@ -66,7 +66,7 @@ On a reload, sources and the settings of devices that start from then on take
 effect (calib-window, target-sigma, max-bias, the noise model, repeatability,
 history-boots), as do no-data-timeout, state-write-interval, verbose and debug.
 socket, socket-group, state-dir, rt-priority, the GPIO lines, max-clients,
-client-queue, client-stall-timeout, state-retry-interval, weights and no-cnn
+client-queue, client-stall-timeout, client-idle-drop, state-retry-interval, weights and no-cnn
 take effect at the next start, and the reload says so.
 
 # EXAMPLE

@@ -386,7 +386,12 @@ TEST_CASE("IIO: accel= naming no device lists the device as no-data with the dev
 TEST_CASE("IIO: rate= takes the nearest rate the device offers, and says so", "[system][iio][threads]") {
     FakeIioGyrod g({"--sim", "sim:seed=76,rate=200", "--rates-available", "50 100 200 400"}, "iio:fake-gyro,rate=250");
     auto c = g.connect();
-    const auto d = device_status(c);
+    // The reader thread connects by itself: wait until it has.
+    auto d = device_status(c);
+    for (int i = 0; i < 100 && d["rate_hz"] == 0.0; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        d = device_status(c);
+    }
     INFO(g.log());
     CHECK(d["rate_hz"] == 200.0);
     CHECK(g.log().find("rate=250 Hz is not offered (sampling_frequency_available: 50 100 200 400); using the nearest, "

@@ -129,3 +129,12 @@ TEST_CASE("a missing config file is an error only when it was asked for", "[unit
     REQUIRE_FALSE(st.ok());
     CHECK(st.error().message == "/nonexistent/gyrod.conf: cannot open config file");
 }
+
+TEST_CASE("a config key given twice is an error naming both lines, and source repeats", "[unit][config]") {
+    CHECK(config_error("calib-window = 2\n# x\ncalib-window = 3\n") ==
+          "t.conf:3: 'calib-window' is given twice (first on line 1)");
+    CHECK(config_error("no-cnn = true\nno-cnn = false\n") == "t.conf:2: 'no-cnn' is given twice (first on line 1)");
+    std::vector<std::string> words;
+    REQUIRE(parse_config_text("source = sim:seed=1\nsource = sim:seed=2\n", "t", words).ok());
+    CHECK(words.size() == 2);
+}

@@ -149,3 +149,55 @@ TEST_CASE("the data-dependent test skips cleanly when the folder is absent", "[c
     CHECK(WEXITSTATUS(st) == 77);
     CHECK(test::read_file(dir / "out").find("SKIPPED: no real recordings") != std::string::npos);
 }
+
+namespace {
+std::string rows_csv(const std::vector<double>& times, double gyro = 0.01) {
+    std::string s = "t_s,gyro_x (rad/s),gyro_y (rad/s),gyro_z (rad/s)\n";
+    for (double t : times) s += std::to_string(t) + "," + std::to_string(gyro) + ",0,0\n";
+    return s;
+}
+std::vector<double> steady(double t0, int n, double dt = 0.005) {
+    std::vector<double> t;
+    for (int i = 0; i < n; ++i) t.push_back(t0 + i * dt);
+    return t;
+}
+}  // namespace
+
+TEST_CASE("recordings: rows back in time or far ahead are skipped and counted, the rest plays on", "[csv][time]") {
+    std::vector<double> t = steady(0, 100);
+    t.insert(t.begin() + 50, 0.1);  // back
+    t.insert(t.begin() + 70, 1e6);  // a far-future row
+    auto r = parse_csv_recording(rows_csv(t), {});
+    REQUIRE(r.ok());
+    CHECK(r->report.skipped_time == 2);
+    CHECK(r->samples.size() == 100);
+    for (size_t i = 1; i < r->samples.size(); ++i) REQUIRE(r->samples[i].t_ns > r->samples[i - 1].t_ns);
+    CHECK(r->rate_hz == Approx(200).epsilon(0.01));
+}
+
+TEST_CASE("recordings: a spliced file's second time base is adopted and follows on", "[csv][time]") {
+    std::vector<double> t = steady(1000, 100);
+    const std::vector<double> second = steady(0, 100);
+    t.insert(t.end(), second.begin(), second.end());
+    auto r = parse_csv_recording(rows_csv(t), {});
+    REQUIRE(r.ok());
+    CHECK(r->report.skipped_time == 4);  // until 5 agree
+    REQUIRE(r->samples.size() == 196);
+    for (size_t i = 1; i < r->samples.size(); ++i) {
+        INFO(i);
+        REQUIRE(r->samples[i].t_ns > r->samples[i - 1].t_ns);
+        REQUIRE(r->samples[i].t_ns - r->samples[i - 1].t_ns <= 5000000 + 1000);
+    }
+}
+
+TEST_CASE("recordings: absurd rates, row counts and times are refused with a clear error", "[csv][time]") {
+    auto r = parse_csv_recording(rows_csv(steady(0, 10, 1e-7)), {});  // 10 MHz
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().message.find("outside 1..100000 Hz") != std::string::npos);
+    r = parse_csv_recording(rows_csv(steady(0, 10, 100)), {});  // 0.01 Hz: every step a leap
+    REQUIRE_FALSE(r.ok());
+    r = parse_csv_recording(rows_csv({0, 0.005, 1e300, 0.01, 0.015}), {});
+    REQUIRE(r.ok());
+    CHECK(r->report.skipped_malformed == 1);
+    CHECK(r->samples.size() == 4);
+}

@@ -48,3 +48,22 @@ TEST_CASE("RATE records format without allocation into a fixed buffer", "[protoc
     CHECK(j["raw"][2].get<double>() == Approx(3));
     CHECK(format_rate_prefix(buf, 40, r, false) == 0);  // too small: refused, not truncated
 }
+
+TEST_CASE("a key given twice, and a watch rate out of range, are errors that say so", "[protocol]") {
+    auto bad = parse_request(R"({"cmd":"watch","rate":10,"rate":20})");
+    REQUIRE_FALSE(bad);
+    CHECK(bad.error().message == "\"rate\" is given twice");
+    bad = parse_request(R"({"cmd":"status","cmd":"reload"})");
+    REQUIRE_FALSE(bad);
+    CHECK(bad.error().message == "\"cmd\" is given twice");
+    for (const char* rate : {"1e-12", "0.001", "-1", "1e6", "1e308"}) {
+        INFO(rate);
+        bad = parse_request(std::string(R"({"cmd":"watch","rate":)") + rate + "}");
+        REQUIRE_FALSE(bad);
+        CHECK(bad.error().message.find("\"rate\" must be 0") == 0);
+    }
+    for (const char* rate : {"0", "0.01", "100000"}) {
+        INFO(rate);
+        CHECK(parse_request(std::string(R"({"cmd":"watch","rate":)") + rate + "}"));
+    }
+}

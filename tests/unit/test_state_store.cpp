@@ -1,6 +1,7 @@
 // The state store: files that round-trip with a checksum, corrupt ones set
 // aside, write errors as values, and writes that a SIGKILL never tears.
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <catch2/catch.hpp>
@@ -155,4 +156,26 @@ TEST_CASE("a state file under a device's old id moves to its new id, the old one
     CHECK_FALSE(std::filesystem::exists(store.path_for("phone-serial/dev/ttyACM0")));
     CHECK(std::filesystem::exists(store.path_for("phone-serial/dev/ttyACM0") + ".migrated"));
     CHECK_FALSE(store.migrate("phone-serial/dev/ttyACM0", "x").state);  // nothing left to move
+}
+
+TEST_CASE("a state dir writable by group or others is neither read nor written, and says why", "[state]") {
+    test::TempDir dir;
+    const std::string state_dir = dir / "state";
+    REQUIRE(::mkdir(state_dir.c_str(), 0700) == 0);
+    StateStore good(state_dir);
+    CHECK(good.check_dir().ok());
+    DeviceState s;
+    s.device_id = "d";
+    REQUIRE(good.save(s).ok());
+    REQUIRE(::chmod(state_dir.c_str(), 0777) == 0);
+    StateStore open_dir(state_dir);
+    const auto st = open_dir.check_dir();
+    REQUIRE_FALSE(st.ok());
+    CHECK(st.error().message == "state dir " + state_dir + " is writable by others (mode 0777); chmod 0700 it");
+    CHECK_FALSE(open_dir.load("d").state);
+    CHECK_FALSE(open_dir.save(s).ok());
+    CHECK(open_dir.write_errors() == 1);
+    REQUIRE(::chmod(state_dir.c_str(), 0770) == 0);
+    StateStore group_dir(state_dir);
+    CHECK(group_dir.check_dir().error().message.find("writable by its group") != std::string::npos);
 }
