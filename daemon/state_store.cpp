@@ -62,6 +62,14 @@ std::string serialize_state(const DeviceState& s) {
     return j.dump(1) + "\n";
 }
 
+namespace {
+// An optional number: json::value() would throw on a value of another type.
+double number_or(const json& j, const char* key, double fallback) {
+    const auto it = j.find(key);
+    return it != j.end() && it->is_number() ? it->get<double>() : fallback;
+}
+}  // namespace
+
 Result<DeviceState> parse_state(std::string_view text) {
     json j = json::parse(text.begin(), text.end(), nullptr, false);
     if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON object");
@@ -78,22 +86,22 @@ Result<DeviceState> parse_state(std::string_view text) {
     s.device_id = j["device"].get<std::string>();
     if (!get_vec(j, "bias_rad_s", s.bias_rad_s) || !get_vec(j, "sigma_rad_s", s.sigma_rad_s))
         return make_error(EINVAL, "bad bias or sigma");
-    s.unix_s = j.value("unix_s", 0.0);
-    s.method = j.value("method", std::string());
-    s.still_s = j.value("still_s", 0.0);
+    s.unix_s = number_or(j, "unix_s", 0.0);
+    s.method = j.contains("method") && j["method"].is_string() ? j["method"].get<std::string>() : std::string();
+    s.still_s = number_or(j, "still_s", 0.0);
     if (j.contains("temp_c") && j["temp_c"].is_number()) {
         s.temp_c = j["temp_c"].get<double>();
         s.has_temp = true;
     }
     if (j.contains("noise") && j["noise"].is_object())
-        s.gyro_noise_density_rad_s_sqrt_hz = j["noise"].value("gyro_noise_density_rad_s_sqrt_hz", 0.0);
+        s.gyro_noise_density_rad_s_sqrt_hz = number_or(j["noise"], "gyro_noise_density_rad_s_sqrt_hz", 0.0);
     if (j.contains("history") && j["history"].is_array()) {
         for (const auto& e : j["history"]) {
             BootRecord b;
             if (!e.is_object() || !get_vec(e, "bias_rad_s", b.bias_rad_s) || !get_vec(e, "sigma_rad_s", b.sigma_rad_s))
                 return make_error(EINVAL, "bad history entry");
-            b.unix_s = e.value("unix_s", 0.0);
-            b.still_s = e.value("still_s", 0.0);
+            b.unix_s = number_or(e, "unix_s", 0.0);
+            b.still_s = number_or(e, "still_s", 0.0);
             if (e.contains("temp_c") && e["temp_c"].is_number()) {
                 b.temp_c = e["temp_c"].get<double>();
                 b.has_temp = true;

@@ -340,14 +340,17 @@ Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
     using nlohmann::json;
     json j = json::parse(text.begin(), text.end(), nullptr, false);
     if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON weight file (truncated or corrupt?)");
-    if (j.value("format", "") != "gyrod-cnn") return make_error(EINVAL, "not a gyrod-cnn weight file");
+    // Types checked first: json::value() throws on a value of another type.
+    if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "gyrod-cnn")
+        return make_error(EINVAL, "not a gyrod-cnn weight file");
     if (!j.contains("crc32") || !j["crc32"].is_string()) return make_error(EINVAL, "weight file has no checksum");
     const std::string stored = j["crc32"].get<std::string>();
     j.erase("crc32");
     char sum[16];
     std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
     if (stored != sum) return make_error(EINVAL, std::string("weight file checksum mismatch (corrupt)"));
-    if (j.value("version", 0) != 1) return make_error(EINVAL, "unsupported weight file version");
+    if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int64_t>() != 1)
+        return make_error(EINVAL, "unsupported weight file version");
     CnnParams p;
     try {
         const json& a = j.at("arch");
@@ -384,12 +387,19 @@ Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
     CnnMetadata m;
     if (j.contains("metadata") && j["metadata"].is_object()) {
         const json& md = j["metadata"];
-        m.training_command = md.value("training_command", "");
-        m.data_description = md.value("data", "");
-        m.seed = md.value("seed", uint64_t(0));
-        m.created = md.value("created", "");
-        m.val_rmse_mrad_s = md.value("val_rmse_mrad_s", 0.0);
-        m.val_mean_rmse_mrad_s = md.value("val_mean_rmse_mrad_s", 0.0);
+        // Informational: a field of the wrong type is left out, never thrown.
+        const auto text = [&](const char* key) {
+            return md.contains(key) && md[key].is_string() ? md[key].get<std::string>() : std::string();
+        };
+        const auto number = [&](const char* key) {
+            return md.contains(key) && md[key].is_number() ? md[key].get<double>() : 0.0;
+        };
+        m.training_command = text("training_command");
+        m.data_description = text("data");
+        m.seed = md.contains("seed") && md["seed"].is_number_unsigned() ? md["seed"].get<uint64_t>() : 0;
+        m.created = text("created");
+        m.val_rmse_mrad_s = number("val_rmse_mrad_s");
+        m.val_mean_rmse_mrad_s = number("val_mean_rmse_mrad_s");
         if (md.contains("windows_s") && md["windows_s"].is_array())
             for (const auto& v : md["windows_s"])
                 if (v.is_number()) m.windows_s.push_back(v.get<double>());

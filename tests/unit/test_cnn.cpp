@@ -141,3 +141,11 @@ TEST_CASE("inference allocates nothing after load", "[cnn][alloc]") {
     for (int i = 0; i < 20; ++i) REQUIRE(m.estimate(w, 200.0, e));
     CHECK(test::allocation_count() - before == 0);
 }
+
+TEST_CASE("weight files with fields of the wrong type are errors, never exceptions", "[cnn]") {
+    for (const char* text : {R"({"format":5})", R"({"format":"gyrod-cnn","crc32":7})", R"({"format":["x"]})"}) {
+        INFO(text);
+        REQUIRE_NOTHROW(CnnModel::parse(text));
+        CHECK_FALSE(CnnModel::parse(text).ok());
+    }
+}

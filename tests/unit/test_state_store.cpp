@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "daemon/state_store.h"
+#include "model/base/crc32.h"
 #include "model/base/rng.h"
 #include "support/test_support.h"
 
@@ -178,4 +179,23 @@ TEST_CASE("a state dir writable by group or others is neither read nor written, 
     REQUIRE(::chmod(state_dir.c_str(), 0770) == 0);
     StateStore group_dir(state_dir);
     CHECK(group_dir.check_dir().error().message.find("writable by its group") != std::string::npos);
+}
+
+TEST_CASE("a state file with a valid checksum but fields of the wrong type is read without throwing", "[state]") {
+    DeviceState s;
+    s.device_id = "d";
+    nlohmann::json j = nlohmann::json::parse(serialize_state(s));
+    j.erase("crc32");
+    j["unix_s"] = "yesterday";
+    j["still_s"] = nlohmann::json::array();
+    j["method"] = 7;
+    j["noise"] = {{"gyro_noise_density_rad_s_sqrt_hz", "high"}};
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    j["crc32"] = sum;
+    Result<DeviceState> r = make_error(EINVAL, "not run");
+    REQUIRE_NOTHROW(r = parse_state(j.dump()));
+    REQUIRE(r.ok());
+    CHECK(r->unix_s == 0);
+    CHECK(r->method.empty());
 }
