@@ -77,20 +77,9 @@ void Daemon::setup_state_dir() {
 }
 
 namespace {
-// Beside the binary, in the installed layout (prefix/sbin/gyrod and
-// prefix/share/gyrod/), so a build tree and any prefix find theirs; else the
-// configured install path.
+// prefix/sbin/gyrod finds prefix/share/gyrod/, as build/daemon/gyrod finds build/share/gyrod/.
 std::string default_weights_path() {
-    char exe[4096];
-    const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (n > 0) {
-        std::string dir(exe, size_t(n));
-        dir = dir.substr(0, dir.rfind('/'));
-        char real[4096];
-        const std::string beside = dir + "/" + GYROD_WEIGHTS_BESIDE;
-        if (is_regular_file(beside) && ::realpath(beside.c_str(), real)) return real;
-    }
-    return GYROD_WEIGHTS_INSTALLED;
+    return data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
 }
 }  // namespace
 

@@ -9,7 +9,12 @@ install(TARGETS gyroctl gyro-sim RUNTIME DESTINATION bin)
 
 add_executable(gyro-eval gyro-eval.cpp)
 target_link_libraries(gyro-eval PRIVATE gyrod::drivers gyrod::lab CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(gyro-eval PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+# The weights as the daemon finds them: beside the binary in the installed
+# layout (build/tools -> build/share/gyrod), else the installed path.
+include(GNUInstallDirs)
+set(weights_defs GYROD_WEIGHTS_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/gyrod/gyrod-cnn.json"
+                 GYROD_WEIGHTS_BESIDE="../${CMAKE_INSTALL_DATADIR}/gyrod/gyrod-cnn.json")
+target_compile_definitions(gyro-eval PRIVATE ${weights_defs})
 
 add_executable(gyro-allan gyro-allan.cpp)
 target_link_libraries(gyro-allan PRIVATE gyrod::drivers gyrod::lab CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -22,7 +27,7 @@ install(TARGETS gyro-train RUNTIME DESTINATION bin)
 
 add_executable(gyro-cnn-bench gyro-cnn-bench.cpp)
 target_link_libraries(gyro-cnn-bench PRIVATE gyrod::lab CLI11::CLI11)
-target_compile_definitions(gyro-cnn-bench PRIVATE GYROD_DEFAULT_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json")
+target_compile_definitions(gyro-cnn-bench PRIVATE ${weights_defs})
 
 add_executable(gyro-bench gyro-bench.cpp)
 target_link_libraries(gyro-bench PRIVATE gyrod::client gyrod::drivers CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "model/base/file.h"
 #include "model/base/rng.h"
 #include "model/cnn.h"
 #include "model/lab/weights_file.h"
@@ -13,7 +14,7 @@
 int main(int argc, char** argv) {
     CLI::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
     app.set_version_flag("--version", std::string("gyro-cnn-bench ") + GYROD_VERSION_FULL);
-    std::string weights = GYROD_DEFAULT_WEIGHTS;
+    std::string weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
     double seconds = 10, rate = 200;
     int reps = 9, calls = 200;
     app.add_option("--weights", weights)->capture_default_str();

@@ -8,6 +8,7 @@
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
 #include "model/lab/evaluation.h"
+#include "model/base/file.h"
 #include "model/lab/weights_file.h"
 
 int main(int argc, char** argv) {
@@ -20,7 +21,7 @@ int main(int argc, char** argv) {
     double sim_seconds = 120, label_seconds = 0;
     std::string sim_options = "sim:";
     bool json_out = false, sim_label_mean = false;
-    std::string weights = GYROD_DEFAULT_WEIGHTS;
+    std::string weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
     app.add_option("--weights", weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
     app.add_flag("--sim-label-mean", sim_label_mean,
                  "score simulated boots against their long-window mean, not the truth");

@@ -1,6 +1,8 @@
 #include "model/base/file.h"
 
 #include <fcntl.h>
+#include <limits.h>
+#include <stdlib.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -88,6 +90,23 @@ Status write_file_atomic(const std::string& path, const std::string& contents, m
     UniqueFd dir(::open(dir_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
     if (dir.valid()) ::fsync(dir.get());
     return Ok{};
+}
+
+}  // namespace gyrod
+
+namespace gyrod {
+
+std::string data_file_beside_binary(const char* beside, const char* installed) {
+    char exe[4096];
+    const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n > 0) {
+        std::string dir(exe, size_t(n));
+        dir = dir.substr(0, dir.rfind('/'));
+        char real[4096];
+        const std::string path = dir + "/" + beside;
+        if (is_regular_file(path) && ::realpath(path.c_str(), real)) return real;
+    }
+    return installed;
 }
 
 }  // namespace gyrod

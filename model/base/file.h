@@ -26,4 +26,10 @@ Status write_file_atomic(const std::string& path, const std::string& contents, m
 // The file at `path` is a regular file; false also when it does not exist.
 bool is_regular_file(const std::string& path);
 
+// A data file in the installed layout relative to the running binary
+// (`beside`, e.g. "../share/gyrod/gyrod-cnn.json" from prefix/sbin), so a
+// build tree and any prefix find theirs; else `installed`, the configured
+// install path.
+std::string data_file_beside_binary(const char* beside, const char* installed);
+
 }  // namespace gyrod

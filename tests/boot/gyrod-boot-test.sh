@@ -7,6 +7,11 @@
 # across a restart, and a wedged gyrod restarted by the watchdog.
 #
 #   gyrod-boot-test.sh BUILD_DIR        exit 0 passed, 1 failed, 77 skipped
+#   gyrod-boot-test.sh --packages DIR   the same root and systemd, but gyrod
+#       comes from the .deb files in DIR: dpkg installs them under the
+#       running systemd, and the test checks that the service starts from
+#       the package, that remove keeps the calibrations for a reinstall, and
+#       that purge removes what it should.
 #
 # It never touches the machine's root: systemd runs as PID 1 of a PID
 # namespace of its own, with an overlay of / as its root (pivot_root) whose
@@ -25,9 +30,9 @@ fail() { echo "FAILED: $*"; exit 1; }
 
 # ---------------------------------------------------------------- inner part
 # PID 1 of the new PID namespace, in the new mount namespace: builds the root
-# and becomes systemd. Arguments: --inner BUILD SCRATCH PORT.
+# and becomes systemd. Arguments: --inner BUILD|DEB_DIR SCRATCH PORT MODE.
 if [[ "${1:-}" == "--inner" ]]; then
-  build=$2 scratch=$3 port=$4
+  build=$2 scratch=$3 port=$4 mode=$5
   set -e
   mount -t tmpfs -o mode=0755,size=4g gyrod-boot "$scratch"
   mkdir "$scratch/upper" "$scratch/work" "$scratch/root"
@@ -45,9 +50,17 @@ if [[ "${1:-}" == "--inner" ]]; then
   rm "$root/tmp/$marker"
   echo "isolation: a file written in the new root's /tmp is not in the machine's /tmp"
 
-  DESTDIR=$root cmake --install "$build" >/dev/null
-  chroot "$root" ldconfig
-  chroot "$root" systemd-sysusers >/dev/null
+  if [[ "$mode" == packages ]]; then
+    mkdir -p "$root/var/tmp/gyrod-debs"
+    cp "$build"/*.deb "$root/var/tmp/gyrod-debs/"
+    # A container image's policy-rc.d (exit 101: start nothing) is not a
+    # board's: without it, the packages' scripts start units as on a board.
+    rm -f "$root/usr/sbin/policy-rc.d"
+  else
+    DESTDIR=$root cmake --install "$build" >/dev/null
+    chroot "$root" ldconfig
+    chroot "$root" systemd-sysusers >/dev/null
+  fi
 
   mount -t proc proc "$root/proc"
   mount --rbind /sys "$root/sys"
@@ -74,6 +87,14 @@ if [[ "${1:-}" == "--inner" ]]; then
   cd /
   umount -l /.host-root
   rmdir /.host-root
+  mkdir -p /etc/systemd/system
+  if [[ "$mode" == packages ]]; then  # dpkg brings gyrod once systemd runs
+    # As a board boots: the basic system up, without gyrod yet.
+    printf '[Unit]\nDescription=gyrod package test\nWants=sysinit.target sockets.target\nAfter=sysinit.target sockets.target\n' \
+      >/etc/systemd/system/gyrod-test.target
+    exec env container=gyrod-boot-test /lib/systemd/systemd --system \
+      --unit=gyrod-test.target --log-target=journal --log-level=info --show-status=no
+  fi
 
   # The fake gyro, as the kernel and udev would present it: the installed
   # rule's RUN command gives group gyrod what libiio writes, and the node
@@ -108,7 +129,12 @@ EOF
 fi
 
 # ---------------------------------------------------------------- outer part
-[[ $# -eq 1 ]] || { echo "usage: $0 BUILD_DIR" >&2; exit 2; }
+mode=build
+if [[ "${1:-}" == "--packages" ]]; then
+  mode=packages
+  shift
+fi
+[[ $# -eq 1 ]] || { echo "usage: $0 BUILD_DIR | --packages DEB_DIR" >&2; exit 2; }
 build=$(realpath "$1")
 self=$(realpath "$0")
 [[ $(id -u) -eq 0 ]] || skip "needs root (mount and PID namespaces, chroot)"
@@ -117,12 +143,19 @@ for tool in unshare nsenter chroot cmake python3; do
 done
 [[ -x /lib/systemd/systemd ]] || skip "systemd is not installed"
 grep -qw overlay /proc/filesystems || skip "the kernel has no overlay filesystem"
-[[ -x "$build/daemon/gyrod" ]] || fail "$build/daemon/gyrod is not built"
+if [[ "$mode" == packages ]]; then
+  compgen -G "$build/gyrod_*.deb" >/dev/null || fail "no gyrod_*.deb in $build"
+  command -v dpkg >/dev/null || skip "dpkg is not installed"
+else
+  [[ -x "$build/daemon/gyrod" ]] || fail "$build/daemon/gyrod is not built"
+fi
 unshare --mount --pid --fork true 2>/dev/null || skip "unshare --mount --pid is not permitted here"
 if [[ "$(cat /proc/1/comm)" == systemd ]] && [[ -z "${GYROD_BOOT_SCOPE:-}" ]]; then
   # Under a systemd host, a delegated scope of its own for the nested one.
   command -v systemd-run >/dev/null || skip "systemd-run is not installed"
-  GYROD_BOOT_SCOPE=1 exec systemd-run --quiet --scope -p Delegate=yes --setenv=GYROD_BOOT_SCOPE=1 "$self" "$build"
+  again=("$build")
+  [[ "$mode" == packages ]] && again=(--packages "$build")
+  GYROD_BOOT_SCOPE=1 exec systemd-run --quiet --scope -p Delegate=yes --setenv=GYROD_BOOT_SCOPE=1 "$self" "${again[@]}"
 fi
 
 deadline=$((SECONDS + 300))  # the whole test, however slow the machine
@@ -167,7 +200,7 @@ fi
 
 (
   for cg in "${cgroups[@]}"; do echo "$BASHPID" >"$cg/cgroup.procs" 2>/dev/null; done
-  exec unshare --mount --propagation private --pid --fork "$self" --inner "$build" "$scratch" "$port"
+  exec unshare --mount --propagation private --pid --fork "$self" --inner "$build" "$scratch" "$port" "$mode"
 ) >"$scratch.console" 2>&1 &
 unshare_pid=$!
 console=$scratch.console
@@ -235,7 +268,59 @@ has_samples() { local n; n=$(samples_of "$1"); [[ -n "$n" && "$n" -gt "$2" ]]; }
 state_of() { status_json | device_state "$1" | awk '{print $1}'; }
 is_state() { [[ "$(state_of "$1")" == "$2" ]]; }
 
+# --packages: install, run, remove, reinstall and purge under the running systemd.
+package_checks() {
+  local debs
+  debs=$(inside sh -c 'ls /var/tmp/gyrod-debs/*.deb' | tr '\n' ' ')
+  echo "  packages: $(inside sh -c 'cd /var/tmp/gyrod-debs && ls *.deb' | tr '\n' ' ')"
+  inside dpkg -i $debs >/tmp/gyrod-dpkg-$$.log 2>&1 || { cat /tmp/gyrod-dpkg-$$.log; fail "dpkg -i"; }
+  rm -f /tmp/gyrod-dpkg-$$.log
+  check "dpkg installs every package" quietly inside dpkg -s gyrod gyrod-clients gyrod-tools libgyrod-client0 \
+    libgyrod-client-dev
+  check "the package enabled and started gyrod.socket" is_active gyrod.socket
+  check "gyrod-wait-calibrated.service is not enabled by the package" \
+    test "$(inside systemctl is-enabled gyrod-wait-calibrated.service)" != enabled
+  check "the gyrod user exists (sysusers from the package)" quietly inside id gyrod
+  check "/etc/gyrod/gyrod.conf is a conffile" quietly grep -q /etc/gyrod/gyrod.conf \
+    <(inside dpkg-query -W -f='${Conffiles}' gyrod)
+  # The shipped file serves the first IIO gyro, which this root has not: an
+  # operator's edit, applied by a reload.
+  inside sh -c 'printf "source = sim:seed=3\ncalib-window = 1.0\n" >/etc/gyrod/gyrod.conf'
+  inside systemctl reload-or-restart gyrod.service
+  check "the service starts from the package: gyroctl waits for calibration" \
+    quietly inside gyroctl wait --state calibrated --timeout 30
+  check "it runs as gyrod" test "$(inside ps -o user= -p "$(prop gyrod.service MainPID)")" = gyrod
+  quietly inside systemctl stop gyrod.service  # the state is written at stop too
+  check "a calibration is on disk" inside test -s /var/lib/gyrod/sim-sim0-s3.state
+
+  quietly inside dpkg -r gyrod
+  check "remove stops the socket" is_inactive gyrod.socket
+  check "remove keeps the calibrations" inside test -s /var/lib/gyrod/sim-sim0-s3.state
+  check "remove keeps the edited conffile" quietly inside grep -q seed=3 /etc/gyrod/gyrod.conf
+  check "remove takes the daemon" quietly inside test ! -e /usr/sbin/gyrod
+
+  local t
+  t=$(date +%s)
+  quietly inside sh -c 'dpkg -i /var/tmp/gyrod-debs/gyrod_*.deb'
+  check "a reinstall starts the socket again" is_active gyrod.socket
+  check "and calibrates again" quietly inside gyroctl wait --state calibrated --timeout 30
+  restored() { inside journalctl -u gyrod.service --since "@$t" -o cat 2>/dev/null | grep -q "restored state"; }
+  check "the reinstalled gyrod found the calibration of before" wait_for 10 restored
+
+  quietly inside dpkg -P gyrod
+  check "purge removes the state directory" quietly inside test ! -e /var/lib/gyrod
+  check "purge removes /etc/gyrod/gyrod.conf" quietly inside test ! -e /etc/gyrod/gyrod.conf
+  check "purge removes the units" quietly inside test ! -e /usr/lib/systemd/system/gyrod.service
+  check "purge leaves no enablement link" quietly inside test ! -e /etc/systemd/system/sockets.target.wants/gyrod.socket
+  check "purge leaves the client packages working" quietly inside gyroctl --version
+}
+
 check "systemd reaches running (or degraded) in the new root" wait_for 90 booted
+if [[ "$mode" == packages ]]; then
+  package_checks
+  echo "PASSED: $checks checks of the packages under systemd $(inside systemctl --version | head -1 | awk '{print $2}')"
+  exit 0
+fi
 inside systemctl --failed --no-legend --plain 2>/dev/null | sed 's/^/  failed unit (container, not ours): /'
 check "gyrod.socket is listening" is_active gyrod.socket
 check "gyrod.service has not started before a client connects" is_inactive gyrod.service

@@ -125,3 +125,14 @@ TEST_CASE("every program answers --version with its name and the project's versi
         CHECK(out.find('\n') == out.size() - 1);
     }
 }
+
+TEST_CASE("debian/changelog's version is the project's version", "[system][man]") {
+    const std::string changelog = test::read_file(std::string(GYROD_SOURCE_DIR) + "/debian/changelog");
+    const auto open = changelog.find('('), close = changelog.find(')');
+    REQUIRE(open != std::string::npos);
+    REQUIRE(close > open);
+    CHECK(changelog.substr(0, open) == "gyrod ");
+    // A Debian revision (-1) may follow; the upstream part is the project's.
+    const std::string version = changelog.substr(open + 1, close - open - 1);
+    CHECK(version.substr(0, version.find('-')) == GYROD_VERSION);
+}
