@@ -130,21 +130,9 @@ std::string FakeIioDevice::node_path() const { return cfg_.dev_root + "/iio:devi
 
 std::string FakeIioDevice::read_attr(const std::string& rel) const { return slurp(device_dir() + "/" + rel); }
 
-Status FakeIioDevice::build_tree() {
-    // Built aside and renamed into place, as the kernel shows a device only
-    // once its attribute groups exist; a reader never sees half a device.
-    const std::string final_dir = real_dir();
-    const std::string d = cfg_.sysfs_root + "/../.fake-iio-staging-" + std::to_string(cfg_.number);
-    std::error_code ec;
-    fs::remove_all(d, ec);
-    fs::remove_all(final_dir, ec);
-    fs::remove(device_dir(), ec);
-    fs::create_directories(d + "/buffer", ec);
-    if (cfg_.buffered) fs::create_directories(d + "/scan_elements", ec);
-    fs::create_directories(d + "/trigger", ec);
-    if (ec) return make_error(ec.value(), d + ": " + ec.message());
-    bool ok = write_text(d + "/name", cfg_.name);
-    if (!cfg_.label.empty()) ok &= write_text(d + "/label", cfg_.label);
+// The channels' _raw, _scale, _offset and mount matrix attributes.
+bool FakeIioDevice::write_channel_attributes(const std::string& d) const {
+    bool ok = true;
     char num[64];
     std::snprintf(num, sizeof num, "%.9g", cfg_.gyro_scale);
     const std::string gyro = cfg_.gyro_scale_text.empty() ? std::string(num) : cfg_.gyro_scale_text;
@@ -168,6 +156,26 @@ Status FakeIioDevice::build_tree() {
         ok &= write_text(d + "/in_temp_offset", num);
     }
     if (!cfg_.mount_attr.empty()) ok &= write_text(d + "/" + cfg_.mount_attr, format_mount_matrix(cfg_.mount));
+    return ok;
+}
+
+Status FakeIioDevice::build_tree() {
+    // Built aside and renamed into place, as the kernel shows a device only
+    // once its attribute groups exist; a reader never sees half a device.
+    const std::string final_dir = real_dir();
+    const std::string d = cfg_.sysfs_root + "/../.fake-iio-staging-" + std::to_string(cfg_.number);
+    std::error_code ec;
+    fs::remove_all(d, ec);
+    fs::remove_all(final_dir, ec);
+    fs::remove(device_dir(), ec);
+    fs::create_directories(d + "/buffer", ec);
+    if (cfg_.buffered) fs::create_directories(d + "/scan_elements", ec);
+    fs::create_directories(d + "/trigger", ec);
+    if (ec) return make_error(ec.value(), d + ": " + ec.message());
+    bool ok = write_text(d + "/name", cfg_.name);
+    if (!cfg_.label.empty()) ok &= write_text(d + "/label", cfg_.label);
+    ok &= write_channel_attributes(d);
+    char num[64];
     // The device's rate comes from its sim: URI.
     double rate = 200;
     if (auto src = make_source(cfg_.sim_uri); src.ok()) rate = (*src)->rate_hz();

@@ -82,6 +82,7 @@ private:
     struct StreamState;
     std::string real_dir() const;
     Status build_tree();
+    bool write_channel_attributes(const std::string& dir) const;
     void stream();
     void follow_reader(StreamState& st, int64_t now_ns);
     void write_raw(const StreamState& st, const Sample& last);
