@@ -78,9 +78,7 @@ void Daemon::setup_state_dir() {
 
 namespace {
 // prefix/sbin/gyrod finds prefix/share/gyrod/, as build/daemon/gyrod finds build/share/gyrod/.
-std::string default_weights_path() {
-    return data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
-}
+std::string default_weights_path() { return data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED); }
 }  // namespace
 
 // Without usable weights, the classical estimator serves alone.

@@ -7,8 +7,8 @@
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
-#include "model/lab/evaluation.h"
 #include "model/base/file.h"
+#include "model/lab/evaluation.h"
 #include "model/lab/weights_file.h"
 
 int main(int argc, char** argv) {
