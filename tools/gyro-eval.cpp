@@ -36,6 +36,11 @@ int main(int argc, char** argv) {
     int min_prior_boots = 0;
     app.add_option("--prior-boots", prior_boots, "prior for each boot from the K before it");
     app.add_option("--min-prior-boots", min_prior_boots, "score only boots with at least this many earlier ones");
+    double drift_horizon_s = 60;
+    app.add_option("--drift-horizon", drift_horizon_s,
+                   "heading drift: the corrected rate integrated this long after each window (s)")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 3600.0));
     app.add_flag("--json", json_out, "one JSON object");
     CLI11_PARSE(app, argc, argv);
 
@@ -93,6 +98,7 @@ int main(int argc, char** argv) {
     opt.label_seconds = label_seconds;
     opt.prior_boots = prior_boots;
     opt.min_prior_boots = min_prior_boots;
+    opt.drift_horizon_s = drift_horizon_s;
     std::optional<gyrod::CnnModel> cnn;
     for (const auto& m : methods)
         if ((m == "cnn" || m == "fused") && !cnn) {
@@ -120,19 +126,25 @@ int main(int argc, char** argv) {
                         {"rmse_mrad_s", c.rmse_mrad_s},
                         {"gamma_pct", c.gamma_pct},
                         {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
-                        {"windows", c.windows}};
+                        {"windows", c.windows},
+                        {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
+                        {"drift_windows", c.drift_windows}};
         std::puts(j.dump(1).c_str());
         return 0;
     }
-    std::printf("%zu recordings; label = %s; RMSE is the norm over three axes\n", res->recordings,
-                sim_boots > 0 && !sim_label_mean ? "true bias (simulation)"
-                : label_seconds > 0              ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
-                                                 : "mean of the whole recording");
+    std::printf(
+        "%zu recordings; label = %s; RMSE is the norm over three axes; drift = the angle the corrected "
+        "rate integrates to over %g s after the window (RMS, deg)\n",
+        res->recordings,
+        sim_boots > 0 && !sim_label_mean ? "true bias (simulation)"
+        : label_seconds > 0              ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
+                                         : "mean of the whole recording",
+        drift_horizon_s);
     for (const char* proto : {"all", "power-up"}) {
         auto it = res->protocols.find(proto);
         if (it == res->protocols.end()) continue;
-        std::printf("\nprotocol %s\n%-8s %6s %14s %9s %10s %8s\n", proto, "method", "T [s]", "RMSE [mrad/s]",
-                    "gamma [%]", "equiv [s]", "windows");
+        std::printf("\nprotocol %s\n%-8s %6s %14s %9s %10s %8s %14s\n", proto, "method", "T [s]", "RMSE [mrad/s]",
+                    "gamma [%]", "equiv [s]", "windows", "drift [deg]");
         for (const auto& m : methods) {
             for (double t : windows) {
                 auto mit = it->second.find(m);
@@ -144,8 +156,10 @@ int main(int argc, char** argv) {
                     std::snprintf(eq, sizeof eq, "%.2f", *c->second.equiv_s);
                 else
                     std::snprintf(eq, sizeof eq, "out of range");
-                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu\n", m.c_str(), t, c->second.rmse_mrad_s,
-                            c->second.gamma_pct, eq, c->second.windows);
+                char drift[32] = "-";
+                if (c->second.drift_deg) std::snprintf(drift, sizeof drift, "%.3f", *c->second.drift_deg);
+                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu %14s\n", m.c_str(), t, c->second.rmse_mrad_s,
+                            c->second.gamma_pct, eq, c->second.windows, drift);
             }
         }
     }

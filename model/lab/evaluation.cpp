@@ -26,12 +26,29 @@ namespace {
 struct Scorer {
     double sum_sq = 0;  // (rad/s)^2, summed norm^2
     size_t n = 0;
+    double drift_sum_sq = 0;  // rad^2, summed norm^2 of the integrated angle
+    size_t drift_n = 0;
     void add(const Vec3& err) {
         sum_sq += err.squaredNorm();
         ++n;
     }
+    void add_drift(const Vec3& angle_rad) {
+        drift_sum_sq += angle_rad.squaredNorm();
+        ++drift_n;
+    }
     double rmse_mrad_s() const { return n ? std::sqrt(sum_sq / double(n)) * 1e3 : 0; }
+    std::optional<double> drift_deg() const {
+        if (drift_n == 0) return std::nullopt;
+        return std::sqrt(drift_sum_sq / double(drift_n)) * 180.0 / M_PI;
+    }
 };
+
+// Prefix sums of a recording's rates, so the angle over any span is O(1).
+std::vector<Vec3> prefix_sums(const std::vector<Vec3>& g) {
+    std::vector<Vec3> p(g.size() + 1, Vec3::Zero());
+    for (size_t i = 0; i < g.size(); ++i) p[i + 1] = p[i] + g[i];
+    return p;
+}
 
 // Estimate from one window with one method. `prior` is used by kalman only.
 Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
@@ -113,6 +130,7 @@ public:
     ProtocolScorer(const std::vector<EvalRecording>& recs, const std::vector<Vec3>& labels,
                    const std::vector<BiasPrior>& priors, const EvalOptions& opt, bool power_up)
         : recs_(recs), labels_(labels), priors_(priors), opt_(opt), power_up_(power_up) {
+        for (const auto& r : recs) prefix_.push_back(prefix_sums(r.gyro_rad_s));
         double shortest_s = 1e300;
         for (const auto& r : recs) shortest_s = std::min(shortest_s, double(r.gyro_rad_s.size()) / r.rate_hz);
         // The mean's RMSE over a grid of T, for the equivalent averaging time.
@@ -130,6 +148,8 @@ public:
                 cell.rmse_mrad_s = sc.rmse_mrad_s();
                 cell.gamma_pct = base.rmse_mrad_s() > 0 ? cell.rmse_mrad_s / base.rmse_mrad_s() * 100 : 0;
                 cell.equiv_s = m == "mean" ? std::optional<double>(t) : equivalent_s(cell.rmse_mrad_s);
+                cell.drift_deg = sc.drift_deg();
+                cell.drift_windows = sc.drift_n;
                 if (sc.n > 0) table[m][window_key(t)] = cell;
             }
         }
@@ -141,10 +161,17 @@ private:
         for (size_t i = size_t(std::max(0, opt_.min_prior_boots)); i < recs_.size(); ++i) {
             const auto& g = recs_[i].gyro_rad_s;
             const size_t win = size_t(std::llround(t * recs_[i].rate_hz));
-            for (size_t s : window_starts(g.size(), win, power_up_))
-                sc.add(estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz, priors_[i],
-                                opt_.cnn, scratch_) -
-                       labels_[i]);
+            const size_t horizon = size_t(std::llround(opt_.drift_horizon_s * recs_[i].rate_hz));
+            for (size_t s : window_starts(g.size(), win, power_up_)) {
+                const Vec3 bias = estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
+                                           priors_[i], opt_.cnn, scratch_);
+                sc.add(bias - labels_[i]);
+                // The corrected rate integrated over the horizon after the window.
+                if (horizon > 0 && s + win + horizon <= g.size()) {
+                    const Vec3 sum = prefix_[i][s + win + horizon] - prefix_[i][s + win];
+                    sc.add_drift((sum - double(horizon) * bias) / recs_[i].rate_hz);
+                }
+            }
         }
         return sc;
     }
@@ -166,6 +193,7 @@ private:
     const std::vector<BiasPrior>& priors_;
     const EvalOptions& opt_;
     bool power_up_;
+    std::vector<std::vector<Vec3>> prefix_;
     std::vector<double> grid_, grid_rmse_, scratch_;
 };
 }  // namespace

@@ -2,6 +2,9 @@
 // for each window length T, RMSE of the bias (norm over three axes, mrad/s)
 // against a long-window label, gamma = RMSE / RMSE(mean, same T) * 100, and the
 // equivalent averaging time (the window the plain mean needs for that RMSE).
+// Beside it, what a user feels: the heading drift, the angle that integrating
+// the corrected rate accumulates over the drift_horizon_s after the window,
+// measured on the recording itself.
 #pragma once
 #include <map>
 #include <optional>
@@ -28,6 +31,7 @@ struct EvalOptions {
     int min_prior_boots = 0;                    // boots with fewer earlier boots feed history only
     double default_repeatability_rad_s = 5e-3;  // prior spread before history can tell (rad/s)
     CnnModel* cnn = nullptr;                    // for the cnn and fused methods
+    double drift_horizon_s = 60;                // heading drift: integrated this long after the window (s)
 };
 
 struct EvalCell {
@@ -35,6 +39,11 @@ struct EvalCell {
     double gamma_pct = 0;
     std::optional<double> equiv_s;  // empty: outside the range the mean was measured over
     size_t windows = 0;
+    // RMS over windows of the norm (three axes) of the angle integrated from
+    // the corrected rate over drift_horizon_s after each window (deg); empty
+    // when no window leaves that much recording after it.
+    std::optional<double> drift_deg;
+    size_t drift_windows = 0;
 };
 
 // protocol ("all", "power-up") -> method -> T (as written, "1", "2.5") -> cell

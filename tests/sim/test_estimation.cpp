@@ -127,3 +127,30 @@ TEST_CASE("gyro-allan's fit recovers the simulator's N within 10 % and B within 
         CHECK(fit.bias_instability_rad_s[a] == Approx(3e-4).epsilon(0.25));
     }
 }
+
+TEST_CASE("heading drift: the corrected rate integrated over the horizon after each window", "[sim][estimation]") {
+    // 1 s at bias b, then b + d for 70 s: the 1 s mean is b, and the 60 s after
+    // it integrate d * 60 s; noise-free, so that is the whole drift.
+    EvalRecording r;
+    r.rate_hz = 100;
+    const Vec3 b(0.01, -0.02, 0.005), d(1e-3, 0, 0);
+    for (int i = 0; i < 100; ++i) r.gyro_rad_s.push_back(b);
+    for (int i = 0; i < 7000; ++i) r.gyro_rad_s.push_back(b + d);
+    r.label_rad_s = b;
+    EvalOptions opt;
+    opt.windows_s = {1};
+    opt.methods = {"mean"};
+    auto res = evaluate({r}, opt);
+    REQUIRE(res.ok());
+    const EvalCell& first = res->protocols["power-up"]["mean"]["1"];
+    REQUIRE(first.drift_deg);
+    CHECK(*first.drift_deg == Approx(1e-3 * 60 * 180 / M_PI).epsilon(1e-6));
+    CHECK(first.drift_windows == 1);
+    // Windows without 60 s after them are not scored for drift.
+    const EvalCell& all = res->protocols["all"]["mean"]["1"];
+    CHECK(all.windows == 71);
+    CHECK(all.drift_windows == 11);  // windows starting at 0..10 s
+    opt.drift_horizon_s = 0;
+    res = evaluate({r}, opt);
+    CHECK_FALSE(res->protocols["power-up"]["mean"]["1"].drift_deg);
+}
