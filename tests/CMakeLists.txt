@@ -104,7 +104,11 @@ if(GYROD_SLOW_TESTS)
 endif()
 
 add_dependencies(unit_tests gyrod gyro-fake-iio)
-add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench)
+# Everything the system tests run or read, so that building only the test
+# binaries (the sanitizer passes do) builds it too: --version is asked of
+# every program, and the units' man: pages must be there.
+add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench gyro-train gyro-eval
+                 gyro-allan gyro-iio-bench gyro-cnn-bench man)
 
 # It replaces operator new and delete for the whole binary: a unit of its own.
 set_source_files_properties(support/alloc_counter.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
