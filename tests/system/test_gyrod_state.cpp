@@ -113,5 +113,8 @@ TEST_CASE("an unwritable state directory gives a clear error, gyrod serves on, a
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     CHECK(j["state_unsaved_devices"] == 0);
+    // The writer thread logs the recovery just after it counts it.
+    for (int i = 0; i < 100 && test::read_file(dir / "log").find("state saved again") == std::string::npos; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
     CHECK(test::read_file(dir / "log").find("state saved again") != std::string::npos);
 }
