@@ -35,7 +35,6 @@ public:
 
     uint64_t time_errors() const { return time_errors_; }
     uint64_t new_bases() const { return new_bases_; }
-    bool started() const { return started_; }
 
 private:
     bool follows(int64_t t_ns, int64_t arrival_ns, int64_t prev_t_ns, int64_t prev_arrival_ns) const;
