@@ -50,6 +50,7 @@ const char* to_string(Errc code) {
         case Errc::version_mismatch: return "version_mismatch";
         case Errc::refused: return "refused";
         case Errc::io: return "io";
+        case Errc::invalid_argument: return "invalid_argument";
     }
     return "?";
 }
@@ -326,6 +327,51 @@ Result<std::vector<std::string>> Client::recalibrate(const std::string& device, 
 }
 
 Result<std::string> Client::reload(int timeout_ms) { return request(R"({"cmd":"reload"})", "RELOAD", timeout_ms); }
+
+namespace {
+StoredCalibration stored_of(const json& d) {
+    StoredCalibration s{str(d, "device"), str(d, "file"), "", str(d, "message")};
+    if (d.contains("state") && d["state"].is_object()) s.state_json = d["state"].dump();
+    return s;
+}
+}  // namespace
+
+Result<std::vector<StoredCalibration>> Client::stored_calibrations(const std::string& device, int timeout_ms) {
+    json req{{"cmd", "state"}};
+    if (!device.empty()) req["device"] = device;
+    auto line = request(req.dump(), "STATE", timeout_ms);
+    if (!line.ok()) return line.error();
+    const json j = parse_json(*line);
+    std::vector<StoredCalibration> out;
+    if (j.is_object() && j.contains("devices") && j["devices"].is_array())
+        for (const json& d : j["devices"])
+            if (d.is_object()) out.push_back(stored_of(d));
+    return out;
+}
+
+Result<std::vector<std::string>> Client::forget(const std::string& device, int timeout_ms) {
+    json req{{"cmd", "forget"}};
+    if (!device.empty()) req["device"] = device;
+    auto line = request(req.dump(), "FORGET", timeout_ms);
+    if (!line.ok()) return line.error();
+    const json j = parse_json(*line);
+    std::vector<std::string> out;
+    if (j.is_object() && j.contains("devices") && j["devices"].is_array())
+        for (const json& d : j["devices"])
+            if (d.is_object()) out.push_back(str(d, "device"));
+    return out;
+}
+
+Result<StoredCalibration> Client::import_calibration(const std::string& state_json, const std::string& device,
+                                                     int timeout_ms) {
+    json state = parse_json(state_json);
+    if (!state.is_object()) return Error{Errc::invalid_argument, 0, "the state to import is not a JSON object"};
+    json req{{"cmd", "import"}, {"state", std::move(state)}};
+    if (!device.empty()) req["device"] = device;
+    auto line = request(req.dump(), "IMPORT", timeout_ms);
+    if (!line.ok()) return line.error();
+    return stored_of(parse_json(*line));
+}
 
 Status Client::watch(const WatchOptions& o, int timeout_ms) {
     json req{{"cmd", "watch"}};

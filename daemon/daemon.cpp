@@ -254,8 +254,15 @@ void Daemon::attach_calibration(Device& d) {
         d.log.error("%s; starting without a prior", lr.message.c_str());
     else
         d.log.info("%s", lr.message.c_str());
+    calibrate_from(d, std::move(lr.state));
+    update_max_rate();
+}
+
+// A fresh record and calibrator from a stored state (or none): at the first
+// sample, and when an operator forgets or imports the state.
+void Daemon::calibrate_from(Device& d, std::optional<DeviceState> stored_state) {
     d.record = std::make_unique<CalibrationRecord>(d.id, opt_.state.history_boots);
-    if (lr.state) d.record->restore(std::move(*lr.state));
+    if (stored_state) d.record->restore(std::move(*stored_state));
     PriorOptions po;
     po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
     const BiasPrior prior = d.record->prior(po, unix_now_s());
@@ -270,7 +277,6 @@ void Daemon::attach_calibration(Device& d) {
                    prior.bias_rad_s.y(), prior.bias_rad_s.z(), prior.sigma_rad_s.x(), prior.sigma_rad_s.y(),
                    prior.sigma_rad_s.z(), stored->history.size());
     d.log.info("calibrating at %.1f Hz", rate);
-    update_max_rate();
 }
 
 // Persists what it learned, then closes the source; a start may follow.
@@ -596,6 +602,9 @@ std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
             return devices_line(list);
         }
         case Command::Recalibrate: return recalibrate(r, who);
+        case Command::State: return stored_states(r);
+        case Command::Forget: return forget(r, who);
+        case Command::Import: return import_state(r, who);
         case Command::Reload:
             log_.notice("reload requested by client %d (pid %d uid %u)", who.id, int(who.pid), unsigned(who.uid));
             return reload("client " + std::to_string(who.id));
@@ -613,6 +622,77 @@ std::string Daemon::recalibrate(const Request& r, const ClientInfo& who) {
         done.push_back(d->id);
     }
     return recalibrate_line(done);
+}
+
+// --- Calibration state for operators (gyroctl state) -------------------------
+// Rare, operator-driven requests: they may wait for the state writer's fsync
+// on the event loop; samples queue meanwhile in the sources' buffers.
+
+std::string Daemon::stored_states(const Request& r) {
+    std::vector<StoredState> out;
+    for (auto& dp : devices_) {
+        Device& d = *dp;
+        if (!r.device.empty() && r.device != d.id) continue;
+        if (d.cal) persist(d, "state request");  // the newest, if this boot learned something
+    }
+    writer_->flush();
+    for (auto& dp : devices_) {
+        Device& d = *dp;
+        if (!r.device.empty() && r.device != d.id) continue;
+        StoredState st{d.id, store_.path_for(d.id), "", ""};
+        LoadResult lr = store_.load(d.id);
+        if (lr.state)
+            st.state_json = state_object_json(*lr.state);
+        else
+            st.message = lr.message;
+        out.push_back(std::move(st));
+    }
+    return state_line(out);
+}
+
+std::string Daemon::forget(const Request& r, const ClientInfo& who) {
+    std::vector<StoredState> done;
+    for (auto& dp : devices_) {
+        Device& d = *dp;
+        if (!r.device.empty() && r.device != d.id) continue;
+        writer_->drop(d.id);
+        auto aside = store_.forget(d.id);
+        if (!aside.ok()) return error_line(aside.error().message);
+        // This boot's learning goes too: the sensor may have been swapped.
+        if (d.cal) {
+            calibrate_from(d, std::nullopt);
+            d.last_state = d.cal->estimate().state;
+        }
+        d.log.notice("stored calibration forgotten by client %d (pid %d uid %u)%s%s", who.id, int(who.pid),
+                     unsigned(who.uid), aside->empty() ? "" : "; the old file is ", aside->c_str());
+        done.push_back({d.id, *aside, "", ""});
+    }
+    return forget_line(done);
+}
+
+std::string Daemon::import_state(const Request& r, const ClientInfo& who) {
+    auto parsed = parse_state_import(r.state_json, opt_.calibrator.max_abs_bias_rad_s);
+    if (!parsed.ok()) return error_line("import: " + parsed.error().message);
+    DeviceState s = std::move(*parsed);
+    if (!r.device.empty()) s.device_id = r.device;  // onto another device (a sensor moved boards)
+    if (s.device_id.empty()) return error_line("import: the state names no device; give one");
+    Device* d = find_device(s.device_id);
+    if (!d) return error_line("import: unknown device \"" + s.device_id + "\"");
+    const double now_s = unix_now_s();
+    if (s.unix_s <= 0) s.unix_s = now_s;
+    if (s.method.empty()) s.method = "import";
+    if (s.history.empty())  // factory provisioning: one measured bias is one boot's worth of history
+        s.history.push_back({s.bias_rad_s, s.sigma_rad_s, s.temp_c, s.has_temp, s.unix_s, s.still_s});
+    writer_->drop(s.device_id);
+    if (auto st = store_.save(s); !st.ok()) return error_line("import: " + st.error().message);
+    if (d->cal) {
+        calibrate_from(*d, s);
+        d->last_state = d->cal->estimate().state;
+    }
+    d->log.notice("calibration imported by client %d (pid %d uid %u): bias [%.6f %.6f %.6f] rad/s, %zu boots", who.id,
+                  int(who.pid), unsigned(who.uid), s.bias_rad_s.x(), s.bias_rad_s.y(), s.bias_rad_s.z(),
+                  s.history.size());
+    return import_line({s.device_id, store_.path_for(s.device_id), state_object_json(s), ""});
 }
 
 std::string Daemon::status_line() const {

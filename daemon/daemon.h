@@ -8,6 +8,7 @@
 #pragma once
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -54,6 +55,7 @@ private:
     Device& add_device(const std::string& uri, std::unique_ptr<Source> source);
     void start_device(Device& d, int64_t now_ns);
     void attach_calibration(Device& d);
+    void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
 
     // The sample path.
@@ -80,6 +82,9 @@ private:
     // Requests.
     std::string handle_request(const Request& r, const ClientInfo& who);
     std::string recalibrate(const Request& r, const ClientInfo& who);
+    std::string stored_states(const Request& r);
+    std::string forget(const Request& r, const ClientInfo& who);
+    std::string import_state(const Request& r, const ClientInfo& who);
     Device* find_device(const std::string& id);
     DaemonStatus status(const std::string& only_device) const;
     std::string status_line() const;  // for systemd's STATUS=

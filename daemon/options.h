@@ -16,7 +16,7 @@ struct ServerOptions {
     double client_queue_s = 1.0;                        // per-client queue length, in seconds of data (s)
     int max_queue_slots = 8192;                         // upper bound on the queue length (records)
     int max_clients = 64;                               // connections beyond this are refused (-)
-    size_t max_request_bytes = 4096;                    // longer request lines get an ERROR (bytes)
+    size_t max_request_bytes = 65536;                   // longer request lines get an ERROR (bytes): an import fits
     double client_stall_timeout_s = 5.0;                // a client full this long is disconnected (s)
     int accepts_per_wake = 8;   // connections taken per wake-up: a connect loop cannot starve the rest (-)
     double idle_drop_s = 60.0;  // a client neither watching nor asking this long may give its place (s)

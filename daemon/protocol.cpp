@@ -26,14 +26,20 @@ Result<Command> parse_command(const std::string& cmd) {
     if (cmd == "recalibrate") return Command::Recalibrate;
     if (cmd == "version") return Command::Version;
     if (cmd == "reload") return Command::Reload;
-    return make_error(
-        EINVAL, "unknown command \"" + cmd + "\" (watch, unwatch, status, devices, recalibrate, reload, version)");
+    if (cmd == "state") return Command::State;
+    if (cmd == "forget") return Command::Forget;
+    if (cmd == "import") return Command::Import;
+    return make_error(EINVAL, "unknown command \"" + cmd +
+                                  "\" (watch, unwatch, status, devices, recalibrate, reload, version, state, forget, "
+                                  "import)");
 }
 
 // One option of a request into r; the error names the option.
 Status parse_option(const std::string& key, const json& value, const std::string& cmd, Request& r) {
     const bool watch = r.cmd == Command::Watch;
-    if (key == "device" && (watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status)) {
+    const bool takes_device = watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status ||
+                              r.cmd == Command::State || r.cmd == Command::Forget || r.cmd == Command::Import;
+    if (key == "device" && takes_device) {
         if (!value.is_string()) return make_error(EINVAL, "\"device\" must be a string");
         r.device = value.get<std::string>();
     } else if (key == "rate" && watch) {
@@ -50,6 +56,9 @@ Status parse_option(const std::string& key, const json& value, const std::string
         if (!value.is_string() || (value.get<std::string>() != "json" && value.get<std::string>() != "binary"))
             return make_error(EINVAL, "\"format\" must be \"json\" or \"binary\"");
         r.format = value.get<std::string>() == "binary" ? WatchFormat::Binary : WatchFormat::Json;
+    } else if (key == "state" && r.cmd == Command::Import) {
+        if (!value.is_object()) return make_error(EINVAL, "\"state\" must be an object (gyroctl state export)");
+        r.state_json = value.dump();
     } else {
         return make_error(EINVAL, "unknown option \"" + key + "\" for " + cmd);
     }
@@ -84,6 +93,7 @@ Result<Request> parse_request(std::string_view line) {
         if (key == "cmd") continue;
         if (auto st = parse_option(key, value, cmd, r); !st.ok()) return st.error();
     }
+    if (r.cmd == Command::Import && r.state_json.empty()) return make_error(EINVAL, "import needs a \"state\" object");
     return r;
 }
 
@@ -114,6 +124,33 @@ std::string devices_line(std::span<const DeviceSummary> devices) {
     for (const auto& d : devices)
         devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}, {"index", d.index}});
     return json{{"class", "DEVICES"}, {"devices", devs}}.dump() + "\n";
+}
+
+namespace {
+json stored_json(const StoredState& s) {
+    json j{{"device", s.device_id}, {"file", s.file}};
+    j["state"] = s.state_json.empty() ? json(nullptr) : json::parse(s.state_json, nullptr, false);
+    if (!s.message.empty()) j["message"] = s.message;
+    return j;
+}
+}  // namespace
+
+std::string state_line(std::span<const StoredState> states) {
+    json devs = json::array();
+    for (const auto& s : states) devs.push_back(stored_json(s));
+    return json{{"class", "STATE"}, {"devices", devs}}.dump() + "\n";
+}
+
+std::string forget_line(std::span<const StoredState> forgotten) {
+    json devs = json::array();
+    for (const auto& s : forgotten) devs.push_back({{"device", s.device_id}, {"moved_to", s.file}});
+    return json{{"class", "FORGET"}, {"devices", devs}}.dump() + "\n";
+}
+
+std::string import_line(const StoredState& imported) {
+    json j = stored_json(imported);
+    j["class"] = "IMPORT";
+    return j.dump() + "\n";
 }
 
 std::string recalibrate_line(std::span<const std::string> device_ids) {

@@ -23,15 +23,16 @@ extern const char* const kRelease;          // the project's version (CMake proj
 
 // --- Requests ---------------------------------------------------------------
 
-enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version, Reload };
+enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version, Reload, State, Forget, Import };
 enum class WatchFormat { Json, Binary };
 
 struct Request {
     Command cmd = Command::Status;
-    std::string device;                      // "" = all devices (watch, status, recalibrate)
+    std::string device;                      // "" = all devices (watch, status, recalibrate, state, forget)
     double rate_hz = 0;                      // watch: 0 = every sample; else decimate by averaging (Hz)
     bool raw = false;                        // watch: also send the uncorrected rate
     WatchFormat format = WatchFormat::Json;  // watch: JSON lines or binary records
+    std::string state_json;                  // import: the "state" object, as JSON text
 };
 
 // One request line; the error's message goes into an ERROR reply.
@@ -57,6 +58,17 @@ struct ReloadReport {
     std::vector<std::string> added, removed, restarted, unchanged, needs_restart;
 };
 std::string reload_line(const ReloadReport& report);
+
+// The calibration state gyrod keeps (state, forget, import).
+struct StoredState {
+    std::string device_id, file;
+    std::string state_json;  // the state object (state_object_json), "" when none is stored
+    std::string message;     // why there is none, when it is not simply new
+};
+std::string state_line(std::span<const StoredState> states);
+// Each device forgotten, with the path its old file was moved aside to ("" if it had none).
+std::string forget_line(std::span<const StoredState> forgotten);
+std::string import_line(const StoredState& imported);
 
 // A DEVICE event: data stopped or flows again.
 std::string device_line(std::string_view device_id, std::string_view state, std::string_view message);

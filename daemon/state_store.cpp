@@ -70,20 +70,69 @@ double number_or(const json& j, const char* key, double fallback) {
 }
 }  // namespace
 
-Result<DeviceState> parse_state(std::string_view text) {
-    json j = json::parse(text.begin(), text.end(), nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON object");
-    if (!j.contains("crc32") || !j["crc32"].is_string()) return make_error(EINVAL, "no checksum");
+namespace {
+// The checksum of a state object without its "crc32": "" when it has none,
+// else the error of a mismatch. The key is erased from j.
+Status check_crc(json& j, bool required) {
+    if (!j.contains("crc32")) {
+        if (required) return make_error(EINVAL, "no checksum");
+        return Ok{};
+    }
+    if (!j["crc32"].is_string()) return make_error(EINVAL, "\"crc32\" must be a string");
     const std::string stored = j["crc32"].get<std::string>();
     j.erase("crc32");
     char sum[16];
     std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
     if (stored != sum) return make_error(EINVAL, "checksum mismatch (stored " + stored + ", computed " + sum + ")");
+    return Ok{};
+}
+
+Result<DeviceState> state_from_json(const json& j, bool need_device);
+}  // namespace
+
+Result<DeviceState> parse_state(std::string_view text) {
+    json j = json::parse(text.begin(), text.end(), nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON object");
+    if (auto st = check_crc(j, /*required=*/true); !st.ok()) return st.error();
+    return state_from_json(j, /*need_device=*/true);
+}
+
+Result<DeviceState> parse_state_import(std::string_view text, double max_abs_bias_rad_s) {
+    json j = json::parse(text.begin(), text.end(), nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "the state is not a JSON object");
+    if (auto st = check_crc(j, /*required=*/false); !st.ok()) return st.error();
+    if (!j.contains("schema")) j["schema"] = kStateSchema;  // a hand-written provisioning file
+    auto s = state_from_json(j, /*need_device=*/false);
+    if (!s.ok()) return s;
+    // What the calibrator would reject as a measurement is no calibration either.
+    const auto plausible = [&](const Vec3& bias, const Vec3& sigma) {
+        return bias.cwiseAbs().maxCoeff() <= max_abs_bias_rad_s && sigma.minCoeff() > 0 && sigma.maxCoeff() <= 1.0;
+    };
+    if (!plausible(s->bias_rad_s, s->sigma_rad_s))
+        return make_error(EINVAL, "implausible bias or sigma (|bias| at most " + std::to_string(max_abs_bias_rad_s) +
+                                      " rad/s, sigma in (0, 1] rad/s)");
+    for (const BootRecord& b : s->history)
+        if (!plausible(b.bias_rad_s, b.sigma_rad_s)) return make_error(EINVAL, "implausible history entry");
+    return s;
+}
+
+std::string state_object_json(const DeviceState& s) {
+    json j = body(s);
+    char sum[16];
+    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    j["crc32"] = sum;
+    return j.dump();
+}
+
+namespace {
+Result<DeviceState> state_from_json(const json& j, bool need_device) {
     if (!j.contains("schema") || !j["schema"].is_number_integer() || j["schema"].get<int>() != kStateSchema)
         return make_error(EINVAL, "unsupported schema (want " + std::to_string(kStateSchema) + ")");
     DeviceState s;
-    if (!j.contains("device") || !j["device"].is_string()) return make_error(EINVAL, "no device id");
-    s.device_id = j["device"].get<std::string>();
+    if (j.contains("device") && j["device"].is_string())
+        s.device_id = j["device"].get<std::string>();
+    else if (need_device || j.contains("device"))
+        return make_error(EINVAL, "no device id");
     if (!get_vec(j, "bias_rad_s", s.bias_rad_s) || !get_vec(j, "sigma_rad_s", s.sigma_rad_s))
         return make_error(EINVAL, "bad bias or sigma");
     s.unix_s = number_or(j, "unix_s", 0.0);
@@ -111,6 +160,7 @@ Result<DeviceState> parse_state(std::string_view text) {
     }
     return s;
 }
+}  // namespace
 
 std::string StateStore::path_for(const std::string& device_id) const {
     std::string name;
@@ -184,6 +234,17 @@ LoadResult StateStore::migrate(const std::string& old_id, const std::string& new
     return r;
 }
 
+Result<std::string> StateStore::forget(const std::string& device_id) {
+    if (!unsafe_.empty()) return make_error(EPERM, unsafe_ + ": nothing forgotten");
+    const std::string path = path_for(device_id), aside = path + ".forgotten";
+    if (::rename(path.c_str(), aside.c_str()) != 0) {
+        if (errno == ENOENT) return std::string();
+        return make_error(errno, "cannot move " + path + " aside: " + std::strerror(errno));
+    }
+    fsync_dir(dir_);
+    return aside;
+}
+
 Status StateStore::save(const DeviceState& state) {
     if (!unsafe_.empty()) {
         ++write_errors_;
@@ -229,6 +290,14 @@ void StateWriter::submit(DeviceState state) {
         pending_[id] = std::move(state);
     }
     cv_.notify_one();
+}
+
+void StateWriter::drop(const std::string& device_id) {
+    std::unique_lock<std::mutex> lock(mu_);
+    pending_.erase(device_id);
+    failed_.erase(device_id);
+    failures_.erase(device_id);
+    idle_cv_.wait(lock, [this] { return !busy_; });  // a write of it may be under way
 }
 
 void StateWriter::flush() {

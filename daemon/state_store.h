@@ -54,6 +54,9 @@ public:
     // id, and the old file kept aside as *.migrated. Empty when there is none.
     LoadResult migrate(const std::string& old_id, const std::string& new_id);
     Status save(const DeviceState& state);
+    // An operator's "forget": the state file is moved aside as *.forgotten
+    // (the one before is replaced). Returns that path, or "" when there was none.
+    Result<std::string> forget(const std::string& device_id);
     uint64_t writes() const { return writes_; }
     uint64_t write_errors() const { return write_errors_; }
     const std::string& dir() const { return dir_; }
@@ -76,6 +79,8 @@ public:
     ~StateWriter();  // flushes, then joins
     void submit(DeviceState state);
     void flush();
+    // Forgets what is pending for a device, and waits for a write under way.
+    void drop(const std::string& device_id);
     size_t failing() const;  // devices whose newest state is not on disk
 
 private:
@@ -93,5 +98,11 @@ private:
 
 std::string serialize_state(const DeviceState& s);  // with checksum, newline-terminated
 Result<DeviceState> parse_state(std::string_view text);
+// One state object as `gyroctl state export` prints it (compact, with its checksum).
+std::string state_object_json(const DeviceState& state);
+// A state an operator imports: the export's form; "crc32" is checked when
+// present, and "device" and "schema" may be left out (factory provisioning).
+// Bias and sigma must be plausible.
+Result<DeviceState> parse_state_import(std::string_view text, double max_abs_bias_rad_s);
 
 }  // namespace gyrod

@@ -1,5 +1,6 @@
-// gyroctl: talk to gyrod. watch | status | devices | recalibrate | reload | wait;
-// --json prints the protocol's lines. Built on libgyrod-client.
+// gyroctl: talk to gyrod. watch | status | devices | recalibrate | reload | wait
+// | state show|export|import|forget; --json prints the protocol's lines. Built
+// on libgyrod-client.
 //
 // Exit codes: 0 done; 1 gyrod refused the request, or wait timed out;
 // 2 gyrod could not be reached (or the device is unknown to wait).
@@ -11,6 +12,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 namespace {
@@ -27,6 +32,7 @@ struct Options {
     long long count = 0;
     std::string state = "calibrated";
     double timeout_s = 60;
+    std::string file;  // state export/import: "-" is stdout/stdin
 };
 
 int fail(const gc::Error& e, int code) {
@@ -143,6 +149,103 @@ int run_wait(gc::Client& c, const Options& o) {
     if (st.ok()) return 0;
     return fail(st.error(), st.error().code == gc::Errc::timeout ? 1 : 2);
 }
+// --- state show | export | import | forget ------------------------------------
+
+int state_refused(const gc::Error& e, const Options& o) {
+    if (o.json_out && e.code == gc::Errc::refused)
+        std::puts(nlohmann::json{{"class", "ERROR"}, {"message", e.message}}.dump().c_str());
+    return fail(e, e.code == gc::Errc::refused || e.code == gc::Errc::invalid_argument ? 1 : 2);
+}
+
+void print_stored(const gc::StoredCalibration& s) {
+    if (s.state_json.empty()) {
+        std::printf("%s  none stored (%s)\n", s.device.c_str(), s.message.empty() ? s.file.c_str() : s.message.c_str());
+        return;
+    }
+    const auto j = nlohmann::json::parse(s.state_json, nullptr, false);
+    const auto v = [&](const char* key, int i) {
+        return j.contains(key) && j[key].is_array() && j[key].size() == 3 ? j[key][size_t(i)].get<double>() * 1e3 : 0.0;
+    };
+    const double unix_s = j.value("unix_s", 0.0);
+    char when[32] = "?";
+    const time_t t = time_t(unix_s);
+    if (unix_s > 0) std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", std::localtime(&t));
+    std::printf(
+        "%s  %s\n  bias [%+.4f %+.4f %+.4f] +/- [%.4f %.4f %.4f] mrad/s, method %s, %zu boots remembered, saved %s\n",
+        s.device.c_str(), s.file.c_str(), v("bias_rad_s", 0), v("bias_rad_s", 1), v("bias_rad_s", 2),
+        v("sigma_rad_s", 0), v("sigma_rad_s", 1), v("sigma_rad_s", 2), j.value("method", std::string("?")).c_str(),
+        j.contains("history") && j["history"].is_array() ? j["history"].size() : size_t(0), when);
+}
+
+int run_state_show_or_export(gc::Client& c, const Options& o, bool export_json) {
+    auto got = c.stored_calibrations(o.device);
+    if (!got.ok()) return state_refused(got.error(), o);
+    if (!export_json) {
+        for (const auto& s : *got) {
+            if (o.json_out)
+                std::puts(nlohmann::json{
+                    {"device", s.device},
+                    {"file", s.file},
+                    {"state", s.state_json.empty() ? nlohmann::json(nullptr) : nlohmann::json::parse(s.state_json)}}
+                              .dump()
+                              .c_str());
+            else
+                print_stored(s);
+        }
+        return 0;
+    }
+    // One device's state is its object; several are {"devices":[...]}. Import takes both.
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& s : *got)
+        if (!s.state_json.empty()) out.push_back(nlohmann::json::parse(s.state_json));
+    if (out.empty()) return fail({gc::Errc::refused, 0, "no stored calibration to export"}, 1);
+    const std::string text = (o.device.empty() ? nlohmann::json{{"devices", out}} : out[0]).dump(2) + "\n";
+    if (o.file.empty() || o.file == "-") {
+        std::fputs(text.c_str(), stdout);
+    } else {
+        std::ofstream f(o.file);
+        if (!(f << text) || !f.flush()) return fail({gc::Errc::io, errno, "cannot write " + o.file}, 2);
+    }
+    return 0;
+}
+
+int run_state_import(gc::Client& c, const Options& o) {
+    std::string text;
+    if (o.file.empty() || o.file == "-") {
+        text.assign(std::istreambuf_iterator<char>(std::cin), {});
+    } else {
+        std::ifstream f(o.file);
+        if (!f) return fail({gc::Errc::io, errno, "cannot read " + o.file}, 2);
+        text.assign(std::istreambuf_iterator<char>(f), {});
+    }
+    const auto j = nlohmann::json::parse(text, nullptr, false);
+    std::vector<nlohmann::json> states;
+    if (j.is_object() && j.contains("devices") && j["devices"].is_array())
+        states.assign(j["devices"].begin(), j["devices"].end());
+    else if (j.is_object())
+        states.push_back(j);
+    if (states.empty())
+        return fail({gc::Errc::invalid_argument, 0, "not a state (a JSON object, or {\"devices\":[...]})"}, 1);
+    if (!o.device.empty() && states.size() > 1)
+        return fail({gc::Errc::invalid_argument, 0, "--device with a file of several devices"}, 1);
+    for (const auto& s : states) {
+        auto done = c.import_calibration(s.dump(), o.device);
+        if (!done.ok()) return state_refused(done.error(), o);
+        if (o.json_out)
+            std::puts(
+                nlohmann::json{{"class", "IMPORT"}, {"device", done->device}, {"file", done->file}}.dump().c_str());
+        else
+            std::printf("imported %s (%s); served at once as its prior\n", done->device.c_str(), done->file.c_str());
+    }
+    return 0;
+}
+
+int run_state_forget(gc::Client& c, const Options& o) {
+    auto done = c.forget(o.device);
+    if (!done.ok()) return state_refused(done.error(), o);
+    for (const auto& id : *done) std::printf("forgot %s; it calibrates from scratch\n", id.c_str());
+    return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -170,6 +273,18 @@ int main(int argc, char** argv) {
     wait->add_option("--state", o.state, "calibrated (which moving and tracking also count as), or any state")
         ->capture_default_str();
     wait->add_option("--timeout", o.timeout_s, "give up after this long, s (0: never)")->capture_default_str();
+    auto* state = app.add_subcommand("state", "the calibration gyrod keeps: show, export, import, forget");
+    state->require_subcommand(1);
+    auto* show = state->add_subcommand("show", "the stored calibration of each device");
+    show->add_option("--device", o.device, "only this device");
+    auto* exp = state->add_subcommand("export", "the stored calibration as JSON, for import elsewhere");
+    exp->add_option("--device", o.device, "only this device (prints its object)");
+    exp->add_option("--output,-o", o.file, "write to this file (default: standard output)");
+    auto* imp = state->add_subcommand("import", "store a calibration and serve it at once");
+    imp->add_option("file", o.file, "the JSON to import (default or -: standard input)");
+    imp->add_option("--device", o.device, "onto this device instead of the one the state names");
+    auto* forget = state->add_subcommand("forget", "drop the stored calibration; calibrate from scratch");
+    forget->add_option("--device", o.device, "only this device (default: every device)");
     CLI11_PARSE(app, argc, argv);
 
     auto c = gc::Client::connect(o.socket_path);
@@ -180,5 +295,11 @@ int main(int argc, char** argv) {
     const std::string cmd = app.get_subcommands().front()->get_name();
     if (cmd == "watch") return run_watch(*c, o);
     if (cmd == "wait") return run_wait(*c, o);
+    if (cmd == "state") {
+        const std::string sub = state->get_subcommands().front()->get_name();
+        if (sub == "import") return run_state_import(*c, o);
+        if (sub == "forget") return run_state_forget(*c, o);
+        return run_state_show_or_export(*c, o, sub == "export");
+    }
     return run_request(*c, cmd, o);
 }

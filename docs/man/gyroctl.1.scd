@@ -55,6 +55,27 @@ gyroctl - watch and control gyrod
 	*--timeout* gives up after _S_ seconds (default 60, 0 never). For units:
 	*gyrod-wait-calibrated.service* runs it before *gyrod-calibrated.target*.
 
+*state* *show* [*--device* _ID_]
+	The calibration gyrod keeps for each device: its state file, bias and
+	sigma, method, boots remembered and when it was saved.
+
+*state* *export* [*--device* _ID_] [*--output*|*-o* _FILE_]
+	The stored calibration as JSON (the state file's object, with its
+	checksum): one device's object with *--device*, else *{"devices":[...]}*.
+	For factory provisioning and for moving a sensor to another board.
+
+*state* *import* [*--device* _ID_] [_FILE_]
+	Store a calibration (an export, or *{"bias_rad_s":[x,y,z],"sigma_rad_s":[x,y,z]}*
+	in rad/s) from _FILE_ or standard input (*-*). gyrod serves it at once as
+	the device's prior and keeps it across restarts. *--device* puts it onto
+	another device than the one it names. An implausible bias, a bad checksum
+	or an unknown device is refused (exit 1), and nothing changes.
+
+*state* *forget* [*--device* _ID_]
+	Drop the stored calibration of the device (default: every device): the
+	file is kept aside as _ID.state.forgotten_, and the device calibrates from
+	scratch at its next stillness. For a swapped sensor.
+
 # EXIT STATUS
 
 0: done (for *wait*: the state is reached). 1: gyrod refused the request, or
@@ -67,6 +88,8 @@ gyrod does not know.
 gyroctl watch --rate 5
 gyroctl --json status
 gyroctl wait --timeout 30 && start-navigation
+gyroctl state export --device iio-bmi160 -o bmi160.json
+gyroctl state import --device iio-bmi160 bmi160.json
 ```
 
 # SEE ALSO

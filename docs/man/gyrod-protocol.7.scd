@@ -53,6 +53,25 @@ key, or a value out of range is an ERROR; the connection stays.
 *{"cmd":"version"}*
 	*VERSION* again.
 
+*{"cmd":"state"}* [*"device"*]
+	*STATE*: per device its *file* in the state directory and the stored
+	*state* (null when none is), as *gyroctl state export* prints it: bias,
+	sigma, method, noise density, the boots remembered (*history*) and a
+	*crc32*. A calibration not yet written is written first.
+
+*{"cmd":"forget"}* [*"device"*]
+	*FORGET*: the devices whose state file was moved aside (*moved_to*, as
+	_ID.state.forgotten_); each calibrates from scratch, this boot's learning
+	gone too, as after a sensor swap.
+
+*{"cmd":"import"}* with *"state":{...}* [*"device"*]
+	*IMPORT*: the state is written, then served at once as the device's prior
+	(state *prior*), and kept across restarts. The state is an export, or for
+	factory provisioning only *bias_rad_s* and *sigma_rad_s* (rad/s); a *crc32*,
+	when present, must match; *"device"* puts it onto another device. A bias
+	beyond *max-bias* or a sigma outside (0, 1] rad/s is an ERROR, and nothing
+	changes.
+
 # REPLIES AND EVENTS
 
 *RATE*
@@ -95,7 +114,7 @@ seconds (default 60) gives its place to the new one (and gyrod logs it); else th
 closed. gyrod accepts at most 8 connections per wake-up, so a client
 connecting in a loop cannot starve the others.
 
-*Requests*: at most 4096 bytes a line; a longer line gets an ERROR and is
+*Requests*: at most 65536 bytes a line (an import with 32 boots of history fits); a longer line gets an ERROR and is
 discarded up to its newline. Replies not read are kept up to 1 MiB.
 
 *Half-close*: a client that closes its sending side still gets the replies to

@@ -87,9 +87,13 @@ Status write_file_atomic(const std::string& path, const std::string& contents, m
     if (::fsync(fd.get()) != 0) return fail(tmp + ": fsync");
     fd.reset();
     if (::rename(tmp.c_str(), path.c_str()) != 0) return fail(path + ": rename");
-    UniqueFd dir(::open(dir_of(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-    if (dir.valid()) ::fsync(dir.get());
+    fsync_dir(dir_of(path));
     return Ok{};
+}
+
+void fsync_dir(const std::string& dir) {
+    UniqueFd fd(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
+    if (fd.valid()) ::fsync(fd.get());
 }
 
 }  // namespace gyrod

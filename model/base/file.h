@@ -22,6 +22,8 @@ namespace gyrod {
 Result<std::string> read_file(const std::string& path, size_t max_bytes, const char* what);
 
 Status write_file_atomic(const std::string& path, const std::string& contents, mode_t mode = 0644);
+// Makes a rename or unlink in `dir` durable (best effort).
+void fsync_dir(const std::string& dir);
 
 // The file at `path` is a regular file; false also when it does not exist.
 bool is_regular_file(const std::string& path);

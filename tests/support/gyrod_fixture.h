@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "support/test_support.h"
@@ -22,6 +23,14 @@ inline std::unique_ptr<Process> start_gyrod(const TempDir& dir, const std::strin
                                      dir / "state", "--source", source};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return std::make_unique<Process>(argv, dir / "log");
+}
+
+// A tool run to its end (at most timeout_s), its output in `log`; its exit code.
+inline int run_tool(const std::vector<std::string>& argv, const std::string& log, double timeout_s = 30) {
+    Process p(argv, log);
+    for (int i = 0; i < int(timeout_s * 20) && p.running(); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return p.stop();
 }
 
 // Connected to dir/s, past the VERSION line.

@@ -50,7 +50,7 @@ TEST_CASE("a client that never reads does not delay the others, and bad requests
         if (sent < 50) {
             // Garbage, unknown commands and over-long lines from another client meanwhile.
             const char* bad[] = {"{nope", R"({"cmd":"explode"})", R"({"cmd":"watch","rate":"x"})"};
-            REQUIRE(noisy.send(sent % 4 == 3 ? std::string(5000, 'z') : std::string(bad[sent % 3])).ok());
+            REQUIRE(noisy.send(sent % 4 == 3 ? std::string(70000, 'z') : std::string(bad[sent % 3])).ok());
             ++sent;
         }
         auto line = reader.read_line(1000);

@@ -37,13 +37,6 @@ json wait_status(client::Connection& c, double seconds, Pred pred) {
     return s;
 }
 
-int run_tool(const std::vector<std::string>& argv, const std::string& log, double timeout_s = 30) {
-    test::Process p(argv, log);
-    for (int i = 0; i < int(timeout_s * 20) && p.running(); ++i)
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    return p.stop();
-}
-
 const std::string kFixture = std::string(GYROD_SOURCE_DIR) + "/tests/replay/still-move-still.csv";
 }  // namespace
 
@@ -152,7 +145,8 @@ TEST_CASE("gyroctl reload applies a changed config and says what changed", "[sys
     { auto c = test::connect_gyrod(dir); }
     std::ofstream(conf, std::ios::app) << "source = sim:seed=66\nmax-clients = 5\n";
     const std::string out = dir / "reload.out";
-    CHECK(run_tool({std::string(GYROD_TOOLS_DIR) + "/gyroctl", "--socket", dir / "s", "--json", "reload"}, out) == 0);
+    CHECK(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyroctl", "--socket", dir / "s", "--json", "reload"}, out) ==
+          0);
     const std::string text = test::read_file(out);
     INFO(text);
     CHECK(text.find("\"class\":\"RELOAD\"") != std::string::npos);
@@ -199,18 +193,19 @@ TEST_CASE("gyroctl wait: 0 once calibrated, 1 on timeout, 2 when it cannot conne
     auto p = test::start_gyrod(dir, "sim:seed=68", {"--config", "/dev/null"});
     { auto c = test::connect_gyrod(dir); }
     const auto t0 = Clock::now();
-    CHECK(run_tool({gyroctl, "--socket", dir / "s", "wait", "--state", "calibrated", "--timeout", "20"}, dir / "w1") ==
-          0);
+    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--state", "calibrated", "--timeout", "20"},
+                         dir / "w1") == 0);
     CHECK(std::chrono::duration<double>(Clock::now() - t0).count() < 15);
-    CHECK(run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "sim-sim0-s68", "--timeout", "5"},
-                   dir / "w2") == 0);
-    CHECK(run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "nope", "--timeout", "5"}, dir / "w3") == 2);
-    CHECK(run_tool({gyroctl, "--socket", dir / "nothing-here", "wait", "--timeout", "1"}, dir / "w4") == 2);
+    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "sim-sim0-s68", "--timeout", "5"},
+                         dir / "w2") == 0);
+    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "nope", "--timeout", "5"}, dir / "w3") ==
+          2);
+    CHECK(test::run_tool({gyroctl, "--socket", dir / "nothing-here", "wait", "--timeout", "1"}, dir / "w4") == 2);
     test::TempDir moving;
     auto m = test::start_gyrod(moving, "sim:seed=69,scenario=rotate:1000:0.5:z", {"--config", "/dev/null"});
     { auto c = test::connect_gyrod(moving); }
     const auto t1 = Clock::now();
-    CHECK(run_tool({gyroctl, "--socket", moving / "s", "wait", "--timeout", "1.5"}, moving / "w5") == 1);
+    CHECK(test::run_tool({gyroctl, "--socket", moving / "s", "wait", "--timeout", "1.5"}, moving / "w5") == 1);
     CHECK(std::chrono::duration<double>(Clock::now() - t1).count() >= 1.4);
     INFO(test::read_file(moving / "w5"));
     CHECK(test::read_file(moving / "w5").find("timed out") != std::string::npos);

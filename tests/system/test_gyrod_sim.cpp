@@ -103,8 +103,8 @@ TEST_CASE("malformed and over-long requests get ERROR and the connection stays u
     CHECK(err.find("malformed JSON") != std::string::npos);
     err = reply(c, R"({"cmd":"fly"})", "ERROR");
     CHECK(err.find("unknown command") != std::string::npos);
-    err = reply(c, std::string(10000, 'x'), "ERROR");
-    CHECK(err.find("longer than 4096") != std::string::npos);
+    err = reply(c, std::string(70000, 'x'), "ERROR");
+    CHECK(err.find("longer than 65536") != std::string::npos);
     auto status = nlohmann::json::parse(reply(c, R"({"cmd":"status"})", "STATUS"));
     REQUIRE(status["devices"].size() == 1);
     CHECK(status["devices"][0]["device"] == "sim-sim0-s22");

@@ -118,3 +118,72 @@ TEST_CASE("an unwritable state directory gives a clear error, gyrod serves on, a
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
     CHECK(test::read_file(dir / "log").find("state saved again") != std::string::npos);
 }
+
+TEST_CASE("gyroctl state: export, forget, and an import that is served at once and kept across a restart",
+          "[system][state]") {
+    test::TempDir dir;
+    const std::string gyroctl = std::string(GYROD_TOOLS_DIR) + "/gyroctl", id = "sim-sim0-s71";
+    const auto ctl = [&](std::vector<std::string> args, const std::string& out) {
+        args.insert(args.begin(), {gyroctl, "--socket", dir / "s"});
+        return test::run_tool(args, out);
+    };
+    auto p = test::start_gyrod(dir, "sim:seed=71");
+    auto c = test::connect_gyrod(dir);
+    test::watch_until_calibrated(c);
+
+    // Export: the stored calibration, as the state file holds it.
+    REQUIRE(ctl({"state", "export", "--device", id, "--output", dir / "export.json"}, dir / "export.log") == 0);
+    const auto exported = nlohmann::json::parse(test::read_file(dir / "export.json"));
+    CHECK(exported["device"] == id);
+    CHECK(exported["history"].size() == 1);
+    CHECK(exported.contains("crc32"));
+
+    // Forget: the file goes aside and the device starts from nothing.
+    REQUIRE(ctl({"state", "forget", "--device", id}, dir / "forget.log") == 0);
+    CHECK(std::filesystem::exists(dir / ("state/" + id + ".state.forgotten")));
+    CHECK_FALSE(std::filesystem::exists(dir / ("state/" + id + ".state")));
+    REQUIRE(ctl({"--json", "state", "show"}, dir / "show.log") == 0);
+    CHECK(test::read_file(dir / "show.log").find("\"state\":null") != std::string::npos);
+
+    // A refused import says why and changes nothing.
+    std::ofstream(dir / "absurd.json") << R"({"bias_rad_s":[3,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3]})";
+    CHECK(ctl({"state", "import", "--device", id, dir / "absurd.json"}, dir / "absurd.log") == 1);
+    CHECK(test::read_file(dir / "absurd.log").find("implausible bias") != std::string::npos);
+    CHECK(ctl({"state", "import", dir / "absurd.json"}, dir / "noid.log") == 1);
+    CHECK(ctl({"state", "import", "--device", "nope", dir / "export.json"}, dir / "nope.log") == 1);
+    CHECK_FALSE(std::filesystem::exists(dir / ("state/" + id + ".state")));
+
+    // Factory provisioning over the protocol: the next record serves the imported bias.
+    const nlohmann::json provisioned = {{"bias_rad_s", {0.011, -0.022, 0.033}}, {"sigma_rad_s", {1e-3, 1e-3, 1e-3}}};
+    const std::string reply = test::request_reply(
+        c, nlohmann::json{{"cmd", "import"}, {"device", id}, {"state", provisioned}}.dump(), "IMPORT");
+    CHECK(nlohmann::json::parse(reply)["state"]["history"].size() == 1);
+    // Replies go before queued records, so up to a queue of older ones may come first.
+    std::optional<client::Rate> served;
+    for (int records = 0; !served && records < 1000;) {
+        auto line = c.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (auto r = client::parse_rate(**line); r && ++records && r->bias[0] == 0.011) served = r;
+    }
+    REQUIRE(served);
+    CHECK(served->state == "prior");
+    CHECK(served->bias[1] == -0.022);
+    CHECK(served->bias[2] == 0.033);
+    REQUIRE(p->stop() == 0);
+
+    // After a restart it is still there: the first history entry is the import.
+    p = test::start_gyrod(dir, "sim:seed=71");
+    { auto again = test::connect_gyrod(dir); }
+    REQUIRE(ctl({"state", "export", "--device", id, "-o", dir / "after.json"}, dir / "after.log") == 0);
+    const auto after = nlohmann::json::parse(test::read_file(dir / "after.json"));
+    REQUIRE(after["history"].size() >= 1);
+    CHECK(after["history"][0]["bias_rad_s"][1].get<double>() == Approx(-0.022).margin(1e-12));
+    CHECK(after["method"].is_string());
+
+    // The export goes back in whole (checksum, history), as on a new board.
+    REQUIRE(ctl({"state", "import", dir / "export.json"}, dir / "back.log") == 0);
+    REQUIRE(ctl({"state", "export", "--device", id, "-o", dir / "back.json"}, dir / "back2.log") == 0);
+    const auto back = nlohmann::json::parse(test::read_file(dir / "back.json"));
+    REQUIRE(back["history"].size() >= 1);  // a calibration since may have added this boot's entry
+    CHECK(back["history"][0] == exported["history"][0]);
+}

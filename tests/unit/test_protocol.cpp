@@ -67,3 +67,37 @@ TEST_CASE("a key given twice, and a watch rate out of range, are errors that say
         CHECK(parse_request(std::string(R"({"cmd":"watch","rate":)") + rate + "}"));
     }
 }
+
+TEST_CASE("state, forget and import requests parse, and an import needs a state object", "[protocol][state]") {
+    auto st = parse_request(R"({"cmd":"state","device":"d"})");
+    REQUIRE(st);
+    CHECK(st->cmd == Command::State);
+    CHECK(st->device == "d");
+    auto fg = parse_request(R"({"cmd":"forget"})");
+    REQUIRE(fg);
+    CHECK(fg->cmd == Command::Forget);
+    CHECK(fg->device.empty());
+    auto im = parse_request(R"({"cmd":"import","device":"d","state":{"bias_rad_s":[0,0,0]}})");
+    REQUIRE(im);
+    CHECK(im->cmd == Command::Import);
+    CHECK(nlohmann::json::parse(im->state_json)["bias_rad_s"].size() == 3);
+    auto bad = parse_request(R"({"cmd":"import"})");
+    REQUIRE_FALSE(bad);
+    CHECK(bad.error().message == "import needs a \"state\" object");
+    bad = parse_request(R"({"cmd":"import","state":[1]})");
+    REQUIRE_FALSE(bad);
+    CHECK(bad.error().message.find("must be an object") != std::string::npos);
+    CHECK_FALSE(parse_request(R"({"cmd":"state","state":{}})"));  // only import takes one
+
+    StoredState none{"d", "/var/lib/gyrod/d.state", "", "no stored state (new device)"};
+    const auto line = nlohmann::json::parse(state_line(std::span(&none, 1)));
+    CHECK(line["class"] == "STATE");
+    CHECK(line["devices"][0]["state"].is_null());
+    CHECK(line["devices"][0]["message"] == "no stored state (new device)");
+    StoredState some{"d", "/f", R"({"bias_rad_s":[1,2,3]})", ""};
+    const auto imported = nlohmann::json::parse(import_line(some));
+    CHECK(imported["class"] == "IMPORT");
+    CHECK(imported["state"]["bias_rad_s"][2] == 3);
+    const auto forgot = nlohmann::json::parse(forget_line(std::span(&some, 1)));
+    CHECK(forgot["devices"][0]["moved_to"] == "/f");
+}

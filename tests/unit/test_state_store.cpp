@@ -199,3 +199,64 @@ TEST_CASE("a state file with a valid checksum but fields of the wrong type is re
     CHECK(r->unix_s == 0);
     CHECK(r->method.empty());
 }
+
+TEST_CASE("an imported state is the export's form or a bare bias, checked, and implausible ones are refused",
+          "[state]") {
+    const std::string exported = state_object_json(example());
+    auto back = parse_state_import(exported, 0.2);
+    REQUIRE(back);
+    CHECK(back->device_id == "sim-sim0-s1");
+    CHECK(back->history.size() == 1);
+    CHECK(back->bias_rad_s.z() == Approx(0.03));
+
+    // A changed value with the old checksum is a transfer that went wrong.
+    std::string tampered = exported;
+    const auto at = tampered.find("0.03");
+    REQUIRE(at != std::string::npos);
+    tampered.replace(at, 4, "0.04");
+    auto bad = parse_state_import(tampered, 0.2);
+    REQUIRE_FALSE(bad);
+    CHECK(bad.error().message.find("checksum mismatch") != std::string::npos);
+
+    // Factory provisioning: no checksum, device, schema or history.
+    auto bare = parse_state_import(R"({"bias_rad_s":[0.01,0.02,0.03],"sigma_rad_s":[1e-3,1e-3,1e-3]})", 0.2);
+    REQUIRE(bare);
+    CHECK(bare->device_id.empty());
+    CHECK(bare->history.empty());
+
+    for (const char* wrong : {R"({"bias_rad_s":[0.5,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3]})",  // beyond the limit
+                              R"({"bias_rad_s":[0,0,0],"sigma_rad_s":[0,1e-3,1e-3]})",       // no uncertainty
+                              R"({"bias_rad_s":[0,0],"sigma_rad_s":[1e-3,1e-3,1e-3]})",      // two axes
+                              R"({"schema":2,"bias_rad_s":[0,0,0],"sigma_rad_s":[1,1,1]})", R"([1])", "{",
+                              R"({"bias_rad_s":[0,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3],"device":7})"}) {
+        INFO(wrong);
+        CHECK_FALSE(parse_state_import(wrong, 0.2));
+    }
+    auto history = parse_state_import(
+        R"({"bias_rad_s":[0,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3],"history":[{"bias_rad_s":[9,0,0],"sigma_rad_s":[1,1,1]}]})",
+        0.2);
+    REQUIRE_FALSE(history);
+    CHECK(history.error().message == "implausible history entry");
+}
+
+TEST_CASE("forget moves the state aside, and a pending write of it is dropped", "[state][threads]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    REQUIRE(store.save(example()).ok());
+    auto aside = store.forget("sim-sim0-s1");
+    REQUIRE(aside);
+    CHECK(*aside == store.path_for("sim-sim0-s1") + ".forgotten");
+    CHECK(std::filesystem::exists(*aside));
+    CHECK_FALSE(store.load("sim-sim0-s1").state);
+    auto again = store.forget("sim-sim0-s1");  // nothing stored: not an error
+    REQUIRE(again);
+    CHECK(again->empty());
+
+    StateWriter writer(store, 0.1);
+    writer.drop("sim-sim0-s1");
+    writer.submit(example());
+    writer.drop("sim-sim0-s1");  // a write under way finishes; a pending one is gone
+    REQUIRE(store.forget("sim-sim0-s1"));
+    writer.flush();
+    CHECK_FALSE(store.load("sim-sim0-s1").state);  // nothing was written after the forget
+}

@@ -44,6 +44,7 @@ enum class Errc {
     version_mismatch,    // gyrod speaks another protocol version
     refused,             // gyrod answered with an ERROR line; message is its text
     io,                  // a send or receive failed (system_errno)
+    invalid_argument,    // the caller's input cannot be sent (e.g. a state that is not a JSON object)
 };
 GYROD_CLIENT_API const char* to_string(Errc code);
 
@@ -136,6 +137,13 @@ struct DaemonStatus {
     std::string json;  // the STATUS line as gyrod sent it, for fields this library does not name
 };
 
+// A device's stored calibration (gyroctl state): the state file's object.
+struct StoredCalibration {
+    std::string device, file;  // the device id, and its state file in gyrod's state directory
+    std::string state_json;    // the state as a JSON object (export form), "" when none is stored
+    std::string message;       // why none is, when it says
+};
+
 struct WatchOptions {
     std::string device;   // "" = every device
     double rate_hz = 0;   // 0 = every sample; else averaged to this rate (Hz)
@@ -200,6 +208,17 @@ public:
     Result<std::vector<std::string>> recalibrate(const std::string& device = "", int timeout_ms = 5000);
     // gyrod reads its configuration again; the RELOAD line says what changed.
     Result<std::string> reload(int timeout_ms = 10000);
+
+    // The calibration gyrod keeps per device (on disk, newest first written).
+    Result<std::vector<StoredCalibration>> stored_calibrations(const std::string& device = "", int timeout_ms = 10000);
+    // Forgets the stored calibration (the file is kept aside as *.forgotten) and
+    // this boot's: the device calibrates from scratch. Returns the devices.
+    Result<std::vector<std::string>> forget(const std::string& device = "", int timeout_ms = 10000);
+    // Imports a state object (an export, or {"bias_rad_s":[..],"sigma_rad_s":[..]}):
+    // written, then served at once as the device's prior. `device` overrides the
+    // state's own "device".
+    Result<StoredCalibration> import_calibration(const std::string& state_json, const std::string& device = "",
+                                                 int timeout_ms = 10000);
 
     // From now on, next() returns records: Rate lines (or binary records) and DEVICE events.
     Status watch(const WatchOptions& options = {}, int timeout_ms = 5000);
