@@ -72,3 +72,14 @@ add_executable(gyrod main.cpp)
 target_link_libraries(gyrod PRIVATE gyrod::daemon)
 install(TARGETS gyrod RUNTIME DESTINATION sbin)
 install(FILES gyrod.conf DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/gyrod)
+
+# python3-gyrod: the Python client (standard library only). The build tree
+# holds it as installed (build/python/gyrod, with its version), for the tests.
+set(GYROD_PYTHONDIR "lib/python3/dist-packages" CACHE STRING
+    "the gyrod Python package's folder under the prefix (Debian's dist-packages)")
+set(GYROD_PYTHON_BUILD_DIR ${PROJECT_BINARY_DIR}/python CACHE INTERNAL "")
+configure_file(python/gyrod/__init__.py ${GYROD_PYTHON_BUILD_DIR}/gyrod/__init__.py COPYONLY)
+file(WRITE ${GYROD_PYTHON_BUILD_DIR}/gyrod/_version.py.in "__version__ = \"@PROJECT_VERSION@\"\n")
+configure_file(${GYROD_PYTHON_BUILD_DIR}/gyrod/_version.py.in ${GYROD_PYTHON_BUILD_DIR}/gyrod/_version.py @ONLY)
+install(FILES ${GYROD_PYTHON_BUILD_DIR}/gyrod/__init__.py ${GYROD_PYTHON_BUILD_DIR}/gyrod/_version.py
+        DESTINATION ${GYROD_PYTHONDIR}/gyrod COMPONENT python)

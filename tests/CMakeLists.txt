@@ -81,6 +81,7 @@ gyrod_test(sim_tests sim
   sim/test_sim_pipeline.cpp)
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
+  system/test_gyro_eval.cpp
   system/test_gyrod_config.cpp
   system/test_gyrod_hostile.cpp
   system/test_gyrod_iio.cpp
@@ -126,3 +127,20 @@ add_test(NAME "system:sdk: a program built against the installed SDK (pkg-config
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk/consumer-test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties("system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
                      PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 300 COST 50)
+
+# python3-gyrod against the real gyrod (tests/python/), as the build tree holds
+# the package. Debian's own python3, the one the package is for.
+add_test(NAME "system:python: the gyrod package against the real gyrod (typed and binary watch, status, wait, state)"
+         COMMAND sh -c "[ -x /usr/bin/python3 ] || { echo 'SKIPPED: no /usr/bin/python3'; exit 77; }; exec /usr/bin/python3 -W error::ResourceWarning -m unittest -v test_gyrod_client"
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set_tests_properties("system:python: the gyrod package against the real gyrod (typed and binary watch, status, wait, state)"
+                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20
+                     ENVIRONMENT "PYTHONPATH=${GYROD_PYTHON_BUILD_DIR};GYROD_BIN=$<TARGET_FILE:gyrod>;GYROD_RELEASE_FILE=${GYROD_GENERATED_INCLUDE}/gyrod/version.h")
+
+# gyro-eval's figures rendered by rsvg-convert and checked pixel by pixel (tests/python/test_figures.py).
+add_test(NAME "system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"
+         COMMAND sh -c "[ -x /usr/bin/python3 ] && command -v rsvg-convert >/dev/null || { echo 'SKIPPED: needs /usr/bin/python3 and rsvg-convert (librsvg2-bin)'; exit 77; }; exec /usr/bin/python3 -m unittest -v test_figures"
+         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set_tests_properties("system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"
+                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20
+                     ENVIRONMENT "GYRO_EVAL=$<TARGET_FILE:gyro-eval>;GYROD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -45,6 +45,9 @@ add_executable(gyro-phone-sim gyro-phone-sim.cpp)
 target_link_libraries(gyro-phone-sim PRIVATE gyrod::drivers CLI11::CLI11 util)
 install(TARGETS gyro-phone-sim RUNTIME DESTINATION bin)
 
+# The benchmarks: gyrod's latency and load (gyro-bench), IIO throughput, the CNN against the mean.
+install(TARGETS gyro-bench gyro-iio-bench gyro-cnn-bench RUNTIME DESTINATION bin)
+
 # Every program says its version (--version): the project's, with git describe.
 foreach(tool gyroctl gyro-sim gyro-eval gyro-allan gyro-train gyro-cnn-bench gyro-bench gyro-fake-iio gyro-iio-bench
              gyro-phone-sim)

@@ -24,6 +24,7 @@
 #include <gyrod/binary_record.h>
 #include <gyrod/client.h>
 #include "model/base/clock.h"
+#include "model/base/file.h"
 
 namespace {
 using gyrod::monotonic_ns;
@@ -300,7 +301,8 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, b
 int main(int argc, char** argv) {
     CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
     app.set_version_flag("--version", std::string("gyro-bench ") + GYROD_VERSION_FULL);
-    std::string bin = GYROD_BIN_PATH;
+    // The installed layout's gyrod (bin/../sbin), else the one this build made.
+    std::string bin = gyrod::data_file_beside_binary("../sbin/gyrod", GYROD_BIN_PATH);
     double seconds = 5;
     bool json_out = false;
     app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();

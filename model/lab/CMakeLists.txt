@@ -4,6 +4,8 @@ add_library(gyrod_lab STATIC
   allan.cpp
   cnn_train.cpp
   evaluation.cpp
+  figures.cpp
+  plot.cpp
   weights_file.cpp
 )
 add_library(gyrod::lab ALIAS gyrod_lab)

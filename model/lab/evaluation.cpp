@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <span>
 
@@ -124,12 +125,26 @@ std::vector<BiasPrior> priors_of(const std::vector<Vec3>& labels, const EvalOpti
     return priors;
 }
 
+// What is scored: one recording, or the members of an array (aligned, same
+// rate and length) whose estimates combine with weights summing to 1.
+struct EvalUnit {
+    std::vector<size_t> members;
+    std::vector<double> weights;
+};
+
+std::vector<EvalUnit> single_units(size_t n) {
+    std::vector<EvalUnit> units;
+    for (size_t i = 0; i < n; ++i) units.push_back({{i}, {1.0}});
+    return units;
+}
+
 // Scores every method and T for one protocol (all windows, or the power-up one).
 class ProtocolScorer {
 public:
-    ProtocolScorer(const std::vector<EvalRecording>& recs, const std::vector<Vec3>& labels,
-                   const std::vector<BiasPrior>& priors, const EvalOptions& opt, bool power_up)
-        : recs_(recs), labels_(labels), priors_(priors), opt_(opt), power_up_(power_up) {
+    ProtocolScorer(const std::vector<EvalRecording>& recs, const std::vector<EvalUnit>& units,
+                   const std::vector<Vec3>& labels, const std::vector<BiasPrior>& priors, const EvalOptions& opt,
+                   bool power_up)
+        : recs_(recs), units_(units), labels_(labels), priors_(priors), opt_(opt), power_up_(power_up) {
         for (const auto& r : recs) prefix_.push_back(prefix_sums(r.gyro_rad_s));
         double shortest_s = 1e300;
         for (const auto& r : recs) shortest_s = std::min(shortest_s, double(r.gyro_rad_s.size()) / r.rate_hz);
@@ -158,19 +173,27 @@ public:
 private:
     Scorer score(const std::string& method, double t) {
         Scorer sc;
-        for (size_t i = size_t(std::max(0, opt_.min_prior_boots)); i < recs_.size(); ++i) {
-            const auto& g = recs_[i].gyro_rad_s;
-            const size_t win = size_t(std::llround(t * recs_[i].rate_hz));
-            const size_t horizon = size_t(std::llround(opt_.drift_horizon_s * recs_[i].rate_hz));
-            for (size_t s : window_starts(g.size(), win, power_up_)) {
-                const Vec3 bias = estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
-                                           priors_[i], opt_.cnn, scratch_);
-                sc.add(bias - labels_[i]);
-                // The corrected rate integrated over the horizon after the window.
-                if (horizon > 0 && s + win + horizon <= g.size()) {
-                    const Vec3 sum = prefix_[i][s + win + horizon] - prefix_[i][s + win];
-                    sc.add_drift((sum - double(horizon) * bias) / recs_[i].rate_hz);
+        for (size_t u = size_t(std::max(0, opt_.min_prior_boots)); u < units_.size(); ++u) {
+            const EvalUnit& unit = units_[u];
+            const EvalRecording& first = recs_[unit.members[0]];  // members share rate and length
+            const size_t len = first.gyro_rad_s.size();
+            const size_t win = size_t(std::llround(t * first.rate_hz));
+            const size_t horizon = size_t(std::llround(opt_.drift_horizon_s * first.rate_hz));
+            for (size_t s : window_starts(len, win, power_up_)) {
+                // The unit's bias: its members' estimates, weighted; its truth likewise.
+                Vec3 bias = Vec3::Zero(), label = Vec3::Zero(), sum = Vec3::Zero();
+                const bool drift = horizon > 0 && s + win + horizon <= len;
+                for (size_t k = 0; k < unit.members.size(); ++k) {
+                    const size_t i = unit.members[k];
+                    const auto& g = recs_[i].gyro_rad_s;
+                    bias += unit.weights[k] * estimate(method, std::span<const Vec3>(g.data() + s, win),
+                                                       recs_[i].rate_hz, priors_[i], opt_.cnn, scratch_);
+                    label += unit.weights[k] * labels_[i];
+                    if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
+                sc.add(bias - label);
+                // The corrected rate integrated over the horizon after the window.
+                if (drift) sc.add_drift((sum - double(horizon) * bias) / first.rate_hz);
             }
         }
         return sc;
@@ -189,6 +212,7 @@ private:
     }
 
     const std::vector<EvalRecording>& recs_;
+    const std::vector<EvalUnit>& units_;
     const std::vector<Vec3>& labels_;
     const std::vector<BiasPrior>& priors_;
     const EvalOptions& opt_;
@@ -202,10 +226,84 @@ Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOp
     if (auto st = validate(recs, opt); !st.ok()) return st.error();
     const std::vector<Vec3> labels = labels_of(recs, opt);
     const std::vector<BiasPrior> priors = priors_of(labels, opt);
+    const std::vector<EvalUnit> units = single_units(recs.size());
     EvalResult out;
     out.recordings = recs.size();
     for (const bool power_up : {false, true})
-        ProtocolScorer(recs, labels, priors, opt, power_up).fill(out.protocols[power_up ? "power-up" : "all"]);
+        ProtocolScorer(recs, units, labels, priors, opt, power_up).fill(out.protocols[power_up ? "power-up" : "all"]);
+    return out;
+}
+
+namespace {
+// One member onto the common grid: block means of `factor` samples (a member
+// at the grid's rate keeps its samples). No sample is used twice.
+EvalRecording block_average(const EvalRecording& r, double grid_hz, size_t grid_len) {
+    EvalRecording out;
+    out.rate_hz = grid_hz;
+    out.label_rad_s = r.label_rad_s;
+    const double step = r.rate_hz / grid_hz;  // >= 1
+    for (size_t k = 0; k < grid_len; ++k) {
+        const size_t a = size_t(std::floor(double(k) * step));
+        const size_t b = std::min(r.gyro_rad_s.size(), size_t(std::floor(double(k + 1) * step)));
+        Vec3 sum = Vec3::Zero();
+        for (size_t i = a; i < b; ++i) sum += r.gyro_rad_s[i];
+        out.gyro_rad_s.push_back(sum / double(std::max<size_t>(1, b - a)));
+    }
+    return out;
+}
+
+// A member's white-noise variance (rad/s)^2, mean of the axes: half the
+// variance of successive differences, which a slowly moving bias leaves alone.
+double white_noise_variance(const std::vector<Vec3>& g) {
+    Vec3 sum = Vec3::Zero(), sum_sq = Vec3::Zero();
+    for (size_t i = 1; i < g.size(); ++i) {
+        const Vec3 d = g[i] - g[i - 1];
+        sum += d;
+        sum_sq += d.cwiseProduct(d);
+    }
+    const double n = double(g.size() - 1);
+    const Vec3 var = (sum_sq - sum.cwiseProduct(sum) / n) / (n - 1);
+    return var.mean() / 2;
+}
+}  // namespace
+
+Result<ArrayAlignment> align_array(const std::vector<EvalRecording>& members) {
+    if (members.size() < 2) return make_error(EINVAL, "an array needs at least two members");
+    double grid_hz = 1e300;
+    for (const auto& m : members) {
+        if (m.rate_hz <= 0 || m.gyro_rad_s.size() < 2) return make_error(EINVAL, "an array member is empty");
+        grid_hz = std::min(grid_hz, m.rate_hz);
+    }
+    size_t grid_len = SIZE_MAX;  // the shortest member, in grid samples
+    for (const auto& m : members)
+        grid_len = std::min(grid_len, size_t(std::floor(double(m.gyro_rad_s.size()) * grid_hz / m.rate_hz + 1e-9)));
+    ArrayAlignment out;
+    out.rate_hz = grid_hz;
+    double inv_sum = 0;
+    for (const auto& m : members) {
+        out.members.push_back(block_average(m, grid_hz, grid_len));
+        const double var = white_noise_variance(out.members.back().gyro_rad_s);
+        if (!(var > 0)) return make_error(EINVAL, "an array member has no noise (a constant or stuck signal)");
+        out.weights.push_back(1.0 / var);
+        inv_sum += 1.0 / var;
+    }
+    for (double& w : out.weights) w /= inv_sum;  // inverse-variance weights summing to 1
+    return out;
+}
+
+Result<EvalResult> evaluate_array(const ArrayAlignment& array, const EvalOptions& opt) {
+    if (auto st = validate(array.members, opt); !st.ok()) return st.error();
+    if (opt.prior_boots > 0) return make_error(EINVAL, "an array is one boot: --prior-boots does not apply");
+    const std::vector<Vec3> labels = labels_of(array.members, opt);
+    const std::vector<BiasPrior> priors(array.members.size());
+    std::vector<EvalUnit> units(1);
+    for (size_t i = 0; i < array.members.size(); ++i) units[0].members.push_back(i);
+    units[0].weights = array.weights;
+    EvalResult out;
+    out.recordings = 1;
+    for (const bool power_up : {false, true})
+        ProtocolScorer(array.members, units, labels, priors, opt, power_up)
+            .fill(out.protocols[power_up ? "power-up" : "all"]);
     return out;
 }
 

@@ -56,6 +56,21 @@ struct EvalResult {
 
 Result<EvalResult> evaluate(const std::vector<EvalRecording>& recordings, const EvalOptions& options);
 
+// Simultaneous recordings of one still platform as one array (a virtual
+// gyro): the members on a common time grid at the slowest member's rate
+// (block means, no sample used twice), cut to the shortest, and their
+// inverse-variance weights from each member's white noise.
+struct ArrayAlignment {
+    std::vector<EvalRecording> members;
+    std::vector<double> weights;  // sum to 1
+    double rate_hz = 0;
+};
+Result<ArrayAlignment> align_array(const std::vector<EvalRecording>& members);
+// The array scored as one device: per window the members' estimates with
+// their weights, against their labels with the same weights; drift from the
+// weighted corrected rate. Same table as evaluate().
+Result<EvalResult> evaluate_array(const ArrayAlignment& array, const EvalOptions& options);
+
 std::string window_key(double t_s);  // 1 -> "1", 2.5 -> "2.5"
 bool is_known_method(const std::string& m);
 

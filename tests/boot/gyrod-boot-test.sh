@@ -276,7 +276,7 @@ package_checks() {
   inside dpkg -i $debs >/tmp/gyrod-dpkg-$$.log 2>&1 || { cat /tmp/gyrod-dpkg-$$.log; fail "dpkg -i"; }
   rm -f /tmp/gyrod-dpkg-$$.log
   check "dpkg installs every package" quietly inside dpkg -s gyrod gyrod-clients gyrod-tools libgyrod-client0 \
-    libgyrod-client-dev
+    libgyrod-client-dev python3-gyrod gyrod-data
   check "the package enabled and started gyrod.socket" is_active gyrod.socket
   check "gyrod-wait-calibrated.service is not enabled by the package" \
     test "$(inside systemctl is-enabled gyrod-wait-calibrated.service)" != enabled
@@ -290,6 +290,14 @@ package_checks() {
   check "the service starts from the package: gyroctl waits for calibration" \
     quietly inside gyroctl wait --state calibrated --timeout 30
   check "it runs as gyrod" test "$(inside ps -o user= -p "$(prop gyrod.service MainPID)")" = gyrod
+  check "python3-gyrod watches the packaged gyrod (binary records)" quietly inside /usr/bin/python3 -c '
+import gyrod
+with gyrod.Client() as c:
+    c.wait_calibrated(timeout=10)
+    rec = next(r for r in c.watch(binary=True, timeout=5) if isinstance(r, gyrod.Rate))
+    assert rec.device == "sim-sim0-s3" and rec.state in gyrod.CALIBRATED_STATES, rec
+    assert gyrod.__version__ == c.version.release.split("-")[0], (gyrod.__version__, c.version)
+'
   quietly inside systemctl stop gyrod.service  # the state is written at stop too
   check "a calibration is on disk" inside test -s /var/lib/gyrod/sim-sim0-s3.state
 
@@ -313,6 +321,8 @@ package_checks() {
   check "purge removes the units" quietly inside test ! -e /usr/lib/systemd/system/gyrod.service
   check "purge leaves no enablement link" quietly inside test ! -e /etc/systemd/system/sockets.target.wants/gyrod.socket
   check "purge leaves the client packages working" quietly inside gyroctl --version
+  check "and the tools find the weights (gyrod-data) without the daemon" \
+    quietly inside gyro-cnn-bench --seconds 1 --reps 1
 }
 
 check "systemd reaches running (or degraded) in the new root" wait_for 90 booted

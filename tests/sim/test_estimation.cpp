@@ -154,3 +154,67 @@ TEST_CASE("heading drift: the corrected rate integrated over the horizon after e
     res = evaluate({r}, opt);
     CHECK_FALSE(res->protocols["power-up"]["mean"]["1"].drift_deg);
 }
+
+TEST_CASE("an array of simulated gyros: weights follow the noise, and the error falls as sqrt(N)",
+          "[sim][estimation][array]") {
+    // Six members of one boot, white noise only, one of them twice as noisy.
+    std::vector<EvalRecording> members;
+    for (int m = 0; m < 6; ++m) {
+        SimConfig c = white_device(60 + uint64_t(m), 5e-3);
+        if (m == 5) c.error.arw_rad_s_sqrt_hz = 2e-3;
+        auto boot = test::sim_boots(c, 1, 120);
+        members.push_back(std::move(boot[0]));
+    }
+    auto aligned = align_array(members);
+    REQUIRE(aligned.ok());
+    REQUIRE(aligned->weights.size() == 6);
+    // Inverse variance: the noisy one has a quarter of a quiet one's weight.
+    CHECK(aligned->weights[5] / aligned->weights[0] == Approx(0.25).epsilon(0.1));
+    double sum = 0;
+    for (double w : aligned->weights) sum += w;
+    CHECK(sum == Approx(1.0));
+
+    EvalOptions o;
+    o.windows_s = {1, 3};
+    o.methods = {"mean", "median"};
+    auto single = evaluate(aligned->members, o);
+    auto array = evaluate_array(*aligned, o);
+    REQUIRE(single.ok());
+    REQUIRE(array.ok());
+    // The quiet five alone would give 1/sqrt(5.25) of one quiet member's error.
+    const double quiet_1s = std::sqrt(3.0) * 1e-3 * 1e3;  // mrad/s, norm over three axes
+    const auto& arr = array->protocols.at("all").at("mean").at("1");
+    CHECK(arr.windows == 120);
+    CHECK(arr.rmse_mrad_s == Approx(quiet_1s / std::sqrt(5.25)).epsilon(0.15));
+    CHECK(arr.rmse_mrad_s < 0.5 * single->protocols.at("all").at("mean").at("1").rmse_mrad_s);
+    REQUIRE(arr.drift_deg);
+    CHECK(*arr.drift_deg < *single->protocols.at("all").at("mean").at("1").drift_deg);
+    CHECK(array->protocols.at("all").count("median") == 1);
+}
+
+TEST_CASE("array members at other rates are block-averaged onto the slowest, and bad arrays are refused",
+          "[sim][estimation][array]") {
+    EvalRecording fast, slow;
+    fast.rate_hz = 200;
+    slow.rate_hz = 100;
+    for (int i = 0; i < 2000; ++i)
+        fast.gyro_rad_s.push_back(Vec3(i % 2 ? 0.02 : 0.0, 0.001 * (i / 2), 0.001 * (i % 5)));
+    for (int i = 0; i < 900; ++i) slow.gyro_rad_s.push_back(Vec3(0.01, 0.001 * i, i % 3));
+    auto a = align_array({fast, slow});
+    REQUIRE(a.ok());
+    CHECK(a->rate_hz == 100);
+    REQUIRE(a->members[0].gyro_rad_s.size() == 900);         // the shorter one's 9 s
+    CHECK(a->members[0].gyro_rad_s[7].x() == Approx(0.01));  // each pair once: (0 + 0.02) / 2
+    CHECK(a->members[0].gyro_rad_s[7].y() == Approx(0.007));
+    CHECK(a->members[1].gyro_rad_s[7] == slow.gyro_rad_s[7]);  // the slowest keeps its samples
+
+    CHECK_FALSE(align_array({fast}));  // one is not an array
+    EvalRecording stuck = slow;
+    for (auto& g : stuck.gyro_rad_s) g = Vec3(0.01, 0.01, 0.01);
+    auto refused = align_array({slow, stuck});
+    REQUIRE_FALSE(refused);
+    CHECK(refused.error().message.find("no noise") != std::string::npos);
+    EvalOptions o;
+    o.prior_boots = 2;
+    CHECK_FALSE(evaluate_array(*a, o));
+}

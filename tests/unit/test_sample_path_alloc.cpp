@@ -146,6 +146,10 @@ TEST_CASE("IIO: 10 000 samples through a fake device after warm-up allocate noth
     static const char* kInside = "GYROD_ALLOC_TEST_INSIDE_FAKE_IIO";
     if (std::getenv(kInside) == nullptr) {
         if (::geteuid() != 0) test::skip("fake IIO devices need root (a private mount namespace for the sysfs tree)");
+        if (const char* emulator = std::getenv("GYROD_CROSS_EMULATOR"))
+            test::skip(std::string("under ") + emulator +
+                       " gyro-fake-iio cannot start this test again: without binfmt_misc the emulator runs one "
+                       "program, and its exec of another target binary fails");
         test::TempDir dir;
         const std::string self = std::filesystem::read_symlink("/proc/self/exe");
         ::setenv(kInside, "1", 1);

@@ -1,0 +1,432 @@
+"""A client of gyrod, the IMU gyro bias daemon, in the Python standard library.
+
+gyrod serves bias-corrected angular rates on a Unix socket (protocol v1,
+gyrod-protocol(7)). This module is the Python side of libgyrod-client:
+
+    import gyrod
+    with gyrod.Client() as c:                  # /run/gyrod/gyrod.sock
+        c.wait_calibrated(timeout=30)
+        for rec in c.watch(rate=10):
+            if isinstance(rec, gyrod.Rate):
+                print(rec.device, rec.gyro, rec.bias, rec.bias_sigma)
+
+A Client is one connection and is not thread-safe. Errors raise GyrodError
+subclasses; units are SI (rad/s, ns of CLOCK_MONOTONIC).
+"""
+import collections
+import dataclasses
+import json
+import select
+import socket as _socket
+import struct
+import time
+from typing import Dict, Iterator, List, Optional, Tuple, Union
+
+try:
+    from ._version import __version__  # written by the build: the project's version
+except ImportError:  # the source tree, unbuilt
+    __version__ = "unknown"
+
+__all__ = [
+    "__version__", "DEFAULT_SOCKET", "PROTOCOL_VERSION", "Client", "Rate", "DeviceEvent", "DeviceInfo", "DeviceStatus",
+    "DaemonStatus", "StoredCalibration", "Version", "GyrodError", "ConnectError", "Closed", "Timeout",
+    "ProtocolError", "VersionMismatch", "Refused", "decode_binary_record", "BINARY_RECORD_SIZE",
+    "CALIBRATED_STATES",
+]
+
+DEFAULT_SOCKET = "/run/gyrod/gyrod.sock"
+PROTOCOL_VERSION = 1
+# The states of a calibrated device: moving and tracking follow calibrated.
+CALIBRATED_STATES = frozenset({"calibrated", "moving", "tracking"})
+
+# <gyrod/binary_record.h>: 96 bytes, little-endian, no padding.
+_BINARY = struct.Struct("<IHHIIQq3d3d3fI")
+BINARY_RECORD_SIZE = _BINARY.size
+_MAGIC = 0x31525947  # "GYR1"
+_STATE_CODES = ("prior", "waiting-still", "calibrating", "calibrated", "moving", "tracking")
+assert BINARY_RECORD_SIZE == 96
+
+
+class GyrodError(Exception):
+    """Anything that went wrong talking to gyrod."""
+
+
+class ConnectError(GyrodError):
+    """No gyrod at the socket (errno says why: ENOENT, ECONNREFUSED, EACCES)."""
+
+    def __init__(self, message: str, errno: int = 0):
+        super().__init__(message)
+        self.errno = errno
+
+
+class Closed(GyrodError):
+    """gyrod closed the connection."""
+
+
+class Timeout(GyrodError):
+    """No answer, or no state reached, in time."""
+
+
+class ProtocolError(GyrodError):
+    """A line or record that is not protocol v1."""
+
+
+class VersionMismatch(GyrodError):
+    """gyrod speaks another protocol version."""
+
+
+class Refused(GyrodError):
+    """gyrod answered with an ERROR line; str() is its message."""
+
+
+Vec3 = Tuple[float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class Version:
+    release: str  # gyrod's version, e.g. "0.2.0"
+    proto: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Rate:
+    """One served sample (a RATE line or a binary record)."""
+    device: str               # the device id (binary: looked up from its index)
+    seq: int                  # per device; a jump means samples were lost
+    t_ns: int                 # CLOCK_MONOTONIC, ns
+    gyro: Vec3                # corrected angular rate, body frame, rad/s
+    bias: Vec3                # the bias removed, rad/s
+    bias_sigma: Vec3          # its 1-sigma, rad/s
+    state: str                # prior, waiting-still, calibrating, calibrated, moving, tracking
+    raw: Optional[Vec3] = None  # the uncorrected rate, with raw=True (JSON only)
+    drops: int = 0            # records this client lost by reading too slowly
+
+
+@dataclasses.dataclass(frozen=True)
+class DeviceEvent:
+    """A device's data stopped (state no-data), flows again, or it was removed."""
+    device: str
+    state: str
+    message: str
+
+
+@dataclasses.dataclass(frozen=True)
+class DeviceInfo:
+    device: str
+    source: str     # the source URI
+    rate_hz: float
+    index: int      # the binary record's device index
+
+
+@dataclasses.dataclass(frozen=True)
+class DeviceStatus:
+    device: str
+    source: str
+    state: str      # "no-data" while a device has none
+    method: str
+    rate_hz: float
+    rate_measured_hz: float
+    bias: Vec3
+    bias_sigma: Vec3
+    still: bool
+    still_s: float
+    samples: int
+    gaps: int
+    connected: bool
+    last_error: str
+    raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)  # every field gyrod sent
+
+
+@dataclasses.dataclass(frozen=True)
+class DaemonStatus:
+    uptime_s: float
+    clients: int
+    drops: int
+    state_writes: int
+    state_write_errors: int
+    devices: List[DeviceStatus]
+    raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class StoredCalibration:
+    device: str
+    file: str               # the state file in gyrod's state directory
+    state: Optional[dict]   # the stored state (export form), None when none is
+    message: str = ""
+
+
+def _vec(value, default=(0.0, 0.0, 0.0)) -> Vec3:
+    if isinstance(value, list) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
+        return (float(value[0]), float(value[1]), float(value[2]))
+    return default
+
+
+def decode_binary_record(record: bytes, device_names: Optional[Dict[int, str]] = None) -> Rate:
+    """One 96-byte binary record; ProtocolError if its magic or size is wrong."""
+    if len(record) != BINARY_RECORD_SIZE:
+        raise ProtocolError(f"binary record of {len(record)} bytes, not {BINARY_RECORD_SIZE}")
+    (magic, size, _flags, index, state, seq, t_ns, gx, gy, gz, bx, by, bz, sx, sy, sz,
+     drops) = _BINARY.unpack(record)
+    if magic != _MAGIC or size != BINARY_RECORD_SIZE:
+        raise ProtocolError(f"not a binary RATE record (magic {magic:#x}, size {size})")
+    names = device_names or {}
+    return Rate(device=names.get(index, str(index)), seq=seq, t_ns=t_ns, gyro=(gx, gy, gz),
+                bias=(bx, by, bz), bias_sigma=(sx, sy, sz),
+                state=_STATE_CODES[state] if state < len(_STATE_CODES) else str(state), drops=drops)
+
+
+def _rate_of(msg: dict) -> Rate:
+    try:
+        return Rate(device=msg["device"], seq=int(msg["seq"]), t_ns=int(msg["t_ns"]), gyro=_vec(msg["gyro"]),
+                    bias=_vec(msg["bias"]), bias_sigma=_vec(msg["bias_sigma"]), state=msg["state"],
+                    raw=_vec(msg["raw"]) if "raw" in msg else None, drops=int(msg.get("drops", 0)))
+    except (KeyError, TypeError, ValueError) as e:
+        raise ProtocolError(f"malformed RATE line: {msg!r}") from e
+
+
+def _device_status_of(d: dict) -> DeviceStatus:
+    health = d.get("source_health") or {}
+    return DeviceStatus(device=d.get("device", ""), source=d.get("source", ""), state=d.get("state", ""),
+                        method=d.get("method", ""), rate_hz=float(d.get("rate_hz", 0)),
+                        rate_measured_hz=float(d.get("rate_measured_hz", 0)), bias=_vec(d.get("bias")),
+                        bias_sigma=_vec(d.get("bias_sigma")), still=bool(d.get("still", False)),
+                        still_s=float(d.get("still_s", 0)), samples=int(d.get("samples", 0)),
+                        gaps=int(d.get("gaps", 0)), connected=bool(health.get("connected", False)),
+                        last_error=str(health.get("last_error", "")), raw=d)
+
+
+class Client:
+    """One connection to gyrod. Connects and checks VERSION at construction."""
+
+    def __init__(self, socket: str = DEFAULT_SOCKET, timeout: float = 2.0):
+        self._sock = _socket.socket(_socket.AF_UNIX, _socket.SOCK_STREAM | _socket.SOCK_CLOEXEC)
+        try:
+            self._sock.connect(socket)
+        except OSError as e:
+            self._sock.close()
+            raise ConnectError(f"cannot connect to gyrod at {socket}: {e.strerror}", e.errno) from e
+        self._sock.setblocking(False)
+        self._buf = bytearray()
+        self._pending: collections.deque = collections.deque()  # records read while waiting for a reply
+        self._binary = False
+        self._names: Dict[int, str] = {}
+        try:
+            greeting = self._read_line(timeout)
+            msg = self._parse(greeting)
+            if msg.get("class") != "VERSION":
+                raise ProtocolError(f"expected VERSION, got {greeting[:200]!r}")
+            self.version = Version(str(msg.get("release", "")), int(msg.get("proto", 0)))
+            if self.version.proto != PROTOCOL_VERSION:
+                raise VersionMismatch(f"gyrod speaks protocol {self.version.proto}, this client {PROTOCOL_VERSION}")
+        except BaseException:
+            self._sock.close()
+            raise
+
+    # --- The connection ---------------------------------------------------------
+
+    def close(self) -> None:
+        self._sock.close()
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def _fill(self, deadline: float) -> None:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0 or not select.select([self._sock], [], [], remaining)[0]:
+            raise Timeout("no answer from gyrod in time")
+        try:
+            chunk = self._sock.recv(65536)
+        except BlockingIOError:
+            return
+        except OSError as e:
+            raise GyrodError(f"receive failed: {e.strerror}") from e
+        if not chunk:
+            raise Closed("gyrod closed the connection")
+        self._buf += chunk
+
+    def _read_line(self, timeout: float) -> bytes:
+        deadline = time.monotonic() + timeout
+        while True:
+            nl = self._buf.find(b"\n")
+            if nl >= 0:
+                line = bytes(self._buf[:nl])
+                del self._buf[:nl + 1]
+                return line
+            self._fill(deadline)
+
+    def _read_item(self, timeout: float) -> Union[bytes, Rate]:
+        """A JSON line (bytes) or, on a binary watch, a decoded record."""
+        deadline = time.monotonic() + timeout
+        while not self._buf:
+            self._fill(deadline)
+        if self._buf[0:1] == b"{":
+            return self._read_line(max(0.0, deadline - time.monotonic()))
+        while len(self._buf) < BINARY_RECORD_SIZE:
+            self._fill(deadline)
+        record = bytes(self._buf[:BINARY_RECORD_SIZE])
+        del self._buf[:BINARY_RECORD_SIZE]
+        return decode_binary_record(record, self._names)
+
+    @staticmethod
+    def _parse(line: bytes) -> dict:
+        try:
+            msg = json.loads(line)
+        except ValueError as e:
+            raise ProtocolError(f"not JSON: {line[:200]!r}") from e
+        if not isinstance(msg, dict):
+            raise ProtocolError(f"not a JSON object: {line[:200]!r}")
+        return msg
+
+    def send(self, request: dict) -> None:
+        """One request object, for requests this module does not name."""
+        data = (json.dumps(request, separators=(",", ":")) + "\n").encode()
+        self._sock.setblocking(True)
+        try:
+            self._sock.sendall(data)
+        except OSError as e:
+            raise GyrodError(f"send failed: {e.strerror}") from e
+        finally:
+            self._sock.setblocking(False)
+
+    def request(self, request: dict, reply_class: str, timeout: float = 5.0) -> dict:
+        """Sends a request and returns its reply; Refused for an ERROR line."""
+        self.send(request)
+        deadline = time.monotonic() + timeout
+        while True:
+            item = self._read_item(max(0.0, deadline - time.monotonic()))
+            if isinstance(item, Rate):
+                self._pending.append(item)
+                continue
+            msg = self._parse(item)
+            cls = msg.get("class")
+            if cls == reply_class:
+                return msg
+            if cls == "ERROR":
+                raise Refused(str(msg.get("message", "")))
+            if cls in ("RATE", "DEVICE"):
+                self._pending.append(msg)
+
+    # --- Requests ---------------------------------------------------------------
+
+    def status(self, device: Optional[str] = None, timeout: float = 5.0) -> DaemonStatus:
+        req = {"cmd": "status"}
+        if device:
+            req["device"] = device
+        msg = self.request(req, "STATUS", timeout)
+        return DaemonStatus(uptime_s=float(msg.get("uptime_s", 0)), clients=int(msg.get("clients", 0)),
+                            drops=int(msg.get("drops", 0)), state_writes=int(msg.get("state_writes", 0)),
+                            state_write_errors=int(msg.get("state_write_errors", 0)),
+                            devices=[_device_status_of(d) for d in msg.get("devices", []) if isinstance(d, dict)],
+                            raw=msg)
+
+    def devices(self, timeout: float = 5.0) -> List[DeviceInfo]:
+        msg = self.request({"cmd": "devices"}, "DEVICES", timeout)
+        return [DeviceInfo(str(d.get("device", "")), str(d.get("source", "")), float(d.get("rate_hz", 0)),
+                           int(d.get("index", 0))) for d in msg.get("devices", []) if isinstance(d, dict)]
+
+    def recalibrate(self, device: Optional[str] = None, timeout: float = 5.0) -> List[str]:
+        """The devices whose calibration restarts."""
+        req = {"cmd": "recalibrate"}
+        if device:
+            req["device"] = device
+        return [str(d) for d in self.request(req, "RECALIBRATE", timeout).get("devices", [])]
+
+    def reload(self, timeout: float = 15.0) -> dict:
+        """gyrod reads its configuration again; the RELOAD reply says what changed."""
+        return self.request({"cmd": "reload"}, "RELOAD", timeout)
+
+    def stored_calibrations(self, device: Optional[str] = None, timeout: float = 10.0) -> List[StoredCalibration]:
+        req = {"cmd": "state"}
+        if device:
+            req["device"] = device
+        msg = self.request(req, "STATE", timeout)
+        return [StoredCalibration(str(d.get("device", "")), str(d.get("file", "")), d.get("state"),
+                                  str(d.get("message", ""))) for d in msg.get("devices", []) if isinstance(d, dict)]
+
+    def forget(self, device: Optional[str] = None, timeout: float = 10.0) -> List[str]:
+        """Drops the stored calibration (kept aside as *.forgotten); the device calibrates from scratch."""
+        req = {"cmd": "forget"}
+        if device:
+            req["device"] = device
+        return [str(d.get("device", "")) for d in self.request(req, "FORGET", timeout).get("devices", [])]
+
+    def import_calibration(self, state: dict, device: Optional[str] = None, timeout: float = 10.0) -> StoredCalibration:
+        """Stores a state (an export, or {"bias_rad_s":[..],"sigma_rad_s":[..]}), served at once as the prior."""
+        if not isinstance(state, dict):
+            raise TypeError("state must be a dict (an export's object)")
+        req = {"cmd": "import", "state": state}
+        if device:
+            req["device"] = device
+        msg = self.request(req, "IMPORT", timeout)
+        return StoredCalibration(str(msg.get("device", "")), str(msg.get("file", "")), msg.get("state"))
+
+    def wait_calibrated(self, timeout: float, device: Optional[str] = None, state: str = "calibrated") -> None:
+        """Until every device (or `device`) is calibrated (or in `state`); Timeout after `timeout` s."""
+        deadline = time.monotonic() + timeout
+        while True:
+            devs = self.status(device).devices
+            reached = bool(devs) and all(
+                (d.state in CALIBRATED_STATES) if state == "calibrated" else d.state == state for d in devs)
+            if reached:
+                return
+            if time.monotonic() >= deadline:
+                who = device or "every device"
+                raise Timeout(f"timed out after {timeout:g} s waiting for {who} to be {state}")
+            time.sleep(0.2)
+
+    # --- Watching ---------------------------------------------------------------
+
+    def watch(self, rate: float = 0, raw: bool = False, binary: bool = False, device: Optional[str] = None,
+              timeout: Optional[float] = None) -> Iterator[Union[Rate, DeviceEvent]]:
+        """Rate records (and DEVICE events) as they come. `rate` averages to that
+        many per second (0: every sample); `raw` adds the uncorrected rate (JSON
+        only); `binary` uses the 96-byte records. With `timeout`, Timeout is
+        raised when nothing came for that long; the iterator ends when gyrod
+        closes the connection."""
+        if raw and binary:
+            raise ValueError("raw rates come with JSON records only (binary=False)")
+        if binary:
+            self._names = {d.index: d.device for d in self.devices()}
+        req: dict = {"cmd": "watch"}
+        if device:
+            req["device"] = device
+        if rate:
+            req["rate"] = rate
+        if raw:
+            req["raw"] = True
+        if binary:
+            req["format"] = "binary"
+        self.request(req, "WATCH")
+        self._binary = binary
+        return self._records(timeout)
+
+    def unwatch(self, timeout: float = 5.0) -> None:
+        self.request({"cmd": "unwatch"}, "WATCH", timeout)
+        self._pending.clear()
+
+    def _records(self, timeout: Optional[float]) -> Iterator[Union[Rate, DeviceEvent]]:
+        while True:
+            if self._pending:
+                item = self._pending.popleft()
+            else:
+                try:
+                    item = self._read_item(timeout if timeout is not None else 1e9)
+                except Closed:
+                    return
+            if isinstance(item, Rate):
+                yield item
+                continue
+            msg = item if isinstance(item, dict) else self._parse(item)
+            cls = msg.get("class")
+            if cls == "RATE":
+                yield _rate_of(msg)
+            elif cls == "DEVICE":
+                yield DeviceEvent(str(msg.get("device", "")), str(msg.get("state", "")), str(msg.get("message", "")))
+            # Other classes (replies to requests sent by hand) are not records.

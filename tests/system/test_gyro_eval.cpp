@@ -1,0 +1,41 @@
+// System tier, gyro-eval on the real Xsens DOT recordings: the array of six as
+// one virtual gyro against a single IMU, through the real binary and its JSON.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "support/gyrod_fixture.h"
+
+using namespace gyrod;
+
+TEST_CASE("gyro-eval --array on x_stat_1..6: the virtual gyro's error and drift are at most 0.45x a single IMU's",
+          "[system][eval][data]") {
+    const std::string dir = test::shared_data_dir() + "/xsens-dot";
+    if (!std::filesystem::exists(dir)) test::skip("no real recordings at " + dir + " (set GYROD_DATA_DIR)");
+    test::TempDir tmp;
+    std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-eval", "--array"};
+    for (int i = 1; i <= 6; ++i) argv.push_back(dir + "/x_stat_" + std::to_string(i) + ".csv");
+    argv.insert(argv.end(), {"--methods", "mean,median,kalman", "--json"});
+    REQUIRE(test::run_tool(argv, tmp / "out", 120) == 0);
+    const std::string text = test::read_file(tmp / "out");
+    const auto at = text.find("\n{");  // after the per-file import lines on stderr
+    REQUIRE(at != std::string::npos);
+    const auto j = nlohmann::json::parse(text.substr(at + 1));
+    REQUIRE(j["array"]["members"] == 6);
+    double weights = 0;
+    for (const auto& w : j["array"]["weights"]) weights += w.get<double>();
+    CHECK(weights == Approx(1.0));
+    for (const char* t : {"1", "3", "6", "10"}) {
+        const auto& arr = j["protocols"]["all"]["mean"][t];
+        const auto& one = j["array"]["single"]["all"]["mean"][t];
+        const double ratio = arr["rmse_mrad_s"].get<double>() / one["rmse_mrad_s"].get<double>();
+        const double drift = arr["drift_deg"].get<double>() / one["drift_deg"].get<double>();
+        INFO("T " << t << " s: RMSE ratio " << ratio << ", drift ratio " << drift);
+        CHECK(ratio <= 0.45);
+        CHECK(drift <= 0.45);
+        CHECK(ratio > 0.25);  // about 1/sqrt(6) = 0.41: not a scoring mistake either way
+        CHECK(arr["windows"].get<size_t>() * 6 == one["windows"].get<size_t>());
+    }
+    // Every method is scored for the array, in the single run's schema.
+    CHECK(j["protocols"]["power-up"]["kalman"]["1"].contains("gamma_pct"));
+}
