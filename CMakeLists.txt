@@ -22,6 +22,9 @@ option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threa
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# 64-bit file offsets and inode numbers on 32-bit targets (armhf): without it
+# readdir() fails with EOVERFLOW on filesystems with 64-bit inodes. No-op on 64-bit.
+add_compile_definitions(_FILE_OFFSET_BITS=64)
 if(GYROD_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -11,6 +11,7 @@ add_library(gyrod_daemon STATIC
   server.cpp
   state_store.cpp
   systemd.cpp
+  virtual_device.cpp
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "daemon/protocol.h"
+#include "daemon/virtual_device.h"
 #include "model/base/file.h"
 #include "model/base/text.h"
 
@@ -31,6 +32,16 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.add_option("--source", f.sources,
                    "source URI, repeatable (sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:; see docs/)")
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    app.add_option("--virtual", opt.virtuals,
+                   "virtual device over member devices, repeatable: NAME=dev1,dev2,...[,weights=auto|equal] "
+                   "(docs/arrays.md)")
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+        ->check([](const std::string& v) {
+            auto spec = parse_virtual_spec(v);
+            return spec.ok() ? std::string() : spec.error().message;
+        });
+    ranged(app, "--array-fault-sigmas", opt.array.fault_sigmas,
+           "a virtual device's member is excluded beyond this many sigma from the others", 2.0, 100.0);
     app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
     app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");
     app.add_option("--state-dir", opt.state.state_dir, "directory of per-device state files")->capture_default_str();
@@ -88,10 +99,12 @@ std::string format_config(const CLI::App& app, const std::vector<std::string>& s
             out += key + " = " + value + "\n";
     };
     for (const std::string& s : sources) line("source", s);
+    if (const CLI::Option* v = app.get_option_no_throw("--virtual"))
+        for (const std::string& s : v->results()) line("virtual", s);
     for (const CLI::Option* o : app.get_options()) {
         if (o->get_lnames().empty()) continue;
         const std::string& name = o->get_lnames().front();
-        if (name == "source" || is_startup_only(name)) continue;
+        if (name == "source" || name == "virtual" || is_startup_only(name)) continue;
         if (o->get_expected_max() == 0) {
             out += name + " = " + (o->count() > 0 ? "true" : "false") + "\n";
             continue;
@@ -161,7 +174,7 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
 
         const CLI::Option* option = check.get_option_no_throw("--" + key);
         if (option == nullptr) return where("unknown key '" + key + "'");
-        // Only list keys (source) repeat; a second value of any other would
+        // Only list keys (source, virtual) repeat; a second value of any other would
         // silently win over the first.
         if (const auto [it, fresh] = first_line.emplace(key, no); !fresh && option->get_expected_max() <= 1)
             return where("'" + key + "' is given twice (first on line " + std::to_string(it->second) + ")");

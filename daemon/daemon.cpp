@@ -36,6 +36,7 @@ Status Daemon::setup() {
     setup_state_dir();                                            // 2. state directory and its writer thread
     load_cnn();                                                   // 3. the CNN for the first still window
     if (auto st = add_configured_devices(); !st.ok()) return st;  // 4. the sources; those there start now
+    if (auto st = add_virtual_devices(); !st.ok()) return st;     //    and the virtual devices over them
     setup_realtime();                                             // 5. SCHED_FIFO and locked memory
     if (auto st = setup_gpio(); !st.ok()) return st;              // 6. status LED, button, stationary input
     if (auto st = setup_server(); !st.ok()) return st;            // 7. the socket (bound or passed by systemd)
@@ -113,6 +114,111 @@ Status Daemon::add_configured_devices() {
     return Ok{};
 }
 
+Status Daemon::add_virtual_devices() {
+    for (const std::string& text : opt_.virtuals) {
+        auto spec = parse_virtual_spec(text);
+        if (!spec.ok()) return spec.error();
+        for (const auto& d : devices_)
+            if (d->configured_id == spec->name)
+                return make_error(EINVAL, "virtual device " + spec->name + ": a device has that id");
+        for (const auto& v : virtuals_)
+            if (v->id == spec->name) return make_error(EINVAL, "two virtual devices are called " + spec->name);
+        for (const std::string& m : spec->members) {
+            const bool known = std::any_of(devices_.begin(), devices_.end(),
+                                           [&](const auto& d) { return d->configured_id == m || d->id == m; });
+            if (!known) {
+                std::string ids;
+                for (const auto& d : devices_) ids += (ids.empty() ? "" : ", ") + d->configured_id;
+                return make_error(EINVAL,
+                                  "virtual device " + spec->name + ": no device " + m + " (the devices: " + ids + ")");
+            }
+        }
+        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(*spec)));
+        VirtualDevice& v = *virtuals_.back();
+        if (server_) server_->set_device(v.index, v.id);
+        v.log.info("virtual device over %zu members", v.spec.members.size());
+    }
+    link_virtuals();
+    return Ok{};
+}
+
+// Members by id: at setup, and again after a reload replaced or removed devices.
+void Daemon::link_virtuals() {
+    for (auto& d : devices_) d->arrays.clear();
+    for (auto& v : virtuals_) {
+        v->members.assign(v->spec.members.size(), nullptr);
+        for (size_t k = 0; k < v->spec.members.size(); ++k)
+            for (auto& d : devices_)
+                if (d->configured_id == v->spec.members[k] || d->id == v->spec.members[k]) {
+                    v->members[k] = d.get();
+                    d->arrays.emplace_back(v.get(), k);
+                    break;
+                }
+    }
+}
+
+VirtualDevice* Daemon::find_virtual(const std::string& id) {
+    for (auto& v : virtuals_)
+        if (v->id == id) return v.get();
+    return nullptr;
+}
+
+// A member's sample into the array; the grid samples it completes go out as
+// the virtual device's records. Fixed storage: nothing allocates.
+void Daemon::feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e,
+                          int64_t d_arrival_ns) {
+    if (!v.fusion) {
+        double grid_hz = 0;  // the slowest member's rate
+        for (Device* m : v.members)
+            if (m && m->source && m->source->rate_hz() > 0)
+                grid_hz = grid_hz == 0 ? m->source->rate_hz() : std::min(grid_hz, m->source->rate_hz());
+        if (grid_hz <= 0) return;
+        ArrayOptions o = opt_.array;
+        o.auto_weights = v.spec.auto_weights;
+        v.fusion = std::make_unique<ArrayFusion>(o, v.members.size(), grid_hz);
+        v.log.info("fusing %zu members at %.1f Hz (%s weights)", v.members.size(), grid_hz,
+                   o.auto_weights ? "inverse-variance" : "equal");
+    }
+    ArrayMemberInput in;
+    in.t_ns = s.t_ns;
+    in.raw_rad_s = s.gyro_rad_s;
+    in.bias_rad_s = e.bias_rad_s;
+    in.corrected_rad_s = s.gyro_rad_s - e.bias_rad_s;
+    in.sigma_rad_s = e.sigma_rad_s;
+    v.fusion->add(member, in, d_arrival_ns);
+    ArraySample out;
+    while (v.fusion->next(out, d_arrival_ns)) {
+        v.last = out;
+        ++v.samples;
+        const CalState state = v.array_state();
+        if (state != v.state)
+            v.log.info("%.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, %zu of %zu members)",
+                       int(to_string(v.state).size()), to_string(v.state).data(), int(to_string(state).size()),
+                       to_string(state).data(), out.bias_rad_s.x(), out.bias_rad_s.y(), out.bias_rad_s.z(),
+                       out.sigma_rad_s.maxCoeff(), out.contributors, v.members.size());
+        v.state = state;
+        const RateRecord rec = make_rate_record(v.id_json, ++v.seq, out.t_ns, out.raw_rad_s, v.estimate());
+        bool want_plain = false, want_raw = false;
+        server_->wanted_formats(v.index, want_plain, want_raw);
+        char plain[512], raw[512];
+        const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
+        const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
+        server_->publish(v.index, rec, {plain, np}, {raw, nr});
+    }
+    for (size_t k; v.fusion->take_health_change(k);) {
+        const ArrayMemberState& m = v.fusion->member(k);
+        const std::string& who = v.spec.members[k];
+        if (m.health == MemberHealth::Healthy)
+            v.log.notice("member %s taken back: it agrees with the others again", who.c_str());
+        else if (m.health == MemberHealth::NoData)
+            v.log.warn("member %s excluded: no data; %zu of %zu serve", who.c_str(), v.fusion->healthy(),
+                       v.members.size());
+        else
+            v.log.warn("member %s excluded: it disagrees with the others by %.1f sigma; %zu of %zu serve", who.c_str(),
+                       m.disagreement_sigmas, v.fusion->healthy(), v.members.size());
+    }
+}
+
 void Daemon::setup_realtime() {
     if (opt_.rt_priority <= 0) return;
     sched_param sp{};
@@ -166,6 +272,7 @@ Status Daemon::setup_server() {
     server_ = std::make_unique<Server>(
         opt_.server, loop_, [this](const Request& r, const ClientInfo& who) { return handle_request(r, who); });
     for (const auto& d : devices_) server_->set_device(d->index, d->id);
+    for (const auto& v : virtuals_) server_->set_device(v->index, v->id);
     update_max_rate();
     std::string sd_error;
     const int passed = systemd::take_listen_fd(opt_.server.systemd_socket_name, sd_error);
@@ -367,6 +474,7 @@ void Daemon::on_sample(Device& d, const Sample& s) {
     const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
     const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
     server_->publish(d.index, rec, {plain, np}, {raw, nr});
+    for (auto& [v, member] : d.arrays) feed_virtual(*v, member, s, e, d.last_arrival_ns);
 }
 
 // Calibration steps are logged at info. Changes into moving or tracking repeat
@@ -534,16 +642,18 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, std::vector<std
         report.added.push_back(d.id);
         start_device(d, now);
     }
+    link_virtuals();
     update_max_rate();
 }
 
 // Settings that cannot change under a running gyrod.
 void Daemon::report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report) {
     static const char* const kAtRestart[] = {
-        "socket",           "socket-group", "state-dir",       "rt-priority",
-        "gpio-led",         "gpio-button",  "gpio-stationary", "gpio-debounce",
-        "gpio-required",    "max-clients",  "client-queue",    "client-stall-timeout",
-        "client-idle-drop", "weights",      "no-cnn",          "state-retry-interval"};
+        "socket",           "socket-group",      "state-dir",       "rt-priority",
+        "gpio-led",         "gpio-button",       "gpio-stationary", "gpio-debounce",
+        "gpio-required",    "max-clients",       "client-queue",    "client-stall-timeout",
+        "client-idle-drop", "weights",           "no-cnn",          "state-retry-interval",
+        "virtual",          "array-fault-sigmas"};
     for (const char* key : kAtRestart) {
         const auto a = settings_.find(key);
         const auto b = fresh.find(key);
@@ -588,17 +698,51 @@ DaemonStatus Daemon::status(const std::string& only) const {
         ds.health = d.health();
         s.devices.push_back(std::move(ds));
     }
+    for (const auto& vp : virtuals_) {
+        const VirtualDevice& v = *vp;
+        if (!only.empty() && only != v.id) continue;
+        DeviceStatus ds;
+        ds.summary = {v.id, "virtual:" + v.spec.text, 0.0, v.index};
+        ds.estimate = v.estimate();
+        ds.state = v.fusion && v.fusion->healthy() > 0 ? to_string(v.state) : std::string_view("no-data");
+        ds.samples = v.samples;
+        ds.health.connected = v.fusion && v.fusion->healthy() > 0;
+        for (size_t k = 0; k < v.spec.members.size(); ++k) {
+            ArrayMemberStatus m;
+            m.device = v.members[k] ? v.members[k]->id : v.spec.members[k];
+            m.health = "no-data";
+            if (v.fusion) {
+                const ArrayMemberState& st = v.fusion->member(k);
+                m.health = to_string(st.health);
+                m.weight = st.weight;
+                m.noise_rad_s = st.noise_rad_s;
+                m.disagreement_sigmas = st.disagreement_sigmas;
+                m.exclusions = st.exclusions;
+                if (st.excluded_at_ns != 0) m.excluded_at_s = double(st.excluded_at_ns - v.fusion->origin_ns()) * 1e-9;
+            }
+            ds.members.push_back(std::move(m));
+        }
+        s.devices.push_back(std::move(ds));
+    }
     return s;
 }
 
 std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
-    if (!r.device.empty() && !find_device(r.device)) return error_line("unknown device \"" + r.device + "\"");
+    if (!r.device.empty() && !find_device(r.device)) {
+        VirtualDevice* v = find_virtual(r.device);
+        if (!v) return error_line("unknown device \"" + r.device + "\"");
+        if (r.cmd == Command::State || r.cmd == Command::Forget || r.cmd == Command::Import)
+            return error_line("the virtual device " + r.device + " keeps no state: its members do");
+    }
     switch (r.cmd) {
         case Command::Status: return gyrod::status_line(status(r.device));
         case Command::Devices: {
             std::vector<DeviceSummary> list;
             for (const auto& d : devices_)
                 list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index});
+            for (const auto& v : virtuals_)
+                list.push_back(
+                    {v->id, "virtual:" + v->spec.text, v->fusion ? v->fusion->grid_rate_hz() : 0.0, v->index});
             return devices_line(list);
         }
         case Command::Recalibrate: return recalibrate(r, who);
@@ -614,8 +758,10 @@ std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
 
 std::string Daemon::recalibrate(const Request& r, const ClientInfo& who) {
     std::vector<std::string> done;
+    const VirtualDevice* v = r.device.empty() ? nullptr : find_virtual(r.device);
     for (auto& d : devices_) {
-        if ((!r.device.empty() && r.device != d->id) || !d->cal) continue;
+        const bool member = v && std::find(v->members.begin(), v->members.end(), d.get()) != v->members.end();
+        if ((!r.device.empty() && r.device != d->id && !member) || !d->cal) continue;
         d->cal->recalibrate();
         d->last_state = d->cal->estimate().state;
         d->log.notice("recalibration requested by client %d (pid %d)", who.id, int(who.pid));

@@ -20,6 +20,7 @@
 #include "daemon/protocol.h"
 #include "daemon/server.h"
 #include "daemon/state_store.h"
+#include "daemon/virtual_device.h"
 #include "model/cnn.h"
 
 namespace gyrod {
@@ -57,6 +58,11 @@ private:
     void attach_calibration(Device& d);
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
+    // Virtual devices: made at setup over the configured members, linked again after a reload.
+    Status add_virtual_devices();
+    void link_virtuals();
+    void feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e, int64_t arrival_ns);
+    VirtualDevice* find_virtual(const std::string& id);
 
     // The sample path.
     void on_source(Device& d);
@@ -98,6 +104,7 @@ private:
     StateStore store_;
     std::unique_ptr<StateWriter> writer_;  // fsync off the event loop
     std::vector<std::unique_ptr<Device>> devices_;
+    std::vector<std::unique_ptr<VirtualDevice>> virtuals_;
     int next_index_ = 0;
     std::unique_ptr<CnnModel> cnn_;
     std::unique_ptr<GpioAccess> gpio_access_;

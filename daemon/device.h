@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "daemon/calibration_record.h"
 #include "daemon/options.h"
@@ -15,6 +17,8 @@
 #include "model/calibrator.h"
 
 namespace gyrod {
+
+struct VirtualDevice;
 
 // What arrived from a source: samples, gaps in its sequence, what the door
 // rejects for every source alike (non-finite values, rates beyond the sanity
@@ -88,6 +92,8 @@ struct Device {
     LogRateLimit motion_log{10.0};          // moving <-> tracking changes at info: one line per 10 s
     uint64_t rejected_logged = 0;
     std::array<Sample, kBatch> batch{};
+    // The virtual devices this one is a member of, and its place in each (set at setup and reload).
+    std::vector<std::pair<VirtualDevice*, size_t>> arrays;
 
     // The state served: "no-data" until the first sample and while data has
     // stopped, else the calibrator's.

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "daemon/gpio.h"
+#include "model/array_fusion.h"
 #include "model/calibrator.h"
 
 namespace gyrod {
@@ -33,6 +34,8 @@ struct StateOptions {
 
 struct DaemonOptions {
     std::vector<std::string> sources = {"sim:"};  // one source URI per device
+    std::vector<std::string> virtuals;            // NAME=dev1,dev2,...[,weights=auto|equal] (docs/arrays.md)
+    ArrayOptions array;                           // how virtual devices fuse and judge their members
     ServerOptions server;
     StateOptions state;
     CalibratorOptions calibrator;

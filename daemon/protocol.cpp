@@ -187,25 +187,38 @@ json health_json(const SourceHealth& h) {
 
 json device_status_json(const DeviceStatus& d) {
     const BiasEstimate& e = d.estimate;
-    return {{"device", d.summary.id},
-            {"source", d.summary.source_uri},
-            {"rate_hz", d.summary.rate_hz},
-            {"rate_measured_hz", d.rate_measured_hz},
-            {"state", std::string(d.state)},
-            {"method", std::string(to_string(e.method))},
-            {"bias", vec_json(e.bias_rad_s)},
-            {"bias_sigma", vec_json(e.sigma_rad_s)},
-            {"still", e.still},
-            {"still_s", e.still_s},
-            {"calib_window_s", e.calib_window_s},
-            {"samples", d.samples},
-            {"gaps", d.gaps},
-            {"source_health", health_json(d.health)},
-            {"nonfinite", d.nonfinite},
-            {"absurd", d.absurd},
-            {"out_of_time", d.out_of_time},
-            {"read_errors", d.read_errors},
-            {"rejected", e.rejected}};
+    json j = {{"device", d.summary.id},
+              {"source", d.summary.source_uri},
+              {"rate_hz", d.summary.rate_hz},
+              {"rate_measured_hz", d.rate_measured_hz},
+              {"state", std::string(d.state)},
+              {"method", std::string(to_string(e.method))},
+              {"bias", vec_json(e.bias_rad_s)},
+              {"bias_sigma", vec_json(e.sigma_rad_s)},
+              {"still", e.still},
+              {"still_s", e.still_s},
+              {"calib_window_s", e.calib_window_s},
+              {"samples", d.samples},
+              {"gaps", d.gaps},
+              {"source_health", health_json(d.health)},
+              {"nonfinite", d.nonfinite},
+              {"absurd", d.absurd},
+              {"out_of_time", d.out_of_time},
+              {"read_errors", d.read_errors},
+              {"rejected", e.rejected}};
+    if (!d.members.empty()) {
+        json members = json::array();
+        for (const auto& m : d.members)
+            members.push_back({{"device", m.device},
+                               {"health", std::string(m.health)},
+                               {"weight", m.weight},
+                               {"noise_rad_s", m.noise_rad_s},
+                               {"disagreement_sigmas", m.disagreement_sigmas},
+                               {"exclusions", m.exclusions},
+                               {"excluded_at_s", m.excluded_at_s < 0 ? json(nullptr) : json(m.excluded_at_s)}});
+        j["members"] = members;
+    }
+    return j;
 }
 }  // namespace
 

@@ -73,8 +73,18 @@ std::string import_line(const StoredState& imported);
 // A DEVICE event: data stopped or flows again.
 std::string device_line(std::string_view device_id, std::string_view state, std::string_view message);
 
+// A member of a virtual device, as STATUS shows it.
+struct ArrayMemberStatus {
+    std::string device;
+    std::string_view health;  // healthy, disagrees, no-data
+    double weight = 0, noise_rad_s = 0, disagreement_sigmas = 0;
+    uint64_t exclusions = 0;
+    double excluded_at_s = -1;  // sample time of the newest exclusion since the array's start (s); -1 never
+};
+
 struct DeviceStatus {
     DeviceSummary summary;
+    std::vector<ArrayMemberStatus> members;  // a virtual device's; empty for the others
     double rate_measured_hz = 0;
     std::string_view state;  // the served state, "no-data" included
     BiasEstimate estimate;

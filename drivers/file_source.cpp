@@ -20,6 +20,16 @@ FileSource::FileSource(std::string path, double speed, bool loop, CsvImportOptio
       device_id_(std::move(device_id)),
       uri_(std::move(uri)) {}
 
+// Replays opened within a few seconds of each other (one gyrod's setup, a
+// reload) share one start, so simultaneous recordings stay simultaneous on
+// the monotonic clock at any speed: an array's members replay in step.
+int64_t FileSource::replay_start_ns(int64_t now_ns) {
+    static int64_t shared_ns = 0;  // the event-loop thread opens sources
+    constexpr int64_t kShareWindowNs = 5'000'000'000;
+    if (shared_ns == 0 || now_ns - shared_ns > kShareWindowNs) shared_ns = now_ns;
+    return shared_ns;
+}
+
 Status FileSource::open() {
     auto r = read_csv_recording(path_, import_);
     if (!r.ok()) return r.error();
@@ -30,7 +40,7 @@ Status FileSource::open() {
             .info("skipped %zu non-finite, %zu all-zero start, %zu malformed, %zu out of time of %zu rows",
                   rep.skipped_nonfinite, rep.skipped_zero_start, rep.skipped_malformed, rep.skipped_time,
                   rep.data_rows);
-    start_ns_ = monotonic_ns();
+    start_ns_ = replay_start_ns(monotonic_ns());
     offset_ns_ = start_ns_ - rec_.samples.front().t_ns;
     if (speed_ == 0) {
         fd_.reset(::eventfd(1, EFD_NONBLOCK | EFD_CLOEXEC));

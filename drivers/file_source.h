@@ -22,6 +22,7 @@ public:
     SourceHealth health() const override;
 
 private:
+    static int64_t replay_start_ns(int64_t now_ns);
     std::string path_;
     double speed_;
     bool loop_;

@@ -49,6 +49,7 @@ function(gyrod_test name tier)
 endfunction()
 
 gyrod_test(unit_tests unit
+  unit/test_array_fusion.cpp
   unit/test_calibration_record.cpp
   unit/test_calibrator.cpp
   unit/test_clock_sync.cpp
@@ -82,6 +83,7 @@ gyrod_test(sim_tests sim
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
   system/test_gyro_eval.cpp
+  system/test_gyrod_array.cpp
   system/test_gyrod_config.cpp
   system/test_gyrod_hostile.cpp
   system/test_gyrod_iio.cpp

@@ -37,7 +37,10 @@ key, or a value out of range is an ERROR; the connection stays.
 	*STATUS*: uptime, clients, drops, state writes, and per device its source,
 	rates, state, method, bias and sigma, still time, counters and the
 	source's health (*connected*, *reconnects*, *stalls*, *overruns*,
-	*time_errors*, *last_error*, and the source's own figures).
+	*time_errors*, *last_error*, and the source's own figures). A virtual
+	device's entry adds *members*: each one's *health* (healthy, disagrees,
+	no-data), *weight*, *noise_rad_s*, *disagreement_sigmas*, *exclusions* and
+	*excluded_at_s*.
 
 *{"cmd":"devices"}*
 	*DEVICES*: each device's id, source URI, rate and index.

@@ -61,6 +61,17 @@ One *--source* per device:
 *--source* _URI_
 	A device; repeatable.
 
+*--virtual* _NAME_=_DEV1_,_DEV2_,...[,weights=auto|equal]
+	A virtual device over member devices of the same platform, served beside
+	them; repeatable. Its rate is the weighted mean of the members'
+	bias-corrected rates on a common time grid, its bias and sigma follow from
+	theirs, and a member that disagrees with the others is excluded until it
+	agrees again (_docs/arrays.md_). STATUS shows its members.
+
+*--array-fault-sigmas* _N_
+	A virtual device's member is excluded when it differs from the others
+	by more than this many sigma (default 6).
+
 *--socket* _PATH_
 	The Unix socket to serve (default /run/gyrod/gyrod.sock). A file already
 	there is replaced only when it is a socket no live gyrod answers on. Under

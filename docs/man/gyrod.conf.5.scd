@@ -25,6 +25,9 @@ file, and a *--source* there replaces the file's sources.
 *source* = _URI_
 	A device (*gyrod*(8), SOURCES). Repeatable.
 
+*virtual* = _NAME_=_DEV1_,_DEV2_,...[,weights=auto|equal], *array-fault-sigmas* = _N_
+	A virtual device over member devices (*gyrod*(8)). Repeatable.
+
 *socket* = _PATH_, *socket-group* = _GROUP_, *state-dir* = _DIR_
 	Where gyrod serves and keeps its state.
 
