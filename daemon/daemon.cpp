@@ -197,13 +197,7 @@ void Daemon::feed_virtual(VirtualDevice& v, size_t member, const Sample& s, cons
                        to_string(state).data(), out.bias_rad_s.x(), out.bias_rad_s.y(), out.bias_rad_s.z(),
                        out.sigma_rad_s.maxCoeff(), out.contributors, v.members.size());
         v.state = state;
-        const RateRecord rec = make_rate_record(v.id_json, ++v.seq, out.t_ns, out.raw_rad_s, v.estimate());
-        bool want_plain = false, want_raw = false;
-        server_->wanted_formats(v.index, want_plain, want_raw);
-        char plain[512], raw[512];
-        const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
-        const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
-        server_->publish(v.index, rec, {plain, np}, {raw, nr});
+        publish(v.index, make_rate_record(v.id_json, ++v.seq, out.t_ns, out.raw_rad_s, v.estimate()));
     }
     for (size_t k; v.fusion->take_health_change(k);) {
         const ArrayMemberState& m = v.fusion->member(k);
@@ -465,16 +459,19 @@ void Daemon::on_sample(Device& d, const Sample& s) {
         d.log.warn("rejected %" PRIu64 " non-finite or absurd (> %.3f rad/s) bias measurements", e.rejected,
                    opt_.calibrator.max_abs_bias_rad_s);
     d.rejected_logged = e.rejected;
-    const RateRecord rec = make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e);
-    // Format only the JSON variants some client reads; binary and decimated
-    // clients format their own records.
+    publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
+    for (auto& [v, member] : d.arrays) feed_virtual(*v, member, s, e, d.last_arrival_ns);
+}
+
+// Format only the JSON variants some client reads; binary and decimated
+// clients format their own records.
+void Daemon::publish(int index, const RateRecord& rec) {
     bool want_plain = false, want_raw = false;
-    server_->wanted_formats(d.index, want_plain, want_raw);
+    server_->wanted_formats(index, want_plain, want_raw);
     char plain[512], raw[512];
     const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
     const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
-    server_->publish(d.index, rec, {plain, np}, {raw, nr});
-    for (auto& [v, member] : d.arrays) feed_virtual(*v, member, s, e, d.last_arrival_ns);
+    server_->publish(index, rec, {plain, np}, {raw, nr});
 }
 
 // Calibration steps are logged at info. Changes into moving or tracking repeat

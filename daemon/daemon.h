@@ -69,6 +69,7 @@ private:
     void on_source_error(Device& d, const Error& e);
     void on_data_arrived(Device& d, int64_t now_ns);
     void on_sample(Device& d, const Sample& s);
+    void publish(int index, const RateRecord& rec);  // to the clients watching device `index`
     void log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns);
 
     // Housekeeping.
