@@ -133,26 +133,23 @@ TEST_CASE(
     const double at_s = st["members"][2]["excluded_at_s"].get<double>();
     CHECK(at_s > kStepAtS);
     CHECK(at_s <= kStepAtS + 2);
-    drain(watcher, 50);
-    CHECK(array_status(c)["members"][2]["weight"] == 0);
     for (int k : {0, 1, 3, 4, 5}) CHECK(st["members"][size_t(k)]["health"] == "healthy");
+    drain(watcher, 50);
+    st = array_status(c);  // a sample after the exclusion took effect
+    if (st["members"][2]["health"] != "healthy") CHECK(st["members"][2]["weight"] == 0);
     CHECK(test::read_file(tmp / "log").find("member " + ids[2] + " excluded: it disagrees") != std::string::npos);
 
-    // What it serves afterwards stays within 3 sigma of the serving members' label mean: the five
-    // (or all six, had the stepped member's own calibration caught up and it agreed again).
-    std::optional<client::Rate> later = drain(watcher, 100);  // a second of recording after the exclusion
-    REQUIRE(later);
-    st = array_status(c);
-    INFO(st.dump());
-    // The labels of the same epoch (the bias drifts): each member's mean over the 30 s of
-    // recording before the record, the stepped one's from its step on.
-    const double t_rec_s = double(later->t_ns - first->t_ns) * 1e-9 + 1.25;
-    REQUIRE(t_rec_s > kStepAtS + 0.5);
+    // What it serves then: STATUS has the newest sample's bias and the members' health at
+    // the same instant (the watcher's records may lag behind on a loaded machine). Against the
+    // label mean of the members serving, of the same epoch (the bias drifts): each one's mean
+    // over the 30 s of recording before the exclusion.
+    // (Were the stepped member back already, its own calibration having caught up, its label
+    // is its mean since the step.)
     Vec3 truth = Vec3::Zero();
     int serving = 0;
     for (size_t i = 0; i < 6; ++i)
         if (st["members"][i]["health"] == "healthy") {
-            truth += label_of(paths[i], i == 2 ? std::max(t_rec_s - 30, kStepAtS) : t_rec_s - 30, t_rec_s);
+            truth += label_of(paths[i], i == 2 ? kStepAtS : at_s - 30, i == 2 ? at_s + 0.5 : at_s);
             ++serving;
         }
     REQUIRE(serving >= 5);
@@ -160,11 +157,12 @@ TEST_CASE(
     // The stepped member kept in would be 5/6 mrad/s off. The bound is one IMU's 10 s mean error
     // (0.083 mrad/s per axis on these recordings), not 3 sigma: after a minute of refining the
     // members' calibrators claim a sigma (about 2e-5 rad/s) below their own bias drift, and the
-    // array inherits it (4.4 sigma here; the note has it).
+    // array inherits it (4.4 sigma here; docs/arrays.md, Limits).
     for (int a = 0; a < 3; ++a) {
-        INFO("axis " << a << ": bias " << later->bias[a] << " label mean of the " << serving << " serving " << truth[a]
-                     << " sigma " << later->bias_sigma[a]);
-        CHECK(std::fabs(later->bias[a] - truth[a]) <= 0.083e-3);
+        const double bias = st["bias"][size_t(a)].get<double>(), sigma = st["bias_sigma"][size_t(a)].get<double>();
+        INFO("axis " << a << ": bias " << bias << " label mean of the " << serving << " serving " << truth[a]
+                     << " sigma " << sigma);
+        CHECK(std::fabs(bias - truth[a]) <= 0.083e-3);
     }
 }
 
