@@ -228,6 +228,15 @@ Result<Client> Client::connect(const std::string& socket_path, int timeout_ms) {
     return c;
 }
 
+namespace {
+// {"cmd":CMD} with "device" when one is named ("" = every device).
+json device_request(const char* cmd, const std::string& device) {
+    json req{{"cmd", cmd}};
+    if (!device.empty()) req["device"] = device;
+    return req;
+}
+}  // namespace
+
 Result<std::string> Client::request(const std::string& line, const std::string& reply_class, int timeout_ms) {
     if (auto st = conn_.send(line); !st.ok()) return st.error();
     const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
@@ -281,8 +290,7 @@ DeviceStatus device_status_of(const json& d) {
 }  // namespace
 
 Result<DaemonStatus> Client::status(const std::string& device, int timeout_ms) {
-    json req{{"cmd", "status"}};
-    if (!device.empty()) req["device"] = device;
+    const json req = device_request("status", device);
     auto line = request(req.dump(), "STATUS", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
@@ -314,8 +322,7 @@ Result<std::vector<DeviceInfo>> Client::devices(int timeout_ms) {
 }
 
 Result<std::vector<std::string>> Client::recalibrate(const std::string& device, int timeout_ms) {
-    json req{{"cmd", "recalibrate"}};
-    if (!device.empty()) req["device"] = device;
+    const json req = device_request("recalibrate", device);
     auto line = request(req.dump(), "RECALIBRATE", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
@@ -337,8 +344,7 @@ StoredCalibration stored_of(const json& d) {
 }  // namespace
 
 Result<std::vector<StoredCalibration>> Client::stored_calibrations(const std::string& device, int timeout_ms) {
-    json req{{"cmd", "state"}};
-    if (!device.empty()) req["device"] = device;
+    const json req = device_request("state", device);
     auto line = request(req.dump(), "STATE", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
@@ -350,8 +356,7 @@ Result<std::vector<StoredCalibration>> Client::stored_calibrations(const std::st
 }
 
 Result<std::vector<std::string>> Client::forget(const std::string& device, int timeout_ms) {
-    json req{{"cmd", "forget"}};
-    if (!device.empty()) req["device"] = device;
+    const json req = device_request("forget", device);
     auto line = request(req.dump(), "FORGET", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);

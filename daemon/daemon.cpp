@@ -135,7 +135,6 @@ Status Daemon::add_virtual_devices() {
         }
         virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(*spec)));
         VirtualDevice& v = *virtuals_.back();
-        if (server_) server_->set_device(v.index, v.id);
         v.log.info("virtual device over %zu members", v.spec.members.size());
     }
     link_virtuals();

@@ -71,8 +71,8 @@ double number_or(const json& j, const char* key, double fallback) {
 }  // namespace
 
 namespace {
-// The checksum of a state object without its "crc32": "" when it has none,
-// else the error of a mismatch. The key is erased from j.
+// Checks a state object's "crc32" against the rest (a missing one is an error
+// only when required), and erases the key from j.
 Status check_crc(json& j, bool required) {
     if (!j.contains("crc32")) {
         if (required) return make_error(EINVAL, "no checksum");

@@ -46,7 +46,6 @@ void ArrayFusion::add(size_t i, const ArrayMemberInput& in, int64_t now_ns) {
     s.sigma += in.sigma_rad_s;
     ++s.n;
     m.newest_slot = std::max(m.newest_slot, k);
-    m.newest_t_ns = std::max(m.newest_t_ns, in.t_ns);
     newest_slot_ = std::max(newest_slot_, k);
 }
 

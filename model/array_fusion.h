@@ -80,7 +80,7 @@ private:
     };
     struct Member {
         std::vector<Slot> slots;  // kSlots, allocated once
-        int64_t newest_slot = -1, newest_t_ns = 0, arrival_ns = 0;
+        int64_t newest_slot = -1, arrival_ns = 0;
         bool have_prev = false;
         Vec3 prev = Vec3::Zero();
         double diff_var = 0;  // EMA of the successive differences' variance per axis, (rad/s)^2

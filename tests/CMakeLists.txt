@@ -130,19 +130,21 @@ add_test(NAME "system:sdk: a program built against the installed SDK (pkg-config
 set_tests_properties("system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
                      PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 300 COST 50)
 
-# python3-gyrod against the real gyrod (tests/python/), as the build tree holds
-# the package. Debian's own python3, the one the package is for.
-add_test(NAME "system:python: the gyrod package against the real gyrod (typed and binary watch, status, wait, state)"
-         COMMAND sh -c "[ -x /usr/bin/python3 ] || { echo 'SKIPPED: no /usr/bin/python3'; exit 77; }; exec /usr/bin/python3 -W error::ResourceWarning -m unittest -v test_gyrod_client"
-         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
-set_tests_properties("system:python: the gyrod package against the real gyrod (typed and binary watch, status, wait, state)"
-                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20
-                     ENVIRONMENT "PYTHONPATH=${GYROD_PYTHON_BUILD_DIR};GYROD_BIN=$<TARGET_FILE:gyrod>;GYROD_RELEASE_FILE=${GYROD_GENERATED_INCLUDE}/gyrod/version.h")
+# Python tests (tests/python/) against the real binaries, with Debian's own
+# python3 (the one python3-gyrod is for); SKIPPED without what they need.
+function(gyrod_python_test name module needs why env)
+  add_test(NAME "${name}"
+           COMMAND sh -c "${needs} || { echo 'SKIPPED: ${why}'; exit 77; }; exec /usr/bin/python3 -W error::ResourceWarning -m unittest -v ${module}"
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties("${name}" PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20 ENVIRONMENT "${env}")
+endfunction()
 
-# gyro-eval's figures rendered by rsvg-convert and checked pixel by pixel (tests/python/test_figures.py).
-add_test(NAME "system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"
-         COMMAND sh -c "[ -x /usr/bin/python3 ] && command -v rsvg-convert >/dev/null || { echo 'SKIPPED: needs /usr/bin/python3 and rsvg-convert (librsvg2-bin)'; exit 77; }; exec /usr/bin/python3 -m unittest -v test_figures"
-         WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
-set_tests_properties("system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"
-                     PROPERTIES LABELS system SKIP_RETURN_CODE 77 TIMEOUT 300 COST 20
-                     ENVIRONMENT "GYRO_EVAL=$<TARGET_FILE:gyro-eval>;GYROD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+# python3-gyrod as the build tree holds it.
+gyrod_python_test("system:python: the gyrod package against the real gyrod (typed and binary watch, status, wait, state)"
+  test_gyrod_client "[ -x /usr/bin/python3 ]" "no /usr/bin/python3"
+  "PYTHONPATH=${GYROD_PYTHON_BUILD_DIR};GYROD_BIN=$<TARGET_FILE:gyrod>;GYROD_RELEASE_FILE=${GYROD_GENERATED_INCLUDE}/gyrod/version.h")
+# gyro-eval's figures rendered by rsvg-convert (librsvg2-bin) and checked pixel by pixel.
+gyrod_python_test("system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"
+  test_figures "[ -x /usr/bin/python3 ] && command -v rsvg-convert >/dev/null"
+  "needs /usr/bin/python3 and rsvg-convert (librsvg2-bin)"
+  "GYRO_EVAL=$<TARGET_FILE:gyro-eval>;GYROD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -59,7 +59,6 @@ CalibrationTrace trace_calibration(const std::vector<ImuSample>& samples, double
         tr.sigma_rad_s.push_back(cal.sigma_at(s.t_ns));
         tr.still.push_back(e.still);
         tr.estimated.push_back(e.method != BiasMethod::None);
-        tr.state.push_back(e.state);
     }
     return tr;
 }

@@ -25,7 +25,6 @@ struct CalibrationTrace {
     std::vector<Vec3> bias_rad_s, sigma_rad_s;
     std::vector<bool> still;
     std::vector<bool> estimated;  // a measured estimate is served (not the prior alone)
-    std::vector<CalState> state;
 };
 CalibrationTrace trace_calibration(const std::vector<ImuSample>& samples, double rate_hz,
                                    const CalibratorOptions& options, CnnModel* cnn);
