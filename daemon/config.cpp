@@ -62,6 +62,10 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
            10.0);
     ranged(app, "--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s", 1e-7,
            1.0);
+    ranged(app, "--transient-sigmas", opt.calibrator.transient_sigmas,
+           "power-on transient amplitude modelled, sigmas of a 1 s mean (0: not modelled)", 0.0, 100.0);
+    ranged(app, "--transient-tau", opt.calibrator.transient_tau_s, "power-on transient settling time constant, s", 0.01,
+           60.0);
     ranged(app, "--repeatability", opt.state.default_repeatability_rad_s,
            "turn-on bias repeatability assumed until the device's history tells, rad/s", 1e-6, 1.0);
     ranged(app, "--state-write-interval", opt.state.min_write_interval_s,

@@ -371,6 +371,7 @@ void Daemon::calibrate_from(Device& d, std::optional<DeviceState> stored_state) 
     d.cal = std::make_unique<Calibrator>(calibrator_options_for(opt_, d.source->noise(), rate, stored), rate, prior,
                                          cnn_.get());
     d.cal->set_stationary_hint(stationary_hint_);
+    apply_array_veto(d);
     d.last_state = d.cal->estimate().state;
     if (prior.valid)
         d.log.info("prior bias [%.6f %.6f %.6f] rad/s sigma [%.6f %.6f %.6f] from %zu boots", prior.bias_rad_s.x(),
@@ -459,7 +460,28 @@ void Daemon::on_sample(Device& d, const Sample& s) {
                    opt_.calibrator.max_abs_bias_rad_s);
     d.rejected_logged = e.rejected;
     publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
-    for (auto& [v, member] : d.arrays) feed_virtual(*v, member, s, e, d.last_arrival_ns);
+    for (auto& [v, member] : d.arrays) {
+        const StillDecision& own = cal.last_decision();
+        v->vote.set_member(member, own.ready && !own.own_still, s.t_ns);
+        feed_virtual(*v, member, s, e, d.last_arrival_ns);
+        if (v->fusion)
+            for (size_t k = 0; k < v->members.size(); ++k)
+                v->vote.set_voting(k, v->fusion->member(k).health == MemberHealth::Healthy);
+        if (v->vote.moving(s.t_ns) != v->moving) {
+            v->moving = !v->moving;
+            v->log.debug("array %s: the members' motion veto %s", v->moving ? "moves" : "is still",
+                         v->moving ? "on" : "off");
+            for (Device* m : v->members)
+                if (m) apply_array_veto(*m);
+        }
+    }
+}
+
+// A member is vetoed while any array it belongs to moves.
+void Daemon::apply_array_veto(Device& d) {
+    bool veto = false;
+    for (auto& [v, member] : d.arrays) veto = veto || v->moving;
+    if (d.cal) d.cal->set_motion_veto(veto);
 }
 
 // Format only the JSON variants some client reads; binary and decimated
@@ -698,7 +720,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
         const VirtualDevice& v = *vp;
         if (!only.empty() && only != v.id) continue;
         DeviceStatus ds;
-        ds.summary = {v.id, "virtual:" + v.spec.text, 0.0, v.index};
+        ds.summary = {v.id, "virtual:" + v.spec.text, v.fusion ? v.fusion->grid_rate_hz() : 0.0, v.index};
         ds.estimate = v.estimate();
         ds.state = v.fusion && v.fusion->healthy() > 0 ? to_string(v.state) : std::string_view("no-data");
         ds.samples = v.samples;

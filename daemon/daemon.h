@@ -61,6 +61,7 @@ private:
     // Virtual devices: made at setup over the configured members, linked again after a reload.
     Status add_virtual_devices();
     void link_virtuals();
+    void apply_array_veto(Device& d);
     void feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e, int64_t arrival_ns);
     VirtualDevice* find_virtual(const std::string& id);
 

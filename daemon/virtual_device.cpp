@@ -43,7 +43,12 @@ Result<VirtualSpec> parse_virtual_spec(std::string_view text) {
 }
 
 VirtualDevice::VirtualDevice(int index_, VirtualSpec spec_)
-    : index(index_), spec(std::move(spec_)), id(spec.name), id_json(json_quote(spec.name)), log("daemon", spec.name) {}
+    : index(index_),
+      spec(std::move(spec_)),
+      id(spec.name),
+      id_json(json_quote(spec.name)),
+      log("daemon", spec.name),
+      vote(spec.members.size(), ArrayOptions{}.motion_hold_s, ArrayOptions{}.motion_votes) {}
 
 CalState VirtualDevice::array_state() const {
     if (!fusion) return CalState::Prior;

@@ -33,6 +33,8 @@ struct VirtualDevice {
     Logger log;
     std::vector<Device*> members;         // resolved at setup, in spec order
     std::unique_ptr<ArrayFusion> fusion;  // from the first member sample, at the slowest member's rate
+    ArrayStillVote vote;                  // the array's one still decision, from the members' own
+    bool moving = false;                  // the vote's newest outcome, a veto on every member
     uint64_t seq = 0, samples = 0;
     ArraySample last{};
     CalState state = CalState::Prior;

@@ -8,6 +8,7 @@ add_library(gyrod_drivers STATIC
   iio_polled_reader.cpp
   iio_scan.cpp
   iio_source.cpp
+  mounted_source.cpp
   phone_formats.cpp
   phone_source.cpp
   reconnect.cpp

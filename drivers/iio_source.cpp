@@ -1,4 +1,5 @@
 #include "drivers/iio_source.h"
+#include "drivers/mounted_source.h"
 
 #include <iio.h>
 #include <sys/eventfd.h>
@@ -21,24 +22,21 @@ Result<IioOptions> iio_options_from_uri(SourceUri& uri) {
         o.context_uri = path.substr(at + 1);
         if (o.context_uri.empty()) return uri.error("empty context after '@'");
     }
-    std::string mount;
+    auto mount = take_mount(uri);
+    if (!mount.ok()) return mount.error();
     double buffer_ms = o.buffer_s * 1e3, timeout_ms = o.refill_timeout_s * 1e3;
     uri.take("rate", o.rate_hz, 0, 100000);
     uri.take("trigger", o.trigger);
     uri.take("accel", o.accel_device);
-    uri.take("mount", mount);
     uri.take("buffer_ms", buffer_ms, 0.1, 1000);
     uri.take("timeout_ms", timeout_ms, 10, 60000);
     uri.take("poll_hz", o.poll_hz, 1, 1000);
     if (auto st = uri.finish(); !st.ok()) return st.error();
     o.buffer_s = buffer_ms * 1e-3;
     o.refill_timeout_s = timeout_ms * 1e-3;
-    if (!mount.empty()) {
-        std::replace(mount.begin(), mount.end(), ':', ',');  // ':' between numbers: ',' separates URI items
-        auto mm = parse_mount_matrix(mount);
-        if (!mm.ok()) return uri.error("mount=: " + mm.error().message);
+    if (*mount) {
         o.has_mount_override = true;
-        o.mount_override = *mm;
+        o.mount_override = **mount;
     }
     return o;
 }

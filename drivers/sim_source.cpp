@@ -49,6 +49,8 @@ Result<SimConfig> sim_config_from_uri(SourceUri& uri, SimPacing* pacing_out) {
     uri.take("repeat", e.turn_on_repeatability_rad_s, 0, 1);
     uri.take("spread", e.device_bias_spread_rad_s, 0, 1);
     uri.take("temp_slope", e.temp_slope_rad_s_per_c, -1, 1);
+    uri.take("transient", e.transient_rad_s, 0, 1);
+    uri.take("transient_tau", e.transient_tau_s, 0.001, 600);
     uri.take("warmup", c.temp_warmup_c, -50, 50);
     take_vec3(uri, "sf", e.scale_factor);
     take_vec3(uri, "ma", e.misalignment_rad);

@@ -2,6 +2,7 @@
 
 #include "drivers/file_source.h"
 #include "drivers/iio_source.h"
+#include "drivers/mounted_source.h"
 #include "drivers/phone_source.h"
 #include "drivers/sim_source.h"
 #include "drivers/source.h"
@@ -31,12 +32,8 @@ Result<std::unique_ptr<Source>> make_file(SourceUri& uri) {
         return uri.error("units='" + units + "' (want rad/s or deg/s)");
     return std::unique_ptr<Source>(std::make_unique<FileSource>(uri.path(), speed, loop, imp, device, uri.text()));
 }
-}  // namespace
 
-Result<std::unique_ptr<Source>> make_source(std::string_view text) {
-    auto parsed = SourceUri::parse(text);
-    if (!parsed.ok()) return parsed.error();
-    SourceUri& uri = *parsed;
+Result<std::unique_ptr<Source>> make_unmounted(SourceUri& uri) {
     if (uri.scheme() == "sim") {
         SimPacing pacing;
         auto cfg = sim_config_from_uri(uri, &pacing);
@@ -56,6 +53,19 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
     }
     return uri.error("unknown scheme '" + uri.scheme() +
                      ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
+}
+}  // namespace
+
+Result<std::unique_ptr<Source>> make_source(std::string_view text) {
+    auto parsed = SourceUri::parse(text);
+    if (!parsed.ok()) return parsed.error();
+    SourceUri& uri = *parsed;
+    if (uri.scheme() == "iio") return make_unmounted(uri);  // IIO applies mount= over the kernel's matrix
+    auto mount = take_mount(uri);
+    if (!mount.ok()) return mount.error();
+    auto source = make_unmounted(uri);
+    if (!source.ok() || !*mount) return source;
+    return std::unique_ptr<Source>(std::make_unique<MountedSource>(std::move(*source), **mount));
 }
 
 }  // namespace gyrod

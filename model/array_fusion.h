@@ -6,6 +6,7 @@
 // disagrees with the others beyond its noise is excluded until it agrees
 // again. Storage is allocated once: add() and next() do not allocate.
 #pragma once
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -25,6 +26,8 @@ struct ArrayOptions {
     double fault_floor_rad_s = 2e-4;    // ... plus this (rad/s): alignment and quantisation
     double fault_rate_fraction = 0.02;  // ... plus this fraction of the rate: scale factors under motion (-)
     int rejoin_windows = 2;             // agreeing windows in a row to be taken back (-)
+    double motion_hold_s = 0.5;         // a member's motion vote holds this long after its own window saw motion (s)
+    int motion_votes = 1;               // members whose vote makes the whole array move (-)
 };
 
 enum class MemberHealth : uint8_t { Healthy, Disagrees, NoData };
@@ -104,6 +107,44 @@ private:
     int window_slots_ = 1, window_fill_ = 0;
     std::array<Member, kMaxArrayMembers> m_{};
     std::array<ArrayMemberState, kMaxArrayMembers> state_{};
+};
+
+// The array's one still decision, fed by all members' own detectors. A rigid
+// platform's motion reaches every member at once, but each member's detector
+// catches a slow motion at its own moments, and a member with a noisy gyro and
+// no accelerometer may never catch it. So the array moves while any voting
+// member's own window saw motion within the last motion_hold_s, and then every
+// member treats the platform as moving: a member that missed the motion does
+// not take it in as bias. The vote only withholds stillness, never grants it,
+// and it reads the members' own decisions (before the veto), so it cannot feed
+// on itself. Members out of the array (disagreeing, silent) have no vote, so a
+// broken member that always "moves" is excluded before it can stall the rest.
+class ArrayStillVote {
+public:
+    ArrayStillVote(size_t members, double hold_s, int votes_needed)
+        : last_moving_ns_(members, kNever),
+          voting_(members, 1),
+          hold_ns_(int64_t(hold_s * 1e9)),
+          votes_needed_(size_t(std::max(1, votes_needed))) {}
+    // A member's newest own decision at sample time t_ns.
+    void set_member(size_t k, bool own_moving, int64_t t_ns) {
+        if (own_moving) last_moving_ns_[k] = t_ns;
+    }
+    void set_voting(size_t k, bool voting) { voting_[k] = voting ? 1 : 0; }
+    // True when the array counts as moving at sample time t_ns.
+    bool moving(int64_t t_ns) const {
+        size_t votes = 0;
+        for (size_t k = 0; k < last_moving_ns_.size(); ++k)
+            if (voting_[k] && last_moving_ns_[k] != kNever && t_ns - last_moving_ns_[k] <= hold_ns_) ++votes;
+        return votes >= votes_needed_;
+    }
+
+private:
+    static constexpr int64_t kNever = INT64_MIN;
+    std::vector<int64_t> last_moving_ns_;
+    std::vector<uint8_t> voting_;
+    int64_t hold_ns_;
+    size_t votes_needed_;
 };
 
 }  // namespace gyrod

@@ -77,6 +77,15 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
     return (P_ + Vec3::Constant(q_ * q_ * dt)).cwiseSqrt();
 }
 
+double Calibrator::transient_weight(const Block& b) const {
+    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0) return 0.0;
+    const double tau = opt_.transient_tau_s;
+    const double t1 = double(b.first_ns - t_on_ns_) * 1e-9;
+    const double t2 = double(b.last_ns - t_on_ns_) * 1e-9 + 1.0 / rate_hz_;
+    if (t1 > 40 * tau) return 0.0;
+    return tau / (t2 - t1) * (std::exp(-t1 / tau) - std::exp(-t2 / tau));
+}
+
 void Calibrator::commit(const Block& b, int64_t t_ns) {
     const Vec3 z = b.sum / double(b.n);
     if (!z.allFinite() || z.cwiseAbs().maxCoeff() > opt_.max_abs_bias_rad_s) {
@@ -88,10 +97,38 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     if (est_.updates == 0) {  // the prior as it stood before this boot's data, for the CNN fusion
         est_prior_bias_ = est_.bias_rad_s;
         est_prior_P_ = P_;
+        // The transient's prior, scaled to this device's noise as the detector measured it.
+        const double a_sigma = opt_.transient_sigmas * sw / std::sqrt(rate_hz_);
+        transient_.setZero();
+        P_cross_.setZero();
+        P_transient_ = Vec3::Constant(a_sigma * a_sigma);
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += Vec3::Constant(q_ * q_ * dt);
-    for (int a = 0; a < 3; ++a) fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
+    const double g = transient_weight(b);
+    for (int a = 0; a < 3; ++a) {
+        if (g <= 1e-9) {
+            fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
+            continue;
+        }
+        // Measurement z = bias + g * amplitude + noise: a two-state update, gated as fuse_gated is.
+        double& Pbb = P_[a];
+        double& Pba = P_cross_[a];
+        double& Paa = P_transient_[a];
+        const double innov = z[a] - est_.bias_rad_s[a] - g * transient_[a];
+        double S = Pbb + 2 * g * Pba + g * g * Paa + R[a];
+        if (innov * innov > 9.0 * S) {
+            Pbb += innov * innov - S;
+            S = innov * innov;
+        }
+        const double Kb = (Pbb + g * Pba) / S, Ka = (Pba + g * Paa) / S;
+        est_.bias_rad_s[a] += Kb * innov;
+        transient_[a] += Ka * innov;
+        const double Pbb1 = Pbb - Kb * Kb * S, Pba1 = Pba - Kb * Ka * S, Paa1 = Paa - Ka * Ka * S;
+        Pbb = std::max(Pbb1, 0.0);
+        Pba = Pba1;
+        Paa = std::max(Paa1, 0.0);
+    }
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};
@@ -109,9 +146,11 @@ bool Calibrator::update(const ImuSample& s) {
     }
     if (s.has_temp && est_.updates == 0 && prior_.valid && prior_.has_temp_model) apply_temperature_prior(s.temp_c);
     const StillDecision d = detector_.update(s);
+    last_decision_ = d;
     est_.still = d.still;
     if (!have_time_) {
         t_update_ns_ = s.t_ns;
+        t_on_ns_ = s.t_ns;
         have_time_ = true;
     }
 
@@ -178,6 +217,12 @@ void Calibrator::run_cnn() {
     if (!cnn_ || first_n_ == 0) return;
     WindowEstimate w;
     if (!cnn_->estimate(std::span<const Vec3>(first_window_.data(), first_n_), rate_hz_, w)) return;
+    if (!cnn_->last_disturbed()) {
+        // The CNN saw clean noise, where its answer is the window mean: the block
+        // estimate already is that, fused with the prior and the transient modelled.
+        est_.method = prior_.valid ? BiasMethod::Fused : BiasMethod::Cnn;
+        return;
+    }
     if (!w.bias_rad_s.allFinite() || w.bias_rad_s.cwiseAbs().maxCoeff() > opt_.max_abs_bias_rad_s) {
         ++est_.rejected;
         return;

@@ -4,7 +4,9 @@
 //   prior -> waiting-still -> calibrating -> calibrated -> moving <-> tracking
 //
 // The bias is a per-axis Kalman state, a random walk driven by bias_random_walk;
-// measurements are means of still blocks. A block is committed only after the
+// measurements are means of still blocks. A second state per axis is the
+// amplitude of a power-on transient that decays as exp(-t / tau) from the first
+// sample, so the settling offset of the first blocks is not taken in as bias. A block is committed only after the
 // following block is also still, so the samples just before a motion onset
 // (which the detector sees late) never reach the estimate.
 #pragma once
@@ -42,6 +44,10 @@ struct CalibratorOptions {
     double rrw_rad_s_sqrt_s = 0;        // K of the device, when known: adds to the process noise (rad/s/sqrt(s))
     double bias_instability_rad_s = 0;  // B of the device, when known: adds as a random walk reaching
                                         // twice the flicker floor's variance in 100 s (rad/s)
+    double transient_sigmas = 2.0;      // 1-sigma prior of the power-on transient's amplitude, in sigmas
+                                        // of a 1 s mean (-); 0 = not modelled
+    double transient_tau_s = 0.5;       // the transient's settling time constant (s); longer than the
+                                        // typical 0.3 s, as a too-short one costs more than a too-long
     double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
 };
 
@@ -84,6 +90,9 @@ public:
     bool take_calibration_done();
     void recalibrate();
     void set_stationary_hint(int hint) { detector_.set_hint(hint); }
+    void set_motion_veto(bool veto) { detector_.set_veto(veto); }
+    // The detector's decision on the last sample (own_still: on this device's data alone).
+    const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
     // Sample-time span of the last still block committed to the estimate (diagnostics, tests).
     std::pair<int64_t, int64_t> last_committed_span_ns() const { return last_span_; }
@@ -99,6 +108,8 @@ private:
         }
     };
     void commit(const Block& b, int64_t t_ns);
+    // Mean of exp(-(t - t_on) / tau) over a block's span: the transient's weight in its mean.
+    double transient_weight(const Block& b) const;
     void run_cnn();
     void apply_temperature_prior(double temp_c);
     void set_state(CalState s);
@@ -109,6 +120,9 @@ private:
     StationarityDetector detector_;
     BiasPrior prior_;
     Vec3 P_;  // bias variance per axis (rad/s)^2
+    // Transient amplitude at t_on (rad/s), its variance and its covariance with the bias.
+    Vec3 transient_ = Vec3::Zero(), P_transient_ = Vec3::Zero(), P_cross_ = Vec3::Zero();
+    int64_t t_on_ns_ = 0;  // first sample: the latest the device can have powered on
     int64_t t_update_ns_ = 0;
     bool have_time_ = false;
     Block current_, pending_;
@@ -123,6 +137,7 @@ private:
     bool refining_ = false;
     bool calibration_done_ = false;
     BiasEstimate est_;
+    StillDecision last_decision_;
     bool changed_ = false;
     std::pair<int64_t, int64_t> last_span_{0, 0};
 };

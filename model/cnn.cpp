@@ -141,7 +141,7 @@ void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOu
     const Vec3 v = Map<const RowMat>(p.logvar_w.data(), 3, H) * h + Map<const Vec3>(p.logvar_b.data());
     const Vec3 gl = Map<const RowMat>(p.gate_w.data(), 3, H) * h + Map<const Vec3>(p.gate_b.data());
     for (int o = 0; o < 3; ++o) {
-        out.gate[o] = 1.0 / (1.0 + std::exp(-gl[o]));
+        out.gate[o] = in.disturbed ? 1.0 / (1.0 + std::exp(-gl[o])) : 0.0;
         out.correction[o] = out.gate[o] * (in.extra[size_t(o)] + r[o]);
         out.log_var[o] = std::clamp(v[o], -10.0, 10.0);
     }
@@ -149,8 +149,10 @@ void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOu
     out.sigma_rad_s = p.sigma_scale[0] * in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());
 }
 
-void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& dc, const Vec3& dv,
-                  CnnParams& g) {
+void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& d_correction,
+                  const Vec3& dv, CnnParams& g) {
+    // A shut fixed gate makes the correction a constant zero.
+    const Vec3 dc = in.disturbed ? d_correction : Vec3::Zero();
     const CnnArch& a = p.arch;
     const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2, H = a.hidden, U = a.head_inputs();
     const int stride = int(in.x.size() / 3);
@@ -256,16 +258,23 @@ bool cnn_prepare(const CnnArch& a, std::span<const Vec3> w, double rate_hz, CnnI
     const WindowEstimate hub = estimate_huber(rs, scratch);
     in.length = L;
     in.mean = mean.bias_rad_s;
+    in.peak_sigmas = 0;
+    double huber_apart = 0;
     for (int ax = 0; ax < 3; ++ax) {
         // Robust scale from the median estimator's sigma (1.2533 s / sqrt(L)).
         const double s = std::max(med.sigma_rad_s[ax] / 1.2533 * std::sqrt(double(L)), 1e-9);
         in.sigma_mean[ax] = s / std::sqrt(double(L));
-        for (int t = 0; t < L; ++t)
-            in.x[size_t(ax * stride + t)] = a.clip * std::tanh((res[size_t(t)][ax] - in.mean[ax]) / (s * a.clip));
+        for (int t = 0; t < L; ++t) {
+            const double z = (res[size_t(t)][ax] - in.mean[ax]) / s;
+            in.peak_sigmas = std::max(in.peak_sigmas, std::abs(z));
+            in.x[size_t(ax * stride + t)] = a.clip * std::tanh(z / a.clip);
+        }
         in.extra[size_t(ax)] = std::clamp((hub.bias_rad_s[ax] - in.mean[ax]) / in.sigma_mean[ax], -50.0, 50.0);
         in.extra[size_t(3 + ax)] = std::clamp((med.bias_rad_s[ax] - in.mean[ax]) / in.sigma_mean[ax], -50.0, 50.0);
+        huber_apart = std::max(huber_apart, std::abs(in.extra[size_t(ax)]));
     }
     in.extra[6] = std::log(duration);
+    in.disturbed = in.peak_sigmas > a.open_peak_sigmas || huber_apart > a.open_huber_sigmas;
     return true;
 }
 
@@ -285,6 +294,10 @@ void CnnModel::reserve() {
 
 bool CnnModel::estimate(std::span<const Vec3> window, double rate_hz, WindowEstimate& out) {
     if (!cnn_prepare(params_.arch, window, rate_hz, in_, scratch_)) return false;
+    if (!in_.disturbed) {  // the fixed gate is shut: the plain mean, exactly
+        out = estimate_mean(window);
+        return out.bias_rad_s.allFinite() && out.sigma_rad_s.allFinite();
+    }
     CnnOutput o;
     cnn_forward(params_, in_, ws_, o);
     if (!o.bias_rad_s.allFinite() || !o.sigma_rad_s.allFinite()) return false;
@@ -311,6 +324,8 @@ std::string CnnModel::serialize() const {
                  {"model_rate_hz", a.model_rate_hz},
                  {"clip", a.clip},
                  {"max_window_s", a.max_window_s},
+                 {"open_peak_sigmas", a.open_peak_sigmas},
+                 {"open_huber_sigmas", a.open_huber_sigmas},
                  {"layers",
                   "conv1d(3,c1,k)+lrelu, maxpool2, conv1d(c1,c2,k)+lrelu, global mean+max pool, "
                   "fc(2*c2+7,hidden)+lrelu, fc(hidden,3) residual, fc(hidden,3) log-variance, fc(hidden,3) gate on "
@@ -361,13 +376,17 @@ Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
         p.arch.model_rate_hz = a.at("model_rate_hz").get<double>();
         p.arch.clip = a.at("clip").get<double>();
         p.arch.max_window_s = a.at("max_window_s").get<double>();
+        // Files from before the fixed gate leave it at its defaults.
+        p.arch.open_peak_sigmas = a.value("open_peak_sigmas", p.arch.open_peak_sigmas);
+        p.arch.open_huber_sigmas = a.value("open_huber_sigmas", p.arch.open_huber_sigmas);
     } catch (const json::exception& e) {
         return make_error(EINVAL, std::string("weight file architecture: ") + e.what());
     }
     const CnnArch& a = p.arch;
     if (a.c1 < 1 || a.c1 > 256 || a.c2 < 1 || a.c2 > 256 || a.kernel < 1 || a.kernel > 31 || a.hidden < 1 ||
         a.hidden > 1024 || !(a.model_rate_hz >= 10 && a.model_rate_hz <= 1000) || !(a.clip > 0) ||
-        !(a.max_window_s >= 1 && a.max_window_s <= 600))
+        !(a.max_window_s >= 1 && a.max_window_s <= 600) || !(a.open_peak_sigmas >= 0 && a.open_peak_sigmas <= 1e3) ||
+        !(a.open_huber_sigmas >= 0 && a.open_huber_sigmas <= 1e3))
         return make_error(EINVAL, "weight file architecture out of range");
     p.init_shapes();
     if (!j.contains("params") || !j["params"].is_object()) return make_error(EINVAL, "weight file has no params");

@@ -12,6 +12,11 @@
 //   log-variance v (3): sigma = sigma_mean * exp(v / 2).
 // The gate lets the encoder choose the robust estimate when it sees a tap or
 // bump, and refine it; a closed gate is exactly the plain mean with its own sigma.
+// A fixed gate comes first: unless the window shows a disturbance beyond its
+// noise (a sample beyond open_peak_sigmas robust sigmas of the mean, or the
+// Huber estimate beyond open_huber_sigmas sigma_mean from the mean), the
+// correction is zero. On clean noise the mean is optimal, so the network only
+// ever acts where it can help.
 #pragma once
 #include <array>
 #include <span>
@@ -32,6 +37,8 @@ struct CnnArch {
     double model_rate_hz = 50.0;              // windows are resampled to this rate (Hz)
     double clip = 8.0;                        // soft clip of normalised inputs (robust sigmas)
     double max_window_s = 60.0;               // longest window inference accepts (s)
+    double open_peak_sigmas = 6.0;            // fixed gate: a model-rate sample this far out opens it (robust sigmas)
+    double open_huber_sigmas = 2.0;           // fixed gate: huber - mean this far apart opens it (sigma_mean)
     int extra_features() const { return 7; }  // huber diff (3), median diff (3), log T
     int head_inputs() const { return 2 * c2 + extra_features(); }
 };
@@ -59,6 +66,8 @@ struct CnnInput {
     Vec3 mean = Vec3::Zero();        // window mean (rad/s)
     Vec3 sigma_mean = Vec3::Zero();  // s / sqrt(n) per axis (rad/s)
     std::array<double, 7> extra{};   // head's extra features
+    double peak_sigmas = 0;          // largest |sample - mean| over the window, in robust sigmas
+    bool disturbed = true;           // the fixed gate is open: the network's correction applies
 };
 
 struct CnnOutput {
@@ -115,6 +124,8 @@ public:
 
     // Bias and sigma of a still window. Returns false if the window does not fit.
     bool estimate(std::span<const Vec3> window, double rate_hz, WindowEstimate& out);
+    // Whether the last estimate() saw a disturbance; if not, it returned the plain mean.
+    bool last_disturbed() const { return in_.disturbed; }
     const CnnParams& params() const { return params_; }
     CnnParams& params() { return params_; }
     const CnnMetadata& metadata() const { return meta_; }

@@ -91,11 +91,14 @@ Status validate(const SimConfig& c) {
     if (!(c.rate_hz >= 10.0 && c.rate_hz <= 8000.0))
         return make_error(EINVAL, "sim rate " + std::to_string(c.rate_hz) + " Hz is outside 10..8000 Hz");
     const auto& e = c.error;
-    for (double v : {e.arw_rad_s_sqrt_hz, e.bias_instability_rad_s, e.rrw_rad_s_sqrt_s, e.quantization_rad,
-                     e.device_bias_spread_rad_s, e.turn_on_repeatability_rad_s, e.accel_noise_m_s2_sqrt_hz})
+    for (double v :
+         {e.arw_rad_s_sqrt_hz, e.bias_instability_rad_s, e.rrw_rad_s_sqrt_s, e.quantization_rad,
+          e.device_bias_spread_rad_s, e.turn_on_repeatability_rad_s, e.accel_noise_m_s2_sqrt_hz, e.transient_rad_s})
         if (!(v >= 0.0 && std::isfinite(v))) return make_error(EINVAL, "sim noise parameters must be finite and >= 0");
     if (!(e.flicker_tau_min_s > 0 && e.flicker_tau_max_s > e.flicker_tau_min_s && e.flicker_terms >= 2))
         return make_error(EINVAL, "sim flicker time constants are inconsistent");
+    if (!(e.transient_tau_s > 0 && e.transient_tau_s <= 600))
+        return make_error(EINVAL, "sim transient time constant must be in (0, 600] s");
     return Ok{};
 }
 
@@ -110,6 +113,13 @@ GyroSimulator::GyroSimulator(const SimConfig& config) : cfg_(config), dt_s_(1.0 
     for (int i = 0; i < 3; ++i)
         turn_on_bias_[i] = device_mean_bias_[i] + boot_rng.normal(0.0, e.turn_on_repeatability_rad_s);
     noise_rng_.reseed(mix_seed(device_seed, 0x2000000 + cfg_.boot));
+    // Its own stream, so turning the transient on changes nothing else of the boot.
+    Rng transient_rng(mix_seed(device_seed, 0x4000000 + cfg_.boot));
+    for (int i = 0; i < 3; ++i) {
+        const double sign = transient_rng.uniform() < 0.5 ? -1.0 : 1.0;
+        transient_rad_s_[i] = sign * e.transient_rad_s * std::max(0.0, 1.0 + 0.2 * transient_rng.normal());
+    }
+    transient_tau_s_ = e.transient_tau_s * std::exp(0.2 * transient_rng.normal());
 
     Mat3 ma;
     const Vec3& m = e.misalignment_rad;
@@ -175,8 +185,12 @@ void GyroSimulator::next(ImuSample& out, SimTruth& truth) {
     const double rrw_step = e.rrw_rad_s_sqrt_s * std::sqrt(dt_s_);
     for (int a = 0; a < 3; ++a) rrw_state_[a] += rrw_step * noise_rng_.normal();
     const double temp_c = cfg_.temp_start_c + cfg_.temp_warmup_c * (1.0 - std::exp(-t_s / cfg_.temp_warmup_tau_s));
-    const Vec3 bias =
+    Vec3 bias =
         turn_on_bias_ + flicker + rrw_state_ + Vec3::Constant(e.temp_slope_rad_s_per_c * (temp_c - cfg_.temp_start_c));
+    truth.transient_rad_s.setZero();
+    if (e.transient_rad_s > 0 && t_s < 50 * transient_tau_s_)
+        truth.transient_rad_s = transient_rad_s_ * std::exp(-t_s / transient_tau_s_);
+    bias += truth.transient_rad_s;
 
     bool moving = false;
     const Vec3 rate = motion_rate(t_s, moving);

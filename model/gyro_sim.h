@@ -29,6 +29,11 @@ struct GyroErrorModel {
     double flicker_tau_min_s = 0.3;             // shortest Gauss-Markov correlation time of the flicker (s)
     double flicker_tau_max_s = 3000.0;          // longest Gauss-Markov correlation time of the flicker (s)
     int flicker_terms = 12;                     // Gauss-Markov processes per axis for the flicker
+    // Power-on settling: the bias starts offset by a per-axis amplitude that decays
+    // as exp(-t / tau). Per boot, each axis draws a sign and |amplitude| about this
+    // device value (20 % spread), and tau draws about its device value (20 % spread).
+    double transient_rad_s = 0.0;  // device's typical |amplitude| per axis (rad/s); 0 = off
+    double transient_tau_s = 0.3;  // device's typical settling time constant (s)
 };
 
 enum class SegmentKind { Still, Rotate, Tap, Vibration, SlowRotate };
@@ -70,9 +75,10 @@ Status validate(const SimConfig& config);
 
 // What the simulator knows and the estimator must guess.
 struct SimTruth {
-    Vec3 rate_rad_s = Vec3::Zero();  // true body rate
-    Vec3 bias_rad_s = Vec3::Zero();  // true total bias at this sample (turn-on + flicker + rrw + temp)
-    bool moving = false;             // platform in motion (per the script)
+    Vec3 rate_rad_s = Vec3::Zero();       // true body rate
+    Vec3 bias_rad_s = Vec3::Zero();       // true total bias at this sample (turn-on + flicker + rrw + temp + transient)
+    Vec3 transient_rad_s = Vec3::Zero();  // the power-on transient's part of it, which settles away
+    bool moving = false;                  // platform in motion (per the script)
 };
 
 class GyroSimulator {
@@ -85,6 +91,9 @@ public:
     void set_t0_ns(int64_t t0_ns) { t0_ns_ = t0_ns; }
     const SimConfig& config() const { return cfg_; }
     Vec3 turn_on_bias() const { return turn_on_bias_; }
+    // This boot's power-on transient: amplitude at t = 0 per axis (rad/s), time constant (s).
+    Vec3 transient_rad_s() const { return transient_rad_s_; }
+    double transient_tau_s() const { return transient_tau_s_; }
     Vec3 device_mean_bias() const { return device_mean_bias_; }
     Mat3 gain_matrix() const { return M_; }
     uint64_t index() const { return k_; }
@@ -95,6 +104,8 @@ private:
     SimConfig cfg_;
     Mat3 M_;
     Vec3 device_mean_bias_, turn_on_bias_;
+    Vec3 transient_rad_s_ = Vec3::Zero();
+    double transient_tau_s_ = 0.3;
     Rng noise_rng_;
     double dt_s_;
     int64_t t0_ns_ = 0;

@@ -224,6 +224,11 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         d.raw_still = false;
         d.confidence = 0.0;
     }
+    d.own_still = d.raw_still;
+    if (veto_ && hint_ <= 0) {
+        d.raw_still = false;
+        d.confidence = 0.0;
+    }
     still_run_ = d.raw_still ? still_run_ + 1 : 0;
     // Only clear motion (twice the threshold) starts a new stretch; energy
     // hovering at the threshold (slow rotation) keeps the drift references.

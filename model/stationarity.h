@@ -31,7 +31,8 @@ struct StationarityOptions {
 struct StillDecision {
     bool ready = false;      // the window is full, so the test means something
     bool still = false;      // after hysteresis
-    bool raw_still = false;  // this window's test alone
+    bool raw_still = false;  // this window's test alone (after hint and veto)
+    bool own_still = false;  // this window's test on this device's data (after the hint, before a veto)
     double confidence = 0;   // 0..1, margin of the statistic below its threshold
 };
 
@@ -42,6 +43,10 @@ public:
     StillDecision update(const ImuSample& s);
     // External hint: +1 forces still, -1 forces moving, 0 = none.
     void set_hint(int hint) { hint_ = hint; }
+    // A motion veto from outside (an array whose other members see motion): the
+    // window counts as moving whatever this device's data say. It can only
+    // withhold stillness, never grant it.
+    void set_veto(bool veto) { veto_ = veto; }
     void reset();
 
     double gyro_noise_rad_s() const;  // per-sample sigma in use
@@ -84,6 +89,7 @@ private:
     int still_run_ = 0;
     int min_still_samples_;
     int hint_ = 0;
+    bool veto_ = false;
 };
 
 // Standard normal quantile (Acklam), for thresholds from probabilities.

@@ -79,7 +79,9 @@ gyrod_test(sim_tests sim
   sim/test_detector.cpp
   sim/test_estimation.cpp
   sim/test_sim_error_model.cpp
-  sim/test_sim_pipeline.cpp)
+  sim/test_sim_pipeline.cpp
+  sim/test_transient.cpp
+  sim/test_array_still.cpp)
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
   system/test_gyro_eval.cpp

@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
     app.add_option("--real", real_files, "real still recordings (CSV), labelled by their whole-record mean");
     app.add_option("--sim-windows", sim.windows, "simulated training windows")->capture_default_str();
     app.add_option("--real-copies", ro.copies, "augmented copies of each real window")->capture_default_str();
+    app.add_option("--transient-share", sim.transient_probability, "share of simulated boots with a power-on transient")
+        ->check(CLI::Range(0.0, 1.0))
+        ->capture_default_str();
     app.add_option("--epochs", to.epochs, "maximum epochs")->capture_default_str();
     app.add_option("--patience", to.patience, "early-stopping patience (epochs)")->capture_default_str();
     app.add_option("--batch", to.batch, "minibatch size")->capture_default_str();
@@ -115,7 +118,7 @@ int main(int argc, char** argv) {
         for (size_t k = 0; k < Ts.size(); ++k) {
             const double c = std::sqrt(se_cnn[k] / double(count[k])) * 1e3,
                          m = std::sqrt(se_mean[k] / double(count[k])) * 1e3;
-            std::printf("%6g %16.4f %16.4f %9.3f %8zu\n", Ts[k], c, m, c / m, count[k]);
+            std::printf("%6g %16.4f %16.4f %9.4f %8zu\n", Ts[k], c, m, c / m, count[k]);
         }
         std::fprintf(stderr, "gyro-train: %.0f s\n",
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -139,7 +142,9 @@ int main(int argc, char** argv) {
                             std::to_string(sim.arw_max) + " rad/s/sqrt(Hz), B " + std::to_string(sim.bi_min) + ".." +
                             std::to_string(sim.bi_max) + " rad/s, 50..400 Hz, " +
                             std::to_string(int(sim.disturbance.probability * 100)) +
-                            "% with a tap, bump or vibration) + " + std::to_string(real.size()) +
+                            "% with a tap, bump or vibration, " + std::to_string(int(sim.transient_probability * 100)) +
+                            "% with a power-on transient up to " + std::to_string(int(sim.transient_sigmas_max)) +
+                            " sigma of a 1 s mean, tau 0.1..1 s) + " + std::to_string(real.size()) +
                             " real still recordings x " + std::to_string(ro.copies) + " augmented copies";
     meta.val_rmse_mrad_s = rep.val_rmse_mrad_s;
     meta.val_mean_rmse_mrad_s = rep.val_mean_rmse_mrad_s;

@@ -92,6 +92,13 @@ One *--source* per device:
 *--max-bias* _RAD/S_
 	Bias estimates beyond this are rejected as absurd (default 0.2).
 
+*--transient-sigmas* _SIGMAS_
+	The power-on transient the calibrator models: the prior amplitude of a
+	settling offset, in sigmas of a 1 s mean (default 2; 0: not modelled).
+
+*--transient-tau* _S_
+	That transient's settling time constant (default 0.5).
+
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
 	the device's history, or learns it (default 0).

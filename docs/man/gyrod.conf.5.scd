@@ -35,6 +35,9 @@ file, and a *--source* there replaces the file's sources.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_
+	The power-on transient the calibrator models (0 sigmas: none).
+
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
 
@@ -66,7 +69,8 @@ file, and a *--source* there replaces the file's sources.
 # RELOAD
 
 On a reload, sources and the settings of devices that start from then on take
-effect (calib-window, target-sigma, max-bias, the noise model, repeatability,
+effect (calib-window, target-sigma, max-bias, transient-sigmas, transient-tau,
+the noise model, repeatability,
 history-boots), as do no-data-timeout, state-write-interval, verbose and debug.
 socket, socket-group, state-dir, rt-priority, the GPIO lines, max-clients,
 client-queue, client-stall-timeout, client-idle-drop, state-retry-interval, weights and no-cnn

@@ -49,6 +49,7 @@ void add_disturbance(std::vector<Vec3>& w, double rate_hz, const DisturbanceOpti
 
 void build_sim_dataset(const CnnArch& arch, const SimDataOptions& o, std::vector<TrainSample>& out) {
     Rng rng(o.seed);
+    Rng transient_rng(mix_seed(o.seed, 0x7a5));  // its own stream: the rest of the data stays as it was
     std::vector<Vec3> w;
     for (int k = 0; k < o.windows; ++k) {
         SimConfig c;
@@ -58,6 +59,10 @@ void build_sim_dataset(const CnnArch& arch, const SimDataOptions& o, std::vector
         c.error.arw_rad_s_sqrt_hz = std::exp(rng.uniform(std::log(o.arw_min), std::log(o.arw_max)));
         c.error.bias_instability_rad_s = std::exp(rng.uniform(std::log(o.bi_min), std::log(o.bi_max)));
         c.error.flicker_terms = 8;
+        if (transient_rng.uniform() < o.transient_probability) {
+            c.error.transient_rad_s = transient_rng.uniform(0, o.transient_sigmas_max) * c.error.arw_rad_s_sqrt_hz;
+            c.error.transient_tau_s = std::exp(transient_rng.uniform(std::log(0.1), std::log(1.0)));
+        }
         c.with_accel = c.with_temp = false;
         const double T = o.windows_s[size_t(rng.uniform() * double(o.windows_s.size()))];
         GyroSimulator sim(c);
@@ -68,7 +73,7 @@ void build_sim_dataset(const CnnArch& arch, const SimDataOptions& o, std::vector
         for (auto& g : w) {
             sim.next(s, t);
             g = s.gyro_rad_s;
-            truth += t.bias_rad_s;
+            truth += t.bias_rad_s - t.transient_rad_s;
         }
         truth /= double(w.size());
         if (rng.uniform() < o.disturbance.probability) add_disturbance(w, c.rate_hz, o.disturbance, rng);

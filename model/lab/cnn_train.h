@@ -36,12 +36,16 @@ struct SimDataOptions {
     std::vector<double> rates_hz = {50, 100, 200, 400};
     double arw_min = 3e-4, arw_max = 5e-3;  // N range, log-uniform (rad/s/sqrt(Hz))
     double bi_min = 1e-5, bi_max = 3e-4;    // B range, log-uniform (rad/s)
+    // Power-on transient (windows start at power-on): in this share of boots, an
+    // amplitude up to transient_sigmas_max sigmas of a 1 s mean, tau 0.1..1 s log-uniform.
+    double transient_probability = 0.5;  // (-)
+    double transient_sigmas_max = 4.0;   // (-)
     DisturbanceOptions disturbance;
     uint64_t seed = 1;
 };
 
 // Simulated boots over a wide range of low-cost MEMS noise; the label is the
-// window's mean true bias.
+// window's mean true bias without the power-on transient, which settles away.
 void build_sim_dataset(const CnnArch& arch, const SimDataOptions& o, std::vector<TrainSample>& out);
 
 struct RealDataOptions {

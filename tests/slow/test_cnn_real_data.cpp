@@ -6,7 +6,9 @@
 
 #include "support/test_support.h"
 
-TEST_CASE("leave-one-recording-out on the Xsens DOT data: CNN RMSE(T) <= 1.05x the mean's", "[data][cnn][slow]") {
+// The fixed gate keeps the CNN out of clean windows, so it is the mean there
+// exactly; it differs only on the few windows with a glitch sample.
+TEST_CASE("leave-one-recording-out on the Xsens DOT data: CNN RMSE(T) <= 1.005x the mean's", "[data][cnn][slow]") {
     const std::string dir = gyrod::test::shared_data_dir() + "/xsens-dot";
     if (!std::filesystem::exists(dir)) gyrod::test::skip("no real recordings at " + dir + " (set GYROD_DATA_DIR)");
     gyrod::test::TempDir tmp;
@@ -34,7 +36,7 @@ TEST_CASE("leave-one-recording-out on the Xsens DOT data: CNN RMSE(T) <= 1.05x t
         size_t windows;
         if (std::sscanf(line.c_str(), "%lf %lf %lf %lf %zu", &t, &cnn, &mean, &ratio, &windows) == 5) {
             INFO("T " << t);
-            CHECK(ratio <= 1.05);
+            CHECK(ratio <= 1.005);
             ++rows;
         }
     }

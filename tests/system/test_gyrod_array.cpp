@@ -120,6 +120,7 @@ TEST_CASE(
     INFO(st.dump());
     REQUIRE(st["members"].size() == 6);
     for (const auto& m : st["members"]) CHECK(m["health"] == "healthy");
+    CHECK(st["rate_hz"].get<double>() == Approx(120.0).epsilon(0.02));  // the grid: the members' 120 Hz
 
     // The step: the member is excluded within 2 s of it, and the others serve on.
     bool excluded = false;

@@ -157,3 +157,22 @@ TEST_CASE("array: a stuck member (no noise) cannot take the weight, and is exclu
     CHECK(rig.fusion.member(3).health == MemberHealth::Disagrees);
     CHECK(rig.out.back().corrected_rad_s.x() == Approx(0.5).margin(0.01));  // the three rotating serve
 }
+
+TEST_CASE("the array's still vote: any voting member's motion holds, excluded members have no vote", "[array]") {
+    const int64_t s = 1000000000;
+    ArrayStillVote vote(3, 0.5, 1);
+    CHECK_FALSE(vote.moving(0));
+    vote.set_member(1, true, 10 * s);
+    CHECK(vote.moving(10 * s));
+    vote.set_member(1, false, 10 * s + s / 4);
+    CHECK(vote.moving(10 * s + s / 4));    // held
+    CHECK_FALSE(vote.moving(10 * s + s));  // and released after hold_s
+    vote.set_member(2, true, 12 * s);
+    vote.set_voting(2, false);  // excluded: no vote
+    CHECK_FALSE(vote.moving(12 * s));
+    ArrayStillVote two_needed(3, 0.5, 2);
+    two_needed.set_member(0, true, s);
+    CHECK_FALSE(two_needed.moving(s));
+    two_needed.set_member(2, true, s + s / 10);
+    CHECK(two_needed.moving(s + s / 10));
+}

@@ -104,6 +104,39 @@ TEST_CASE("an untrained network is the plain mean with its own sigma", "[cnn]") 
     CHECK_FALSE(m.estimate(w, 20.0, e));
 }
 
+TEST_CASE("the fixed gate: clean noise is the plain mean exactly, a tap or a bump opens it", "[cnn][gate]") {
+    Rng rng(64);
+    CnnParams p;
+    p.init_random(65);
+    for (auto& [n, t] : p.tensors())
+        for (double& v : *t) v += rng.normal(0, 0.3);  // a network that would correct anything
+    CnnModel m(p, {});
+    int opened = 0;
+    for (int k = 0; k < 200; ++k) {
+        std::vector<Vec3> w(size_t(rng.uniform() < 0.5 ? 200 : 2000));
+        for (auto& v : w) v = Vec3(0.02 + rng.normal(0, 0.01), rng.normal(0, 0.01), -0.01 + rng.normal(0, 0.01));
+        WindowEstimate e;
+        REQUIRE(m.estimate(w, 200.0, e));
+        opened += m.last_disturbed() ? 1 : 0;
+        if (!m.last_disturbed()) {
+            const WindowEstimate mean = estimate_mean(w);
+            CHECK(e.bias_rad_s == mean.bias_rad_s);
+            CHECK(e.sigma_rad_s == mean.sigma_rad_s);
+        }
+    }
+    CHECK(opened <= 2);  // white noise: the gate stays shut
+    std::vector<Vec3> tap(400), bump(400);
+    for (auto& v : tap) v = Vec3(rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+    bump = tap;
+    for (int i = 100; i < 110; ++i) tap[size_t(i)].x() += 2.0 * std::sin(kPi * (i - 100) / 10.0);
+    for (int i = 200; i < 240; ++i) bump[size_t(i)].y() += 0.1;
+    WindowEstimate e;
+    REQUIRE(m.estimate(tap, 200.0, e));
+    CHECK(m.last_disturbed());
+    REQUIRE(m.estimate(bump, 200.0, e));
+    CHECK(m.last_disturbed());
+}
+
 TEST_CASE("weight files round-trip, and wrong, truncated or corrupt files are refused", "[cnn]") {
     CnnParams p;
     p.init_random(64);

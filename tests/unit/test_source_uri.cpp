@@ -93,3 +93,33 @@ TEST_CASE("a serial phone is named by its udev by-id link, else its by-path link
     CHECK(serial_device_id(dir / "ttyUSB9", dirs).empty());
     CHECK(serial_device_id(other, {dir / "none"}).empty());
 }
+
+TEST_CASE("mount= turns every source type into the body frame", "[uri][mount]") {
+    // 90 degrees about z: sensor x is body y, sensor y is body -x.
+    const std::string rot = ",mount=0:-1:0;1:0:0;0:0:1";
+    auto plain = make_source("sim:seed=5,speed=0");
+    auto turned = make_source("sim:seed=5,speed=0" + rot);
+    REQUIRE((plain.ok() && turned.ok()));
+    CHECK((*turned)->device_id() == (*plain)->device_id());
+    REQUIRE((*plain)->open().ok());
+    REQUIRE((*turned)->open().ok());
+    std::vector<Sample> a(16), b(16);
+    auto na = (*plain)->read(a);
+    auto nb = (*turned)->read(b);
+    REQUIRE((na.ok() && nb.ok()));
+    REQUIRE(*na == *nb);
+    REQUIRE(*na > 0);
+    for (size_t i = 0; i < *na; ++i) {
+        CHECK(b[i].gyro_rad_s.x() == Approx(-a[i].gyro_rad_s.y()));
+        CHECK(b[i].gyro_rad_s.y() == Approx(a[i].gyro_rad_s.x()));
+        CHECK(b[i].gyro_rad_s.z() == Approx(a[i].gyro_rad_s.z()));
+        CHECK(b[i].accel_m_s2.x() == Approx(-a[i].accel_m_s2.y()));
+    }
+    // Every scheme takes it; a matrix that is not a rotation is refused, naming mount=.
+    CHECK(make_source("file:/nonexistent.csv" + rot).ok());
+    CHECK(make_source("udp:127.0.0.1:5555,format=hyperimu,rate=200" + rot).ok());
+    CHECK(make_source("serial:/dev/ttyNONE,format=hyperimu,rate=200" + rot).ok());
+    auto skew = make_source("sim:mount=1:0:0;0:2:0;0:0:1");
+    REQUIRE_FALSE(skew.ok());
+    CHECK(skew.error().message.find("mount=") != std::string::npos);
+}

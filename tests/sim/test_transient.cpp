@@ -1,0 +1,180 @@
+// The power-on transient: sim: draws it per boot, the calibrator models it.
+// Boots with a transient of 3 sigma of a 1 s mean (tau 0.3 s) against the
+// same boots without one, through the calibrator as gyrod runs it (CNN on).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+
+#include "model/calibrator.h"
+#include "model/cnn.h"
+#include "model/lab/weights_file.h"
+
+using namespace gyrod;
+
+namespace {
+
+struct Score {
+    double rms_error = 0;      // RMS over boots and axes of the served error at calibration (rad/s)
+    double within_1sigma = 0;  // share of axis errors within the served sigma (-)
+    double within_3sigma = 0;
+    double mean_t_s = 0;  // mean time of calibration after power-on (s)
+};
+
+struct Setup {
+    double transient_sigmas = 0;   // sim: transient amplitude in sigmas of a 1 s mean
+    double prior_sigma_in_1s = 0;  // a prior of this many 1 s sigmas (0: none)
+    double model_sigmas = CalibratorOptions{}.transient_sigmas;
+    bool with_cnn = true;
+    double score_at_s = -1;  // score the bias served this long after power-on (-1: at calibration)
+    double sim_tau_s = 0.3;  // sim: transient time constant (s)
+    double model_tau_s = CalibratorOptions{}.transient_tau_s;
+};
+
+Score run(const Setup& setup, int boots) {
+    auto weights = load_weights(GYROD_WEIGHTS);
+    REQUIRE(weights.ok());
+    CnnModel cnn = std::move(*weights);
+    Score sc;
+    int n_axes = 0;
+    for (int boot = 0; boot < boots; ++boot) {
+        SimConfig c;
+        c.seed = 4242;
+        c.boot = uint32_t(boot);
+        const double sigma_1s = c.error.arw_rad_s_sqrt_hz;  // sigma of a 1 s mean (rad/s)
+        c.error.transient_rad_s = setup.transient_sigmas * sigma_1s;
+        c.error.transient_tau_s = setup.sim_tau_s;
+        GyroSimulator sim(c);
+        BiasPrior prior;
+        if (setup.prior_sigma_in_1s > 0) {
+            // A prior centred on the truth with its stated sigma, drawn apart from the boot.
+            Rng rng(mix_seed(99, uint64_t(boot)));
+            prior.valid = true;
+            prior.sigma_rad_s = Vec3::Constant(setup.prior_sigma_in_1s * sigma_1s);
+            for (int a = 0; a < 3; ++a)
+                prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
+        }
+        CalibratorOptions opt;
+        opt.transient_sigmas = setup.model_sigmas;
+        opt.transient_tau_s = setup.model_tau_s;
+        Calibrator cal(opt, c.rate_hz, prior, setup.with_cnn ? &cnn : nullptr);
+        ImuSample s;
+        SimTruth t;
+        for (int i = 0; i < int(4 * c.rate_hz); ++i) {
+            sim.next(s, t);
+            cal.update(s);
+            if (setup.score_at_s < 0 ? cal.estimate().state == CalState::Calibrated
+                                     : double(sim.index()) / c.rate_hz >= setup.score_at_s)
+                break;
+        }
+        const BiasEstimate& e = cal.estimate();
+        if (setup.score_at_s < 0) REQUIRE(e.state == CalState::Calibrated);
+        sc.mean_t_s += double(sim.index()) / c.rate_hz;
+        // Scored against the bias that stays: the transient's remainder is gone within a second more.
+        const Vec3 settled = t.bias_rad_s - t.transient_rad_s;
+        for (int a = 0; a < 3; ++a) {
+            const double err = e.bias_rad_s[a] - settled[a];
+            sc.rms_error += err * err;
+            sc.within_1sigma += std::abs(err) <= e.sigma_rad_s[a] ? 1 : 0;
+            sc.within_3sigma += std::abs(err) <= 3 * e.sigma_rad_s[a] ? 1 : 0;
+            ++n_axes;
+        }
+    }
+    sc.rms_error = std::sqrt(sc.rms_error / n_axes);
+    sc.within_1sigma /= n_axes;
+    sc.within_3sigma /= n_axes;
+    sc.mean_t_s /= boots;
+    return sc;
+}
+
+void print(const char* name, const Score& s) {
+    std::printf("%-44s rms %.4f mrad/s  within 1 sigma %.3f  3 sigma %.3f  calibrated at %.2f s\n", name,
+                s.rms_error * 1e3, s.within_1sigma, s.within_3sigma, s.mean_t_s);
+}
+
+}  // namespace
+
+TEST_CASE("sim: draws a power-on transient per boot that settles with its time constant", "[sim][transient]") {
+    SimConfig c;
+    c.seed = 7;
+    c.error.transient_rad_s = 3e-3;
+    c.error.transient_tau_s = 0.3;
+    GyroSimulator a(c), b(c);
+    c.boot = 1;
+    GyroSimulator other_boot(c);
+    CHECK(a.transient_rad_s() == b.transient_rad_s());
+    CHECK(a.transient_rad_s() != other_boot.transient_rad_s());
+    for (int ax = 0; ax < 3; ++ax) CHECK(std::abs(a.transient_rad_s()[ax]) == Approx(3e-3).margin(1.5e-3));
+    CHECK(a.transient_tau_s() == Approx(0.3).margin(0.15));
+    ImuSample s;
+    SimTruth t;
+    a.next(s, t);
+    CHECK(t.transient_rad_s.isApprox(a.transient_rad_s(), 1e-12));
+    for (int i = 1; i < int(a.transient_tau_s() * c.rate_hz); ++i) a.next(s, t);
+    CHECK(t.transient_rad_s.isApprox(a.transient_rad_s() * std::exp(-1.0), 0.02));
+    // Off, the boot is the same as before the transient existed.
+    SimConfig off = c;
+    off.error.transient_rad_s = 0;
+    GyroSimulator x(off), y(off);
+    ImuSample sx, sy;
+    SimTruth tx, ty;
+    x.next(sx, tx);
+    CHECK(tx.transient_rad_s.isZero());
+}
+
+TEST_CASE("a power-on transient of 3 sigma costs at most 1.2x at calibration and sigma still covers",
+          "[sim][transient][pipeline]") {
+    const int boots = 300;
+    for (double at : {-1.0, 1.0})
+        for (double prior : {0.0, 2.0, 0.7}) {
+            INFO("prior of " << prior << " sigmas of a 1 s mean (0: none), scored at " << at << " s (-1: calibration)");
+            Setup clean{0.0, prior};
+            clean.score_at_s = at;
+            Setup transient = clean;
+            transient.transient_sigmas = 3.0;
+            const Score c = run(clean, boots), t = run(transient, boots);
+            std::printf("%s, prior %.1f sigma_1s:\n", at < 0 ? "at calibration" : "1 s after power-on", prior);
+            print("  clean boots", c);
+            print("  3-sigma transient, tau 0.3 s", t);
+            CHECK(t.rms_error <= 1.2 * c.rms_error);
+            CHECK(t.within_1sigma >= 0.6);
+            CHECK(t.within_3sigma >= 0.99);
+        }
+}
+
+TEST_CASE("the transient model earns its place when the settling outlasts the detector's start", "[sim][transient]") {
+    // tau 0.75 s: the still decision comes before the transient is gone.
+    Setup slow{3.0, 2.0};
+    slow.sim_tau_s = 0.75;
+    Setup unmodelled = slow;
+    unmodelled.model_sigmas = 0;
+    const Score m = run(slow, 300), u = run(unmodelled, 300);
+    print("3-sigma transient, tau 0.75 s, modelled", m);
+    print("3-sigma transient, tau 0.75 s, not modelled", u);
+    CHECK(m.rms_error < 0.95 * u.rms_error);
+    CHECK(m.within_1sigma > u.within_1sigma);
+}
+
+// Hidden: the table behind the defaults (run with "[transient-table]").
+TEST_CASE("transient model grid", "[.][transient-table]") {
+    for (double sim_tau : {0.3, 0.75})
+        for (double prior : {0.0, 2.0})
+            for (double at : {-1.0, 1.0}) {
+                std::printf("sim tau %.2f s, prior %.1f sigma_1s, scored %s\n", sim_tau, prior,
+                            at < 0 ? "at calibration" : "1 s after power-on");
+                Setup clean{0.0, prior, 0.0, true, at, sim_tau};
+                print("  clean, not modelled", run(clean, 300));
+                for (double model_sigmas : {0.0, 2.0, 3.0})
+                    for (double model_tau : {0.3, 0.5, 0.75}) {
+                        if (model_sigmas == 0 && model_tau != 0.3) continue;
+                        char name[96];
+                        std::snprintf(name, sizeof name, "  3 sigma, model %.0f sigma tau %.2f", model_sigmas,
+                                      model_tau);
+                        print(name, run({3.0, prior, model_sigmas, true, at, sim_tau, model_tau}, 300));
+                        Setup c2 = clean;
+                        c2.model_sigmas = model_sigmas;
+                        c2.model_tau_s = model_tau;
+                        std::snprintf(name, sizeof name, "  clean, model %.0f sigma tau %.2f", model_sigmas, model_tau);
+                        if (model_sigmas > 0) print(name, run(c2, 300));
+                    }
+            }
+}
