@@ -184,6 +184,7 @@ void Daemon::feed_virtual(VirtualDevice& v, size_t member, const Sample& s, cons
     in.bias_rad_s = e.bias_rad_s;
     in.corrected_rad_s = s.gyro_rad_s - e.bias_rad_s;
     in.sigma_rad_s = e.sigma_rad_s;
+    if (Device* m = v.members[member]; m && m->cal) in.sigma_floor_rad_s = m->cal->sigma_floor_rad_s();
     v.fusion->add(member, in, d_arrival_ns);
     ArraySample out;
     while (v.fusion->next(out, d_arrival_ns)) {

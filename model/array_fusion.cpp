@@ -44,6 +44,7 @@ void ArrayFusion::add(size_t i, const ArrayMemberInput& in, int64_t now_ns) {
     s.raw += in.raw_rad_s;
     s.bias += in.bias_rad_s;
     s.sigma += in.sigma_rad_s;
+    s.floor += in.sigma_floor_rad_s;
     ++s.n;
     m.newest_slot = std::max(m.newest_slot, k);
     newest_slot_ = std::max(newest_slot_, k);
@@ -72,6 +73,7 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
         const int64_t k = next_slot_++;
         // Members with data in the slot: their means, and the learned noise.
         std::array<Vec3, kMaxArrayMembers> mean{}, raw{}, bias{}, sigma{};
+        std::array<double, kMaxArrayMembers> floor{};
         std::array<bool, kMaxArrayMembers> has{};
         for (size_t i = 0; i < n_; ++i) {
             Member& m = m_[i];
@@ -92,6 +94,7 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
             raw[i] = s.raw / double(s.n);
             bias[i] = s.bias / double(s.n);
             sigma[i] = s.sigma / double(s.n);
+            floor[i] = s.floor / double(s.n);
             if (m.have_prev) {
                 const double d2 = (mean[i] - m.prev).squaredNorm() / 3 / 2;  // per axis, halved: white noise
                 m.diff_var = m.diff_var == 0 ? d2 : m.diff_var + 0.01 * (d2 - m.diff_var);
@@ -120,6 +123,7 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
         ArraySample s;
         s.t_ns = origin_ns_ + (k + 1) * period_ns_;
         Vec3 var = Vec3::Zero();
+        double common_floor = 0;
         for (size_t i = 0; i < n_; ++i) {
             state_[i].weight = wsum > 0 ? w[i] / wsum : 0;
             state_[i].noise_rad_s = std::sqrt(m_[i].diff_var);
@@ -128,10 +132,13 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
             s.corrected_rad_s += wi * mean[i];
             s.raw_rad_s += wi * raw[i];
             s.bias_rad_s += wi * bias[i];
-            var += wi * wi * sigma[i].cwiseProduct(sigma[i]);  // members' bias errors are independent
+            // The members' estimation errors are independent; their wander is not.
+            const Vec3 own = (sigma[i].cwiseProduct(sigma[i]) - Vec3::Constant(floor[i] * floor[i])).cwiseMax(0.0);
+            var += wi * wi * own;
+            common_floor += wi * floor[i];
             ++s.contributors;
         }
-        s.sigma_rad_s = var.cwiseSqrt();
+        s.sigma_rad_s = (var + Vec3::Constant(common_floor * common_floor)).cwiseSqrt();
         if (++window_fill_ >= window_slots_) {
             judge_window();
             window_fill_ = 0;

@@ -38,6 +38,9 @@ struct ArrayMemberInput {
     Vec3 corrected_rad_s = Vec3::Zero();  // raw - bias, body frame
     Vec3 raw_rad_s = Vec3::Zero();
     Vec3 bias_rad_s = Vec3::Zero(), sigma_rad_s = Vec3::Zero();
+    // The part of sigma that is bias wander (the flicker floor): temperature moves
+    // the members together, so it is taken as common to them and does not average down.
+    double sigma_floor_rad_s = 0;
 };
 
 struct ArraySample {
@@ -79,6 +82,7 @@ private:
     struct Slot {
         int64_t index = -1;  // grid slot number it holds
         Vec3 corrected = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero(), sigma = Vec3::Zero();
+        double floor = 0;
         int n = 0;
     };
     struct Member {

@@ -44,11 +44,18 @@ struct CalibratorOptions {
     double rrw_rad_s_sqrt_s = 0;        // K of the device, when known: adds to the process noise (rad/s/sqrt(s))
     double bias_instability_rad_s = 0;  // B of the device, when known: adds as a random walk reaching
                                         // twice the flicker floor's variance in 100 s (rad/s)
-    double transient_sigmas = 2.0;      // 1-sigma prior of the power-on transient's amplitude, in sigmas
-                                        // of a 1 s mean (-); 0 = not modelled
-    double transient_tau_s = 0.5;       // the transient's settling time constant (s); longer than the
-                                        // typical 0.3 s, as a too-short one costs more than a too-long
-    double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
+    double assumed_bias_instability_rad_s = 3e-5;  // B for the sigma floor when the device's is unknown (rad/s)
+    double transient_sigmas = 2.0;                 // 1-sigma prior of the power-on transient's amplitude, in sigmas
+                                                   // of a 1 s mean (-); 0 = not modelled
+    double transient_tau_s = 0.5;                  // the transient's settling time constant (s); longer than the
+                                                   // typical 0.3 s, as a too-short one costs more than a too-long
+    double process_noise_rad_s_sqrt_s() const;     // the combined random-walk density used (rad/s/sqrt(s))
+    // The bias also wanders on time scales shorter than the estimator can follow
+    // (flicker): by about B around any average of it. The sigma served never
+    // claims less (rad/s).
+    double sigma_floor_rad_s() const {
+        return bias_instability_rad_s > 0 ? bias_instability_rad_s : assumed_bias_instability_rad_s;
+    }
 };
 
 // What the model knows before this boot's data (from the state store).
@@ -91,6 +98,7 @@ public:
     void recalibrate();
     void set_stationary_hint(int hint) { detector_.set_hint(hint); }
     void set_motion_veto(bool veto) { detector_.set_veto(veto); }
+    double sigma_floor_rad_s() const { return opt_.sigma_floor_rad_s(); }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }

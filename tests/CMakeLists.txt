@@ -81,7 +81,8 @@ gyrod_test(sim_tests sim
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp
   sim/test_transient.cpp
-  sim/test_array_still.cpp)
+  sim/test_array_still.cpp
+  sim/test_sigma_honesty.cpp)
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
   system/test_gyro_eval.cpp

@@ -2,6 +2,7 @@
 // Xsens DOT recordings x_stat_1..6 as one array, through the real gyrod.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -155,15 +156,16 @@ TEST_CASE(
         }
     REQUIRE(serving >= 5);
     truth /= double(serving);
-    // The stepped member kept in would be 5/6 mrad/s off. The bound is one IMU's 10 s mean error
-    // (0.083 mrad/s per axis on these recordings), not 3 sigma: after a minute of refining the
-    // members' calibrators claim a sigma (about 2e-5 rad/s) below their own bias drift, and the
-    // array inherits it (4.4 sigma here; docs/arrays.md, Limits).
+    // The stepped member kept in would be 5/6 mrad/s off. The members' sigma carries their
+    // bias wander (the flicker floor), so the array's does too and 3 sigma holds.
     for (int a = 0; a < 3; ++a) {
         const double bias = st["bias"][size_t(a)].get<double>(), sigma = st["bias_sigma"][size_t(a)].get<double>();
         INFO("axis " << a << ": bias " << bias << " label mean of the " << serving << " serving " << truth[a]
                      << " sigma " << sigma);
-        CHECK(std::fabs(bias - truth[a]) <= 0.083e-3);
+        std::printf("after the exclusion, axis %d: %.2f sigma off (sigma %.2g rad/s)\n", a,
+                    std::fabs(bias - truth[a]) / sigma, sigma);
+        CHECK(std::fabs(bias - truth[a]) <= 3 * sigma);
+        CHECK(std::fabs(bias - truth[a]) <= 0.083e-3);  // and no worse than one IMU's 10 s mean
     }
 }
 
