@@ -30,7 +30,7 @@ std::vector<EvalRecording> boots(const std::string& scenario, uint64_t seed, int
 }
 }  // namespace
 
-TEST_CASE("the CNN never loses to the mean on white noise (<= 1.03x at every T)", "[sim][cnn]") {
+TEST_CASE("the CNN never loses to the mean on white noise (<= 1.001x at every T: the fixed gate)", "[sim][cnn]") {
     CnnModel cnn = shipped();
     EvalOptions o;
     o.methods = {"mean", "cnn"};
@@ -39,7 +39,7 @@ TEST_CASE("the CNN never loses to the mean on white noise (<= 1.03x at every T)"
     REQUIRE(r.ok());
     for (double t : o.windows_s) {
         INFO("T " << t);
-        CHECK(r->protocols.at("all").at("cnn").at(window_key(t)).gamma_pct <= 103.0);
+        CHECK(r->protocols.at("all").at("cnn").at(window_key(t)).gamma_pct <= 100.1);
     }
 }
 
