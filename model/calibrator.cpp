@@ -238,6 +238,7 @@ void Calibrator::run_cnn() {
     }
     est_.bias_rad_s = x;
     P_ = P;
+    P_cross_.setZero();  // the CNN's estimate replaces the blocks', and with them their link to the transient
     est_.method = prior_.valid ? BiasMethod::Fused : BiasMethod::Cnn;
 }
 
