@@ -133,7 +133,7 @@ Status Daemon::add_virtual_devices() {
                                   "virtual device " + spec->name + ": no device " + m + " (the devices: " + ids + ")");
             }
         }
-        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(*spec)));
+        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(*spec), opt_.array));
         VirtualDevice& v = *virtuals_.back();
         v.log.info("virtual device over %zu members", v.spec.members.size());
     }

@@ -42,13 +42,13 @@ Result<VirtualSpec> parse_virtual_spec(std::string_view text) {
     return v;
 }
 
-VirtualDevice::VirtualDevice(int index_, VirtualSpec spec_)
+VirtualDevice::VirtualDevice(int index_, VirtualSpec spec_, const ArrayOptions& options)
     : index(index_),
       spec(std::move(spec_)),
       id(spec.name),
       id_json(json_quote(spec.name)),
       log("daemon", spec.name),
-      vote(spec.members.size(), ArrayOptions{}.motion_hold_s, ArrayOptions{}.motion_votes) {}
+      vote(spec.members.size(), options.motion_hold_s, options.motion_votes) {}
 
 CalState VirtualDevice::array_state() const {
     if (!fusion) return CalState::Prior;

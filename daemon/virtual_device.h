@@ -25,7 +25,7 @@ struct VirtualSpec {
 Result<VirtualSpec> parse_virtual_spec(std::string_view text);
 
 struct VirtualDevice {
-    VirtualDevice(int index, VirtualSpec spec);
+    VirtualDevice(int index, VirtualSpec spec, const ArrayOptions& options);
 
     int index;
     VirtualSpec spec;
