@@ -312,7 +312,11 @@ with gyrod.Client() as c:
   quietly inside sh -c 'dpkg -i /var/tmp/gyrod-debs/gyrod_*.deb'
   check "a reinstall starts the socket again" is_active gyrod.socket
   check "and calibrates again" quietly inside gyroctl wait --state calibrated --timeout 30
-  restored() { inside journalctl -u gyrod.service --since "@$t" -o cat 2>/dev/null | grep -q "restored state"; }
+  restored() {
+    local journal  # taken whole: `journalctl | grep -q` can fail by SIGPIPE under pipefail
+    journal=$(inside journalctl -u gyrod.service --since "@$t" -o cat 2>/dev/null) || true
+    grep -q "restored state" <<<"$journal"
+  }
   check "the reinstalled gyrod found the calibration of before" wait_for 10 restored
 
   quietly inside dpkg -P gyrod

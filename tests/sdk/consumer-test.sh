@@ -52,9 +52,12 @@ out=$(LD_LIBRARY_PATH=$libdir "$work/consumer-pc" "$work/s" 200) || fail "the pk
 echo "ok: built with pkg-config ($(pkg-config --modversion gyrod-client)): $out" | tr '\n' ' '
 echo
 # Nothing from the build tree leaked in: the consumer runs on the installed library.
-ldd "$work/consumer-pc" | grep -q "$build" && fail "the consumer links the build tree's library"
-LD_LIBRARY_PATH=$libdir ldd "$work/consumer-pc" | grep -q "$libdir/libgyrod-client.so.0" ||
-  fail "the consumer does not use the installed library"
+# (ldd's output is taken whole first: with pipefail, `ldd | grep -q` fails at random
+# when grep's early exit hands ldd a SIGPIPE.)
+libs=$(ldd "$work/consumer-pc")
+grep -q "$build" <<<"$libs" && fail "the consumer links the build tree's library"
+libs=$(LD_LIBRARY_PATH=$libdir ldd "$work/consumer-pc")
+grep -q "$libdir/libgyrod-client.so.0" <<<"$libs" || fail "the consumer does not use the installed library: $libs"
 
 # CMake find_package
 cmake -S "$here" -B "$work/cmake-build" -G Ninja -DCMAKE_PREFIX_PATH="$work/root$prefix" \
