@@ -201,6 +201,7 @@ void Daemon::feed_virtual(VirtualDevice& v, size_t member, const Sample& s, cons
     }
     for (size_t k; v.fusion->take_health_change(k);) {
         const ArrayMemberState& m = v.fusion->member(k);
+        v.vote.set_voting(k, m.health == MemberHealth::Healthy);  // members out of the array have no vote
         const std::string& who = v.spec.members[k];
         if (m.health == MemberHealth::Healthy)
             v.log.notice("member %s taken back: it agrees with the others again", who.c_str());
@@ -465,9 +466,6 @@ void Daemon::on_sample(Device& d, const Sample& s) {
         const StillDecision& own = cal.last_decision();
         v->vote.set_member(member, own.ready && !own.own_still, s.t_ns);
         feed_virtual(*v, member, s, e, d.last_arrival_ns);
-        if (v->fusion)
-            for (size_t k = 0; k < v->members.size(); ++k)
-                v->vote.set_voting(k, v->fusion->member(k).health == MemberHealth::Healthy);
         if (v->vote.moving(s.t_ns) != v->moving) {
             v->moving = !v->moving;
             v->log.debug("array %s: the members' motion veto %s", v->moving ? "moves" : "is still",

@@ -73,8 +73,7 @@ void Calibrator::set_state(CalState s) {
 
 Vec3 Calibrator::sigma_at(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
-    if (!have_time_) return (P_ + Vec3::Constant(floor * floor)).cwiseSqrt();
-    const double dt = std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
+    const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     return (P_ + Vec3::Constant(q_ * q_ * dt + floor * floor)).cwiseSqrt();
 }
 

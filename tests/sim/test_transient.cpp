@@ -111,12 +111,12 @@ TEST_CASE("sim: draws a power-on transient per boot that settles with its time c
     CHECK(t.transient_rad_s.isApprox(a.transient_rad_s(), 1e-12));
     for (int i = 1; i < int(a.transient_tau_s() * c.rate_hz); ++i) a.next(s, t);
     CHECK(t.transient_rad_s.isApprox(a.transient_rad_s() * std::exp(-1.0), 0.02));
-    // Off, the boot is the same as before the transient existed.
+    // Off, the truth carries no transient.
     SimConfig off = c;
     off.error.transient_rad_s = 0;
-    GyroSimulator x(off), y(off);
-    ImuSample sx, sy;
-    SimTruth tx, ty;
+    GyroSimulator x(off);
+    ImuSample sx;
+    SimTruth tx;
     x.next(sx, tx);
     CHECK(tx.transient_rad_s.isZero());
 }
