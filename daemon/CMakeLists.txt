@@ -2,6 +2,7 @@
 add_library(gyrod_daemon STATIC
   calibration_record.cpp
   config.cpp
+  configuration.cpp
   daemon.cpp
   device.cpp
   event_loop.cpp

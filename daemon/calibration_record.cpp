@@ -49,6 +49,9 @@ std::optional<DeviceState> CalibrationRecord::next_state(const BootCalibration& 
     }
     stored_ = s;
     last_save_ns_ = now_ns;
+    saved_any_ = true;
+    saved_updates_ = e.updates;
+    saved_state_ = e.state;
     return s;
 }
 

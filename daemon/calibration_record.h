@@ -41,6 +41,10 @@ public:
     // After each estimate update: a first calibration or a finished one asks for a write.
     void on_update(const BiasEstimate& e, bool calibration_done);
     void request_save() { save_requested_ = true; }
+    // Whether the estimate moved on since the last write (new still blocks, a new state).
+    bool changed_since_save(const BiasEstimate& e) const {
+        return !saved_any_ || e.updates != saved_updates_ || e.state != saved_state_;
+    }
     // Why a write is due now ("calibrated", "periodic"), or nullptr.
     const char* due(int64_t now_ns, double min_interval_s) const;
     // The state to write, with this boot's history entry; nullopt when this
@@ -53,6 +57,9 @@ private:
     std::optional<DeviceState> stored_;
     bool save_requested_ = false, calibrated_this_boot_ = false, boot_entry_written_ = false;
     int64_t last_save_ns_ = 0;
+    bool saved_any_ = false;
+    uint64_t saved_updates_ = 0;
+    CalState saved_state_ = CalState::Prior;
 };
 
 }  // namespace gyrod

@@ -21,6 +21,8 @@ namespace {
 Error sys_error(Errc code, const std::string& what, int e) { return Error{code, e, what + ": " + std::strerror(e)}; }
 
 json parse_json(std::string_view line) { return json::parse(line.begin(), line.end(), nullptr, false); }
+// Never throws: a device name that is not UTF-8 goes out with U+FFFD, as gyrod sends it.
+std::string text(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
 
 std::string str(const json& j, const char* key) {
     return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
@@ -291,7 +293,7 @@ DeviceStatus device_status_of(const json& d) {
 
 Result<DaemonStatus> Client::status(const std::string& device, int timeout_ms) {
     const json req = device_request("status", device);
-    auto line = request(req.dump(), "STATUS", timeout_ms);
+    auto line = request(text(req), "STATUS", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
     if (j.is_discarded() || !j.is_object()) return Error{Errc::protocol, 0, "malformed STATUS line"};
@@ -323,7 +325,7 @@ Result<std::vector<DeviceInfo>> Client::devices(int timeout_ms) {
 
 Result<std::vector<std::string>> Client::recalibrate(const std::string& device, int timeout_ms) {
     const json req = device_request("recalibrate", device);
-    auto line = request(req.dump(), "RECALIBRATE", timeout_ms);
+    auto line = request(text(req), "RECALIBRATE", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
     std::vector<std::string> out;
@@ -338,14 +340,14 @@ Result<std::string> Client::reload(int timeout_ms) { return request(R"({"cmd":"r
 namespace {
 StoredCalibration stored_of(const json& d) {
     StoredCalibration s{str(d, "device"), str(d, "file"), "", str(d, "message")};
-    if (d.contains("state") && d["state"].is_object()) s.state_json = d["state"].dump();
+    if (d.contains("state") && d["state"].is_object()) s.state_json = text(d["state"]);
     return s;
 }
 }  // namespace
 
 Result<std::vector<StoredCalibration>> Client::stored_calibrations(const std::string& device, int timeout_ms) {
     const json req = device_request("state", device);
-    auto line = request(req.dump(), "STATE", timeout_ms);
+    auto line = request(text(req), "STATE", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
     std::vector<StoredCalibration> out;
@@ -357,7 +359,7 @@ Result<std::vector<StoredCalibration>> Client::stored_calibrations(const std::st
 
 Result<std::vector<std::string>> Client::forget(const std::string& device, int timeout_ms) {
     const json req = device_request("forget", device);
-    auto line = request(req.dump(), "FORGET", timeout_ms);
+    auto line = request(text(req), "FORGET", timeout_ms);
     if (!line.ok()) return line.error();
     const json j = parse_json(*line);
     std::vector<std::string> out;
@@ -373,7 +375,7 @@ Result<StoredCalibration> Client::import_calibration(const std::string& state_js
     if (!state.is_object()) return Error{Errc::invalid_argument, 0, "the state to import is not a JSON object"};
     json req{{"cmd", "import"}, {"state", std::move(state)}};
     if (!device.empty()) req["device"] = device;
-    auto line = request(req.dump(), "IMPORT", timeout_ms);
+    auto line = request(text(req), "IMPORT", timeout_ms);
     if (!line.ok()) return line.error();
     return stored_of(parse_json(*line));
 }
@@ -384,7 +386,7 @@ Status Client::watch(const WatchOptions& o, int timeout_ms) {
     if (o.rate_hz > 0) req["rate"] = o.rate_hz;
     if (o.raw) req["raw"] = true;
     if (o.binary) req["format"] = "binary";
-    auto line = request(req.dump(), "WATCH", timeout_ms);
+    auto line = request(text(req), "WATCH", timeout_ms);
     if (!line.ok()) return line.error();
     binary_ = o.binary;
     return Ok{};

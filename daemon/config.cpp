@@ -2,8 +2,10 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <cmath>
 #include <map>
 #include <sstream>
+#include <type_traits>
 
 #include "daemon/protocol.h"
 #include "daemon/virtual_device.h"
@@ -20,10 +22,31 @@ struct Flags {
     std::string config, debug;
 };
 
+// A number in [lo, hi], checked on the text before CLI11 converts it:
+// CLI::Range tests `v < lo || v > hi`, which NaN passes. One rule for every
+// numeric option: a finite number (parse_number's rules), within the range.
+CLI::Validator finite_in(double lo, double hi, bool integer) {
+    const std::string range = "[" + CLI::detail::to_string(lo) + " - " + CLI::detail::to_string(hi) + "]";
+    return CLI::Validator(
+        [lo, hi, integer, range](std::string& text) -> std::string {
+            double v = 0;
+            const std::string_view t = trim(text, " \t");
+            if (parse_number(t, v) != NumberVerdict::Ok)
+                return "Value " + text + " not in range " + range + ": not a finite number";
+            if (integer && v != std::floor(v))
+                return "Value " + text + " not in range " + range + ": not a whole number";
+            if (!(v >= lo && v <= hi)) return "Value " + text + " not in range " + range;
+            return std::string();
+        },
+        range);
+}
+
 // An option with its range [lo, hi] and its default shown in --help.
 template <class T, class R>
 void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, R lo, R hi) {
-    app.add_option(flag, value, what)->check(CLI::Range(lo, hi))->capture_default_str();
+    app.add_option(flag, value, what)
+        ->check(finite_in(double(lo), double(hi), std::is_integral_v<T>))
+        ->capture_default_str();
 }
 
 // Every option, with its range check; used for the config file too.

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "daemon/configuration.h"
 #include "daemon/systemd.h"
 #include "model/base/clock.h"
 #include "model/base/file.h"
@@ -32,15 +33,16 @@ Daemon::~Daemon() = default;
 
 Status Daemon::setup() {
     start_ns_ = monotonic_ns();
-    if (auto st = setup_signals(); !st.ok()) return st;           // 1. event loop and signals
-    setup_state_dir();                                            // 2. state directory and its writer thread
-    load_cnn();                                                   // 3. the CNN for the first still window
-    if (auto st = add_configured_devices(); !st.ok()) return st;  // 4. the sources; those there start now
-    if (auto st = add_virtual_devices(); !st.ok()) return st;     //    and the virtual devices over them
-    setup_realtime();                                             // 5. SCHED_FIFO and locked memory
-    if (auto st = setup_gpio(); !st.ok()) return st;              // 6. status LED, button, stationary input
-    if (auto st = setup_server(); !st.ok()) return st;            // 7. the socket (bound or passed by systemd)
-    return setup_tick();                                          // 8. housekeeping, fast enough for the watchdog
+    if (auto st = setup_signals(); !st.ok()) return st;    // 1. event loop and signals
+    if (auto st = setup_state_dir(); !st.ok()) return st;  // 2. state directory, its lock and writer
+    load_cnn();                                            // 3. the CNN for the first still window
+    if (auto st = add_configured_devices(); !st.ok())
+        return st;                                      // 4. the sources (those there start now)
+                                                        //    and the virtual devices over them
+    setup_realtime();                                   // 5. SCHED_FIFO and locked memory
+    if (auto st = setup_gpio(); !st.ok()) return st;    // 6. status LED, button, stationary input
+    if (auto st = setup_server(); !st.ok()) return st;  // 7. the socket (bound or passed by systemd)
+    return setup_tick();                                // 8. housekeeping, fast enough for the watchdog
 }
 
 Status Daemon::setup_signals() {
@@ -69,12 +71,21 @@ void Daemon::on_signal() {
     }
 }
 
-void Daemon::setup_state_dir() {
-    if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST)
-        log_.warn("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(), std::strerror(errno));
-    if (auto st = store_.check_dir(); !st.ok())
-        log_.error("%s; serving without persistence", st.error().message.c_str());
+Status Daemon::setup_state_dir() {
     writer_ = std::make_unique<StateWriter>(store_, opt_.state.write_retry_interval_s);
+    if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST) {
+        log_.warn("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(), std::strerror(errno));
+        return Ok{};
+    }
+    if (auto st = store_.check_dir(); !st.ok()) {
+        log_.error("%s; serving without persistence", st.error().message.c_str());
+        return Ok{};
+    }
+    // One gyrod per state dir: two would overwrite each other's calibrations.
+    auto lock = lock_state_dir(opt_.state.state_dir);
+    if (!lock.ok()) return lock.error();
+    state_lock_ = std::move(*lock);
+    return Ok{};
 }
 
 namespace {
@@ -98,42 +109,16 @@ void Daemon::load_cnn() {
               (unsigned long long)cnn_->metadata().seed);
 }
 
-// A URI that does not parse is a configuration error, fatal at startup; a
-// device that is not there yet is not.
+// A configuration that does not check (check_configuration) is fatal at
+// startup; a device that is not there yet is not.
 Status Daemon::add_configured_devices() {
-    for (const std::string& uri : opt_.sources) {
-        auto src = make_source(uri);
-        if (!src.ok()) return src.error();
-        for (const auto& other : devices_)
-            if (other->configured_id == (*src)->device_id())
-                return make_error(EINVAL, "two sources have the same device id " + other->configured_id);
-        add_device(uri, std::move(*src));
-    }
+    auto conf = check_configuration(opt_);
+    if (!conf.ok()) return conf.error();
+    for (size_t i = 0; i < opt_.sources.size(); ++i) add_device(opt_.sources[i], std::move(conf->sources[i]));
     const int64_t now = monotonic_ns();
     for (auto& d : devices_) start_device(*d, now);
-    return Ok{};
-}
-
-Status Daemon::add_virtual_devices() {
-    for (const std::string& text : opt_.virtuals) {
-        auto spec = parse_virtual_spec(text);
-        if (!spec.ok()) return spec.error();
-        for (const auto& d : devices_)
-            if (d->configured_id == spec->name)
-                return make_error(EINVAL, "virtual device " + spec->name + ": a device has that id");
-        for (const auto& v : virtuals_)
-            if (v->id == spec->name) return make_error(EINVAL, "two virtual devices are called " + spec->name);
-        for (const std::string& m : spec->members) {
-            const bool known = std::any_of(devices_.begin(), devices_.end(),
-                                           [&](const auto& d) { return d->configured_id == m || d->id == m; });
-            if (!known) {
-                std::string ids;
-                for (const auto& d : devices_) ids += (ids.empty() ? "" : ", ") + d->configured_id;
-                return make_error(EINVAL,
-                                  "virtual device " + spec->name + ": no device " + m + " (the devices: " + ids + ")");
-            }
-        }
-        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(*spec), opt_.array));
+    for (VirtualSpec& spec : conf->virtuals) {
+        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(spec), opt_.array));
         VirtualDevice& v = *virtuals_.back();
         v.log.info("virtual device over %zu members", v.spec.members.size());
     }
@@ -334,7 +319,7 @@ void Daemon::start_device(Device& d, int64_t now) {
 // At the first sample: the id and rate are final, so the state file is read
 // and the calibrator made.
 void Daemon::attach_calibration(Device& d) {
-    const std::string id = d.source->device_id();
+    const std::string id = normalize_device_id(d.source->device_id());
     if (id != d.id) {
         if (find_device(id)) {
             d.log.error("is the same device as %s (id %s); stopping it", d.uri.c_str(), id.c_str());
@@ -461,6 +446,8 @@ void Daemon::on_sample(Device& d, const Sample& s) {
         d.log.warn("rejected %" PRIu64 " non-finite or absurd (> %.3f rad/s) bias measurements", e.rejected,
                    opt_.calibrator.max_abs_bias_rad_s);
     d.rejected_logged = e.rejected;
+    // Whatever the bias, no corrected rate beyond the sensor's range leaves gyrod.
+    if ((s.gyro_rad_s - e.bias_rad_s).cwiseAbs().maxCoeff() > opt_.max_abs_rate_rad_s) return d.stats.count_absurd();
     publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
     for (auto& [v, member] : d.arrays) {
         const StillDecision& own = cal.last_decision();
@@ -515,7 +502,7 @@ void Daemon::log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns) {
 // --- Housekeeping ----------------------------------------------------------
 
 void Daemon::persist(Device& d, const char* why) {
-    if (!d.cal || !d.record) return;
+    if (!d.cal || !d.record || d.state_op_pending) return;  // a forget or import decides the file now
     auto s = d.record->next_state(d.boot_calibration(unix_now_s()), monotonic_ns());
     if (!s) return;
     writer_->submit(std::move(*s));  // written (temp, fsync, rename) on the writer thread
@@ -582,13 +569,19 @@ std::string Daemon::reload(const std::string& origin) {
     const Startup s = load_options(config_, fresh, flags);
     std::string problem =
         s.run ? "" : std::string(trim(s.error.rfind("gyrod: ", 0) == 0 ? s.error.substr(7) : s.error));
-    std::vector<std::unique_ptr<Source>> sources;
-    for (size_t i = 0; problem.empty() && i < fresh.sources.size(); ++i) {
-        auto src = make_source(fresh.sources[i]);
-        if (!src.ok())
-            problem = src.error().message;
+    // The same check as at startup; virtual devices may also name the ids
+    // that devices staying on learned from their hardware.
+    std::vector<std::string> running_ids;
+    for (const auto& d : devices_)
+        if (std::find(fresh.sources.begin(), fresh.sources.end(), d->uri) != fresh.sources.end())
+            running_ids.push_back(d->id);
+    CheckedConfiguration checked;
+    if (problem.empty()) {
+        auto conf = check_configuration(fresh, running_ids);
+        if (conf.ok())
+            checked = std::move(*conf);
         else
-            sources.push_back(std::move(*src));
+            problem = conf.error().message;
     }
     if (!problem.empty()) {
         log_.error("reload (%s) refused: %s; the running configuration stays", origin.c_str(), problem.c_str());
@@ -605,7 +598,7 @@ std::string Daemon::reload(const std::string& origin) {
     opt_.no_data_timeout_s = fresh.no_data_timeout_s;
     set_log_verbose(flags.verbose);
     set_log_debug_categories(flags.debug_categories);
-    apply_sources(fresh.sources, std::move(sources), report);
+    apply_sources(fresh.sources, std::move(checked), report);
     opt_.sources = fresh.sources;
     settings_ = s.settings;
     log_.notice("reload (%s): %zu added, %zu removed, %zu restarted, %zu unchanged%s", origin.c_str(),
@@ -616,8 +609,8 @@ std::string Daemon::reload(const std::string& origin) {
 
 // Unchanged URIs keep their device (its calibration, clients and sequence);
 // a URI naming the same device id differently restarts it; the rest come and go.
-void Daemon::apply_sources(const std::vector<std::string>& uris, std::vector<std::unique_ptr<Source>> fresh,
-                           ReloadReport& report) {
+void Daemon::apply_sources(const std::vector<std::string>& uris, CheckedConfiguration checked, ReloadReport& report) {
+    std::vector<std::unique_ptr<Source>>& fresh = checked.sources;
     std::vector<bool> used(uris.size(), false);
     auto find = [&](auto&& match) -> int {
         for (size_t j = 0; j < uris.size(); ++j)
@@ -636,7 +629,7 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, std::vector<std
     }
     const int64_t now = monotonic_ns();
     for (Device* d : pending) {
-        const int j = find([&](size_t k) { return fresh[k]->device_id() == d->configured_id; });
+        const int j = find([&](size_t k) { return checked.source_ids[k] == d->configured_id; });
         stop_device(*d, j >= 0 ? "restarted by a reload" : "removed by a reload");
         server_->notify_watchers(
             d->index, device_line(d->id, "no-data", j >= 0 ? "restarted by a reload" : "removed by a reload"));
@@ -744,7 +737,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
     return s;
 }
 
-std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
+std::optional<std::string> Daemon::handle_request(const Request& r, const ClientInfo& who) {
     if (!r.device.empty() && !find_device(r.device)) {
         VirtualDevice* v = find_virtual(r.device);
         if (!v) return error_line("unknown device \"" + r.device + "\"");
@@ -763,11 +756,12 @@ std::string Daemon::handle_request(const Request& r, const ClientInfo& who) {
             return devices_line(list);
         }
         case Command::Recalibrate: return recalibrate(r, who);
-        case Command::State: return stored_states(r);
+        case Command::State: return stored_states(r, who);
         case Command::Forget: return forget(r, who);
         case Command::Import: return import_state(r, who);
         case Command::Reload:
-            log_.notice("reload requested by client %d (pid %d uid %u)", who.id, int(who.pid), unsigned(who.uid));
+            request_log_(monotonic_ns(), "reload requested by client %d (pid %d uid %u)", who.id, int(who.pid),
+                         unsigned(who.uid));
             return reload("client " + std::to_string(who.id));
         default: return error_line("unsupported command");
     }
@@ -781,59 +775,91 @@ std::string Daemon::recalibrate(const Request& r, const ClientInfo& who) {
         if ((!r.device.empty() && r.device != d->id && !member) || !d->cal) continue;
         d->cal->recalibrate();
         d->last_state = d->cal->estimate().state;
-        d->log.notice("recalibration requested by client %d (pid %d)", who.id, int(who.pid));
+        request_log_(monotonic_ns(), "%s: recalibration requested by client %d (pid %d)", d->id.c_str(), who.id,
+                     int(who.pid));
         done.push_back(d->id);
     }
     return recalibrate_line(done);
 }
 
 // --- Calibration state for operators (gyroctl state) -------------------------
-// Rare, operator-driven requests: they may wait for the state writer's fsync
-// on the event loop; samples queue meanwhile in the sources' buffers.
+// The disk work runs on the state writer's thread, after the writes already
+// submitted; the answer comes back to the loop (EventLoop::post) and goes to
+// the client then. Until it does, that client's next requests wait, and the
+// device's own writes are held back, so they cannot undo a forget or import.
 
-std::string Daemon::stored_states(const Request& r) {
-    std::vector<StoredState> out;
-    for (auto& dp : devices_) {
-        Device& d = *dp;
-        if (!r.device.empty() && r.device != d.id) continue;
-        if (d.cal) persist(d, "state request");  // the newest, if this boot learned something
-    }
-    writer_->flush();
-    for (auto& dp : devices_) {
-        Device& d = *dp;
-        if (!r.device.empty() && r.device != d.id) continue;
-        StoredState st{d.id, store_.path_for(d.id), "", ""};
-        LoadResult lr = store_.load(d.id);
-        if (lr.state)
-            st.state_json = state_object_json(*lr.state);
-        else
-            st.message = lr.message;
-        out.push_back(std::move(st));
-    }
-    return state_line(out);
+std::vector<Device*> Daemon::selected_devices(const std::string& id) {
+    std::vector<Device*> out;
+    for (auto& d : devices_)
+        if (id.empty() || id == d->id) out.push_back(d.get());
+    return out;
 }
 
-std::string Daemon::forget(const Request& r, const ClientInfo& who) {
-    std::vector<StoredState> done;
-    for (auto& dp : devices_) {
-        Device& d = *dp;
-        if (!r.device.empty() && r.device != d.id) continue;
-        writer_->drop(d.id);
-        auto aside = store_.forget(d.id);
-        if (!aside.ok()) return error_line(aside.error().message);
-        // This boot's learning goes too: the sensor may have been swapped.
-        if (d.cal) {
-            calibrate_from(d, std::nullopt);
-            d.last_state = d.cal->estimate().state;
+std::optional<std::string> Daemon::stored_states(const Request& r, const ClientInfo& who) {
+    std::vector<std::string> ids;
+    for (Device* d : selected_devices(r.device)) {
+        // The newest, if this boot learned something since the last write.
+        if (d->cal && d->record && d->record->changed_since_save(d->cal->estimate())) persist(*d, "state request");
+        ids.push_back(d->id);
+    }
+    const int client = who.id;
+    writer_->post([this, ids, client] {
+        std::vector<StoredState> out;
+        for (const std::string& id : ids) {
+            StoredState st{id, store_.path_for(id), "", ""};
+            LoadResult lr = store_.load(id);
+            if (lr.state)
+                st.state_json = state_object_json(*lr.state);
+            else
+                st.message = lr.message;
+            out.push_back(std::move(st));
         }
-        d.log.notice("stored calibration forgotten by client %d (pid %d uid %u)%s%s", who.id, int(who.pid),
-                     unsigned(who.uid), aside->empty() ? "" : "; the old file is ", aside->c_str());
-        done.push_back({d.id, *aside, "", ""});
-    }
-    return forget_line(done);
+        std::string line = state_line(out);
+        loop_.post([this, client, line = std::move(line)] { server_->reply(client, line); });
+    });
+    return std::nullopt;
 }
 
-std::string Daemon::import_state(const Request& r, const ClientInfo& who) {
+std::optional<std::string> Daemon::forget(const Request& r, const ClientInfo& who) {
+    std::vector<std::string> ids;
+    for (Device* d : selected_devices(r.device)) {
+        d->state_op_pending = true;
+        ids.push_back(d->id);
+    }
+    writer_->post([this, ids, who] {
+        std::vector<StoredState> done;
+        std::string error;
+        for (const std::string& id : ids) {
+            writer_->discard(id);
+            auto aside = store_.forget(id);
+            if (!aside.ok()) {
+                error = aside.error().message;
+                break;
+            }
+            done.push_back({id, *aside, "", ""});
+        }
+        loop_.post([this, ids, who, done = std::move(done), error = std::move(error)] {
+            for (const std::string& id : ids)
+                if (Device* d = find_device(id)) d->state_op_pending = false;
+            for (const StoredState& f : done) {
+                Device* d = find_device(f.device_id);
+                if (!d) continue;
+                // This boot's learning goes too: the sensor may have been swapped.
+                if (d->cal) {
+                    calibrate_from(*d, std::nullopt);
+                    d->last_state = d->cal->estimate().state;
+                }
+                request_log_(monotonic_ns(), "%s: stored calibration forgotten by client %d (pid %d uid %u)%s%s",
+                             d->id.c_str(), who.id, int(who.pid), unsigned(who.uid),
+                             f.file.empty() ? "" : "; the old file is ", f.file.c_str());
+            }
+            server_->reply(who.id, error.empty() ? forget_line(done) : error_line(error));
+        });
+    });
+    return std::nullopt;
+}
+
+std::optional<std::string> Daemon::import_state(const Request& r, const ClientInfo& who) {
     auto parsed = parse_state_import(r.state_json, opt_.calibrator.max_abs_bias_rad_s);
     if (!parsed.ok()) return error_line("import: " + parsed.error().message);
     DeviceState s = std::move(*parsed);
@@ -846,28 +872,37 @@ std::string Daemon::import_state(const Request& r, const ClientInfo& who) {
     if (s.method.empty()) s.method = "import";
     if (s.history.empty())  // factory provisioning: one measured bias is one boot's worth of history
         s.history.push_back({s.bias_rad_s, s.sigma_rad_s, s.temp_c, s.has_temp, s.unix_s, s.still_s});
-    writer_->drop(s.device_id);
-    if (auto st = store_.save(s); !st.ok()) return error_line("import: " + st.error().message);
-    if (d->cal) {
-        calibrate_from(*d, s);
-        d->last_state = d->cal->estimate().state;
-    }
-    d->log.notice("calibration imported by client %d (pid %d uid %u): bias [%.6f %.6f %.6f] rad/s, %zu boots", who.id,
-                  int(who.pid), unsigned(who.uid), s.bias_rad_s.x(), s.bias_rad_s.y(), s.bias_rad_s.z(),
-                  s.history.size());
-    return import_line({s.device_id, store_.path_for(s.device_id), state_object_json(s), ""});
+    d->state_op_pending = true;
+    writer_->post([this, s = std::move(s), who]() mutable {
+        writer_->discard(s.device_id);
+        Status saved = store_.save(s);
+        loop_.post([this, s = std::move(s), who, saved = std::move(saved)] {
+            Device* d = find_device(s.device_id);
+            if (d) d->state_op_pending = false;
+            if (!saved.ok()) return server_->reply(who.id, error_line("import: " + saved.error().message));
+            if (d && d->cal) {
+                calibrate_from(*d, s);
+                d->last_state = d->cal->estimate().state;
+            }
+            request_log_(
+                monotonic_ns(),
+                "%s: calibration imported by client %d (pid %d uid %u): bias [%.6f %.6f %.6f] rad/s, %zu boots",
+                s.device_id.c_str(), who.id, int(who.pid), unsigned(who.uid), s.bias_rad_s.x(), s.bias_rad_s.y(),
+                s.bias_rad_s.z(), s.history.size());
+            server_->reply(who.id, import_line({s.device_id, store_.path_for(s.device_id), state_object_json(s), ""}));
+        });
+    });
+    return std::nullopt;
 }
 
 std::string Daemon::status_line() const {
     // e.g. "sim-sim0-s1 calibrating 0.6/1.0 s, 3 clients"
     std::string out;
-    char buf[160];
+    char buf[64];
     for (const auto& dp : devices_) {
         const BiasEstimate e = dp->estimate();
-        const std::string_view state = dp->served_state();
-        std::snprintf(buf, sizeof buf, "%s%s %.*s %.1f/%.1f s", out.empty() ? "" : "; ", dp->id.c_str(),
-                      int(state.size()), state.data(), std::min(e.still_s, e.calib_window_s), e.calib_window_s);
-        out += buf;
+        std::snprintf(buf, sizeof buf, " %.1f/%.1f s", std::min(e.still_s, e.calib_window_s), e.calib_window_s);
+        out += (out.empty() ? "" : "; ") + dp->id + " " + std::string(dp->served_state()) + buf;
     }
     std::snprintf(buf, sizeof buf, ", %zu client%s", server_->client_count(), server_->client_count() == 1 ? "" : "s");
     return out + buf;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "daemon/config.h"
+#include "daemon/configuration.h"
 #include "daemon/device.h"
 #include "daemon/event_loop.h"
 #include "daemon/gpio.h"
@@ -42,7 +43,7 @@ public:
 private:
     // setup(), step by step.
     Status setup_signals();
-    void setup_state_dir();
+    Status setup_state_dir();
     void load_cnn();
     Status add_configured_devices();
     void setup_realtime();
@@ -59,7 +60,6 @@ private:
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
     // Virtual devices: made at setup over the configured members, linked again after a reload.
-    Status add_virtual_devices();
     void link_virtuals();
     void apply_array_veto(Device& d);
     void feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e, int64_t arrival_ns);
@@ -83,16 +83,17 @@ private:
 
     // Reload: the configuration again, applied device by device.
     std::string reload(const std::string& origin);
-    void apply_sources(const std::vector<std::string>& uris, std::vector<std::unique_ptr<Source>> fresh,
-                       ReloadReport& report);
+    void apply_sources(const std::vector<std::string>& uris, CheckedConfiguration checked, ReloadReport& report);
     void report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report);
 
     // Requests.
-    std::string handle_request(const Request& r, const ClientInfo& who);
+    // nullopt: the answer comes later, by Server::reply() (work off the loop).
+    std::optional<std::string> handle_request(const Request& r, const ClientInfo& who);
     std::string recalibrate(const Request& r, const ClientInfo& who);
-    std::string stored_states(const Request& r);
-    std::string forget(const Request& r, const ClientInfo& who);
-    std::string import_state(const Request& r, const ClientInfo& who);
+    std::optional<std::string> stored_states(const Request& r, const ClientInfo& who);
+    std::optional<std::string> forget(const Request& r, const ClientInfo& who);
+    std::optional<std::string> import_state(const Request& r, const ClientInfo& who);
+    std::vector<Device*> selected_devices(const std::string& id);  // "" = all
     Device* find_device(const std::string& id);
     DaemonStatus status(const std::string& only_device) const;
     std::string status_line() const;  // for systemd's STATUS=
@@ -101,6 +102,7 @@ private:
     ConfigSource config_;
     std::map<std::string, std::string> settings_;
     Logger log_;
+    LimitedLog request_log_{log_, LogLevel::Notice};  // what clients ask for: a client in a loop cannot flood the log
     EventLoop loop_;
     std::unique_ptr<Server> server_;
     StateStore store_;
@@ -113,6 +115,7 @@ private:
     std::unique_ptr<GpioController> gpio_;
     int stationary_hint_ = 0;  // the GPIO input's, for calibrators made later
     UniqueFd signal_fd_, tick_fd_;
+    UniqueFd state_lock_;  // flock on the state dir's lock file, held while gyrod runs
     int64_t start_ns_ = 0;
     uint64_t watchdog_us_ = 0;
     int64_t last_watchdog_ns_ = 0;

@@ -1,17 +1,23 @@
 #include "daemon/device.h"
 
+#include <cinttypes>
 #include <cmath>
+#include <cstdio>
 
 #include "daemon/protocol.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 
 bool DeviceStats::count(const Sample& s, double max_abs_rate_rad_s) {
-    if (!s.gyro_rad_s.allFinite() || (s.has_accel && !s.accel_m_s2.allFinite())) {
+    if (!s.gyro_rad_s.allFinite() || (s.has_accel && !s.accel_m_s2.allFinite()) ||
+        (s.has_temp && !std::isfinite(s.temp_c))) {
         ++nonfinite_;  // rejected at the door
         return false;
     }
-    if (s.gyro_rad_s.cwiseAbs().maxCoeff() > max_abs_rate_rad_s) {
+    // A temperature no sensor works at would steer the prior's temperature model anywhere.
+    if (s.gyro_rad_s.cwiseAbs().maxCoeff() > max_abs_rate_rad_s ||
+        (s.has_temp && (s.temp_c < kMinTempC || s.temp_c > kMaxTempC))) {
         ++absurd_;  // beyond any gyro's range: a broken source, not a rotation
         return false;
     }
@@ -50,14 +56,32 @@ CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceN
     return c;
 }
 
+std::string normalize_device_id(std::string_view raw) {
+    std::string id = valid_utf8(raw);
+    if (json_quote(id).size() <= kMaxDeviceIdJsonBytes) return id;
+    // FNV-1a over the whole id, then as much of its start as fits beside it.
+    uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : raw) h = (h ^ c) * 1099511628211ull;
+    char suffix[24];
+    std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, h);
+    std::string head = id;
+    while (!head.empty() && json_quote(head + suffix).size() > kMaxDeviceIdJsonBytes) {
+        head.pop_back();
+        while (!head.empty() && (static_cast<unsigned char>(head.back()) & 0xC0) == 0x80)
+            head.pop_back();  // whole characters
+        if (!head.empty() && static_cast<unsigned char>(head.back()) >= 0xC0) head.pop_back();
+    }
+    return head + suffix;
+}
+
 Device::Device(int index_, std::string uri_, std::unique_ptr<Source> source_)
     : index(index_), uri(std::move(uri_)), source(std::move(source_)), log("daemon", "") {
-    configured_id = source->device_id();
+    configured_id = normalize_device_id(source->device_id());
     set_id(configured_id);
 }
 
 void Device::set_id(const std::string& new_id) {
-    id = new_id;
+    id = normalize_device_id(new_id);
     id_json = json_quote(id);
     log.set_subject(id);
 }

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -20,14 +21,24 @@ namespace gyrod {
 
 struct VirtualDevice;
 
+// A device id as every line and file name can carry it: valid UTF-8, and at
+// most kMaxDeviceIdJsonBytes once JSON-quoted (a longer one keeps its start
+// and gets a hash of the whole, so two long ids stay apart). A source may
+// name its device with any bytes (a label, a file name, device=).
+constexpr size_t kMaxDeviceIdJsonBytes = 128;
+std::string normalize_device_id(std::string_view raw);
+
 // What arrived from a source: samples, gaps in its sequence, what the door
 // rejects for every source alike (non-finite values, rates beyond the sanity
 // limit, times that do not move forward), and the rate measured from sample
 // times.
 class DeviceStats {
 public:
+    static constexpr double kMinTempC = -100, kMaxTempC = 200;  // beyond any sensor's operating range (degC)
     // Counts one sample; false when it is rejected.
     bool count(const Sample& s, double max_abs_rate_rad_s);
+    // A sample whose corrected rate would be beyond the sensor's range: not served.
+    void count_absurd() { ++absurd_; }
     void count_read_error() { ++read_errors_; }
     uint64_t samples() const { return samples_; }
     uint64_t gaps() const { return gaps_; }
@@ -88,6 +99,7 @@ struct Device {
     bool no_data = false, ended = false;
     uint64_t source_generation = 0;  // the source's reopen count, as last seen
 
+    bool state_op_pending = false;          // a forget or import is under way: no writes meanwhile
     CalState last_state = CalState::Prior;  // for logging state changes
     LogRateLimit motion_log{10.0};          // moving <-> tracking changes at info: one line per 10 s
     uint64_t rejected_logged = 0;

@@ -1,7 +1,14 @@
 #include "daemon/event_loop.h"
 
+#include <sys/eventfd.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
+#include <exception>
+
+#include "model/base/clock.h"
+#include "model/base/log.h"
 
 namespace gyrod {
 
@@ -9,7 +16,29 @@ Status EventLoop::init() {
     epfd_.reset(::epoll_create1(EPOLL_CLOEXEC));
     if (!epfd_.valid()) return errno_error("epoll_create1", errno);
     handlers_.reserve(256);
-    return Ok{};
+    post_fd_.reset(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+    if (!post_fd_.valid()) return errno_error("eventfd", errno);
+    return add(post_fd_.get(), EPOLLIN, [this](uint32_t) { run_posted(); });
+}
+
+void EventLoop::post(std::function<void()> task) {
+    {
+        std::lock_guard<std::mutex> lock(post_mu_);
+        posted_.push_back(std::move(task));
+    }
+    const uint64_t one = 1;
+    (void)!::write(post_fd_.get(), &one, sizeof one);
+}
+
+void EventLoop::run_posted() {
+    uint64_t count;
+    (void)!::read(post_fd_.get(), &count, sizeof count);
+    std::vector<std::function<void()>> tasks;
+    {
+        std::lock_guard<std::mutex> lock(post_mu_);
+        tasks.swap(posted_);
+    }
+    for (auto& t : tasks) t();
 }
 
 Status EventLoop::add(int fd, uint32_t events, Handler handler) {
@@ -55,7 +84,16 @@ bool EventLoop::run_once(int timeout_ms) {
         auto it = handlers_.find(fd);
         // Removed by an earlier handler in this batch, or the fd was reused since.
         if (it == handlers_.end() || it->second.serial != serial) continue;
-        it->second.handler(events[i].events);
+        try {
+            it->second.handler(events[i].events);
+        } catch (const std::exception& e) {
+            // A handler that cannot finish (out of memory) loses its event, not the process.
+            static LogRateLimit limit(10.0);
+            uint64_t held = 0;
+            if (limit.should_log(monotonic_ns(), held))
+                Logger("daemon").error("event on fd %d not handled: %s (%llu more since the last such line)", fd,
+                                       e.what(), (unsigned long long)held);
+        }
     }
     dispatching_ = false;
     graveyard_.clear();

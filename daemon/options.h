@@ -21,7 +21,9 @@ struct ServerOptions {
     double client_stall_timeout_s = 5.0;                // a client full this long is disconnected (s)
     int accepts_per_wake = 8;   // connections taken per wake-up: a connect loop cannot starve the rest (-)
     double idle_drop_s = 60.0;  // a client neither watching nor asking this long may give its place (s)
-    size_t max_reply_bytes = size_t(1) << 20;  // replies queued for a client that does not read them, at most (bytes)
+    size_t max_reply_bytes = size_t(1) << 20;           // replies queued before its requests wait unread (bytes)
+    int requests_per_wake = 8;                          // request lines of one client handled per wake-up (-)
+    size_t max_queue_memory_bytes = size_t(128) << 20;  // every client's record queues together, at most (bytes)
 };
 
 struct StateOptions {

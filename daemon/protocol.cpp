@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include "model/base/json.h"
+
 #include <gyrod/version.h>
 
 namespace gyrod {
@@ -58,7 +60,7 @@ Status parse_option(const std::string& key, const json& value, const std::string
         r.format = value.get<std::string>() == "binary" ? WatchFormat::Binary : WatchFormat::Json;
     } else if (key == "state" && r.cmd == Command::Import) {
         if (!value.is_object()) return make_error(EINVAL, "\"state\" must be an object (gyroctl state export)");
-        r.state_json = value.dump();
+        r.state_json = json_text(value);
     } else {
         return make_error(EINVAL, "unknown option \"" + key + "\" for " + cmd);
     }
@@ -67,21 +69,12 @@ Status parse_option(const std::string& key, const json& value, const std::string
 }  // namespace
 
 Result<Request> parse_request(std::string_view line) {
-    // A key given twice is an error, not "the last one wins": the parser
-    // reports each key of the (flat) request object as it reads it.
-    std::vector<std::string> keys;
-    std::string duplicate;
-    const json::parser_callback_t on_key = [&](int depth, json::parse_event_t event, json& parsed) {
-        if (event == json::parse_event_t::key && depth == 1 && duplicate.empty()) {
-            const std::string& key = parsed.get_ref<const std::string&>();
-            if (std::find(keys.begin(), keys.end(), key) != keys.end()) duplicate = key;
-            keys.push_back(key);
-        }
-        return true;
-    };
-    const auto j = json::parse(line.begin(), line.end(), on_key, /*allow_exceptions=*/false);
-    if (j.is_discarded()) return make_error(EINVAL, "malformed JSON request");
-    if (!duplicate.empty()) return make_error(EINVAL, "\"" + duplicate + "\" is given twice");
+    // A key given twice, at any depth, is an error, not "the last one wins".
+    auto parsed = parse_json_strict(line);
+    if (!parsed.ok())
+        return make_error(
+            EINVAL, parsed.error().message == "malformed JSON" ? "malformed JSON request" : parsed.error().message);
+    const json& j = *parsed;
     if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string())
         return make_error(EINVAL, "request must be an object with a string \"cmd\"");
     const std::string cmd = j["cmd"].get<std::string>();
@@ -99,10 +92,12 @@ Result<Request> parse_request(std::string_view line) {
 
 // --- Replies ----------------------------------------------------------------
 
-std::string json_quote(std::string_view s) { return json(std::string(s)).dump(); }
+namespace {
+std::string json_line(const json& j) { return json_text(j) + "\n"; }
+}  // namespace
 
 std::string error_line(std::string_view message) {
-    return json{{"class", "ERROR"}, {"message", std::string(message)}}.dump() + "\n";
+    return json_line(json{{"class", "ERROR"}, {"message", std::string(message)}});
 }
 
 std::string version_line() {
@@ -123,7 +118,7 @@ std::string devices_line(std::span<const DeviceSummary> devices) {
     json devs = json::array();
     for (const auto& d : devices)
         devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}, {"index", d.index}});
-    return json{{"class", "DEVICES"}, {"devices", devs}}.dump() + "\n";
+    return json_line(json{{"class", "DEVICES"}, {"devices", devs}});
 }
 
 namespace {
@@ -138,41 +133,40 @@ json stored_json(const StoredState& s) {
 std::string state_line(std::span<const StoredState> states) {
     json devs = json::array();
     for (const auto& s : states) devs.push_back(stored_json(s));
-    return json{{"class", "STATE"}, {"devices", devs}}.dump() + "\n";
+    return json_line(json{{"class", "STATE"}, {"devices", devs}});
 }
 
 std::string forget_line(std::span<const StoredState> forgotten) {
     json devs = json::array();
     for (const auto& s : forgotten) devs.push_back({{"device", s.device_id}, {"moved_to", s.file}});
-    return json{{"class", "FORGET"}, {"devices", devs}}.dump() + "\n";
+    return json_line(json{{"class", "FORGET"}, {"devices", devs}});
 }
 
 std::string import_line(const StoredState& imported) {
     json j = stored_json(imported);
     j["class"] = "IMPORT";
-    return j.dump() + "\n";
+    return json_line(j);
 }
 
 std::string recalibrate_line(std::span<const std::string> device_ids) {
-    return json{{"class", "RECALIBRATE"}, {"devices", std::vector<std::string>(device_ids.begin(), device_ids.end())}}
-               .dump() +
-           "\n";
+    return json_line(
+        json{{"class", "RECALIBRATE"}, {"devices", std::vector<std::string>(device_ids.begin(), device_ids.end())}});
 }
 
 std::string reload_line(const ReloadReport& r) {
-    return json{{"class", "RELOAD"},        {"added", r.added},         {"removed", r.removed},
-                {"restarted", r.restarted}, {"unchanged", r.unchanged}, {"needs_restart", r.needs_restart}}
-               .dump() +
-           "\n";
+    return json_line(json{{"class", "RELOAD"},
+                          {"added", r.added},
+                          {"removed", r.removed},
+                          {"restarted", r.restarted},
+                          {"unchanged", r.unchanged},
+                          {"needs_restart", r.needs_restart}});
 }
 
 std::string device_line(std::string_view device_id, std::string_view state, std::string_view message) {
-    return json{{"class", "DEVICE"},
-                {"device", std::string(device_id)},
-                {"state", std::string(state)},
-                {"message", std::string(message)}}
-               .dump() +
-           "\n";
+    return json_line(json{{"class", "DEVICE"},
+                          {"device", std::string(device_id)},
+                          {"state", std::string(state)},
+                          {"message", std::string(message)}});
 }
 
 namespace {
@@ -225,16 +219,14 @@ json device_status_json(const DeviceStatus& d) {
 std::string status_line(const DaemonStatus& s) {
     json devs = json::array();
     for (const auto& d : s.devices) devs.push_back(device_status_json(d));
-    return json{{"class", "STATUS"},
-                {"uptime_s", s.uptime_s},
-                {"clients", s.clients},
-                {"drops", s.drops},
-                {"state_writes", s.state_writes},
-                {"state_write_errors", s.state_write_errors},
-                {"state_unsaved_devices", s.state_unsaved_devices},
-                {"devices", devs}}
-               .dump() +
-           "\n";
+    return json_line(json{{"class", "STATUS"},
+                          {"uptime_s", s.uptime_s},
+                          {"clients", s.clients},
+                          {"drops", s.drops},
+                          {"state_writes", s.state_writes},
+                          {"state_write_errors", s.state_write_errors},
+                          {"state_unsaved_devices", s.state_unsaved_devices},
+                          {"devices", devs}});
 }
 
 // --- The per-sample record --------------------------------------------------

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "drivers/source.h"
+#include "model/base/json.h"
 #include "model/base/result.h"
 #include "model/calibrator.h"
 
@@ -40,7 +41,6 @@ Result<Request> parse_request(std::string_view line);
 
 // --- Replies ----------------------------------------------------------------
 
-std::string json_quote(std::string_view s);
 std::string error_line(std::string_view message);
 std::string version_line();
 std::string watch_line(const Request& watch);  // WATCH enable=true, echoing the options

@@ -12,6 +12,7 @@ ChunkPool::Chunk* ChunkPool::take() {
         --free_count_;
         return c;
     }
+    if (total_ >= max_total_) return nullptr;
     Chunk* c = new (std::nothrow) Chunk;
     if (c) ++total_;
     return c;

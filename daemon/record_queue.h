@@ -30,7 +30,9 @@ public:
     ChunkPool(const ChunkPool&) = delete;
     ChunkPool& operator=(const ChunkPool&) = delete;
 
-    Chunk* take();  // a free chunk, else a new one (nullptr if out of memory)
+    // The most chunks lent and free together: all clients' queues share this memory.
+    void set_max_chunks(size_t n) { max_total_ = n; }
+    Chunk* take();  // a free chunk, else a new one (nullptr at max_chunks or out of memory)
     void give(Chunk* c);
     void trim(size_t keep);  // frees all but `keep` free chunks (housekeeping, not the sample path)
     size_t free_chunks() const { return free_count_; }
@@ -39,6 +41,7 @@ public:
 private:
     Chunk* free_ = nullptr;
     size_t free_count_ = 0, total_ = 0;
+    size_t max_total_ = SIZE_MAX;
 };
 
 class RecordQueue {

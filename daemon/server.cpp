@@ -22,6 +22,12 @@ namespace gyrod {
 namespace {
 const Logger logger("server");
 constexpr size_t kMinQueueRecords = 16;
+constexpr size_t kMaxRequestBytesPerWake = 64 * 1024;  // a client streaming one endless line yields too
+constexpr double kConnectionLogInterval_s = 10.0;
+size_t pending_reply_bytes(const std::string& ctrl, size_t off) { return ctrl.size() - off; }
+// Lines that a client can cause, one cause each: at most one a 10 s at their level.
+LimitedLog refused_log(logger, LogLevel::Warning), accept_log(logger, LogLevel::Error),
+    cut_log(logger, LogLevel::Notice), memory_log(logger, LogLevel::Error), fit_log(logger, LogLevel::Error);
 
 Result<sockaddr_un> unix_address(const std::string& path) {
     sockaddr_un addr{};
@@ -55,6 +61,8 @@ struct Server::Client {
     bool discarding = false;  // inside an over-long line
     std::string ctrl;         // replies, sent before queued records
     size_t ctrl_off = 0;
+    bool awaiting_reply = false;        // a deferred answer is due: requests wait unread
+    int64_t replies_full_since_ns = 0;  // max_reply_bytes unread since
     RecordQueue queue;
     bool watching = false;
     int device = -1;  // -1 = all
@@ -80,6 +88,7 @@ Server::Server(const ServerOptions& options, EventLoop& loop, RequestHandler han
     : opt_(options), loop_(loop), handler_(std::move(handler)) {}
 
 Server::~Server() {
+    if (listen_fd_.valid() && listen_paused_ns_ == 0) loop_.remove(listen_fd_.get());
     if (!own_socket_file_) return;
     // Only the socket we made: not a file someone put there since.
     struct stat st {};
@@ -121,6 +130,8 @@ Status Server::adopt(int listen_fd) {
     if (flags < 0 || ::fcntl(listen_fd, F_SETFL, flags | O_NONBLOCK) != 0)
         return errno_error("passed socket: fcntl", errno);
     ::fcntl(listen_fd, F_SETFD, FD_CLOEXEC);
+    spare_fd_.reset(::open("/dev/null", O_RDONLY | O_CLOEXEC));
+    pool_.set_max_chunks(std::max<size_t>(1, opt_.max_queue_memory_bytes / sizeof(ChunkPool::Chunk)));
     return loop_.add(listen_fd_.get(), EPOLLIN, [this](uint32_t) { on_accept(); });
 }
 
@@ -157,19 +168,41 @@ void Server::on_accept() {
     for (int i = 0; i < std::max(1, opt_.accepts_per_wake); ++i) {
         UniqueFd fd(::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
         if (!fd.valid()) {
-            if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
-                logger.warn("accept: %s", std::strerror(errno));
+            if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) on_accept_error(errno, now);
             break;
         }
         if (client_count() >= size_t(opt_.max_clients) && !make_room(now)) {
             const std::string e = error_line("too many clients (max " + std::to_string(opt_.max_clients) + ")");
             (void)!::send(fd.get(), e.data(), e.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-            logger.warn("refused a client: %d clients already", opt_.max_clients);
+            refused_log(now, "refused a client: %d clients already", opt_.max_clients);
             continue;
         }
-        add_client(std::move(fd));
+        try {
+            add_client(std::move(fd));
+        } catch (const std::bad_alloc&) { memory_log(now, "out of memory: a new client turned away"); }
     }
     reap();
+}
+
+// Out of descriptors, the listener stays readable and would wake the loop at
+// once, forever: the spare descriptor makes room to accept that client and
+// close it; without one the listener leaves the loop until the next housekeeping.
+void Server::on_accept_error(int error, int64_t now) {
+    accept_log(now, "accept: %s", std::strerror(error));
+    if (error != EMFILE && error != ENFILE && error != ENOBUFS && error != ENOMEM) return;
+    if (spare_fd_.valid()) {
+        spare_fd_.reset();
+        UniqueFd turned_away(::accept4(listen_fd_.get(), nullptr, nullptr, SOCK_CLOEXEC));
+        if (turned_away.valid()) {
+            const std::string e = error_line("gyrod is out of file descriptors; try again later");
+            (void)!::send(turned_away.get(), e.data(), e.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+        }
+        turned_away.reset();
+        spare_fd_.reset(::open("/dev/null", O_RDONLY | O_CLOEXEC));
+        if (spare_fd_.valid()) return;
+    }
+    loop_.remove(listen_fd_.get());
+    listen_paused_ns_ = now;
 }
 
 bool Server::make_room(int64_t now) {
@@ -204,8 +237,10 @@ void Server::add_client(UniqueFd fd) {
         logger.warn("client %d: %s", raw->info.id, st.error().message.c_str());
         return;
     }
-    logger.info("client %d connected (pid %d uid %u gid %u)", raw->info.id, int(raw->info.pid), unsigned(raw->info.uid),
-                unsigned(raw->info.gid));
+    // At debug: a scraper connecting every 15 s is no news; a count goes out at info.
+    logger.debug("client %d connected (pid %d uid %u gid %u)", raw->info.id, int(raw->info.pid),
+                 unsigned(raw->info.uid), unsigned(raw->info.gid));
+    ++connects_;
     clients_.push_back(std::move(c));
     ++clients_served_;
     queue_ctrl(*raw, version_line());
@@ -214,7 +249,10 @@ void Server::add_client(UniqueFd fd) {
 
 void Server::kill(Client& c, const char* why) {
     if (c.dead) return;
-    logger.info("client %d disconnected: %s (dropped %" PRIu64 ")", c.info.id, why, c.drops);
+    logger.debug("client %d disconnected: %s (dropped %" PRIu64 ")", c.info.id, why, c.drops);
+    ++disconnects_;
+    if (std::strncmp(why, "closed", 6) != 0 && std::strcmp(why, "hang-up") != 0)  // cut off by us
+        cut_log(monotonic_ns(), "client %d (pid %d) disconnected: %s", c.info.id, int(c.info.pid), why);
     loop_.remove(c.fd.get());
     c.fd.reset();
     c.queue.clear();
@@ -232,23 +270,36 @@ void Server::reap() {
 
 void Server::on_client(Client& c, uint32_t events) {
     if (c.dead) return;
-    if ((events & EPOLLIN) && c.want_in && !read_requests(c)) {
-        reap();
-        return;
+    try {
+        if ((events & EPOLLIN) && c.want_in && !read_requests(c)) {
+            reap();
+            return;
+        }
+        if (events & (EPOLLHUP | EPOLLERR)) {
+            kill(c, "hang-up");
+            reap();
+            return;
+        }
+        flush_client(c);
+    } catch (const std::bad_alloc&) {
+        // What one client asked for cannot be had: that client goes, not the daemon.
+        memory_log(monotonic_ns(), "client %d: out of memory", c.info.id);
+        kill(c, "out of memory");
     }
-    if (events & (EPOLLHUP | EPOLLERR)) {
-        kill(c, "hang-up");
-        reap();
-        return;
-    }
-    flush_client(c);
     reap();
 }
 
+bool Server::takes_requests(const Client& c) const {
+    return c.want_in && !c.awaiting_reply && pending_reply_bytes(c.ctrl, c.ctrl_off) < opt_.max_reply_bytes;
+}
+
+// One line at a time: peek for the newline and read up to it, so what this
+// wake-up does not handle stays in the socket (docs/protocol.md, "Client limits").
 bool Server::read_requests(Client& c) {
     char buf[4096];
-    for (;;) {
-        const ssize_t n = ::read(c.fd.get(), buf, sizeof buf);
+    size_t bytes = 0;
+    for (int handled = 0; handled < opt_.requests_per_wake && bytes < kMaxRequestBytesPerWake && takes_requests(c);) {
+        const ssize_t n = ::recv(c.fd.get(), buf, sizeof buf, MSG_PEEK | MSG_DONTWAIT);
         if (n == 0) {  // the peer closed its side: answer what it asked, then close
             c.peer_closed = true;
             c.want_in = false;
@@ -261,25 +312,34 @@ bool Server::read_requests(Client& c) {
             kill(c, std::strerror(errno));
             return false;
         }
-        for (ssize_t i = 0; i < n; ++i) {
-            const char ch = buf[i];
-            if (ch == '\n') {
-                if (!c.discarding) handle_line(c, c.in);
-                c.discarding = false;
+        const void* nl = std::memchr(buf, '\n', size_t(n));
+        const size_t want = nl ? size_t(static_cast<const char*>(nl) - buf) + 1 : size_t(n);
+        const ssize_t got = ::recv(c.fd.get(), buf, want, MSG_DONTWAIT);
+        if (got <= 0) continue;
+        bytes += size_t(got);
+        std::string_view chunk(buf, size_t(got));
+        const bool complete = chunk.back() == '\n';
+        if (complete) chunk.remove_suffix(1);
+        if (!c.discarding) {
+            if (c.in.size() + chunk.size() > opt_.max_request_bytes) {
+                queue_ctrl(
+                    c, error_line("request longer than " + std::to_string(opt_.max_request_bytes) + " bytes refused"));
+                c.discarding = true;
                 c.in.clear();
-                if (c.dead) return false;
-            } else if (!c.discarding) {
-                if (c.in.size() >= opt_.max_request_bytes) {
-                    queue_ctrl(c, error_line("request longer than " + std::to_string(opt_.max_request_bytes) +
-                                             " bytes refused"));
-                    c.discarding = true;
-                    c.in.clear();
-                } else {
-                    c.in.push_back(ch);
-                }
+            } else {
+                c.in.append(chunk);
             }
         }
+        if (!complete) continue;
+        if (!c.discarding) {
+            handle_line(c, c.in);
+            ++handled;
+        }
+        c.discarding = false;
+        c.in.clear();
+        if (c.dead) return false;
     }
+    return true;
 }
 
 void Server::handle_line(Client& c, std::string_view line) {
@@ -295,7 +355,14 @@ void Server::handle_line(Client& c, std::string_view line) {
             c.queue.clear();
             return queue_ctrl(c, unwatch_line());
         case Command::Version: return queue_ctrl(c, version_line());
-        default: return queue_ctrl(c, handler_(*req, c.info));
+        default: {
+            std::optional<std::string> answer = handler_(*req, c.info);
+            if (!answer) {
+                c.awaiting_reply = true;  // reply() brings it
+                return;
+            }
+            return queue_ctrl(c, std::move(*answer));
+        }
     }
 }
 
@@ -316,13 +383,29 @@ void Server::start_watch(Client& c, const Request& req) {
     queue_ctrl(c, watch_line(req));
 }
 
+// Replies are never dropped: requests stop being read at max_reply_bytes
+// (takes_requests), and what else comes (DEVICE events) is bounded by the
+// stall timeout, or at twice the limit by a disconnect.
 void Server::queue_ctrl(Client& c, std::string text) {
     if (c.ctrl_off > 0 && c.ctrl_off == c.ctrl.size()) {
         c.ctrl.clear();
         c.ctrl_off = 0;
     }
-    if (c.ctrl.size() > opt_.max_reply_bytes) return;  // a client that never reads its replies gets no more
+    if (pending_reply_bytes(c.ctrl, c.ctrl_off) + text.size() > 2 * opt_.max_reply_bytes)
+        return kill(c, "its replies are not read");
     c.ctrl += text;
+}
+
+void Server::reply(int client_id, const std::string& text) {
+    for (auto& cp : clients_) {
+        Client& c = *cp;
+        if (c.dead || c.info.id != client_id) continue;
+        c.awaiting_reply = false;
+        queue_ctrl(c, text);
+        flush_client(c);  // and read its next requests again (update_interest)
+        break;
+    }
+    reap();
 }
 
 // One record into c's queue; full: the oldest goes, and is counted.
@@ -334,7 +417,12 @@ void Server::push_record(Client& c, const RateRecord& rec, int device, std::stri
         ++total_drops_;
         if (c.full_since_ns == 0) c.full_since_ns = now_ns_ ? now_ns_ : monotonic_ns();
     }
-    if (!slot) return;
+    if (!slot) {  // no memory for it (max_queue_memory_bytes): lost, and counted as such
+        ++c.drops;
+        ++total_drops_;
+        if (c.full_since_ns == 0) c.full_since_ns = now_ns_ ? now_ns_ : monotonic_ns();
+        return;
+    }
     if (c.binary) {
         format_binary(slot, rec, uint32_t(device), c.drops);
         c.queue.commit(wire::kBinaryRecordBytes);
@@ -345,7 +433,13 @@ void Server::push_record(Client& c, const RateRecord& rec, int device, std::stri
         std::memcpy(slot, prefix.data(), n);
     } else {
         n = format_rate_prefix(slot, kRecordBytes - 48, rec, c.raw);
-        if (n == 0) return c.queue.cancel_push();
+        if (n == 0) {  // cannot happen with ids as normalize_device_id() makes them; never silently
+            c.queue.cancel_push();
+            ++c.drops;
+            ++total_drops_;
+            fit_log(now_ns_, "a RATE record of device %d did not fit its slot: dropped", device);
+            return;
+        }
     }
     // The count shows in every record once anything was lost; decimated watches always carry it.
     c.queue.commit(finish_rate_line(slot, n, kRecordBytes, c.drops > 0 || c.decim_period_ns != 0, c.drops));
@@ -432,6 +526,10 @@ void Server::flush_client(Client& c) {
         c.queue.consume(size_t(n));
     }
     if (c.queue.size() < c.queue.capacity() / 2) c.full_since_ns = 0;
+    if (pending_reply_bytes(c.ctrl, c.ctrl_off) < opt_.max_reply_bytes)
+        c.replies_full_since_ns = 0;
+    else if (c.replies_full_since_ns == 0)
+        c.replies_full_since_ns = monotonic_ns();
     finish_if_done(c);
     if (!c.dead) update_interest(c);
 }
@@ -446,7 +544,7 @@ void Server::finish_if_done(Client& c) {
 void Server::update_interest(Client& c) {
     const bool want_out = !c.queue.empty() || c.ctrl_off < c.ctrl.size();
     // After the peer closed its side, EPOLLIN would report that forever.
-    const uint32_t events = (c.want_in ? EPOLLIN | EPOLLRDHUP : 0u) | (want_out ? EPOLLOUT : 0u);
+    const uint32_t events = (takes_requests(c) ? EPOLLIN | EPOLLRDHUP : 0u) | (want_out ? EPOLLOUT : 0u);
     if (events == c.events) return;
     c.events = events;
     (void)loop_.modify(c.fd.get(), events);
@@ -455,12 +553,32 @@ void Server::update_interest(Client& c) {
 void Server::housekeeping(int64_t now_ns) {
     now_ns_ = now_ns;
     const auto timeout_ns = int64_t(opt_.client_stall_timeout_s * 1e9);
-    for (auto& c : clients_)
-        if (!c->dead && c->full_since_ns != 0 && now_ns - c->full_since_ns > timeout_ns)
+    for (auto& c : clients_) {
+        if (c->dead) continue;
+        if (c->full_since_ns != 0 && now_ns - c->full_since_ns > timeout_ns)
             kill(*c, "stalled: queue full past the stall timeout");
+        else if (c->replies_full_since_ns != 0 && now_ns - c->replies_full_since_ns > timeout_ns)
+            kill(*c, "stalled: replies unread past the stall timeout");
+    }
     reap();
+    if (listen_paused_ns_ != 0 && listen_fd_.valid()) {  // back in the loop: descriptors may be free again
+        listen_paused_ns_ = 0;
+        if (!spare_fd_.valid()) spare_fd_.reset(::open("/dev/null", O_RDONLY | O_CLOEXEC));
+        (void)loop_.add(listen_fd_.get(), EPOLLIN, [this](uint32_t) { on_accept(); });
+    }
+    log_connections(now_ns);
     // Keep what a few queues need; give the rest of a burst back.
     pool_.trim(8);
+}
+
+void Server::log_connections(int64_t now_ns) {
+    if (connections_logged_ns_ == 0) connections_logged_ns_ = now_ns;
+    if (double(now_ns - connections_logged_ns_) * 1e-9 < kConnectionLogInterval_s) return;
+    connections_logged_ns_ = now_ns;
+    if (connects_ == 0 && disconnects_ == 0) return;
+    logger.info("clients: %" PRIu64 " connected and %" PRIu64 " disconnected in the last %.0f s, %zu now", connects_,
+                disconnects_, kConnectionLogInterval_s, client_count());
+    connects_ = disconnects_ = 0;
 }
 
 }  // namespace gyrod

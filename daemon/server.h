@@ -9,12 +9,20 @@
 //    once; an idle client (no watch, no request for idle_drop_s) gives its
 //    place to a new one when all places are taken.
 //  - a client that closes its sending side still gets its pending replies.
+//  - requests are read one line at a time, at most requests_per_wake per
+//    wake-up; a client whose replies are not read (max_reply_bytes queued) or
+//    whose answer is deferred is not read until then: the rest stays in its
+//    socket. Its replies are never dropped; unread past the stall timeout, it
+//    is disconnected.
+//  - accept() out of file descriptors (EMFILE) turns that client away with a
+//    spare descriptor kept for it, instead of spinning on the listener.
 #pragma once
 #include <sys/stat.h>
 #include <sys/types.h>
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,8 +43,10 @@ struct ClientInfo {
 class Server {
 public:
     // Answers a request (not watch/unwatch/version, which the server handles
-    // itself), returning the reply line(s).
-    using RequestHandler = std::function<std::string(const Request&, const ClientInfo&)>;
+    // itself), returning the reply line(s); or nullopt when the answer needs
+    // work off the event loop (disk), which then comes by reply(). Until it
+    // does, that client's further requests wait unread, so answers keep order.
+    using RequestHandler = std::function<std::optional<std::string>(const Request&, const ClientInfo&)>;
 
     Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler);
     ~Server();
@@ -60,6 +70,8 @@ public:
     void notify_watchers(int device, const std::string& line);
     // Writes what can be written now. Call after a batch of publish().
     void flush();
+    // The answer to a request the handler deferred; nothing when that client has gone.
+    void reply(int client_id, const std::string& text);
     // Stall timeouts; call about once a second.
     void housekeeping(int64_t now_ns);
 
@@ -76,7 +88,8 @@ private:
     bool make_room(int64_t now_ns);  // drops the longest-idle idle client; false if none
     void add_client(UniqueFd fd);
     void on_client(Client& c, uint32_t events);
-    bool read_requests(Client& c);  // false when the peer closed its side or failed
+    bool read_requests(Client& c);               // false when the peer closed its side or failed
+    bool takes_requests(const Client& c) const;  // false while its replies pile up or one is deferred
     void handle_line(Client& c, std::string_view line);
     void start_watch(Client& c, const Request& req);
     void queue_ctrl(Client& c, std::string text);
@@ -93,7 +106,14 @@ private:
     EventLoop& loop_;
     std::vector<std::string> device_ids_;  // by device index
     RequestHandler handler_;
+    void on_accept_error(int error, int64_t now_ns);
+    void log_connections(int64_t now_ns);
+
     UniqueFd listen_fd_;
+    UniqueFd spare_fd_;                        // held for EMFILE: closed to accept and turn away one client
+    int64_t listen_paused_ns_ = 0;             // the listener is out of the loop since (no fd to accept with)
+    uint64_t connects_ = 0, disconnects_ = 0;  // since the last count logged
+    int64_t connections_logged_ns_ = 0;
     bool own_socket_file_ = false;
     dev_t socket_dev_ = 0;
     ino_t socket_ino_ = 0;

@@ -1,6 +1,7 @@
 #include "daemon/state_store.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -12,7 +13,9 @@
 
 #include "model/base/crc32.h"
 #include "model/base/file.h"
+#include "model/base/json.h"
 #include "model/base/log.h"
+#include "model/base/text.h"
 
 namespace gyrod {
 
@@ -57,9 +60,9 @@ json body(const DeviceState& s) {
 std::string serialize_state(const DeviceState& s) {
     json j = body(s);
     char sum[16];
-    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    std::snprintf(sum, sizeof sum, "%08x", crc32(json_text(j)));
     j["crc32"] = sum;
-    return j.dump(1) + "\n";
+    return json_text(j, 1) + "\n";
 }
 
 namespace {
@@ -82,7 +85,7 @@ Status check_crc(json& j, bool required) {
     const std::string stored = j["crc32"].get<std::string>();
     j.erase("crc32");
     char sum[16];
-    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    std::snprintf(sum, sizeof sum, "%08x", crc32(json_text(j)));
     if (stored != sum) return make_error(EINVAL, "checksum mismatch (stored " + stored + ", computed " + sum + ")");
     return Ok{};
 }
@@ -91,15 +94,19 @@ Result<DeviceState> state_from_json(const json& j, bool need_device);
 }  // namespace
 
 Result<DeviceState> parse_state(std::string_view text) {
-    json j = json::parse(text.begin(), text.end(), nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON object");
+    auto parsed = parse_json_strict(text);
+    if (!parsed.ok()) return parsed.error();
+    json& j = *parsed;
+    if (!j.is_object()) return make_error(EINVAL, "not a JSON object");
     if (auto st = check_crc(j, /*required=*/true); !st.ok()) return st.error();
     return state_from_json(j, /*need_device=*/true);
 }
 
 Result<DeviceState> parse_state_import(std::string_view text, double max_abs_bias_rad_s) {
-    json j = json::parse(text.begin(), text.end(), nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "the state is not a JSON object");
+    auto parsed = parse_json_strict(text);
+    if (!parsed.ok()) return with_context(parsed.error(), "the state: ");
+    json& j = *parsed;
+    if (!j.is_object()) return make_error(EINVAL, "the state is not a JSON object");
     if (auto st = check_crc(j, /*required=*/false); !st.ok()) return st.error();
     if (!j.contains("schema")) j["schema"] = kStateSchema;  // a hand-written provisioning file
     auto s = state_from_json(j, /*need_device=*/false);
@@ -119,9 +126,9 @@ Result<DeviceState> parse_state_import(std::string_view text, double max_abs_bia
 std::string state_object_json(const DeviceState& s) {
     json j = body(s);
     char sum[16];
-    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    std::snprintf(sum, sizeof sum, "%08x", crc32(json_text(j)));
     j["crc32"] = sum;
-    return j.dump();
+    return json_text(j);
 }
 
 namespace {
@@ -162,11 +169,85 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
 }
 }  // namespace
 
-std::string StateStore::path_for(const std::string& device_id) const {
+namespace {
+bool plain_name_char(unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; }
+
+// The file name before the escaping rule, which mapped every other byte to
+// '_' and so gave "a/b" and "a_b" one file. Read (and renamed) once, for ids
+// that it changed, when the file says it is this device's.
+std::string legacy_file_name(const std::string& device_id) {
     std::string name;
-    for (char c : device_id)
-        name += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
-    return dir_ + "/" + name + ".state";
+    for (char c : device_id) name += plain_name_char(static_cast<unsigned char>(c)) ? c : '_';
+    return name + ".state";
+}
+}  // namespace
+
+std::string state_file_name(const std::string& device_id) {
+    // Injective: letters, digits, '-', '_' and '.' stand for themselves, and
+    // every other byte (with '%' itself) is %XX. A leading '.' is escaped too,
+    // so no id names "." or ".." or a hidden file.
+    std::string name;
+    for (size_t i = 0; i < device_id.size(); ++i) {
+        const auto c = static_cast<unsigned char>(device_id[i]);
+        if (plain_name_char(c) && !(i == 0 && c == '.')) {
+            name += char(c);
+        } else {
+            char hex[4];
+            std::snprintf(hex, sizeof hex, "%%%02X", c);
+            name += hex;
+        }
+    }
+    // A file name holds 255 bytes; ".state.forgotten" and a temp suffix must fit beside it.
+    constexpr size_t kMaxStem = 160;
+    if (name.size() > kMaxStem) {
+        uint64_t h = 1469598103934665603ull;  // FNV-1a of the whole id
+        for (unsigned char c : device_id) h = (h ^ c) * 1099511628211ull;
+        char suffix[24];
+        std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, h);
+        name.resize(kMaxStem - std::strlen(suffix));
+        while (!name.empty() && name.back() == '%') name.pop_back();  // no escape cut in half
+        if (name.size() >= 2 && name[name.size() - 2] == '%') name.resize(name.size() - 2);
+        name += suffix;
+    }
+    return name + ".state";
+}
+
+std::string StateStore::path_for(const std::string& device_id) const { return dir_ + "/" + state_file_name(device_id); }
+
+// A state file under the old name rule is this device's if it says so; then it moves to the new name.
+void StateStore::adopt_legacy_file(const std::string& device_id) const {
+    const std::string old_path = dir_ + "/" + legacy_file_name(device_id), path = path_for(device_id);
+    if (old_path == path || !is_regular_file(old_path) || is_regular_file(path)) return;
+    auto text = read_file(old_path, kMaxStateFileBytes, "state file");
+    if (!text.ok()) return;
+    auto parsed = parse_state(*text);
+    if (!parsed.ok() || parsed->device_id != device_id) return;  // another device's, or bad: left alone
+    if (::rename(old_path.c_str(), path.c_str()) == 0)
+        Logger("state", device_id).notice("state file %s renamed to %s", old_path.c_str(), path.c_str());
+}
+
+Result<UniqueFd> lock_state_dir(const std::string& dir) {
+    const std::string path = dir + "/gyrod.lock";
+    UniqueFd fd(::open(path.c_str(), O_RDWR | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0600));
+    if (!fd.valid()) return errno_error(path + ": cannot open the state dir's lock file", errno);
+    struct stat st {};
+    if (::fstat(fd.get(), &st) != 0 || !S_ISREG(st.st_mode))
+        return make_error(EINVAL, path + ": not a regular file; refusing to use the state dir");
+    if (::flock(fd.get(), LOCK_EX | LOCK_NB) != 0) {
+        const int e = errno;
+        char pid[32] = "";
+        const ssize_t n = ::pread(fd.get(), pid, sizeof pid - 1, 0);
+        pid[n > 0 ? n : 0] = 0;
+        const std::string who(trim(pid));
+        if (e == EWOULDBLOCK)
+            return make_error(EBUSY, "state dir " + dir + " is in use by another gyrod" +
+                                         (who.empty() ? std::string() : " (pid " + who + ")") + "; locked " + path);
+        return errno_error(path + ": flock", e);
+    }
+    const std::string mine = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd.get(), 0) != 0 || ::pwrite(fd.get(), mine.data(), mine.size(), 0) != ssize_t(mine.size()))
+        Logger("state").warn("%s: cannot write our pid: %s", path.c_str(), std::strerror(errno));
+    return fd;
 }
 
 Status StateStore::check_dir() {
@@ -192,6 +273,7 @@ LoadResult StateStore::load(const std::string& device_id) const {
         r.message = unsafe_ + ": not read";
         return r;
     }
+    adopt_legacy_file(device_id);
     const std::string path = path_for(device_id);
     auto text = read_file(path, kMaxStateFileBytes, "state file");
     if (!text.ok()) {
@@ -300,6 +382,21 @@ void StateWriter::drop(const std::string& device_id) {
     idle_cv_.wait(lock, [this] { return !busy_; });  // a write of it may be under way
 }
 
+void StateWriter::post(std::function<void()> job) {
+    {
+        std::lock_guard<std::mutex> lock(mu_);
+        jobs_.push_back(std::move(job));
+    }
+    cv_.notify_one();
+}
+
+void StateWriter::discard(const std::string& device_id) {
+    std::lock_guard<std::mutex> lock(mu_);
+    pending_.erase(device_id);
+    failed_.erase(device_id);
+    failures_.erase(device_id);
+}
+
 void StateWriter::flush() {
     std::unique_lock<std::mutex> lock(mu_);
     for (auto& [id, st] : failed_) pending_.emplace(id, std::move(st));  // one more try each
@@ -316,14 +413,27 @@ size_t StateWriter::failing() const {
 void StateWriter::run() {
     std::unique_lock<std::mutex> lock(mu_);
     for (;;) {
+        const auto work = [this] { return stop_ || !pending_.empty() || !jobs_.empty(); };
         if (pending_.empty() && !failed_.empty()) {
-            cv_.wait_until(lock, retry_at_, [this] { return stop_ || !pending_.empty(); });
-            if (pending_.empty() && !stop_ && std::chrono::steady_clock::now() >= retry_at_) {
+            cv_.wait_until(lock, retry_at_, work);
+            if (pending_.empty() && jobs_.empty() && !stop_ && std::chrono::steady_clock::now() >= retry_at_) {
                 for (auto& [id, st] : failed_) pending_.emplace(id, std::move(st));
                 failed_.clear();
             }
         } else {
-            cv_.wait(lock, [this] { return stop_ || !pending_.empty(); });
+            cv_.wait(lock, work);
+        }
+        if (pending_.empty() && !jobs_.empty()) {  // after the writes submitted before them
+            auto job = std::move(jobs_.front());
+            jobs_.pop_front();
+            lock.unlock();
+            try {
+                job();
+            } catch (const std::exception& e) {  // out of memory: that request goes unanswered, the writer goes on
+                Logger("state").error("a state request failed: %s", e.what());
+            }
+            lock.lock();
+            continue;
         }
         if (pending_.empty()) {
             if (stop_) return;

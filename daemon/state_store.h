@@ -6,6 +6,8 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -14,6 +16,7 @@
 #include <vector>
 
 #include "model/base/result.h"
+#include "model/base/unique_fd.h"
 #include "model/prior.h"
 
 namespace gyrod {
@@ -41,6 +44,10 @@ struct LoadResult {
     std::string message;               // what happened, for the log
 };
 
+// The state file's name for a device id: one name per id, whatever its bytes
+// (docs/architecture.md, "Device identity").
+std::string state_file_name(const std::string& device_id);
+
 class StateStore {
 public:
     explicit StateStore(std::string dir) : dir_(std::move(dir)) {}
@@ -62,6 +69,7 @@ public:
     const std::string& dir() const { return dir_; }
 
 private:
+    void adopt_legacy_file(const std::string& device_id) const;
     std::string dir_;
     std::string unsafe_;  // why the directory is not used, "" when it is
     std::atomic<uint64_t> writes_{0}, write_errors_{0};
@@ -81,6 +89,13 @@ public:
     void flush();
     // Forgets what is pending for a device, and waits for a write under way.
     void drop(const std::string& device_id);
+    // Runs `job` on the writer thread once the states pending now are
+    // written: the disk work of a request (state, forget, import), so that
+    // no request waits on the disk on the event loop.
+    void post(std::function<void()> job);
+    // From a job: forgets what is pending or failed for a device (no write
+    // of it is under way while a job runs).
+    void discard(const std::string& device_id);
     size_t failing() const;  // devices whose newest state is not on disk
 
 private:
@@ -90,11 +105,16 @@ private:
     mutable std::mutex mu_;
     std::condition_variable cv_, idle_cv_;
     std::map<std::string, DeviceState> pending_, failed_;
-    std::map<std::string, uint64_t> failures_;  // consecutive failures per device, for quiet logging
+    std::map<std::string, uint64_t> failures_;
+    std::deque<std::function<void()>> jobs_;  // consecutive failures per device, for quiet logging
     std::chrono::steady_clock::time_point retry_at_{};
     bool busy_ = false, stop_ = false;
     std::thread thread_;
 };
+
+// The exclusive lock on dir/gyrod.lock (flock), with our pid in it. Fails
+// when another process holds it, naming that process's pid.
+Result<UniqueFd> lock_state_dir(const std::string& dir);
 
 std::string serialize_state(const DeviceState& s);  // with checksum, newline-terminated
 Result<DeviceState> parse_state(std::string_view text);

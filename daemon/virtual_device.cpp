@@ -3,6 +3,7 @@
 #include <cerrno>
 
 #include "daemon/protocol.h"
+#include "model/base/json.h"
 #include "model/base/text.h"
 
 namespace gyrod {
@@ -55,7 +56,8 @@ CalState VirtualDevice::array_state() const {
     bool any = false, all_calibrated = true;
     CalState first = CalState::Prior, held_back = CalState::Prior;
     for (size_t i = 0; i < members.size(); ++i) {
-        if (fusion->member(i).health != MemberHealth::Healthy || !members[i]->cal) continue;
+        // A member a reload removed is unlinked (nullptr) before the fusion sees it go.
+        if (fusion->member(i).health != MemberHealth::Healthy || !members[i] || !members[i]->cal) continue;
         const CalState m = members[i]->cal->estimate().state;
         if (!any) first = m;
         any = true;
@@ -75,7 +77,7 @@ BiasEstimate VirtualDevice::estimate() const {
     e.method = BiasMethod::Fused;
     bool still = fusion != nullptr;
     for (size_t i = 0; fusion && i < members.size(); ++i)
-        if (fusion->member(i).health == MemberHealth::Healthy && members[i]->cal)
+        if (fusion->member(i).health == MemberHealth::Healthy && members[i] && members[i]->cal)
             still = still && members[i]->cal->estimate().still;
     e.still = still;
     return e;

@@ -16,6 +16,7 @@
 #include <limits.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -110,6 +111,32 @@ void line_options(SourceUri& uri, PhoneLineOptions& l) {
 }
 }  // namespace
 
+Result<std::vector<PhoneOptions::Net>> parse_allow_list(std::string_view text) {
+    std::vector<PhoneOptions::Net> out;
+    for (std::string_view item : split(text, ';')) {
+        item = trim(item, " \t");
+        const size_t slash = item.find('/');
+        const std::string addr(item.substr(0, slash));
+        unsigned prefix = 32;
+        in_addr a{};
+        if (addr.empty() || ::inet_pton(AF_INET, addr.c_str(), &a) != 1)
+            return make_error(EINVAL, "allow: '" + std::string(item) + "' is not an IPv4 address[/prefix]");
+        if (slash != std::string_view::npos && (!parse_uint(item.substr(slash + 1), prefix) || prefix > 32))
+            return make_error(EINVAL, "allow: '" + std::string(item) + "': the prefix is 0 to 32");
+        PhoneOptions::Net n;
+        n.mask = prefix == 0 ? 0u : ~0u << (32 - prefix);
+        n.addr = ntohl(a.s_addr) & n.mask;
+        out.push_back(n);
+    }
+    if (out.empty()) return make_error(EINVAL, "allow: no address");
+    return out;
+}
+
+bool peer_allowed(const std::vector<PhoneOptions::Net>& allow, uint32_t addr) {
+    if (allow.empty()) return true;
+    return std::any_of(allow.begin(), allow.end(), [addr](const auto& n) { return (addr & n.mask) == n.addr; });
+}
+
 Result<PhoneOptions> phone_options_from_uri(SourceUri& uri) {
     PhoneOptions o;
     using T = PhoneOptions::Transport;
@@ -129,6 +156,15 @@ Result<PhoneOptions> phone_options_from_uri(SourceUri& uri) {
     uri.take("rate", o.nominal_rate_hz, 1, 10000);
     line_options(uri, o.line);
     uri.take("device", o.device_name);
+    if (o.transport == T::Udp || o.transport == T::TcpListen) {
+        std::string allow;
+        uri.take("allow", allow);
+        if (uri.has("allow")) {
+            auto nets = parse_allow_list(allow);
+            if (!nets.ok()) return uri.error(nets.error().message);
+            o.allow = std::move(*nets);
+        }
+    }
     if (auto st = uri.finish(o.transport == T::Serial ? 1 : 0); !st.ok()) return st.error();
     auto f = phone_format_from_string(format);
     if (!f.ok()) return uri.error(f.error().message);
@@ -252,6 +288,7 @@ Status PhoneSource::bind_local() {
     if (::bind(s.get(), reinterpret_cast<const sockaddr*>(&*addr), sizeof *addr) != 0)
         return errno_error(uri_ + ": bind to port " + std::to_string(opt_.port), errno);
     if (!udp && ::listen(s.get(), 4) != 0) return errno_error(uri_ + ": listen", errno);
+    if (udp) ::setsockopt(s.get(), SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);  // the kernel's drops, per datagram
     if (udp) {
         conn_ = std::move(s);
         watch(conn_.get(), true);
@@ -448,8 +485,11 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
             uint64_t v;
             (void)!::read(pending_.get(), &v, sizeof v);
         } else if (listen_.valid() && fd == listen_.get()) {
-            UniqueFd c(::accept4(listen_.get(), nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC));
-            if (!c.valid()) continue;
+            sockaddr_in peer{};
+            socklen_t peer_len = sizeof peer;
+            UniqueFd c(
+                ::accept4(listen_.get(), reinterpret_cast<sockaddr*>(&peer), &peer_len, SOCK_NONBLOCK | SOCK_CLOEXEC));
+            if (!c.valid() || !allowed_peer(peer)) continue;
             if (conn_.valid()) {
                 log_.notice("a new phone connection replaces the old one");
                 watch(conn_.get(), false);
@@ -462,7 +502,8 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
             // Bounded per wake-up; stop pulling while the ready ring is nearly full.
             for (int round = 0; round < 16 && ready_len_ + 512 < ready_.size(); ++round) {
                 const bool udp = opt_.transport == PhoneOptions::Transport::Udp;
-                const ssize_t got = ::read(conn_.get(), dgram_.data(), dgram_.size());
+                const ssize_t got = udp ? receive_datagram() : ::read(conn_.get(), dgram_.data(), dgram_.size());
+                if (got == -2) continue;  // from a peer not allowed
                 if (got > 0) {
                     backoff_.reset();
                     on_bytes(dgram_.data(), size_t(got), udp);
@@ -491,6 +532,42 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
     return n;
 }
 
+bool PhoneSource::allowed_peer(const sockaddr_in& peer) {
+    if (peer_allowed(opt_.allow, ntohl(peer.sin_addr.s_addr))) return true;
+    ++refused_peers_;
+    char addr[INET_ADDRSTRLEN] = "?";
+    ::inet_ntop(AF_INET, &peer.sin_addr, addr, sizeof addr);
+    refused_log_(monotonic_ns(), "refused %s from %s:%u: not in allow=", listen_.valid() ? "a connection" : "datagrams",
+                 addr, unsigned(ntohs(peer.sin_port)));
+    return false;
+}
+
+// One datagram into dgram_, with its sender checked and the kernel's drop
+// count taken. Returns the length, -1 with errno set, or -2 for a refused peer.
+ssize_t PhoneSource::receive_datagram() {
+    sockaddr_in peer{};
+    iovec iov{dgram_.data(), dgram_.size()};
+    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(uint32_t))];
+    msghdr msg{};
+    msg.msg_name = &peer;
+    msg.msg_namelen = sizeof peer;
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof control;
+    const ssize_t got = ::recvmsg(conn_.get(), &msg, MSG_DONTWAIT);
+    if (got < 0) return got;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c))
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+            uint32_t dropped = 0;
+            std::memcpy(&dropped, CMSG_DATA(c), sizeof dropped);
+            if (dropped > kernel_drops_) health_.count_overruns(dropped - kernel_drops_);
+            kernel_drops_ = dropped;
+        }
+    if (!allowed_peer(peer)) return -2;
+    return got;
+}
+
 SourceHealth PhoneSource::health() const {
     SourceHealth h = health_.snapshot();
     for (int v = 2; v < kLineVerdicts; ++v)
@@ -498,6 +575,8 @@ SourceHealth PhoneSource::health() const {
     h.extra.emplace_back("lines", double(lines_));
     h.extra.emplace_back("skipped_lines", double(verdicts_[int(LineVerdict::Skip)]));
     h.extra.emplace_back("duplicates", double(duplicates_));
+    h.extra.emplace_back("refused_peers", double(refused_peers_));
+    h.extra.emplace_back("kernel_drops", double(kernel_drops_));
     h.extra.emplace_back("out_of_order", double(out_of_order_));
     h.extra.emplace_back("gaps", double(gaps_));
     h.extra.emplace_back("stream_rate_hz", period_s_ > 0 ? 1.0 / period_s_ : 0.0);

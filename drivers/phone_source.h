@@ -8,13 +8,16 @@
 // Common options: format=hyperimu|sensorstream|phyphox|csv|auto (default auto),
 // rate=HZ (nominal, for the estimator until measured; default 100),
 // units=rad/s|deg/s and time=s|ms|ns (csv), sensors=N,gyro=I,accel=J,ts=0|1 (hyperimu),
-// device=NAME (the state-file id; default from the URI).
+// device=NAME (the state-file id; default from the URI), and for udp: and
+// tcp-listen: allow=ADDR[/PREFIX][;ADDR[/PREFIX]...], the peers that may feed
+// it (others are refused, counted and logged once per 10 s; default any).
 //
 // Non-blocking in the event loop: fd() is an inner epoll set holding the
 // connection, the listening socket and a retry timer. Phone timestamps are
 // mapped onto CLOCK_MONOTONIC by ClockSync. Single-threaded: everything runs
 // on the event loop, so nothing here is locked.
 #pragma once
+#include <netinet/in.h>
 
 #include "drivers/phone_formats.h"
 #include "drivers/reconnect.h"
@@ -42,7 +45,16 @@ struct PhoneOptions {
     double retry_initial_s = 0.1;  // first reconnect attempt after a loss (s)
     double retry_max_s = 5.0;      // reconnect backoff cap (s)
     std::string device_name;       // state-file id part; "" = derived from the URI
+    // udp:, tcp-listen: the peers that may feed the source (allow=ADDR[/PREFIX];...); empty = any.
+    struct Net {
+        uint32_t addr = 0, mask = 0;  // host byte order
+    };
+    std::vector<Net> allow;
 };
+
+// allow=10.0.0.0/8;192.168.1.7: IPv4 addresses, each with an optional prefix length.
+Result<std::vector<PhoneOptions::Net>> parse_allow_list(std::string_view text);
+bool peer_allowed(const std::vector<PhoneOptions::Net>& allow, uint32_t addr_host_order);
 
 Result<PhoneOptions> phone_options_from_uri(SourceUri& uri);
 
@@ -101,6 +113,10 @@ private:
     int64_t last_t_ns_ = 0;
     uint64_t verdicts_[kLineVerdicts] = {};
     uint64_t duplicates_ = 0, out_of_order_ = 0, gaps_ = 0, lines_ = 0;
+    uint64_t refused_peers_ = 0, kernel_drops_ = 0;  // not in allow=; datagrams the kernel dropped (SO_RXQ_OVFL)
+    LimitedLog refused_log_{log_, LogLevel::Warning};
+    bool allowed_peer(const sockaddr_in& peer);
+    ssize_t receive_datagram();
 };
 
 }  // namespace gyrod

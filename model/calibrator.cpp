@@ -51,7 +51,7 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     }
     est_.calib_window_s = opt_.calib_window_s;
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
-        prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
+        prior_.sigma_rad_s.minCoeff() >= 0 && prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
         est_.bias_rad_s = prior_.bias_rad_s;
         P_ = prior_.sigma_rad_s.cwiseProduct(prior_.sigma_rad_s);
         est_.method = BiasMethod::Prior;
@@ -62,6 +62,27 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     }
     est_.sigma_rad_s = P_.cwiseSqrt();
     est_.state = CalState::Prior;
+    good_bias_ = est_.bias_rad_s;
+    good_P_ = P_;
+}
+
+bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s) {
+    return bias.allFinite() && bias.cwiseAbs().maxCoeff() <= max_abs_bias_rad_s && sigma.allFinite() &&
+           sigma.minCoeff() > 0;
+}
+
+void Calibrator::keep_plausible(int64_t t_ns) {
+    est_.sigma_rad_s = sigma_at(t_ns);
+    if (P_.allFinite() && P_.minCoeff() >= 0 &&
+        is_plausible(est_.bias_rad_s, est_.sigma_rad_s, opt_.max_abs_bias_rad_s)) {
+        good_bias_ = est_.bias_rad_s;
+        good_P_ = P_;
+        return;
+    }
+    ++est_.rejected;
+    est_.bias_rad_s = good_bias_;
+    P_ = good_P_;
+    est_.sigma_rad_s = sigma_at(t_ns);
 }
 
 void Calibrator::set_state(CalState s) {
@@ -207,7 +228,7 @@ bool Calibrator::update(const ImuSample& s) {
         calibration_done_ = true;
         changed_ = true;
     }
-    est_.sigma_rad_s = sigma;
+    keep_plausible(s.t_ns);
     return changed_;
 }
 

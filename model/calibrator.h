@@ -81,6 +81,10 @@ struct BiasEstimate {
     uint64_t rejected = 0;      // blocks or samples rejected by sanity limits
 };
 
+// Physically possible: a finite bias within max_abs_bias_rad_s on every axis,
+// and a finite, positive sigma. Nothing else is served.
+bool is_plausible(const Vec3& bias_rad_s, const Vec3& sigma_rad_s, double max_abs_bias_rad_s);
+
 class Calibrator {
 public:
     // cnn (optional, not owned) estimates the first still window; without it,
@@ -121,6 +125,10 @@ private:
     void run_cnn();
     void apply_temperature_prior(double temp_c);
     void set_state(CalState s);
+    // The last step of every change to the estimate: an implausible one (a
+    // temperature extrapolated far, a prior or fusion gone wrong) is counted
+    // in `rejected` and the last plausible estimate stands.
+    void keep_plausible(int64_t t_ns);
 
     CalibratorOptions opt_;
     double rate_hz_;
@@ -145,6 +153,7 @@ private:
     bool refining_ = false;
     bool calibration_done_ = false;
     BiasEstimate est_;
+    Vec3 good_bias_ = Vec3::Zero(), good_P_ = Vec3::Zero();  // the last plausible estimate
     StillDecision last_decision_;
     bool changed_ = false;
     std::pair<int64_t, int64_t> last_span_{0, 0};

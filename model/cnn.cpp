@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/base/crc32.h"
+#include "model/base/json.h"
 #include "model/base/rng.h"
 
 namespace gyrod {
@@ -340,9 +341,9 @@ std::string CnnModel::serialize() const {
                      {"val_mean_rmse_mrad_s", meta_.val_mean_rmse_mrad_s}};
     for (const auto& [name, t] : params_.tensors()) j["params"][name] = *t;
     char sum[16];
-    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    std::snprintf(sum, sizeof sum, "%08x", crc32(json_text(j)));
     j["crc32"] = sum;
-    return j.dump() + "\n";
+    return json_text(j) + "\n";
 }
 
 Result<CnnModel> CnnModel::parse(std::string_view text, const std::string& origin) {
@@ -353,8 +354,10 @@ Result<CnnModel> CnnModel::parse(std::string_view text, const std::string& origi
 
 Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
     using nlohmann::json;
-    json j = json::parse(text.begin(), text.end(), nullptr, false);
-    if (j.is_discarded() || !j.is_object()) return make_error(EINVAL, "not a JSON weight file (truncated or corrupt?)");
+    auto parsed = parse_json_strict(text);
+    if (!parsed.ok()) return with_context(parsed.error(), "not a JSON weight file (truncated or corrupt?): ");
+    json& j = *parsed;
+    if (!j.is_object()) return make_error(EINVAL, "not a JSON weight file (truncated or corrupt?)");
     // Types checked first: json::value() throws on a value of another type.
     if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "gyrod-cnn")
         return make_error(EINVAL, "not a gyrod-cnn weight file");
@@ -362,7 +365,7 @@ Result<CnnModel> CnnModel::parse_weights(std::string_view text) {
     const std::string stored = j["crc32"].get<std::string>();
     j.erase("crc32");
     char sum[16];
-    std::snprintf(sum, sizeof sum, "%08x", crc32(j.dump()));
+    std::snprintf(sum, sizeof sum, "%08x", crc32(json_text(j)));
     if (stored != sum) return make_error(EINVAL, std::string("weight file checksum mismatch (corrupt)"));
     if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int64_t>() != 1)
         return make_error(EINVAL, "unsupported weight file version");

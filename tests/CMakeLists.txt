@@ -89,6 +89,7 @@ gyrod_test(system_tests system
   system/test_gyrod_array.cpp
   system/test_gyrod_config.cpp
   system/test_gyrod_hostile.cpp
+  system/test_gyrod_hostile_input.cpp
   system/test_gyrod_iio.cpp
   system/test_gyrod_phone.cpp
   system/test_gyrod_protocol.cpp

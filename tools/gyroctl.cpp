@@ -76,10 +76,13 @@ int run_request(gc::Client& c, const std::string& cmd, const Options& o) {
                         : cmd == "devices" ? "DEVICES"
                         : cmd == "reload"  ? "RELOAD"
                                            : "RECALIBRATE";
-    auto line = c.request(req.dump(), reply, cmd == "reload" ? 15000 : 5000);
+    auto line = c.request(req.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), reply,
+                          cmd == "reload" ? 15000 : 5000);
     if (!line.ok()) {
         if (o.json_out && line.error().code == gc::Errc::refused)
-            std::puts(nlohmann::json{{"class", "ERROR"}, {"message", line.error().message}}.dump().c_str());
+            std::puts(nlohmann::json{{"class", "ERROR"}, {"message", line.error().message}}
+                          .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                          .c_str());
         return fail(line.error(), line.error().code == gc::Errc::refused ? 1 : 2);
     }
     if (cmd == "status" && !o.json_out) {
@@ -127,7 +130,7 @@ int run_watch(gc::Client& c, const Options& o) {
                              {"state", r.state}};
             if (r.has_raw) j["raw"] = {r.raw[0], r.raw[1], r.raw[2]};
             if (r.drops) j["drops"] = r.drops;
-            std::puts(j.dump().c_str());
+            std::puts(j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
             std::fflush(stdout);
         } else {
             if (t0 == 0) t0 = r.t_ns;
@@ -153,7 +156,9 @@ int run_wait(gc::Client& c, const Options& o) {
 
 int state_refused(const gc::Error& e, const Options& o) {
     if (o.json_out && e.code == gc::Errc::refused)
-        std::puts(nlohmann::json{{"class", "ERROR"}, {"message", e.message}}.dump().c_str());
+        std::puts(nlohmann::json{{"class", "ERROR"}, {"message", e.message}}
+                      .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                      .c_str());
     return fail(e, e.code == gc::Errc::refused || e.code == gc::Errc::invalid_argument ? 1 : 2);
 }
 
@@ -187,7 +192,7 @@ int run_state_show_or_export(gc::Client& c, const Options& o, bool export_json) 
                     {"device", s.device},
                     {"file", s.file},
                     {"state", s.state_json.empty() ? nlohmann::json(nullptr) : nlohmann::json::parse(s.state_json)}}
-                              .dump()
+                              .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
                               .c_str());
             else
                 print_stored(s);
@@ -199,7 +204,9 @@ int run_state_show_or_export(gc::Client& c, const Options& o, bool export_json) 
     for (const auto& s : *got)
         if (!s.state_json.empty()) out.push_back(nlohmann::json::parse(s.state_json));
     if (out.empty()) return fail({gc::Errc::refused, 0, "no stored calibration to export"}, 1);
-    const std::string text = (o.device.empty() ? nlohmann::json{{"devices", out}} : out[0]).dump(2) + "\n";
+    const std::string text = (o.device.empty() ? nlohmann::json{{"devices", out}} : out[0])
+                                 .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
+                             "\n";
     if (o.file.empty() || o.file == "-") {
         std::fputs(text.c_str(), stdout);
     } else {
@@ -229,11 +236,12 @@ int run_state_import(gc::Client& c, const Options& o) {
     if (!o.device.empty() && states.size() > 1)
         return fail({gc::Errc::invalid_argument, 0, "--device with a file of several devices"}, 1);
     for (const auto& s : states) {
-        auto done = c.import_calibration(s.dump(), o.device);
+        auto done = c.import_calibration(s.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), o.device);
         if (!done.ok()) return state_refused(done.error(), o);
         if (o.json_out)
-            std::puts(
-                nlohmann::json{{"class", "IMPORT"}, {"device", done->device}, {"file", done->file}}.dump().c_str());
+            std::puts(nlohmann::json{{"class", "IMPORT"}, {"device", done->device}, {"file", done->file}}
+                          .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)
+                          .c_str());
         else
             std::printf("imported %s (%s); served at once as its prior\n", done->device.c_str(), done->file.c_str());
     }

@@ -107,4 +107,16 @@ bool LogRateLimit::should_log(int64_t now_ns, uint64_t& suppressed) {
     return false;
 }
 
+void LimitedLog::operator()(int64_t now_ns, const char* fmt, ...) {
+    char line[512];
+    va_list ap;
+    va_start(ap, fmt);
+    std::vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    uint64_t held = 0;
+    if (!limit_.should_log(now_ns, held)) return log_.debug("%s", line);
+    if (held == 0) return log_.log(level_, "%s", line);
+    log_.log(level_, "%s (and %llu more like it since the last such line)", line, (unsigned long long)held);
+}
+
 }  // namespace gyrod

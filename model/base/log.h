@@ -66,4 +66,19 @@ private:
     uint64_t held_ = 0;
 };
 
+// One cause of log lines that input can trigger (a client, a peer): the first
+// line and then one per interval at `level`, with the count held back since;
+// the others at debug. Not thread-safe: one owner.
+class LimitedLog {
+public:
+    LimitedLog(const Logger& log, LogLevel level, double interval_s = 10.0)
+        : log_(log), level_(level), limit_(interval_s) {}
+    void operator()(int64_t now_ns, const char* fmt, ...) __attribute__((format(printf, 3, 4)));
+
+private:
+    const Logger& log_;
+    LogLevel level_;
+    LogRateLimit limit_;
+};
+
 }  // namespace gyrod

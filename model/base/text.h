@@ -6,6 +6,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -36,5 +37,11 @@ std::vector<std::string_view> split(std::string_view s, char sep);
 bool has_control_characters(std::string_view s, std::string_view allowed = "\t");
 // Every byte below 0x80.
 bool is_ascii(std::string_view s);
+// True when `s` is well-formed UTF-8 (no overlongs, surrogates or values past U+10FFFF).
+bool is_valid_utf8(std::string_view s);
+// `s` with every ill-formed UTF-8 sequence replaced by U+FFFD: text from
+// outside (a config line, a file name, a device label) becomes text that any
+// JSON encoder, journald and a terminal take. Allocates.
+std::string valid_utf8(std::string_view s);
 
 }  // namespace gyrod

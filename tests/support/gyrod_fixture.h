@@ -2,9 +2,14 @@
 // watch until calibrated.
 #pragma once
 #include <dirent.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -16,10 +21,17 @@
 
 namespace gyrod::test {
 
+// The gyrod under test: $GYROD_TEST_BIN (an older build, to show that a test
+// fails on it), else the one built with the tests.
+inline std::string gyrod_bin() {
+    const char* other = std::getenv("GYROD_TEST_BIN");
+    return other && *other ? other : GYROD_BIN;
+}
+
 // gyrod serving `source` on dir/s with its state in dir/state and its log in dir/log.
 inline std::unique_ptr<Process> start_gyrod(const TempDir& dir, const std::string& source,
                                             std::vector<std::string> extra = {}) {
-    std::vector<std::string> argv = {GYROD_BIN,     "--socket", dir / "s", "--state-dir",
+    std::vector<std::string> argv = {gyrod_bin(),   "--socket", dir / "s", "--state-dir",
                                      dir / "state", "--source", source};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return std::make_unique<Process>(argv, dir / "log");
@@ -78,6 +90,34 @@ inline std::string request_reply(client::Connection& c, const std::string& reque
 // gyrod's STATUS reply.
 inline nlohmann::json status_json(client::Connection& c) {
     return nlohmann::json::parse(request_reply(c, R"({"cmd":"status"})", "STATUS"));
+}
+
+// A raw connection to a Unix socket path (no VERSION read); -1 on failure.
+inline int raw_connect(const std::string& path) {
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
+    if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+        ::close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+inline double rss_mib(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    return -1;
+}
+
+inline bool sanitized() {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    return true;
+#else
+    return false;
+#endif
 }
 
 inline int count_fds(pid_t pid) {

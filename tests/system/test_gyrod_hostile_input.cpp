@@ -1,0 +1,595 @@
+// Hostile input, second round, against the real gyrod: one case per class an
+// adversarial run broke (issue 23). Each fails on 6c95caa; run them against
+// another build with GYROD_TEST_BIN=path/to/gyrod.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "support/gyrod_fixture.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+void write_text(const std::string& path, const std::string& text) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << text;
+}
+
+// gyrod on a config file of its own (reloads read it again).
+std::unique_ptr<test::Process> start_with_config(const test::TempDir& dir, const std::string& config,
+                                                 std::vector<std::string> extra = {}) {
+    write_text(dir / "gyrod.conf", config);
+    std::vector<std::string> argv = {test::gyrod_bin(), "--config",    dir / "gyrod.conf", "--socket",
+                                     dir / "s",         "--state-dir", dir / "state"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return std::make_unique<test::Process>(argv, dir / "log");
+}
+
+// The first reply line of any class but RATE (request_reply wants a class).
+std::string reply_line(client::Connection& c, const std::string& request, int timeout_ms = 15000) {
+    REQUIRE(c.send(request).ok());
+    const auto until = Clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (Clock::now() < until) {
+        auto line = c.read_line(200);
+        REQUIRE(line.ok());
+        if (*line && client::line_class(**line) != "RATE" && client::line_class(**line) != "DEVICE") return **line;
+    }
+    FAIL("no reply to " << request);
+    return {};
+}
+
+std::string reload(client::Connection& c) { return reply_line(c, R"({"cmd":"reload"})"); }
+
+size_t count_lines(const std::string& text) { return size_t(std::count(text.begin(), text.end(), '\n')); }
+
+double cpu_seconds(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), {});
+    const size_t close = stat.rfind(')');
+    std::istringstream rest(stat.substr(close + 2));
+    std::string field;
+    unsigned long long utime = 0, stime = 0;
+    for (int i = 3; i <= 15 && rest >> field; ++i) {
+        if (i == 14) utime = std::stoull(field);
+        if (i == 15) stime = std::stoull(field);
+    }
+    return double(utime + stime) / double(::sysconf(_SC_CLK_TCK));
+}
+
+int free_port(int type) {
+    const int fd = ::socket(AF_INET, type, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t len = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    ::close(fd);
+    return ntohs(a.sin_port);
+}
+
+// An IPv4 socket of `type` bound to `from` (any port).
+int socket_from(int type, const char* from) {
+    const int fd = ::socket(AF_INET, type | SOCK_CLOEXEC, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    ::inet_pton(AF_INET, from, &a.sin_addr);
+    REQUIRE(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+    return fd;
+}
+
+sockaddr_in loopback(int port) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(uint16_t(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    return a;
+}
+
+std::string csv_line(int i) {
+    char line[96];
+    std::snprintf(line, sizeof line, "%.4f,0.001,0.002,0.003\n", 0.005 * i);
+    return line;
+}
+
+nlohmann::json device_named(const nlohmann::json& status, const std::string& id) {
+    for (const auto& d : status["devices"])
+        if (d["device"] == id) return d;
+    return {};
+}
+}  // namespace
+
+// --- 1. No exception reaches main after startup --------------------------------
+
+TEST_CASE("hostile2: bytes that are not UTF-8 in a config line, a URI or a device id never end gyrod",
+          "[system][hostile]") {
+    test::TempDir dir;
+    auto gyrod = start_with_config(dir, "source = sim:seed=3\n");
+    auto c = test::connect_gyrod(dir);
+    write_text(dir / "gyrod.conf", "source = sim:seed=3\n\xe9t\xe9 = 1\n");
+    const std::string refused = reload(c);
+    INFO(refused);
+    CHECK(refused.find("reload refused") != std::string::npos);
+    ::kill(gyrod->pid(), SIGHUP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    CHECK(gyrod->running());
+
+    // A recording whose name is Latin-1: as the device id, and in STATUS's source.
+    const std::string rec = dir / "rec\xe9.csv";
+    std::filesystem::copy_file(std::string(GYROD_SOURCE_DIR) + "/tests/replay/still-move-still.csv", rec);
+    for (const std::string& uri : {"file:" + rec + ",speed=1", "file:" + rec + ",speed=1,device=ok"}) {
+        test::TempDir d2;
+        auto g2 = test::start_gyrod(d2, uri);
+        auto c2 = test::connect_gyrod(d2);
+        const auto st = test::status_json(c2);  // valid JSON, or this throws
+        INFO(test::read_file(d2 / "log"));
+        REQUIRE(st["devices"].size() == 1);
+        CHECK(st["devices"][0]["source"].get<std::string>().find("rec\xef\xbf\xbd.csv") != std::string::npos);
+        std::this_thread::sleep_for(std::chrono::milliseconds(500));
+        test::status_json(c2);
+        CHECK(g2->running());
+    }
+}
+
+TEST_CASE("hostile2: out of memory for one client's queue costs that client, not gyrod", "[system][hostile]") {
+    if (test::sanitized()) test::skip("an address-space limit does not apply to a sanitized gyrod");
+    if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
+    test::TempDir dir;
+    test::Process gyrod({"/usr/bin/prlimit", "--as=314572800", "--", test::gyrod_bin(), "--socket", dir / "s",
+                         "--state-dir", dir / "state", "--source", "sim:rate=8000,seed=5", "--max-clients", "400"},
+                        dir / "log");
+    auto asker = test::connect_gyrod(dir);
+    std::vector<int> stuck;
+    for (int i = 0; i < 300; ++i) {
+        const int fd = test::raw_connect(dir / "s");
+        if (fd < 0) break;
+        const std::string watch = "{\"cmd\":\"watch\"}\n";
+        (void)!::write(fd, watch.data(), watch.size());
+        stuck.push_back(fd);
+    }
+    CHECK(stuck.size() == 300);
+    for (int i = 0; i < 8; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+        REQUIRE(gyrod.running());
+        test::status_json(asker);
+    }
+    for (int fd : stuck) ::close(fd);
+    INFO(test::read_file(dir / "log").substr(0, 3000));
+    CHECK(gyrod.running());
+}
+
+// --- 2. Every number is checked for what it is -----------------------------------
+
+TEST_CASE("hostile2: NaN and infinity are refused for every numeric option, flag or config key", "[system][hostile]") {
+    for (const char* flag : {"--client-queue", "--no-data-timeout", "--client-stall-timeout", "--calib-window",
+                             "--max-bias", "--state-write-interval", "--client-idle-drop", "--transient-tau"}) {
+        for (const char* value : {"nan", "inf", "-nan"}) {
+            test::TempDir dir;
+            auto gyrod = test::start_gyrod(dir, "sim:", {flag, value});
+            bool exited = false;
+            for (int i = 0; i < 100 && !(exited = !gyrod->running()); ++i)
+                std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            INFO(flag << " " << value << ": " << test::read_file(dir / "log"));
+            REQUIRE(exited);
+            CHECK(gyrod->stop() != 0);  // CLI11's exit code for a bad value
+            CHECK(test::read_file(dir / "log").find("not a finite number") != std::string::npos);
+        }
+    }
+    // A config key by reload: refused, and the running configuration stays.
+    test::TempDir dir;
+    auto gyrod = start_with_config(dir, "source = sim:\n");
+    auto c = test::connect_gyrod(dir);
+    write_text(dir / "gyrod.conf", "source = sim:\nclient-queue = nan\n");
+    CHECK(reload(c).find("reload refused") != std::string::npos);
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    auto line = c.read_line(3000);
+    REQUIRE((line.ok() && *line));
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    CHECK(gyrod->running());
+}
+
+// --- 3. and 4. Reload: lifetimes, and the same checks as startup ------------------
+
+TEST_CASE("hostile2: a reload that removes a member of a virtual device leaves nothing dangling", "[system][hostile]") {
+    test::TempDir dir;
+    const std::string three =
+        "source = sim:device=a,seed=1\nsource = sim:device=b,seed=2\nsource = sim:device=c,seed=3\n"
+        "virtual = arr=sim-a-s1,sim-b-s2,sim-c-s3\n";
+    // The member's source goes and the virtual line with it (a virtual device changes at a restart).
+    const std::string two =
+        "source = sim:device=a,seed=1\nsource = sim:device=b,seed=2\nvirtual = arr=sim-a-s1,sim-b-s2\n";
+    auto gyrod = start_with_config(dir, three);
+    auto c = test::connect_gyrod(dir);
+    auto watcher = test::connect_gyrod(dir);
+    REQUIRE(watcher.send(R"({"cmd":"watch","device":"arr"})").ok());
+    for (int delay_ms : {0, 50, 100, 200}) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the array fuses all three
+        write_text(dir / "gyrod.conf", two);
+        const std::string r = reload(c);
+        INFO(r);
+        REQUIRE(client::line_class(r) == "RELOAD");
+        std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+        const auto st = test::status_json(c);
+        const auto arr = device_named(st, "arr");
+        REQUIRE(arr.contains("members"));
+        CHECK(arr["members"].size() == 3);
+        REQUIRE(gyrod->running());
+        write_text(dir / "gyrod.conf", three);
+        REQUIRE(client::line_class(reload(c)) == "RELOAD");
+    }
+    INFO(test::read_file(dir / "log").substr(0, 4000));
+    CHECK(gyrod->running());
+}
+
+TEST_CASE("hostile2: a reload refuses what startup refuses: two sources of one device", "[system][hostile]") {
+    test::TempDir dir;
+    const std::string twice = "source = sim:seed=4\nsource = sim:seed=4\n";
+    {
+        test::TempDir d0;
+        auto refused = start_with_config(d0, twice);
+        for (int i = 0; i < 100 && refused->running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        CHECK(refused->stop() == 1);
+    }
+    auto gyrod = start_with_config(dir, "source = sim:seed=4\n");
+    auto c = test::connect_gyrod(dir);
+    write_text(dir / "gyrod.conf", twice);
+    const std::string r = reload(c);
+    INFO(r);
+    CHECK(r.find("reload refused") != std::string::npos);
+    CHECK(r.find("same device id") != std::string::npos);
+    CHECK(test::status_json(c)["devices"].size() == 1);
+}
+
+// --- 5. Fair and bounded work on the event loop ------------------------------------
+
+TEST_CASE("hostile2: a client flooding requests for 10 s costs a 1 kHz watcher nothing", "[system][hostile]") {
+    test::TempDir dir;
+    // A notification socket as systemd's, to see WATCHDOG=1 at every interval.
+    const int notify = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+    sockaddr_un na{};
+    na.sun_family = AF_UNIX;
+    std::snprintf(na.sun_path, sizeof na.sun_path, "%s", (dir / "notify").c_str());
+    REQUIRE(::bind(notify, reinterpret_cast<sockaddr*>(&na), sizeof na) == 0);
+    ::setenv("NOTIFY_SOCKET", (dir / "notify").c_str(), 1);
+    ::setenv("WATCHDOG_USEC", "2000000", 1);
+    auto gyrod = test::start_gyrod(dir, "sim:rate=1000,seed=21");
+    ::unsetenv("NOTIFY_SOCKET");
+    ::unsetenv("WATCHDOG_USEC");
+
+    auto watcher = test::connect_gyrod(dir);
+    REQUIRE(watcher.send(R"({"cmd":"watch"})").ok());
+    auto asker = test::connect_gyrod(dir);
+    std::atomic<bool> stop{false};
+    std::atomic<long> flood_replies{0}, flood_sent{0};
+    std::thread flood([&] {
+        const int fd = test::raw_connect(dir / "s");
+        ::fcntl(fd, F_SETFL, O_NONBLOCK);
+        const std::string req = "{\"cmd\":\"status\"}\n";
+        std::string burst;
+        for (int i = 0; i < 64; ++i) burst += req;
+        char buf[65536];
+        size_t off = 0;
+        while (!stop) {
+            const ssize_t n = ::send(fd, burst.data() + off, burst.size() - off, MSG_NOSIGNAL);
+            if (n > 0) {
+                off += size_t(n);
+                if (off == burst.size()) off = 0;
+                flood_sent += n;
+            }
+            const ssize_t r = ::read(fd, buf, sizeof buf);
+            for (ssize_t i = 0; i < r; ++i) flood_replies += buf[i] == '\n';
+        }
+        ::close(fd);
+    });
+    uint64_t first_seq = 0, last_seq = 0, received = 0, drops = 0;
+    double worst_status_ms = 0;
+    std::vector<double> pings;
+    const auto start = Clock::now();
+    auto next_status = start;
+    while (Clock::now() - start < std::chrono::seconds(10)) {
+        auto line = watcher.read_line(100);
+        REQUIRE(line.ok());
+        if (*line)
+            if (auto r = client::parse_rate(**line)) {
+                if (received++ == 0) first_seq = r->seq;
+                last_seq = r->seq;
+                drops = std::max<uint64_t>(drops, r->drops);
+            }
+        char m[256];
+        for (ssize_t n; (n = ::recv(notify, m, sizeof m - 1, 0)) > 0;)
+            if (std::string(m, size_t(n)).find("WATCHDOG=1") != std::string::npos)
+                pings.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+        if (Clock::now() >= next_status) {
+            next_status += std::chrono::milliseconds(250);
+            const auto t0 = Clock::now();
+            test::status_json(asker);
+            worst_status_ms =
+                std::max(worst_status_ms, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+        }
+    }
+    stop = true;
+    flood.join();
+    ::close(notify);
+    double worst_ping_gap = pings.empty() ? 10.0 : pings.front();
+    for (size_t i = 1; i < pings.size(); ++i) worst_ping_gap = std::max(worst_ping_gap, pings[i] - pings[i - 1]);
+    worst_ping_gap = std::max(worst_ping_gap, pings.empty() ? 10.0 : 10.0 - pings.back());
+    const uint64_t expected = last_seq - first_seq + 1;
+    std::fprintf(stderr,
+                 "flood: %ld status replies in 10 s; watcher %llu of %llu samples, drops %llu; status worst %.1f ms; "
+                 "%zu WATCHDOG=1, worst gap %.2f s\n",
+                 flood_replies.load(), (unsigned long long)received, (unsigned long long)expected,
+                 (unsigned long long)drops, worst_status_ms, pings.size(), worst_ping_gap);
+    INFO(test::read_file(dir / "log").substr(0, 3000));
+    CHECK(flood_replies > 1000);
+    CHECK(drops == 0);
+    CHECK(received == expected);
+    CHECK(worst_status_ms < 1000);  // the target is 100 ms (the note gives the figure); 1 s on a loaded day
+    CHECK(worst_ping_gap < 2.0);    // WATCHDOG_USEC: every interval has its ping
+}
+
+TEST_CASE("hostile2: pipelined requests never lose a reply: the unread client's requests wait", "[system][hostile]") {
+    test::TempDir dir;
+    auto gyrod = test::start_gyrod(dir, "sim:seed=2");
+    auto c = test::connect_gyrod(dir);
+    (void)c;
+    const int fd = test::raw_connect(dir / "s");
+    REQUIRE(fd >= 0);
+    ::fcntl(fd, F_SETFL, O_NONBLOCK);
+    // As many requests as the socket takes while nobody reads the replies.
+    const std::string req = "{\"cmd\":\"status\"}\n";
+    long requests = 0;
+    const auto until = Clock::now() + std::chrono::seconds(3);
+    while (requests < 3000 && Clock::now() < until) {
+        const ssize_t n = ::send(fd, req.data(), req.size(), MSG_NOSIGNAL);
+        if (n == ssize_t(req.size())) {
+            ++requests;
+        } else {
+            REQUIRE(n < 0);  // lines of 17 bytes go whole or not at all
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+    }
+    ::shutdown(fd, SHUT_WR);
+    long replies = 0, errors = 0;
+    char buf[65536];
+    std::string pending;
+    const auto read_until = Clock::now() + std::chrono::seconds(30);
+    while (Clock::now() < read_until) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (n == 0) break;
+        if (n < 0) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+            continue;
+        }
+        pending.append(buf, size_t(n));
+        for (size_t nl; (nl = pending.find('\n')) != std::string::npos; pending.erase(0, nl + 1)) {
+            const std::string line = pending.substr(0, nl);
+            replies += client::line_class(line) == "STATUS";
+            errors += client::line_class(line) == "ERROR";
+        }
+    }
+    ::close(fd);
+    std::fprintf(stderr, "pipelined: %ld requests, %ld STATUS replies, %ld errors\n", requests, replies, errors);
+    CHECK(requests > 500);
+    CHECK(replies == requests);
+    CHECK(gyrod->running());
+}
+
+TEST_CASE("hostile2: state requests write the state only when it changed, and never stall the loop",
+          "[system][hostile]") {
+    test::TempDir dir;
+    auto gyrod = test::start_gyrod(dir, "sim:seed=6,scenario=boot-still");
+    auto c = test::connect_gyrod(dir);
+    test::watch_until_calibrated(c);
+    REQUIRE(c.send(R"({"cmd":"unwatch"})").ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // refining finished: the estimate holds
+    (void)reply_line(c, R"({"cmd":"state"})");
+    const uint64_t before = test::status_json(c)["state_writes"].get<uint64_t>();
+    for (int i = 0; i < 50; ++i) {
+        const std::string r = reply_line(c, R"({"cmd":"state"})");
+        REQUIRE(client::line_class(r) == "STATE");
+    }
+    const uint64_t after = test::status_json(c)["state_writes"].get<uint64_t>();
+    INFO(test::read_file(dir / "log").substr(0, 3000));
+    CHECK(after - before <= 2);  // a still platform refines a little; 50 requests are not 50 writes
+}
+
+TEST_CASE("hostile2: out of file descriptors, accept neither spins nor floods the log", "[system][hostile]") {
+    if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
+    test::TempDir dir;
+    test::Process gyrod({"/usr/bin/prlimit", "--nofile=48", "--", test::gyrod_bin(), "--socket", dir / "s",
+                         "--state-dir", dir / "state", "--source", "sim:seed=8", "--max-clients", "200"},
+                        dir / "log");
+    auto asker = test::connect_gyrod(dir);
+    std::vector<int> held;
+    for (int i = 0; i < 80; ++i)
+        if (const int fd = test::raw_connect(dir / "s"); fd >= 0) held.push_back(fd);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const size_t lines_before = count_lines(test::read_file(dir / "log"));
+    const double cpu_before = cpu_seconds(gyrod.pid());
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    const double cpu = cpu_seconds(gyrod.pid()) - cpu_before;
+    const size_t lines = count_lines(test::read_file(dir / "log")) - lines_before;
+    test::status_json(asker);
+    for (int fd : held) ::close(fd);
+    std::fprintf(stderr, "EMFILE: gyrod used %.2f s of CPU in 3 s and wrote %zu log lines\n", cpu, lines);
+    CHECK(cpu < 1.5);
+    CHECK(lines < 20);
+    CHECK(gyrod.running());
+}
+
+// --- 6. Everything a client triggers is bounded: log lines -------------------------
+
+TEST_CASE("hostile2: clients in a loop cannot flood the log", "[system][hostile]") {
+    test::TempDir dir;
+    auto gyrod = test::start_gyrod(dir, "sim:seed=9");
+    auto c = test::connect_gyrod(dir);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const size_t before = count_lines(test::read_file(dir / "log"));
+    for (int i = 0; i < 300; ++i) {
+        if (const int fd = test::raw_connect(dir / "s"); fd >= 0) ::close(fd);
+        (void)reply_line(c, R"({"cmd":"recalibrate"})");
+    }
+    for (int i = 0; i < 20; ++i) (void)reply_line(c, R"({"cmd":"reload"})");
+    const size_t lines = count_lines(test::read_file(dir / "log")) - before;
+    std::fprintf(stderr, "log: %zu lines for 300 connections, 300 recalibrations and 20 reloads\n", lines);
+    INFO(test::read_file(dir / "log").substr(0, 3000));
+    CHECK(lines < 60);
+}
+
+// --- 7. A device id is any string a user can write ----------------------------------
+
+TEST_CASE("hostile2: device ids that differ in any byte keep state files of their own", "[system][hostile]") {
+    test::TempDir dir;
+    const std::string long_name(300, 'x');
+    const std::vector<std::string> uris = {"sim:device=a/b,seed=1,scenario=boot-still",
+                                           "sim:device=a_b,seed=1,scenario=boot-still",
+                                           "sim:device=" + long_name + ",seed=1,scenario=boot-still"};
+    std::vector<std::string> config;
+    std::string text;
+    for (const auto& u : uris) text += "source = " + u + "\n";
+    {
+        auto gyrod = start_with_config(dir, text);
+        auto c = test::connect_gyrod(dir);
+        REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+        std::set<std::string> calibrated;
+        const auto until = Clock::now() + std::chrono::seconds(20);
+        while (calibrated.size() < 3 && Clock::now() < until) {
+            auto line = c.read_line(500);
+            REQUIRE(line.ok());
+            if (*line)
+                if (auto r = client::parse_rate(**line); r && r->state == "calibrated") calibrated.insert(r->device);
+        }
+        INFO(test::read_file(dir / "log").substr(0, 3000));
+        REQUIRE(calibrated.size() == 3);  // the long id's RATE lines were served too
+        for (const auto& id : calibrated) CHECK(id.size() <= 126);
+    }  // stopped: each writes its state
+    size_t states = 0, corrupt = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir / "state")) {
+        const std::string name = e.path().filename().string();
+        states += name.size() > 6 && name.compare(name.size() - 6, 6, ".state") == 0;
+        corrupt += name.find(".corrupt") != std::string::npos;
+        CHECK(name.size() < 200);
+    }
+    CHECK(states == 3);
+    auto gyrod = start_with_config(dir, text);
+    auto c = test::connect_gyrod(dir);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    const std::string log = test::read_file(dir / "log");
+    INFO(log.substr(0, 4000));
+    size_t restored = 0;
+    for (size_t p = 0; (p = log.find("restored state from", p)) != std::string::npos; ++p) ++restored;
+    CHECK(restored == 3);
+    CHECK(log.find("moved aside") == std::string::npos);
+    CHECK(corrupt == 0);
+}
+
+// --- 10. One gyrod per state dir ----------------------------------------------------
+
+TEST_CASE("hostile2: a second gyrod on the same state dir exits, naming the first one's pid", "[system][hostile]") {
+    test::TempDir dir, other;
+    auto first = test::start_gyrod(dir, "sim:seed=1");
+    auto c = test::connect_gyrod(dir);
+    test::Process second(
+        {test::gyrod_bin(), "--socket", other / "s", "--state-dir", dir / "state", "--source", "sim:seed=2"},
+        other / "log");
+    bool exited = false;
+    for (int i = 0; i < 100 && !(exited = !second.running()); ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const std::string log = test::read_file(other / "log");
+    INFO(log);
+    REQUIRE(exited);
+    CHECK(second.stop() == 1);
+    CHECK(log.find("pid " + std::to_string(first->pid())) != std::string::npos);
+    CHECK(first->running());
+}
+
+// --- 11. Network sources say who may feed them --------------------------------------
+
+TEST_CASE("hostile2: tcp-listen: and udp: take only the peers in allow=, and count the kernel's drops",
+          "[system][hostile][phone]") {
+    const int tcp_port = free_port(SOCK_STREAM), udp_port = free_port(SOCK_DGRAM);
+    test::TempDir dir;
+    auto gyrod =
+        start_with_config(dir, "source = tcp-listen:127.0.0.1:" + std::to_string(tcp_port) +
+                                   ",format=csv,rate=200,allow=127.0.0.2,device=t\n"
+                                   "source = udp:127.0.0.1:" +
+                                   std::to_string(udp_port) + ",format=csv,rate=200,allow=127.0.0.2/32,device=u\n");
+    auto c = test::connect_gyrod(dir);
+    const auto peer_count = [&](const char* id, const char* key) {
+        const auto d = device_named(test::status_json(c), id);
+        return d.is_null() ? -1.0 : d["source_health"].value(key, -1.0);
+    };
+    std::string id_t, id_u;
+    const nlohmann::json first = test::status_json(c);
+    for (const auto& d : first["devices"])
+        (d["source"].get<std::string>().rfind("tcp", 0) == 0 ? id_t : id_u) = d["device"].get<std::string>();
+
+    // TCP: a stranger is turned away; the allowed peer is served.
+    const int stranger = socket_from(SOCK_STREAM, "127.0.0.1");
+    const sockaddr_in to_tcp = loopback(tcp_port);
+    REQUIRE(::connect(stranger, reinterpret_cast<const sockaddr*>(&to_tcp), sizeof to_tcp) == 0);
+    for (int i = 0; i < 20; ++i) (void)!::send(stranger, csv_line(i).data(), csv_line(i).size(), MSG_NOSIGNAL);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    CHECK(peer_count(id_t.c_str(), "refused_peers") >= 1);
+    CHECK(device_named(test::status_json(c), id_t)["samples"].get<uint64_t>() == 0);
+    ::close(stranger);
+    const int phone = socket_from(SOCK_STREAM, "127.0.0.2");
+    REQUIRE(::connect(phone, reinterpret_cast<const sockaddr*>(&to_tcp), sizeof to_tcp) == 0);
+    for (int i = 0; i < 200; ++i) {
+        const std::string l = csv_line(i);
+        (void)!::send(phone, l.data(), l.size(), MSG_NOSIGNAL);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    CHECK(device_named(test::status_json(c), id_t)["samples"].get<uint64_t>() > 100);
+    ::close(phone);
+
+    // UDP: datagrams from a stranger are refused; a stopped gyrod's losses are counted.
+    const sockaddr_in to_udp = loopback(udp_port);
+    const int udp_stranger = socket_from(SOCK_DGRAM, "127.0.0.1");
+    for (int i = 0; i < 20; ++i)
+        (void)!::sendto(udp_stranger, csv_line(i).data(), csv_line(i).size(), 0,
+                        reinterpret_cast<const sockaddr*>(&to_udp), sizeof to_udp);
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    CHECK(peer_count(id_u.c_str(), "refused_peers") >= 20);
+    CHECK(device_named(test::status_json(c), id_u)["samples"].get<uint64_t>() == 0);
+    ::close(udp_stranger);
+    const int udp_phone = socket_from(SOCK_DGRAM, "127.0.0.2");
+    ::kill(gyrod->pid(), SIGSTOP);
+    for (int i = 0; i < 20000; ++i)
+        (void)!::sendto(udp_phone, csv_line(i).data(), csv_line(i).size(), MSG_DONTWAIT,
+                        reinterpret_cast<const sockaddr*>(&to_udp), sizeof to_udp);
+    ::kill(gyrod->pid(), SIGCONT);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    // The kernel stamps its drop count on the datagrams queued after the drops.
+    for (int i = 20000; i < 20010; ++i) {
+        (void)!::sendto(udp_phone, csv_line(i).data(), csv_line(i).size(), 0,
+                        reinterpret_cast<const sockaddr*>(&to_udp), sizeof to_udp);
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const double kernel_drops = peer_count(id_u.c_str(), "kernel_drops");
+    std::fprintf(stderr, "udp: 20000 datagrams to a stopped gyrod, %.0f dropped by the kernel and counted\n",
+                 kernel_drops);
+    CHECK(kernel_drops > 0);
+    CHECK(device_named(test::status_json(c), id_u)["samples"].get<uint64_t>() > 0);
+    ::close(udp_phone);
+    CHECK(test::read_file(dir / "log").find("not in allow=") != std::string::npos);
+}
