@@ -1,6 +1,6 @@
 # libFuzzer targets for every parser that takes bytes from outside: phone
 # lines, IIO scan types and mount matrices, protocol requests, state files,
-# config files.
+# config files, and every path that turns input into text (daemon_text).
 # Built with clang (GYROD_FUZZ=ON) and run by tools/run-fuzzers.
 add_custom_target(fuzzers)
 function(gyrod_fuzzer name lib)
@@ -14,3 +14,4 @@ gyrod_fuzzer(fuzz_scan_type gyrod::drivers)
 gyrod_fuzzer(fuzz_protocol gyrod::daemon)
 gyrod_fuzzer(fuzz_state gyrod::daemon)
 gyrod_fuzzer(fuzz_config gyrod::daemon)
+gyrod_fuzzer(fuzz_daemon_text gyrod::daemon)

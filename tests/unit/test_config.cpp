@@ -138,3 +138,29 @@ TEST_CASE("a config key given twice is an error naming both lines, and source re
     REQUIRE(parse_config_text("source = sim:seed=1\nsource = sim:seed=2\n", "t", words).ok());
     CHECK(words.size() == 2);
 }
+
+TEST_CASE("every numeric option refuses NaN and infinity, which CLI11's Range lets through", "[unit][config]") {
+    // Every option whose --help shows a range.
+    DaemonOptions options;
+    StartupFlags flags;
+    const Startup help = parse_options({}, {"--help"}, options, flags);
+    std::vector<std::string> ranged;
+    for (size_t p = 0; (p = help.output.find("\n  --", p)) != std::string::npos; ++p) {
+        const size_t end = help.output.find('\n', p + 1);
+        const std::string line = help.output.substr(p + 3, end - p - 3);
+        if (line.find(" - ") != std::string::npos && line.find('[') != std::string::npos)
+            ranged.push_back(line.substr(0, line.find_first_of(" =")));
+    }
+    CHECK(ranged.size() >= 20);
+    for (const std::string& flag : ranged)
+        for (const char* value : {"nan", "NaN", "-nan", "inf", "-infinity", "1e999"}) {
+            std::vector<std::string> words;
+            const std::string key = flag.substr(2);
+            const auto st = parse_config_text(key + " = " + value + "\n", "t.conf", words);
+            INFO(flag << " = " << value);
+            REQUIRE_FALSE(st.ok());
+            CHECK(st.error().message.find("not a finite number") != std::string::npos);
+            DaemonOptions o;
+            CHECK_FALSE(parse_options({}, {flag + "=" + value}, o, flags).run);
+        }
+}

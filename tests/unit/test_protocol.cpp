@@ -2,7 +2,10 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "daemon/device.h"
 #include "daemon/protocol.h"
+#include "daemon/record_queue.h"
+#include "model/base/text.h"
 
 using namespace gyrod;
 
@@ -100,4 +103,39 @@ TEST_CASE("state, forget and import requests parse, and an import needs a state 
     CHECK(imported["state"]["bias_rad_s"][2] == 3);
     const auto forgot = nlohmann::json::parse(forget_line(std::span(&some, 1)));
     CHECK(forgot["devices"][0]["moved_to"] == "/f");
+}
+
+TEST_CASE("duplicate keys are errors at every depth, and no text gyrod sends can throw", "[protocol]") {
+    auto r = parse_request(R"({"cmd":"import","state":{"bias_rad_s":[0,0,0],"bias_rad_s":[1,1,1]}})");
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error().message.find("given twice") != std::string::npos);
+    auto deep = parse_request(R"({"cmd":"import","state":{"history":[{"a":1,"a":2}]}})");
+    REQUIRE_FALSE(deep.ok());
+    CHECK(parse_request(R"({"cmd":"import","state":{"history":[{"a":1},{"a":2}]}})").ok());  // siblings may repeat
+    const std::string latin1 = "\xe9t\xe9";
+    const std::string e = error_line("bad key '" + latin1 + "'");
+    CHECK(e.find("\xef\xbf\xbd") != std::string::npos);
+    CHECK(json_quote(latin1) == "\"\xef\xbf\xbdt\xef\xbf\xbd\"");
+    CHECK_NOTHROW(device_line(latin1, "no-data", latin1));
+}
+
+TEST_CASE("any device id becomes one that every RATE record fits, with the worst numbers", "[protocol]") {
+    for (const std::string& raw : {std::string(1000, '"'), std::string(1000, '\x01'), std::string(500, '\xe9'),
+                                   std::string("\xc3\xa9", 2) + std::string(400, 'x'), std::string("short")}) {
+        const std::string id = normalize_device_id(raw);
+        const std::string id_json = json_quote(id);
+        INFO(id_json);
+        CHECK(id_json.size() <= kMaxDeviceIdJsonBytes);
+        CHECK(is_valid_utf8(id));
+        CHECK(normalize_device_id(raw + "!") != id);  // two long ids stay apart
+        BiasEstimate e;
+        e.bias_rad_s = Vec3::Constant(-1.23456789e-300);
+        e.sigma_rad_s = Vec3::Constant(-1.2345e-300);
+        e.state = CalState::WaitingStill;
+        const RateRecord rec = make_rate_record(id_json, ~0ull, INT64_MIN, Vec3::Constant(-9.87654321e-300), e);
+        char slot[kRecordBytes];
+        const size_t n = format_rate_prefix(slot, kRecordBytes - 48, rec, true);
+        REQUIRE(n > 0);
+        CHECK(finish_rate_line(slot, n, kRecordBytes, true, ~0ull) <= kRecordBytes);
+    }
 }

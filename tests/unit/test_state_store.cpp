@@ -4,11 +4,15 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <catch2/catch.hpp>
 #include <cmath>
+
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "daemon/state_store.h"
 #include "model/base/crc32.h"
@@ -259,4 +263,80 @@ TEST_CASE("forget moves the state aside, and a pending write of it is dropped", 
     REQUIRE(store.forget("sim-sim0-s1"));
     writer.flush();
     CHECK_FALSE(store.load("sim-sim0-s1").state);  // nothing was written after the forget
+}
+
+TEST_CASE("state file names are one per device id, whatever its bytes, and fit the filesystem", "[state]") {
+    CHECK(state_file_name("sim-sim0-s1") == "sim-sim0-s1.state");  // the usual ids keep their names
+    const std::vector<std::string> ids = {"a/b",
+                                          "a_b",
+                                          "a%2Fb",
+                                          "a:b",
+                                          ".",
+                                          "..",
+                                          ".hidden",
+                                          "a\nb",
+                                          std::string(300, 'x'),
+                                          std::string(300, 'x') + "y",
+                                          "\xe9t\xe9"};
+    std::set<std::string> names;
+    for (const auto& id : ids) {
+        const std::string n = state_file_name(id);
+        INFO(id << " -> " << n);
+        CHECK(n.size() <= 200);
+        CHECK(n.find('/') == std::string::npos);
+        CHECK(n.front() != '.');
+        names.insert(n);
+    }
+    CHECK(names.size() == ids.size());
+}
+
+TEST_CASE("a state file under the old name rule is adopted only when it names this device", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState a = example();
+    a.device_id = "a_b";  // the old rule gave "a/b" this file too
+    REQUIRE(store.save(a).ok());
+    LoadResult other = store.load("a/b");
+    CHECK_FALSE(other.state);
+    CHECK_FALSE(other.corrupt);  // another device's file: left alone, not moved aside
+    CHECK(store.load("a_b").state);
+    // A file of "a:b" under its old name "a_b.state"'s rule moves to its own name.
+    DeviceState c = example();
+    c.device_id = "a:c";
+    {
+        std::ofstream out(dir / "a_c.state");
+        out << serialize_state(c);
+    }
+    LoadResult lc = store.load("a:c");
+    REQUIRE(lc.state);
+    CHECK(lc.state->device_id == "a:c");
+    CHECK(std::filesystem::exists(store.path_for("a:c")));
+    CHECK_FALSE(std::filesystem::exists(dir / "a_c.state"));
+}
+
+TEST_CASE("a state dir is locked for one gyrod; a second lock names the first one's pid", "[state]") {
+    test::TempDir dir;
+    auto first = lock_state_dir(dir.path());
+    REQUIRE(first.ok());
+    const pid_t child = ::fork();
+    if (child == 0) {  // flock locks are per open file: another process sees the lock
+        auto second = lock_state_dir(dir.path());
+        const bool names_pid = !second.ok() && second.error().code == EBUSY &&
+                               second.error().message.find("pid " + std::to_string(::getppid())) != std::string::npos;
+        std::_Exit(names_pid ? 0 : 1);
+    }
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    CHECK((WIFEXITED(status) && WEXITSTATUS(status) == 0));
+}
+
+TEST_CASE("an import with a key given twice inside its state is refused", "[state]") {
+    auto s = parse_state_import(R"({"bias_rad_s":[0,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3],"bias_rad_s":[0.1,0,0]})", 0.2);
+    REQUIRE_FALSE(s.ok());
+    CHECK(s.error().message.find("\"bias_rad_s\" is given twice") != std::string::npos);
+    auto nested = parse_state_import(
+        R"({"bias_rad_s":[0,0,0],"sigma_rad_s":[1e-3,1e-3,1e-3],"history":[{"bias_rad_s":[0,0,0],"sigma_rad_s":[1,1,1],"unix_s":1,"unix_s":2}]})",
+        0.2);
+    REQUIRE_FALSE(nested.ok());
+    CHECK(nested.error().message.find("nested") != std::string::npos);
 }

@@ -68,3 +68,18 @@ TEST_CASE("trim, split and control characters", "[text]") {
     CHECK(is_ascii("plain"));
     CHECK_FALSE(is_ascii("\xc3\xa9"));
 }
+
+TEST_CASE("text that is not UTF-8 becomes UTF-8 with U+FFFD for each bad byte", "[text]") {
+    CHECK(is_valid_utf8("plain ascii"));
+    CHECK(is_valid_utf8("\xc3\xa9t\xc3\xa9"));
+    CHECK(is_valid_utf8("\xf0\x9f\x98\x80"));
+    CHECK_FALSE(is_valid_utf8("\xe9t\xe9"));         // Latin-1
+    CHECK_FALSE(is_valid_utf8("\xc0\xaf"));          // overlong
+    CHECK_FALSE(is_valid_utf8("\xed\xa0\x80"));      // a surrogate
+    CHECK_FALSE(is_valid_utf8("\xf4\x90\x80\x80"));  // past U+10FFFF
+    CHECK_FALSE(is_valid_utf8("\xe2\x82"));          // cut short
+    CHECK(valid_utf8("\xe9t\xe9") == "\xef\xbf\xbdt\xef\xbf\xbd");
+    CHECK(valid_utf8("\xc3\xa9") == "\xc3\xa9");
+    CHECK(valid_utf8("a\xe2\x82") == "a\xef\xbf\xbd\xef\xbf\xbd");
+    CHECK(is_valid_utf8(valid_utf8("\xff\xfe\x80\xc3")));
+}
