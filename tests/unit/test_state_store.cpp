@@ -314,7 +314,7 @@ TEST_CASE("a state file under the old name rule is adopted only when it names th
     CHECK_FALSE(std::filesystem::exists(dir / "a_c.state"));
 }
 
-TEST_CASE("a state dir is locked for one gyrod; a second lock names the first one's pid", "[state]") {
+TEST_CASE("a state dir is locked for one gyrod, and a second lock names the first one's pid", "[state]") {
     test::TempDir dir;
     auto first = lock_state_dir(dir.path());
     REQUIRE(first.ok());
