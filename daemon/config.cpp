@@ -9,6 +9,7 @@
 
 #include "daemon/protocol.h"
 #include "daemon/virtual_device.h"
+#include "drivers/source.h"
 #include "model/base/file.h"
 #include "model/base/text.h"
 
@@ -52,8 +53,7 @@ void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, 
 // Every option, with its range check; used for the config file too.
 void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-    app.add_option("--source", f.sources,
-                   "source URI, repeatable (sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:; see docs/)")
+    app.add_option("--source", f.sources, "source URI, repeatable (" + source_scheme_list() + "; see docs/)")
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
     app.add_option("--virtual", opt.virtuals,
                    "virtual device over member devices, repeatable: NAME=dev1,dev2,...[,weights=auto|equal] "

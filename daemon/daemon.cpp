@@ -122,81 +122,14 @@ Status Daemon::add_configured_devices() {
         VirtualDevice& v = *virtuals_.back();
         v.log.info("virtual device over %zu members", v.spec.members.size());
     }
-    link_virtuals();
+    link_virtual_devices(devices_, virtuals_);
     return Ok{};
-}
-
-// Members by id: at setup, and again after a reload replaced or removed devices.
-void Daemon::link_virtuals() {
-    for (auto& d : devices_) d->arrays.clear();
-    for (auto& v : virtuals_) {
-        v->members.assign(v->spec.members.size(), nullptr);
-        for (size_t k = 0; k < v->spec.members.size(); ++k)
-            for (auto& d : devices_)
-                if (d->configured_id == v->spec.members[k] || d->id == v->spec.members[k]) {
-                    v->members[k] = d.get();
-                    d->arrays.emplace_back(v.get(), k);
-                    break;
-                }
-    }
 }
 
 VirtualDevice* Daemon::find_virtual(const std::string& id) {
     for (auto& v : virtuals_)
         if (v->id == id) return v.get();
     return nullptr;
-}
-
-// A member's sample into the array; the grid samples it completes go out as
-// the virtual device's records. Fixed storage: nothing allocates.
-void Daemon::feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e,
-                          int64_t d_arrival_ns) {
-    if (!v.fusion) {
-        double grid_hz = 0;  // the slowest member's rate
-        for (Device* m : v.members)
-            if (m && m->source && m->source->rate_hz() > 0)
-                grid_hz = grid_hz == 0 ? m->source->rate_hz() : std::min(grid_hz, m->source->rate_hz());
-        if (grid_hz <= 0) return;
-        ArrayOptions o = opt_.array;
-        o.auto_weights = v.spec.auto_weights;
-        v.fusion = std::make_unique<ArrayFusion>(o, v.members.size(), grid_hz);
-        v.log.info("fusing %zu members at %.1f Hz (%s weights)", v.members.size(), grid_hz,
-                   o.auto_weights ? "inverse-variance" : "equal");
-    }
-    ArrayMemberInput in;
-    in.t_ns = s.t_ns;
-    in.raw_rad_s = s.gyro_rad_s;
-    in.bias_rad_s = e.bias_rad_s;
-    in.corrected_rad_s = s.gyro_rad_s - e.bias_rad_s;
-    in.sigma_rad_s = e.sigma_rad_s;
-    if (Device* m = v.members[member]; m && m->cal) in.sigma_floor_rad_s = m->cal->sigma_floor_rad_s();
-    v.fusion->add(member, in, d_arrival_ns);
-    ArraySample out;
-    while (v.fusion->next(out, d_arrival_ns)) {
-        v.last = out;
-        ++v.samples;
-        const CalState state = v.array_state();
-        if (state != v.state)
-            v.log.info("%.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, %zu of %zu members)",
-                       int(to_string(v.state).size()), to_string(v.state).data(), int(to_string(state).size()),
-                       to_string(state).data(), out.bias_rad_s.x(), out.bias_rad_s.y(), out.bias_rad_s.z(),
-                       out.sigma_rad_s.maxCoeff(), out.contributors, v.members.size());
-        v.state = state;
-        publish(v.index, make_rate_record(v.id_json, ++v.seq, out.t_ns, out.raw_rad_s, v.estimate()));
-    }
-    for (size_t k; v.fusion->take_health_change(k);) {
-        const ArrayMemberState& m = v.fusion->member(k);
-        v.vote.set_voting(k, m.health == MemberHealth::Healthy);  // members out of the array have no vote
-        const std::string& who = v.spec.members[k];
-        if (m.health == MemberHealth::Healthy)
-            v.log.notice("member %s taken back: it agrees with the others again", who.c_str());
-        else if (m.health == MemberHealth::NoData)
-            v.log.warn("member %s excluded: no data; %zu of %zu serve", who.c_str(), v.fusion->healthy(),
-                       v.members.size());
-        else
-            v.log.warn("member %s excluded: it disagrees with the others by %.1f sigma; %zu of %zu serve", who.c_str(),
-                       m.disagreement_sigmas, v.fusion->healthy(), v.members.size());
-    }
 }
 
 void Daemon::setup_realtime() {
@@ -297,23 +230,11 @@ Device& Daemon::add_device(const std::string& uri, std::unique_ptr<Source> sourc
 }
 
 void Daemon::start_device(Device& d, int64_t now) {
-    if (auto st = d.source->open(); !st.ok()) {
-        const double wait_s = d.start_backoff.next_s();
-        if (st.error().message != d.start_error)
-            d.log.warn("cannot start %s: %s; trying again in %.0f s, serving on", d.uri.c_str(),
-                       st.error().message.c_str(), wait_s);
-        d.start_error = st.error().message;
-        d.next_start_ns = now + s_to_ns(wait_s);
-        return;
-    }
-    d.started = true;
-    d.start_error.clear();
-    d.start_backoff.reset();
+    if (!d.start(now)) return;
     Device* raw = &d;
     if (d.source->fd() >= 0)
         if (auto st = loop_.add(d.source->fd(), EPOLLIN, [this, raw](uint32_t) { on_source(*raw); }); !st.ok())
             d.log.error("%s", st.error().message.c_str());
-    d.log.info("opened %s", d.uri.c_str());
 }
 
 // At the first sample: the id and rate are final, so the state file is read
@@ -416,20 +337,8 @@ void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
         if (!d.cal) return;
         server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing"));
     }
-    d.last_arrival_ns = now_ns;
-    if (const uint64_t gen = d.source->generation(); gen != d.source_generation) {
-        // The device was lost and reopened: it may have been power-cycled, so its
-        // turn-on bias may be new. Keep serving the bias we have and calibrate
-        // again at the next stillness.
-        d.source_generation = gen;
-        d.log.notice("device reopened; recalibrating from the current bias");
-        d.cal->recalibrate();
-    }
-    if (d.no_data) {
-        d.log.notice("data flowing again");
-        d.no_data = false;
+    if (d.data_arrived(now_ns))
         server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing again"));
-    }
 }
 
 void Daemon::on_sample(Device& d, const Sample& s) {
@@ -448,37 +357,9 @@ void Daemon::on_sample(Device& d, const Sample& s) {
     d.rejected_logged = e.rejected;
     // Whatever the bias, no corrected rate beyond the sensor's range leaves gyrod.
     if ((s.gyro_rad_s - e.bias_rad_s).cwiseAbs().maxCoeff() > opt_.max_abs_rate_rad_s) return d.stats.count_absurd();
-    publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
-    for (auto& [v, member] : d.arrays) {
-        const StillDecision& own = cal.last_decision();
-        v->vote.set_member(member, own.ready && !own.own_still, s.t_ns);
-        feed_virtual(*v, member, s, e, d.last_arrival_ns);
-        if (v->vote.moving(s.t_ns) != v->moving) {
-            v->moving = !v->moving;
-            v->log.debug("array %s: the members' motion veto %s", v->moving ? "moves" : "is still",
-                         v->moving ? "on" : "off");
-            for (Device* m : v->members)
-                if (m) apply_array_veto(*m);
-        }
-    }
-}
-
-// A member is vetoed while any array it belongs to moves.
-void Daemon::apply_array_veto(Device& d) {
-    bool veto = false;
-    for (auto& [v, member] : d.arrays) veto = veto || v->moving;
-    if (d.cal) d.cal->set_motion_veto(veto);
-}
-
-// Format only the JSON variants some client reads; binary and decimated
-// clients format their own records.
-void Daemon::publish(int index, const RateRecord& rec) {
-    bool want_plain = false, want_raw = false;
-    server_->wanted_formats(index, want_plain, want_raw);
-    char plain[512], raw[512];
-    const size_t np = want_plain ? format_rate_prefix(plain, sizeof plain - 64, rec, false) : 0;
-    const size_t nr = want_raw ? format_rate_prefix(raw, sizeof raw - 64, rec, true) : 0;
-    server_->publish(index, rec, {plain, np}, {raw, nr});
+    server_->publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
+    for (auto& [v, member] : d.arrays)
+        v->on_member_sample(member, s, e, cal.last_decision(), d.last_arrival_ns, *server_);
 }
 
 // Calibration steps are logged at info. Changes into moving or tracking repeat
@@ -510,11 +391,7 @@ void Daemon::persist(Device& d, const char* why) {
 }
 
 void Daemon::check_liveness(Device& d, int64_t now) {
-    if (!d.cal || d.ended || d.no_data || d.last_arrival_ns == 0 ||
-        double(now - d.last_arrival_ns) * 1e-9 <= opt_.no_data_timeout_s)
-        return;
-    d.no_data = true;
-    d.log.warn("no data for %.1f s", opt_.no_data_timeout_s);
+    if (!d.lost_data(now, opt_.no_data_timeout_s)) return;
     const SourceHealth h = d.health();
     server_->notify_watchers(
         d.index, device_line(d.id, d.served_state(), h.last_error.empty() || h.connected ? "no data" : h.last_error));
@@ -524,7 +401,7 @@ void Daemon::on_tick() {
     const int64_t now = monotonic_ns();
     for (auto& dp : devices_) {
         Device& d = *dp;
-        if (!d.started && d.source && now >= d.next_start_ns) start_device(d, now);
+        if (d.start_due(now)) start_device(d, now);
         check_liveness(d, now);
         if (d.record)
             if (const char* why = d.record->due(now, opt_.state.min_write_interval_s)) persist(d, why);
@@ -652,7 +529,7 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, CheckedConfigur
         report.added.push_back(d.id);
         start_device(d, now);
     }
-    link_virtuals();
+    link_virtual_devices(devices_, virtuals_);
     update_max_rate();
 }
 
@@ -708,66 +585,56 @@ DaemonStatus Daemon::status(const std::string& only) const {
         ds.health = d.health();
         s.devices.push_back(std::move(ds));
     }
-    for (const auto& vp : virtuals_) {
-        const VirtualDevice& v = *vp;
-        if (!only.empty() && only != v.id) continue;
-        DeviceStatus ds;
-        ds.summary = {v.id, "virtual:" + v.spec.text, v.fusion ? v.fusion->grid_rate_hz() : 0.0, v.index};
-        ds.estimate = v.estimate();
-        ds.state = v.fusion && v.fusion->healthy() > 0 ? to_string(v.state) : std::string_view("no-data");
-        ds.samples = v.samples;
-        ds.health.connected = v.fusion && v.fusion->healthy() > 0;
-        for (size_t k = 0; k < v.spec.members.size(); ++k) {
-            ArrayMemberStatus m;
-            m.device = v.members[k] ? v.members[k]->id : v.spec.members[k];
-            m.health = "no-data";
-            if (v.fusion) {
-                const ArrayMemberState& st = v.fusion->member(k);
-                m.health = to_string(st.health);
-                m.weight = st.weight;
-                m.noise_rad_s = st.noise_rad_s;
-                m.disagreement_sigmas = st.disagreement_sigmas;
-                m.exclusions = st.exclusions;
-                if (st.excluded_at_ns != 0) m.excluded_at_s = double(st.excluded_at_ns - v.fusion->origin_ns()) * 1e-9;
-            }
-            ds.members.push_back(std::move(m));
-        }
-        s.devices.push_back(std::move(ds));
-    }
+    for (const auto& v : virtuals_)
+        if (only.empty() || only == v->id) s.devices.push_back(v->status());
     return s;
+}
+
+// The daemon's half of the request table (protocol.h, kCommands): one handler
+// per command the server does not answer itself.
+const std::pair<Command, Daemon::RequestMethod> Daemon::kHandlers[] = {
+    {Command::Status, &Daemon::status_request},   {Command::Devices, &Daemon::devices_request},
+    {Command::Recalibrate, &Daemon::recalibrate}, {Command::Reload, &Daemon::reload_request},
+    {Command::State, &Daemon::stored_states},     {Command::Forget, &Daemon::forget},
+    {Command::Import, &Daemon::import_state},
+};
+
+bool Daemon::handles(Command cmd) {
+    for (const auto& h : kHandlers)
+        if (h.first == cmd) return true;
+    return false;
 }
 
 std::optional<std::string> Daemon::handle_request(const Request& r, const ClientInfo& who) {
     if (!r.device.empty() && !find_device(r.device)) {
         VirtualDevice* v = find_virtual(r.device);
         if (!v) return error_line("unknown device \"" + r.device + "\"");
-        if (r.cmd == Command::State || r.cmd == Command::Forget || r.cmd == Command::Import)
+        if (!spec_of(r.cmd).virtual_device_ok)
             return error_line("the virtual device " + r.device + " keeps no state: its members do");
     }
-    switch (r.cmd) {
-        case Command::Status: return gyrod::status_line(status(r.device));
-        case Command::Devices: {
-            std::vector<DeviceSummary> list;
-            for (const auto& d : devices_)
-                list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index});
-            for (const auto& v : virtuals_)
-                list.push_back(
-                    {v->id, "virtual:" + v->spec.text, v->fusion ? v->fusion->grid_rate_hz() : 0.0, v->index});
-            return devices_line(list);
-        }
-        case Command::Recalibrate: return recalibrate(r, who);
-        case Command::State: return stored_states(r, who);
-        case Command::Forget: return forget(r, who);
-        case Command::Import: return import_state(r, who);
-        case Command::Reload:
-            request_log_(monotonic_ns(), "reload requested by client %d (pid %d uid %u)", who.id, int(who.pid),
-                         unsigned(who.uid));
-            return reload("client " + std::to_string(who.id));
-        default: return error_line("unsupported command");
-    }
+    for (const auto& [cmd, method] : kHandlers)
+        if (cmd == r.cmd) return (this->*method)(r, who);
+    return error_line("unsupported command");
 }
 
-std::string Daemon::recalibrate(const Request& r, const ClientInfo& who) {
+std::optional<std::string> Daemon::status_request(const Request& r, const ClientInfo&) {
+    return gyrod::status_line(status(r.device));
+}
+
+std::optional<std::string> Daemon::devices_request(const Request&, const ClientInfo&) {
+    std::vector<DeviceSummary> list;
+    for (const auto& d : devices_) list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index});
+    for (const auto& v : virtuals_) list.push_back(v->summary());
+    return devices_line(list);
+}
+
+std::optional<std::string> Daemon::reload_request(const Request&, const ClientInfo& who) {
+    request_log_(monotonic_ns(), "reload requested by client %d (pid %d uid %u)", who.id, int(who.pid),
+                 unsigned(who.uid));
+    return reload("client " + std::to_string(who.id));
+}
+
+std::optional<std::string> Daemon::recalibrate(const Request& r, const ClientInfo& who) {
     std::vector<std::string> done;
     const VirtualDevice* v = r.device.empty() ? nullptr : find_virtual(r.device);
     for (auto& d : devices_) {

@@ -28,6 +28,8 @@ namespace gyrod {
 
 class Daemon {
 public:
+    // The commands the daemon answers (the rest the server does): for the table's test.
+    static bool handles(Command cmd);
     // `config` and `settings` (what startup read) are kept for reloads.
     explicit Daemon(DaemonOptions options, ConfigSource config = {}, std::map<std::string, std::string> settings = {});
     ~Daemon();
@@ -59,10 +61,6 @@ private:
     void attach_calibration(Device& d);
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
-    // Virtual devices: made at setup over the configured members, linked again after a reload.
-    void link_virtuals();
-    void apply_array_veto(Device& d);
-    void feed_virtual(VirtualDevice& v, size_t member, const Sample& s, const BiasEstimate& e, int64_t arrival_ns);
     VirtualDevice* find_virtual(const std::string& id);
 
     // The sample path.
@@ -70,7 +68,6 @@ private:
     void on_source_error(Device& d, const Error& e);
     void on_data_arrived(Device& d, int64_t now_ns);
     void on_sample(Device& d, const Sample& s);
-    void publish(int index, const RateRecord& rec);  // to the clients watching device `index`
     void log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns);
 
     // Housekeeping.
@@ -89,7 +86,12 @@ private:
     // Requests.
     // nullopt: the answer comes later, by Server::reply() (work off the loop).
     std::optional<std::string> handle_request(const Request& r, const ClientInfo& who);
-    std::string recalibrate(const Request& r, const ClientInfo& who);
+    using RequestMethod = std::optional<std::string> (Daemon::*)(const Request&, const ClientInfo&);
+    static const std::pair<Command, RequestMethod> kHandlers[];
+    std::optional<std::string> status_request(const Request& r, const ClientInfo& who);
+    std::optional<std::string> devices_request(const Request& r, const ClientInfo& who);
+    std::optional<std::string> reload_request(const Request& r, const ClientInfo& who);
+    std::optional<std::string> recalibrate(const Request& r, const ClientInfo& who);
     std::optional<std::string> stored_states(const Request& r, const ClientInfo& who);
     std::optional<std::string> forget(const Request& r, const ClientInfo& who);
     std::optional<std::string> import_state(const Request& r, const ClientInfo& who);

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "daemon/protocol.h"
+#include "model/base/clock.h"
 #include "model/base/text.h"
 
 namespace gyrod {
@@ -84,6 +85,45 @@ void Device::set_id(const std::string& new_id) {
     id = normalize_device_id(new_id);
     id_json = json_quote(id);
     log.set_subject(id);
+}
+
+bool Device::start(int64_t now_ns) {
+    if (auto st = source->open(); !st.ok()) {
+        const double wait_s = start_backoff.next_s();
+        if (st.error().message != start_error)
+            log.warn("cannot start %s: %s; trying again in %.0f s, serving on", uri.c_str(), st.error().message.c_str(),
+                     wait_s);
+        start_error = st.error().message;
+        next_start_ns = now_ns + s_to_ns(wait_s);
+        return false;
+    }
+    started = true;
+    start_error.clear();
+    start_backoff.reset();
+    log.info("opened %s", uri.c_str());
+    return true;
+}
+
+bool Device::data_arrived(int64_t now_ns) {
+    last_arrival_ns = now_ns;
+    if (const uint64_t gen = source->generation(); gen != source_generation) {
+        // Keep serving the bias we have and calibrate again at the next stillness.
+        source_generation = gen;
+        log.notice("device reopened; recalibrating from the current bias");
+        if (cal) cal->recalibrate();
+    }
+    if (!no_data) return false;
+    log.notice("data flowing again");
+    no_data = false;
+    return true;
+}
+
+bool Device::lost_data(int64_t now_ns, double timeout_s) {
+    if (!cal || ended || no_data || last_arrival_ns == 0 || double(now_ns - last_arrival_ns) * 1e-9 <= timeout_s)
+        return false;
+    no_data = true;
+    log.warn("no data for %.1f s", timeout_s);
+    return true;
 }
 
 std::string_view Device::served_state() const { return no_data || !cal ? "no-data" : to_string(cal->estimate().state); }

@@ -107,6 +107,16 @@ struct Device {
     // The virtual devices this one is a member of, and its place in each (set at setup and reload).
     std::vector<std::pair<VirtualDevice*, size_t>> arrays;
 
+    // Starting: opens the source, or logs why not (once per reason) and sets
+    // the next try on the backoff. True when it opened.
+    bool start(int64_t now_ns);
+    bool start_due(int64_t now_ns) const { return !started && source && now_ns >= next_start_ns; }
+    // Liveness. A batch arrived: true when data had stopped and flows again. A
+    // reopened device may have been power-cycled, so it calibrates again.
+    bool data_arrived(int64_t now_ns);
+    // True once, when no sample came for timeout_s (a replay that ended is not that).
+    bool lost_data(int64_t now_ns, double timeout_s);
+
     // The state served: "no-data" until the first sample and while data has
     // stopped, else the calibrator's.
     std::string_view served_state() const;

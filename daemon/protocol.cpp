@@ -19,29 +19,29 @@ using nlohmann::json;
 
 // --- Requests ---------------------------------------------------------------
 
+const CommandSpec& spec_of(Command cmd) {
+    for (const CommandSpec& c : kCommands)
+        if (c.cmd == cmd) return c;
+    return kCommands[0];  // unreachable: every Command is in the table (a unit test checks)
+}
+
+std::string command_names() {
+    std::string out;
+    for (const CommandSpec& c : kCommands) out += (out.empty() ? "" : ", ") + std::string(c.name);
+    return out;
+}
+
 namespace {
 Result<Command> parse_command(const std::string& cmd) {
-    if (cmd == "watch") return Command::Watch;
-    if (cmd == "unwatch") return Command::Unwatch;
-    if (cmd == "status") return Command::Status;
-    if (cmd == "devices") return Command::Devices;
-    if (cmd == "recalibrate") return Command::Recalibrate;
-    if (cmd == "version") return Command::Version;
-    if (cmd == "reload") return Command::Reload;
-    if (cmd == "state") return Command::State;
-    if (cmd == "forget") return Command::Forget;
-    if (cmd == "import") return Command::Import;
-    return make_error(EINVAL, "unknown command \"" + cmd +
-                                  "\" (watch, unwatch, status, devices, recalibrate, reload, version, state, forget, "
-                                  "import)");
+    for (const CommandSpec& c : kCommands)
+        if (c.name == cmd) return c.cmd;
+    return make_error(EINVAL, "unknown command \"" + cmd + "\" (" + command_names() + ")");
 }
 
 // One option of a request into r; the error names the option.
 Status parse_option(const std::string& key, const json& value, const std::string& cmd, Request& r) {
     const bool watch = r.cmd == Command::Watch;
-    const bool takes_device = watch || r.cmd == Command::Recalibrate || r.cmd == Command::Status ||
-                              r.cmd == Command::State || r.cmd == Command::Forget || r.cmd == Command::Import;
-    if (key == "device" && takes_device) {
+    if (key == "device" && spec_of(r.cmd).takes_device) {
         if (!value.is_string()) return make_error(EINVAL, "\"device\" must be a string");
         r.device = value.get<std::string>();
     } else if (key == "rate" && watch) {

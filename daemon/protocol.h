@@ -27,6 +27,31 @@ extern const char* const kRelease;          // the project's version (CMake proj
 enum class Command { Watch, Unwatch, Status, Devices, Recalibrate, Version, Reload, State, Forget, Import };
 enum class WatchFormat { Json, Binary };
 
+// Every request, in one table: the parser, the error that lists the valid
+// commands, the server's and the daemon's dispatch, and the docs test read it.
+struct CommandSpec {
+    Command cmd;
+    std::string_view name;
+    bool takes_device;       // "device" selects one device ("" = all)
+    bool virtual_device_ok;  // a virtual device's id is accepted (it keeps no state of its own)
+    bool server_handles;     // answered by the server itself, not the daemon's handler
+};
+inline constexpr CommandSpec kCommands[] = {
+    {Command::Watch, "watch", true, true, true},
+    {Command::Unwatch, "unwatch", false, true, true},
+    {Command::Status, "status", true, true, false},
+    {Command::Devices, "devices", false, true, false},
+    {Command::Recalibrate, "recalibrate", true, true, false},
+    {Command::Reload, "reload", false, true, false},
+    {Command::Version, "version", false, true, true},
+    {Command::State, "state", true, false, false},
+    {Command::Forget, "forget", true, false, false},
+    {Command::Import, "import", true, false, false},
+};
+const CommandSpec& spec_of(Command cmd);
+// "watch, unwatch, ...": the valid commands, as an error lists them.
+std::string command_names();
+
 struct Request {
     Command cmd = Command::Status;
     std::string device;                      // "" = all devices (watch, status, recalibrate, state, forget)

@@ -466,7 +466,14 @@ void Server::push_decimated(Client& c, const RateRecord& rec, int device) {
     push_record(c, avg, device, {});
 }
 
-void Server::publish(int device, const RateRecord& rec, std::string_view prefix, std::string_view raw_prefix) {
+void Server::publish(int device, const RateRecord& rec) {
+    bool want_plain = false, want_raw = false;
+    wanted_formats(device, want_plain, want_raw);
+    char plain_line[kRecordBytes], raw_line[kRecordBytes];
+    const std::string_view prefix(plain_line,
+                                  want_plain ? format_rate_prefix(plain_line, sizeof plain_line - 64, rec, false) : 0);
+    const std::string_view raw_prefix(raw_line,
+                                      want_raw ? format_rate_prefix(raw_line, sizeof raw_line - 64, rec, true) : 0);
     for (auto& cp : clients_) {
         Client& c = *cp;
         if (c.dead || !c.watching || (c.device >= 0 && c.device != device)) continue;
@@ -475,8 +482,7 @@ void Server::publish(int device, const RateRecord& rec, std::string_view prefix,
         } else if (c.binary) {
             push_record(c, rec, device, {});
         } else {
-            const std::string_view p = c.raw ? raw_prefix : prefix;
-            if (!p.empty()) push_record(c, rec, device, p);
+            push_record(c, rec, device, c.raw ? raw_prefix : prefix);
         }
     }
 }

@@ -62,9 +62,10 @@ public:
     // The fastest device's rate: queues hold client_queue_s of it.
     void set_max_rate(double rate_hz);
 
-    // Queues one sample for every client watching device `device`. `prefix` is
-    // the RATE line without its closing brace, and raw_prefix the same with raw.
-    void publish(int device, const RateRecord& rec, std::string_view prefix, std::string_view raw_prefix);
+    // Queues one sample for every client watching device `device`, in each
+    // client's form: the JSON variants some client reads are formatted once
+    // each, binary and decimated records per client. Allocates nothing.
+    void publish(int device, const RateRecord& rec);
     // Sends an event line (a DEVICE message) to every client watching `device`,
     // then flushes. Not for the sample path: it may allocate.
     void notify_watchers(int device, const std::string& line);

@@ -1,5 +1,6 @@
 #include "daemon/virtual_device.h"
 
+#include <algorithm>
 #include <cerrno>
 
 #include "daemon/protocol.h"
@@ -43,13 +44,129 @@ Result<VirtualSpec> parse_virtual_spec(std::string_view text) {
     return v;
 }
 
-VirtualDevice::VirtualDevice(int index_, VirtualSpec spec_, const ArrayOptions& options)
+VirtualDevice::VirtualDevice(int index_, VirtualSpec spec_, const ArrayOptions& options_)
     : index(index_),
       spec(std::move(spec_)),
+      options(options_),
       id(spec.name),
       id_json(json_quote(spec.name)),
       log("daemon", spec.name),
-      vote(spec.members.size(), options.motion_hold_s, options.motion_votes) {}
+      vote(spec.members.size(), options_.motion_hold_s, options_.motion_votes) {}
+
+void link_virtual_devices(std::vector<std::unique_ptr<Device>>& devices,
+                          std::vector<std::unique_ptr<VirtualDevice>>& virtuals) {
+    for (auto& d : devices) d->arrays.clear();
+    for (auto& v : virtuals) {
+        v->members.assign(v->spec.members.size(), nullptr);
+        for (size_t k = 0; k < v->spec.members.size(); ++k)
+            for (auto& d : devices)
+                if (d->configured_id == v->spec.members[k] || d->id == v->spec.members[k]) {
+                    v->members[k] = d.get();
+                    d->arrays.emplace_back(v.get(), k);
+                    break;
+                }
+    }
+}
+
+void apply_array_veto(Device& d) {
+    bool veto = false;
+    for (auto& [v, member] : d.arrays) veto = veto || v->moving;
+    if (d.cal) d.cal->set_motion_veto(veto);
+}
+
+bool VirtualDevice::start_fusion() {
+    double grid_hz = 0;  // the slowest member's rate
+    for (Device* m : members)
+        if (m && m->source && m->source->rate_hz() > 0)
+            grid_hz = grid_hz == 0 ? m->source->rate_hz() : std::min(grid_hz, m->source->rate_hz());
+    if (grid_hz <= 0) return false;
+    ArrayOptions o = options;
+    o.auto_weights = spec.auto_weights;
+    fusion = std::make_unique<ArrayFusion>(o, members.size(), grid_hz);
+    log.info("fusing %zu members at %.1f Hz (%s weights)", members.size(), grid_hz,
+             o.auto_weights ? "inverse-variance" : "equal");
+    return true;
+}
+
+// Fixed storage: nothing allocates.
+void VirtualDevice::on_member_sample(size_t member, const Sample& s, const BiasEstimate& e, const StillDecision& own,
+                                     int64_t arrival_ns, Server& server) {
+    vote.set_member(member, own.ready && !own.own_still, s.t_ns);
+    if (fusion || start_fusion()) {
+        ArrayMemberInput in;
+        in.t_ns = s.t_ns;
+        in.raw_rad_s = s.gyro_rad_s;
+        in.bias_rad_s = e.bias_rad_s;
+        in.corrected_rad_s = s.gyro_rad_s - e.bias_rad_s;
+        in.sigma_rad_s = e.sigma_rad_s;
+        if (Device* m = members[member]; m && m->cal) in.sigma_floor_rad_s = m->cal->sigma_floor_rad_s();
+        fusion->add(member, in, arrival_ns);
+        ArraySample out;
+        while (fusion->next(out, arrival_ns)) {
+            last = out;
+            ++samples;
+            const CalState next_state = array_state();
+            if (next_state != state)
+                log.info("%.*s -> %.*s (bias [%.6f %.6f %.6f] rad/s, sigma %.2g, %zu of %zu members)",
+                         int(to_string(state).size()), to_string(state).data(), int(to_string(next_state).size()),
+                         to_string(next_state).data(), out.bias_rad_s.x(), out.bias_rad_s.y(), out.bias_rad_s.z(),
+                         out.sigma_rad_s.maxCoeff(), out.contributors, members.size());
+            state = next_state;
+            server.publish(index, make_rate_record(id_json, ++seq, out.t_ns, out.raw_rad_s, estimate()));
+        }
+        log_health_changes();
+    }
+    if (vote.moving(s.t_ns) != moving) {
+        moving = !moving;
+        log.debug("array %s: the members' motion veto %s", moving ? "moves" : "is still", moving ? "on" : "off");
+        for (Device* m : members)
+            if (m) apply_array_veto(*m);
+    }
+}
+
+void VirtualDevice::log_health_changes() {
+    for (size_t k; fusion->take_health_change(k);) {
+        const ArrayMemberState& m = fusion->member(k);
+        vote.set_voting(k, m.health == MemberHealth::Healthy);  // members out of the array have no vote
+        const std::string& who = spec.members[k];
+        if (m.health == MemberHealth::Healthy)
+            log.notice("member %s taken back: it agrees with the others again", who.c_str());
+        else if (m.health == MemberHealth::NoData)
+            log.warn("member %s excluded: no data; %zu of %zu serve", who.c_str(), fusion->healthy(), members.size());
+        else
+            log.warn("member %s excluded: it disagrees with the others by %.1f sigma; %zu of %zu serve", who.c_str(),
+                     m.disagreement_sigmas, fusion->healthy(), members.size());
+    }
+}
+
+DeviceSummary VirtualDevice::summary() const {
+    return {id, "virtual:" + spec.text, fusion ? fusion->grid_rate_hz() : 0.0, index};
+}
+
+DeviceStatus VirtualDevice::status() const {
+    DeviceStatus ds;
+    ds.summary = summary();
+    ds.estimate = estimate();
+    ds.state = fusion && fusion->healthy() > 0 ? to_string(state) : std::string_view("no-data");
+    ds.samples = samples;
+    ds.health.connected = fusion && fusion->healthy() > 0;
+    for (size_t k = 0; k < spec.members.size(); ++k) {
+        ArrayMemberStatus m;
+        m.device = members[k] ? members[k]->id : spec.members[k];
+        m.health = "no-data";
+        if (fusion) {
+            const ArrayMemberState& st = fusion->member(k);
+            m.health = to_string(st.health);
+            m.weight = st.weight;
+            m.noise_rad_s = st.noise_rad_s;
+            m.disagreement_sigmas = st.disagreement_sigmas;
+            m.exclusions = st.exclusions;
+            if (st.excluded_at_ns != 0) m.excluded_at_s = double(st.excluded_at_ns - fusion->origin_ns()) * 1e-9;
+        }
+        ds.members.push_back(std::move(m));
+    }
+    return ds;
+}
 
 CalState VirtualDevice::array_state() const {
     if (!fusion) return CalState::Prior;

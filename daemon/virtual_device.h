@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "daemon/device.h"
+#include "daemon/protocol.h"
+#include "daemon/server.h"
 #include "model/array_fusion.h"
 #include "model/base/log.h"
 #include "model/base/result.h"
@@ -24,11 +26,22 @@ struct VirtualSpec {
 };
 Result<VirtualSpec> parse_virtual_spec(std::string_view text);
 
+// Everything about arrays lives here: linking members, the array's one
+// still decision and its veto on the members, fusing their samples and
+// serving the result, and the array's status.
 struct VirtualDevice {
     VirtualDevice(int index, VirtualSpec spec, const ArrayOptions& options);
 
+    // A member's sample: its vote on the array's stillness, then into the
+    // fusion; the grid samples it completes go to `server`. Allocates nothing.
+    void on_member_sample(size_t member, const Sample& s, const BiasEstimate& e, const StillDecision& own,
+                          int64_t arrival_ns, Server& server);
+    DeviceStatus status() const;
+    DeviceSummary summary() const;
+
     int index;
     VirtualSpec spec;
+    ArrayOptions options;
     std::string id, id_json;
     Logger log;
     std::vector<Device*> members;         // resolved at setup, in spec order
@@ -42,6 +55,17 @@ struct VirtualDevice {
     // The array's state: a healthy member not calibrated yet holds it back.
     CalState array_state() const;
     BiasEstimate estimate() const;
+
+private:
+    bool start_fusion();  // at the first member sample, on the slowest member's rate
+    void log_health_changes();
 };
+
+// Members by id, at setup and again after a reload replaced or removed
+// devices: a member that is gone is nullptr, and its device's back links go.
+void link_virtual_devices(std::vector<std::unique_ptr<Device>>& devices,
+                          std::vector<std::unique_ptr<VirtualDevice>>& virtuals);
+// A device is vetoed while any array it belongs to moves.
+void apply_array_veto(Device& d);
 
 }  // namespace gyrod

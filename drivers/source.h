@@ -70,7 +70,16 @@ public:
     virtual uint64_t generation() const { return 0; }
 };
 
-// Builds a source from its URI (sim:, file:, iio:). Unknown schemes or keys give an
+// A source scheme as registered in drivers/source_factory.cpp.
+struct SchemeInfo {
+    std::string_view name;     // "sim", without the colon
+    std::string_view summary;  // one line, for --help
+    bool mounted;              // mount= applied by MountedSource (iio: applies it itself)
+};
+std::vector<SchemeInfo> source_schemes();
+std::string source_scheme_list();  // "sim:, file:, ...", in registration order
+
+// Builds a source from its URI (one of source_schemes()). Unknown schemes or keys give an
 // error that names the offending part. Does not open it.
 Result<std::unique_ptr<Source>> make_source(std::string_view uri);
 

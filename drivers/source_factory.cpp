@@ -33,37 +33,70 @@ Result<std::unique_ptr<Source>> make_file(SourceUri& uri) {
     return std::unique_ptr<Source>(std::make_unique<FileSource>(uri.path(), speed, loop, imp, device, uri.text()));
 }
 
-Result<std::unique_ptr<Source>> make_unmounted(SourceUri& uri) {
-    if (uri.scheme() == "sim") {
-        SimPacing pacing;
-        auto cfg = sim_config_from_uri(uri, &pacing);
-        if (!cfg.ok()) return cfg.error();
-        return std::unique_ptr<Source>(std::make_unique<SimSource>(*cfg, pacing, uri.text()));
-    }
-    if (uri.scheme() == "file") return make_file(uri);
-    if (uri.scheme() == "iio") {
-        auto o = iio_options_from_uri(uri);
-        if (!o.ok()) return o.error();
-        return std::unique_ptr<Source>(std::make_unique<IioSource>(std::move(*o), uri.text()));
-    }
-    if (uri.scheme() == "serial" || uri.scheme() == "udp" || uri.scheme() == "tcp" || uri.scheme() == "tcp-listen") {
-        auto o = phone_options_from_uri(uri);
-        if (!o.ok()) return o.error();
-        return std::unique_ptr<Source>(std::make_unique<PhoneSource>(std::move(*o), uri.text()));
-    }
-    return uri.error("unknown scheme '" + uri.scheme() +
-                     ":' (known: sim:, file:, iio:, serial:, udp:, tcp:, tcp-listen:)");
+Result<std::unique_ptr<Source>> make_sim(SourceUri& uri) {
+    SimPacing pacing;
+    auto cfg = sim_config_from_uri(uri, &pacing);
+    if (!cfg.ok()) return cfg.error();
+    return std::unique_ptr<Source>(std::make_unique<SimSource>(*cfg, pacing, uri.text()));
+}
+
+Result<std::unique_ptr<Source>> make_iio(SourceUri& uri) {
+    auto o = iio_options_from_uri(uri);
+    if (!o.ok()) return o.error();
+    return std::unique_ptr<Source>(std::make_unique<IioSource>(std::move(*o), uri.text()));
+}
+
+Result<std::unique_ptr<Source>> make_phone(SourceUri& uri) {
+    auto o = phone_options_from_uri(uri);
+    if (!o.ok()) return o.error();
+    return std::unique_ptr<Source>(std::make_unique<PhoneSource>(std::move(*o), uri.text()));
+}
+
+// One registration per scheme: the factory, the error for an unknown one,
+// --help's list and the docs test all read it.
+struct Scheme {
+    SchemeInfo info;
+    Result<std::unique_ptr<Source>> (*make)(SourceUri&);
+};
+const Scheme kSchemes[] = {
+    {{"sim", "simulated gyro (docs/sim.md)", true}, make_sim},
+    {{"file", "replay of a recording", true}, make_file},
+    {{"iio", "Linux IIO gyro through libiio (docs/iio.md)", false}, make_iio},
+    {{"serial", "phone stream over a tty (docs/phone.md)", true}, make_phone},
+    {{"udp", "phone stream over UDP", true}, make_phone},
+    {{"tcp", "phone stream, gyrod connects", true}, make_phone},
+    {{"tcp-listen", "phone stream, the phone connects", true}, make_phone},
+};
+
+const Scheme* find_scheme(const std::string& name) {
+    for (const Scheme& s : kSchemes)
+        if (s.info.name == name) return &s;
+    return nullptr;
 }
 }  // namespace
+
+std::vector<SchemeInfo> source_schemes() {
+    std::vector<SchemeInfo> out;
+    for (const Scheme& s : kSchemes) out.push_back(s.info);
+    return out;
+}
+
+std::string source_scheme_list() {
+    std::string out;
+    for (const Scheme& s : kSchemes) out += (out.empty() ? "" : ", ") + std::string(s.info.name) + ":";
+    return out;
+}
 
 Result<std::unique_ptr<Source>> make_source(std::string_view text) {
     auto parsed = SourceUri::parse(text);
     if (!parsed.ok()) return parsed.error();
     SourceUri& uri = *parsed;
-    if (uri.scheme() == "iio") return make_unmounted(uri);  // IIO applies mount= over the kernel's matrix
+    const Scheme* scheme = find_scheme(uri.scheme());
+    if (!scheme) return uri.error("unknown scheme '" + uri.scheme() + ":' (known: " + source_scheme_list() + ")");
+    if (!scheme->info.mounted) return scheme->make(uri);  // IIO applies mount= over the kernel's matrix
     auto mount = take_mount(uri);
     if (!mount.ok()) return mount.error();
-    auto source = make_unmounted(uri);
+    auto source = scheme->make(uri);
     if (!source.ok() || !*mount) return source;
     return std::unique_ptr<Source>(std::make_unique<MountedSource>(std::move(*source), **mount));
 }

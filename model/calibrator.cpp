@@ -1,7 +1,5 @@
 #include "model/calibrator.h"
 
-#include "model/prior.h"
-
 #include <algorithm>
 #include <cmath>
 

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <utility>
 
+#include "model/bias_prior.h"
 #include "model/cnn.h"
 #include "model/stationarity.h"
 #include "model/types.h"
@@ -56,17 +57,6 @@ struct CalibratorOptions {
     double sigma_floor_rad_s() const {
         return bias_instability_rad_s > 0 ? bias_instability_rad_s : assumed_bias_instability_rad_s;
     }
-};
-
-// What the model knows before this boot's data (from the state store).
-struct BiasPrior {
-    bool valid = false;
-    Vec3 bias_rad_s = Vec3::Zero();  // at temp_ref_c when has_temp_model
-    Vec3 sigma_rad_s = Vec3::Zero();
-    bool has_temp_model = false;
-    Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
-    Vec3 temp_slope_sigma = Vec3::Zero();        // its 1-sigma (rad/s/degC)
-    double temp_ref_c = 0;                       // temperature of bias_rad_s (degC)
 };
 
 struct BiasEstimate {

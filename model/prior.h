@@ -1,9 +1,8 @@
 // The prior for this boot, from earlier boots of the same device.
 #pragma once
-#include <algorithm>
 #include <vector>
 
-#include "model/calibrator.h"
+#include "model/bias_prior.h"
 
 namespace gyrod {
 
@@ -23,18 +22,6 @@ struct PriorOptions {
     int min_boots_for_slope = 4;         // boots with temperature needed to learn a slope (-)
     double min_temp_span_c = 3.0;        // temperature spread of those boots needed (degC)
 };
-
-// One scalar Kalman update with innovation gating: when the measurement z
-// (variance R) disagrees with the state x (variance P) by more than gate_sigma
-// standard deviations, P is first inflated to what the innovation implies, so
-// a wrong or overconfident prior cannot drag the estimate.
-inline void fuse_gated(double& x, double& P, double z, double R, double gate_sigma = 3.0) {
-    const double innov = z - x;
-    if (innov * innov > gate_sigma * gate_sigma * (P + R)) P = std::max(P, innov * innov - R);
-    const double K = P / (P + R);
-    x += K * innov;
-    P *= (1.0 - K);
-}
 
 // The prior from earlier boots:
 //  - center: median of the boot biases; sigma from their spread (MAD, inflated

@@ -56,6 +56,7 @@ gyrod_test(unit_tests unit
   unit/test_cnn.cpp
   unit/test_config.cpp
   unit/test_csv_recording.cpp
+  unit/test_docs.cpp
   unit/test_event_loop.cpp
   unit/test_file.cpp
   unit/test_gpio.cpp

@@ -62,10 +62,7 @@ struct ServerRig {
     void publish(uint64_t seq, int64_t t_ns) {
         BiasEstimate e;
         e.state = CalState::Calibrated;
-        const RateRecord rec = make_rate_record(device_json, seq, t_ns, Vec3(double(seq), 0, 0), e);
-        char plain[512];
-        const size_t n = format_rate_prefix(plain, sizeof plain - 64, rec, false);
-        server->publish(0, rec, {plain, n}, {});
+        server->publish(0, make_rate_record(device_json, seq, t_ns, Vec3(double(seq), 0, 0), e));
     }
 };
 }  // namespace

@@ -1,0 +1,34 @@
+// What the model knows of a device before this boot's data, and the one
+// update that fuses a measurement into it: the bottom of the model, below
+// both the calibrator and the prior built from a device's history.
+#pragma once
+#include <algorithm>
+
+#include "model/types.h"
+
+namespace gyrod {
+
+// What the model knows before this boot's data (from the state store).
+struct BiasPrior {
+    bool valid = false;
+    Vec3 bias_rad_s = Vec3::Zero();  // at temp_ref_c when has_temp_model
+    Vec3 sigma_rad_s = Vec3::Zero();
+    bool has_temp_model = false;
+    Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
+    Vec3 temp_slope_sigma = Vec3::Zero();        // its 1-sigma (rad/s/degC)
+    double temp_ref_c = 0;                       // temperature of bias_rad_s (degC)
+};
+
+// One scalar Kalman update with innovation gating: when the measurement z
+// (variance R) disagrees with the state x (variance P) by more than gate_sigma
+// standard deviations, P is first inflated to what the innovation implies, so
+// a wrong or overconfident prior cannot drag the estimate.
+inline void fuse_gated(double& x, double& P, double z, double R, double gate_sigma = 3.0) {
+    const double innov = z - x;
+    if (innov * innov > gate_sigma * gate_sigma * (P + R)) P = std::max(P, innov * innov - R);
+    const double K = P / (P + R);
+    x += K * innov;
+    P *= (1.0 - K);
+}
+
+}  // namespace gyrod

@@ -1,0 +1,67 @@
+// Docs that cannot drift: the request table (protocol.h, kCommands) against
+// docs/protocol.md, gyrod-protocol(7), the C++ SDK and the Python package; the
+// README's limits and the VERSION example against the code.
+#include <catch2/catch.hpp>
+#include <string>
+
+#include "daemon/config.h"
+#include "daemon/daemon.h"
+#include "daemon/options.h"
+#include "daemon/protocol.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+
+namespace {
+std::string source_file(const std::string& path) {
+    const std::string text = test::read_file(std::string(GYROD_SOURCE_DIR) + "/" + path);
+    REQUIRE_FALSE(text.empty());
+    return text;
+}
+}  // namespace
+
+TEST_CASE("docs: every request in the table is documented, dispatched once and sent by the clients", "[docs]") {
+    const std::string doc = source_file("docs/protocol.md"), man = source_file("docs/man/gyrod-protocol.7.scd"),
+                      sdk = source_file("daemon/client.cpp"), python = source_file("daemon/python/gyrod/__init__.py");
+    for (const CommandSpec& c : kCommands) {
+        const std::string name(c.name);
+        INFO(name);
+        CHECK(&spec_of(c.cmd) == &c);
+        CHECK(c.server_handles != Daemon::handles(c.cmd));  // the server or the daemon, never both or neither
+        CHECK(doc.find("| `{\"cmd\":\"" + name + "\"") != std::string::npos);
+        CHECK(man.find("*{\"cmd\":\"" + name + "\"}*") != std::string::npos);
+        CHECK(command_names().find(name) != std::string::npos);
+        if (c.cmd == Command::Version) continue;  // clients read the VERSION line sent at connect
+        const bool in_sdk = sdk.find("\"cmd\":\"" + name + "\"") != std::string::npos ||
+                            sdk.find("\"cmd\", \"" + name + "\"") != std::string::npos ||
+                            sdk.find("device_request(\"" + name + "\"") != std::string::npos;
+        CHECK(in_sdk);
+        CHECK(python.find("\"cmd\": \"" + name + "\"") != std::string::npos);
+    }
+    // The example ERROR lists what the parser lists.
+    CHECK(doc.find("(" + command_names() + ")") != std::string::npos);
+}
+
+TEST_CASE("docs: the README's client limits and VERSION examples are the code's", "[docs]") {
+    const std::string readme = source_file("README.md"), doc = source_file("docs/protocol.md");
+    const ServerOptions o;
+    CHECK(o.max_request_bytes == 65536);
+    CHECK(readme.find("Requests over 64 KiB") != std::string::npos);
+    CHECK(doc.find("| request line | " + std::to_string(o.max_request_bytes) + " bytes") != std::string::npos);
+    CHECK(doc.find("\"proto\":" + std::to_string(kProtocolVersion) + "}") != std::string::npos);
+    CHECK(readme.find(" 4 KiB") == std::string::npos);
+}
+
+TEST_CASE("docs: every source scheme is in the README's table, in the man page and in --help", "[docs]") {
+    const std::string readme = source_file("README.md"), man = source_file("docs/man/gyrod.8.scd");
+    DaemonOptions options;
+    StartupFlags flags;
+    const std::string help = parse_options({}, {"--help"}, options, flags).output;
+    CHECK(help.find(source_scheme_list()) != std::string::npos);
+    for (const SchemeInfo& s : source_schemes()) {
+        const std::string name = std::string(s.name) + ":";
+        INFO(name);
+        CHECK(readme.find("`" + name) != std::string::npos);
+        CHECK(man.find(name) != std::string::npos);
+    }
+}
