@@ -296,38 +296,20 @@ Usage usage(pid_t pid, double seconds, int clients, const std::string& socket, b
     for (auto& t : th) t.join();
     return u;
 }
-}  // namespace
-
-int main(int argc, char** argv) {
-    CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
-    app.set_version_flag("--version", std::string("gyro-bench ") + GYROD_VERSION_FULL);
-    // The installed layout's gyrod (bin/../sbin), else the one this build made.
-    std::string bin = gyrod::data_file_beside_binary("../sbin/gyrod", GYROD_BIN_PATH);
-    double seconds = 5;
-    bool json_out = false;
-    app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();
-    app.add_option("--seconds", seconds, "measuring time per case (s)")->capture_default_str();
-    int latency_rounds = 10;
-    app.add_option("--latency-rounds", latency_rounds, "alternating gyrod/relay latency rounds")
-        ->capture_default_str()
-        ->check(CLI::Range(1, 100));
-    app.add_flag("--json", json_out, "one JSON object");
-    CLI11_PARSE(app, argc, argv);
-    ::signal(SIGPIPE, SIG_IGN);
-    char tmpl[] = "/tmp/gyro-bench-XXXXXX";
-    const std::string dir = ::mkdtemp(tmpl);
-    nlohmann::json out;
-
-    // 1. Latency at 1 kHz with 16 clients. gyrod and the bare relay take turns
-    // in short rounds, so both see the same spells of machine noise; the
-    // percentiles are over all rounds pooled.
-    std::vector<double> lat_g, lat_r;
+// 1. Latency at 1 kHz with 16 clients, gyrod against the bare relay.
+bool measure_latency(const std::string& bin, const std::string& dir, double seconds, int latency_rounds,
+                     nlohmann::json& out) {
+    // gyrod and the bare relay take turns
+    // in short rounds, so both see the same spells of machine noise. The
+    // headline is the median over rounds of each round's p99 ratio, with the
+    // rounds' range beside it: one pooled p99 swings with a single noisy spell.
+    std::vector<double> lat_g, lat_r, round_ratios;
     {
         std::filesystem::create_directories(dir + "/lat");
         Child g;
         if (!start_gyrod(g, bin, dir + "/lat", "sim:rate=1000")) {
             std::fprintf(stderr, "gyro-bench: gyrod did not start\n");
-            return 1;
+            return false;
         }
         const double round_s = std::max(0.5, 2 * seconds / latency_rounds);
         for (int round = 0; round < latency_rounds; ++round) {
@@ -338,16 +320,28 @@ int main(int argc, char** argv) {
             if (!start_relay(r, path, 16)) continue;
             auto r_round = latencies_us(path, 16, round_s, false);
             lat_r.insert(lat_r.end(), r_round.begin(), r_round.end());
+            std::sort(g_round.begin(), g_round.end());
+            std::sort(r_round.begin(), r_round.end());
+            if (pct(r_round, 99) > 0 && !g_round.empty()) round_ratios.push_back(pct(g_round, 99) / pct(r_round, 99));
         }
         std::sort(lat_g.begin(), lat_g.end());
         std::sort(lat_r.begin(), lat_r.end());
     }
     out["latency_us"] = {{"gyrod", {{"p50", pct(lat_g, 50)}, {"p99", pct(lat_g, 99)}, {"p99.9", pct(lat_g, 99.9)}}},
                          {"relay", {{"p50", pct(lat_r, 50)}, {"p99", pct(lat_r, 99)}, {"p99.9", pct(lat_r, 99.9)}}}};
-    out["p99_ratio"] = pct(lat_r, 99) > 0 ? pct(lat_g, 99) / pct(lat_r, 99) : 0;
+    out["p99_ratio_pooled"] = pct(lat_r, 99) > 0 ? pct(lat_g, 99) / pct(lat_r, 99) : 0;
+    out["p99_ratio_rounds"] = round_ratios;
+    std::sort(round_ratios.begin(), round_ratios.end());
+    out["p99_ratio"] = pct(round_ratios, 50);  // the median round
+    out["p99_ratio_range"] = {round_ratios.empty() ? 0.0 : round_ratios.front(),
+                              round_ratios.empty() ? 0.0 : round_ratios.back()};
     out["latency_samples"] = {{"gyrod", lat_g.size()}, {"relay", lat_r.size()}};
 
-    // 2. Throughput with as-fast-as-possible input.
+    return true;
+}
+
+// 2. Throughput with as-fast-as-possible input.
+void measure_throughput(const std::string& bin, const std::string& dir, double seconds, nlohmann::json& out) {
     for (const bool binary : {false, true})
         for (int n : {1, 16, 64}) {
             const std::string d = dir + "/tp" + std::to_string(n) + (binary ? "b" : "j");
@@ -357,7 +351,9 @@ int main(int argc, char** argv) {
             out["samples_per_s"][binary ? "binary" : "json"][std::to_string(n)] =
                 throughput(d + "/s", n, binary, seconds);
         }
+}
 
+bool measure_cpu(const std::string& bin, const std::string& dir, double seconds, nlohmann::json& out) {
     // 3. CPU and RSS with 4 clients: at 200 Hz and 1 kHz with a wake-up per
     // sample (a data-ready interrupt), and at 1 kHz delivered in 20 ms batches
     // as an IIO buffer does. The bare relay at 1 kHz per sample is the floor.
@@ -401,7 +397,7 @@ int main(int argc, char** argv) {
                 continue;
             }
             std::fprintf(stderr, "gyro-bench: gyrod on the fake IIO device did not start (exit %d)\n", g.exit_code);
-            return 1;
+            return false;
         }
         record(key, usage(gyrod_pid, seconds, 4, d + "/s"));
     }
@@ -411,17 +407,17 @@ int main(int argc, char** argv) {
         if (start_relay(r, path, 4))
             out["cpu_pct"]["relay_1000hz_4clients"] = usage(r.pid, seconds, 4, path, false).cpu_pct;
     }
-    std::filesystem::remove_all(dir);
+    return true;
+}
 
-    if (json_out) {
-        std::puts(out.dump(1).c_str());
-        return 0;
-    }
+void print_report(const nlohmann::json& out) {
     std::printf("latency, 1 kHz, 16 JSON clients (us)   p50      p99    p99.9\n");
     for (const char* who : {"gyrod", "relay"})
         std::printf("  %-36s %8.1f %8.1f %8.1f\n", who, out["latency_us"][who]["p50"].get<double>(),
                     out["latency_us"][who]["p99"].get<double>(), out["latency_us"][who]["p99.9"].get<double>());
-    std::printf("  p99 ratio gyrod / relay                %8.2f\n\n", out["p99_ratio"].get<double>());
+    std::printf("  p99 ratio gyrod / relay, median of %zu rounds %5.2f (rounds %.2f to %.2f; pooled %.2f)\n\n",
+                out["p99_ratio_rounds"].size(), out["p99_ratio"].get<double>(), out["p99_ratio_range"][0].get<double>(),
+                out["p99_ratio_range"][1].get<double>(), out["p99_ratio_pooled"].get<double>());
     std::printf("throughput, median per client (samples/s)   1 client   16 clients   64 clients\n");
     for (const char* f : {"json", "binary"}) {
         std::printf("  %-41s", f);
@@ -444,5 +440,37 @@ int main(int argc, char** argv) {
     }
     cpu_row("bare relay 1000hz_4clients", "relay_1000hz_4clients");
     std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
+    app.set_version_flag("--version", std::string("gyro-bench ") + GYROD_VERSION_FULL);
+    // The installed layout's gyrod (bin/../sbin), else the one this build made.
+    std::string bin = gyrod::data_file_beside_binary("../sbin/gyrod", GYROD_BIN_PATH);
+    double seconds = 5;
+    bool json_out = false;
+    app.add_option("--gyrod", bin, "gyrod binary")->capture_default_str();
+    app.add_option("--seconds", seconds, "measuring time per case (s)")->capture_default_str();
+    int latency_rounds = 10;
+    app.add_option("--latency-rounds", latency_rounds, "alternating gyrod/relay latency rounds")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 100));
+    app.add_flag("--json", json_out, "one JSON object");
+    CLI11_PARSE(app, argc, argv);
+    ::signal(SIGPIPE, SIG_IGN);
+    char tmpl[] = "/tmp/gyro-bench-XXXXXX";
+    const std::string dir = ::mkdtemp(tmpl);
+    nlohmann::json out;
+
+    const bool ok = measure_latency(bin, dir, seconds, latency_rounds, out) &&
+                    (measure_throughput(bin, dir, seconds, out), measure_cpu(bin, dir, seconds, out));
+    std::filesystem::remove_all(dir);
+    if (!ok) return 1;
+    if (json_out)
+        std::puts(out.dump(1).c_str());
+    else
+        print_report(out);
     return 0;
 }

@@ -25,6 +25,9 @@ TEST_CASE("gyro-bench runs every case and reports every figure", "[bench]") {
     for (const char* who : {"gyrod", "relay"})
         for (const char* p : {"p50", "p99", "p99.9"}) CHECK(j["latency_us"][who][p].get<double>() > 0);
     CHECK(j["p99_ratio"].get<double>() > 0);
+    CHECK(j["p99_ratio_rounds"].size() == 2);  // one ratio per round, their median the headline
+    CHECK(j["p99_ratio_range"][0].get<double>() <= j["p99_ratio"].get<double>());
+    CHECK(j["p99_ratio"].get<double>() <= j["p99_ratio_range"][1].get<double>());
     for (const char* f : {"json", "binary"})
         for (const char* n : {"1", "16", "64"}) CHECK(j["samples_per_s"][f].value(n, 0.0) > 0);
     std::vector<std::string> cases = {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients",
