@@ -92,100 +92,88 @@ int draw_convergence(const std::string& svg, const std::string& recording, const
     std::fprintf(stderr, "gyro-eval: wrote %s (%zu samples, %zu still)\n", svg.c_str(), samples.size(), still);
     return 0;
 }
-}  // namespace
-
-int main(int argc, char** argv) {
-    CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
-    app.set_version_flag("--version", std::string("gyro-eval ") + GYROD_VERSION_FULL);
+// Every option, with its default.
+struct Args {
     std::vector<std::string> files;
     std::vector<double> windows = {1, 3, 6, 10};
     std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};
-    int sim_boots = 0, prior_boots = 0;
-    double sim_seconds = 120, label_seconds = 0;
-    std::string sim_options = "sim:";
-    bool json_out = false, sim_label_mean = false;
-    std::string weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
-    app.add_option("--weights", weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
-    app.add_flag("--sim-label-mean", sim_label_mean,
+    int sim_boots = 0, prior_boots = 0, min_prior_boots = 0;
+    double sim_seconds = 120, label_seconds = 0, drift_horizon_s = 60;
+    std::string sim_options = "sim:", weights, plot_file;
+    bool json_out = false, sim_label_mean = false, array = false;
+    std::vector<std::string> convergence;
+};
+
+void add_args(CLI::App& app, Args& a) {
+    a.weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
+    app.add_option("--weights", a.weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
+    app.add_flag("--sim-label-mean", a.sim_label_mean,
                  "score simulated boots against their long-window mean, not the truth");
-    app.add_option("recordings", files, "CSV recordings (in boot order with --prior-boots)");
-    app.add_option("--windows", windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
-    app.add_option("--methods", methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
-    app.add_option("--sim", sim_boots, "evaluate N simulated boots of one device instead of files");
-    app.add_option("--sim-seconds", sim_seconds, "length of each simulated boot (s)")->capture_default_str();
-    app.add_option("--sim-source", sim_options, "sim: URI of the simulated device (boot= is set per boot)")
+    app.add_option("recordings", a.files, "CSV recordings (in boot order with --prior-boots)");
+    app.add_option("--windows", a.windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
+    app.add_option("--methods", a.methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
+    app.add_option("--sim", a.sim_boots, "evaluate N simulated boots of one device instead of files");
+    app.add_option("--sim-seconds", a.sim_seconds, "length of each simulated boot (s)")->capture_default_str();
+    app.add_option("--sim-source", a.sim_options, "sim: URI of the simulated device (boot= is set per boot)")
         ->capture_default_str();
-    app.add_option("--label-seconds", label_seconds, "label = mean of the first N s (default: whole recording)");
-    int min_prior_boots = 0;
-    app.add_option("--prior-boots", prior_boots, "prior for each boot from the K before it");
-    app.add_option("--min-prior-boots", min_prior_boots, "score only boots with at least this many earlier ones");
-    double drift_horizon_s = 60;
-    app.add_option("--drift-horizon", drift_horizon_s,
+    app.add_option("--label-seconds", a.label_seconds, "label = mean of the first N s (default: whole recording)");
+    app.add_option("--prior-boots", a.prior_boots, "prior for each boot from the K before it");
+    app.add_option("--min-prior-boots", a.min_prior_boots, "score only boots with at least this many earlier ones");
+    app.add_option("--drift-horizon", a.drift_horizon_s,
                    "heading drift: the corrected rate integrated this long after each window (s)")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 3600.0));
-    bool array = false;
-    app.add_flag("--array", array,
+    app.add_flag("--array", a.array,
                  "the recordings are simultaneous members of one array: score the virtual gyro (weighted members) "
                  "beside a single IMU");
-    std::string plot_file;
-    app.add_option("--plot", plot_file, "also draw RMSE and heading drift against T (log-log) into this SVG file");
-    std::vector<std::string> convergence;
-    app.add_option("--convergence", convergence,
+    app.add_option("--plot", a.plot_file, "also draw RMSE and heading drift against T (log-log) into this SVG file");
+    app.add_option("--convergence", a.convergence,
                    "FILE RECORDING: draw the bias gyrod serves +/- sigma over RECORDING, still spans shaded, into "
                    "the SVG FILE, and exit")
         ->expected(2);
-    app.add_flag("--json", json_out, "one JSON object");
-    CLI11_PARSE(app, argc, argv);
-    for (const std::string* svg : {&plot_file, convergence.empty() ? nullptr : &convergence[0]})
-        if (svg && !svg->empty() && (svg->size() < 4 || svg->substr(svg->size() - 4) != ".svg")) {
-            std::fprintf(stderr, "gyro-eval: %s: figures are SVG (name it .svg; rsvg-convert makes a PNG)\n",
-                         svg->c_str());
-            return 2;
-        }
-    if (!convergence.empty()) return draw_convergence(convergence[0], convergence[1], weights);
-    if (array && (files.size() < 2 || sim_boots > 0)) {
-        std::fprintf(stderr, "gyro-eval: --array takes two or more recordings (and no --sim)\n");
-        return 2;
-    }
+    app.add_flag("--json", a.json_out, "one JSON object");
+}
 
-    std::vector<gyrod::EvalRecording> recs;
-    if (sim_boots > 0) {
-        for (int b = 0; b < sim_boots; ++b) {
-            auto uri = gyrod::SourceUri::parse(sim_options + (sim_options.back() == ':' ? "" : ",") +
-                                               "boot=" + std::to_string(b));
-            if (!uri.ok()) {
-                std::fprintf(stderr, "gyro-eval: %s\n", uri.error().message.c_str());
-                return 2;
-            }
-            auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-            if (!cfg.ok()) {
-                std::fprintf(stderr, "gyro-eval: %s\n", cfg.error().message.c_str());
-                return 2;
-            }
-            gyrod::GyroSimulator sim(*cfg);
-            gyrod::EvalRecording r;
-            r.rate_hz = cfg->rate_hz;
-            r.gyro_rad_s.resize(size_t(sim_seconds * cfg->rate_hz));
-            gyrod::ImuSample s;
-            gyrod::SimTruth t;
-            gyrod::Vec3 true_sum = gyrod::Vec3::Zero();
-            for (auto& g : r.gyro_rad_s) {
-                sim.next(s, t);
-                g = s.gyro_rad_s;
-                true_sum += t.bias_rad_s;
-            }
-            // Simulated boots are scored against the truth (the mean true bias over the boot).
-            if (!sim_label_mean) r.label_rad_s = true_sum / double(r.gyro_rad_s.size());
-            recs.push_back(std::move(r));
+// What the options allow together; "" when they do.
+std::string check_args(const Args& a) {
+    for (const std::string* svg : {&a.plot_file, a.convergence.empty() ? nullptr : &a.convergence[0]})
+        if (svg && !svg->empty() && (svg->size() < 4 || svg->substr(svg->size() - 4) != ".svg"))
+            return *svg + ": figures are SVG (name it .svg; rsvg-convert makes a PNG)";
+    if (a.array && a.convergence.empty() && (a.files.size() < 2 || a.sim_boots > 0))
+        return "--array takes two or more recordings (and no --sim)";
+    return "";
+}
+
+// Simulated boots of one device, scored against their truth (the mean true bias over the boot).
+gyrod::Status add_simulated_boots(const Args& a, std::vector<gyrod::EvalRecording>& recs) {
+    for (int b = 0; b < a.sim_boots; ++b) {
+        auto uri = gyrod::SourceUri::parse(a.sim_options + (a.sim_options.back() == ':' ? "" : ",") +
+                                           "boot=" + std::to_string(b));
+        if (!uri.ok()) return uri.error();
+        auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
+        if (!cfg.ok()) return cfg.error();
+        gyrod::GyroSimulator sim(*cfg);
+        gyrod::EvalRecording r;
+        r.rate_hz = cfg->rate_hz;
+        r.gyro_rad_s.resize(size_t(a.sim_seconds * cfg->rate_hz));
+        gyrod::ImuSample s;
+        gyrod::SimTruth t;
+        gyrod::Vec3 true_sum = gyrod::Vec3::Zero();
+        for (auto& g : r.gyro_rad_s) {
+            sim.next(s, t);
+            g = s.gyro_rad_s;
+            true_sum += t.bias_rad_s;
         }
+        if (!a.sim_label_mean) r.label_rad_s = true_sum / double(r.gyro_rad_s.size());
+        recs.push_back(std::move(r));
     }
-    for (const auto& f : files) {
+    return gyrod::Ok{};
+}
+
+gyrod::Status add_recordings(const Args& a, std::vector<gyrod::EvalRecording>& recs) {
+    for (const auto& f : a.files) {
         auto rec = gyrod::read_csv_recording(f);
-        if (!rec.ok()) {
-            std::fprintf(stderr, "gyro-eval: %s\n", rec.error().message.c_str());
-            return 2;
-        }
+        if (!rec.ok()) return rec.error();
         const auto& rep = rec->report;
         std::fprintf(
             stderr,
@@ -197,103 +185,132 @@ int main(int argc, char** argv) {
         for (const auto& s : rec->samples) r.gyro_rad_s.push_back(s.gyro_rad_s);
         recs.push_back(std::move(r));
     }
-    gyrod::EvalOptions opt;
-    opt.windows_s = windows;
-    opt.methods = methods;
-    opt.label_seconds = label_seconds;
-    opt.prior_boots = prior_boots;
-    opt.min_prior_boots = min_prior_boots;
-    opt.drift_horizon_s = drift_horizon_s;
-    std::optional<gyrod::CnnModel> cnn;
-    for (const auto& m : methods)
-        if ((m == "cnn" || m == "fused") && !cnn) {
-            auto loaded = gyrod::load_weights(weights);
-            if (!loaded.ok()) {
-                std::fprintf(stderr, "gyro-eval: %s\n", loaded.error().message.c_str());
-                return 2;
-            }
-            cnn = std::move(*loaded);
-        }
-    opt.cnn = cnn ? &*cnn : nullptr;
-    // An array is scored on its members as aligned; the single IMU beside it on the same samples.
-    std::optional<gyrod::ArrayAlignment> aligned;
-    if (array) {
-        auto a = gyrod::align_array(recs);
-        if (!a.ok()) {
-            std::fprintf(stderr, "gyro-eval: %s\n", a.error().message.c_str());
-            return 2;
-        }
-        aligned = std::move(*a);
-    }
-    auto res = aligned ? gyrod::evaluate(aligned->members, opt) : gyrod::evaluate(recs, opt);
-    if (!res.ok()) {
-        std::fprintf(stderr, "gyro-eval: %s\n", res.error().message.c_str());
-        return 2;
-    }
-    std::optional<gyrod::EvalResult> virtual_res;
-    if (aligned) {
-        auto v = gyrod::evaluate_array(*aligned, opt);
-        if (!v.ok()) {
-            std::fprintf(stderr, "gyro-eval: %s\n", v.error().message.c_str());
-            return 2;
-        }
-        virtual_res = std::move(*v);
-    }
+    return gyrod::Ok{};
+}
 
-    if (json_out) {
-        // With --array, "protocols" is the virtual gyro's; "array" adds its members and the single IMU's table.
-        nlohmann::json j;
-        j["recordings"] = res->recordings;
-        j["protocols"] = table_json(virtual_res ? *virtual_res : *res);
-        if (aligned)
-            j["array"] = {{"members", aligned->members.size()},
-                          {"weights", aligned->weights},
-                          {"rate_hz", aligned->rate_hz},
-                          {"single", table_json(*res)}};
-        std::puts(j.dump(1).c_str());
-        return 0;
-    }
-    std::printf(
-        "%zu recordings; label = %s; RMSE is the norm over three axes; drift = the angle the corrected "
-        "rate integrates to over %g s after the window (RMS, deg)\n",
-        res->recordings,
-        sim_boots > 0 && !sim_label_mean ? "true bias (simulation)"
-        : label_seconds > 0              ? ("mean of the first " + std::to_string(label_seconds) + " s").c_str()
-                                         : "mean of the whole recording",
-        drift_horizon_s);
-    if (!plot_file.empty()) {
-        const std::string title = aligned ? "Bias RMSE and heading drift: one IMU and the array (" +
-                                                std::to_string(aligned->members.size()) + " recordings)"
-                                          : "Bias RMSE and heading drift against the window (" +
-                                                std::to_string(res->recordings) + " recordings)";
-        const auto fig = gyrod::rmse_figure(*res, virtual_res ? &*virtual_res : nullptr,
-                                            aligned ? aligned->members.size() : 0, methods, windows, title);
-        if (auto st = gyrod::write_file_atomic(plot_file, gyrod::render_svg(fig)); !st.ok()) {
-            std::fprintf(stderr, "gyro-eval: %s\n", st.error().message.c_str());
-            return 2;
+// The scores: one IMU's, and with --array the virtual gyro's on the same aligned samples.
+struct Scores {
+    std::optional<gyrod::CnnModel> cnn;
+    std::optional<gyrod::ArrayAlignment> aligned;
+    std::optional<gyrod::EvalResult> single, virtual_gyro;
+};
+
+gyrod::Status score(const Args& a, const std::vector<gyrod::EvalRecording>& recs, Scores& out) {
+    gyrod::EvalOptions opt;
+    opt.windows_s = a.windows;
+    opt.methods = a.methods;
+    opt.label_seconds = a.label_seconds;
+    opt.prior_boots = a.prior_boots;
+    opt.min_prior_boots = a.min_prior_boots;
+    opt.drift_horizon_s = a.drift_horizon_s;
+    for (const auto& m : a.methods)
+        if ((m == "cnn" || m == "fused") && !out.cnn) {
+            auto loaded = gyrod::load_weights(a.weights);
+            if (!loaded.ok()) return loaded.error();
+            out.cnn = std::move(*loaded);
         }
-        std::fprintf(stderr, "gyro-eval: wrote %s\n", plot_file.c_str());
+    opt.cnn = out.cnn ? &*out.cnn : nullptr;
+    if (a.array) {
+        auto aligned = gyrod::align_array(recs);
+        if (!aligned.ok()) return aligned.error();
+        out.aligned = std::move(*aligned);
     }
-    if (!aligned) {
-        print_table(*res, methods, windows, "");
-        return 0;
-    }
-    std::printf("array of %zu members at %.1f Hz, weights", aligned->members.size(), aligned->rate_hz);
-    for (double w : aligned->weights) std::printf(" %.3f", w);
+    auto res = out.aligned ? gyrod::evaluate(out.aligned->members, opt) : gyrod::evaluate(recs, opt);
+    if (!res.ok()) return res.error();
+    out.single = std::move(*res);
+    if (!out.aligned) return gyrod::Ok{};
+    auto v = gyrod::evaluate_array(*out.aligned, opt);
+    if (!v.ok()) return v.error();
+    out.virtual_gyro = std::move(*v);
+    return gyrod::Ok{};
+}
+
+// With --array, "protocols" is the virtual gyro's; "array" adds its members and the single IMU's table.
+void print_json(const Scores& sc) {
+    nlohmann::json j;
+    j["recordings"] = sc.single->recordings;
+    j["protocols"] = table_json(sc.virtual_gyro ? *sc.virtual_gyro : *sc.single);
+    if (sc.aligned)
+        j["array"] = {{"members", sc.aligned->members.size()},
+                      {"weights", sc.aligned->weights},
+                      {"rate_hz", sc.aligned->rate_hz},
+                      {"single", table_json(*sc.single)}};
+    std::puts(j.dump(1).c_str());
+}
+
+gyrod::Status write_plot(const Args& a, const Scores& sc) {
+    const std::string title = sc.aligned ? "Bias RMSE and heading drift: one IMU and the array (" +
+                                               std::to_string(sc.aligned->members.size()) + " recordings)"
+                                         : "Bias RMSE and heading drift against the window (" +
+                                               std::to_string(sc.single->recordings) + " recordings)";
+    const auto fig = gyrod::rmse_figure(*sc.single, sc.virtual_gyro ? &*sc.virtual_gyro : nullptr,
+                                        sc.aligned ? sc.aligned->members.size() : 0, a.methods, a.windows, title);
+    if (auto st = gyrod::write_file_atomic(a.plot_file, gyrod::render_svg(fig)); !st.ok()) return st;
+    std::fprintf(stderr, "gyro-eval: wrote %s\n", a.plot_file.c_str());
+    return gyrod::Ok{};
+}
+
+void print_array_tables(const Args& a, const Scores& sc) {
+    std::printf("array of %zu members at %.1f Hz, weights", sc.aligned->members.size(), sc.aligned->rate_hz);
+    for (double w : sc.aligned->weights) std::printf(" %.3f", w);
     std::printf("; the virtual gyro's label is the members' labels with the same weights\n");
-    print_table(*res, methods, windows, "single IMU, ");
-    print_table(*virtual_res, methods, windows, "virtual gyro of the array, ");
+    print_table(*sc.single, a.methods, a.windows, "single IMU, ");
+    print_table(*sc.virtual_gyro, a.methods, a.windows, "virtual gyro of the array, ");
     std::printf("\narray / single IMU (all windows):\n%-8s %6s %12s %12s\n", "method", "T [s]", "RMSE ratio",
                 "drift ratio");
-    for (const auto& m : methods)
-        for (double t : windows) {
-            const auto* one = cell_of(*res, "all", m, t);
-            const auto* arr = cell_of(*virtual_res, "all", m, t);
+    for (const auto& m : a.methods)
+        for (double t : a.windows) {
+            const auto* one = cell_of(*sc.single, "all", m, t);
+            const auto* arr = cell_of(*sc.virtual_gyro, "all", m, t);
             if (!one || !arr || one->rmse_mrad_s <= 0) continue;
             char drift[32] = "-";
             if (one->drift_deg && arr->drift_deg && *one->drift_deg > 0)
                 std::snprintf(drift, sizeof drift, "%.3f", *arr->drift_deg / *one->drift_deg);
             std::printf("%-8s %6g %12.3f %12s\n", m.c_str(), t, arr->rmse_mrad_s / one->rmse_mrad_s, drift);
         }
+}
+
+gyrod::Status print_text(const Args& a, const Scores& sc) {
+    std::printf(
+        "%zu recordings; label = %s; RMSE is the norm over three axes; drift = the angle the corrected "
+        "rate integrates to over %g s after the window (RMS, deg)\n",
+        sc.single->recordings,
+        a.sim_boots > 0 && !a.sim_label_mean ? "true bias (simulation)"
+        : a.label_seconds > 0                ? ("mean of the first " + std::to_string(a.label_seconds) + " s").c_str()
+                                             : "mean of the whole recording",
+        a.drift_horizon_s);
+    if (!a.plot_file.empty())
+        if (auto st = write_plot(a, sc); !st.ok()) return st;
+    if (sc.aligned)
+        print_array_tables(a, sc);
+    else
+        print_table(*sc.single, a.methods, a.windows, "");
+    return gyrod::Ok{};
+}
+
+int fail(const std::string& message) {
+    std::fprintf(stderr, "gyro-eval: %s\n", message.c_str());
+    return 2;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
+    app.set_version_flag("--version", std::string("gyro-eval ") + GYROD_VERSION_FULL);
+    Args a;
+    add_args(app, a);
+    CLI11_PARSE(app, argc, argv);
+    if (const std::string bad = check_args(a); !bad.empty()) return fail(bad);
+    if (!a.convergence.empty()) return draw_convergence(a.convergence[0], a.convergence[1], a.weights);
+    std::vector<gyrod::EvalRecording> recs;
+    if (auto st = add_simulated_boots(a, recs); !st.ok()) return fail(st.error().message);
+    if (auto st = add_recordings(a, recs); !st.ok()) return fail(st.error().message);
+    Scores sc;
+    if (auto st = score(a, recs, sc); !st.ok()) return fail(st.error().message);
+    if (a.json_out) {
+        print_json(sc);
+        return 0;
+    }
+    if (auto st = print_text(a, sc); !st.ok()) return fail(st.error().message);
     return 0;
 }
