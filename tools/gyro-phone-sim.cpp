@@ -157,145 +157,94 @@ std::string garbage_line(gyrod::Rng& rng, const std::string& valid) {
         }
     }
 }
-}  // namespace
-
-int main(int argc, char** argv) {
-    CLI::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
-    app.set_version_flag("--version", std::string("gyro-phone-sim ") + GYROD_VERSION_FULL);
+struct Args {
     std::string sim = "sim:", file, format = "hyperimu", to, truth_path;
     double seconds = 30, skew_ppm = 0, jitter_ms = 0, garbage_pct = 0, unplug_at = -1, unplug_for = 1;
     double dup_pct = 0, reorder_pct = 0;
     uint64_t seed = 1;
-    app.add_option("--sim", sim, "sim: URI to play (its rate is the phone's)")->capture_default_str();
-    app.add_option("--file", file, "a recording to play instead (CSV, as file: reads)");
-    app.add_option("--format", format, "hyperimu, sensorstream, phyphox or csv")->capture_default_str();
-    app.add_option("--to", to, "pty:LINK, udp:HOST:PORT, tcp:HOST:PORT or tcp-listen::PORT")->required();
-    app.add_option("--seconds", seconds, "how long to stream (s)")->capture_default_str();
-    app.add_option("--skew-ppm", skew_ppm, "phone clock rate error (ppm)")->capture_default_str();
-    app.add_option("--jitter-ms", jitter_ms, "send delay, half-normal sigma (ms)")->capture_default_str();
-    app.add_option("--garbage-pct", garbage_pct, "bad lines inserted, percent of valid ones")->capture_default_str();
-    app.add_option("--dup-pct", dup_pct, "lines sent twice, percent")->capture_default_str();
-    app.add_option("--reorder-pct", reorder_pct, "lines held back and sent after the next one, percent")
+};
+
+void add_args(CLI::App& app, Args& a) {
+    app.add_option("--sim", a.sim, "sim: URI to play (its rate is the phone's)")->capture_default_str();
+    app.add_option("--file", a.file, "a recording to play instead (CSV, as file: reads)");
+    app.add_option("--format", a.format, "hyperimu, sensorstream, phyphox or csv")->capture_default_str();
+    app.add_option("--to", a.to, "pty:LINK, udp:HOST:PORT, tcp:HOST:PORT or tcp-listen::PORT")->required();
+    app.add_option("--seconds", a.seconds, "how long to stream (s)")->capture_default_str();
+    app.add_option("--skew-ppm", a.skew_ppm, "phone clock rate error (ppm)")->capture_default_str();
+    app.add_option("--jitter-ms", a.jitter_ms, "send delay, half-normal sigma (ms)")->capture_default_str();
+    app.add_option("--garbage-pct", a.garbage_pct, "bad lines inserted, percent of valid ones")->capture_default_str();
+    app.add_option("--dup-pct", a.dup_pct, "lines sent twice, percent")->capture_default_str();
+    app.add_option("--reorder-pct", a.reorder_pct, "lines held back and sent after the next one, percent")
         ->capture_default_str();
-    app.add_option("--unplug-at", unplug_at, "drop the link at this time (s); < 0 never")->capture_default_str();
-    app.add_option("--unplug-for", unplug_for, "and bring it back after this long (s)")->capture_default_str();
-    app.add_option("--truth", truth_path, "write t_ns,gx,gy,gz,bx,by,bz per valid sample sent");
-    app.add_option("--seed", seed, "garbage and jitter seed")->capture_default_str();
-    CLI11_PARSE(app, argc, argv);
-    ::signal(SIGPIPE, SIG_IGN);
-    ::signal(SIGTERM, on_stop);  // stop between lines, so the truth file is complete
-    ::signal(SIGINT, on_stop);
+    app.add_option("--unplug-at", a.unplug_at, "drop the link at this time (s); < 0 never")->capture_default_str();
+    app.add_option("--unplug-for", a.unplug_for, "and bring it back after this long (s)")->capture_default_str();
+    app.add_option("--truth", a.truth_path, "write t_ns,gx,gy,gz,bx,by,bz per valid sample sent");
+    app.add_option("--seed", a.seed, "garbage and jitter seed")->capture_default_str();
+}
 
-    Link link;
-    const size_t colon = to.find(':');
-    if (colon == std::string::npos) {
-        std::fprintf(stderr, "gyro-phone-sim: --to wants KIND:TARGET\n");
-        return 2;
-    }
-    link.kind = to.substr(0, colon);
-    link.target = to.substr(colon + 1);
-    if (format != "hyperimu" && format != "sensorstream" && format != "phyphox" && format != "csv") {
-        std::fprintf(stderr, "gyro-phone-sim: unknown format '%s'\n", format.c_str());
-        return 2;
-    }
-
-    // The samples: from a recording, or generated live by the simulator.
-    std::vector<gyrod::ImuSample> rec;
+// The samples to play: a recording, or the simulator generating them live.
+struct Samples {
+    std::vector<gyrod::ImuSample> recorded;
     std::unique_ptr<gyrod::GyroSimulator> gen;
     double rate_hz = 200;
-    if (!file.empty()) {
-        auto r = gyrod::read_csv_recording(file);
-        if (!r.ok()) {
-            std::fprintf(stderr, "gyro-phone-sim: %s\n", r.error().message.c_str());
-            return 1;
-        }
-        rec = std::move(r->samples);
-        rate_hz = r->rate_hz;
-    } else {
-        auto uri = gyrod::SourceUri::parse(sim);
-        if (!uri.ok()) {
-            std::fprintf(stderr, "gyro-phone-sim: %s\n", uri.error().message.c_str());
-            return 2;
-        }
-        auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-        if (!cfg.ok()) {
-            std::fprintf(stderr, "gyro-phone-sim: %s\n", cfg.error().message.c_str());
-            return 2;
-        }
-        gen = std::make_unique<gyrod::GyroSimulator>(*cfg);
-        rate_hz = cfg->rate_hz;
-    }
-    if (!link.open()) {
-        std::fprintf(stderr, "gyro-phone-sim: cannot open %s: %s\n", to.c_str(), std::strerror(errno));
-        return 1;
-    }
-    std::ofstream truth;
-    if (!truth_path.empty()) truth.open(truth_path);
+};
 
-    gyrod::Rng rng(seed);
-    auto normal = [&] {  // Box-Muller
-        const double u1 = std::max(rng.uniform(), 1e-12), u2 = rng.uniform();
-        return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
-    };
-    const int64_t t0 = monotonic_ns() + 200'000'000;
-    if (gen) gen->set_t0_ns(t0);
-    // Phone clocks: HyperIMU stamps Unix ms, Sensorstream seconds since boot, the others from 0.
-    const double phone_epoch_s = format == "hyperimu" ? 1.7e9 : format == "sensorstream" ? 86523.0 : 0.0;
+gyrod::Status load_samples(const Args& a, Samples& out) {
+    if (!a.file.empty()) {
+        auto r = gyrod::read_csv_recording(a.file);
+        if (!r.ok()) return r.error();
+        out.recorded = std::move(r->samples);
+        out.rate_hz = r->rate_hz;
+        return gyrod::Ok{};
+    }
+    auto uri = gyrod::SourceUri::parse(a.sim);
+    if (!uri.ok()) return uri.error();
+    auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
+    if (!cfg.ok()) return cfg.error();
+    out.gen = std::make_unique<gyrod::GyroSimulator>(*cfg);
+    out.rate_hz = cfg->rate_hz;
+    return gyrod::Ok{};
+}
+
+// One sample as the app writes it.
+std::string format_line(const std::string& format, double phone_s, const gyrod::ImuSample& s) {
+    char line[256];
+    const gyrod::Vec3& g = s.gyro_rad_s;
+    const gyrod::Vec3& a = s.accel_m_s2;
+    if (format == "hyperimu")
+        std::snprintf(line, sizeof line, "%.0f,%.6f,%.6f,%.6f\n", phone_s * 1e3, g.x(), g.y(), g.z());
+    else if (format == "sensorstream")
+        std::snprintf(line, sizeof line, "%.5f, 3, %.4f,%.4f,%.4f, 4, %.6f,%.6f,%.6f, 5, 12.1,-3.0,40.2\n", phone_s,
+                      a.x(), a.y(), a.z(), g.x(), g.y(), g.z());
+    else if (format == "phyphox") {
+        std::snprintf(line, sizeof line, "%.6f;%.6f;%.6f;%.6f\n", phone_s, g.x(), g.y(), g.z());
+        for (char* p = line; *p; ++p)
+            if (*p == '.') *p = ',';  // the European variant: ';' separator, decimal comma
+    } else
+        std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f\n", phone_s, g.x(), g.y(), g.z(), a.x(),
+                      a.y(), a.z());
+    return line;
+}
+
+void send_header(const std::string& format, Link& link) {
     if (format == "hyperimu") {
         link.send("@ HyperIMU stream, sensors: gyroscope\n");
         link.send("timestamp,gyro_x,gyro_y,gyro_z\n");
     } else if (format == "phyphox") {
         link.send("\"Time (s)\";\"Gyroscope x (rad/s)\";\"Gyroscope y (rad/s)\";\"Gyroscope z (rad/s)\"\n");
     }
-    const auto total = uint64_t(seconds * rate_hz);
-    int64_t last_send = 0;
-    bool unplugged = false, replugged = false;
+}
+
+// The stream's faults as a phone link has them: garbage, reordered and duplicated lines.
+struct Faults {
+    Faults(const Args& args, gyrod::Rng& r) : a(args), rng(r) {}
+    const Args& a;
+    gyrod::Rng& rng;
     uint64_t garbage = 0, duplicated = 0, reordered = 0;
     std::string held;  // a line held back to arrive out of order
-    for (uint64_t i = 0; i < total && (gen || i < rec.size()) && !g_stop; ++i) {
-        gyrod::ImuSample s;
-        gyrod::SimTruth t;
-        if (gen)
-            gen->next(s, t);
-        else
-            s = rec[i];
-        const int64_t t_true = gen ? s.t_ns : t0 + int64_t(double(i) / rate_hz * 1e9);
-        const double phone_s = phone_epoch_s + double(t_true - t0) * 1e-9 * (1 + skew_ppm * 1e-6);
-        int64_t send_at = t_true + (jitter_ms > 0 ? int64_t(std::abs(normal()) * jitter_ms * 1e6) : 0);
-        send_at = std::max(send_at, last_send);  // a stream keeps its order
-        last_send = send_at;
-        sleep_until(send_at);
-        const double since_start = double(monotonic_ns() - t0) * 1e-9;
-        if (unplug_at >= 0 && !unplugged && since_start >= unplug_at) {
-            std::fprintf(stderr, "gyro-phone-sim: unplugged\n");
-            link.close_hard();
-            unplugged = true;
-        }
-        if (unplugged && !replugged) {
-            if (since_start < unplug_at + unplug_for) continue;  // samples taken while unplugged are lost
-            if (!link.open()) {
-                std::fprintf(stderr, "gyro-phone-sim: cannot reopen %s\n", to.c_str());
-                return 1;
-            }
-            std::fprintf(stderr, "gyro-phone-sim: plugged back in\n");
-            replugged = true;
-        }
-        char line[256];
-        const gyrod::Vec3& g = s.gyro_rad_s;
-        const gyrod::Vec3& a = s.accel_m_s2;
-        if (format == "hyperimu")
-            std::snprintf(line, sizeof line, "%.0f,%.6f,%.6f,%.6f\n", phone_s * 1e3, g.x(), g.y(), g.z());
-        else if (format == "sensorstream")
-            std::snprintf(line, sizeof line, "%.5f, 3, %.4f,%.4f,%.4f, 4, %.6f,%.6f,%.6f, 5, 12.1,-3.0,40.2\n", phone_s,
-                          a.x(), a.y(), a.z(), g.x(), g.y(), g.z());
-        else if (format == "phyphox") {
-            std::snprintf(line, sizeof line, "%.6f;%.6f;%.6f;%.6f\n", phone_s, g.x(), g.y(), g.z());
-            for (char* p = line; *p; ++p)
-                if (*p == '.') *p = ',';  // the European variant: ';' separator, decimal comma
-        } else
-            std::snprintf(line, sizeof line, "%.6f,%.6f,%.6f,%.6f,%.4f,%.4f,%.4f\n", phone_s, g.x(), g.y(), g.z(),
-                          a.x(), a.y(), a.z());
-        if (garbage_pct > 0 && rng.uniform() * 100 < garbage_pct) {
+
+    void send(Link& link, const std::string& line) {
+        if (a.garbage_pct > 0 && rng.uniform() * 100 < a.garbage_pct) {
             link.send(garbage_line(rng, line));
             ++garbage;
         }
@@ -303,25 +252,112 @@ int main(int argc, char** argv) {
             link.send(line);
             link.send(held);
             held.clear();
-        } else if (reorder_pct > 0 && rng.uniform() * 100 < reorder_pct) {
+        } else if (a.reorder_pct > 0 && rng.uniform() * 100 < a.reorder_pct) {
             held = line;
             ++reordered;
         } else {
             link.send(line);
         }
-        if (dup_pct > 0 && rng.uniform() * 100 < dup_pct) {
+        if (a.dup_pct > 0 && rng.uniform() * 100 < a.dup_pct) {
             link.send(line);
             ++duplicated;
         }
-        if (truth.is_open())
+    }
+};
+
+// Plays every sample at its time (with jitter and skew), unplugging once if asked. Exit code.
+int stream(const Args& a, Samples& in, Link& link, std::ofstream& truth) {
+    gyrod::Rng rng(a.seed);
+    auto normal = [&] {  // Box-Muller
+        const double u1 = std::max(rng.uniform(), 1e-12), u2 = rng.uniform();
+        return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+    };
+    const int64_t t0 = monotonic_ns() + 200'000'000;
+    if (in.gen) in.gen->set_t0_ns(t0);
+    // Phone clocks: HyperIMU stamps Unix ms, Sensorstream seconds since boot, the others from 0.
+    const double phone_epoch_s = a.format == "hyperimu" ? 1.7e9 : a.format == "sensorstream" ? 86523.0 : 0.0;
+    send_header(a.format, link);
+    const auto total = uint64_t(a.seconds * in.rate_hz);
+    int64_t last_send = 0;
+    bool unplugged = false, replugged = false;
+    Faults faults(a, rng);
+    for (uint64_t i = 0; i < total && (in.gen || i < in.recorded.size()) && !g_stop; ++i) {
+        gyrod::ImuSample s;
+        gyrod::SimTruth t;
+        if (in.gen)
+            in.gen->next(s, t);
+        else
+            s = in.recorded[i];
+        const int64_t t_true = in.gen ? s.t_ns : t0 + int64_t(double(i) / in.rate_hz * 1e9);
+        const double phone_s = phone_epoch_s + double(t_true - t0) * 1e-9 * (1 + a.skew_ppm * 1e-6);
+        int64_t send_at = t_true + (a.jitter_ms > 0 ? int64_t(std::abs(normal()) * a.jitter_ms * 1e6) : 0);
+        send_at = std::max(send_at, last_send);  // a stream keeps its order
+        last_send = send_at;
+        sleep_until(send_at);
+        const double since_start = double(monotonic_ns() - t0) * 1e-9;
+        if (a.unplug_at >= 0 && !unplugged && since_start >= a.unplug_at) {
+            std::fprintf(stderr, "gyro-phone-sim: unplugged\n");
+            link.close_hard();
+            unplugged = true;
+        }
+        if (unplugged && !replugged) {
+            if (since_start < a.unplug_at + a.unplug_for) continue;  // samples taken while unplugged are lost
+            if (!link.open()) {
+                std::fprintf(stderr, "gyro-phone-sim: cannot reopen %s\n", a.to.c_str());
+                return 1;
+            }
+            std::fprintf(stderr, "gyro-phone-sim: plugged back in\n");
+            replugged = true;
+        }
+        faults.send(link, format_line(a.format, phone_s, s));
+        if (truth.is_open()) {
+            const gyrod::Vec3& g = s.gyro_rad_s;
             truth << t_true << ',' << g.x() << ',' << g.y() << ',' << g.z() << ',' << t.bias_rad_s.x() << ','
                   << t.bias_rad_s.y() << ',' << t.bias_rad_s.z() << '\n';
-        if (truth.is_open()) truth.flush();  // a reader may look at any moment
+            truth.flush();  // a reader may look at any moment
+        }
     }
     std::fprintf(stderr,
                  "gyro-phone-sim: done, %llu garbage lines, %llu duplicated, %llu reordered, %llu writes dropped\n",
-                 (unsigned long long)garbage, (unsigned long long)duplicated, (unsigned long long)reordered,
-                 (unsigned long long)link.dropped);
-    link.close_hard();
+                 (unsigned long long)faults.garbage, (unsigned long long)faults.duplicated,
+                 (unsigned long long)faults.reordered, (unsigned long long)link.dropped);
     return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
+    app.set_version_flag("--version", std::string("gyro-phone-sim ") + GYROD_VERSION_FULL);
+    Args a;
+    add_args(app, a);
+    CLI11_PARSE(app, argc, argv);
+    ::signal(SIGPIPE, SIG_IGN);
+    ::signal(SIGTERM, on_stop);  // stop between lines, so the truth file is complete
+    ::signal(SIGINT, on_stop);
+    Link link;
+    const size_t colon = a.to.find(':');
+    if (colon == std::string::npos) {
+        std::fprintf(stderr, "gyro-phone-sim: --to wants KIND:TARGET\n");
+        return 2;
+    }
+    link.kind = a.to.substr(0, colon);
+    link.target = a.to.substr(colon + 1);
+    if (a.format != "hyperimu" && a.format != "sensorstream" && a.format != "phyphox" && a.format != "csv") {
+        std::fprintf(stderr, "gyro-phone-sim: unknown format '%s'\n", a.format.c_str());
+        return 2;
+    }
+    Samples samples;
+    if (auto st = load_samples(a, samples); !st.ok()) {
+        std::fprintf(stderr, "gyro-phone-sim: %s\n", st.error().message.c_str());
+        return a.file.empty() ? 2 : 1;
+    }
+    if (!link.open()) {
+        std::fprintf(stderr, "gyro-phone-sim: cannot open %s: %s\n", a.to.c_str(), std::strerror(errno));
+        return 1;
+    }
+    std::ofstream truth;
+    if (!a.truth_path.empty()) truth.open(a.truth_path);
+    const int code = stream(a, samples, link, truth);
+    link.close_hard();
+    return code;
 }
