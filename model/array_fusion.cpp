@@ -71,74 +71,10 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
     if (next_slot_ < newest_slot_ - int64_t(kSlots / 2)) next_slot_ = newest_slot_ - int64_t(kSlots / 2);
     while (ready(next_slot_, now_ns)) {
         const int64_t k = next_slot_++;
-        // Members with data in the slot: their means, and the learned noise.
-        std::array<Vec3, kMaxArrayMembers> mean{}, raw{}, bias{}, sigma{};
-        std::array<double, kMaxArrayMembers> floor{};
-        std::array<bool, kMaxArrayMembers> has{};
-        for (size_t i = 0; i < n_; ++i) {
-            Member& m = m_[i];
-            const Slot& s = m.slots[size_t(k) & (kSlots - 1)];
-            has[i] = s.index == k && s.n > 0;
-            const bool stalled = !keeps_up(i, now_ns) && m.newest_slot <= k;
-            if (stalled && state_[i].health != MemberHealth::NoData) {
-                state_[i].health = MemberHealth::NoData;
-                state_[i].excluded_at_ns = origin_ns_ + (k + 1) * period_ns_;
-                ++state_[i].exclusions;
-                m.health_changed = true;
-                m.agreeing = 0;
-            } else if (!stalled && state_[i].health == MemberHealth::NoData) {
-                state_[i].health = MemberHealth::Disagrees;  // back, but it must agree before it counts
-            }
-            if (!has[i]) continue;
-            mean[i] = s.corrected / double(s.n);
-            raw[i] = s.raw / double(s.n);
-            bias[i] = s.bias / double(s.n);
-            sigma[i] = s.sigma / double(s.n);
-            floor[i] = s.floor / double(s.n);
-            if (m.have_prev) {
-                const double d2 = (mean[i] - m.prev).squaredNorm() / 3 / 2;  // per axis, halved: white noise
-                m.diff_var = m.diff_var == 0 ? d2 : m.diff_var + 0.01 * (d2 - m.diff_var);
-            }
-            m.prev = mean[i];
-            m.have_prev = true;
-            m.win_sum += mean[i];
-            m.win_sigma2 += sigma[i].cwiseProduct(sigma[i]);
-            ++m.win_n;
-        }
-        // The weighted mean of the healthy members. A variance is floored at half
-        // the members' median, so a stuck member (no noise) cannot take the weight.
-        std::array<double, kMaxArrayMembers> w{}, vars{};
-        size_t nv = 0;
-        for (size_t i = 0; i < n_; ++i)
-            if (has[i] && state_[i].health == MemberHealth::Healthy && m_[i].diff_var > 0) vars[nv++] = m_[i].diff_var;
-        std::sort(vars.begin(), vars.begin() + long(nv));
-        const double floor_var = nv > 0 ? 0.5 * vars[nv / 2] : 0;
-        double wsum = 0;
-        for (size_t i = 0; i < n_; ++i) {
-            if (!has[i] || state_[i].health != MemberHealth::Healthy) continue;
-            const double var = std::max(m_[i].diff_var, floor_var);
-            w[i] = opt_.auto_weights && var > 0 ? 1.0 / var : 1.0;
-            wsum += w[i];
-        }
-        ArraySample s;
-        s.t_ns = origin_ns_ + (k + 1) * period_ns_;
-        Vec3 var = Vec3::Zero();
-        double common_floor = 0;
-        for (size_t i = 0; i < n_; ++i) {
-            state_[i].weight = wsum > 0 ? w[i] / wsum : 0;
-            state_[i].noise_rad_s = std::sqrt(m_[i].diff_var);
-            if (w[i] == 0) continue;
-            const double wi = w[i] / wsum;
-            s.corrected_rad_s += wi * mean[i];
-            s.raw_rad_s += wi * raw[i];
-            s.bias_rad_s += wi * bias[i];
-            // The members' estimation errors are independent; their wander is not.
-            const Vec3 own = (sigma[i].cwiseProduct(sigma[i]) - Vec3::Constant(floor[i] * floor[i])).cwiseMax(0.0);
-            var += wi * wi * own;
-            common_floor += wi * floor[i];
-            ++s.contributors;
-        }
-        s.sigma_rad_s = (var + Vec3::Constant(common_floor * common_floor)).cwiseSqrt();
+        SlotMeans sm;
+        gather_slot(k, now_ns, sm);
+        weigh_slot(sm);
+        const ArraySample s = fuse_slot(k, sm);
         if (++window_fill_ >= window_slots_) {
             judge_window();
             window_fill_ = 0;
@@ -148,6 +84,81 @@ bool ArrayFusion::next(ArraySample& out, int64_t now_ns) {
         return true;
     }
     return false;
+}
+
+void ArrayFusion::gather_slot(int64_t k, int64_t now_ns, SlotMeans& sm) {
+    for (size_t i = 0; i < n_; ++i) {
+        Member& m = m_[i];
+        const Slot& s = m.slots[size_t(k) & (kSlots - 1)];
+        sm.has[i] = s.index == k && s.n > 0;
+        const bool stalled = !keeps_up(i, now_ns) && m.newest_slot <= k;
+        if (stalled && state_[i].health != MemberHealth::NoData) {
+            state_[i].health = MemberHealth::NoData;
+            state_[i].excluded_at_ns = origin_ns_ + (k + 1) * period_ns_;
+            ++state_[i].exclusions;
+            m.health_changed = true;
+            m.agreeing = 0;
+        } else if (!stalled && state_[i].health == MemberHealth::NoData) {
+            state_[i].health = MemberHealth::Disagrees;  // back, but it must agree before it counts
+        }
+        if (!sm.has[i]) continue;
+        sm.mean[i] = s.corrected / double(s.n);
+        sm.raw[i] = s.raw / double(s.n);
+        sm.bias[i] = s.bias / double(s.n);
+        sm.sigma[i] = s.sigma / double(s.n);
+        sm.floor[i] = s.floor / double(s.n);
+        if (m.have_prev) {
+            const double d2 = (sm.mean[i] - m.prev).squaredNorm() / 3 / 2;  // per axis, halved: white noise
+            m.diff_var = m.diff_var == 0 ? d2 : m.diff_var + 0.01 * (d2 - m.diff_var);
+        }
+        m.prev = sm.mean[i];
+        m.have_prev = true;
+        m.win_sum += sm.mean[i];
+        m.win_sigma2 += sm.sigma[i].cwiseProduct(sm.sigma[i]);
+        ++m.win_n;
+    }
+}
+
+// The weights of the healthy members. A variance is floored at half the
+// members' median, so a stuck member (no noise) cannot take the weight.
+void ArrayFusion::weigh_slot(SlotMeans& sm) const {
+    std::array<double, kMaxArrayMembers> vars{};
+    size_t nv = 0;
+    for (size_t i = 0; i < n_; ++i)
+        if (sm.has[i] && state_[i].health == MemberHealth::Healthy && m_[i].diff_var > 0) vars[nv++] = m_[i].diff_var;
+    std::sort(vars.begin(), vars.begin() + long(nv));
+    const double floor_var = nv > 0 ? 0.5 * vars[nv / 2] : 0;
+    for (size_t i = 0; i < n_; ++i) {
+        if (!sm.has[i] || state_[i].health != MemberHealth::Healthy) continue;
+        const double var = std::max(m_[i].diff_var, floor_var);
+        sm.weight[i] = opt_.auto_weights && var > 0 ? 1.0 / var : 1.0;
+    }
+}
+
+ArraySample ArrayFusion::fuse_slot(int64_t k, const SlotMeans& sm) {
+    double wsum = 0;
+    for (size_t i = 0; i < n_; ++i) wsum += sm.weight[i];
+    ArraySample s;
+    s.t_ns = origin_ns_ + (k + 1) * period_ns_;
+    Vec3 var = Vec3::Zero();
+    double common_floor = 0;
+    for (size_t i = 0; i < n_; ++i) {
+        state_[i].weight = wsum > 0 ? sm.weight[i] / wsum : 0;
+        state_[i].noise_rad_s = std::sqrt(m_[i].diff_var);
+        if (sm.weight[i] == 0) continue;
+        const double wi = sm.weight[i] / wsum;
+        s.corrected_rad_s += wi * sm.mean[i];
+        s.raw_rad_s += wi * sm.raw[i];
+        s.bias_rad_s += wi * sm.bias[i];
+        // The members' estimation errors are independent; their wander is not.
+        const Vec3 own =
+            (sm.sigma[i].cwiseProduct(sm.sigma[i]) - Vec3::Constant(sm.floor[i] * sm.floor[i])).cwiseMax(0.0);
+        var += wi * wi * own;
+        common_floor += wi * sm.floor[i];
+        ++s.contributors;
+    }
+    s.sigma_rad_s = (var + Vec3::Constant(common_floor * common_floor)).cwiseSqrt();
+    return s;
 }
 
 // Each member's window mean against the median of the other healthy

@@ -96,6 +96,15 @@ private:
         int agreeing = 0;
         bool health_changed = false;
     };
+    // One grid slot's members: their means, and which had data in it.
+    struct SlotMeans {
+        std::array<Vec3, kMaxArrayMembers> mean{}, raw{}, bias{}, sigma{};
+        std::array<double, kMaxArrayMembers> floor{}, weight{};
+        std::array<bool, kMaxArrayMembers> has{};
+    };
+    void gather_slot(int64_t k, int64_t now_ns, SlotMeans& sm);  // and each member's health and noise
+    void weigh_slot(SlotMeans& sm) const;                        // sm.weight: inverse noise variance, or equal
+    ArraySample fuse_slot(int64_t k, const SlotMeans& sm);
     int64_t slot_of(int64_t t_ns) const;
     bool keeps_up(size_t member, int64_t now_ns) const;
     bool ready(int64_t slot, int64_t now_ns) const;
