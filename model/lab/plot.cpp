@@ -124,6 +124,115 @@ void polyline(std::string& out, const std::vector<std::pair<double, double>>& pt
 }
 }  // namespace
 
+namespace {
+// Where a panel sits on the page (px).
+struct PanelBox {
+    double left, plot_w, y0, y1;
+};
+
+void render_shade_and_grid(std::string& out, const PlotSpec& spec, const Axis& ax, const Axis& ay, const PanelBox& b,
+                           bool label_x) {
+    for (const auto& [a, c] : spec.shaded_x) {  // e.g. the still spans
+        const double xa = ax.map(std::max(a, ax.lo)), xb = ax.map(std::min(c, ax.hi));
+        if (xb > xa)
+            out += "<rect class=\"shade\" x=\"" + fmt("%.1f", xa) + "\" y=\"" + fmt("%.1f", b.y0) + "\" width=\"" +
+                   fmt("%.1f", xb - xa) + "\" height=\"" + fmt("%.1f", b.y1 - b.y0) + "\" fill=\"#e8e8e8\"/>\n";
+    }
+    for (const auto& [v, labelled] : ax.ticks()) {
+        const double x = ax.map(v);
+        out += "<line x1=\"" + fmt("%.1f", x) + "\" y1=\"" + fmt("%.1f", b.y0) + "\" x2=\"" + fmt("%.1f", x) +
+               "\" y2=\"" + fmt("%.1f", b.y1) + "\" stroke=\"#dddddd\"/>\n";
+        if (labelled && label_x)
+            out += "<text class=\"xtick\" x=\"" + fmt("%.1f", x) + "\" y=\"" + fmt("%.1f", b.y1 + 18) +
+                   "\" text-anchor=\"middle\">" + tick_label(v) + "</text>\n";
+    }
+    for (const auto& [v, labelled] : ay.ticks()) {
+        const double y = ay.map(v);
+        out += "<line x1=\"" + fmt("%.1f", b.left) + "\" y1=\"" + fmt("%.1f", y) + "\" x2=\"" +
+               fmt("%.1f", b.left + b.plot_w) + "\" y2=\"" + fmt("%.1f", y) + "\" stroke=\"#dddddd\"/>\n";
+        if (labelled)
+            out += "<text class=\"ytick\" x=\"" + fmt("%.1f", b.left - 8) + "\" y=\"" + fmt("%.1f", y + 4) +
+                   "\" text-anchor=\"end\">" + tick_label(v) + "</text>\n";
+    }
+}
+
+// One series: its band (lo..hi) if it has one, its line, its markers.
+void render_series(std::string& out, const PlotSeries& s, const std::string& color, const Axis& ax, const Axis& ay,
+                   bool log_x, bool log_y) {
+    if (s.lo.size() == s.x.size() && s.hi.size() == s.x.size() && !s.x.empty()) {
+        std::string pts;
+        for (size_t i = 0; i < s.x.size(); ++i)
+            pts += fmt("%.1f", ax.map(s.x[i])) + "," + fmt("%.1f", ay.map(s.hi[i])) + " ";
+        for (size_t i = s.x.size(); i-- > 0;)
+            pts += fmt("%.1f", ax.map(s.x[i])) + "," + fmt("%.1f", ay.map(s.lo[i])) + " ";
+        out += "<polygon class=\"band\" fill=\"" + color + "\" fill-opacity=\"0.18\" stroke=\"none\" points=\"" + pts +
+               "\"/>\n";
+    }
+    std::vector<std::pair<double, double>> pts;
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
+        if (std::isfinite(s.y[i]) && (!log_y || s.y[i] > 0) && (!log_x || s.x[i] > 0))
+            pts.push_back({ax.map(s.x[i]), ay.map(s.y[i])});
+    out += "<g class=\"series\" data-name=\"" + escape(s.name) + "\">\n";
+    polyline(out, pts, color, s.dashed, 2.5);
+    if (s.markers && pts.size() <= 40)  // markers where the points are few (a table's T values)
+        for (const auto& [x, y] : pts)
+            out += "<circle cx=\"" + fmt("%.1f", x) + "\" cy=\"" + fmt("%.1f", y) + "\" r=\"4\" fill=\"" + color +
+                   "\"/>\n";
+    out += "</g>\n";
+}
+
+// Axes (black), the y label and the legend.
+void render_frame_and_legend(std::string& out, const PlotSpec& spec, const PlotPanel& panel, const PanelBox& b) {
+    out += "<rect class=\"frame\" x=\"" + fmt("%.1f", b.left) + "\" y=\"" + fmt("%.1f", b.y0) + "\" width=\"" +
+           fmt("%.1f", b.plot_w) + "\" height=\"" + fmt("%.1f", b.y1 - b.y0) +
+           "\" fill=\"none\" stroke=\"#000000\" stroke-width=\"2\"/>\n";
+    out += "<text class=\"ylabel\" transform=\"translate(22," + fmt("%.1f", (b.y0 + b.y1) / 2) +
+           ") rotate(-90)\" text-anchor=\"middle\">" + escape(panel.y_label) + "</text>\n";
+    double ly = b.y0 + 16;
+    const double lx = b.left + b.plot_w + 16;
+    for (size_t si = 0; si < panel.series.size(); ++si) {
+        const PlotSeries& s = panel.series[si];
+        const std::string color = s.color.empty() ? plot_color(s.name, si) : s.color;
+        out += "<line x1=\"" + fmt("%.1f", lx) + "\" y1=\"" + fmt("%.1f", ly - 4) + "\" x2=\"" + fmt("%.1f", lx + 28) +
+               "\" y2=\"" + fmt("%.1f", ly - 4) + "\" stroke=\"" + color + "\" stroke-width=\"2.5\"" +
+               (s.dashed ? " stroke-dasharray=\"7,4\"" : "") + "/>\n";
+        out += "<text x=\"" + fmt("%.1f", lx + 34) + "\" y=\"" + fmt("%.1f", ly) + "\">" + escape(s.name) + "</text>\n";
+        ly += 20;
+    }
+    if (!spec.shaded_x.empty() && !spec.shaded_label.empty())
+        out += "<rect x=\"" + fmt("%.1f", lx) + "\" y=\"" + fmt("%.1f", ly - 11) +
+               "\" width=\"28\" height=\"12\" fill=\"#e8e8e8\" stroke=\"#bbbbbb\"/>\n<text x=\"" +
+               fmt("%.1f", b.left + b.plot_w + 50) + "\" y=\"" + fmt("%.1f", ly) + "\">" + escape(spec.shaded_label) +
+               "</text>\n";
+}
+
+void render_panel(std::string& out, const PlotSpec& spec, size_t pi, const Axis& ax, const PanelBox& b) {
+    const PlotPanel& panel = spec.panels[pi];
+    std::vector<double> ys;
+    for (const auto& s : panel.series) {
+        ys.insert(ys.end(), s.y.begin(), s.y.end());
+        ys.insert(ys.end(), s.lo.begin(), s.lo.end());
+        ys.insert(ys.end(), s.hi.begin(), s.hi.end());
+    }
+    Axis ay = range_of(ys, panel.log_y);
+    ay.px_lo = b.y1;
+    ay.px_hi = b.y0;
+    out += "<g class=\"panel\">\n";
+    render_shade_and_grid(out, spec, ax, ay, b, pi + 1 == spec.panels.size());
+    // Bands, then lines, clipped to the panel.
+    out += "<clipPath id=\"clip" + std::to_string(pi) + "\"><rect x=\"" + fmt("%.1f", b.left) + "\" y=\"" +
+           fmt("%.1f", b.y0) + "\" width=\"" + fmt("%.1f", b.plot_w) + "\" height=\"" + fmt("%.1f", b.y1 - b.y0) +
+           "\"/></clipPath>\n<g clip-path=\"url(#clip" + std::to_string(pi) + ")\">\n";
+    for (size_t si = 0; si < panel.series.size(); ++si) {
+        const PlotSeries& s = panel.series[si];
+        render_series(out, s, s.color.empty() ? plot_color(s.name, si) : s.color, ax, ay, spec.log_x, panel.log_y);
+    }
+    out += "</g>\n";
+    render_frame_and_legend(out, spec, panel, b);
+    out += "</g>\n";
+}
+}  // namespace
+
 std::string render_svg(const PlotSpec& spec) {
     const double left = 90, right = 215, top = 50, bottom = 60, gap = 40;
     const double plot_w = spec.width_px - left - right;
@@ -142,94 +251,8 @@ std::string render_svg(const PlotSpec& spec) {
     out += "<text x=\"" + fmt("%.0f", left + plot_w / 2) + "\" y=\"28\" text-anchor=\"middle\" font-size=\"16\">" +
            escape(spec.title) + "</text>\n";
     for (size_t pi = 0; pi < spec.panels.size(); ++pi) {
-        const PlotPanel& panel = spec.panels[pi];
-        const double y0 = top + double(pi) * (spec.panel_height_px + gap), y1 = y0 + spec.panel_height_px;
-        std::vector<double> ys;
-        for (const auto& s : panel.series) {
-            ys.insert(ys.end(), s.y.begin(), s.y.end());
-            ys.insert(ys.end(), s.lo.begin(), s.lo.end());
-            ys.insert(ys.end(), s.hi.begin(), s.hi.end());
-        }
-        Axis ay = range_of(ys, panel.log_y);
-        ay.px_lo = y1;
-        ay.px_hi = y0;
-        out += "<g class=\"panel\">\n";
-        for (const auto& [a, b] : spec.shaded_x) {  // e.g. the still spans
-            const double xa = ax.map(std::max(a, ax.lo)), xb = ax.map(std::min(b, ax.hi));
-            if (xb > xa)
-                out += "<rect class=\"shade\" x=\"" + fmt("%.1f", xa) + "\" y=\"" + fmt("%.1f", y0) + "\" width=\"" +
-                       fmt("%.1f", xb - xa) + "\" height=\"" + fmt("%.1f", y1 - y0) + "\" fill=\"#e8e8e8\"/>\n";
-        }
-        // Grid and ticks.
-        for (const auto& [v, labelled] : ax.ticks()) {
-            const double x = ax.map(v);
-            out += "<line x1=\"" + fmt("%.1f", x) + "\" y1=\"" + fmt("%.1f", y0) + "\" x2=\"" + fmt("%.1f", x) +
-                   "\" y2=\"" + fmt("%.1f", y1) + "\" stroke=\"#dddddd\"/>\n";
-            if (labelled && pi + 1 == spec.panels.size())
-                out += "<text class=\"xtick\" x=\"" + fmt("%.1f", x) + "\" y=\"" + fmt("%.1f", y1 + 18) +
-                       "\" text-anchor=\"middle\">" + tick_label(v) + "</text>\n";
-        }
-        for (const auto& [v, labelled] : ay.ticks()) {
-            const double y = ay.map(v);
-            out += "<line x1=\"" + fmt("%.1f", left) + "\" y1=\"" + fmt("%.1f", y) + "\" x2=\"" +
-                   fmt("%.1f", left + plot_w) + "\" y2=\"" + fmt("%.1f", y) + "\" stroke=\"#dddddd\"/>\n";
-            if (labelled)
-                out += "<text class=\"ytick\" x=\"" + fmt("%.1f", left - 8) + "\" y=\"" + fmt("%.1f", y + 4) +
-                       "\" text-anchor=\"end\">" + tick_label(v) + "</text>\n";
-        }
-        // Bands, then lines, clipped to the panel.
-        out += "<clipPath id=\"clip" + std::to_string(pi) + "\"><rect x=\"" + fmt("%.1f", left) + "\" y=\"" +
-               fmt("%.1f", y0) + "\" width=\"" + fmt("%.1f", plot_w) + "\" height=\"" + fmt("%.1f", y1 - y0) +
-               "\"/></clipPath>\n<g clip-path=\"url(#clip" + std::to_string(pi) + ")\">\n";
-        for (size_t si = 0; si < panel.series.size(); ++si) {
-            const PlotSeries& s = panel.series[si];
-            const std::string color = s.color.empty() ? plot_color(s.name, si) : s.color;
-            if (s.lo.size() == s.x.size() && s.hi.size() == s.x.size() && !s.x.empty()) {
-                std::string pts;
-                for (size_t i = 0; i < s.x.size(); ++i)
-                    pts += fmt("%.1f", ax.map(s.x[i])) + "," + fmt("%.1f", ay.map(s.hi[i])) + " ";
-                for (size_t i = s.x.size(); i-- > 0;)
-                    pts += fmt("%.1f", ax.map(s.x[i])) + "," + fmt("%.1f", ay.map(s.lo[i])) + " ";
-                out += "<polygon class=\"band\" fill=\"" + color +
-                       "\" fill-opacity=\"0.18\" stroke=\"none\" points=\"" + pts + "\"/>\n";
-            }
-            std::vector<std::pair<double, double>> pts;
-            for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
-                if (std::isfinite(s.y[i]) && (!panel.log_y || s.y[i] > 0) && (!spec.log_x || s.x[i] > 0))
-                    pts.push_back({ax.map(s.x[i]), ay.map(s.y[i])});
-            out += "<g class=\"series\" data-name=\"" + escape(s.name) + "\">\n";
-            polyline(out, pts, color, s.dashed, 2.5);
-            if (s.markers && pts.size() <= 40)  // markers where the points are few (a table's T values)
-                for (const auto& [x, y] : pts)
-                    out += "<circle cx=\"" + fmt("%.1f", x) + "\" cy=\"" + fmt("%.1f", y) + "\" r=\"4\" fill=\"" +
-                           color + "\"/>\n";
-            out += "</g>\n";
-        }
-        out += "</g>\n";
-        // Axes (black), labels, legend.
-        out += "<rect class=\"frame\" x=\"" + fmt("%.1f", left) + "\" y=\"" + fmt("%.1f", y0) + "\" width=\"" +
-               fmt("%.1f", plot_w) + "\" height=\"" + fmt("%.1f", y1 - y0) +
-               "\" fill=\"none\" stroke=\"#000000\" stroke-width=\"2\"/>\n";
-        out += "<text class=\"ylabel\" transform=\"translate(22," + fmt("%.1f", (y0 + y1) / 2) +
-               ") rotate(-90)\" text-anchor=\"middle\">" + escape(panel.y_label) + "</text>\n";
-        double ly = y0 + 16;
-        for (size_t si = 0; si < panel.series.size(); ++si) {
-            const PlotSeries& s = panel.series[si];
-            const std::string color = s.color.empty() ? plot_color(s.name, si) : s.color;
-            const double lx = left + plot_w + 16;
-            out += "<line x1=\"" + fmt("%.1f", lx) + "\" y1=\"" + fmt("%.1f", ly - 4) + "\" x2=\"" +
-                   fmt("%.1f", lx + 28) + "\" y2=\"" + fmt("%.1f", ly - 4) + "\" stroke=\"" + color +
-                   "\" stroke-width=\"2.5\"" + (s.dashed ? " stroke-dasharray=\"7,4\"" : "") + "/>\n";
-            out += "<text x=\"" + fmt("%.1f", lx + 34) + "\" y=\"" + fmt("%.1f", ly) + "\">" + escape(s.name) +
-                   "</text>\n";
-            ly += 20;
-        }
-        if (!spec.shaded_x.empty() && !spec.shaded_label.empty())
-            out += "<rect x=\"" + fmt("%.1f", left + plot_w + 16) + "\" y=\"" + fmt("%.1f", ly - 11) +
-                   "\" width=\"28\" height=\"12\" fill=\"#e8e8e8\" stroke=\"#bbbbbb\"/>\n<text x=\"" +
-                   fmt("%.1f", left + plot_w + 50) + "\" y=\"" + fmt("%.1f", ly) + "\">" + escape(spec.shaded_label) +
-                   "</text>\n";
-        out += "</g>\n";
+        const double y0 = top + double(pi) * (spec.panel_height_px + gap);
+        render_panel(out, spec, pi, ax, {left, plot_w, y0, y0 + spec.panel_height_px});
     }
     out += "<text class=\"xlabel\" x=\"" + fmt("%.0f", left + plot_w / 2) + "\" y=\"" + fmt("%.0f", height - 15) +
            "\" text-anchor=\"middle\">" + escape(spec.x_label) + "</text>\n";
