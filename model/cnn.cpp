@@ -150,14 +150,11 @@ void cnn_forward(const CnnParams& p, const CnnInput& in, CnnWorkspace& ws, CnnOu
     out.sigma_rad_s = p.sigma_scale[0] * in.sigma_mean.cwiseProduct((0.5 * out.log_var.array()).exp().matrix());
 }
 
-void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& d_correction,
-                  const Vec3& dv, CnnParams& g) {
-    // A shut fixed gate makes the correction a constant zero.
-    const Vec3 dc = in.disturbed ? d_correction : Vec3::Zero();
-    const CnnArch& a = p.arch;
-    const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2, H = a.hidden, U = a.head_inputs();
-    const int stride = int(in.x.size() / 3);
-    thread_local std::vector<double> dh, du, da2, dp1, da1;
+namespace {
+// The three heads (correction gate, correction, log variance) back to the hidden layer: dh.
+void backward_heads(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& dc, const Vec3& dv,
+                    CnnParams& g, std::vector<double>& dh) {
+    const int H = p.arch.hidden;
     dh.assign(size_t(H), 0.0);
     for (int o = 0; o < 3; ++o) {
         const double dvo = dv[o];
@@ -179,6 +176,12 @@ void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws
                              p.gate_w[size_t(o * H + j)] * dg;
         }
     }
+}
+
+// The hidden layer back to the pooled features: du.
+void backward_fc1(const CnnParams& p, const CnnWorkspace& ws, const std::vector<double>& dh, CnnParams& g,
+                  std::vector<double>& du) {
+    const int H = p.arch.hidden, U = p.arch.head_inputs();
     du.assign(size_t(U), 0.0);
     for (int j = 0; j < H; ++j) {
         const double d = dh[size_t(j)] * lrelu_d(ws.h_pre[size_t(j)]);
@@ -188,7 +191,13 @@ void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws
             du[size_t(i)] += p.fc1_w[size_t(j * U + i)] * d;
         }
     }
-    // through the global pooling, then conv2's activation
+}
+
+// Through the global pooling and conv2 to the first pooled layer: dp1.
+void backward_conv2(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const std::vector<double>& du,
+                    CnnParams& g, std::vector<double>& da2, std::vector<double>& dp1) {
+    const CnnArch& a = p.arch;
+    const int L2 = in.length / 2, K = a.kernel, half = K / 2;
     da2.assign(size_t(a.c2 * L2), 0.0);
     for (int c = 0; c < a.c2; ++c) {
         for (int t = 0; t < L2; ++t) da2[size_t(c * L2 + t)] = du[size_t(c)] / L2;
@@ -212,7 +221,14 @@ void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws
             }
         }
     }
-    // through the max-pool to conv1
+}
+
+// Through the max-pool to conv1's weights.
+void backward_conv1(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const std::vector<double>& dp1,
+                    CnnParams& g, std::vector<double>& da1) {
+    const CnnArch& a = p.arch;
+    const int L = in.length, L2 = L / 2, K = a.kernel, half = K / 2;
+    const int stride = int(in.x.size() / 3);
     da1.assign(size_t(a.c1 * L), 0.0);
     for (int c = 0; c < a.c1; ++c)
         for (int t = 0; t < L2; ++t) da1[size_t(ws.p1_arg[size_t(c * L2 + t)])] += dp1[size_t(c * L2 + t)];
@@ -230,6 +246,18 @@ void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws
                 }
             }
         }
+}
+}  // namespace
+
+void cnn_backward(const CnnParams& p, const CnnInput& in, const CnnWorkspace& ws, const Vec3& d_correction,
+                  const Vec3& dv, CnnParams& g) {
+    // A shut fixed gate makes the correction a constant zero.
+    const Vec3 dc = in.disturbed ? d_correction : Vec3::Zero();
+    thread_local std::vector<double> dh, du, da2, dp1, da1;
+    backward_heads(p, in, ws, dc, dv, g, dh);
+    backward_fc1(p, ws, dh, g, du);
+    backward_conv2(p, in, ws, du, g, da2, dp1);
+    backward_conv1(p, in, ws, dp1, g, da1);
 }
 
 bool cnn_prepare(const CnnArch& a, std::span<const Vec3> w, double rate_hz, CnnInput& in,
