@@ -111,7 +111,10 @@ void add_args(CLI::App& app, Args& a) {
                  "score simulated boots against their long-window mean, not the truth");
     app.add_option("recordings", a.files, "CSV recordings (in boot order with --prior-boots)");
     app.add_option("--windows", a.windows, "window lengths T (s)")->delimiter(',')->capture_default_str();
-    app.add_option("--methods", a.methods, "mean, median, huber, kalman")->delimiter(',')->capture_default_str();
+    std::string methods_help = "estimators:";
+    for (const gyrod::EvalMethod& m : gyrod::kEvalMethods)
+        methods_help += " " + std::string(m.name) + " (" + std::string(m.what) + ")";
+    app.add_option("--methods", a.methods, methods_help)->delimiter(',')->capture_default_str();
     app.add_option("--sim", a.sim_boots, "evaluate N simulated boots of one device instead of files");
     app.add_option("--sim-seconds", a.sim_seconds, "length of each simulated boot (s)")->capture_default_str();
     app.add_option("--sim-source", a.sim_options, "sim: URI of the simulated device (boot= is set per boot)")
@@ -204,7 +207,7 @@ gyrod::Status score(const Args& a, const std::vector<gyrod::EvalRecording>& recs
     opt.min_prior_boots = a.min_prior_boots;
     opt.drift_horizon_s = a.drift_horizon_s;
     for (const auto& m : a.methods)
-        if ((m == "cnn" || m == "fused") && !out.cnn) {
+        if (const auto* known = gyrod::find_eval_method(m); known && known->needs_cnn && !out.cnn) {
             auto loaded = gyrod::load_weights(a.weights);
             if (!loaded.ok()) return loaded.error();
             out.cnn = std::move(*loaded);

@@ -18,8 +18,16 @@ std::string window_key(double t) {
     return buf;
 }
 
-bool is_known_method(const std::string& m) {
-    return m == "mean" || m == "median" || m == "huber" || m == "kalman" || m == "cnn" || m == "fused";
+const EvalMethod* find_eval_method(std::string_view name) {
+    for (const EvalMethod& m : kEvalMethods)
+        if (m.name == name) return &m;
+    return nullptr;
+}
+
+std::string eval_method_names() {
+    std::string out;
+    for (const EvalMethod& m : kEvalMethods) out += (out.empty() ? "" : ", ") + std::string(m.name);
+    return out;
 }
 
 namespace {
@@ -86,11 +94,11 @@ std::vector<size_t> window_starts(size_t len, size_t win, bool power_up) {
 namespace {
 Status validate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
     if (recs.empty()) return make_error(EINVAL, "no recordings to evaluate");
-    for (const auto& m : opt.methods)
-        if (!is_known_method(m))
-            return make_error(EINVAL, "unknown method '" + m + "' (mean, median, huber, kalman, cnn, fused)");
-        else if ((m == "cnn" || m == "fused") && !opt.cnn)
-            return make_error(EINVAL, "method '" + m + "' needs a weight file");
+    for (const auto& m : opt.methods) {
+        const EvalMethod* known = find_eval_method(m);
+        if (!known) return make_error(EINVAL, "unknown method '" + m + "' (" + eval_method_names() + ")");
+        if (known->needs_cnn && !opt.cnn) return make_error(EINVAL, "method '" + m + "' needs a weight file");
+    }
     for (double t : opt.windows_s)
         if (!(t > 0)) return make_error(EINVAL, "window lengths must be positive");
     for (const auto& r : recs)

@@ -9,6 +9,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "model/base/result.h"
@@ -16,6 +17,25 @@
 #include "model/types.h"
 
 namespace gyrod {
+
+// Every estimator the evaluator scores, in one table: gyro-eval's --methods,
+// the evaluator's checks and the figures' colours read it.
+struct EvalMethod {
+    std::string_view name;
+    std::string_view what;   // for --help
+    std::string_view color;  // in the figures
+    bool needs_cnn;          // needs a weight file
+};
+inline constexpr EvalMethod kEvalMethods[] = {
+    {"mean", "the window mean", "#1f77b4", false},
+    {"median", "the per-axis median", "#ff7f0e", false},
+    {"huber", "a Huber M-estimate", "#2ca02c", false},
+    {"kalman", "the prior fused with the window mean", "#d62728", false},
+    {"cnn", "the CNN on the window", "#9467bd", true},
+    {"fused", "the CNN fused with the prior", "#8c564b", true},
+};
+const EvalMethod* find_eval_method(std::string_view name);
+std::string eval_method_names();  // "mean, median, ..."
 
 struct EvalRecording {
     std::vector<Vec3> gyro_rad_s;  // still recording, one entry per sample
@@ -72,6 +92,5 @@ Result<ArrayAlignment> align_array(const std::vector<EvalRecording>& members);
 Result<EvalResult> evaluate_array(const ArrayAlignment& array, const EvalOptions& options);
 
 std::string window_key(double t_s);  // 1 -> "1", 2.5 -> "2.5"
-bool is_known_method(const std::string& m);
 
 }  // namespace gyrod

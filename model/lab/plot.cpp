@@ -1,5 +1,7 @@
 #include "model/lab/plot.h"
 
+#include "model/lab/evaluation.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,12 +10,11 @@
 namespace gyrod {
 
 std::string plot_color(const std::string& name, size_t index) {
-    static const std::map<std::string, std::string> fixed = {
-        {"mean", "#1f77b4"},  {"median", "#ff7f0e"}, {"huber", "#2ca02c"}, {"kalman", "#d62728"}, {"cnn", "#9467bd"},
-        {"fused", "#8c564b"}, {"x", "#d62728"},      {"y", "#2ca02c"},     {"z", "#1f77b4"}};
+    if (const EvalMethod* m = find_eval_method(name)) return std::string(m->color);
+    static const std::map<std::string, std::string> axes = {{"x", "#d62728"}, {"y", "#2ca02c"}, {"z", "#1f77b4"}};
     static const char* cycle[] = {"#17becf", "#bcbd22", "#e377c2", "#7f7f7f"};
-    const auto it = fixed.find(name);
-    return it != fixed.end() ? it->second : cycle[index % 4];
+    const auto it = axes.find(name);
+    return it != axes.end() ? it->second : cycle[index % 4];
 }
 
 namespace {
