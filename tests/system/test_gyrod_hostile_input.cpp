@@ -148,13 +148,16 @@ TEST_CASE("hostile2: bytes that are not UTF-8 in a config line, a URI or a devic
     }
 }
 
-TEST_CASE("hostile2: out of memory for one client's queue costs that client, not gyrod", "[system][hostile]") {
-    if (test::sanitized()) test::skip("an address-space limit does not apply to a sanitized gyrod");
-    if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
+// 300 watchers at 8 kHz that never read, each with a second of queue: 1.2 GB
+// unbounded. `prlimit` (when given) caps the address space as the adversary did.
+void stuck_watchers(const std::vector<std::string>& prefix, double& max_rss_mib, bool& survived) {
     test::TempDir dir;
-    test::Process gyrod({"/usr/bin/prlimit", "--as=314572800", "--", test::gyrod_bin(), "--socket", dir / "s",
-                         "--state-dir", dir / "state", "--source", "sim:rate=8000,seed=5", "--max-clients", "400"},
-                        dir / "log");
+    std::vector<std::string> argv = prefix;
+    for (const std::string& w : {test::gyrod_bin(), std::string("--socket"), dir / "s", std::string("--state-dir"),
+                                 dir / "state", std::string("--source"), std::string("sim:rate=8000,seed=5"),
+                                 std::string("--max-clients"), std::string("400")})
+        argv.push_back(w);
+    test::Process gyrod(argv, dir / "log");
     auto asker = test::connect_gyrod(dir);
     std::vector<int> stuck;
     for (int i = 0; i < 300; ++i) {
@@ -165,14 +168,31 @@ TEST_CASE("hostile2: out of memory for one client's queue costs that client, not
         stuck.push_back(fd);
     }
     CHECK(stuck.size() == 300);
-    for (int i = 0; i < 8; ++i) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-        REQUIRE(gyrod.running());
-        test::status_json(asker);
+    max_rss_mib = 0;
+    survived = true;
+    for (int i = 0; i < 16 && survived; ++i) {  // 4 s: before the stall timeout cuts them off
+        std::this_thread::sleep_for(std::chrono::milliseconds(250));
+        max_rss_mib = std::max(max_rss_mib, test::rss_mib(gyrod.pid()));
+        survived = gyrod.running();
     }
+    if (survived) test::status_json(asker);
     for (int fd : stuck) ::close(fd);
     INFO(test::read_file(dir / "log").substr(0, 3000));
-    CHECK(gyrod.running());
+    survived = survived && gyrod.running();
+}
+
+TEST_CASE("hostile2: clients that never read hold bounded memory, and running out costs a client, not gyrod",
+          "[system][hostile]") {
+    if (test::sanitized()) test::skip("a sanitized gyrod's memory is not the product's");
+    double rss = 0;
+    bool survived = false;
+    stuck_watchers({}, rss, survived);
+    std::fprintf(stderr, "300 stuck watchers at 8 kHz: gyrod's RSS at most %.0f MiB\n", rss);
+    CHECK(survived);
+    CHECK(rss < 256);  // every queue together holds at most max_queue_memory_bytes (128 MiB)
+    if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
+    stuck_watchers({"/usr/bin/prlimit", "--as=314572800", "--"}, rss, survived);
+    CHECK(survived);
 }
 
 // --- 2. Every number is checked for what it is -----------------------------------
