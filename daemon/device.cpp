@@ -6,6 +6,7 @@
 
 #include "daemon/protocol.h"
 #include "model/base/clock.h"
+#include "model/base/rng.h"
 #include "model/base/text.h"
 
 namespace gyrod {
@@ -60,11 +61,9 @@ CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceN
 std::string normalize_device_id(std::string_view raw) {
     std::string id = valid_utf8(raw);
     if (json_quote(id).size() <= kMaxDeviceIdJsonBytes) return id;
-    // FNV-1a over the whole id, then as much of its start as fits beside it.
-    uint64_t h = 1469598103934665603ull;
-    for (unsigned char c : raw) h = (h ^ c) * 1099511628211ull;
+    // A hash of the whole id, then as much of its start as fits beside it.
     char suffix[24];
-    std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, h);
+    std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, hash_name(raw));
     std::string head = id;
     while (!head.empty() && json_quote(head + suffix).size() > kMaxDeviceIdJsonBytes) {
         head.pop_back();

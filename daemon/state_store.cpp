@@ -15,6 +15,7 @@
 #include "model/base/file.h"
 #include "model/base/json.h"
 #include "model/base/log.h"
+#include "model/base/rng.h"
 #include "model/base/text.h"
 
 namespace gyrod {
@@ -200,10 +201,8 @@ std::string state_file_name(const std::string& device_id) {
     // A file name holds 255 bytes; ".state.forgotten" and a temp suffix must fit beside it.
     constexpr size_t kMaxStem = 160;
     if (name.size() > kMaxStem) {
-        uint64_t h = 1469598103934665603ull;  // FNV-1a of the whole id
-        for (unsigned char c : device_id) h = (h ^ c) * 1099511628211ull;
-        char suffix[24];
-        std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, h);
+        char suffix[24];  // a hash of the whole id
+        std::snprintf(suffix, sizeof suffix, "~%016" PRIx64, hash_name(device_id));
         name.resize(kMaxStem - std::strlen(suffix));
         while (!name.empty() && name.back() == '%') name.pop_back();  // no escape cut in half
         if (name.size() >= 2 && name[name.size() - 2] == '%') name.resize(name.size() - 2);
