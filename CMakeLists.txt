@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(gyrod VERSION 0.2.0 LANGUAGES CXX)
+project(gyrod VERSION 0.3.0 LANGUAGES CXX)
 
 # A system daemon: FHS places by default (/usr/sbin, /etc/gyrod, /usr/lib/systemd/system).
 if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)

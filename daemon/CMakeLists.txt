@@ -1,6 +1,7 @@
 # The process: event loop, server, protocol, state store, calibration flow.
 add_library(gyrod_daemon STATIC
   calibration_record.cpp
+  clock_offsets.cpp
   config.cpp
   configuration.cpp
   daemon.cpp
@@ -38,7 +39,7 @@ add_library(gyrod::client ALIAS gyrod_client)
 set_target_properties(gyrod_client PROPERTIES
   OUTPUT_NAME gyrod-client
   VERSION ${PROJECT_VERSION}
-  SOVERSION 0
+  SOVERSION 1
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 target_compile_definitions(gyrod_client PRIVATE GYROD_CLIENT_BUILD)

@@ -70,17 +70,27 @@ std::string line_class(std::string_view line) {
 }
 
 std::optional<Rate> parse_binary_rate(const char* p, size_t size) {
-    wire::BinaryRate b;
-    if (!wire::decode_binary_rate(p, size, b)) return std::nullopt;
+    wire::BinaryRateV2 b;
+    if (!wire::decode_binary_rate_any(p, size, b)) return std::nullopt;
     Rate r;
     r.device = std::to_string(b.device_index);
     r.state = wire::state_name(b.state);
     r.seq = b.seq;
     r.t_ns = b.t_ns;
+    const bool v2 = wire::binary_record_size(p, size) == wire::kBinaryRecordV2Bytes;
+    r.has_raw = r.has_gyro_sigma = v2;
+    r.has_accel = b.has_accel;
+    r.has_temp = b.has_temp;
+    r.temp_c = b.has_temp ? b.temp_c : 0;
     for (int a = 0; a < 3; ++a) {
         r.gyro[a] = b.gyro[a];
         r.bias[a] = b.bias[a];
         r.bias_sigma[a] = b.bias_sigma[a];
+        if (v2) {
+            r.raw[a] = b.raw[a];
+            r.gyro_sigma[a] = b.gyro_sigma[a];
+        }
+        if (b.has_accel) r.accel[a] = b.accel[a];
     }
     r.drops = b.drops;
     return r;
@@ -93,12 +103,35 @@ std::optional<Rate> parse_rate(std::string_view line) {
     if (!vec3(j, "gyro", r.gyro) || !vec3(j, "bias", r.bias) || !vec3(j, "bias_sigma", r.bias_sigma))
         return std::nullopt;
     r.has_raw = vec3(j, "raw", r.raw);
+    r.has_gyro_sigma = vec3(j, "gyro_sigma", r.gyro_sigma);
+    r.has_accel = vec3(j, "accel", r.accel);
+    r.has_temp = j.contains("temp_c") && j["temp_c"].is_number();
+    if (r.has_temp) r.temp_c = j["temp_c"].get<double>();
+    r.frame = str(j, "frame");
     r.device = str(j, "device");
     r.seq = count(j, "seq");
     r.t_ns = j.contains("t_ns") && j["t_ns"].is_number_integer() ? j["t_ns"].get<int64_t>() : 0;
     r.state = str(j, "state");
     r.drops = count(j, "drops");
     return r;
+}
+
+std::optional<ClockOffsets> parse_clock(std::string_view line) {
+    const json j = parse_json(line);
+    if (j.is_discarded() || !j.is_object() || !j.contains("clock") || !j["clock"].is_object()) return std::nullopt;
+    const std::string cls = str(j, "class");
+    if (cls != "CLOCK" && cls != "WATCH") return std::nullopt;
+    const json& c = j["clock"];
+    auto i64 = [&](const char* key) {
+        return c.contains(key) && c[key].is_number_integer() ? c[key].get<int64_t>() : int64_t(0);
+    };
+    ClockOffsets o;
+    o.realtime_offset_ns = i64("realtime_offset_ns");
+    o.boottime_offset_ns = i64("boottime_offset_ns");
+    o.measured_t_ns = i64("measured_t_ns");
+    o.uncertainty_ns = i64("uncertainty_ns");
+    o.known = c.contains("realtime_offset_ns");
+    return o;
 }
 
 // --- Connection -------------------------------------------------------------
@@ -184,6 +217,17 @@ Result<std::optional<std::string>> Connection::read_bytes(size_t n, int timeout_
     return std::optional<std::string>(std::move(out));
 }
 
+Result<std::optional<std::string>> Connection::read_record(int timeout_ms) {
+    while (buf_.size() < 6) {
+        auto got = fill(timeout_ms);
+        if (!got.ok()) return got.error();
+        if (!*got) return std::optional<std::string>();
+    }
+    const size_t n = wire::binary_record_size(buf_.data(), buf_.size());
+    if (n == 0) return Error{Errc::protocol, 0, "not a binary record: the stream is out of step"};
+    return read_bytes(n, timeout_ms);
+}
+
 Result<std::optional<std::string>> Connection::read_line(int timeout_ms) {
     for (;;) {
         const size_t nl = buf_.find('\n', scan_);
@@ -248,7 +292,7 @@ Result<std::string> Client::request(const std::string& line, const std::string& 
         if (!first.ok()) return first.error();
         if (!*first) continue;
         if (**first != '{') {
-            auto rec = conn_.read_bytes(wire::kBinaryRecordBytes, 1000);
+            auto rec = conn_.read_record(1000);
             if (!rec.ok()) return rec.error();
             if (*rec) pending_.push_back(std::move(**rec));
             continue;
@@ -257,6 +301,7 @@ Result<std::string> Client::request(const std::string& line, const std::string& 
         if (!got.ok()) return got.error();
         if (!*got) continue;
         const std::string cls = line_class(**got);
+        if (auto clock = parse_clock(**got)) clock_ = *clock;
         if (cls == reply_class) return std::move(**got);
         if (cls == "ERROR") return Error{Errc::refused, 0, str(parse_json(**got), "message")};
         if (cls == "RATE" || cls == "DEVICE") pending_.push_back(std::move(**got));  // for next()
@@ -319,7 +364,8 @@ Result<std::vector<DeviceInfo>> Client::devices(int timeout_ms) {
     if (j.is_object() && j.contains("devices") && j["devices"].is_array())
         for (const json& d : j["devices"])
             if (d.is_object())
-                out.push_back({str(d, "device"), str(d, "source"), num(d, "rate_hz"), int(num(d, "index"))});
+                out.push_back({str(d, "device"), str(d, "source"), num(d, "rate_hz"), int(num(d, "index")),
+                               str(d, "frame")});
     return out;
 }
 
@@ -386,6 +432,7 @@ Status Client::watch(const WatchOptions& o, int timeout_ms) {
     if (o.rate_hz > 0) req["rate"] = o.rate_hz;
     if (o.raw) req["raw"] = true;
     if (o.binary) req["format"] = "binary";
+    if (o.binary && o.binary_version != 1) req["version"] = o.binary_version;
     auto line = request(text(req), "WATCH", timeout_ms);
     if (!line.ok()) return line.error();
     binary_ = o.binary;
@@ -414,12 +461,20 @@ std::optional<WatchItem> item_of(const std::string& text) {
 }
 }  // namespace
 
+WatchItem Client::stamped(WatchItem item) const {
+    if (auto* r = std::get_if<Rate>(&item); r && clock_.known) {
+        r->realtime_ns = r->t_ns + clock_.realtime_offset_ns;
+        r->boottime_ns = r->t_ns + clock_.boottime_offset_ns;
+    }
+    return item;
+}
+
 Result<std::optional<WatchItem>> Client::next(int timeout_ms) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
     while (!pending_.empty()) {
         auto item = item_of(pending_.front());
         pending_.erase(pending_.begin());
-        if (item) return item;
+        if (item) return std::optional<WatchItem>(stamped(std::move(*item)));
     }
     for (;;) {
         const int left = int(
@@ -428,11 +483,12 @@ Result<std::optional<WatchItem>> Client::next(int timeout_ms) {
         auto first = conn_.peek(left);
         if (!first.ok()) return first.error();
         if (!*first) return std::optional<WatchItem>();
-        auto text =
-            binary_ && **first != '{' ? conn_.read_bytes(wire::kBinaryRecordBytes, left) : conn_.read_line(left);
+        auto text = binary_ && **first != '{' ? conn_.read_record(left) : conn_.read_line(left);
         if (!text.ok()) return text.error();
         if (!*text) return std::optional<WatchItem>();
-        if (auto item = item_of(**text)) return item;  // other replies (late ones) are not records
+        if (auto clock = parse_clock(**text)) clock_ = *clock;
+        if (auto item = item_of(**text))
+            return std::optional<WatchItem>(stamped(std::move(*item)));  // other replies (late ones) are not records
     }
 }
 

@@ -76,6 +76,8 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     ranged(app, "--client-idle-drop", opt.server.idle_drop_s,
            "with every place taken, a client that neither watched nor asked this long gives its place, s", 1.0,
            86400.0);
+    ranged(app, "--clock-step", opt.server.clock_step_s,
+           "a realtime or boottime offset moving this much sends watchers a CLOCK line, s", 1e-6, 3600.0);
     ranged(app, "--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
            "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
     ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0,

@@ -342,13 +342,17 @@ void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
 }
 
 void Daemon::on_sample(Device& d, const Sample& s) {
+    server_->publish_sample(d.index, s);  // what arrived, rejected or not (gyroctl record)
     if (!d.stats.count(s, opt_.max_abs_rate_rad_s)) return;
     Calibrator& cal = *d.cal;
     if (cal.update(s)) {
         const BiasEstimate& e = cal.estimate();
+        const bool now_calibrated = e.state == CalState::Calibrated && d.last_state != CalState::Calibrated;
         log_estimate(d, e, d.last_arrival_ns);
+        const bool done = cal.take_calibration_done();
+        if (done || now_calibrated) d.calibrated_at_ns = d.last_arrival_ns;
         // Persisted on the tick, never on the sample path.
-        d.record->on_update(e, cal.take_calibration_done());
+        d.record->on_update(e, done);
     }
     const BiasEstimate& e = cal.estimate();
     if (e.rejected != d.rejected_logged && (e.rejected & (e.rejected - 1)) == 0)  // 1, 2, 4, 8, ...
@@ -357,7 +361,18 @@ void Daemon::on_sample(Device& d, const Sample& s) {
     d.rejected_logged = e.rejected;
     // Whatever the bias, no corrected rate beyond the sensor's range leaves gyrod.
     if ((s.gyro_rad_s - e.bias_rad_s).cwiseAbs().maxCoeff() > opt_.max_abs_rate_rad_s) return d.stats.count_absurd();
-    server_->publish(d.index, make_rate_record(d.id_json, s.seq, s.t_ns, s.gyro_rad_s, e));
+    RateInput rate;
+    rate.device_json = d.id_json;
+    rate.frame_json = d.frame_json;
+    rate.seq = s.seq;
+    rate.t_ns = s.t_ns;
+    rate.raw_rad_s = s.gyro_rad_s;
+    rate.noise_rad_s = cal.detector().gyro_noise_rad_s();
+    rate.has_accel = s.has_accel && s.accel_current;  // finite: the door checked
+    rate.accel_m_s2 = s.accel_m_s2;
+    rate.has_temp = s.has_temp;
+    rate.temp_c = s.temp_c;
+    server_->publish(d.index, make_rate_record(rate, e));
     for (auto& [v, member] : d.arrays)
         v->on_member_sample(member, s, e, cal.last_decision(), d.last_arrival_ns, *server_);
 }
@@ -535,12 +550,16 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, CheckedConfigur
 
 // Settings that cannot change under a running gyrod.
 void Daemon::report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report) {
-    static const char* const kAtRestart[] = {
-        "socket",           "socket-group",      "state-dir",       "rt-priority",
-        "gpio-led",         "gpio-button",       "gpio-stationary", "gpio-debounce",
-        "gpio-required",    "max-clients",       "client-queue",    "client-stall-timeout",
-        "client-idle-drop", "weights",           "no-cnn",          "state-retry-interval",
-        "virtual",          "array-fault-sigmas"};
+    static const char* const kAtRestart[] = {"socket",           "socket-group",
+                                             "state-dir",        "rt-priority",
+                                             "gpio-led",         "gpio-button",
+                                             "gpio-stationary",  "gpio-debounce",
+                                             "gpio-required",    "max-clients",
+                                             "client-queue",     "client-stall-timeout",
+                                             "client-idle-drop", "weights",
+                                             "no-cnn",           "state-retry-interval",
+                                             "virtual",          "array-fault-sigmas",
+                                             "clock-step"};
     for (const char* key : kAtRestart) {
         const auto a = settings_.find(key);
         const auto b = fresh.find(key);
@@ -572,7 +591,11 @@ DaemonStatus Daemon::status(const std::string& only) const {
         const Device& d = *dp;
         if (!only.empty() && only != d.id) continue;
         DeviceStatus ds;
-        ds.summary = {d.id, d.uri, d.source ? d.source->rate_hz() : 0.0, d.index};
+        ds.summary = {d.id, d.uri, d.source ? d.source->rate_hz() : 0.0, d.index, d.frame()};
+        ds.has_temp = d.stats.has_temp();
+        ds.temp_c = d.stats.last_temp_c();
+        ds.noise_density_rad_s_sqrt_hz = d.cal ? d.cal->detector().gyro_noise_density_rad_s_sqrt_hz() : 0;
+        ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();
         ds.state = d.served_state();
         ds.estimate = d.estimate();
@@ -623,7 +646,8 @@ std::optional<std::string> Daemon::status_request(const Request& r, const Client
 
 std::optional<std::string> Daemon::devices_request(const Request&, const ClientInfo&) {
     std::vector<DeviceSummary> list;
-    for (const auto& d : devices_) list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index});
+    for (const auto& d : devices_)
+        list.push_back({d->id, d->uri, d->source ? d->source->rate_hz() : 0.0, d->index, d->frame()});
     for (const auto& v : virtuals_) list.push_back(v->summary());
     return devices_line(list);
 }

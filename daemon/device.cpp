@@ -83,7 +83,15 @@ Device::Device(int index_, std::string uri_, std::unique_ptr<Source> source_)
 void Device::set_id(const std::string& new_id) {
     id = normalize_device_id(new_id);
     id_json = json_quote(id);
+    frame_json = source && !source->frame().empty() ? json_quote(source->frame()) : id_json;
     log.set_subject(id);
+}
+
+double Device::last_calibration_age_s(int64_t now_ns, double now_unix_s) const {
+    if (calibrated_at_ns != 0) return double(now_ns - calibrated_at_ns) * 1e-9;
+    if (record && record->stored() && !record->stored()->history.empty())
+        return std::max(0.0, now_unix_s - record->stored()->history.back().unix_s);
+    return -1;
 }
 
 bool Device::start(int64_t now_ns) {

@@ -81,6 +81,7 @@ struct Device {
     std::string configured_id;  // the id its URI names: what a reload matches on
     std::unique_ptr<Source> source;
     std::string id, id_json;  // the state-store key, and it JSON-quoted for RATE lines
+    std::string frame_json;   // the body frame's name (frame=, else the id), JSON-quoted
     Logger log;
 
     // Starting: a source that cannot open now is tried again, 1 s growing to 30 s.
@@ -99,6 +100,7 @@ struct Device {
     bool no_data = false, ended = false;
     uint64_t source_generation = 0;  // the source's reopen count, as last seen
 
+    int64_t calibrated_at_ns = 0;           // when a calibration last finished this boot (CLOCK_MONOTONIC), 0 none
     bool state_op_pending = false;          // a forget or import is under way: no writes meanwhile
     CalState last_state = CalState::Prior;  // for logging state changes
     LogRateLimit motion_log{10.0};          // moving <-> tracking changes at info: one line per 10 s
@@ -126,6 +128,9 @@ struct Device {
     // This boot's calibration as the record wants it (calibrated devices only).
     BootCalibration boot_calibration(double unix_s) const;
     void set_id(const std::string& new_id);
+    std::string frame() const { return source && !source->frame().empty() ? source->frame() : id; }
+    // Since a calibration last finished: this boot's, else the stored history's newest (s); -1 never.
+    double last_calibration_age_s(int64_t now_ns, double now_unix_s) const;
 };
 
 }  // namespace gyrod

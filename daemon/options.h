@@ -24,6 +24,7 @@ struct ServerOptions {
     size_t max_reply_bytes = size_t(1) << 20;           // replies queued before its requests wait unread (bytes)
     int requests_per_wake = 8;                          // request lines of one client handled per wake-up (-)
     size_t max_queue_memory_bytes = size_t(128) << 20;  // every client's record queues together, at most (bytes)
+    double clock_step_s = 0.001;  // a realtime or boottime offset moving this much sends a CLOCK line (s)
 };
 
 struct StateOptions {

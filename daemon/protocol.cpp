@@ -58,6 +58,13 @@ Status parse_option(const std::string& key, const json& value, const std::string
         if (!value.is_string() || (value.get<std::string>() != "json" && value.get<std::string>() != "binary"))
             return make_error(EINVAL, "\"format\" must be \"json\" or \"binary\"");
         r.format = value.get<std::string>() == "binary" ? WatchFormat::Binary : WatchFormat::Json;
+    } else if (key == "samples" && watch) {
+        if (!value.is_boolean()) return make_error(EINVAL, "\"samples\" must be true or false");
+        r.samples = value.get<bool>();
+    } else if (key == "version" && watch) {
+        if (!value.is_number_integer() || (value.get<int64_t>() != 1 && value.get<int64_t>() != 2))
+            return make_error(EINVAL, "\"version\" must be 1 (96-byte binary records) or 2 (160 bytes, the whole IMU)");
+        r.binary_version = int(value.get<int64_t>());
     } else if (key == "state" && r.cmd == Command::Import) {
         if (!value.is_object()) return make_error(EINVAL, "\"state\" must be an object (gyroctl state export)");
         r.state_json = json_text(value);
@@ -87,6 +94,10 @@ Result<Request> parse_request(std::string_view line) {
         if (auto st = parse_option(key, value, cmd, r); !st.ok()) return st.error();
     }
     if (r.cmd == Command::Import && r.state_json.empty()) return make_error(EINVAL, "import needs a \"state\" object");
+    if (r.samples && (r.format != WatchFormat::Json || r.rate_hz != 0 || r.raw))
+        return make_error(EINVAL, "\"samples\" streams every sample as JSON: no \"rate\", \"raw\" or binary");
+    if (r.cmd == Command::Watch && j.contains("version") && r.format != WatchFormat::Binary)
+        return make_error(EINVAL, "\"version\" is the binary record's: JSON lines always carry every field");
     return r;
 }
 
@@ -105,19 +116,36 @@ std::string version_line() {
            "\",\"proto\":" + std::to_string(kProtocolVersion) + "}\n";
 }
 
-std::string watch_line(const Request& r) {
+namespace {
+std::string clock_fields(const ClockOffsets& c) {
+    return "\"clock\":{\"realtime_offset_ns\":" + std::to_string(c.realtime_offset_ns) +
+           ",\"boottime_offset_ns\":" + std::to_string(c.boottime_offset_ns) +
+           ",\"measured_t_ns\":" + std::to_string(c.measured_t_ns) +
+           ",\"uncertainty_ns\":" + std::to_string(c.uncertainty_ns) + "}";
+}
+}  // namespace
+
+std::string watch_line(const Request& r, const ClockOffsets& clock) {
+    const bool binary = r.format == WatchFormat::Binary;
     return "{\"class\":\"WATCH\",\"enable\":true,\"device\":" +
            (r.device.empty() ? std::string("null") : json_quote(r.device)) + ",\"rate\":" + std::to_string(r.rate_hz) +
-           ",\"raw\":" + (r.raw ? "true" : "false") + ",\"format\":\"" +
-           (r.format == WatchFormat::Binary ? "binary" : "json") + "\"}\n";
+           ",\"raw\":" + (r.raw ? "true" : "false") + ",\"format\":\"" + (binary ? "binary" : "json") + "\"" +
+           (binary ? ",\"version\":" + std::to_string(r.binary_version) : std::string()) + "," + clock_fields(clock) +
+           "}\n";
 }
+
+std::string clock_line(const ClockOffsets& clock) { return "{\"class\":\"CLOCK\"," + clock_fields(clock) + "}\n"; }
 
 std::string unwatch_line() { return "{\"class\":\"WATCH\",\"enable\":false}\n"; }
 
 std::string devices_line(std::span<const DeviceSummary> devices) {
     json devs = json::array();
     for (const auto& d : devices)
-        devs.push_back({{"device", d.id}, {"source", d.source_uri}, {"rate_hz", d.rate_hz}, {"index", d.index}});
+        devs.push_back({{"device", d.id},
+                        {"source", d.source_uri},
+                        {"rate_hz", d.rate_hz},
+                        {"index", d.index},
+                        {"frame", d.frame.empty() ? d.id : d.frame}});
     return json_line(json{{"class", "DEVICES"}, {"devices", devs}});
 }
 
@@ -181,25 +209,30 @@ json health_json(const SourceHealth& h) {
 
 json device_status_json(const DeviceStatus& d) {
     const BiasEstimate& e = d.estimate;
-    json j = {{"device", d.summary.id},
-              {"source", d.summary.source_uri},
-              {"rate_hz", d.summary.rate_hz},
-              {"rate_measured_hz", d.rate_measured_hz},
-              {"state", std::string(d.state)},
-              {"method", std::string(to_string(e.method))},
-              {"bias", vec_json(e.bias_rad_s)},
-              {"bias_sigma", vec_json(e.sigma_rad_s)},
-              {"still", e.still},
-              {"still_s", e.still_s},
-              {"calib_window_s", e.calib_window_s},
-              {"samples", d.samples},
-              {"gaps", d.gaps},
-              {"source_health", health_json(d.health)},
-              {"nonfinite", d.nonfinite},
-              {"absurd", d.absurd},
-              {"out_of_time", d.out_of_time},
-              {"read_errors", d.read_errors},
-              {"rejected", e.rejected}};
+    json j = {
+        {"device", d.summary.id},
+        {"source", d.summary.source_uri},
+        {"rate_hz", d.summary.rate_hz},
+        {"rate_measured_hz", d.rate_measured_hz},
+        {"state", std::string(d.state)},
+        {"method", std::string(to_string(e.method))},
+        {"bias", vec_json(e.bias_rad_s)},
+        {"bias_sigma", vec_json(e.sigma_rad_s)},
+        {"still", e.still},
+        {"still_s", e.still_s},
+        {"calib_window_s", e.calib_window_s},
+        {"samples", d.samples},
+        {"gaps", d.gaps},
+        {"source_health", health_json(d.health)},
+        {"nonfinite", d.nonfinite},
+        {"absurd", d.absurd},
+        {"out_of_time", d.out_of_time},
+        {"read_errors", d.read_errors},
+        {"rejected", e.rejected},
+        {"frame", d.summary.frame.empty() ? d.summary.id : d.summary.frame},
+        {"noise_density_rad_s_sqrt_hz", d.noise_density_rad_s_sqrt_hz},
+        {"last_calibration_age_s", d.last_calibration_age_s < 0 ? json(nullptr) : json(d.last_calibration_age_s)}};
+    if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {
         json members = json::array();
         for (const auto& m : d.members)
@@ -231,36 +264,78 @@ std::string status_line(const DaemonStatus& s) {
 
 // --- The per-sample record --------------------------------------------------
 
-RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
-                            const BiasEstimate& e) {
+Vec3 measurement_sigma(const Vec3& bias_sigma_rad_s, double noise_rad_s) {
+    return (bias_sigma_rad_s.array().square() + noise_rad_s * noise_rad_s).sqrt().matrix();
+}
+
+RateRecord make_rate_record(const RateInput& in, const BiasEstimate& e) {
     RateRecord rec;
-    rec.device_json = device_json;
-    rec.seq = seq;
-    rec.t_ns = t_ns;
-    rec.raw_rad_s = raw_rad_s;
-    rec.gyro_rad_s = raw_rad_s - e.bias_rad_s;
+    rec.device_json = in.device_json;
+    rec.frame_json = in.frame_json;
+    rec.seq = in.seq;
+    rec.t_ns = in.t_ns;
+    rec.raw_rad_s = in.raw_rad_s;
+    rec.gyro_rad_s = in.raw_rad_s - e.bias_rad_s;
     rec.bias_rad_s = e.bias_rad_s;
     rec.sigma_rad_s = e.sigma_rad_s;
+    rec.noise_rad_s = in.noise_rad_s;
+    rec.gyro_sigma_rad_s = measurement_sigma(e.sigma_rad_s, in.noise_rad_s);
+    rec.has_accel = in.has_accel;
+    rec.accel_m_s2 = in.accel_m_s2;
+    rec.has_temp = in.has_temp;
+    rec.temp_c = in.temp_c;
     rec.state = to_string(e.state);
     rec.state_code = uint8_t(e.state);
     return rec;
 }
 
+namespace {
+// Appends to buf at n; false when it did not fit.
+template <class... Args>
+bool append(char* buf, size_t cap, int& n, const char* format, Args... args) {
+    const int m = std::snprintf(buf + n, cap - size_t(n), format, args...);
+    if (m < 0 || size_t(n + m) >= cap) return false;
+    n += m;
+    return true;
+}
+}  // namespace
+
 size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) {
-    int n = std::snprintf(buf, cap,
-                          "{\"class\":\"RATE\",\"device\":%.*s,\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
-                          ",\"gyro\":[%.9g,%.9g,%.9g],\"bias\":[%.9g,%.9g,%.9g],\"bias_sigma\":[%.4g,%.4g,%.4g],"
-                          "\"state\":\"%.*s\"",
-                          int(r.device_json.size()), r.device_json.data(), r.seq, r.t_ns, r.gyro_rad_s.x(),
-                          r.gyro_rad_s.y(), r.gyro_rad_s.z(), r.bias_rad_s.x(), r.bias_rad_s.y(), r.bias_rad_s.z(),
-                          r.sigma_rad_s.x(), r.sigma_rad_s.y(), r.sigma_rad_s.z(), int(r.state.size()), r.state.data());
-    if (n < 0 || size_t(n) >= cap) return 0;
-    if (raw) {
-        const int m = std::snprintf(buf + n, cap - size_t(n), ",\"raw\":[%.9g,%.9g,%.9g]", r.raw_rad_s.x(),
-                                    r.raw_rad_s.y(), r.raw_rad_s.z());
-        if (m < 0 || size_t(n + m) >= cap) return 0;
-        n += m;
-    }
+    int n = 0;
+    const Vec3 &g = r.gyro_rad_s, &b = r.bias_rad_s, &bs = r.sigma_rad_s, &gs = r.gyro_sigma_rad_s;
+    if (!append(buf, cap, n,
+                "{\"class\":\"RATE\",\"device\":%.*s,\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64
+                ",\"gyro\":[%.9g,%.9g,%.9g],\"bias\":[%.9g,%.9g,%.9g],\"bias_sigma\":[%.4g,%.4g,%.4g],"
+                "\"state\":\"%.*s\",\"gyro_sigma\":[%.4g,%.4g,%.4g]",
+                int(r.device_json.size()), r.device_json.data(), r.seq, r.t_ns, g.x(), g.y(), g.z(), b.x(), b.y(),
+                b.z(), bs.x(), bs.y(), bs.z(), int(r.state.size()), r.state.data(), gs.x(), gs.y(), gs.z()))
+        return 0;
+    const Vec3& a = r.accel_m_s2;
+    if (r.has_accel && !append(buf, cap, n, ",\"accel\":[%.7g,%.7g,%.7g]", a.x(), a.y(), a.z())) return 0;
+    if (r.has_temp && !append(buf, cap, n, ",\"temp_c\":%.5g", r.temp_c)) return 0;
+    if (!r.frame_json.empty() && !append(buf, cap, n, ",\"frame\":%.*s", int(r.frame_json.size()), r.frame_json.data()))
+        return 0;
+    const Vec3& w = r.raw_rad_s;
+    if (raw && !append(buf, cap, n, ",\"raw\":[%.9g,%.9g,%.9g]", w.x(), w.y(), w.z())) return 0;
+    return size_t(n);
+}
+
+size_t format_sample_prefix(char* buf, size_t cap, std::string_view device_json, const Sample& s) {
+    int n = 0;
+    // Every digit, so that a replay gives back the same doubles; JSON has no NaN.
+    auto number = [&](double v) {
+        return std::isfinite(v) ? append(buf, cap, n, "%.17g", v) : append(buf, cap, n, "null");
+    };
+    auto vec = [&](const char* key, const Vec3& v) {
+        return append(buf, cap, n, ",\"%s\":[", key) && number(v.x()) && append(buf, cap, n, ",") && number(v.y()) &&
+               append(buf, cap, n, ",") && number(v.z()) && append(buf, cap, n, "]");
+    };
+    if (!append(buf, cap, n, "{\"class\":\"SAMPLE\",\"device\":%.*s,\"seq\":%" PRIu64 ",\"t_ns\":%" PRId64,
+                int(device_json.size()), device_json.data(), s.seq, s.t_ns) ||
+        !vec("gyro", s.gyro_rad_s))
+        return 0;
+    if (s.has_accel && s.accel_current && !vec("accel", s.accel_m_s2)) return 0;
+    if (s.has_temp && !(append(buf, cap, n, ",\"temp_c\":") && number(s.temp_c))) return 0;
     return size_t(n);
 }
 
@@ -271,9 +346,9 @@ size_t finish_rate_line(char* buf, size_t n, size_t cap, bool with_drops, uint64
     return n;
 }
 
-void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops) {
+size_t format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops, int version) {
     static_assert(int(CalState::Tracking) + 1 == int(wire::kStateCount), "wire state codes follow CalState");
-    wire::BinaryRate b;
+    wire::BinaryRateV2 b;
     b.device_index = device_index;
     b.state = r.state_code;
     b.seq = r.seq;
@@ -282,9 +357,20 @@ void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64
         b.gyro[a] = r.gyro_rad_s[a];
         b.bias[a] = r.bias_rad_s[a];
         b.bias_sigma[a] = float(r.sigma_rad_s[a]);
+        b.gyro_sigma[a] = float(r.gyro_sigma_rad_s[a]);
+        b.accel[a] = r.accel_m_s2[a];
+        b.raw[a] = r.raw_rad_s[a];
     }
     b.drops = drops > 0xFFFFFFFFull ? 0xFFFFFFFFu : uint32_t(drops);
-    wire::encode_binary_rate(b, out);
+    if (version < 2) {
+        wire::encode_binary_rate(b, out);
+        return wire::kBinaryRecordBytes;
+    }
+    b.has_accel = r.has_accel;
+    b.has_temp = r.has_temp;
+    b.temp_c = float(r.temp_c);
+    wire::encode_binary_rate_v2(b, out);
+    return wire::kBinaryRecordV2Bytes;
 }
 
 }  // namespace gyrod

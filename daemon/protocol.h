@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "daemon/clock_offsets.h"
 #include "drivers/source.h"
 #include "model/base/json.h"
 #include "model/base/result.h"
@@ -58,6 +59,8 @@ struct Request {
     double rate_hz = 0;                      // watch: 0 = every sample; else decimate by averaging (Hz)
     bool raw = false;                        // watch: also send the uncorrected rate
     WatchFormat format = WatchFormat::Json;  // watch: JSON lines or binary records
+    int binary_version = 1;                  // watch: the binary record's version (1: 96 bytes, 2: 160)
+    bool samples = false;                    // watch: SAMPLE lines, what the source delivered (gyroctl record)
     std::string state_json;                  // import: the "state" object, as JSON text
 };
 
@@ -68,13 +71,17 @@ Result<Request> parse_request(std::string_view line);
 
 std::string error_line(std::string_view message);
 std::string version_line();
-std::string watch_line(const Request& watch);  // WATCH enable=true, echoing the options
+// WATCH enable=true, echoing the options, with the clock offsets now.
+std::string watch_line(const Request& watch, const ClockOffsets& clock);
+// A CLOCK line: the offsets moved (a wall-clock step, NTP slewing, a resume).
+std::string clock_line(const ClockOffsets& clock);
 std::string unwatch_line();
 
 struct DeviceSummary {
     std::string id, source_uri;
     double rate_hz = 0;
-    int index = 0;  // stable while gyrod runs: the binary record's device index
+    int index = 0;      // stable while gyrod runs: the binary record's device index
+    std::string frame;  // the body frame's name ("" = the id)
 };
 std::string devices_line(std::span<const DeviceSummary> devices);
 std::string recalibrate_line(std::span<const std::string> device_ids);
@@ -115,6 +122,10 @@ struct DeviceStatus {
     BiasEstimate estimate;
     uint64_t samples = 0, gaps = 0, nonfinite = 0, absurd = 0, out_of_time = 0, read_errors = 0;
     SourceHealth health;
+    bool has_temp = false;
+    double temp_c = 0;                       // the latest sample's (degC)
+    double noise_density_rad_s_sqrt_hz = 0;  // the white noise gyro_sigma uses (0 = not yet known)
+    double last_calibration_age_s = -1;      // since a calibration last finished, this boot or stored; -1 never
 };
 struct DaemonStatus {
     double uptime_s = 0;
@@ -129,18 +140,39 @@ std::string status_line(const DaemonStatus& status);
 
 struct RateRecord {
     std::string_view device_json;  // device id, already JSON-escaped and quoted
+    std::string_view frame_json;   // the body frame's name, likewise ("" = not sent)
     uint64_t seq = 0;
     int64_t t_ns = 0;
     Vec3 gyro_rad_s;  // corrected
     Vec3 raw_rad_s;   // uncorrected (sent with raw=true)
     Vec3 bias_rad_s, sigma_rad_s;
+    // The corrected rate's 1-sigma as a measurement: the bias sigma and the
+    // white noise of one served sample (noise_rad_s) in quadrature.
+    Vec3 gyro_sigma_rad_s;
+    double noise_rad_s = 0;  // white noise of one sample at the source rate, rad/s
+    Vec3 accel_m_s2;         // body frame (valid if has_accel)
+    double temp_c = 0;       // (valid if has_temp)
+    bool has_accel = false, has_temp = false;
     std::string_view state;
     uint8_t state_code = 0;  // CalState as an integer, for the binary record
 };
 
+// What a served record says of one sample besides the estimate.
+struct RateInput {
+    std::string_view device_json, frame_json;
+    uint64_t seq = 0;
+    int64_t t_ns = 0;
+    Vec3 raw_rad_s = Vec3::Zero();
+    double noise_rad_s = 0;  // white noise of one sample, rad/s (0 = unknown: gyro_sigma is the bias sigma)
+    bool has_accel = false, has_temp = false;
+    Vec3 accel_m_s2 = Vec3::Zero();
+    double temp_c = 0;
+};
+
 // The record of one sample as served: corrected = raw - bias.
-RateRecord make_rate_record(std::string_view device_json, uint64_t seq, int64_t t_ns, const Vec3& raw_rad_s,
-                            const BiasEstimate& estimate);
+RateRecord make_rate_record(const RateInput& in, const BiasEstimate& estimate);
+// sqrt(sigma^2 + noise^2) per axis.
+Vec3 measurement_sigma(const Vec3& bias_sigma_rad_s, double noise_rad_s);
 
 // Writes the RATE line without its closing "}\n" (the server appends per-client
 // fields). Returns the length, or 0 if it did not fit.
@@ -148,7 +180,13 @@ size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw);
 // Closes a RATE line at buf + n: ",\"drops\":N}\n" when with_drops, else "}\n". Returns the new length.
 size_t finish_rate_line(char* buf, size_t n, size_t cap, bool with_drops, uint64_t drops);
 
-// The binary RATE record, kBinaryRecordBytes long.
-void format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops);
+// A SAMPLE line without its closing "}\n": one sample as the source delivered
+// it, before any check, with every digit of each double (%.17g; non-finite as
+// null). Returns the length, or 0 if it did not fit.
+size_t format_sample_prefix(char* buf, size_t cap, std::string_view device_json, const Sample& s);
+
+// The binary RATE record, kBinaryRecordBytes long (version 1) or
+// kBinaryRecordV2Bytes (version 2). Returns the length written.
+size_t format_binary(char* out, const RateRecord& r, uint32_t device_index, uint64_t drops, int version);
 
 }  // namespace gyrod

@@ -1,5 +1,5 @@
 // A client's queue of records (RATE lines or binary records), each in a
-// fixed 512-byte slot. Slots come in chunks from a pool the server shares, so
+// fixed 1 KiB slot. Slots come in chunks from a pool the server shares, so
 // a client's memory grows with what it has queued (a client that connects and
 // leaves costs none), and a chunk one client frees serves the next: after
 // warm-up, queueing allocates nothing. At `capacity` records the queue drops
@@ -13,8 +13,8 @@
 
 namespace gyrod {
 
-constexpr size_t kRecordBytes = 512;  // one RATE line is ~300 bytes
-constexpr size_t kChunkRecords = 32;  // 16 KiB a chunk
+constexpr size_t kRecordBytes = 1024;  // one RATE line is ~450 bytes, ~800 with the longest id and frame
+constexpr size_t kChunkRecords = 32;   // 32 KiB a chunk
 
 // Owns every chunk; a queue borrows them. The free list is intrusive, so
 // giving a chunk back never allocates. Outlives the queues that borrow.

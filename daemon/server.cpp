@@ -68,10 +68,13 @@ struct Server::Client {
     int device = -1;  // -1 = all
     bool raw = false;
     bool binary = false;          // fixed little-endian records instead of JSON lines
+    bool samples = false;         // SAMPLE lines (what the source delivered) instead of RATE
+    int binary_version = 1;       // 1: 96 bytes, 2: 160 (the whole IMU)
     int64_t decim_period_ns = 0;  // 0 = every sample
     struct Decim {
-        Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero();
-        int n = 0;
+        Vec3 gyro = Vec3::Zero(), raw = Vec3::Zero(), bias = Vec3::Zero(), accel = Vec3::Zero();
+        double temp_c = 0;
+        int n = 0, n_accel = 0, n_temp = 0;
         int64_t start_ns = 0, last_ns = 0;
     };
     std::vector<Decim> decim;
@@ -84,8 +87,10 @@ struct Server::Client {
     bool dead = false;
 };
 
-Server::Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler)
-    : opt_(options), loop_(loop), handler_(std::move(handler)) {}
+Server::Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler, ClockReader clock)
+    : opt_(options), loop_(loop), handler_(std::move(handler)), clock_(options.clock_step_s, clock) {
+    clock_.update();
+}
 
 Server::~Server() {
     if (listen_fd_.valid() && listen_paused_ns_ == 0) loop_.remove(listen_fd_.get());
@@ -139,6 +144,8 @@ void Server::set_device(int index, const std::string& id) {
     if (index < 0) return;
     if (size_t(index) >= device_ids_.size()) device_ids_.resize(size_t(index) + 1);
     device_ids_[size_t(index)] = id;
+    if (size_t(index) >= device_json_.size()) device_json_.resize(size_t(index) + 1);
+    device_json_[size_t(index)] = json_quote(id);
 }
 
 void Server::set_max_rate(double rate_hz) { max_rate_hz_ = std::max(1.0, rate_hz); }
@@ -158,7 +165,7 @@ void Server::wanted_formats(int device, bool& plain, bool& raw) const {
     plain = raw = false;
     for (const auto& c : clients_) {
         if (c->dead || !c->watching || (c->device >= 0 && c->device != device)) continue;
-        if (c->binary || c->decim_period_ns != 0) continue;  // formatted per client
+        if (c->samples || c->binary || c->decim_period_ns != 0) continue;  // formatted per client, or no RATE
         (c->raw ? raw : plain) = true;
     }
 }
@@ -266,6 +273,12 @@ void Server::reap() {
     any_dead_ = false;
     clients_.erase(std::remove_if(clients_.begin(), clients_.end(), [](const auto& c) { return c->dead; }),
                    clients_.end());
+    count_sample_watchers();
+}
+
+void Server::count_sample_watchers() {
+    sample_watchers_ = 0;
+    for (const auto& c : clients_) sample_watchers_ += !c->dead && c->watching && c->samples ? 1 : 0;
 }
 
 void Server::on_client(Client& c, uint32_t events) {
@@ -353,6 +366,7 @@ void Server::handle_line(Client& c, std::string_view line) {
         case Command::Unwatch:
             c.watching = false;
             c.queue.clear();
+            count_sample_watchers();
             return queue_ctrl(c, unwatch_line());
         case Command::Version: return queue_ctrl(c, version_line());
         default: {
@@ -377,10 +391,14 @@ void Server::start_watch(Client& c, const Request& req) {
     c.device = dev;
     c.raw = req.raw;
     c.binary = req.format == WatchFormat::Binary;
+    c.binary_version = req.binary_version;
+    c.samples = req.samples;
     c.decim_period_ns = req.rate_hz > 0 ? int64_t(std::llround(1e9 / req.rate_hz)) : 0;
     c.decim.assign(std::max<size_t>(device_ids_.size(), 1), {});
     c.queue.set_capacity(queue_records());  // the queue borrows chunks only as records arrive
-    queue_ctrl(c, watch_line(req));
+    count_sample_watchers();
+    clock_.update();  // the offsets as of now, not as of the last tick
+    queue_ctrl(c, watch_line(req, clock_.told()));
 }
 
 // Replies are never dropped: requests stop being read at max_reply_bytes
@@ -424,8 +442,7 @@ void Server::push_record(Client& c, const RateRecord& rec, int device, std::stri
         return;
     }
     if (c.binary) {
-        format_binary(slot, rec, uint32_t(device), c.drops);
-        c.queue.commit(wire::kBinaryRecordBytes);
+        c.queue.commit(format_binary(slot, rec, uint32_t(device), c.drops, c.binary_version));
         return;
     }
     size_t n = prefix.size();
@@ -453,6 +470,14 @@ void Server::push_decimated(Client& c, const RateRecord& rec, int device) {
     d.gyro += rec.gyro_rad_s;
     d.raw += rec.raw_rad_s;
     d.bias += rec.bias_rad_s;
+    if (rec.has_accel) {
+        d.accel += rec.accel_m_s2;
+        ++d.n_accel;
+    }
+    if (rec.has_temp) {
+        d.temp_c += rec.temp_c;
+        ++d.n_temp;
+    }
     ++d.n;
     // n samples cover n sample periods: emit once they span the output period.
     const int64_t span_ns = rec.t_ns - d.start_ns + (rec.t_ns - d.last_ns);
@@ -462,6 +487,13 @@ void Server::push_decimated(Client& c, const RateRecord& rec, int device) {
     avg.gyro_rad_s = d.gyro / d.n;
     avg.raw_rad_s = d.raw / d.n;
     avg.bias_rad_s = d.bias / d.n;  // so raw - bias = gyro holds for the averaged record too
+    // The mean of n samples carries 1/sqrt(n) of one sample's white noise; the bias error stays whole.
+    avg.noise_rad_s = rec.noise_rad_s / std::sqrt(double(d.n));
+    avg.gyro_sigma_rad_s = measurement_sigma(rec.sigma_rad_s, avg.noise_rad_s);
+    avg.has_accel = d.n_accel > 0;
+    if (avg.has_accel) avg.accel_m_s2 = d.accel / d.n_accel;
+    avg.has_temp = d.n_temp > 0;
+    if (avg.has_temp) avg.temp_c = d.temp_c / d.n_temp;
     d = {};
     push_record(c, avg, device, {});
 }
@@ -476,7 +508,7 @@ void Server::publish(int device, const RateRecord& rec) {
                                       want_raw ? format_rate_prefix(raw_line, sizeof raw_line - 64, rec, true) : 0);
     for (auto& cp : clients_) {
         Client& c = *cp;
-        if (c.dead || !c.watching || (c.device >= 0 && c.device != device)) continue;
+        if (c.dead || !c.watching || c.samples || (c.device >= 0 && c.device != device)) continue;
         if (c.decim_period_ns != 0) {
             push_decimated(c, rec, device);
         } else if (c.binary) {
@@ -484,6 +516,22 @@ void Server::publish(int device, const RateRecord& rec) {
         } else {
             push_record(c, rec, device, c.raw ? raw_prefix : prefix);
         }
+    }
+}
+
+void Server::publish_sample(int device, const Sample& s) {
+    if (sample_watchers_ == 0 || size_t(device) >= device_ids_.size()) return;
+    char line[kRecordBytes];
+    const size_t n = format_sample_prefix(line, sizeof line - 64, device_json_[size_t(device)], s);
+    if (n == 0) {  // cannot happen with ids as normalize_device_id() makes them
+        fit_log(now_ns_, "a SAMPLE record of device %d did not fit its slot: dropped", device);
+        return;
+    }
+    const RateRecord unused;
+    for (auto& cp : clients_) {
+        Client& c = *cp;
+        if (c.dead || !c.watching || !c.samples || (c.device >= 0 && c.device != device)) continue;
+        push_record(c, unused, device, std::string_view(line, n));
     }
 }
 
@@ -558,6 +606,12 @@ void Server::update_interest(Client& c) {
 
 void Server::housekeeping(int64_t now_ns) {
     now_ns_ = now_ns;
+    if (clock_.update()) {
+        const std::string line = clock_line(clock_.told());
+        for (auto& c : clients_)
+            if (!c->dead && c->watching) queue_ctrl(*c, line);
+        flush();
+    }
     const auto timeout_ns = int64_t(opt_.client_stall_timeout_s * 1e9);
     for (auto& c : clients_) {
         if (c->dead) continue;

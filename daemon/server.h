@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "daemon/clock_offsets.h"
 #include "daemon/event_loop.h"
 #include "daemon/options.h"
 #include "daemon/protocol.h"
@@ -48,7 +49,8 @@ public:
     // does, that client's further requests wait unread, so answers keep order.
     using RequestHandler = std::function<std::optional<std::string>(const Request&, const ClientInfo&)>;
 
-    Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler);
+    // `clock` reads the clocks whose offsets WATCH and CLOCK lines carry (tests step it).
+    Server(const ServerOptions& options, EventLoop& loop, RequestHandler handler, ClockReader clock = clock_ns);
     ~Server();
 
     // Binds and listens on options.socket_path. A file already there is
@@ -66,6 +68,9 @@ public:
     // client's form: the JSON variants some client reads are formatted once
     // each, binary and decimated records per client. Allocates nothing.
     void publish(int device, const RateRecord& rec);
+    // One sample as the source delivered it, to the clients watching samples
+    // (gyroctl record). Allocates nothing; returns at once when none does.
+    void publish_sample(int device, const Sample& s);
     // Sends an event line (a DEVICE message) to every client watching `device`,
     // then flushes. Not for the sample path: it may allocate.
     void notify_watchers(int device, const std::string& line);
@@ -73,8 +78,10 @@ public:
     void flush();
     // The answer to a request the handler deferred; nothing when that client has gone.
     void reply(int client_id, const std::string& text);
-    // Stall timeouts; call about once a second.
+    // Stall timeouts, and a CLOCK line to every watcher when the clock
+    // offsets moved; call a few times a second.
     void housekeeping(int64_t now_ns);
+    const ClockOffsets& clock_offsets() const { return clock_.told(); }
 
     size_t client_count() const;
     // Which JSON variants some client of `device` needs, so the caller formats only those.
@@ -102,10 +109,12 @@ private:
     void kill(Client& c, const char* why);
     void reap();
     size_t queue_records() const;
+    void count_sample_watchers();
 
     ServerOptions opt_;
     EventLoop& loop_;
-    std::vector<std::string> device_ids_;  // by device index
+    std::vector<std::string> device_ids_;   // by device index
+    std::vector<std::string> device_json_;  // the same, JSON-quoted (SAMPLE lines)
     RequestHandler handler_;
     void on_accept_error(int error, int64_t now_ns);
     void log_connections(int64_t now_ns);
@@ -124,7 +133,9 @@ private:
     bool any_dead_ = false;
     int next_id_ = 1;
     uint64_t total_drops_ = 0, clients_served_ = 0;
+    size_t sample_watchers_ = 0;  // clients watching samples (counted at watch, unwatch and reap)
     int64_t now_ns_ = 0;
+    ClockWatch clock_;
 };
 
 }  // namespace gyrod

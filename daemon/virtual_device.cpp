@@ -112,7 +112,13 @@ void VirtualDevice::on_member_sample(size_t member, const Sample& s, const BiasE
                          to_string(next_state).data(), out.bias_rad_s.x(), out.bias_rad_s.y(), out.bias_rad_s.z(),
                          out.sigma_rad_s.maxCoeff(), out.contributors, members.size());
             state = next_state;
-            server.publish(index, make_rate_record(id_json, ++seq, out.t_ns, out.raw_rad_s, estimate()));
+            RateInput rate;
+            rate.device_json = rate.frame_json = id_json;
+            rate.seq = ++seq;
+            rate.t_ns = out.t_ns;
+            rate.raw_rad_s = out.raw_rad_s;
+            rate.noise_rad_s = out.noise_rad_s;
+            server.publish(index, make_rate_record(rate, estimate()));
         }
         log_health_changes();
     }
@@ -140,7 +146,7 @@ void VirtualDevice::log_health_changes() {
 }
 
 DeviceSummary VirtualDevice::summary() const {
-    return {id, "virtual:" + spec.text, fusion ? fusion->grid_rate_hz() : 0.0, index};
+    return {id, "virtual:" + spec.text, fusion ? fusion->grid_rate_hz() : 0.0, index, id};
 }
 
 DeviceStatus VirtualDevice::status() const {

@@ -189,9 +189,13 @@ void parse_row(const std::vector<std::string_view>& fields, const Columns& col, 
         else if (r == NumberVerdict::NonFinite && row.worst == NumberVerdict::Ok)
             row.worst = NumberVerdict::NonFinite;
     };
+    auto empty = [&](int idx) { return idx >= 0 && idx < int(fields.size()) && fields[size_t(idx)].empty(); };
     get(col.time, row.t_s);
     for (int a = 0; a < 3; ++a) get(col.gyro[a], row.sample.gyro_rad_s[a]);
-    if (col.has_accel())
+    // Empty accel fields: this row has no accel reading (a recording of a
+    // separate accel device that was not current), never a zero one.
+    const bool accel_here = col.has_accel() && !(empty(col.accel[0]) && empty(col.accel[1]) && empty(col.accel[2]));
+    if (accel_here)
         for (int a = 0; a < 3; ++a) get(col.accel[a], row.sample.accel_m_s2[a]);
     if (col.has_truth())
         for (int a = 0; a < 3; ++a) get(col.bias[a], row.truth[a]);
@@ -203,8 +207,9 @@ void parse_row(const std::vector<std::string_view>& fields, const Columns& col, 
     const double t_s = row.t_s * col.time_scale;
     if (!(std::fabs(t_s) < 9e9)) row.worst = NumberVerdict::Bad;
     s.t_ns = std::fabs(t_s) < 9e9 ? int64_t(std::llround(t_s * 1e9)) : 0;
-    s.has_accel = col.has_accel();
-    s.has_temp = col.temp >= 0;
+    s.has_accel = accel_here;
+    // An empty or missing field is no reading, not 0 degC.
+    s.has_temp = col.temp >= 0 && col.temp < int(fields.size()) && !empty(col.temp);
     s.temp_c = temp;
 }
 

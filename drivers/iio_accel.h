@@ -37,6 +37,7 @@ public:
     // keeps its time, so the detector counts it once.
     bool at(int64_t t_ns, Vec3& accel_sensor, int64_t& reading_t_ns) const;
     const Mat3& mount() const { return mount_; }
+    double rate_hz() const { return rate_hz_; }  // the accel device's own
     bool stale() const { return stale_.load(std::memory_order_relaxed); }
     const std::string& name() const { return name_; }
 

@@ -400,6 +400,9 @@ void IioSource::emit(const Vec3& gyro_sensor, int64_t t_ns, bool has_accel, cons
     if (has_accel) {
         s.accel_m_s2 = mount_accel_ * accel_sensor;
         s.accel_t_ns = accel_t_ns;
+        // Served only while current: the scan's own, or at most one accel period old.
+        s.accel_current =
+            accel_t_ns == 0 || (accel_dev_.rate_hz() > 0 && double(t_ns - accel_t_ns) <= 1e9 / accel_dev_.rate_hz());
         accel_samples_.fetch_add(1, std::memory_order_relaxed);
         accel_norm_m_s2_.store(s.accel_m_s2.norm(), std::memory_order_relaxed);
     }

@@ -11,6 +11,10 @@ namespace gyrod {
 // consumers can see gaps.
 struct Sample : ImuSample {
     uint64_t seq = 0;
+    // The accel reading is this scan's, or no older than one period of a
+    // separate accel device: it is served with the gyro. (The detector may
+    // use an older one; a client is never handed it as current.)
+    bool accel_current = true;
 };
 
 }  // namespace gyrod

@@ -68,7 +68,17 @@ public:
     // Incremented each time the device is reopened after a loss: it may have
     // been power-cycled, so its turn-on bias may be new.
     virtual uint64_t generation() const { return 0; }
+
+    // The body frame's name for clients (frame= on any URI; "" = the device id).
+    const std::string& frame() const { return frame_; }
+    void set_frame(std::string frame) { frame_ = std::move(frame); }
+
+private:
+    std::string frame_;
 };
+
+// The longest frame= name (bytes).
+constexpr size_t kMaxFrameBytes = 64;
 
 // A source scheme as registered in drivers/source_factory.cpp.
 struct SchemeInfo {

@@ -1,3 +1,5 @@
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 
 #include "drivers/file_source.h"
@@ -68,6 +70,20 @@ const Scheme kSchemes[] = {
     {{"tcp-listen", "phone stream, the phone connects", true}, make_phone},
 };
 
+// frame=NAME, on any scheme: what clients put in a message's frame_id.
+Result<std::string> take_frame(SourceUri& uri) {
+    std::string frame;
+    uri.take("frame", frame);
+    const bool ok =
+        frame.size() <= kMaxFrameBytes && std::all_of(frame.begin(), frame.end(), [](char c) {
+            return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.' || c == '/';
+        });
+    if (!ok)
+        return uri.error("frame= must be at most " + std::to_string(kMaxFrameBytes) +
+                         " letters, digits, '_', '-', '.' or '/' (a frame_id such as imu_link)");
+    return frame;
+}
+
 const Scheme* find_scheme(const std::string& name) {
     for (const Scheme& s : kSchemes)
         if (s.info.name == name) return &s;
@@ -93,12 +109,20 @@ Result<std::unique_ptr<Source>> make_source(std::string_view text) {
     SourceUri& uri = *parsed;
     const Scheme* scheme = find_scheme(uri.scheme());
     if (!scheme) return uri.error("unknown scheme '" + uri.scheme() + ":' (known: " + source_scheme_list() + ")");
-    if (!scheme->info.mounted) return scheme->make(uri);  // IIO applies mount= over the kernel's matrix
-    auto mount = take_mount(uri);
-    if (!mount.ok()) return mount.error();
-    auto source = scheme->make(uri);
-    if (!source.ok() || !*mount) return source;
-    return std::unique_ptr<Source>(std::make_unique<MountedSource>(std::move(*source), **mount));
+    auto frame = take_frame(uri);
+    if (!frame.ok()) return frame.error();
+    Result<std::unique_ptr<Source>> source = make_error(EINVAL, "");
+    if (!scheme->info.mounted) {
+        source = scheme->make(uri);  // IIO applies mount= over the kernel's matrix
+    } else {
+        auto mount = take_mount(uri);
+        if (!mount.ok()) return mount.error();
+        source = scheme->make(uri);
+        if (source.ok() && *mount)
+            source = std::unique_ptr<Source>(std::make_unique<MountedSource>(std::move(*source), **mount));
+    }
+    if (source.ok()) (*source)->set_frame(std::move(*frame));
+    return source;
 }
 
 }  // namespace gyrod

@@ -141,7 +141,7 @@ ArraySample ArrayFusion::fuse_slot(int64_t k, const SlotMeans& sm) {
     ArraySample s;
     s.t_ns = origin_ns_ + (k + 1) * period_ns_;
     Vec3 var = Vec3::Zero();
-    double common_floor = 0;
+    double common_floor = 0, noise_var = 0;
     for (size_t i = 0; i < n_; ++i) {
         state_[i].weight = wsum > 0 ? sm.weight[i] / wsum : 0;
         state_[i].noise_rad_s = std::sqrt(m_[i].diff_var);
@@ -154,10 +154,12 @@ ArraySample ArrayFusion::fuse_slot(int64_t k, const SlotMeans& sm) {
         const Vec3 own =
             (sm.sigma[i].cwiseProduct(sm.sigma[i]) - Vec3::Constant(sm.floor[i] * sm.floor[i])).cwiseMax(0.0);
         var += wi * wi * own;
+        noise_var += wi * wi * m_[i].diff_var;
         common_floor += wi * sm.floor[i];
         ++s.contributors;
     }
     s.sigma_rad_s = (var + Vec3::Constant(common_floor * common_floor)).cwiseSqrt();
+    s.noise_rad_s = std::sqrt(noise_var);
     return s;
 }
 

@@ -47,6 +47,7 @@ struct ArraySample {
     int64_t t_ns = 0;  // the end of its grid slot
     Vec3 corrected_rad_s = Vec3::Zero(), raw_rad_s = Vec3::Zero();
     Vec3 bias_rad_s = Vec3::Zero(), sigma_rad_s = Vec3::Zero();
+    double noise_rad_s = 0;   // white noise of corrected_rad_s per axis, from the members' (rad/s)
     size_t contributors = 0;  // healthy members with data in the slot
 };
 

@@ -91,6 +91,7 @@ gyrod_test(system_tests system
   system/test_gyrod_config.cpp
   system/test_gyrod_hostile.cpp
   system/test_gyrod_hostile_input.cpp
+  system/test_gyrod_imu.cpp
   system/test_gyrod_iio.cpp
   system/test_gyrod_phone.cpp
   system/test_gyrod_protocol.cpp

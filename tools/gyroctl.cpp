@@ -1,6 +1,6 @@
-// gyroctl: talk to gyrod. watch | status | devices | recalibrate | reload | wait
-// | state show|export|import|forget; --json prints the protocol's lines. Built
-// on libgyrod-client.
+// gyroctl: talk to gyrod. watch | record | status | devices | recalibrate |
+// reload | wait | state show|export|import|forget; --json prints the
+// protocol's lines. Built on libgyrod-client.
 //
 // Exit codes: 0 done; 1 gyrod refused the request, or wait timed out;
 // 2 gyrod could not be reached (or the device is unknown to wait).
@@ -9,9 +9,12 @@
 #include <gyrod/client.h>
 #include <gyrod/version.h>
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <iostream>
@@ -129,6 +132,11 @@ int run_watch(gc::Client& c, const Options& o) {
                              {"bias_sigma", {r.bias_sigma[0], r.bias_sigma[1], r.bias_sigma[2]}},
                              {"state", r.state}};
             if (r.has_raw) j["raw"] = {r.raw[0], r.raw[1], r.raw[2]};
+            if (r.has_gyro_sigma) j["gyro_sigma"] = {r.gyro_sigma[0], r.gyro_sigma[1], r.gyro_sigma[2]};
+            if (r.has_accel) j["accel"] = {r.accel[0], r.accel[1], r.accel[2]};
+            if (r.has_temp) j["temp_c"] = r.temp_c;
+            if (!r.frame.empty()) j["frame"] = r.frame;
+            if (r.realtime_ns) j["realtime_ns"] = r.realtime_ns;
             if (r.drops) j["drops"] = r.drops;
             std::puts(j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace).c_str());
             std::fflush(stdout);
@@ -254,6 +262,92 @@ int run_state_forget(gc::Client& c, const Options& o) {
     for (const auto& id : *done) std::printf("forgot %s; it calibrates from scratch\n", id.c_str());
     return 0;
 }
+// One number of a SAMPLE line as the recording writes it: every digit, or nan.
+void put_number(std::FILE* out, const nlohmann::json& v) {
+    if (v.is_number())
+        std::fprintf(out, ",%.17g", v.get<double>());
+    else
+        std::fputs(",nan", out);  // non-finite on the wire: file: skips and counts it, as gyrod did
+}
+
+// What gyrod received from one device, as a CSV that file: replays
+// (docs/recording.md): t_ns, gyro, then accel and temp when the device has them.
+int run_record(gc::Client& c, const Options& o) {
+    auto devices = c.devices();
+    if (!devices.ok()) return fail(devices.error(), 2);
+    std::vector<std::string> real;
+    for (const auto& d : *devices)
+        if (d.source.rfind("virtual:", 0) != 0) real.push_back(d.id);
+    std::string device = o.device;
+    if (device.empty()) {
+        if (real.size() != 1)
+            return fail({gc::Errc::invalid_argument, 0,
+                         "gyrod serves " + std::to_string(real.size()) + " devices: choose one with --device"},
+                        1);
+        device = real.front();
+    } else if (std::find(real.begin(), real.end(), device) == real.end()) {
+        return fail({gc::Errc::invalid_argument, 0,
+                     "no device \"" + device + "\" with samples of its own (a virtual device records by its members)"},
+                    1);
+    }
+    std::FILE* out = o.file == "-" ? stdout : std::fopen(o.file.c_str(), "w");
+    if (!out) return fail({gc::Errc::io, errno, o.file + ": " + std::strerror(errno)}, 1);
+    const nlohmann::json req{{"cmd", "watch"}, {"device", device}, {"samples", true}};
+    if (auto st = c.request(req.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), "WATCH", 5000);
+        !st.ok())
+        return fail(st.error(), st.error().code == gc::Errc::refused ? 1 : 2);
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    const auto start = std::chrono::steady_clock::now();
+    bool header = false, with_accel = false, with_temp = false;
+    uint64_t samples = 0, drops = 0;
+    while (!g_stop) {
+        if (o.seconds > 0 &&
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= o.seconds)
+            break;
+        auto line = c.connection().read_line(200);
+        if (!line.ok()) {
+            if (line.error().code == gc::Errc::closed) break;
+            return fail(line.error(), 1);
+        }
+        if (!*line) continue;
+        const auto j = nlohmann::json::parse(**line, nullptr, false);
+        if (!j.is_object() || j.value("class", "") != "SAMPLE") continue;
+        if (!header) {  // the columns from the first sample: a device has accel and temperature or not
+            with_accel = j.contains("accel");
+            with_temp = j.contains("temp_c");
+            std::fputs("t_ns,gyro_x (rad/s),gyro_y (rad/s),gyro_z (rad/s)", out);
+            if (with_accel) std::fputs(",accel_x (m/s^2),accel_y (m/s^2),accel_z (m/s^2)", out);
+            if (with_temp) std::fputs(",temp (degC)", out);
+            std::fputc('\n', out);
+            header = true;
+        }
+        std::fprintf(out, "%lld", (long long)j.value("t_ns", int64_t(0)));
+        for (int a = 0; a < 3; ++a) put_number(out, j["gyro"][a]);
+        if (with_accel) {
+            if (j.contains("accel"))
+                for (int a = 0; a < 3; ++a) put_number(out, j["accel"][a]);
+            else
+                std::fputs(",,,", out);  // no current accel reading for this sample
+        }
+        if (with_temp) {
+            if (j.contains("temp_c"))
+                put_number(out, j["temp_c"]);
+            else
+                std::fputc(',', out);
+        }
+        std::fputc('\n', out);
+        ++samples;
+        drops = j.value("drops", drops);
+    }
+    const bool write_failed = std::ferror(out) != 0;
+    if (out != stdout && std::fclose(out) != 0)
+        return fail({gc::Errc::io, errno, o.file + ": " + std::strerror(errno)}, 1);
+    if (write_failed) return fail({gc::Errc::io, 0, o.file + ": write failed"}, 1);
+    std::fprintf(stderr, "gyroctl: recorded %llu samples of %s%s\n", (unsigned long long)samples, device.c_str(),
+                 drops ? (", " + std::to_string(drops) + " lost: read too slowly").c_str() : "");
+    return drops ? 1 : 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -269,6 +363,10 @@ int main(int argc, char** argv) {
     watch->add_option("--device", o.device, "only this device");
     watch->add_option("--count", o.count, "stop after this many RATE lines");
     watch->add_option("--seconds", o.seconds, "stop after this long");
+    auto* record = app.add_subcommand("record", "write what gyrod receives from a device, for file: to replay");
+    record->add_option("--device", o.device, "this device (needed when gyrod serves several)");
+    record->add_option("--seconds", o.seconds, "stop after this long (default: at Ctrl-C)");
+    record->add_option("--output,-o", o.file, "the CSV to write (-: standard output)")->required();
     auto* status = app.add_subcommand("status", "daemon and device status");
     status->add_option("--device", o.device, "only this device");
     app.add_subcommand("devices", "list devices");
@@ -302,6 +400,7 @@ int main(int argc, char** argv) {
                     c->version().proto);
     const std::string cmd = app.get_subcommands().front()->get_name();
     if (cmd == "watch") return run_watch(*c, o);
+    if (cmd == "record") return run_record(*c, o);
     if (cmd == "wait") return run_wait(*c, o);
     if (cmd == "state") {
         const std::string sub = state->get_subcommands().front()->get_name();

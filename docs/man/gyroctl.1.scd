@@ -34,6 +34,14 @@ gyroctl - watch and control gyrod
 	uncorrected rate; *--count* and *--seconds* stop after that many lines or
 	that long.
 
+*record* *-o* _FILE_ [*--device* _ID_] [*--seconds* _S_]
+	Write what gyrod receives from a device, before any of its checks, as a
+	CSV that *file:* replays sample for sample: *t_ns*, the gyro (rad/s, body
+	frame), and the accel (m/s^2) and temperature (degC) when the device has
+	them, every digit kept. *--device* is needed when gyrod serves several
+	devices; *-o -* writes to standard output; it stops after _S_ seconds or at
+	Ctrl-C. Exit 1 when records were lost because it read too slowly.
+
 *status* [*--device* _ID_]
 	gyrod's and each device's status: state, method, bias and sigma, rates,
 	counters, and why a device has no data.

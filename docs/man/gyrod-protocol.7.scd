@@ -28,7 +28,11 @@ key, or a value out of range is an ERROR; the connection stays.
 	*"device":"ID"* (one device), *"rate":HZ* (0, every sample, or 0.01 to
 	100000: the corrected rate, raw rate and bias averaged over each period),
 	*"raw":true* (the uncorrected rate too), *"format":"binary"* (fixed
-	records, below).
+	records, below; *"version":2* for the 160-byte ones), *"samples":true*
+	(SAMPLE lines instead of RATE: what the source delivered, for *gyroctl
+	record*). The WATCH reply carries *clock*: *realtime_offset_ns* and
+	*boottime_offset_ns*, which put a *t_ns* on CLOCK_REALTIME and
+	CLOCK_BOOTTIME by addition.
 
 *{"cmd":"unwatch"}*
 	*{"class":"WATCH","enable":false}*; records stop.
@@ -81,8 +85,23 @@ key, or a value out of range is an ERROR; the connection stays.
 	*device*, *seq* (per device; a jump means lost samples), *t_ns*
 	(CLOCK_MONOTONIC), *gyro* (corrected rate, body frame, rad/s), *bias*,
 	*bias_sigma* (rad/s), *state* (prior, waiting-still, calibrating,
-	calibrated, moving, tracking), *raw* with raw=true, and *drops* once this
+	calibrated, moving, tracking), *gyro_sigma* (the corrected rate's 1-sigma
+	as a measurement: bias sigma and one sample's white noise in quadrature,
+	rad/s), *frame* (the source's frame=, else the device id), *accel* (m/s^2,
+	the same body frame) and *temp_c* (degC) when the device measures them
+	(absent otherwise, never zero), *raw* with raw=true, and *drops* once this
 	client has lost records by reading too slowly.
+
+*CLOCK*
+	*clock* as in the WATCH reply, sent to every watching client when an
+	offset moved by *clock-step* (1 ms) or more: the wall clock was set, NTP
+	slewed it that far, or the system resumed. Later records take the new
+	offsets.
+
+*SAMPLE*
+	With *"samples":true*: *device*, *seq*, *t_ns*, *gyro*, and *accel* and
+	*temp_c* when present, as the source delivered them (body frame), every
+	digit kept, non-finite values as null.
 
 *DEVICE*
 	*device*, *state*, *message*: a device's data stopped (state no-data, with
@@ -98,9 +117,16 @@ With *"format":"binary"*, each sample is a 96-byte little-endian record after
 the WATCH line: u32 magic 0x31525947 ("GYR1"), u16 size 96, u16 flags 0, u32
 device index (as in DEVICES), u32 state code (0 prior, 1 waiting-still, 2
 calibrating, 3 calibrated, 4 moving, 5 tracking), u64 seq, i64 t_ns, f64[3]
-gyro, f64[3] bias, f32[3] bias sigma, u32 drops (saturating). Replies still
-come as JSON lines: a line starts with *{*, a record with the magic.
-_<gyrod/binary_record.h>_ decodes one.
+gyro, f64[3] bias, f32[3] bias sigma, u32 drops (saturating).
+
+With *"version":2*, 160 bytes: magic 0x32525947 ("GYR2"), size 160, flags
+(bit 0 accel present, bit 1 temp_c present), the version 1 fields at the
+same offsets, then at 96 f32[3] gyro_sigma, at 108 f32 temp_c, at 112 f64[3]
+accel, at 136 f64[3] raw gyro. An absent field is NaN with its flag clear.
+
+Replies, DEVICE and CLOCK lines still come as JSON lines: a line starts with
+*{*, a record with its magic and size. _<gyrod/binary_record.h>_ decodes
+either version.
 
 # CLIENT LIMITS
 

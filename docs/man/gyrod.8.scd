@@ -42,6 +42,11 @@ One *--source* per device:
 	A phone's sensor-streaming app; format=hyperimu, sensorstream, phyphox,
 	csv or auto.
 
+Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
+*frame=*_NAME_, the body frame's name that RATE lines carry for clients
+(a ROS frame_id such as imu_link; default the device id). A recording that
+*gyroctl record* wrote replays through *file:* sample for sample.
+
 # OPTIONS
 
 *-h*, *--help*
@@ -138,6 +143,11 @@ One *--source* per device:
 *--client-idle-drop* _S_
 	When every place is taken, a client that has neither watched nor asked
 	anything this long gives its place to a new one (default 60).
+
+*--clock-step* _S_
+	When the offset of CLOCK_REALTIME or CLOCK_BOOTTIME from CLOCK_MONOTONIC
+	moves this much (a wall-clock step, NTP slewing, a resume), watching
+	clients get a CLOCK line with the new offsets (default 0.001).
 
 *--weights* _FILE_
 	The CNN weight file (default: the installed one).

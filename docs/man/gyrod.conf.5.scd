@@ -53,6 +53,9 @@ file, and a *--source* there replaces the file's sources.
 *max-clients* = _N_, *client-queue* = _S_, *client-stall-timeout* = _S_, *client-idle-drop* = _S_
 	Client limits (*gyrod-protocol*(7), CLIENT LIMITS).
 
+*clock-step* = _S_
+	The clock-offset change that sends watchers a CLOCK line.
+
 *weights* = _FILE_, *no-cnn* = _BOOL_
 	The CNN weight file, or the classical estimator only.
 
@@ -73,7 +76,7 @@ effect (calib-window, target-sigma, max-bias, transient-sigmas, transient-tau,
 the noise model, repeatability,
 history-boots), as do no-data-timeout, state-write-interval, verbose and debug.
 socket, socket-group, state-dir, rt-priority, the GPIO lines, max-clients,
-client-queue, client-stall-timeout, client-idle-drop, state-retry-interval, weights and no-cnn
+client-queue, client-stall-timeout, client-idle-drop, clock-step, state-retry-interval, weights and no-cnn
 take effect at the next start, and the reload says so.
 
 # EXAMPLE

@@ -275,7 +275,7 @@ package_checks() {
   echo "  packages: $(inside sh -c 'cd /var/tmp/gyrod-debs && ls *.deb' | tr '\n' ' ')"
   inside dpkg -i $debs >/tmp/gyrod-dpkg-$$.log 2>&1 || { cat /tmp/gyrod-dpkg-$$.log; fail "dpkg -i"; }
   rm -f /tmp/gyrod-dpkg-$$.log
-  check "dpkg installs every package" quietly inside dpkg -s gyrod gyrod-clients gyrod-tools libgyrod-client0 \
+  check "dpkg installs every package" quietly inside dpkg -s gyrod gyrod-clients gyrod-tools libgyrod-client1 \
     libgyrod-client-dev python3-gyrod gyrod-data
   check "the package enabled and started gyrod.socket" is_active gyrod.socket
   check "gyrod-wait-calibrated.service is not enabled by the package" \

@@ -48,13 +48,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (d.id.size() > 4 * kMaxDeviceIdJsonBytes || json_quote(d.id).size() > kMaxDeviceIdJsonBytes) std::abort();
         DaemonStatus status;
         DeviceStatus ds;
-        ds.summary = {d.id, d.uri, 0.0, 0};
+        ds.summary = {d.id, d.uri, 0.0, 0, d.frame()};
         ds.health.last_error = std::string(request);
         status.devices.push_back(ds);
         must_be_json(status_line(status));
         must_be_json(device_line(d.id, "no-data", request));
         char slot[kRecordBytes];
-        const RateRecord rec = make_rate_record(d.id_json, ~0ull, INT64_MIN, Vec3::Constant(-1.234567891e-300), {});
+        RateInput in;
+        in.device_json = d.id_json;
+        in.frame_json = d.frame_json;
+        in.seq = ~0ull;
+        in.t_ns = INT64_MIN;
+        in.raw_rad_s = in.accel_m_s2 = Vec3::Constant(-1.234567891e-300);
+        in.has_accel = in.has_temp = true;
+        in.temp_c = -1.234567891e-300;
+        const RateRecord rec = make_rate_record(in, {});
         const size_t n = format_rate_prefix(slot, kRecordBytes - 48, rec, true);
         if (n == 0) std::abort();  // a record that does not fit would be lost
         must_be_json(std::string(slot, finish_rate_line(slot, n, kRecordBytes, true, ~0ull)));

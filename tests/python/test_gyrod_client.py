@@ -6,6 +6,7 @@ package under test, as the build tree holds it) set.
 """
 import errno
 import json
+import math
 import os
 import re
 import socket
@@ -114,6 +115,30 @@ class AgainstGyrod(unittest.TestCase):
             self.assertAlmostEqual(recs[-1].bias[i], served[i], delta=1e-3)
         self.assertLess(max(abs(v) for v in recs[-1].gyro), 0.05)  # still and corrected: near zero
 
+    def test_the_whole_imu_in_json_and_binary_version_2_with_clock_stamps(self):
+        c = self.client()
+        records = c.watch(timeout=5)
+        r = next(x for x in records if isinstance(x, gyrod.Rate))
+        self.assertIsNotNone(c.clock)
+        self.assertEqual(r.frame, self.device)  # no frame=: the device id
+        self.assertAlmostEqual(math.sqrt(sum(a * a for a in r.accel)), 9.81, delta=0.5)
+        self.assertIsNotNone(r.temp_c)
+        for i in range(3):
+            self.assertGreaterEqual(r.gyro_sigma[i], r.bias_sigma[i])
+        # On the wall clock: a record is at most a moment old.
+        self.assertLess(abs(time.time_ns() - r.realtime_ns), 1_000_000_000)
+        self.assertEqual(r.realtime_ns - r.t_ns, c.clock.realtime_offset_ns)
+        c2 = self.client()
+        binary = c2.watch(binary=True, version=2, timeout=5)
+        b = next(x for x in binary if isinstance(x, gyrod.Rate))
+        self.assertEqual(b.device, self.device)
+        self.assertAlmostEqual(math.sqrt(sum(a * a for a in b.accel)), 9.81, delta=0.5)
+        self.assertIsNotNone(b.temp_c)
+        self.assertIsNotNone(b.raw)
+        for i in range(3):
+            self.assertAlmostEqual(b.raw[i] - b.bias[i], b.gyro[i], delta=1e-12)
+        self.assertEqual(b.realtime_ns - b.t_ns, c2.clock.realtime_offset_ns)
+
     def test_decimated_watch_arrives_at_the_asked_rate(self):
         c = self.client()
         ts = [r.t_ns for r, _ in zip(c.watch(rate=20, timeout=5), range(21))]
@@ -203,6 +228,18 @@ class WithoutGyrod(unittest.TestCase):
             gyrod.Client(self.serve(b"HTTP/1.1 200 OK\n"))
         with self.assertRaises(gyrod.Timeout):
             gyrod.Client(self.serve(b""), timeout=0.2)
+
+    def test_a_version_2_record_decodes_and_absent_fields_stay_none(self):
+        nan = float("nan")
+        rec = gyrod._BINARY_V2.pack(0x32525947, 160, 2, 0, 3, 9, 456, 0.1, 0.2, 0.3, 1, 2, 3, 0.5, 0.5, 0.5, 0,
+                                    0.25, 0.25, 0.25, 30.5, nan, nan, nan, 1.1, 2.2, 3.3)
+        r = gyrod.decode_binary_record(rec, {0: "dev"})
+        self.assertEqual((r.seq, r.t_ns, r.temp_c, r.accel), (9, 456, 30.5, None))  # flags: temp only
+        self.assertEqual(r.raw, (1.1, 2.2, 3.3))
+        self.assertEqual(r.gyro_sigma, (0.25, 0.25, 0.25))
+        self.assertEqual(gyrod.binary_record_size(rec[:6]), 160)
+        with self.assertRaises(gyrod.ProtocolError):
+            gyrod.decode_binary_record(rec[:159])
 
     def test_a_record_with_a_bad_magic_is_refused(self):
         good = gyrod._BINARY.pack(0x31525947, 96, 0, 0, 3, 7, 123, 0.1, 0.2, 0.3, 1, 2, 3, 0.5, 0.5, 0.5, 0)

@@ -22,18 +22,18 @@ fail() { echo "FAILED: $*"; exit 1; }
 
 DESTDIR=$work/root cmake --install "$build" >/dev/null
 prefix=$(sed -n 's/^prefix=//p' "$build/daemon/gyrod-client.pc")
-libdir=$(find "$work/root$prefix" -name 'libgyrod-client.so.0' -printf '%h\n' | head -1)
-[[ -n "$libdir" ]] || fail "libgyrod-client.so.0 is not installed"
+libdir=$(find "$work/root$prefix" -name 'libgyrod-client.so.1' -printf '%h\n' | head -1)
+[[ -n "$libdir" ]] || fail "libgyrod-client.so.1 is not installed"
 export PKG_CONFIG_SYSROOT_DIR=$work/root PKG_CONFIG_PATH=$libdir/pkgconfig PKG_CONFIG_LIBDIR=$libdir/pkgconfig
 
 # The library: soname, one symbol version, nothing exported but gyrod::client.
-soname=$(objdump -p "$libdir/libgyrod-client.so.0" | awk '$1 == "SONAME" {print $2}')
-[[ "$soname" == libgyrod-client.so.0 ]] || fail "soname is '$soname'"
-exported=$(nm -D --defined-only "$libdir/libgyrod-client.so.0" | awk '{print $3}' | c++filt)
+soname=$(objdump -p "$libdir/libgyrod-client.so.1" | awk '$1 == "SONAME" {print $2}')
+[[ "$soname" == libgyrod-client.so.1 ]] || fail "soname is '$soname'"
+exported=$(nm -D --defined-only "$libdir/libgyrod-client.so.1" | awk '{print $3}' | c++filt)
 others=$(grep -v -e '^gyrod::client::' -e '^typeinfo.* for gyrod::client::' -e '^vtable for gyrod::client::' \
-  -e '^GYROD_CLIENT_0$' <<<"$exported" || true)
+  -e '^GYROD_CLIENT_1$' <<<"$exported" || true)
 [[ -z "$others" ]] || fail "symbols outside gyrod::client are exported: $others"
-echo "ok: libgyrod-client.so.0 exports $(wc -l <<<"$exported") symbols, all gyrod::client (version GYROD_CLIENT_0)"
+echo "ok: libgyrod-client.so.1 exports $(wc -l <<<"$exported") symbols, all gyrod::client (version GYROD_CLIENT_1)"
 # The public headers stand alone: nothing of the source tree.
 if grep -rhn '#include "' "$work/root$prefix/include/gyrod"; then fail "installed headers include internal headers"; fi
 echo "ok: the installed headers include no internal header"
@@ -57,7 +57,7 @@ echo
 libs=$(ldd "$work/consumer-pc")
 grep -q "$build" <<<"$libs" && fail "the consumer links the build tree's library"
 libs=$(LD_LIBRARY_PATH=$libdir ldd "$work/consumer-pc")
-grep -q "$libdir/libgyrod-client.so.0" <<<"$libs" || fail "the consumer does not use the installed library: $libs"
+grep -q "$libdir/libgyrod-client.so.1" <<<"$libs" || fail "the consumer does not use the installed library: $libs"
 
 # CMake find_package
 cmake -S "$here" -B "$work/cmake-build" -G Ninja -DCMAKE_PREFIX_PATH="$work/root$prefix" \

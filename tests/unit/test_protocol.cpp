@@ -132,7 +132,19 @@ TEST_CASE("any device id becomes one that every RATE record fits, with the worst
         e.bias_rad_s = Vec3::Constant(-1.23456789e-300);
         e.sigma_rad_s = Vec3::Constant(-1.2345e-300);
         e.state = CalState::WaitingStill;
-        const RateRecord rec = make_rate_record(id_json, ~0ull, INT64_MIN, Vec3::Constant(-9.87654321e-300), e);
+        // Every field there, at its longest: accel, temperature, the longest frame.
+        const std::string frame_json = json_quote(std::string(kMaxFrameBytes, '/'));
+        RateInput in;
+        in.device_json = id_json;
+        in.frame_json = frame_json;
+        in.seq = ~0ull;
+        in.t_ns = INT64_MIN;
+        in.raw_rad_s = Vec3::Constant(-9.87654321e-300);
+        in.noise_rad_s = -1.2345e-300;
+        in.has_accel = in.has_temp = true;
+        in.accel_m_s2 = Vec3::Constant(-9.87654321e-300);
+        in.temp_c = -1.23456789e-300;
+        const RateRecord rec = make_rate_record(in, e);
         char slot[kRecordBytes];
         const size_t n = format_rate_prefix(slot, kRecordBytes - 48, rec, true);
         REQUIRE(n > 0);

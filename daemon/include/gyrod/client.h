@@ -101,9 +101,28 @@ struct Rate {
     double bias[3] = {0, 0, 0};        // the bias removed (rad/s)
     double bias_sigma[3] = {0, 0, 0};  // its 1-sigma (rad/s)
     bool has_raw = false;
-    double raw[3] = {0, 0, 0};  // uncorrected rate, with raw=true (rad/s)
+    double raw[3] = {0, 0, 0};  // uncorrected rate, with raw=true or binary version 2 (rad/s)
     std::string state;          // prior, waiting-still, calibrating, calibrated, moving, tracking
     uint64_t drops = 0;         // records this client lost by reading too slowly
+    // The whole IMU (JSON lines, binary version 2). Absent fields are false/empty, never zero.
+    bool has_gyro_sigma = false;
+    double gyro_sigma[3] = {0, 0, 0};  // 1-sigma of gyro as a measurement (rad/s): sqrt of the covariance diagonal
+    bool has_accel = false;
+    double accel[3] = {0, 0, 0};  // specific force, the same body frame (m/s^2)
+    bool has_temp = false;
+    double temp_c = 0;  // sensor temperature (degC)
+    std::string frame;  // the body frame's name (frame= of the source, else the device id); "" in binary
+    // t_ns on CLOCK_REALTIME and CLOCK_BOOTTIME, from the offsets gyrod last
+    // told (WATCH, CLOCK): set by Client::next(), 0 from parse_rate() alone.
+    int64_t realtime_ns = 0, boottime_ns = 0;
+};
+
+// The offsets that put t_ns on the other clocks: realtime = t_ns + realtime_offset_ns.
+struct ClockOffsets {
+    int64_t realtime_offset_ns = 0, boottime_offset_ns = 0;
+    int64_t measured_t_ns = 0;   // CLOCK_MONOTONIC when gyrod measured them
+    int64_t uncertainty_ns = 0;  // half gyrod's read window
+    bool known = false;          // a WATCH or CLOCK line has told them
 };
 
 // A DEVICE event: a device's data stopped, flows again, or it was removed.
@@ -116,7 +135,8 @@ using WatchItem = std::variant<Rate, DeviceEvent>;
 struct DeviceInfo {
     std::string id, source;  // the device id, and its source URI
     double rate_hz = 0;
-    int index = 0;  // the binary record's device index
+    int index = 0;      // the binary record's device index
+    std::string frame;  // the body frame's name (frame= of the source, else the id)
 };
 
 struct DeviceStatus {
@@ -145,10 +165,11 @@ struct StoredCalibration {
 };
 
 struct WatchOptions {
-    std::string device;   // "" = every device
-    double rate_hz = 0;   // 0 = every sample; else averaged to this rate (Hz)
-    bool raw = false;     // also the uncorrected rate (JSON only)
-    bool binary = false;  // fixed 96-byte records instead of JSON lines
+    std::string device;      // "" = every device
+    double rate_hz = 0;      // 0 = every sample; else averaged to this rate (Hz)
+    bool raw = false;        // also the uncorrected rate (JSON only)
+    bool binary = false;     // fixed binary records instead of JSON lines
+    int binary_version = 1;  // 1: 96 bytes (any gyrod); 2: 160 bytes with accel, temperature, gyro_sigma and raw
 };
 
 // The version this library was built as (<gyrod/version.h>), e.g. "0.2.0".
@@ -161,8 +182,10 @@ GYROD_CLIENT_API bool is_calibrated_state(std::string_view state);
 
 // A RATE line; nullopt for any other class or a malformed line.
 GYROD_CLIENT_API std::optional<Rate> parse_rate(std::string_view line);
-// One binary record (<gyrod/binary_record.h>); nullopt if the magic or size is wrong.
+// One binary record of either version (<gyrod/binary_record.h>); nullopt if the magic or size is wrong.
 GYROD_CLIENT_API std::optional<Rate> parse_binary_rate(const char* record, size_t size);
+// The offsets of a WATCH reply or a CLOCK line; nullopt for any other line.
+GYROD_CLIENT_API std::optional<ClockOffsets> parse_clock(std::string_view line);
 // The "class" of a line, or "" if it is not a JSON object with one.
 GYROD_CLIENT_API std::string line_class(std::string_view line);
 
@@ -179,8 +202,10 @@ public:
     Status send(std::string_view request_line);  // appends '\n' if missing
     // One line without its '\n'; nullopt on timeout; Errc::closed at EOF.
     Result<std::optional<std::string>> read_line(int timeout_ms);
-    // Exactly n bytes (binary records); nullopt on timeout.
+    // Exactly n bytes; nullopt on timeout.
     Result<std::optional<std::string>> read_bytes(size_t n, int timeout_ms);
+    // One binary record of either version, by the size in its header; nullopt on timeout.
+    Result<std::optional<std::string>> read_record(int timeout_ms);
     // The next byte without taking it ('{' starts a line, 'G' a binary record); nullopt on timeout.
     Result<std::optional<char>> peek(int timeout_ms);
     int fd() const { return fd_; }
@@ -223,8 +248,11 @@ public:
     // From now on, next() returns records: Rate lines (or binary records) and DEVICE events.
     Status watch(const WatchOptions& options = {}, int timeout_ms = 5000);
     Status unwatch(int timeout_ms = 5000);
-    // The next record; nullopt when none came within timeout_ms.
+    // The next record; nullopt when none came within timeout_ms. A Rate
+    // comes with realtime_ns and boottime_ns from the latest clock offsets.
     Result<std::optional<WatchItem>> next(int timeout_ms);
+    // The clock offsets gyrod last told (the WATCH reply, then CLOCK lines).
+    const ClockOffsets& clock() const { return clock_; }
 
     // Until `device` ("" = every device) is calibrated (calibrated, moving or
     // tracking), or in `state` for wait_for_state(); Errc::timeout after timeout_s.
@@ -238,9 +266,11 @@ public:
 
 private:
     explicit Client(Connection conn) : conn_(std::move(conn)) {}
+    WatchItem stamped(WatchItem item) const;  // realtime_ns, boottime_ns from clock_
     Connection conn_;
     Version version_;
     bool binary_ = false;
+    ClockOffsets clock_;
     std::vector<std::string> pending_;  // DEVICE events read while waiting for a reply
 };
 

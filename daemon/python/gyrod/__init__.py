@@ -30,7 +30,8 @@ except ImportError:  # the source tree, unbuilt
 __all__ = [
     "__version__", "DEFAULT_SOCKET", "PROTOCOL_VERSION", "Client", "Rate", "DeviceEvent", "DeviceInfo", "DeviceStatus",
     "DaemonStatus", "StoredCalibration", "Version", "GyrodError", "ConnectError", "Closed", "Timeout",
-    "ProtocolError", "VersionMismatch", "Refused", "decode_binary_record", "BINARY_RECORD_SIZE",
+    "ProtocolError", "VersionMismatch", "Refused", "decode_binary_record", "BINARY_RECORD_SIZE", "BINARY_RECORD_V2_SIZE",
+    "binary_record_size", "ClockOffsets",
     "CALIBRATED_STATES",
 ]
 
@@ -39,9 +40,13 @@ PROTOCOL_VERSION = 1
 # The states of a calibrated device: moving and tracking follow calibrated.
 CALIBRATED_STATES = frozenset({"calibrated", "moving", "tracking"})
 
-# <gyrod/binary_record.h>: 96 bytes, little-endian, no padding.
+# <gyrod/binary_record.h>: version 1 is 96 bytes, version 2 160; little-endian, no padding.
 _BINARY = struct.Struct("<IHHIIQq3d3d3fI")
 BINARY_RECORD_SIZE = _BINARY.size
+_BINARY_V2 = struct.Struct("<IHHIIQq3d3d3fI3ff3d3d")
+BINARY_RECORD_V2_SIZE = _BINARY_V2.size
+_MAGIC_V2 = 0x32525947
+_FLAG_ACCEL, _FLAG_TEMP = 1, 2
 _MAGIC = 0x31525947  # "GYR1"
 _STATE_CODES = ("prior", "waiting-still", "calibrating", "calibrated", "moving", "tracking")
 assert BINARY_RECORD_SIZE == 96
@@ -98,8 +103,25 @@ class Rate:
     bias: Vec3                # the bias removed, rad/s
     bias_sigma: Vec3          # its 1-sigma, rad/s
     state: str                # prior, waiting-still, calibrating, calibrated, moving, tracking
-    raw: Optional[Vec3] = None  # the uncorrected rate, with raw=True (JSON only)
+    raw: Optional[Vec3] = None  # the uncorrected rate, with raw=True or binary version 2
     drops: int = 0            # records this client lost by reading too slowly
+    # The whole IMU (JSON lines, binary version 2); None where the device has no such field.
+    gyro_sigma: Optional[Vec3] = None  # 1-sigma of gyro as a measurement, rad/s (covariance diagonal = its square)
+    accel: Optional[Vec3] = None       # specific force, the same body frame, m/s^2
+    temp_c: Optional[float] = None     # sensor temperature, degC
+    frame: Optional[str] = None        # the body frame's name (frame= of the source, else the device id)
+    # t_ns on CLOCK_REALTIME and CLOCK_BOOTTIME, from the offsets gyrod last told (WATCH, CLOCK lines).
+    realtime_ns: Optional[int] = None
+    boottime_ns: Optional[int] = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ClockOffsets:
+    """What puts t_ns on the other clocks: realtime_ns = t_ns + realtime_offset_ns."""
+    realtime_offset_ns: int
+    boottime_offset_ns: int
+    measured_t_ns: int = 0   # CLOCK_MONOTONIC when gyrod measured them
+    uncertainty_ns: int = 0  # half gyrod's read window
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,6 +138,7 @@ class DeviceInfo:
     source: str     # the source URI
     rate_hz: float
     index: int      # the binary record's device index
+    frame: str = ""  # the body frame's name (frame= of the source, else the id)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,25 +185,55 @@ def _vec(value, default=(0.0, 0.0, 0.0)) -> Vec3:
     return default
 
 
+def binary_record_size(header: bytes) -> int:
+    """The size of the record that starts with `header` (at least 6 bytes): 96, 160, or 0 if not a record."""
+    if len(header) < 6:
+        return 0
+    magic, size = struct.unpack_from("<IH", header)
+    if (magic, size) in ((_MAGIC, BINARY_RECORD_SIZE), (_MAGIC_V2, BINARY_RECORD_V2_SIZE)):
+        return size
+    return 0
+
+
 def decode_binary_record(record: bytes, device_names: Optional[Dict[int, str]] = None) -> Rate:
-    """One 96-byte binary record; ProtocolError if its magic or size is wrong."""
-    if len(record) != BINARY_RECORD_SIZE:
-        raise ProtocolError(f"binary record of {len(record)} bytes, not {BINARY_RECORD_SIZE}")
-    (magic, size, _flags, index, state, seq, t_ns, gx, gy, gz, bx, by, bz, sx, sy, sz,
-     drops) = _BINARY.unpack(record)
-    if magic != _MAGIC or size != BINARY_RECORD_SIZE:
-        raise ProtocolError(f"not a binary RATE record (magic {magic:#x}, size {size})")
+    """One binary record of either version; ProtocolError if its magic or size is wrong."""
+    size = binary_record_size(record)
+    if size == 0 or len(record) != size:
+        raise ProtocolError(f"not a binary RATE record ({len(record)} bytes, header {bytes(record[:6])!r})")
+    (_magic, _size, flags, index, state, seq, t_ns, gx, gy, gz, bx, by, bz, sx, sy, sz,
+     drops) = _BINARY.unpack_from(record)
     names = device_names or {}
+    extra: dict = {}
+    if size == BINARY_RECORD_V2_SIZE:
+        v = _BINARY_V2.unpack(record)
+        extra["gyro_sigma"] = (v[17], v[18], v[19])
+        if flags & _FLAG_TEMP:
+            extra["temp_c"] = v[20]
+        if flags & _FLAG_ACCEL:
+            extra["accel"] = (v[21], v[22], v[23])
+        extra["raw"] = (v[24], v[25], v[26])
     return Rate(device=names.get(index, str(index)), seq=seq, t_ns=t_ns, gyro=(gx, gy, gz),
                 bias=(bx, by, bz), bias_sigma=(sx, sy, sz),
-                state=_STATE_CODES[state] if state < len(_STATE_CODES) else str(state), drops=drops)
+                state=_STATE_CODES[state] if state < len(_STATE_CODES) else str(state), drops=drops, **extra)
+
+
+def _clock_of(msg: dict) -> Optional[ClockOffsets]:
+    c = msg.get("clock")
+    if not isinstance(c, dict) or not isinstance(c.get("realtime_offset_ns"), int):
+        return None
+    return ClockOffsets(int(c["realtime_offset_ns"]), int(c.get("boottime_offset_ns", 0)),
+                        int(c.get("measured_t_ns", 0)), int(c.get("uncertainty_ns", 0)))
 
 
 def _rate_of(msg: dict) -> Rate:
     try:
         return Rate(device=msg["device"], seq=int(msg["seq"]), t_ns=int(msg["t_ns"]), gyro=_vec(msg["gyro"]),
                     bias=_vec(msg["bias"]), bias_sigma=_vec(msg["bias_sigma"]), state=msg["state"],
-                    raw=_vec(msg["raw"]) if "raw" in msg else None, drops=int(msg.get("drops", 0)))
+                    raw=_vec(msg["raw"]) if "raw" in msg else None, drops=int(msg.get("drops", 0)),
+                    gyro_sigma=_vec(msg["gyro_sigma"]) if "gyro_sigma" in msg else None,
+                    accel=_vec(msg["accel"]) if "accel" in msg else None,
+                    temp_c=float(msg["temp_c"]) if "temp_c" in msg else None,
+                    frame=str(msg["frame"]) if "frame" in msg else None)
     except (KeyError, TypeError, ValueError) as e:
         raise ProtocolError(f"malformed RATE line: {msg!r}") from e
 
@@ -210,6 +263,7 @@ class Client:
         self._buf = bytearray()
         self._pending: collections.deque = collections.deque()  # records read while waiting for a reply
         self._binary = False
+        self.clock: Optional[ClockOffsets] = None  # gyrod's clock offsets, from WATCH and CLOCK lines
         self._names: Dict[int, str] = {}
         try:
             greeting = self._read_line(timeout)
@@ -268,10 +322,15 @@ class Client:
             self._fill(deadline)
         if self._buf[0:1] == b"{":
             return self._read_line(max(0.0, deadline - time.monotonic()))
-        while len(self._buf) < BINARY_RECORD_SIZE:
+        while len(self._buf) < 6:
             self._fill(deadline)
-        record = bytes(self._buf[:BINARY_RECORD_SIZE])
-        del self._buf[:BINARY_RECORD_SIZE]
+        size = binary_record_size(bytes(self._buf[:6]))
+        if size == 0:
+            raise ProtocolError(f"not a binary record: the stream is out of step ({bytes(self._buf[:6])!r})")
+        while len(self._buf) < size:
+            self._fill(deadline)
+        record = bytes(self._buf[:size])
+        del self._buf[:size]
         return decode_binary_record(record, self._names)
 
     @staticmethod
@@ -306,6 +365,8 @@ class Client:
                 continue
             msg = self._parse(item)
             cls = msg.get("class")
+            if cls in ("WATCH", "CLOCK"):
+                self.clock = _clock_of(msg) or self.clock
             if cls == reply_class:
                 return msg
             if cls == "ERROR":
@@ -329,7 +390,8 @@ class Client:
     def devices(self, timeout: float = 5.0) -> List[DeviceInfo]:
         msg = self.request({"cmd": "devices"}, "DEVICES", timeout)
         return [DeviceInfo(str(d.get("device", "")), str(d.get("source", "")), float(d.get("rate_hz", 0)),
-                           int(d.get("index", 0))) for d in msg.get("devices", []) if isinstance(d, dict)]
+                           int(d.get("index", 0)), str(d.get("frame", d.get("device", ""))))
+                for d in msg.get("devices", []) if isinstance(d, dict)]
 
     def recalibrate(self, device: Optional[str] = None, timeout: float = 5.0) -> List[str]:
         """The devices whose calibration restarts."""
@@ -384,12 +446,14 @@ class Client:
     # --- Watching ---------------------------------------------------------------
 
     def watch(self, rate: float = 0, raw: bool = False, binary: bool = False, device: Optional[str] = None,
-              timeout: Optional[float] = None) -> Iterator[Union[Rate, DeviceEvent]]:
+              timeout: Optional[float] = None, version: int = 1) -> Iterator[Union[Rate, DeviceEvent]]:
         """Rate records (and DEVICE events) as they come. `rate` averages to that
         many per second (0: every sample); `raw` adds the uncorrected rate (JSON
-        only); `binary` uses the 96-byte records. With `timeout`, Timeout is
-        raised when nothing came for that long; the iterator ends when gyrod
-        closes the connection."""
+        only); `binary` uses the binary records, 96 bytes (`version` 1) or 160
+        with accel, temperature, gyro_sigma and raw (`version` 2). Each Rate
+        comes with realtime_ns and boottime_ns from gyrod's clock offsets
+        (self.clock). With `timeout`, Timeout is raised when nothing came for
+        that long; the iterator ends when gyrod closes the connection."""
         if raw and binary:
             raise ValueError("raw rates come with JSON records only (binary=False)")
         if binary:
@@ -403,9 +467,17 @@ class Client:
             req["raw"] = True
         if binary:
             req["format"] = "binary"
+            if version != 1:
+                req["version"] = version
         self.request(req, "WATCH")
         self._binary = binary
         return self._records(timeout)
+
+    def _stamped(self, r: Rate) -> Rate:
+        if self.clock is None:
+            return r
+        return dataclasses.replace(r, realtime_ns=r.t_ns + self.clock.realtime_offset_ns,
+                                   boottime_ns=r.t_ns + self.clock.boottime_offset_ns)
 
     def unwatch(self, timeout: float = 5.0) -> None:
         self.request({"cmd": "unwatch"}, "WATCH", timeout)
@@ -421,12 +493,14 @@ class Client:
                 except Closed:
                     return
             if isinstance(item, Rate):
-                yield item
+                yield self._stamped(item)
                 continue
             msg = item if isinstance(item, dict) else self._parse(item)
             cls = msg.get("class")
             if cls == "RATE":
-                yield _rate_of(msg)
+                yield self._stamped(_rate_of(msg))
+            elif cls == "CLOCK":
+                self.clock = _clock_of(msg) or self.clock
             elif cls == "DEVICE":
                 yield DeviceEvent(str(msg.get("device", "")), str(msg.get("state", "")), str(msg.get("message", "")))
             # Other classes (replies to requests sent by hand) are not records.
