@@ -21,7 +21,8 @@ option(GYROD_SLOW_TESTS "Build the slow tier (real-data retraining, soak, 200 SI
 option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threads)" OFF)
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
-add_compile_options(-Wall -Wextra -Wpedantic)
+# -Wformat-security: Debian's package build has it as an error; so does ours.
+add_compile_options(-Wall -Wextra -Wpedantic -Wformat-security)
 # 64-bit file offsets and inode numbers on 32-bit targets (armhf): without it
 # readdir() fails with EOVERFLOW on filesystems with 64-bit inodes. No-op on 64-bit.
 add_compile_definitions(_FILE_OFFSET_BITS=64)

@@ -364,8 +364,8 @@ Result<std::vector<DeviceInfo>> Client::devices(int timeout_ms) {
     if (j.is_object() && j.contains("devices") && j["devices"].is_array())
         for (const json& d : j["devices"])
             if (d.is_object())
-                out.push_back({str(d, "device"), str(d, "source"), num(d, "rate_hz"), int(num(d, "index")),
-                               str(d, "frame")});
+                out.push_back(
+                    {str(d, "device"), str(d, "source"), num(d, "rate_hz"), int(num(d, "index")), str(d, "frame")});
     return out;
 }
 

@@ -477,8 +477,10 @@ std::string Daemon::reload(const std::string& origin) {
     }
     if (!problem.empty()) {
         log_.error("reload (%s) refused: %s; the running configuration stays", origin.c_str(), problem.c_str());
+        ++reloads_refused_;
         return error_line("reload refused: " + problem);
     }
+    ++reloads_;
     ReloadReport report;
     report_settings(s.settings, report);
     // What devices started from now on use, and what applies at once.
@@ -587,6 +589,8 @@ DaemonStatus Daemon::status(const std::string& only) const {
     s.state_writes = store_.writes();
     s.state_write_errors = store_.write_errors();
     s.state_unsaved_devices = writer_ ? writer_->failing() : 0;
+    s.reloads = reloads_;
+    s.reloads_refused = reloads_refused_;
     for (const auto& dp : devices_) {
         const Device& d = *dp;
         if (!only.empty() && only != d.id) continue;

@@ -119,6 +119,7 @@ private:
     UniqueFd signal_fd_, tick_fd_;
     UniqueFd state_lock_;  // flock on the state dir's lock file, held while gyrod runs
     int64_t start_ns_ = 0;
+    uint64_t reloads_ = 0, reloads_refused_ = 0;  // applied, and refused (a bad file)
     uint64_t watchdog_us_ = 0;
     int64_t last_watchdog_ns_ = 0;
     std::string last_status_;

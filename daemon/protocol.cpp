@@ -259,6 +259,8 @@ std::string status_line(const DaemonStatus& s) {
                           {"state_writes", s.state_writes},
                           {"state_write_errors", s.state_write_errors},
                           {"state_unsaved_devices", s.state_unsaved_devices},
+                          {"reloads", s.reloads},
+                          {"reloads_refused", s.reloads_refused},
                           {"devices", devs}});
 }
 
@@ -298,6 +300,7 @@ bool append(char* buf, size_t cap, int& n, const char* format, Args... args) {
     n += m;
     return true;
 }
+bool append(char* buf, size_t cap, int& n, const char* text) { return append(buf, cap, n, "%s", text); }
 }  // namespace
 
 size_t format_rate_prefix(char* buf, size_t cap, const RateRecord& r, bool raw) {

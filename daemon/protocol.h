@@ -132,6 +132,7 @@ struct DaemonStatus {
     size_t clients = 0;
     uint64_t drops = 0, state_writes = 0, state_write_errors = 0;
     size_t state_unsaved_devices = 0;
+    uint64_t reloads = 0, reloads_refused = 0;  // configuration reloads applied, and refused
     std::vector<DeviceStatus> devices;
 };
 std::string status_line(const DaemonStatus& status);

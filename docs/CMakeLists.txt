@@ -1,9 +1,9 @@
 # Man pages, from scdoc sources: gyrod(8), gyroctl(1), gyrod.conf(5),
-# gyrod-protocol(7). Built into build/man/manN/ (so `man -M build/man gyrod`
+# gyrod-protocol(7), gyrod-exporter(1). Built into build/man/manN/ (so `man -M build/man gyrod`
 # and the unit's Documentation= find them) and installed under share/man.
 find_program(SCDOC scdoc REQUIRED)
 include(GNUInstallDirs)
-set(pages gyrod.8 gyroctl.1 gyrod.conf.5 gyrod-protocol.7)
+set(pages gyrod.8 gyroctl.1 gyrod.conf.5 gyrod-protocol.7 gyrod-exporter.1)
 set(outputs)
 foreach(page ${pages})
   string(REGEX MATCH "[0-9]$" section ${page})

@@ -53,3 +53,6 @@ foreach(tool gyroctl gyro-sim gyro-eval gyro-allan gyro-train gyro-cnn-bench gyr
              gyro-phone-sim)
   gyrod_uses_version(${tool})
 endforeach()
+
+# gyrod-exporter: Python, on the gyrod package and python3-prometheus-client.
+install(PROGRAMS exporter/gyrod-exporter DESTINATION bin COMPONENT exporter)

@@ -356,10 +356,13 @@ void measure_throughput(const std::string& bin, const std::string& dir, double s
 bool measure_cpu(const std::string& bin, const std::string& dir, double seconds, nlohmann::json& out) {
     // 3. CPU and RSS with 4 clients: at 200 Hz and 1 kHz with a wake-up per
     // sample (a data-ready interrupt), and at 1 kHz delivered in 20 ms batches
-    // as an IIO buffer does. The bare relay at 1 kHz per sample is the floor.
+    // as an IIO buffer does. The bare relay at 1 kHz per sample is the floor;
+    // 1 kHz gyro-only (no accel or temperature to carry) shows what the whole
+    // IMU in each RATE line costs.
     const std::pair<const char*, const char*> cpu_cases[] = {
         {"200hz_4clients", "sim:rate=200"},
         {"1000hz_4clients", "sim:rate=1000"},
+        {"1000hz_gyro_only_4clients", "sim:rate=1000,accel=0,temp=0"},  // without accel and temp in RATE
         {"1000hz_fifo20_4clients", "sim:rate=1000,fifo=20"},
     };
     auto record = [&](const char* key, const Usage& u) {
@@ -428,7 +431,7 @@ void print_report(const nlohmann::json& out) {
     auto cpu_row = [&](const char* label, const char* k) {
         std::printf("  %-38s %6.2f", label, out["cpu_pct"].value(k, 0.0));
     };
-    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_fifo20_4clients",
+    for (const char* k : {"200hz_4clients", "1000hz_4clients", "1000hz_gyro_only_4clients", "1000hz_fifo20_4clients",
                           "iio_1000hz_buffer20ms_4clients", "iio_1000hz_buffer1ms_4clients"}) {
         if (!out["cpu_pct"].contains(k)) {
             std::printf("  gyrod %-32s skipped: %s\n", k,
@@ -440,6 +443,13 @@ void print_report(const nlohmann::json& out) {
     }
     cpu_row("bare relay 1000hz_4clients", "relay_1000hz_4clients");
     std::printf("\n");
+    const double relay = out["cpu_pct"].value("relay_1000hz_4clients", 0.0);
+    const double imu = out["cpu_pct"].value("1000hz_4clients", 0.0),
+                 gyro = out["cpu_pct"].value("1000hz_gyro_only_4clients", 0.0);
+    if (relay > 0 && gyro > 0)
+        std::printf(
+            "  1 kHz, 4 clients, CPU against the relay: whole IMU %.2f, gyro only %.2f (the new fields: x%.2f)\n",
+            imu / relay, gyro / relay, imu / gyro);
 }
 
 }  // namespace

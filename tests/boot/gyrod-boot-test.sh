@@ -276,7 +276,7 @@ package_checks() {
   inside dpkg -i $debs >/tmp/gyrod-dpkg-$$.log 2>&1 || { cat /tmp/gyrod-dpkg-$$.log; fail "dpkg -i"; }
   rm -f /tmp/gyrod-dpkg-$$.log
   check "dpkg installs every package" quietly inside dpkg -s gyrod gyrod-clients gyrod-tools libgyrod-client1 \
-    libgyrod-client-dev python3-gyrod gyrod-data
+    libgyrod-client-dev python3-gyrod gyrod-data gyrod-exporter
   check "the package enabled and started gyrod.socket" is_active gyrod.socket
   check "gyrod-wait-calibrated.service is not enabled by the package" \
     test "$(inside systemctl is-enabled gyrod-wait-calibrated.service)" != enabled
@@ -297,6 +297,18 @@ with gyrod.Client() as c:
     rec = next(r for r in c.watch(binary=True, timeout=5) if isinstance(r, gyrod.Rate))
     assert rec.device == "sim-sim0-s3" and rec.state in gyrod.CALIBRATED_STATES, rec
     assert gyrod.__version__ == c.version.release.split("-")[0], (gyrod.__version__, c.version)
+'
+  check "the package enabled and started gyrod-exporter.socket" is_active gyrod-exporter.socket
+  check "a scrape starts gyrod-exporter.service, which reads the packaged gyrod" quietly inside /usr/bin/python3 -c '
+import time, urllib.request
+for _ in range(50):
+    try:
+        text = urllib.request.urlopen("http://127.0.0.1:9477/metrics", timeout=5).read().decode()
+        break
+    except OSError:
+        time.sleep(0.2)
+assert "gyrod_up 1.0" in text, text[:2000]
+assert "gyrod_bias_sigma_rad_s{axis=\"x\",device=\"sim-sim0-s3\"}" in text, text[:2000]
 '
   quietly inside systemctl stop gyrod.service  # the state is written at stop too
   check "a calibration is on disk" inside test -s /var/lib/gyrod/sim-sim0-s3.state

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include <gyrod/binary_record.h>
@@ -183,6 +184,48 @@ TEST_CASE("the clock offsets put records on CLOCK_REALTIME and CLOCK_BOOTTIME", 
         CHECK(now_boot - r->boottime_ns < 1'000'000'000);
         CHECK(r->boottime_ns <= now_boot + 2'000'000);
     }
+}
+
+TEST_CASE("a wall-clock step under the running gyrod sends a CLOCK line with the new offset", "[system][clock]") {
+    // The step is injected into gyrod alone by libfaketime (its realtime
+    // clock reads an offset from a file we change), never the machine's clock.
+    std::string faketime;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator("/usr/lib", ec))
+        if (std::filesystem::exists(e.path() / "faketime/libfaketimeMT.so.1"))
+            faketime = e.path() / "faketime/libfaketimeMT.so.1";
+    if (faketime.empty()) test::skip("no /usr/lib/*/faketime/libfaketimeMT.so.1 (libfaketime; tools/deps installs it)");
+    if (test::sanitized()) test::skip("libfaketime cannot be preloaded before the sanitizer runtime");
+    test::TempDir dir;
+    { std::ofstream(dir / "offset") << "+0\n"; }
+    test::Process p({"/usr/bin/env", "LD_PRELOAD=" + faketime, "FAKETIME_TIMESTAMP_FILE=" + dir / "offset",
+                     "FAKETIME_NO_CACHE=1", "FAKETIME_DONT_FAKE_MONOTONIC=1", test::gyrod_bin(), "--socket", dir / "s",
+                     "--state-dir", dir / "state", "--source", "sim:seed=61,rate=200"},
+                    dir / "log");
+    auto c = test::connect_gyrod(dir);
+    const json watch = json::parse(test::request_reply(c, R"({"cmd":"watch"})", "WATCH"));
+    const int64_t before = watch["clock"]["realtime_offset_ns"].get<int64_t>();
+    CHECK(std::llabs(before - (clock_ns(CLOCK_REALTIME) - clock_ns(CLOCK_MONOTONIC))) < 100'000'000);
+    {
+        std::ofstream(dir / "offset") << "+3600s\n";  // an RTC set an hour late, read after boot
+    }
+    std::optional<json> clock_line;
+    uint64_t rates_after = 0;
+    for (int i = 0; i < 2000 && !clock_line; ++i) {
+        auto line = c.read_line(2000);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        if (client::line_class(**line) == "CLOCK") clock_line = json::parse(**line);
+        if (client::line_class(**line) == "RATE") ++rates_after;
+    }
+    INFO(test::read_file(dir / "log"));
+    REQUIRE(clock_line);
+    const int64_t after = (*clock_line)["clock"]["realtime_offset_ns"].get<int64_t>();
+    CHECK(std::llabs(after - before - 3600'000'000'000LL) < 100'000'000);
+    // The records go on, on the same monotonic clock: only the offset moved.
+    const json r = next_rate(c);
+    CHECK(r["t_ns"].get<int64_t>() > watch["clock"]["measured_t_ns"].get<int64_t>());
+    CHECK(rates_after < 2000);  // told within the few ticks it takes, not at some later moment
 }
 
 TEST_CASE("gyroctl record, replayed through file:, gives the same samples to the last digit", "[system][record]") {

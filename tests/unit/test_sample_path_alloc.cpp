@@ -43,11 +43,14 @@ TEST_CASE("10 000 samples through the real daemon after warm-up allocate nothing
     } mask_guard;
     Daemon gyrod_daemon(opt);
     REQUIRE(gyrod_daemon.setup().ok());
-    // Every way a client can watch: plain, raw, binary and decimated, each
-    // drained after every loop turn so no queue overflows.
+    // Every way a client can watch: plain, raw, binary (both versions),
+    // decimated and raw samples (gyroctl record), with accel and temperature in
+    // every record, each drained after every loop turn so no queue overflows.
     std::vector<client::Connection> clients;
-    for (const char* watch : {R"({"cmd":"watch"})", R"({"cmd":"watch","raw":true})",
-                              R"({"cmd":"watch","format":"binary"})", R"({"cmd":"watch","rate":10})"}) {
+    for (const char* watch :
+         {R"({"cmd":"watch"})", R"({"cmd":"watch","raw":true})", R"({"cmd":"watch","format":"binary"})",
+          R"({"cmd":"watch","format":"binary","version":2})", R"({"cmd":"watch","rate":10})",
+          R"({"cmd":"watch","samples":true})"}) {
         auto c = client::Connection::connect(opt.server.socket_path);
         REQUIRE(c.ok());
         REQUIRE(c->send(watch).ok());
