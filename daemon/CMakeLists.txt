@@ -36,10 +36,13 @@ install(FILES ${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json DESTINATION ${C
 # Only the public API (<gyrod/client.h>) is exported.
 add_library(gyrod_client SHARED client.cpp)
 add_library(gyrod::client ALIAS gyrod_client)
+# The soname's number moves when the ABI breaks (1: Rate grew the IMU's
+# fields in 0.3.0); the file is libgyrod-client.so.SONAME.MINOR.PATCH.
+set(GYROD_CLIENT_SOVERSION 1)
 set_target_properties(gyrod_client PROPERTIES
   OUTPUT_NAME gyrod-client
-  VERSION ${PROJECT_VERSION}
-  SOVERSION 1
+  VERSION ${GYROD_CLIENT_SOVERSION}.${PROJECT_VERSION_MINOR}.${PROJECT_VERSION_PATCH}
+  SOVERSION ${GYROD_CLIENT_SOVERSION}
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
 target_compile_definitions(gyrod_client PRIVATE GYROD_CLIENT_BUILD)
