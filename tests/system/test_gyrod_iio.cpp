@@ -140,6 +140,18 @@ TEST_CASE("IIO: rates served from fake devices match the simulator's truth for e
             // The device's own timestamps, on CLOCK_MONOTONIC: recent, 5 ms apart.
             CHECK(std::abs(double(monotonic_ns() - rates.back().t_ns)) < 1e9);
             CHECK(rates.back().t_ns - rates[rates.size() - 2].t_ns == 5'000'000);
+            // The whole IMU of the scan: accel in the body frame (a still platform
+            // feels 1 g), the temperature channel, and the measurement sigma.
+            for (const auto& r : rates) {
+                REQUIRE(r.has_accel);
+                REQUIRE(r.has_temp);
+                REQUIRE(r.has_gyro_sigma);
+            }
+            const auto& last = rates.back();
+            CHECK(std::hypot(last.accel[0], last.accel[1], last.accel[2]) == Approx(9.81).margin(0.3));
+            CHECK(last.temp_c > -40);
+            CHECK(last.temp_c < 125);
+            for (int a = 0; a < 3; ++a) CHECK(last.gyro_sigma[a] >= last.bias_sigma[a]);
             REQUIRE(c.send(R"({"cmd":"status"})").ok());
             for (int i = 0; i < 500; ++i) {
                 auto line = c.read_line(2000);
@@ -289,7 +301,8 @@ nlohmann::json device_status(client::Connection& c) {
 
 // Reads RATE lines for about `seconds`, returning how many came; counts
 // those that said the platform was moving.
-int rates_for(client::Connection& c, double seconds, int* moving = nullptr) {
+// RATE lines for `seconds`; `moving` and `with_accel` count those moving and those carrying accel.
+int rates_for(client::Connection& c, double seconds, int* moving = nullptr, int* with_accel = nullptr) {
     int n = 0;
     for (auto t0 = Clock::now(); Clock::now() - t0 < std::chrono::duration<double>(seconds);) {
         auto line = c.read_line(200);
@@ -299,6 +312,7 @@ int rates_for(client::Connection& c, double seconds, int* moving = nullptr) {
         if (!r) continue;
         ++n;
         if (moving && r->state == "moving") ++*moving;
+        if (with_accel && r->has_accel) ++*with_accel;
     }
     return n;
 }
@@ -333,6 +347,11 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     INFO(g.log());
     check_against_truth(rates, truth_bias(sim), 0.000266316);
     CHECK(g.log().find("accel from fake-accel at 200 Hz") != std::string::npos);
+    // Served with the gyro while current: the other device's reading, at most one accel period old.
+    int served_accel = 0;
+    for (const auto& r : rates) served_accel += r.has_accel ? 1 : 0;
+    CHECK(served_accel > 150);
+    CHECK(std::hypot(rates.back().accel[0], rates.back().accel[1], rates.back().accel[2]) == Approx(9.81).margin(0.3));
     auto d = device_status(c);
     INFO(d.dump());
     // Scale and decoding of the other device: a still platform feels 1 g.
@@ -342,16 +361,19 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     CHECK(d["source_health"]["accel_stale"] == 0.0);
 
     // The platform stays still throughout: losing and regaining accel is not motion.
-    int moving = 0;
+    int moving = 0, accel_while_stalled = 0, accel_after = 0;
     g.send_control("stall-accel");
-    CHECK(rates_for(c, 2.5, &moving) > 400);  // 200 Hz gyro, undisturbed
+    CHECK(rates_for(c, 0.3) > 0);                                   // the stall reaches gyrod
+    CHECK(rates_for(c, 2.2, &moving, &accel_while_stalled) > 350);  // 200 Hz gyro, undisturbed
+    CHECK(accel_while_stalled == 0);  // no reading is current: absent, never a stale one as new
     d = device_status(c);
     CHECK(d["source_health"]["accel_stale"] == 1.0);
     CHECK(g.log().find("no data from accel device fake-accel; gyro rates go on without accel") != std::string::npos);
     const double carried_stalled = d["source_health"]["accel_samples"].get<double>();
 
     g.send_control("resume-accel");
-    CHECK(rates_for(c, 3.0, &moving) > 500);
+    CHECK(rates_for(c, 3.0, &moving, &accel_after) > 500);
+    CHECK(accel_after > 300);
     CHECK(moving == 0);
     d = device_status(c);
     CHECK(d["source_health"]["accel_stale"] == 0.0);
