@@ -152,8 +152,8 @@ gyrod_python_test("system:python: the gyrod package against the real gyrod (type
 # gyrod-exporter beside the real gyrod, checked by promtool and scraped by a
 # real Prometheus (Debian's; tools/deps installs both and the client library).
 gyrod_python_test("system:exporter: gyrod-exporter's scrape passes promtool and a real Prometheus queries it"
-  test_exporter "[ -x /usr/bin/python3 ] && /usr/bin/python3 -c 'import prometheus_client' 2>/dev/null"
-  "needs python3-prometheus-client (tools/deps installs it)"
+  test_exporter "[ -x /usr/bin/python3 ] && /usr/bin/python3 -c 'import prometheus_client' 2>/dev/null && command -v promtool >/dev/null && command -v prometheus >/dev/null"
+  "needs python3-prometheus-client and prometheus (promtool and the server; tools/deps installs both)"
   "PYTHONPATH=${GYROD_PYTHON_BUILD_DIR};GYROD_BIN=$<TARGET_FILE:gyrod>;GYROD_EXPORTER=${PROJECT_SOURCE_DIR}/tools/exporter/gyrod-exporter;GYROD_RELEASE_FILE=${GYROD_GENERATED_INCLUDE}/gyrod/version.h")
 # gyro-eval's figures rendered by rsvg-convert (librsvg2-bin) and checked pixel by pixel.
 gyrod_python_test("system:figures: gyro-eval's RMSE and convergence figures render with axes and a line per method"

@@ -165,6 +165,15 @@ TEST_CASE("phone: each format over a pty is auto-detected and served within nois
             for (size_t i = 1; i < idx.size(); ++i) CHECK(idx[i] == idx[i - 1] + 1);  // none lost
             CHECK(w.rates.back().state == "calibrated");
             check_bias(w.rates.back(), truth);
+            // The whole IMU: sensorstream and csv lines carry the accelerometer,
+            // hyperimu and phyphox here only the gyro, whose records then have no accel at all.
+            const bool sends_accel = std::string(format) == "sensorstream" || std::string(format) == "csv";
+            size_t with_accel = 0;
+            for (const auto& r : w.rates) with_accel += r.has_accel ? 1 : 0;
+            CHECK(with_accel == (sends_accel ? w.rates.size() : 0));
+            const auto& a = w.rates.back().accel;
+            if (sends_accel) CHECK(std::hypot(a[0], a[1], a[2]) == Approx(9.81).margin(0.3));
+            CHECK(w.rates.back().has_gyro_sigma);
         }
         ++seed;
     }
