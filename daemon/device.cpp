@@ -83,7 +83,7 @@ Device::Device(int index_, std::string uri_, std::unique_ptr<Source> source_)
 void Device::set_id(const std::string& new_id) {
     id = normalize_device_id(new_id);
     id_json = json_quote(id);
-    frame_json = source && !source->frame().empty() ? json_quote(source->frame()) : id_json;
+    frame_json = json_quote(frame());
     log.set_subject(id);
 }
 

@@ -387,6 +387,7 @@ void Server::start_watch(Client& c, const Request& req) {
         if (it == device_ids_.end()) return queue_ctrl(c, error_line("unknown device \"" + req.device + "\""));
         dev = int(it - device_ids_.begin());
     }
+    tell_clock_step();  // the others first, so that this WATCH and their CLOCK agree
     c.watching = true;
     c.device = dev;
     c.raw = req.raw;
@@ -397,8 +398,17 @@ void Server::start_watch(Client& c, const Request& req) {
     c.decim.assign(std::max<size_t>(device_ids_.size(), 1), {});
     c.queue.set_capacity(queue_records());  // the queue borrows chunks only as records arrive
     count_sample_watchers();
-    clock_.update();  // the offsets as of now, not as of the last tick
-    queue_ctrl(c, watch_line(req, clock_.told()));
+    queue_ctrl(c, watch_line(req, clock_.told()));  // tell_clock_step() above made them current
+}
+
+// Queues a CLOCK line for every watcher when the offsets moved since they
+// were told; the caller's next flush sends it.
+bool Server::tell_clock_step() {
+    if (!clock_.update()) return false;
+    const std::string line = clock_line(clock_.told());
+    for (auto& c : clients_)
+        if (!c->dead && c->watching) queue_ctrl(*c, line);
+    return true;
 }
 
 // Replies are never dropped: requests stop being read at max_reply_bytes
@@ -606,12 +616,7 @@ void Server::update_interest(Client& c) {
 
 void Server::housekeeping(int64_t now_ns) {
     now_ns_ = now_ns;
-    if (clock_.update()) {
-        const std::string line = clock_line(clock_.told());
-        for (auto& c : clients_)
-            if (!c->dead && c->watching) queue_ctrl(*c, line);
-        flush();
-    }
+    if (tell_clock_step()) flush();
     const auto timeout_ns = int64_t(opt_.client_stall_timeout_s * 1e9);
     for (auto& c : clients_) {
         if (c->dead) continue;

@@ -110,6 +110,7 @@ private:
     void reap();
     size_t queue_records() const;
     void count_sample_watchers();
+    bool tell_clock_step();  // true when it queued a CLOCK line
 
     ServerOptions opt_;
     EventLoop& loop_;

@@ -106,8 +106,7 @@ class AgainstGyrod(unittest.TestCase):
             self.assertIn(name, m)
         self.assertEqual(sum(v for k, v in m.items() if k.startswith("gyrod_device_state{")), 1.0)  # one state
         # Counters are counters: TYPE counter, and only _total samples.
-        self.assertIn("# TYPE gyrod_samples_total counter", text.replace("# TYPE gyrod_samples counter",
-                                                                          "# TYPE gyrod_samples_total counter"))
+        self.assertTrue("# TYPE gyrod_samples counter" in text or "# TYPE gyrod_samples_total counter" in text)
         if not shutil.which("promtool"):
             self.skipTest("promtool (Debian prometheus) is not installed: tools/deps installs it")
         check = subprocess.run(["promtool", "check", "metrics"], input=text.encode(), capture_output=True)

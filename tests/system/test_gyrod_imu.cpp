@@ -225,7 +225,7 @@ TEST_CASE("a wall-clock step under the running gyrod sends a CLOCK line with the
     // The records go on, on the same monotonic clock: only the offset moved.
     const json r = next_rate(c);
     CHECK(r["t_ns"].get<int64_t>() > watch["clock"]["measured_t_ns"].get<int64_t>());
-    CHECK(rates_after < 2000);  // told within the few ticks it takes, not at some later moment
+    CHECK(rates_after < 1000);  // told within the few ticks it takes (50 rates a tick), not 5 s later
 }
 
 TEST_CASE("gyroctl record, replayed through file:, gives the same samples to the last digit", "[system][record]") {
