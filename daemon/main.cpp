@@ -6,6 +6,7 @@
 
 #include "daemon/config.h"
 #include "daemon/daemon.h"
+#include "daemon/systemd.h"
 #include "model/base/log.h"
 
 int main(int argc, char** argv) {
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
 
         gyrod::set_log_verbose(flags.verbose);
         gyrod::set_log_debug_categories(flags.debug_categories);
+        gyrod::systemd::log_to_journal_natively();
         gyrod::Daemon daemon(options, config, startup.settings);
         if (auto st = daemon.setup(); !st.ok()) {
             log.error("startup failed: %s", st.error().message.c_str());

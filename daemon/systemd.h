@@ -17,5 +17,9 @@ void notify_watchdog();
 void notify_stopping();
 // The watchdog interval systemd asked for (WATCHDOG_USEC), 0 if none.
 uint64_t watchdog_interval_us();
+// Where stderr is the journal, log natively (sd_journal_sendv): MESSAGE=,
+// PRIORITY=, SYSLOG_IDENTIFIER=gyrod, GYROD_CATEGORY= and, for a device's
+// lines, GYROD_DEVICE=. Elsewhere, nothing changes. Before any thread starts.
+void log_to_journal_natively();
 
 }  // namespace gyrod::systemd

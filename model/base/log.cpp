@@ -1,5 +1,6 @@
 #include "model/base/log.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,8 +18,23 @@ std::atomic<bool> g_verbose{false};
 // Categories with debug on, as ",iio,server," so a lookup is one strstr.
 char g_debug_categories[256] = "";
 
+std::atomic<JournalSender> g_journal_sender{nullptr};
+
+// JOURNAL_STREAM is "DEV:INO" of the stream systemd connected to the
+// journal; a child of the service that writes elsewhere inherits it.
+bool stream_is_journal() {
+    const char* v = std::getenv("JOURNAL_STREAM");
+    if (!v || !*v) return false;
+    unsigned long long dev = 0, ino = 0;
+    char tail = 0;
+    if (std::sscanf(v, "%llu:%llu%c", &dev, &ino, &tail) != 2) return false;
+    struct stat st {};
+    if (::fstat(STDERR_FILENO, &st) != 0) return false;
+    return static_cast<unsigned long long>(st.st_dev) == dev && static_cast<unsigned long long>(st.st_ino) == ino;
+}
+
 bool journal() {
-    static const bool j = std::getenv("JOURNAL_STREAM") != nullptr;
+    static const bool j = stream_is_journal();
     return j;
 }
 
@@ -44,6 +60,8 @@ bool debug_on(const char* category) {
 }  // namespace
 
 void set_log_program(const char* name) { g_program = name; }
+bool log_stderr_is_journal() { return journal(); }
+void set_log_journal_sender(JournalSender sender) { g_journal_sender.store(sender, std::memory_order_release); }
 void set_log_verbose(bool verbose) { g_verbose.store(verbose, std::memory_order_relaxed); }
 
 void set_log_debug_categories(std::string_view csv) {
@@ -60,6 +78,21 @@ void Logger::vlog(LogLevel level, const char* fmt, va_list ap) const {
     const int saved_errno = errno;  // callers format strerror(errno) after logging, at times
     char line[1200];
     const char* sep = subject_.empty() ? "" : ": ";
+    if (const JournalSender send = journal() ? g_journal_sender.load(std::memory_order_acquire) : nullptr) {
+        int m = std::snprintf(line, sizeof line, "%s%s", subject_.c_str(), sep);
+        if (m < 0) m = 0;
+        if (size_t(m) < sizeof line - 1) {
+            va_list copy;
+            va_copy(copy, ap);
+            std::vsnprintf(line + m, sizeof line - size_t(m), fmt, copy);
+            va_end(copy);
+        }
+        const bool device = !subject_.empty() && subject_ != category_;
+        if (send(level, category_, device ? subject_.c_str() : "", line)) {
+            errno = saved_errno;
+            return;
+        }
+    }
     int n = journal()
                 ? std::snprintf(line, sizeof line, "<%d>%s%s", int(level), subject_.c_str(), sep)
                 : std::snprintf(line, sizeof line, "%s: %s: %s%s", g_program, level_name(level), subject_.c_str(), sep);

@@ -1,6 +1,10 @@
-// One logger for every module. A line goes to stderr as one write(2); under
-// systemd (JOURNAL_STREAM set) it carries the <N> priority prefix journald
-// reads, otherwise "gyrod: LEVEL: ". Each module logs through its own
+// One logger for every module. Where stderr is the journal (JOURNAL_STREAM
+// names fd 2's device and inode, as sd-journal documents), a line goes to
+// the journal sender the daemon installs (native, with GYROD_CATEGORY= and
+// GYROD_DEVICE= fields), or else to stderr with the <N> priority prefix
+// journald reads. Anywhere else (a terminal, a file, a pipe, even with
+// JOURNAL_STREAM inherited from a user session) it is a plain
+// "gyrod: LEVEL: " line, one write(2). Each module logs through its own
 // category, so debug output can be asked for per module (--debug=iio,server).
 //
 //   const Logger log("server");          lines read "server: client 3 connected"
@@ -44,7 +48,13 @@ private:
 
 // Startup settings, before any thread starts.
 void set_log_program(const char* name);  // "gyrod" by default
-void set_log_verbose(bool verbose);      // debug lines from every category
+// True when fd 2 is the stream JOURNAL_STREAM names (looked at once).
+bool log_stderr_is_journal();
+// Sends one entry natively; false when it could not (the line then goes to
+// stderr). `device` is "" for a module's own lines. Must not allocate or log.
+using JournalSender = bool (*)(LogLevel level, const char* category, const char* device, const char* message);
+void set_log_journal_sender(JournalSender sender);  // used only when log_stderr_is_journal()
+void set_log_verbose(bool verbose);                 // debug lines from every category
 // Debug lines from these categories only: "iio,server", or "all". Unknown
 // names are accepted (a category may log only later).
 void set_log_debug_categories(std::string_view csv);

@@ -257,3 +257,38 @@ TEST_CASE("GPIO lines that do not exist: a clear error and serving on, or a star
     CHECK(p.stop() == 1);
     CHECK(test::read_file(dir / "log2").find("gpio-required is set") != std::string::npos);
 }
+
+TEST_CASE("logging: <N> prefixes only where stderr is the stream JOURNAL_STREAM names", "[system][systemd]") {
+    // JOURNAL_STREAM is inherited by whatever a user session starts: a gyrod
+    // run from a terminal there must still write plain lines.
+    test::TempDir dir;
+    const std::string log = dir / "log";
+    std::ofstream(log).close();
+    struct stat st {};
+    REQUIRE(::stat(log.c_str(), &st) == 0);
+    const std::string own = std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+    const std::string other = std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino + 1);
+    for (const std::string& stream : {other, own}) {
+        DYNAMIC_SECTION("JOURNAL_STREAM=" << (stream == own ? "its stderr" : "another stream")) {
+            test::Process p({"/usr/bin/env", "JOURNAL_STREAM=" + stream, GYROD_BIN, "--config", "/dev/null", "--source",
+                             "sim:seed=4", "--socket", dir / "s", "--state-dir", dir / "state"},
+                            log);
+            auto c = test::connect_when_up(dir / "s");
+            REQUIRE(c.ok());
+            p.stop();
+            const std::string text = test::read_file(log);
+            INFO(text);
+            REQUIRE(text.find("serving on") != std::string::npos);
+            const bool plain = text.rfind("gyrod: ", 0) == 0 && text.find("\n<") == std::string::npos;
+            if (stream == other) {
+                CHECK(plain);
+            } else if (::access("/run/systemd/journal/socket", F_OK) != 0) {
+                // No journald to send to natively: the stream form, every line.
+                CHECK(std::regex_search(text, std::regex("^<[0-7]>")));
+                CHECK(text.find("gyrod: ") == std::string::npos);
+            } else {
+                CHECK(!plain);  // sent natively: the lines are in the journal, not here
+            }
+        }
+    }
+}
