@@ -323,8 +323,10 @@ void Daemon::on_source(Device& d) {
 void Daemon::on_source_error(Device& d, const Error& e) {
     if (e.code == ENODATA) {  // a replay ended
         if (!d.ended) d.log.notice("%s", e.message.c_str());
+        const bool news = !d.ended;
         d.ended = true;
         loop_.remove(d.source->fd());
+        if (news) server_->notify_watchers(d.index, device_line(d.id, "ended", e.message));
         return;
     }
     d.stats.count_read_error();
@@ -416,6 +418,7 @@ void Daemon::on_tick() {
     const int64_t now = monotonic_ns();
     for (auto& dp : devices_) {
         Device& d = *dp;
+        d.appeared(now);
         if (d.start_due(now)) start_device(d, now);
         check_liveness(d, now);
         if (d.record)

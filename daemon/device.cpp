@@ -1,6 +1,9 @@
 #include "daemon/device.h"
 
+#include <unistd.h>
+
 #include <cinttypes>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 
@@ -102,6 +105,8 @@ bool Device::start(int64_t now_ns) {
                      wait_s);
         start_error = st.error().message;
         next_start_ns = now_ns + s_to_ns(wait_s);
+        const std::string path = source->presence_path();
+        presence_absent = !path.empty() && ::access(path.c_str(), F_OK) != 0;
         return false;
     }
     started = true;
@@ -109,6 +114,21 @@ bool Device::start(int64_t now_ns) {
     start_backoff.reset();
     log.info("opened %s", uri.c_str());
     return true;
+}
+
+bool Device::appeared(int64_t now_ns) {
+    if (started || !source || next_start_ns == INT64_MAX) return false;
+    const std::string path = source->presence_path();
+    if (path.empty()) return false;
+    const bool absent = ::access(path.c_str(), F_OK) != 0;
+    const bool came = presence_absent && !absent;
+    presence_absent = absent;
+    if (came) {
+        log.info("%s appeared; starting it now", path.c_str());
+        start_backoff.reset();  // udev may still be setting it up: the next tries come quickly
+        next_start_ns = now_ns;
+    }
+    return came;
 }
 
 bool Device::data_arrived(int64_t now_ns) {
@@ -133,9 +153,18 @@ bool Device::lost_data(int64_t now_ns, double timeout_s) {
     return true;
 }
 
-std::string_view Device::served_state() const { return no_data || !cal ? "no-data" : to_string(cal->estimate().state); }
+std::string_view Device::served_state() const {
+    if (ended) return "ended";
+    return no_data || !cal ? "no-data" : to_string(cal->estimate().state);
+}
 
 SourceHealth Device::health() const {
+    if (started && ended) {  // a replay that finished: no longer connected, and why
+        SourceHealth h = source->health();
+        h.connected = false;
+        h.last_error = "the recording ended";
+        return h;
+    }
     if (started) return source->health();
     SourceHealth h;
     h.connected = false;

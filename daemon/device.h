@@ -89,6 +89,7 @@ struct Device {
     std::string start_error;
     Backoff start_backoff{1.0, 30.0};
     int64_t next_start_ns = 0;
+    bool presence_absent = false;  // its presence path was missing at the last look
 
     // Calibration, from the first sample on.
     std::unique_ptr<Calibrator> cal;
@@ -113,6 +114,10 @@ struct Device {
     // the next try on the backoff. True when it opened.
     bool start(int64_t now_ns);
     bool start_due(int64_t now_ns) const { return !started && source && now_ns >= next_start_ns; }
+    // Not started and waiting on the backoff: true once when its presence
+    // path (a serial device, a recording) has just appeared; it then starts
+    // at the next start_due() check instead of waiting out the backoff.
+    bool appeared(int64_t now_ns);
     // Liveness. A batch arrived: true when data had stopped and flows again. A
     // reopened device may have been power-cycled, so it calibrates again.
     bool data_arrived(int64_t now_ns);

@@ -20,6 +20,7 @@ public:
     const ImportReport& report() const { return rec_.report; }
     // The import's row counts (kept, skipped and why) and loops played, for status.
     SourceHealth health() const override;
+    std::string presence_path() const override { return path_; }
 
 private:
     static int64_t replay_start_ns(int64_t now_ns);

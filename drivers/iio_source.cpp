@@ -1,6 +1,7 @@
 #include "drivers/iio_source.h"
 #include "drivers/mounted_source.h"
 
+#include <dirent.h>
 #include <iio.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
@@ -241,12 +242,43 @@ bool IioSource::sleep_for(double seconds) {
     return !stop_cv_.wait_for(lock, std::chrono::duration<double>(seconds), [this] { return stop_.load(); });
 }
 
+namespace {
+// The names in the local IIO bus: a change means a device appeared or went.
+std::string local_iio_listing() {
+    std::string names;
+    if (DIR* d = ::opendir("/sys/bus/iio/devices")) {
+        while (const dirent* e = ::readdir(d)) {
+            names += e->d_name;
+            names += '/';
+        }
+        ::closedir(d);
+    }
+    return names;
+}
+}  // namespace
+
+bool IioSource::wait_to_retry(Backoff& backoff) {
+    const double wait_s = backoff.next_s();
+    const bool local = opt_.context_uri.empty() || opt_.context_uri.rfind("local:", 0) == 0;
+    if (!local) return sleep_for(wait_s);
+    const std::string before = local_iio_listing();
+    const int64_t until = monotonic_ns() + int64_t(wait_s * 1e9);
+    for (int64_t now = monotonic_ns(); now < until; now = monotonic_ns()) {
+        if (!sleep_for(std::min(opt_.presence_check_s, double(until - now) * 1e-9))) return false;
+        if (local_iio_listing() != before) {
+            backoff.reset();  // it may still be probing: the next tries come quickly
+            return true;
+        }
+    }
+    return true;
+}
+
 // One attempt; on failure, the wait before the next. False if stopping.
 bool IioSource::try_connect(Backoff& backoff) {
     if (auto st = connect(); !st.ok()) {
         disconnect();
         health_.fault(st.error().message);
-        return sleep_for(backoff.next_s());
+        return wait_to_retry(backoff);
     }
     backoff.reset();
     if (!ever_connected_) {

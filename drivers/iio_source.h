@@ -52,6 +52,7 @@ struct IioOptions {
     double reopen_after_s = 5.0;             // a stall this long reopens the device (s)
     double retry_initial_s = 0.1;            // first reconnect attempt after a loss (s)
     double retry_max_s = 5.0;                // reconnect backoff cap (s)
+    double presence_check_s = 0.5;           // a local device not found is looked for this often (s)
     double poll_hz = 100;                    // _raw polling rate when the device has no buffer (Hz)
 };
 
@@ -93,6 +94,9 @@ private:
               bool has_temp, double temp_c);
     void wake();
     bool sleep_for(double seconds);  // false if stopping
+    // The backoff's wait before the next attempt, cut short when a local IIO
+    // device appears or goes (sysfs is looked at every presence_check_s).
+    bool wait_to_retry(Backoff& backoff);  // false if stopping
 
     IioOptions opt_;
     std::string uri_, device_id_;

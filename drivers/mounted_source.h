@@ -29,6 +29,7 @@ public:
     const std::string& uri() const override { return inner_->uri(); }
     SourceHealth health() const override { return inner_->health(); }
     uint64_t generation() const override { return inner_->generation(); }
+    std::string presence_path() const override { return inner_->presence_path(); }
 
 private:
     std::unique_ptr<Source> inner_;

@@ -348,8 +348,43 @@ void PhoneSource::adopt_connection() {
     health_.connected("");
 }
 
+std::string PhoneSource::presence_path() const {
+    return opt_.transport == PhoneOptions::Transport::Serial ? opt_.path : std::string();
+}
+
+// A serial link is retried on the backoff, and its path checked every
+// presence_check_s meanwhile: a tty plugged back in is opened at once.
 void PhoneSource::schedule_retry() {
     const double delay_s = backoff_.next_s();
+    retry_due_ns_ = monotonic_ns() + int64_t(delay_s * 1e9);
+    const bool serial = opt_.transport == PhoneOptions::Transport::Serial;
+    arm_timer(serial ? std::min(delay_s, opt_.presence_check_s) : delay_s);
+}
+
+void PhoneSource::on_retry_timer() {
+    if (conn_.valid()) return;
+    if (opt_.transport == PhoneOptions::Transport::Serial) {
+        if (::access(opt_.path.c_str(), F_OK) != 0) {
+            serial_path_absent_ = true;
+            arm_timer(opt_.presence_check_s);
+            return;
+        }
+        const int64_t now = monotonic_ns();
+        if (!serial_path_absent_ && now < retry_due_ns_) {
+            arm_timer(std::min(double(retry_due_ns_ - now) * 1e-9, opt_.presence_check_s));
+            return;
+        }
+        if (serial_path_absent_) backoff_.reset();  // it has just appeared: udev may still be setting it up
+        serial_path_absent_ = false;
+    }
+    if (auto st = connect_now(); !st.ok())
+        drop_connection(st.error().message);
+    else
+        log_.notice("connected");
+}
+
+void PhoneSource::arm_timer(double delay_s) {
+    delay_s = std::max(delay_s, 1e-3);  // 0 would disarm it
     itimerspec its{};
     its.it_value.tv_sec = time_t(delay_s);
     its.it_value.tv_nsec = long((delay_s - double(its.it_value.tv_sec)) * 1e9);
@@ -475,12 +510,7 @@ Result<size_t> PhoneSource::read(std::span<Sample> out) {
         if (fd == timer_.get()) {
             uint64_t exp;
             (void)!::read(timer_.get(), &exp, sizeof exp);
-            if (!conn_.valid()) {
-                if (auto st = connect_now(); !st.ok())
-                    drop_connection(st.error().message);
-                else
-                    log_.notice("connected");
-            }
+            on_retry_timer();
         } else if (fd == pending_.get()) {
             uint64_t v;
             (void)!::read(pending_.get(), &v, sizeof v);

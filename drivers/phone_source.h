@@ -40,11 +40,12 @@ struct PhoneOptions {
     std::string flow = "none";  // none, rtscts, xonxoff
     PhoneFormat format = PhoneFormat::Auto;
     PhoneLineOptions line;
-    double nominal_rate_hz = 100;  // until the stream's rate is measured (Hz)
-    size_t max_line_bytes = 1024;  // longer lines are dropped (bytes)
-    double retry_initial_s = 0.1;  // first reconnect attempt after a loss (s)
-    double retry_max_s = 5.0;      // reconnect backoff cap (s)
-    std::string device_name;       // state-file id part; "" = derived from the URI
+    double nominal_rate_hz = 100;   // until the stream's rate is measured (Hz)
+    size_t max_line_bytes = 1024;   // longer lines are dropped (bytes)
+    double retry_initial_s = 0.1;   // first reconnect attempt after a loss (s)
+    double retry_max_s = 5.0;       // reconnect backoff cap (s)
+    double presence_check_s = 0.5;  // a lost serial path is looked for this often, whatever the backoff (s)
+    std::string device_name;        // state-file id part; "" = derived from the URI
     // udp:, tcp-listen: the peers that may feed the source (allow=ADDR[/PREFIX];...); empty = any.
     struct Net {
         uint32_t addr = 0, mask = 0;  // host byte order
@@ -75,6 +76,7 @@ public:
     double rate_hz() const override { return opt_.nominal_rate_hz; }
     const std::string& uri() const override { return uri_; }
     SourceHealth health() const override;
+    std::string presence_path() const override;
 
 private:
     Status bind_local();     // udp / tcp-listen
@@ -84,6 +86,8 @@ private:
     void adopt_connection();  // conn_ is a new link: watch it, reset framing and clock
     bool accept_phone_time(double phone_time_s, int64_t arrival_ns);  // the time policy; false: drop the line
     void schedule_retry();
+    void arm_timer(double delay_s);
+    void on_retry_timer();
     void on_bytes(const char* data, size_t n, bool datagram);
     void on_line(std::string_view line);
     void watch(int fd, bool add);
@@ -95,6 +99,8 @@ private:
     std::vector<std::string> legacy_ids_;
     bool identified_ = false;
     Backoff backoff_;
+    int64_t retry_due_ns_ = 0;                          // the backoff's next attempt (CLOCK_MONOTONIC)
+    bool serial_path_absent_ = false;                   // at the last presence check: its return is tried at once
     UniqueFd epoll_, conn_, listen_, timer_, pending_;  // pending_: an eventfd, set while lines wait
     // Framing: a fixed buffer of received bytes, lines cut at '\n'.
     std::vector<char> buf_;

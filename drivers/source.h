@@ -68,6 +68,10 @@ public:
     // Incremented each time the device is reopened after a loss: it may have
     // been power-cycled, so its turn-on bias may be new.
     virtual uint64_t generation() const { return 0; }
+    // A path whose appearance means an open that failed may now succeed (a
+    // serial device, a recording); "" = none. The daemon looks for it every
+    // tick, so a device plugged in late starts at once, whatever the backoff.
+    virtual std::string presence_path() const { return {}; }
 
     // The body frame's name for clients (frame= on any URI; "" = the device id).
     const std::string& frame() const { return frame_; }

@@ -118,6 +118,7 @@ struct Link {
         }
         ::close(fd);
         fd = -1;
+        if (kind == "pty") ::unlink(target.c_str());  // as udev removes an unplugged tty's node and links
     }
     void send(const std::string& line) {
         if (fd < 0) return;

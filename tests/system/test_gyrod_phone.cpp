@@ -277,6 +277,50 @@ TEST_CASE("phone: an unplugged pty and a reset TCP link keep clients connected a
     }
 }
 
+namespace {
+// Seconds from `path` existing to the next RATE on `c` (a watch), at most `limit_s`.
+double seconds_from_appearance_to_rate(client::Connection& c, const std::string& path, double limit_s) {
+    while (::access(path.c_str(), F_OK) != 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const auto appeared = Clock::now();
+    while (Clock::now() - appeared < std::chrono::duration<double>(limit_s)) {
+        auto line = c.read_line(100);
+        REQUIRE(line.ok());
+        if (*line && client::parse_rate(**line)) break;
+    }
+    return std::chrono::duration<double>(Clock::now() - appeared).count();
+}
+}  // namespace
+
+TEST_CASE("phone: a tty that appears 20 s after start, or comes back after 14 s, serves within 2 s",
+          "[system][phone]") {
+    // Before: the start backoff (1, 2, 4, 8, 16 s) found the first at 31 s, and
+    // the reconnect backoff (capped at 5 s) the second up to 5 s late.
+    test::TempDir dir;
+    const std::string link = dir / "phone";
+    auto gyrod =
+        test::start_gyrod(dir, "serial:" + link + ",115200,format=hyperimu,rate=200", {"--config", "/dev/null"});
+    auto c = test::connect_gyrod(dir);
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::this_thread::sleep_for(std::chrono::seconds(20));
+    test::Process phone(
+        {std::string(GYROD_TOOLS_DIR) + "/gyro-phone-sim", "--format", "hyperimu", "--to", "pty:" + link, "--seconds",
+         "40", "--sim=sim:seed=5,rate=200", "--unplug-at", "3", "--unplug-for", "14"},
+        dir / "phone.log");
+    const double first_s = seconds_from_appearance_to_rate(c, link, 10);
+    INFO(test::read_file(dir / "log") << test::read_file(dir / "phone.log"));
+    CHECK(first_s < 2.0);
+    while (::access(link.c_str(), F_OK) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    for (;;) {  // the lines already sent before the unplug
+        auto line = c.read_line(200);
+        REQUIRE(line.ok());
+        if (!*line) break;
+    }
+    const double again_s = seconds_from_appearance_to_rate(c, link, 10);
+    INFO(test::read_file(dir / "log") << test::read_file(dir / "phone.log"));
+    CHECK(again_s < 2.0);
+    WARN("a tty appearing 20 s after start served in " << first_s << " s; one back after 14 s in " << again_s << " s");
+}
+
 TEST_CASE("phone: duplicated and reordered lines are dropped and counted, the served stream stays in order",
           "[system][phone]") {
     PhoneRun run("csv", "pty:{dir}/phone", "serial:{dir}/phone,115200,format=csv,rate=200",
