@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -318,8 +319,10 @@ DeviceStatus device_status_of(const json& d) {
     s.method = str(d, "method");
     s.rate_hz = num(d, "rate_hz");
     s.rate_measured_hz = num(d, "rate_measured_hz");
-    vec3(d, "bias", s.bias);
-    vec3(d, "bias_sigma", s.bias_sigma);
+    // null before any data: no estimate, so an unknown bias and an infinite sigma.
+    if (!vec3(d, "bias", s.bias)) s.bias[0] = s.bias[1] = s.bias[2] = std::numeric_limits<double>::quiet_NaN();
+    if (!vec3(d, "bias_sigma", s.bias_sigma))
+        s.bias_sigma[0] = s.bias_sigma[1] = s.bias_sigma[2] = std::numeric_limits<double>::infinity();
     s.still = d.contains("still") && d["still"].is_boolean() && d["still"].get<bool>();
     s.still_s = num(d, "still_s");
     s.calib_window_s = num(d, "calib_window_s");
@@ -499,8 +502,13 @@ Status Client::wait_for_state(const std::string& device, const std::string& stat
         auto s = status(device);
         if (!s.ok()) return s.error();
         bool reached = !s->devices.empty();
-        for (const auto& d : s->devices)
-            reached = reached && (calibrated ? is_calibrated_state(d.state) : d.state == state);
+        for (const auto& d : s->devices) {
+            const bool there = calibrated ? is_calibrated_state(d.state) : d.state == state;
+            // A replay that finished serves nothing more: it cannot get there.
+            if (!there && d.state == "ended")
+                return Error{Errc::refused, 0, d.id + " has ended (its recording is over); it will not be " + state};
+            reached = reached && there;
+        }
         if (reached) return Ok{};
         if (std::chrono::steady_clock::now() >= until) {
             char msg[256];

@@ -1,8 +1,12 @@
 #include "daemon/config.h"
 
+#include <dirent.h>
+
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <sstream>
 #include <type_traits>
@@ -109,7 +113,24 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
     app.add_flag("-v,--verbose", f.verbose, "debug logging");
     app.add_option("--debug", f.debug,
-                   "debug logging for these categories only: daemon, server, state, gpio, iio, phone, file or all");
+                   "debug logging for these categories only: daemon, server, state, gpio, iio, phone, file or all")
+        ->check([](const std::string& v) -> std::string {
+            std::string valid, unknown;
+            for (const char* c : kDebugCategories) valid += std::string(valid.empty() ? "" : ", ") + c;
+            for (size_t pos = 0; pos <= v.size();) {
+                size_t end = v.find_first_of(", ", pos);
+                if (end == std::string::npos) end = v.size();
+                const std::string name = v.substr(pos, end - pos);
+                pos = end + 1;
+                if (name.empty()) continue;
+                bool known = false;
+                for (const char* c : kDebugCategories) known = known || name == c;
+                if (!known) unknown += (unknown.empty() ? "" : ", ") + name;
+            }
+            if (!unknown.empty()) return "unknown debug category " + unknown + " (the categories: " + valid + ")";
+            if (trim(v, ", ").empty()) return "no debug category given (the categories: " + valid + ")";
+            return std::string();
+        });
 }
 
 bool is_startup_only(std::string_view key) {
@@ -118,31 +139,70 @@ bool is_startup_only(std::string_view key) {
 
 // The effective configuration in the config file's own format, so the output
 // can be saved as gyrod.conf and read back.
-std::string format_config(const CLI::App& app, const std::vector<std::string>& sources) {
+// Each value is followed by where it came from ("# file:line", "# command
+// line", "# default").
+struct Origins {
+    std::map<std::string, std::string> of_key;         // key -> the origin of its last value
+    std::map<std::string, std::string> of_list_value;  // "source=URI" -> its origin
+};
+
+Origins origins_of(const std::vector<std::string>& file_words, const std::vector<std::string>& word_origins,
+                   const std::vector<std::string>& cli_args) {
+    Origins o;
+    auto note = [&o](const std::string& word, const std::string& origin) {
+        if (word.rfind("--", 0) != 0) return;
+        const size_t eq = word.find('=');
+        const std::string key = word.substr(2, eq == std::string::npos ? std::string::npos : eq - 2);
+        o.of_key[key] = origin;
+        if (eq != std::string::npos) o.of_list_value[key + "=" + word.substr(eq + 1)] = origin;
+    };
+    for (size_t i = 0; i < file_words.size(); ++i)
+        note(file_words[i], i < word_origins.size() ? word_origins[i] : std::string("config file"));
+    for (size_t i = 0; i < cli_args.size(); ++i) {
+        std::string w = cli_args[i];
+        // "--key value": the value is the next word.
+        if (w.rfind("--", 0) == 0 && w.find('=') == std::string::npos && i + 1 < cli_args.size() &&
+            cli_args[i + 1].rfind("-", 0) != 0)
+            w += "=" + cli_args[i + 1];
+        note(w, "command line");
+    }
+    return o;
+}
+
+std::string format_config(const CLI::App& app, const std::vector<std::string>& sources, const Origins& origins) {
     std::string out = std::string("# gyrod ") + kRelease + " effective configuration\n";
-    auto line = [&out](const std::string& key, const std::string& value) {
+    auto line = [&out](const std::string& key, const std::string& value, const std::string& origin) {
         // '#' would start a comment, and a line cannot hold a newline.
         if (value.find_first_of("#\n\r") != std::string::npos)
             out += "# " + key + ": the value cannot be written in a config file\n";
         else
-            out += key + " = " + value + "\n";
+            out += key + " = " + value + "  # " + origin + "\n";
     };
-    for (const std::string& s : sources) line("source", s);
+    auto list_origin = [&origins](const std::string& key, const std::string& value) {
+        const auto it = origins.of_list_value.find(key + "=" + value);
+        return it == origins.of_list_value.end() ? std::string("command line") : it->second;
+    };
+    if (sources.empty()) out += "# source =   (none: gyrod will not start)\n";
+    for (const std::string& s : sources) line("source", s, list_origin("source", s));
     if (const CLI::Option* v = app.get_option_no_throw("--virtual"))
-        for (const std::string& s : v->results()) line("virtual", s);
+        for (const std::string& s : v->results()) line("virtual", s, list_origin("virtual", s));
     for (const CLI::Option* o : app.get_options()) {
         if (o->get_lnames().empty()) continue;
         const std::string& name = o->get_lnames().front();
         if (name == "source" || name == "virtual" || is_startup_only(name)) continue;
+        const auto found = origins.of_key.find(name);
+        const std::string origin = o->count() == 0                 ? "default"
+                                   : found == origins.of_key.end() ? "command line"
+                                                                   : found->second;
         if (o->get_expected_max() == 0) {
-            out += name + " = " + (o->count() > 0 ? "true" : "false") + "\n";
+            out += name + " = " + (o->count() > 0 ? "true" : "false") + "  # " + origin + "\n";
             continue;
         }
         const std::string value = o->count() > 0 ? o->results().back() : o->get_default_str();
         if (value.empty())
             out += "# " + name + " =   (unset)\n";
         else
-            line(name, value);
+            line(name, value, origin);
     }
     return out;
 }
@@ -170,8 +230,9 @@ Startup fail(std::string message) {
 
 }  // namespace
 
-Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words) {
-    std::vector<std::string> out;
+Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words,
+                         std::vector<std::string>* origins) {
+    std::vector<std::string> out, out_origins;
     // One scratch parser checks each line alone (CLI11 clears it per parse).
     DaemonOptions scratch;
     Flags scratch_flags;
@@ -221,13 +282,16 @@ Status parse_config_text(std::string_view text, const std::string& origin, std::
             check.parse(args);
         } catch (const CLI::Error& e) { return where(e.what()); }
         out.push_back(std::move(word));
+        out_origins.push_back(origin + ":" + std::to_string(no));
     }
     words.insert(words.end(), out.begin(), out.end());
+    if (origins) origins->insert(origins->end(), out_origins.begin(), out_origins.end());
     return Ok{};
 }
 
-Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words) {
-    if (path == "/dev/null") return Ok{};  // the usual way to say "no config file"
+namespace {
+Status read_one_config_file(const std::string& path, bool required, std::vector<std::string>& words,
+                            std::vector<std::string>* origins) {
     auto text = read_file(path, kMaxConfigFileBytes, "config file");
     if (!text.ok()) {
         const int code = text.error().code;
@@ -236,11 +300,44 @@ Status read_config_file(const std::string& path, bool required, std::vector<std:
         if (code == EINVAL || code == EFBIG) return text.error();
         return make_error(code, path + ": cannot open config file");
     }
-    return parse_config_text(*text, path, words);
+    return parse_config_text(*text, path, words, origins);
+}
+
+// The *.conf names in dir, sorted; none when dir is missing.
+Result<std::vector<std::string>> drop_in_names(const std::string& dir) {
+    std::vector<std::string> names;
+    DIR* d = ::opendir(dir.c_str());
+    if (!d) {
+        if (errno == ENOENT || errno == ENOTDIR) return names;
+        return make_error(errno, dir + ": cannot read the drop-in directory: " + std::strerror(errno));
+    }
+    while (const dirent* e = ::readdir(d)) {
+        const std::string_view name = e->d_name;
+        if (name.size() > 5 && name.substr(name.size() - 5) == ".conf" && name.front() != '.') names.emplace_back(name);
+    }
+    ::closedir(d);
+    std::sort(names.begin(), names.end());
+    return names;
+}
+}  // namespace
+
+Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words,
+                        std::vector<std::string>* origins) {
+    if (path == "/dev/null") return Ok{};       // the usual way to say "no config file"
+    std::vector<std::string> all, all_origins;  // nothing is appended unless every file parses
+    if (auto st = read_one_config_file(path, required, all, &all_origins); !st.ok()) return st;
+    const std::string dir = path + ".d";
+    auto names = drop_in_names(dir);
+    if (!names.ok()) return names.error();
+    for (const std::string& name : *names)
+        if (auto st = read_one_config_file(dir + "/" + name, true, all, &all_origins); !st.ok()) return st;
+    words.insert(words.end(), all.begin(), all.end());
+    if (origins) origins->insert(origins->end(), all_origins.begin(), all_origins.end());
+    return Ok{};
 }
 
 Startup parse_options(const std::vector<std::string>& file_words, const std::vector<std::string>& cli_args,
-                      DaemonOptions& options, StartupFlags& flags) {
+                      DaemonOptions& options, StartupFlags& flags, const std::vector<std::string>& word_origins) {
     Flags f;
     CLI::App app{"gyrod - IMU gyro bias calibration daemon", "gyrod"};
     app.set_version_flag("--version", std::string("gyrod ") + kRelease);
@@ -276,7 +373,7 @@ Startup parse_options(const std::vector<std::string>& file_words, const std::vec
     flags.debug_categories = f.debug;
     flags.print_config = f.print_config;
     if (f.print_config) {
-        s.output = format_config(app, options.sources);
+        s.output = format_config(app, options.sources, origins_of(file_words, word_origins, cli_args));
         return s;
     }
     s.run = true;
@@ -301,9 +398,18 @@ ConfigSource config_source(int argc, const char* const* argv) {
 }
 
 Startup load_options(const ConfigSource& source, DaemonOptions& options, StartupFlags& flags) {
-    std::vector<std::string> words;
-    if (auto st = read_config_file(source.path, source.required, words); !st.ok()) return fail(st.error().message);
-    return parse_options(words, source.cli_args, options, flags);
+    std::vector<std::string> words, origins;
+    if (auto st = read_config_file(source.path, source.required, words, &origins); !st.ok())
+        return fail(st.error().message);
+    Startup s = parse_options(words, source.cli_args, options, flags, origins);
+    if (s.run && options.sources.empty())
+        return fail("no source configured: " +
+                    (source.path == "/dev/null"
+                         ? std::string("no config file was read")
+                         : source.path + " (and " + source.path + ".d/*.conf) has no source line") +
+                    " and no --source was given. gyrod never serves simulated data unasked: name the device "
+                    "(source = iio:, source = serial:/dev/ttyACM0,format=auto, ...) or ask for source = sim:");
+    return s;
 }
 
 Startup parse_command_line(int argc, const char* const* argv, DaemonOptions& options, StartupFlags& flags) {

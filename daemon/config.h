@@ -25,11 +25,20 @@ struct StartupFlags {
 };
 
 // Config text to `--key=value` words. origin names the text in errors
-// ("/etc/gyrod/gyrod.conf:12: ..."). Nothing is appended on error.
-Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words);
+// ("/etc/gyrod/gyrod.conf:12: ..."). Nothing is appended on error. With
+// `origins`, each word's "file:line" is appended there too.
+Status parse_config_text(std::string_view text, const std::string& origin, std::vector<std::string>& words,
+                         std::vector<std::string>* origins = nullptr);
 
-// The file at path. A missing file is not an error unless required.
-Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words);
+// The file at path, then its drop-ins: path + ".d/*.conf" in name order
+// (as systemd and chrony's sourcedir), each a config file of its own whose
+// values come after the main file's, so a later one wins. A missing file is
+// not an error unless required; a missing drop-in directory never is.
+Status read_config_file(const std::string& path, bool required, std::vector<std::string>& words,
+                        std::vector<std::string>* origins = nullptr);
+
+// The --debug categories: every module that logs, and "all".
+inline constexpr const char* kDebugCategories[] = {"daemon", "server", "state", "gpio", "iio", "phone", "file", "all"};
 
 // What main does next.
 struct Startup {
@@ -47,13 +56,17 @@ struct ConfigSource {
     std::vector<std::string> cli_args;
 };
 ConfigSource config_source(int argc, const char* const* argv);
-// Reads the file (again) and parses it with the command line.
+// Reads the file and its drop-ins (again) and parses them with the command
+// line. No source at all is an error that names the file: gyrod never falls
+// back to simulated data.
 Startup load_options(const ConfigSource& source, DaemonOptions& options, StartupFlags& flags);
 
 // file_words (from the config file) then cli_args (argv without the program
 // name). --source on the command line replaces the file's sources.
+// word_origins, when given, is parallel to file_words: --print-config then
+// shows where each value came from.
 Startup parse_options(const std::vector<std::string>& file_words, const std::vector<std::string>& cli_args,
-                      DaemonOptions& options, StartupFlags& flags);
+                      DaemonOptions& options, StartupFlags& flags, const std::vector<std::string>& word_origins = {});
 
 // The whole startup: finds --config in argv, reads that file (or the default
 // one when present), then parses both.

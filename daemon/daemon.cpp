@@ -606,6 +606,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
         ds.rate_measured_hz = d.stats.rate_measured_hz();
         ds.state = d.served_state();
         ds.estimate = d.estimate();
+        ds.has_estimate = d.cal != nullptr;
         ds.samples = d.stats.samples();
         ds.gaps = d.stats.gaps();
         ds.nonfinite = d.stats.nonfinite();

@@ -36,9 +36,9 @@ struct StateOptions {
 };
 
 struct DaemonOptions {
-    std::vector<std::string> sources = {"sim:"};  // one source URI per device
-    std::vector<std::string> virtuals;            // NAME=dev1,dev2,...[,weights=auto|equal] (docs/arrays.md)
-    ArrayOptions array;                           // how virtual devices fuse and judge their members
+    std::vector<std::string> sources;   // one source URI per device; none is a startup error
+    std::vector<std::string> virtuals;  // NAME=dev1,dev2,...[,weights=auto|equal] (docs/arrays.md)
+    ArrayOptions array;                 // how virtual devices fuse and judge their members
     ServerOptions server;
     StateOptions state;
     CalibratorOptions calibrator;

@@ -120,6 +120,7 @@ struct DeviceStatus {
     double rate_measured_hz = 0;
     std::string_view state;  // the served state, "no-data" included
     BiasEstimate estimate;
+    bool has_estimate = true;  // false before any data: bias and bias_sigma go out as null
     uint64_t samples = 0, gaps = 0, nonfinite = 0, absurd = 0, out_of_time = 0, read_errors = 0;
     SourceHealth health;
     bool has_temp = false;

@@ -154,6 +154,7 @@ DeviceStatus VirtualDevice::status() const {
     ds.summary = summary();
     ds.estimate = estimate();
     ds.state = fusion && fusion->healthy() > 0 ? to_string(state) : std::string_view("no-data");
+    ds.has_estimate = fusion && fusion->healthy() > 0;
     ds.samples = samples;
     ds.health.connected = fusion && fusion->healthy() > 0;
     for (size_t k = 0; k < spec.members.size(); ++k) {

@@ -162,3 +162,83 @@ TEST_CASE("replay: checked-in recordings through gyrod match their expected outp
         }
     }
 }
+
+TEST_CASE("a file: replay that ends says so (state ended, a DEVICE event), and loop=1 repeats it", "[system][replay]") {
+    const std::string csv = kReplayDir + "/still-move-still.csv";  // 8 s at 100 Hz
+    SECTION("once") {
+        test::TempDir dir;
+        auto p = test::start_gyrod(dir, "file:" + csv + ",speed=4", {"--config", "/dev/null"});
+        auto c = test::connect_gyrod(dir);
+        REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+        std::string ended;
+        for (int i = 0; i < 20000 && ended.empty(); ++i) {
+            auto line = c.read_line(10000);
+            REQUIRE(line.ok());
+            REQUIRE(*line);
+            if (client::line_class(**line) == "DEVICE" && (*line)->find("\"ended\"") != std::string::npos)
+                ended = **line;
+        }
+        INFO(test::read_file(dir / "log"));
+        REQUIRE(!ended.empty());
+        const auto e = nlohmann::json::parse(ended);
+        CHECK(e["device"] == "file-still-move-still.csv");
+        REQUIRE(c.send(R"({"cmd":"status"})").ok());
+        nlohmann::json s;
+        for (int i = 0; i < 50 && s.is_null(); ++i) {
+            auto line = c.read_line(2000);
+            REQUIRE((line.ok() && *line));
+            if (client::line_class(**line) == "STATUS") s = nlohmann::json::parse(**line);
+        }
+        INFO(s.dump());
+        CHECK(s["devices"][0]["state"] == "ended");
+        CHECK(s["devices"][0]["source_health"]["connected"] == false);
+        CHECK(s["devices"][0]["source_health"]["last_error"] == "the recording ended");
+        CHECK(s["devices"][0]["bias_sigma"].is_array());  // the calibration it reached is still reported
+        // And gyroctl wait knows it cannot get there any more.
+        CHECK(test::run_tool(
+                  {std::string(GYROD_TOOLS_DIR) + "/gyroctl", "--socket", dir / "s", "wait", "--timeout", "20"},
+                  dir / "wait") == 1);
+        CHECK(test::read_file(dir / "wait").find("has ended") != std::string::npos);
+    }
+    SECTION("loop=1") {
+        test::TempDir dir;
+        auto p = test::start_gyrod(dir, "file:" + csv + ",speed=8,loop=1", {"--config", "/dev/null"});
+        auto c = test::connect_gyrod(dir);
+        double loops = 0;
+        for (int i = 0; i < 100 && loops < 2; ++i) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(200));
+            REQUIRE(c.send(R"({"cmd":"status"})").ok());
+            for (;;) {
+                auto line = c.read_line(2000);
+                REQUIRE((line.ok() && *line));
+                if (client::line_class(**line) != "STATUS") continue;
+                const auto s = nlohmann::json::parse(**line);
+                CHECK(s["devices"][0]["state"] != "ended");
+                loops = s["devices"][0]["source_health"].value("loops_played", 0.0);
+                break;
+            }
+        }
+        CHECK(loops >= 2);
+    }
+}
+
+TEST_CASE("a device without data has no bias and no sigma (null), not a sigma of 0", "[system][replay]") {
+    test::TempDir dir;
+    auto p = test::start_gyrod(dir, "serial:" + (dir / "not-yet") + ",format=hyperimu", {"--config", "/dev/null"});
+    auto c = test::connect_gyrod(dir);
+    REQUIRE(c.send(R"({"cmd":"status"})").ok());
+    auto line = c.read_line(3000);
+    REQUIRE((line.ok() && *line));
+    const auto s = nlohmann::json::parse(**line);
+    INFO(s.dump());
+    CHECK(s["devices"][0]["state"] == "no-data");
+    CHECK(s["devices"][0]["bias"].is_null());
+    CHECK(s["devices"][0]["bias_sigma"].is_null());
+    CHECK(s["devices"][0]["noise_density_rad_s_sqrt_hz"].is_null());
+    // The library reads it as unknown: an infinite sigma.
+    auto client = client::Client::connect(dir / "s");
+    REQUIRE(client.ok());
+    auto st = client->status();
+    REQUIRE(st.ok());
+    CHECK(std::isinf(st->devices[0].bias_sigma[0]));
+}

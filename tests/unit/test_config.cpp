@@ -96,9 +96,10 @@ TEST_CASE("gyrod --print-config prints a config file that reads back to the same
     const Startup first = parse_options(words, {"--print-config", "--socket", "/tmp/x#y"}, options, flags);
     REQUIRE_FALSE(first.run);
     CHECK(first.exit_code == 0);
-    CHECK(first.output.find("\ncalib-window = 2.5\n") != std::string::npos);
-    CHECK(first.output.find("\ngpio-led = !gpiochip0:4\n") != std::string::npos);
-    CHECK(first.output.find("\nno-cnn = true\n") != std::string::npos);
+    CHECK(first.output.find("\ncalib-window = 2.5  # config file\n") != std::string::npos);
+    CHECK(first.output.find("\ngpio-led = !gpiochip0:4  # config file\n") != std::string::npos);
+    CHECK(first.output.find("\nno-cnn = true  # config file\n") != std::string::npos);
+    CHECK(first.output.find("\nmax-clients = 64  # default\n") != std::string::npos);
     // '#' would start a comment: such a value is named, not mangled.
     CHECK(first.output.find("\n# socket: the value cannot be written in a config file\n") != std::string::npos);
 
@@ -107,7 +108,12 @@ TEST_CASE("gyrod --print-config prints a config file that reads back to the same
     DaemonOptions options2;
     StartupFlags flags2;
     const Startup second = parse_options(again, {"--print-config", "--socket", "/tmp/x#y"}, options2, flags2);
-    CHECK(second.output == first.output);
+    // The same values; only the origins differ (the file, not the command line).
+    const auto values = [](std::string text) {
+        for (size_t p; (p = text.find("  # ")) != std::string::npos;) text.erase(p, text.find('\n', p) - p);
+        return text;
+    };
+    CHECK(values(second.output) == values(first.output));
 }
 
 TEST_CASE("gyrod --help and --version exit 0 with their text", "[unit][config]") {

@@ -140,9 +140,10 @@ struct DeviceInfo {
 };
 
 struct DeviceStatus {
-    std::string id, source, state, method;  // state "no-data" while a device has none
+    std::string id, source, state, method;  // state "no-data" while a device has none, "ended" after a replay
     double rate_hz = 0, rate_measured_hz = 0;
-    double bias[3] = {0, 0, 0}, bias_sigma[3] = {0, 0, 0};  // rad/s
+    // rad/s; before any data there is no estimate: bias NaN, bias_sigma +infinity.
+    double bias[3] = {0, 0, 0}, bias_sigma[3] = {0, 0, 0};
     bool still = false;
     double still_s = 0, calib_window_s = 0;
     uint64_t samples = 0, gaps = 0, nonfinite = 0, rejected = 0;
@@ -255,7 +256,8 @@ public:
     const ClockOffsets& clock() const { return clock_; }
 
     // Until `device` ("" = every device) is calibrated (calibrated, moving or
-    // tracking), or in `state` for wait_for_state(); Errc::timeout after timeout_s.
+    // tracking), or in `state` for wait_for_state(); Errc::timeout after timeout_s,
+    // Errc::refused at once for an unknown device or one whose replay ended.
     Status wait_calibrated(const std::string& device, double timeout_s);
     Status wait_for_state(const std::string& device, const std::string& state, double timeout_s);
 

@@ -16,6 +16,7 @@ subclasses; units are SI (rad/s, ns of CLOCK_MONOTONIC).
 import collections
 import dataclasses
 import json
+import math
 import select
 import socket as _socket
 import struct
@@ -242,8 +243,10 @@ def _device_status_of(d: dict) -> DeviceStatus:
     health = d.get("source_health") or {}
     return DeviceStatus(device=d.get("device", ""), source=d.get("source", ""), state=d.get("state", ""),
                         method=d.get("method", ""), rate_hz=float(d.get("rate_hz", 0)),
-                        rate_measured_hz=float(d.get("rate_measured_hz", 0)), bias=_vec(d.get("bias")),
-                        bias_sigma=_vec(d.get("bias_sigma")), still=bool(d.get("still", False)),
+                        rate_measured_hz=float(d.get("rate_measured_hz", 0)),
+                        # null before any data: no estimate, an unknown bias and an infinite sigma
+                        bias=_vec(d.get("bias"), (math.nan,) * 3),
+                        bias_sigma=_vec(d.get("bias_sigma"), (math.inf,) * 3), still=bool(d.get("still", False)),
                         still_s=float(d.get("still_s", 0)), samples=int(d.get("samples", 0)),
                         gaps=int(d.get("gaps", 0)), connected=bool(health.get("connected", False)),
                         last_error=str(health.get("last_error", "")), raw=d)
