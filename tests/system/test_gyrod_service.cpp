@@ -186,27 +186,100 @@ TEST_CASE("moving and tracking changes are logged at most once per 10 s at info,
     }
 }
 
-TEST_CASE("gyroctl wait: 0 once calibrated, 1 on timeout, 2 when it cannot connect or the device is unknown",
+TEST_CASE("gyroctl: one exit-code table for every subcommand, text by default and only JSON with --json",
           "[system][service][wait]") {
     const std::string gyroctl = std::string(GYROD_TOOLS_DIR) + "/gyroctl";
     test::TempDir dir;
     auto p = test::start_gyrod(dir, "sim:seed=68", {"--config", "/dev/null"});
     { auto c = test::connect_gyrod(dir); }
+    int n = 0;
+    // Runs gyroctl on this gyrod; its exit code, and its stdout and stderr in `out`.
+    std::string out;
+    auto run = [&](std::vector<std::string> args, double timeout_s = 30) {
+        args.insert(args.begin(), {gyroctl, "--socket", dir / "s"});
+        const std::string log = dir / ("run" + std::to_string(++n));
+        const int code = test::run_tool(args, log, timeout_s);
+        out = test::read_file(log);
+        return code;
+    };
     const auto t0 = Clock::now();
-    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--state", "calibrated", "--timeout", "20"},
-                         dir / "w1") == 0);
+    CHECK(run({"wait", "--state", "calibrated", "--timeout", "20"}) == 0);
     CHECK(std::chrono::duration<double>(Clock::now() - t0).count() < 15);
-    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "sim-sim0-s68", "--timeout", "5"},
-                         dir / "w2") == 0);
-    CHECK(test::run_tool({gyroctl, "--socket", dir / "s", "wait", "--device", "nope", "--timeout", "5"}, dir / "w3") ==
-          2);
+    CHECK(run({"wait", "--device", "sim-sim0-s68", "--timeout", "5"}) == 0);
+
+    // 1: the condition is not met. An unknown device fails at once, for wait as for watch.
+    const auto t1 = Clock::now();
+    CHECK(run({"wait", "--device", "nope", "--timeout", "20"}) == 1);
+    CHECK(std::chrono::duration<double>(Clock::now() - t1).count() < 10);
+    CHECK(run({"watch", "--device", "nope", "--count", "1"}) == 1);
+    CHECK(run({"recalibrate", "--device", "nope"}) == 1);
+    // 2: no gyrod there.
     CHECK(test::run_tool({gyroctl, "--socket", dir / "nothing-here", "wait", "--timeout", "1"}, dir / "w4") == 2);
+    CHECK(test::run_tool({gyroctl, "--socket", dir / "nothing-here", "status"}, dir / "w5") == 2);
+    // 64: usage, before anything is asked of gyrod.
+    for (const std::vector<std::string>& bad : std::vector<std::vector<std::string>>{{"wait", "--state", "bogus"},
+                                                                                     {"watch", "--rate", "-3"},
+                                                                                     {"watch", "--rate", "nan"},
+                                                                                     {"watch", "--count", "-1"},
+                                                                                     {"watch", "--count", "0"},
+                                                                                     {"wait", "--timeout", "-1"},
+                                                                                     {"frobnicate"}}) {
+        const auto t = Clock::now();
+        INFO(bad[0] << " " << (bad.size() > 1 ? bad[1] + " " + bad[2] : ""));
+        CHECK(run(bad) == 64);
+        CHECK(std::chrono::duration<double>(Clock::now() - t).count() < 5);
+    }
+
+    // Text without --json: no raw JSON, and a status that counts in words.
+    CHECK(run({"devices"}) == 0);
+    CHECK(out.rfind("DEVICE ", 0) == 0);
+    CHECK(out.find("sim-sim0-s68") != std::string::npos);
+    CHECK(out.find('{') == std::string::npos);
+    CHECK(run({"recalibrate"}) == 0);
+    CHECK(out == "recalibrating sim-sim0-s68\n");
+    CHECK(run({"status"}) == 0);
+    CHECK(out.find(" 1 client,") != std::string::npos);
+    CHECK(run({"watch", "--raw", "--count", "3"}) == 0);
+    CHECK(out.find("raw [") != std::string::npos);
+    CHECK(out.find("rad/s  bias") == std::string::npos);  // one unit per line: mrad/s
+
+    // --json: exactly the answer, every line of it JSON.
+    for (const std::vector<std::string>& cmd :
+         std::vector<std::vector<std::string>>{{"status"}, {"devices"}, {"watch", "--count", "3"}, {"wait"}}) {
+        std::vector<std::string> args = {"--json"};
+        args.insert(args.end(), cmd.begin(), cmd.end());
+        INFO(cmd[0]);
+        CHECK(run(args) == 0);
+        INFO(out);
+        std::istringstream lines(out);
+        int count = 0;
+        for (std::string line; std::getline(lines, line); ++count) {
+            const auto j = nlohmann::json::parse(line, nullptr, false);
+            CHECK(j.is_object());
+            CHECK(j.value("class", "") != "VERSION");
+        }
+        CHECK(count >= 1);
+    }
+    // state export --json is a file that state import takes back.
+    bool exported = false;
+    for (int i = 0; i < 50 && !exported; ++i) {
+        exported = run({"--json", "state", "export", "--device", "sim-sim0-s68"}) == 0;
+        if (!exported) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    REQUIRE(exported);
+    std::ofstream(dir / "f.json") << out;
+    CHECK(nlohmann::json::parse(out, nullptr, false).is_object());
+    CHECK(run({"state", "import", dir / "f.json"}) == 0);
+    std::ofstream(dir / "bad.json") << "[1, 2]";
+    CHECK(run({"state", "import", dir / "bad.json"}) == 65);
+    CHECK(run({"state", "import", dir / "missing.json"}) == 66);
+
     test::TempDir moving;
     auto m = test::start_gyrod(moving, "sim:seed=69,scenario=rotate:1000:0.5:z", {"--config", "/dev/null"});
     { auto c = test::connect_gyrod(moving); }
-    const auto t1 = Clock::now();
+    const auto t2 = Clock::now();
     CHECK(test::run_tool({gyroctl, "--socket", moving / "s", "wait", "--timeout", "1.5"}, moving / "w5") == 1);
-    CHECK(std::chrono::duration<double>(Clock::now() - t1).count() >= 1.4);
+    CHECK(std::chrono::duration<double>(Clock::now() - t2).count() >= 1.4);
     INFO(test::read_file(moving / "w5"));
     CHECK(test::read_file(moving / "w5").find("timed out") != std::string::npos);
 }
