@@ -1,9 +1,12 @@
 # Man pages, from scdoc sources: gyrod(8), gyroctl(1), gyrod.conf(5),
-# gyrod-protocol(7), gyrod-exporter(1). Built into build/man/manN/ (so `man -M build/man gyrod`
-# and the unit's Documentation= find them) and installed under share/man.
+# gyrod-protocol(7), gyrod-exporter(1) and one per tool (gyro-sim(1), ...).
+# Built into build/man/manN/ (so `man -M build/man gyrod` and the unit's
+# Documentation= find them) and installed under share/man.
 find_program(SCDOC scdoc REQUIRED)
 include(GNUInstallDirs)
-set(pages gyrod.8 gyroctl.1 gyrod.conf.5 gyrod-protocol.7 gyrod-exporter.1)
+set(pages gyrod.8 gyroctl.1 gyrod.conf.5 gyrod-protocol.7 gyrod-exporter.1
+  gyro-sim.1 gyro-allan.1 gyro-eval.1 gyro-train.1 gyro-fake-iio.1 gyro-phone-sim.1
+  gyro-bench.1 gyro-iio-bench.1 gyro-cnn-bench.1)
 set(outputs)
 foreach(page ${pages})
   string(REGEX MATCH "[0-9]$" section ${page})

@@ -56,3 +56,5 @@ endforeach()
 
 # gyrod-exporter: Python, on the gyrod package and python3-prometheus-client.
 install(PROGRAMS exporter/gyrod-exporter DESTINATION bin COMPONENT exporter)
+# Bash completion (bash-completion's layout: one file per command, loaded on demand).
+install(FILES completion/gyrod completion/gyroctl DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions)

@@ -1,8 +1,10 @@
 // The man pages keep up with the programs: every option --help lists is on
 // its page, every config key in gyrod.conf(5), every request in gyrod-protocol(7).
 #include <catch2/catch.hpp>
+#include <fstream>
 #include <regex>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "gyrod/version.h"
@@ -74,6 +76,20 @@ TEST_CASE("man: every gyroctl command and option is in gyroctl(1)", "[system][ma
     }
 }
 
+TEST_CASE("man: every installed tool has its page, with every option --help lists", "[system][man]") {
+    const std::string tools = GYROD_TOOLS_DIR;
+    for (const char* name : {"gyro-sim", "gyro-allan", "gyro-eval", "gyro-train", "gyro-fake-iio", "gyro-phone-sim",
+                             "gyro-bench", "gyro-iio-bench", "gyro-cnn-bench"}) {
+        INFO(name);
+        const std::string man1 = page(std::string(name) + ".1");
+        CHECK(man1.rfind(std::string(name) + "(1)\n", 0) == 0);
+        for (const std::string& o : long_options(help_of({tools + "/" + name, "--help"}))) {
+            INFO(name << " --" << o);
+            CHECK(man1.find("*--" + o + "*") != std::string::npos);
+        }
+    }
+}
+
 TEST_CASE("man: every request gyrod parses is in gyrod-protocol(7)", "[system][man]") {
     const std::string man7 = page("gyrod-protocol.7");
     // The ERROR for an unknown command lists them all.
@@ -135,4 +151,56 @@ TEST_CASE("debian/changelog's version is the project's version", "[system][man]"
     // A Debian revision (-1) may follow; the upstream part is the project's.
     const std::string version = changelog.substr(open + 1, close - open - 1);
     CHECK(version.substr(0, version.find('-')) == GYROD_VERSION);
+}
+
+namespace {
+// What the bash completion offers for `words` (the last is the one being completed).
+std::string complete(const std::string& file, const std::string& command, const std::vector<std::string>& words) {
+    test::TempDir dir;
+    std::string script = "source '" + file + "'\nCOMP_WORDS=(" + command;
+    for (const auto& w : words) script += " '" + w + "'";
+    script +=
+        ")\nCOMP_CWORD=" + std::to_string(words.size()) + "\n_" + command + "\nprintf '%s\\n' \"${COMPREPLY[@]}\"\n";
+    std::ofstream(dir / "t.sh") << script;
+    test::Process p({"/bin/bash", "--norc", dir / "t.sh"}, dir / "out");
+    for (int i = 0; i < 250 && p.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    CHECK(p.stop() == 0);
+    return test::read_file(dir / "out");
+}
+}  // namespace
+
+TEST_CASE("bash completion knows every gyrod option and every gyroctl command and option", "[system][man]") {
+    const std::string dir = std::string(GYROD_SOURCE_DIR) + "/tools/completion/";
+    const std::string gyrod = test::read_file(dir + "gyrod"), gyroctl_text = test::read_file(dir + "gyroctl");
+    const std::string help = help_of({GYROD_BIN, "--help"});
+    for (const std::string& o : long_options(help)) {
+        INFO("gyrod --" << o);
+        CHECK(std::regex_search(gyrod, std::regex("--" + o + "[\\s\"]")));
+    }
+    // The schemes --source offers are those gyrod registers.
+    std::smatch m;
+    REQUIRE(std::regex_search(help, m, std::regex("repeatable \\(([a-z:, -]+)")));
+    std::string schemes = m[1];
+    for (size_t p; (p = schemes.find(", ")) != std::string::npos;) schemes.replace(p, 2, " ");
+    for (std::istringstream in(schemes); in >> schemes;) {
+        INFO(schemes);
+        CHECK(std::regex_search(gyrod, std::regex("[\\s\"]" + schemes + "[\\s\"]")));
+    }
+    const std::string gyroctl = std::string(GYROD_TOOLS_DIR) + "/gyroctl";
+    for (const std::string& o : long_options(help_of({gyroctl, "--help"})))
+        CHECK(gyroctl_text.find("--" + o) != std::string::npos);
+    for (const char* c : {"watch", "record", "status", "devices", "recalibrate", "reload", "wait", "state"}) {
+        INFO(c);
+        CHECK(gyroctl_text.find(std::string(" ") + c) != std::string::npos);
+        for (const std::string& o : long_options(help_of({gyroctl, c, "--help"}))) {
+            INFO(c << " --" << o);
+            CHECK(gyroctl_text.find("--" + o) != std::string::npos);
+        }
+    }
+    // And it runs: what bash offers.
+    CHECK(complete(dir + "gyroctl", "gyroctl", {"wa"}) == "watch\nwait\n");
+    CHECK(complete(dir + "gyroctl", "gyroctl", {"wait", "--state", "cal"}) == "calibrated\ncalibrating\n");
+    CHECK(complete(dir + "gyroctl", "gyroctl", {"state", "ex"}) == "export\n");
+    CHECK(complete(dir + "gyrod", "gyrod", {"--debug", "i"}) == "iio\n");
+    CHECK(complete(dir + "gyrod", "gyrod", {"--calib"}) == "--calib-window\n");
 }

@@ -1,0 +1,91 @@
+gyro-eval(1)
+
+# NAME
+
+gyro-eval - bias RMSE against window length, in the form of the method paper's Table I
+
+# SYNOPSIS
+
+*gyro-eval* [*--methods* _M_...] [*--windows* _T_...] [*--json*] _RECORDING_...
+
+*gyro-eval* *--sim* _N_ [*--sim-source* _URI_] [*--sim-seconds* _S_] ...
+
+# DESCRIPTION
+
+*gyro-eval* scores gyrod's bias estimators on still recordings (CSV, as
+*file:* reads them) or on simulated boots of one device. For each window
+length T it estimates the bias from the first T seconds with each method and
+compares it with the label (the mean of the whole recording, or of its first
+*--label-seconds*; a simulated boot's true bias). It prints the RMSE per
+method and T, the ratio γ against the plain mean, and the heading drift a
+residual bias gives over *--drift-horizon*.
+
+# OPTIONS
+
+_RECORDING_...
+	CSV recordings; in boot order with *--prior-boots*.
+
+*--methods* _M_...
+	The estimators: *mean* (the window mean), *median* (per axis), *huber*
+	(a Huber M-estimate), *kalman* (the prior fused with the window mean),
+	*cnn* (the CNN on the window) and *fused* (the CNN fused with the prior).
+	Default: mean median huber kalman.
+
+*--windows* _T_...
+	Window lengths T in seconds (default 1 3 6 10).
+
+*--weights* _FILE_
+	The CNN weight file for cnn and fused (default: the installed one).
+
+*--sim* _N_
+	Evaluate N simulated boots of one device instead of files.
+
+*--sim-seconds* _S_
+	Length of each simulated boot (default 120).
+
+*--sim-source* _URI_
+	The *sim:* URI of the simulated device; *boot=* is set per boot.
+
+*--sim-label-mean*
+	Score simulated boots against their long-window mean, as files are, not
+	against the truth.
+
+*--label-seconds* _S_
+	The label is the mean of the first S seconds (default: the whole recording).
+
+*--prior-boots* _K_
+	Give each boot the prior the K boots before it would leave in gyrod's state.
+
+*--min-prior-boots* _K_
+	Score only boots with at least K earlier ones.
+
+*--drift-horizon* _S_
+	Heading drift: the corrected rate integrated this long after each window
+	(default 60).
+
+*--array*
+	The recordings are simultaneous members of one array: score the virtual
+	gyro (weighted members) beside a single IMU.
+
+*--plot* _FILE_
+	Also draw RMSE and heading drift against T (log-log) into this SVG file.
+
+*--convergence* _FILE_ _RECORDING_
+	Draw the bias gyrod serves ± sigma over RECORDING, still spans shaded,
+	into the SVG FILE, and exit.
+
+*--json*
+	One JSON object instead of the table.
+
+*--version*, *-h*, *--help*
+	The version, or this summary.
+
+# EXIT STATUS
+
+0 done. Anything else is a failure, its reason on standard error: a
+recording, weight file or output that cannot be used, or a usage error
+(the code CLI11 gives it).
+
+# SEE ALSO
+
+*gyro-sim*(1), *gyro-train*(1), *gyro-allan*(1), *gyrod*(8)
