@@ -11,6 +11,10 @@ gyroctl - watch and control gyrod
 # DESCRIPTION
 
 *gyroctl* talks to *gyrod*(8) over its Unix socket (*gyrod-protocol*(7)).
+Without *--json* every command prints text for people, in a stable layout
+(figures in mrad/s, one unit per line); with *--json* it prints exactly the
+command's answer for programs, one JSON document or JSON lines, and nothing
+else, as *chronyc -c* does for chronyc.
 
 # OPTIONS
 
@@ -24,15 +28,21 @@ gyroctl - watch and control gyrod
 	gyrod's socket (default /run/gyrod/gyrod.sock).
 
 *--json*
-	Print the protocol's lines as they come instead of text.
+	Print the answer as JSON: *status*, *devices*, *recalibrate* and *reload*
+	the reply line (STATUS, DEVICES, RECALIBRATE, RELOAD); *watch* RATE and
+	DEVICE lines; *wait* one WAIT object (*reached*, *state*, *message*);
+	*state show* one object per device; *state export* the file that *state
+	import* takes back; *state import* and *state forget* an IMPORT or FORGET
+	object. A refused request prints its ERROR line.
 
 # COMMANDS
 
 *watch* [*--rate* _HZ_] [*--raw*] [*--device* _ID_] [*--count* _N_] [*--seconds* _S_]
 	Stream corrected rates with the bias and its sigma, and the state changes.
-	*--rate* averages to that many lines per second; *--raw* adds the
-	uncorrected rate; *--count* and *--seconds* stop after that many lines or
-	that long.
+	*--rate* averages to that many lines per second (a number above 0);
+	*--raw* adds the uncorrected rate; *--count* (1 or more) and *--seconds*
+	(above 0) stop after that many lines or that long; without them it runs
+	until Ctrl-C.
 
 *record* *-o* _FILE_ [*--device* _ID_] [*--seconds* _S_]
 	Write what gyrod receives from a device, before any of its checks, as a
@@ -47,10 +57,12 @@ gyroctl - watch and control gyrod
 	counters, and why a device has no data.
 
 *devices*
-	The devices, their sources and rates.
+	A table of the devices: id, binary record index, rate, body frame and
+	source.
 
 *recalibrate* [*--device* _ID_]
-	Calibration starts again at the next stillness.
+	Calibration starts again at the next stillness; prints *recalibrating ID*
+	per device.
 
 *reload*
 	gyrod reads its configuration again and applies it (as SIGHUP does); the
@@ -58,8 +70,10 @@ gyroctl - watch and control gyrod
 	settings wait for a restart.
 
 *wait* [*--device* _ID_] [*--state* _STATE_] [*--timeout* _S_]
-	Wait until every device (or _ID_) is in _STATE_; *calibrated* (the
-	default) is also reached by moving and tracking, which follow it.
+	Wait until every device (or _ID_) is in _STATE_: calibrated (the
+	default, also reached by moving and tracking, which follow it), prior,
+	waiting-still, calibrating, moving, tracking or no-data; any other name
+	is a usage error. An unknown device, or a replay that ended, fails at once.
 	*--timeout* gives up after _S_ seconds (default 60, 0 never). For units:
 	*gyrod-wait-calibrated.service* runs it before *gyrod-calibrated.target*.
 
@@ -77,7 +91,8 @@ gyroctl - watch and control gyrod
 	in rad/s) from _FILE_ or standard input (*-*). gyrod serves it at once as
 	the device's prior and keeps it across restarts. *--device* puts it onto
 	another device than the one it names. An implausible bias, a bad checksum
-	or an unknown device is refused (exit 1), and nothing changes.
+	or an unknown device is refused (exit 1), a file that is not JSON state
+	exits 65, and nothing changes.
 
 *state* *forget* [*--device* _ID_]
 	Drop the stored calibration of the device (default: every device): the
@@ -86,9 +101,24 @@ gyroctl - watch and control gyrod
 
 # EXIT STATUS
 
-0: done (for *wait*: the state is reached). 1: gyrod refused the request, or
-*wait* timed out. 2: gyrod could not be reached, or *wait* was given a device
-gyrod does not know.
+One table for every command (*sysexits.h*(3head) where it has a code):
+
+[[ *code*
+:- *meaning*
+|  0
+:  done; for *wait*, the state is reached
+|  1
+:  the condition was not met: gyrod refused the request, an unknown device, *wait* timed out or cannot succeed, *record* lost records
+|  2
+:  gyrod cannot be reached, or it went away
+|  64
+:  usage: an unknown command or option, a value out of range
+|  65
+:  input that is not what it should be (*state import* of a file that is not a state)
+|  66
+:  an input file that cannot be read
+|  73
+:  an output file that cannot be written
 
 # EXAMPLES
 

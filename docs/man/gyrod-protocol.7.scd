@@ -44,7 +44,10 @@ key, or a value out of range is an ERROR; the connection stays.
 	*time_errors*, *last_error*, and the source's own figures). A virtual
 	device's entry adds *members*: each one's *health* (healthy, disagrees,
 	no-data), *weight*, *noise_rad_s*, *disagreement_sigmas*, *exclusions* and
-	*excluded_at_s*.
+	*excluded_at_s*. The state is a calibration state, no-data, or ended (a
+	*file:* replay that finished). Before a device's first sample *bias*,
+	*bias_sigma* and *noise_density_rad_s_sqrt_hz* are null: no estimate, not
+	a sigma of 0.
 
 *{"cmd":"devices"}*
 	*DEVICES*: each device's id, source URI, rate and index.
@@ -105,8 +108,8 @@ key, or a value out of range is an ERROR; the connection stays.
 
 *DEVICE*
 	*device*, *state*, *message*: a device's data stopped (state no-data, with
-	the reason), flows (again), or the device was removed or restarted by a
-	reload. RATE lines pause in between; the connection stays.
+	the reason), flows (again), a replay ended (state ended), or the device
+	was removed or restarted by a reload. RATE lines pause in between; the connection stays.
 
 *ERROR*
 	*message*: what was wrong with a request.

@@ -19,8 +19,10 @@ a state file per device, and serves bias-corrected angular rates with the bias
 and its uncertainty to any number of clients on a Unix socket
 (*gyrod-protocol*(7)).
 
-Options come from the configuration file (*gyrod.conf*(5)) and the command
-line, which wins; a *--source* on the command line replaces the file's sources.
+Options come from the configuration file and its drop-ins (*gyrod.conf*(5))
+and the command line, which wins; a *--source* on the command line replaces
+the files' sources. With no source anywhere gyrod refuses to start and names
+the file: it never serves simulated data unasked (*source = sim:* asks).
 
 # SOURCES
 
@@ -177,7 +179,7 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 
 *--debug* _CATEGORIES_
 	Debug lines from these modules only: daemon, server, state, gpio, iio,
-	phone, file, or all.
+	phone, file, or all. Any other name is an error that lists these.
 
 # SIGNALS
 
@@ -201,8 +203,29 @@ gyrod, sends READY=1 once its configuration is valid and its socket bound
 loop turns. A device that is missing, unplugged or not yet connected is a
 device state (no-data, with the reason, in STATUS and DEVICE lines, STATUS=
 and the LED), never a restart; it is tried again, 1 s growing to 30 s, and
-calibrates once it appears. *gyrod-calibrated.target* is reached once every
-device is calibrated (*gyrod-wait-calibrated.service*, *gyroctl wait*).
+calibrates once it appears. A device that appears is picked up at once,
+whatever the backoff reached: serial and *file:* paths and the local IIO bus
+are looked at every 0.25 to 0.5 s. *gyrod-calibrated.target* is reached once
+every device is calibrated (*gyrod-wait-calibrated.service*, *gyroctl wait*).
+
+The udev rule gives group gyrod an ACL on IIO gyros and on any device a
+local rule marks *ENV{GYROD}="1"*, and changes no node's owner, group or
+mode: a tty or gpiochip gyrod was not given stays its group's.
+
+# LOGGING
+
+When stderr is the journal (*JOURNAL_STREAM* names fd 2's device and inode,
+as *sd_journal_stream_fd*(3) documents), gyrod logs natively with these
+fields: *MESSAGE=*, *PRIORITY=* (3 error to 7 debug), *SYSLOG_IDENTIFIER=gyrod*,
+*GYROD_CATEGORY=* (daemon, server, state, gpio, iio, phone, file) and, on a
+device's lines, *GYROD_DEVICE=* (its id): *journalctl GYROD_DEVICE=ID* shows
+one device. Without journald's socket it writes *<N>*-prefixed lines to the
+stream instead. Anywhere else (a terminal, a file, a pipe, even one that
+inherited *JOURNAL_STREAM*) lines read *gyrod: LEVEL: subject: message*.
+
+Client connections are logged at debug, with a count at info once a minute;
+repeated moving/tracking changes at debug, with one info line per device per
+10 s.
 
 # EXIT STATUS
 
@@ -213,6 +236,9 @@ startup; 70 on an internal error.
 
 _/etc/gyrod/gyrod.conf_
 	The configuration (*gyrod.conf*(5)).
+
+_/etc/gyrod/gyrod.conf.d/\*.conf_
+	Drop-ins, read in name order after it.
 
 _/var/lib/gyrod/ID.state_
 	A device's state: bias, sigma, noise density, the history of its boots.

@@ -6,7 +6,7 @@ gyrod.conf - gyrod's configuration file
 
 # SYNOPSIS
 
-_/etc/gyrod/gyrod.conf_
+_/etc/gyrod/gyrod.conf_, _/etc/gyrod/gyrod.conf.d/\*.conf_
 
 # DESCRIPTION
 
@@ -17,8 +17,23 @@ given twice is an error that names it). A flag (*no-cnn*, *gpio-required*,
 *verbose*) takes *true* or *false*. Every value is range-checked as the option
 is, and an error names file:line. Options on the command line win over the
 file, and a *--source* there replaces the file's sources.
-*gyrod --print-config* prints the effective configuration in this format, and
-*systemctl reload gyrod* (SIGHUP) reads the file again.
+
+Drop-ins: after the file, every _\*.conf_ in the directory of its name plus
+*.d* (_/etc/gyrod/gyrod.conf.d/_) is read in name order, as systemd and
+chrony's *sourcedir* do. Each is a file of the same format with its own
+file:line errors; a value in a later one wins over an earlier one and over
+the main file, and *source* lines add up. Names that do not end in *.conf*,
+or start with a dot, are skipped; one that is not a regular file is an
+error. A package or a provisioning tool drops a file there instead of
+editing the conffile.
+
+There is no default source. With none in the files or on the command line
+gyrod refuses to start and names the file; *source = sim:* asks for the
+simulated device.
+*gyrod --print-config* prints the effective configuration in this format,
+each value followed by its origin (*# /etc/gyrod/gyrod.conf.d/10-imu.conf:3*,
+*# command line*, *# default*), and *systemctl reload gyrod* (SIGHUP) reads
+the files again.
 
 # KEYS
 

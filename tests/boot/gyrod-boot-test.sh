@@ -88,6 +88,12 @@ if [[ "${1:-}" == "--inner" ]]; then
   umount -l /.host-root
   rmdir /.host-root
   mkdir -p /etc/systemd/system
+  # No udevd here: its coldplug would write "add" into the machine's own
+  # sysfs uevent files. The rule is checked with udevadm test instead.
+  for unit in systemd-udevd.service systemd-udevd-control.socket systemd-udevd-kernel.socket \
+    systemd-udev-trigger.service systemd-udev-settle.service; do
+    ln -sf /dev/null "/etc/systemd/system/$unit"
+  done
   if [[ "$mode" == packages ]]; then  # dpkg brings gyrod once systemd runs
     # As a board boots: the basic system up, without gyrod yet.
     printf '[Unit]\nDescription=gyrod package test\nWants=sysinit.target sockets.target\nAfter=sysinit.target sockets.target\n' \
@@ -97,18 +103,21 @@ if [[ "${1:-}" == "--inner" ]]; then
   fi
 
   # The fake gyro, as the kernel and udev would present it: the installed
-  # rule's RUN command gives group gyrod what libiio writes, and the node
-  # gets the rule's GROUP and MODE.
+  # rule's RUN commands give group gyrod an ACL on the node and the sysfs
+  # attributes libiio writes. They are run by hand, as udevadm test cannot
+  # reach the fake: it lives in a tmpfs, not in the kernel's sysfs.
   mkfifo /run/fake-iio-control
   /usr/bin/gyro-fake-iio --root / --name bmi160 --parent 1-0068 --sim "sim:rate=200,seed=11" \
     --control /run/fake-iio-control -- sleep infinity >/run/fake-iio.log 2>&1 &
   for _ in $(seq 100); do [[ -p "/dev/iio:device0" ]] && break; sleep 0.05; done
   [[ -p "/dev/iio:device0" ]] || { cat /run/fake-iio.log; echo "FAILED: no fake IIO device"; exit 1; }
-  run_cmd=$(sed -n 's/.*RUN+="\(.*\)"$/\1/p' /usr/lib/udev/rules.d/70-gyrod.rules | head -1)
-  [[ -n "$run_cmd" ]] || { echo "FAILED: no RUN+= in 70-gyrod.rules"; exit 1; }
-  eval "${run_cmd//%p//bus/iio/devices/iio:device0}"
-  chgrp gyrod /dev/iio:device0
-  chmod 0660 /dev/iio:device0
+  runs=0
+  while IFS= read -r run_cmd; do
+    run_cmd=${run_cmd//%p//bus/iio/devices/iio:device0}
+    eval "${run_cmd//\$devnode//dev/iio:device0}"
+    runs=$((runs + 1))
+  done < <(sed -n 's/.*RUN+="\(.*\)"$/\1/p' /usr/lib/udev/rules.d/70-gyrod.rules)
+  [[ $runs -eq 2 ]] || { echo "FAILED: 70-gyrod.rules has $runs RUN+= commands, not the ACL and the sysfs one"; exit 1; }
 
   mkdir -p /etc/gyrod /etc/systemd/system
   cat >/etc/gyrod/gyrod.conf <<EOF
@@ -245,6 +254,7 @@ wait_for() {  # wait_for SECONDS COMMAND...: true once COMMAND is
   "$@"
 }
 quietly() { "$@" >/dev/null 2>&1; }
+not() { ! "$@"; }
 booted() {
   local s
   s=$(inside systemctl is-system-running 2>/dev/null)
@@ -268,6 +278,37 @@ has_samples() { local n; n=$(samples_of "$1"); [[ -n "$n" && "$n" -gt "$2" ]]; }
 state_of() { status_json | device_state "$1" | awk '{print $1}'; }
 is_state() { [[ "$(state_of "$1")" == "$2" ]]; }
 
+# The installed udev rule, run by the real udevadm on the machine's ttyS0 (a
+# node of the new root's own /dev): unnamed, it keeps its group and gets no
+# entry for gyrod; named by an administrator's rule, group gyrod gets an ACL
+# and the node still keeps its group.
+udev_checks() {
+  if ! inside test -e /sys/class/tty/ttyS0; then
+    echo "  not checked here: the udev rule on a tty (this machine has no ttyS0 in sysfs)"
+    return
+  fi
+  inside sh -c 'rm -f /dev/ttyS0 && mknod -m 0600 /dev/ttyS0 c 4 64'
+  local out
+  out=$(inside udevadm test --action=add /sys/class/tty/ttyS0 2>&1)
+  check "udev: a tty no rule names keeps group dialout" \
+    test "$(inside stat -c %G /dev/ttyS0)" = dialout
+  check "udev: and gyrod's rule runs nothing for it" bash -c '! grep -q "^run: .*gyrod" <<<"$1"' _ "$out"
+  check "udev: and group gyrod cannot open it" \
+    not inside runuser -u gyrod -- test -r /dev/ttyS0
+  inside sh -c 'echo "SUBSYSTEM==\"tty\", KERNEL==\"ttyS0\", ENV{GYROD}=\"1\"" >/etc/udev/rules.d/60-gyrod-local.rules'
+  out=$(inside udevadm test --action=add /sys/class/tty/ttyS0 2>&1)
+  local acl
+  acl=$(sed -n "s/^run: '\(\/usr\/bin\/setfacl .*\)'$/\1/p" <<<"$out")
+  check "udev: a tty the administrator names gets gyrod's ACL command ($acl)" \
+    test "$acl" = "/usr/bin/setfacl -m g:gyrod:rw /dev/ttyS0"
+  [[ -n "$acl" ]] && inside $acl
+  check "udev: group gyrod can then read and write it" \
+    inside runuser -u gyrod -- test -r /dev/ttyS0 -a -w /dev/ttyS0
+  check "udev: and it still belongs to group dialout" \
+    test "$(inside stat -c %G /dev/ttyS0)" = dialout
+  inside rm -f /etc/udev/rules.d/60-gyrod-local.rules /dev/ttyS0
+}
+
 # --packages: install, run, remove, reinstall and purge under the running systemd.
 package_checks() {
   local debs
@@ -281,8 +322,17 @@ package_checks() {
   check "gyrod-wait-calibrated.service is not enabled by the package" \
     test "$(inside systemctl is-enabled gyrod-wait-calibrated.service)" != enabled
   check "the gyrod user exists (sysusers from the package)" quietly inside id gyrod
+  local page missing=""
+  for page in gyrod.8 gyrod.conf.5 gyrod-protocol.7 gyroctl.1 gyrod-exporter.1 gyro-sim.1 gyro-allan.1 gyro-eval.1 \
+    gyro-train.1 gyro-fake-iio.1 gyro-phone-sim.1 gyro-bench.1 gyro-iio-bench.1 gyro-cnn-bench.1; do
+    inside test -s "/usr/share/man/man${page##*.}/$page.gz" || missing+=" $page"
+  done
+  check "every installed program has its man page (missing:${missing:- none})" test -z "$missing"
+  check "bash completion for gyrod and gyroctl is installed" \
+    inside test -s /usr/share/bash-completion/completions/gyroctl -a -s /usr/share/bash-completion/completions/gyrod
   check "/etc/gyrod/gyrod.conf is a conffile" quietly grep -q /etc/gyrod/gyrod.conf \
     <(inside dpkg-query -W -f='${Conffiles}' gyrod)
+  udev_checks
   # The shipped file serves the first IIO gyro, which this root has not: an
   # operator's edit, applied by a reload.
   inside sh -c 'printf "source = sim:seed=3\ncalib-window = 1.0\n" >/etc/gyrod/gyrod.conf'
@@ -397,6 +447,17 @@ fi
 check "the sim device is flowing" wait_for 20 has_samples sim-sim0-s3 200
 check "the fake IIO gyro (iio:bmi160) delivers samples through libiio" wait_for 20 has_samples iio-bmi160-1-0068 200
 check "the fake gyro calibrates" wait_for 30 is_state iio-bmi160-1-0068 calibrated
+# Native journal entries (sd_journal_sendv), found by gyrod's own fields.
+journal_has() {  # FIELD=VALUE TEXT: an entry with that field whose message holds TEXT
+  local out
+  out=$(inside journalctl -o cat --no-pager "$1" 2>/dev/null) || true
+  grep -q "$2" <<<"$out"
+}
+check "journalctl GYROD_DEVICE=iio-bmi160-1-0068 finds the device's lines" \
+  journal_has GYROD_DEVICE=iio-bmi160-1-0068 "calibrat"
+check "journalctl GYROD_CATEGORY=daemon finds the daemon's lines" journal_has GYROD_CATEGORY=daemon "serving on"
+prio=$(inside journalctl -o export --no-pager GYROD_DEVICE=iio-bmi160-1-0068 2>/dev/null | sed -n 's/^PRIORITY=//p' | sort -u | tr '\n' ' ')
+check "and the entries carry their priority (PRIORITY= $prio)" test -n "$prio"
 
 # gyrod-calibrated.target waits for every device: the phone is not there yet.
 inside systemctl start --no-block gyrod-wait-calibrated.service
