@@ -96,7 +96,7 @@ void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
     ranged(app, "--transient-tau", opt.calibrator.transient_tau_s, "power-on transient settling time constant, s", 0.01,
            60.0);
     ranged(app, "--repeatability", opt.state.default_repeatability_rad_s,
-           "turn-on bias repeatability assumed until the device's history tells, rad/s", 1e-6, 1.0);
+           "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);
     ranged(app, "--state-write-interval", opt.state.min_write_interval_s,
            "least time between steady-state writes of the state file, s", 0.0, 86400.0);
     ranged(app, "--state-retry-interval", opt.state.write_retry_interval_s, "retry a failed state write this often, s",

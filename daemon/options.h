@@ -32,7 +32,7 @@ struct StateOptions {
     double min_write_interval_s = 60.0;         // steady-state rate limit of writes (s)
     double write_retry_interval_s = 5.0;        // a failed write is retried this often (s)
     int history_boots = 32;                     // boots remembered for the prior (-)
-    double default_repeatability_rad_s = 5e-3;  // turn-on repeatability before history knows (rad/s)
+    double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed at the second boot (rad/s)
 };
 
 struct DaemonOptions {

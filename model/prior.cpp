@@ -1,7 +1,9 @@
 #include "model/prior.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 namespace gyrod {
 
@@ -20,6 +22,76 @@ double robust_spread(const std::vector<double>& residuals) {
     std::vector<double> dev;
     for (double r : residuals) dev.push_back(std::abs(r));
     return 1.4826 * median(dev) * std::sqrt(1.0 + 2.0 / double(residuals.size()));
+}
+
+// How well one boot knew its own bias: the median of the records' variances.
+double record_var(const std::vector<BootRecord>& history, int axis) {
+    std::vector<double> v;
+    for (const auto& h : history)
+        if (std::isfinite(h.sigma_rad_s[axis])) v.push_back(h.sigma_rad_s[axis] * h.sigma_rad_s[axis]);
+    return v.empty() ? 0.0 : median(v);
+}
+
+// The scatter of boot biases about their center, as a sum of squares over dof
+// degrees of freedom: plain below three boots (two boots are all the scatter
+// there is), robust from three on, so one wild boot cannot decide it.
+double scatter_sum_sq(const std::vector<double>& residuals, int dof) {
+    if (dof <= 0) return 0.0;
+    if (residuals.size() < 3) {
+        double ss = 0;
+        for (double r : residuals) ss += r * r;
+        return ss;
+    }
+    const double s = robust_spread(residuals);
+    return double(dof) * s * s;
+}
+
+// The 68.27 % half-width of the next boot's bias about the center of n
+// earlier boots, when the turn-on spread s has a log-normal prior of median
+// exp(log_s_median) and width w (natural log units): given the scatter, the
+// posterior of log s is evaluated on a grid, and the next boot's bias is the
+// mixture of normals N(0, s^2 + (s^2 + record_var) / n) over it.
+double mixture_half_width(double log_s_median, double w, double scatter, int dof, int n, double record_var) {
+    constexpr int kGrid = 241;  // 1/20 of a sigma per step, over +-6 sigma of the prior
+    const double lo = log_s_median - 6.0 * w, step = 12.0 * w / (kGrid - 1);
+    std::array<double, kGrid> log_post{}, var{};
+    double best = -std::numeric_limits<double>::infinity();
+    for (size_t j = 0; j < kGrid; ++j) {
+        const double u = lo + step * double(j), s2 = std::exp(2.0 * u), v = s2 + record_var;
+        const double z = (u - log_s_median) / w;
+        log_post[j] = -0.5 * z * z - 0.5 * dof * std::log(v) - scatter / (2.0 * v);
+        var[j] = s2 + v / double(n);
+        best = std::max(best, log_post[j]);
+    }
+    std::array<double, kGrid> weight{};
+    double total = 0;
+    for (size_t j = 0; j < kGrid; ++j) total += weight[j] = std::exp(log_post[j] - best);
+    const auto coverage = [&](double q) {
+        double c = 0;
+        for (size_t j = 0; j < kGrid; ++j) c += weight[j] * std::erf(q / std::sqrt(2.0 * var[j]));
+        return c / total;
+    };
+    const auto [vmin, vmax] = std::minmax_element(var.begin(), var.end());
+    double log_lo = 0.5 * std::log(*vmin) - 1.0, log_hi = 0.5 * std::log(*vmax) + 1.0;
+    for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (log_lo + log_hi);
+        (coverage(std::exp(mid)) < 0.682689 ? log_lo : log_hi) = mid;
+    }
+    return std::exp(0.5 * (log_lo + log_hi));
+}
+
+// The sigma of the next boot's bias. The prior on the spread is placed so that
+// one earlier boot, which says nothing of the spread, gives exactly
+// repeatability * sqrt(2), as a known spread would: the configured
+// repeatability keeps its meaning, and from the second boot on the scatter
+// moves it.
+double next_boot_sigma(double scatter, int dof, int n, double record_var, const PriorOptions& o) {
+    const double s0 = o.default_repeatability_rad_s;
+    const double w = o.repeatability_decades * std::log(10.0);
+    if (!(w > 0)) return std::sqrt(s0 * s0 + (s0 * s0 + record_var) / double(n));  // the spread taken as known
+    // Scale-free: the shift depends on w alone.
+    const double shift = std::log(mixture_half_width(0.0, w, 0.0, 0, 1, 0.0) / std::sqrt(2.0));
+    return mixture_half_width(std::log(s0) - shift, w, scatter, dof, n, record_var);
 }
 }  // namespace
 
@@ -56,30 +128,25 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
             for (const auto& h : history) at_ref.push_back(h.bias_rad_s[a] - slope * (h.temp_c - p.temp_ref_c));
             const double center = median(at_ref);
             for (double v : at_ref) residuals.push_back(v - center);
-            double spread =
-                int(n) >= options.min_boots_for_spread ? robust_spread(residuals) : options.default_repeatability_rad_s;
+            const int dof = int(n) - 2;  // the center and the slope
             p.bias_rad_s[a] = center;
-            p.sigma_rad_s[a] = spread * std::sqrt(1.0 + 1.0 / double(n));
+            p.sigma_rad_s[a] =
+                next_boot_sigma(scatter_sum_sq(residuals, dof), dof, int(n), record_var(history, a), options);
+            const double spread = p.sigma_rad_s[a] / std::sqrt(1.0 + 1.0 / double(n));
             p.temp_slope_rad_s_per_c[a] = slope;
             p.temp_slope_sigma[a] = spread / std::sqrt(std::max(t_var, 1e-6) * double(n));
         }
     } else {
         for (int a = 0; a < 3; ++a) {
-            std::vector<double> b, s;
-            for (const auto& h : history) {
-                b.push_back(h.bias_rad_s[a]);
-                s.push_back(h.sigma_rad_s[a]);
-            }
+            std::vector<double> b;
+            for (const auto& h : history) b.push_back(h.bias_rad_s[a]);
             const double center = median(b);
-            double spread = options.default_repeatability_rad_s;
-            if (int(n) >= options.min_boots_for_spread) {
-                std::vector<double> residuals;
-                for (double x : b) residuals.push_back(x - center);
-                spread = std::max(robust_spread(residuals), median(s));
-            }
-            // The next boot is a new draw: its uncertainty is the spread plus that of the center.
+            std::vector<double> residuals;
+            for (double x : b) residuals.push_back(x - center);
+            const int dof = int(n) - 1;
             p.bias_rad_s[a] = center;
-            p.sigma_rad_s[a] = spread * std::sqrt(1.0 + 1.0 / double(n));
+            p.sigma_rad_s[a] =
+                next_boot_sigma(scatter_sum_sq(residuals, dof), dof, int(n), record_var(history, a), options);
         }
     }
     // Time since the last boot widens the prior.

@@ -16,16 +16,23 @@ struct BootRecord {
 };
 
 struct PriorOptions {
-    double default_repeatability_rad_s = 5e-3;  // turn-on spread before history can tell (rad/s)
-    int min_boots_for_spread = 3;               // boots needed to estimate the spread (-)
+    // The turn-on spread of a device is itself unknown: a log-normal prior on
+    // it, placed so that the second boot's prior sigma is this spread's, and
+    // updated by every boot after.
+    double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed for a device's second boot (rad/s)
+    double repeatability_decades = 1.0;         // 1-sigma width of that prior, in decades (-)
     double aging_rad_s_sqrt_day = 2e-4;  // drift of the turn-on mean with time since the last boot (rad/s/sqrt(day))
     int min_boots_for_slope = 4;         // boots with temperature needed to learn a slope (-)
     double min_temp_span_c = 3.0;        // temperature spread of those boots needed (degC)
 };
 
 // The prior from earlier boots:
-//  - center: median of the boot biases; sigma from their spread (MAD, inflated
-//    for few boots), or the default repeatability before history can tell;
+//  - center: median of the boot biases;
+//  - sigma: the next boot's bias is a new draw about the center. Its spread is
+//    the posterior of the log-normal prior above given the boots' scatter (a
+//    robust MAD from three boots on, so one wild boot cannot decide it), and
+//    the sigma is the 68.27 % half-width of the resulting mixture of normals:
+//    two boots that agree closely narrow it, one boot alone leaves the prior;
 //  - temperature: with enough boots over a wide enough temperature span, a
 //    robust (Theil-Sen) bias-vs-temperature slope per axis, as Android's
 //    over-temperature calibration learns it; the center is then the bias at the

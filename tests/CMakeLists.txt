@@ -81,6 +81,7 @@ gyrod_test(sim_tests sim
   sim/test_estimation.cpp
   sim/test_sim_error_model.cpp
   sim/test_sim_pipeline.cpp
+  sim/test_first_boots.cpp
   sim/test_transient.cpp
   sim/test_array_still.cpp
   sim/test_sigma_honesty.cpp)

@@ -117,7 +117,8 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown).
 
 *--repeatability* _RAD/S_
-	The turn-on bias spread assumed until a device's history tells (default
+	The turn-on bias spread assumed for a device's second boot, where one
+	earlier boot says nothing of it; every boot after updates it (default
 	0.005).
 
 *--history-boots* _N_

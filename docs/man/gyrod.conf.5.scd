@@ -57,7 +57,8 @@ the files again.
 	The gyro's noise model (0: from the source, the history, or learned).
 
 *repeatability* = _RAD/S_, *history-boots* = _N_
-	The prior: the turn-on spread assumed at first, and the boots remembered.
+	The prior: the turn-on spread assumed at the second boot (every boot after
+	updates it), and the boots remembered.
 
 *state-write-interval* = _S_, *state-retry-interval* = _S_
 	How often a state file is written in steady state, and retried on failure.

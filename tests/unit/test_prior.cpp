@@ -75,3 +75,26 @@ TEST_CASE("time since the last boot widens the prior", "[prior]") {
     // 400 days at 2e-4 rad/s/sqrt(day): about 4e-3 rad/s of added spread.
     CHECK(old.sigma_rad_s.x() == Approx(std::sqrt(std::pow(no_clock.sigma_rad_s.x(), 2) + 4e-8 * 400)).epsilon(0.01));
 }
+
+TEST_CASE("the turn-on spread is learned from the first boots, and one wild boot does not decide it", "[prior]") {
+    PriorOptions po;
+    po.default_repeatability_rad_s = 1e-3;
+    const auto boot = [](double x) { return BootRecord{Vec3(x, x, x), Vec3::Zero(), 0, false, 0, 10}; };
+    // One boot says nothing of the spread: the sigma is the configured one's.
+    std::vector<BootRecord> h{boot(0.010)};
+    CHECK(prior_from_history(h, po).sigma_rad_s.x() == Approx(1e-3 * std::sqrt(2.0)).epsilon(0.01));
+    // Two that agree closely count for something; two far apart widen it.
+    h.push_back(boot(0.010 + 2e-5));
+    const double agree = prior_from_history(h, po).sigma_rad_s.x();
+    CHECK(agree < 0.3e-3);
+    h.back() = boot(0.010 + 8e-3);
+    CHECK(prior_from_history(h, po).sigma_rad_s.x() > 4e-3);
+    // Five that agree and one wild: the spread stays near the five's.
+    h = {boot(0.010), boot(0.01002), boot(0.00998), boot(0.01001), boot(0.00999), boot(0.030)};
+    const BiasPrior wild = prior_from_history(h, po);
+    CHECK(wild.bias_rad_s.x() == Approx(0.010).margin(2e-5));
+    CHECK(wild.sigma_rad_s.x() < 1e-4);
+    // With no width the spread is taken as known.
+    po.repeatability_decades = 0;
+    CHECK(prior_from_history(h, po).sigma_rad_s.x() == Approx(1e-3 * std::sqrt(1.0 + 1.0 / 6)).epsilon(1e-6));
+}
