@@ -84,6 +84,7 @@ gyrod_test(sim_tests sim
   sim/test_first_boots.cpp
   sim/test_transient.cpp
   sim/test_array_still.cpp
+  sim/test_sigma_coverage.cpp
   sim/test_sigma_honesty.cpp)
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp

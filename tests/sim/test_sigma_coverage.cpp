@@ -1,0 +1,95 @@
+// How honest the sigma served is at every moment after power-up, and when a
+// device reaches `calibrated`, over families of sim boots: no prior, a weak
+// and a good one, with and without a power-on transient. A table to read
+// (tests/sim_tests "[sigma-table]"), not yet a gate: see issue 27.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+
+#include "model/calibrator.h"
+#include "model/gyro_sim.h"
+
+using namespace gyrod;
+
+namespace sigma_coverage {
+
+constexpr double kArw = 1e-3;  // sigma of a 1 s mean (rad/s)
+constexpr double kTimes[] = {0.5, 1, 3, 10, 60};
+constexpr int kTimesN = 5;
+
+struct PriorKind {
+    const char* name;
+    double sigma_in_1s;  // the prior's sigma in 1 s sigmas (0: none)
+};
+
+struct Coverage {
+    double within1[kTimesN] = {}, within3[kTimesN] = {};
+    double calibrated_s = 0;  // mean time from power-up to `calibrated` (s)
+    int boots = 0;
+};
+
+Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
+    Coverage cov;
+    int axes = 0;
+    for (int boot = 0; boot < boots; ++boot) {
+        SimConfig c;
+        c.seed = 5150;
+        c.boot = uint32_t(boot);
+        c.rate_hz = 100;
+        c.error.arw_rad_s_sqrt_hz = kArw;
+        c.error.transient_rad_s = transient_sigmas * kArw;
+        GyroSimulator sim(c);
+        BiasPrior prior;
+        if (prior_kind.sigma_in_1s > 0) {
+            Rng rng(mix_seed(31, uint64_t(boot)));
+            prior.valid = true;
+            prior.sigma_rad_s = Vec3::Constant(prior_kind.sigma_in_1s * kArw);
+            for (int a = 0; a < 3; ++a)
+                prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
+        }
+        CalibratorOptions o;
+        o.bias_instability_rad_s = c.error.bias_instability_rad_s;  // as gyrod passes what sim: knows
+        o.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;
+        Calibrator cal(o, c.rate_hz, prior);
+        ImuSample s;
+        SimTruth t;
+        double calibrated_at = -1;
+        for (int i = 1, k = 0; k < kTimesN; ++i) {
+            sim.next(s, t);
+            cal.update(s);
+            const double t_s = double(i) / c.rate_hz;
+            if (calibrated_at < 0 && cal.estimate().state == CalState::Calibrated) calibrated_at = t_s;
+            if (t_s + 1e-9 < kTimes[k]) continue;
+            const BiasEstimate& e = cal.estimate();
+            for (int a = 0; a < 3; ++a) {
+                const double err = std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]);
+                cov.within1[k] += err <= e.sigma_rad_s[a] ? 1 : 0;
+                cov.within3[k] += err <= 3 * e.sigma_rad_s[a] ? 1 : 0;
+            }
+            ++k;
+        }
+        axes += 3;
+        cov.calibrated_s += calibrated_at;
+    }
+    for (int k = 0; k < kTimesN; ++k) {
+        cov.within1[k] /= axes;
+        cov.within3[k] /= axes;
+    }
+    cov.calibrated_s /= boots;
+    cov.boots = boots;
+    return cov;
+}
+
+TEST_CASE("sigma coverage and time to calibrated, per prior and transient", "[.][sigma-table]") {
+    const PriorKind kinds[] = {{"no prior", 0}, {"weak prior (10x)", 10}, {"good prior (0.3x)", 0.3}};
+    std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
+    for (const auto& kind : kinds)
+        for (double transient : {0.0, 3.0}) {
+            const Coverage c = run(kind, transient, 100);
+            std::printf("%-18s transient %.0f sigma:", kind.name, transient);
+            for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
+            std::printf("  calibrated at %.2f s\n", c.calibrated_s);
+        }
+}
+
+}  // namespace sigma_coverage
