@@ -50,17 +50,18 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     est_.calib_window_s = opt_.calib_window_s;
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
         prior_.sigma_rad_s.minCoeff() >= 0 && prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
-        est_.bias_rad_s = prior_.bias_rad_s;
+        bias_ = prior_.bias_rad_s;
         P_ = prior_.sigma_rad_s.cwiseProduct(prior_.sigma_rad_s);
         est_.method = BiasMethod::Prior;
     } else {
         prior_.valid = false;
-        est_.bias_rad_s.setZero();
+        bias_.setZero();
         P_ = Vec3::Constant(opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s);
     }
+    est_.bias_rad_s = bias_;
     est_.sigma_rad_s = P_.cwiseSqrt();
     est_.state = CalState::Prior;
-    good_bias_ = est_.bias_rad_s;
+    good_bias_ = bias_;
     good_P_ = P_;
 }
 
@@ -69,18 +70,25 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
            sigma.minCoeff() > 0;
 }
 
-void Calibrator::keep_plausible(int64_t t_ns) {
+void Calibrator::serve(int64_t t_ns) {
+    est_.bias_rad_s = bias_ + transient_weight_at(t_ns) * transient_;
     est_.sigma_rad_s = sigma_at(t_ns);
-    if (P_.allFinite() && P_.minCoeff() >= 0 &&
+}
+
+void Calibrator::keep_plausible(int64_t t_ns) {
+    serve(t_ns);
+    if (P_.allFinite() && P_.minCoeff() >= 0 && transient_.allFinite() &&
         is_plausible(est_.bias_rad_s, est_.sigma_rad_s, opt_.max_abs_bias_rad_s)) {
-        good_bias_ = est_.bias_rad_s;
+        good_bias_ = bias_;
         good_P_ = P_;
         return;
     }
     ++est_.rejected;
-    est_.bias_rad_s = good_bias_;
+    bias_ = good_bias_;
     P_ = good_P_;
-    est_.sigma_rad_s = sigma_at(t_ns);
+    transient_.setZero();
+    P_cross_.setZero();
+    serve(t_ns);
 }
 
 void Calibrator::set_state(CalState s) {
@@ -93,7 +101,28 @@ void Calibrator::set_state(CalState s) {
 Vec3 Calibrator::sigma_at(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
-    return (P_ + Vec3::Constant(q_ * q_ * dt + floor * floor)).cwiseSqrt();
+    Vec3 var = P_ + Vec3::Constant(q_ * q_ * dt + floor * floor);
+    // What is left of the power-on transient, which the served bias carries:
+    // before this boot's first measurement, its prior alone.
+    if (const double g = transient_weight_at(t_ns); g > 0) {
+        for (int a = 0; a < 3; ++a) {
+            const double Paa = est_.updates == 0 ? transient_prior_var() : P_transient_[a];
+            const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
+            var[a] = std::max(var[a] + g * g * Paa + 2.0 * g * Pba, P_[a]);
+        }
+    }
+    return var.cwiseSqrt();
+}
+
+double Calibrator::transient_prior_var() const {
+    const double a_sigma = opt_.transient_sigmas * detector_.gyro_noise_rad_s() / std::sqrt(rate_hz_);
+    return a_sigma * a_sigma;
+}
+
+double Calibrator::transient_weight_at(int64_t t_ns) const {
+    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || !have_time_) return 0.0;
+    const double t = std::max(0.0, double(t_ns - t_on_ns_) * 1e-9);
+    return t > 40 * opt_.transient_tau_s ? 0.0 : std::exp(-t / opt_.transient_tau_s);
 }
 
 double Calibrator::transient_weight(const Block& b) const {
@@ -114,34 +143,33 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     const double sw = detector_.gyro_noise_rad_s();
     const Vec3 R = Vec3::Constant(sw * sw / double(b.n));
     if (est_.updates == 0) {  // the prior as it stood before this boot's data, for the CNN fusion
-        est_prior_bias_ = est_.bias_rad_s;
+        est_prior_bias_ = bias_;
         est_prior_P_ = P_;
         // The transient's prior, scaled to this device's noise as the detector measured it.
-        const double a_sigma = opt_.transient_sigmas * sw / std::sqrt(rate_hz_);
         transient_.setZero();
         P_cross_.setZero();
-        P_transient_ = Vec3::Constant(a_sigma * a_sigma);
+        P_transient_ = Vec3::Constant(transient_prior_var());
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += Vec3::Constant(q_ * q_ * dt);
     const double g = transient_weight(b);
     for (int a = 0; a < 3; ++a) {
         if (g <= 1e-9) {
-            fuse_gated(est_.bias_rad_s[a], P_[a], z[a], R[a]);
+            fuse_gated(bias_[a], P_[a], z[a], R[a]);
             continue;
         }
         // Measurement z = bias + g * amplitude + noise: a two-state update, gated as fuse_gated is.
         double& Pbb = P_[a];
         double& Pba = P_cross_[a];
         double& Paa = P_transient_[a];
-        const double innov = z[a] - est_.bias_rad_s[a] - g * transient_[a];
+        const double innov = z[a] - bias_[a] - g * transient_[a];
         double S = Pbb + 2 * g * Pba + g * g * Paa + R[a];
         if (innov * innov > 9.0 * S) {
             Pbb += innov * innov - S;
             S = innov * innov;
         }
         const double Kb = (Pbb + g * Pba) / S, Ka = (Pba + g * Paa) / S;
-        est_.bias_rad_s[a] += Kb * innov;
+        bias_[a] += Kb * innov;
         transient_[a] += Ka * innov;
         const double Pbb1 = Pbb - Kb * Kb * S, Pba1 = Pba - Kb * Ka * S, Paa1 = Paa - Ka * Ka * S;
         Pbb = std::max(Pbb1, 0.0);
@@ -254,7 +282,7 @@ void Calibrator::run_cnn() {
         else
             P[a] = w.sigma_rad_s[a] * w.sigma_rad_s[a];
     }
-    est_.bias_rad_s = x;
+    bias_ = x;
     P_ = P;
     P_cross_.setZero();  // the CNN's estimate replaces the blocks', and with them their link to the transient
     est_.method = prior_.valid ? BiasMethod::Fused : BiasMethod::Cnn;
@@ -263,7 +291,7 @@ void Calibrator::run_cnn() {
 // Until this boot has a measurement, the prior follows the temperature.
 void Calibrator::apply_temperature_prior(double temp_c) {
     const double dT = temp_c - prior_.temp_ref_c;
-    est_.bias_rad_s = prior_.bias_rad_s + prior_.temp_slope_rad_s_per_c * dT;
+    bias_ = prior_.bias_rad_s + prior_.temp_slope_rad_s_per_c * dT;
     P_ = prior_.sigma_rad_s.cwiseAbs2() + (prior_.temp_slope_sigma * dT).cwiseAbs2();
 }
 

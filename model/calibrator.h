@@ -6,9 +6,11 @@
 // The bias is a per-axis Kalman state, a random walk driven by bias_random_walk;
 // measurements are means of still blocks. A second state per axis is the
 // amplitude of a power-on transient that decays as exp(-t / tau) from the first
-// sample, so the settling offset of the first blocks is not taken in as bias. A block is committed only after the
-// following block is also still, so the samples just before a motion onset
-// (which the detector sees late) never reach the estimate.
+// sample, so the settling offset of the first blocks is not taken in as bias;
+// the bias served adds what is left of it, and its sigma that part's
+// uncertainty, so both hold for the moment they are served. A block is
+// committed only after the following block is also still, so the samples just
+// before a motion onset (which the detector sees late) never reach the estimate.
 #pragma once
 #include <cstdint>
 #include <string_view>
@@ -85,7 +87,8 @@ public:
     // calibration finished (a good moment to persist).
     bool update(const ImuSample& s);
     const BiasEstimate& estimate() const { return est_; }
-    // Sigma at time t_ns, including process noise since the last update.
+    // Sigma at time t_ns, including process noise since the last update and
+    // the uncertainty of what is left of the power-on transient.
     Vec3 sigma_at(int64_t t_ns) const;
     // True once per finished calibration (sigma reached target or motion ended refining).
     bool take_calibration_done();
@@ -119,13 +122,20 @@ private:
     // temperature extrapolated far, a prior or fusion gone wrong) is counted
     // in `rejected` and the last plausible estimate stands.
     void keep_plausible(int64_t t_ns);
+    // The estimate served at t_ns: the bias state plus what is left of the transient.
+    void serve(int64_t t_ns);
+    // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
+    double transient_weight_at(int64_t t_ns) const;
+    // The transient amplitude's prior variance, scaled to the noise in use ((rad/s)^2).
+    double transient_prior_var() const;
 
     CalibratorOptions opt_;
     double rate_hz_;
     double q_;  // process noise density (rad/s/sqrt(s))
     StationarityDetector detector_;
     BiasPrior prior_;
-    Vec3 P_;  // bias variance per axis (rad/s)^2
+    Vec3 bias_ = Vec3::Zero();  // the settled bias state; the served one adds the transient (rad/s)
+    Vec3 P_;                    // bias variance per axis (rad/s)^2
     // Transient amplitude at t_on (rad/s), its variance and its covariance with the bias.
     Vec3 transient_ = Vec3::Zero(), P_transient_ = Vec3::Zero(), P_cross_ = Vec3::Zero();
     int64_t t_on_ns_ = 0;  // first sample: the latest the device can have powered on
