@@ -1,7 +1,7 @@
 // How honest the sigma served is at every moment after power-up, and when a
 // device reaches `calibrated`, over families of sim boots: no prior, a weak
 // and a good one, with and without a power-on transient. A table to read
-// (tests/sim_tests "[sigma-table]"), not yet a gate: see issue 27.
+// (tests/sim_tests "[sigma]"), and a gate from 1 s on.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -80,15 +80,24 @@ Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
     return cov;
 }
 
-TEST_CASE("sigma coverage and time to calibrated, per prior and transient", "[.][sigma-table]") {
+TEST_CASE("sigma: from 1 s after power-up, 60-80 % of errors within 1 sigma and 99 % within 3, every family",
+          "[sim][sigma]") {
     const PriorKind kinds[] = {{"no prior", 0}, {"weak prior (10x)", 10}, {"good prior (0.3x)", 0.3}};
     std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
     for (const auto& kind : kinds)
         for (double transient : {0.0, 3.0}) {
-            const Coverage c = run(kind, transient, 100);
+            const Coverage c = run(kind, transient, 300);
             std::printf("%-18s transient %.0f sigma:", kind.name, transient);
             for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
             std::printf("  calibrated at %.2f s\n", c.calibrated_s);
+            // At 0.5 s there is no still block yet: the sigma is the prior's and the
+            // transient's, wide where no transient comes (issue 27's open part).
+            for (int k = 1; k < kTimesN; ++k) {
+                INFO(kind.name << ", transient " << transient << " sigma, at " << kTimes[k] << " s");
+                CHECK(c.within1[k] >= 0.60);
+                CHECK(c.within1[k] <= 0.80);
+                CHECK(c.within3[k] >= 0.99);
+            }
         }
 }
 
