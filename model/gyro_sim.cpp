@@ -87,6 +87,31 @@ Result<Scenario> parse_scenario(std::string_view text) {
     return sc;
 }
 
+Result<TransientShape> parse_transient_shape(std::string_view name) {
+    if (name == "exp") return TransientShape::Exponential;
+    if (name == "bump") return TransientShape::Bump;
+    if (name == "step") return TransientShape::Step;
+    return make_error(EINVAL, "sim transient shape '" + std::string(name) + "' is not one of exp, bump, step");
+}
+
+double GyroSimulator::transient_factor(double t_s) const {
+    const double tau = transient_tau_s_;
+    switch (cfg_.error.transient_shape) {
+        case TransientShape::Exponential: return t_s < 50 * tau ? std::exp(-t_s / tau) : 0.0;
+        case TransientShape::Bump: {
+            const double x = (t_s - transient_onset_s_) / transient_duration_s_;
+            return x > 0 && x < 1 ? 0.5 * (1.0 - std::cos(2.0 * kPi * x)) : 0.0;
+        }
+        case TransientShape::Step: {
+            const double after = t_s - transient_onset_s_ - transient_duration_s_;
+            if (t_s < transient_onset_s_) return 0.0;
+            if (after <= 0) return 1.0;
+            return after < 50 * tau ? std::exp(-after / tau) : 0.0;
+        }
+    }
+    return 0.0;
+}
+
 Status validate(const SimConfig& c) {
     if (!(c.rate_hz >= 10.0 && c.rate_hz <= 8000.0))
         return make_error(EINVAL, "sim rate " + std::to_string(c.rate_hz) + " Hz is outside 10..8000 Hz");
@@ -99,6 +124,9 @@ Status validate(const SimConfig& c) {
         return make_error(EINVAL, "sim flicker time constants are inconsistent");
     if (!(e.transient_tau_s > 0 && e.transient_tau_s <= 600))
         return make_error(EINVAL, "sim transient time constant must be in (0, 600] s");
+    if (!(e.transient_onset_s >= 0 && e.transient_onset_s <= 600 && e.transient_duration_s > 0 &&
+          e.transient_duration_s <= 600))
+        return make_error(EINVAL, "sim transient onset must be in [0, 600] s and its duration in (0, 600] s");
     return Ok{};
 }
 
@@ -120,6 +148,10 @@ GyroSimulator::GyroSimulator(const SimConfig& config) : cfg_(config), dt_s_(1.0 
         transient_rad_s_[i] = sign * e.transient_rad_s * std::max(0.0, 1.0 + 0.2 * transient_rng.normal());
     }
     transient_tau_s_ = e.transient_tau_s * std::exp(0.2 * transient_rng.normal());
+    if (e.transient_shape != TransientShape::Exponential) {  // draws only here: exponential boots stay as they were
+        transient_onset_s_ = e.transient_onset_s * std::exp(0.2 * transient_rng.normal());
+        transient_duration_s_ = e.transient_duration_s * std::exp(0.2 * transient_rng.normal());
+    }
 
     Mat3 ma;
     const Vec3& m = e.misalignment_rad;
@@ -188,8 +220,7 @@ void GyroSimulator::next(ImuSample& out, SimTruth& truth) {
     Vec3 bias =
         turn_on_bias_ + flicker + rrw_state_ + Vec3::Constant(e.temp_slope_rad_s_per_c * (temp_c - cfg_.temp_start_c));
     truth.transient_rad_s.setZero();
-    if (e.transient_rad_s > 0 && t_s < 50 * transient_tau_s_)
-        truth.transient_rad_s = transient_rad_s_ * std::exp(-t_s / transient_tau_s_);
+    if (e.transient_rad_s > 0) truth.transient_rad_s = transient_rad_s_ * transient_factor(t_s);
     bias += truth.transient_rad_s;
 
     bool moving = false;

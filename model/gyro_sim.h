@@ -14,6 +14,13 @@
 
 namespace gyrod {
 
+// Shapes of the power-on settling offset, amplitude a:
+//   exponential  a * exp(-t / tau) from power-up;
+//   bump         0 until onset, then a raised-cosine bump of the duration's width;
+//   step         0 until onset, a for the duration, then a * exp(-t' / tau).
+enum class TransientShape { Exponential, Bump, Step };
+Result<TransientShape> parse_transient_shape(std::string_view name);
+
 // Error model of one device. Units are in each comment.
 struct GyroErrorModel {
     double arw_rad_s_sqrt_hz = 1.0e-3;       // N: white rate noise density (rad/s/sqrt(Hz)); Allan sigma(1 s) = N
@@ -29,11 +36,15 @@ struct GyroErrorModel {
     double flicker_tau_min_s = 0.3;             // shortest Gauss-Markov correlation time of the flicker (s)
     double flicker_tau_max_s = 3000.0;          // longest Gauss-Markov correlation time of the flicker (s)
     int flicker_terms = 12;                     // Gauss-Markov processes per axis for the flicker
-    // Power-on settling: the bias starts offset by a per-axis amplitude that decays
-    // as exp(-t / tau). Per boot, each axis draws a sign and |amplitude| about this
-    // device value (20 % spread), and tau draws about its device value (20 % spread).
+    // Power-on settling: an offset of a per-axis amplitude on the bias, in one of
+    // three shapes (TransientShape). Per boot, each axis draws a sign and
+    // |amplitude| about this device value (20 % spread), and tau, onset and
+    // duration draw about their device values (20 % log-normal spread).
     double transient_rad_s = 0.0;  // device's typical |amplitude| per axis (rad/s); 0 = off
     double transient_tau_s = 0.3;  // device's typical settling time constant (s)
+    TransientShape transient_shape = TransientShape::Exponential;
+    double transient_onset_s = 0.0;     // bump and step: when the offset starts, after power-up (s)
+    double transient_duration_s = 0.5;  // bump: its width; step: how long it holds (s)
 };
 
 enum class SegmentKind { Still, Rotate, Tap, Vibration, SlowRotate };
@@ -94,6 +105,8 @@ public:
     // This boot's power-on transient: amplitude at t = 0 per axis (rad/s), time constant (s).
     Vec3 transient_rad_s() const { return transient_rad_s_; }
     double transient_tau_s() const { return transient_tau_s_; }
+    double transient_onset_s() const { return transient_onset_s_; }
+    double transient_duration_s() const { return transient_duration_s_; }
     Vec3 device_mean_bias() const { return device_mean_bias_; }
     Mat3 gain_matrix() const { return M_; }
     uint64_t index() const { return k_; }
@@ -106,6 +119,9 @@ private:
     Vec3 device_mean_bias_, turn_on_bias_;
     Vec3 transient_rad_s_ = Vec3::Zero();
     double transient_tau_s_ = 0.3;
+    double transient_onset_s_ = 0.0, transient_duration_s_ = 0.5;
+    // The shape's factor at t_s after power-up (times the amplitude: the offset).
+    double transient_factor(double t_s) const;
     Rng noise_rng_;
     double dt_s_;
     int64_t t0_ns_ = 0;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "drivers/sim_source.h"
+#include "drivers/source_uri.h"
 #include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/lab/weights_file.h"
@@ -121,6 +123,51 @@ TEST_CASE("sim: draws a power-on transient per boot that settles with its time c
     CHECK(tx.transient_rad_s.isZero());
 }
 
+TEST_CASE("sim: a delayed bump and a held step have their shapes, and sim: URIs name them", "[sim][transient]") {
+    const auto truth_at = [](GyroSimulator& sim, double t_s) {
+        ImuSample s;
+        SimTruth t;
+        while (double(sim.index()) / sim.config().rate_hz < t_s) sim.next(s, t);
+        return t.transient_rad_s;
+    };
+    SimConfig c;
+    c.seed = 8;
+    c.error.transient_rad_s = 3e-3;
+    c.error.transient_shape = TransientShape::Bump;
+    c.error.transient_onset_s = 0.3;
+    c.error.transient_duration_s = 0.4;
+    {
+        GyroSimulator bump(c);
+        const double on = bump.transient_onset_s(), width = bump.transient_duration_s();
+        CHECK(on == Approx(0.3).margin(0.15));
+        CHECK(width == Approx(0.4).margin(0.2));
+        CHECK(truth_at(bump, 0.5 * on).isZero());
+        CHECK(truth_at(bump, on + 0.5 * width).isApprox(bump.transient_rad_s(), 0.02));
+        CHECK(truth_at(bump, on + width + 0.02).isZero());
+    }
+    c.error.transient_shape = TransientShape::Step;
+    {
+        GyroSimulator step(c);
+        const double on = step.transient_onset_s(), hold = step.transient_duration_s(), tau = step.transient_tau_s();
+        CHECK(truth_at(step, 0.5 * on).isZero());
+        CHECK(truth_at(step, on + 0.02).isApprox(step.transient_rad_s(), 1e-12));
+        CHECK(truth_at(step, on + hold - 0.01).isApprox(step.transient_rad_s(), 1e-12));
+        CHECK(truth_at(step, on + hold + tau).isApprox(step.transient_rad_s() * std::exp(-1.0), 0.03));
+    }
+    auto uri = SourceUri::parse("sim:transient=0.003,transient_shape=step,transient_onset=0.2,transient_duration=0.6");
+    REQUIRE(uri.ok());
+    auto cfg = sim_config_from_uri(*uri, nullptr);
+    REQUIRE(cfg.ok());
+    CHECK(cfg->error.transient_shape == TransientShape::Step);
+    CHECK(cfg->error.transient_onset_s == 0.2);
+    CHECK(cfg->error.transient_duration_s == 0.6);
+    auto bad = SourceUri::parse("sim:transient_shape=wave");
+    REQUIRE(bad.ok());
+    auto refused = sim_config_from_uri(*bad, nullptr);
+    REQUIRE_FALSE(refused.ok());
+    CHECK(refused.error().message.find("exp, bump, step") != std::string::npos);
+}
+
 TEST_CASE("a power-on transient of 3 sigma costs at most 1.2x at calibration and sigma still covers",
           "[sim][transient][pipeline]") {
     const int boots = 300;
@@ -177,4 +224,71 @@ TEST_CASE("transient model grid", "[.][transient-table]") {
                         if (model_sigmas > 0) print(name, run(c2, 300));
                     }
             }
+}
+
+// Issue 27's target for settling of any shape, measured: the RMS error of the
+// bias served (against the bias at that moment) over the better of the prior
+// alone and the plain mean of everything since power-up.
+TEST_CASE("transient shapes table", "[.][transient-shapes]") {
+    const double ts[] = {0.5, 1, 2, 3};
+    struct Case {
+        const char* name;
+        TransientShape shape;
+        double onset_s, duration_s;
+    };
+    const Case cases[] = {{"exp tau 0.3", TransientShape::Exponential, 0, 0.5},
+                          {"bump at 0.0 for 0.2", TransientShape::Bump, 0.0, 0.2},
+                          {"bump at 0.25 for 0.5", TransientShape::Bump, 0.25, 0.5},
+                          {"bump at 0.5 for 0.8", TransientShape::Bump, 0.5, 0.8},
+                          {"step at 0.0 for 0.2", TransientShape::Step, 0.0, 0.2},
+                          {"step at 0.25 for 0.5", TransientShape::Step, 0.25, 0.5},
+                          {"step at 0.5 for 0.8", TransientShape::Step, 0.5, 0.8}};
+    for (const double prior_in_1s : {0.0, 0.3})
+        for (const Case& k : cases) {
+            double served[4] = {}, prior_only[4] = {}, mean[4] = {};
+            int n = 0;
+            for (int boot = 0; boot < 200; ++boot) {
+                SimConfig c;
+                c.seed = 616;
+                c.boot = uint32_t(boot);
+                const double sigma_1s = c.error.arw_rad_s_sqrt_hz;
+                c.error.transient_rad_s = 3 * sigma_1s;
+                c.error.transient_shape = k.shape;
+                c.error.transient_onset_s = k.onset_s;
+                c.error.transient_duration_s = k.duration_s;
+                GyroSimulator sim(c);
+                BiasPrior prior;
+                if (prior_in_1s > 0) {
+                    Rng rng(mix_seed(98, uint64_t(boot)));
+                    prior.valid = true;
+                    prior.sigma_rad_s = Vec3::Constant(prior_in_1s * sigma_1s);
+                    for (int a = 0; a < 3; ++a)
+                        prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
+                }
+                Calibrator cal(CalibratorOptions{}, c.rate_hz, prior);
+                ImuSample s;
+                SimTruth t;
+                Vec3 sum = Vec3::Zero();
+                for (int i = 1, j = 0; j < 4; ++i) {
+                    sim.next(s, t);
+                    cal.update(s);
+                    sum += s.gyro_rad_s;
+                    if (double(i) / c.rate_hz + 1e-9 < ts[j]) continue;
+                    const Vec3 e_served = cal.estimate().bias_rad_s - t.bias_rad_s;
+                    const Vec3 e_prior = prior.bias_rad_s - t.bias_rad_s;
+                    const Vec3 e_mean = sum / double(i) - t.bias_rad_s;
+                    served[j] += e_served.squaredNorm();
+                    prior_only[j] += e_prior.squaredNorm();
+                    mean[j] += e_mean.squaredNorm();
+                    ++j;
+                }
+                n += 3;
+            }
+            std::printf("prior %.1f sigma_1s, %-22s", prior_in_1s, k.name);
+            for (int j = 0; j < 4; ++j) {
+                const double best = prior_in_1s > 0 ? std::min(prior_only[j], mean[j]) : mean[j];
+                std::printf("  %.1f s: %.2fx", ts[j], std::sqrt(served[j] / best));
+            }
+            std::printf("  (served RMS over the better of prior and plain mean)\n");
+        }
 }
