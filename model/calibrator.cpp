@@ -70,9 +70,24 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
            sigma.minCoeff() > 0;
 }
 
-void Calibrator::serve(int64_t t_ns) {
-    est_.bias_rad_s = bias_ + transient_weight_at(t_ns) * transient_;
-    est_.sigma_rad_s = sigma_at(t_ns);
+void Calibrator::serve(int64_t t_ns) { served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s); }
+
+void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma) const {
+    bias = bias_ + transient_weight_at(t_ns) * transient_;
+    Vec3 var = filter_var_at(t_ns);
+    if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
+        // The still mean alone, for where the prior was wrong.
+        const double floor = opt_.sigma_floor_rad_s();
+        const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
+        const double var_mean = still_sample_var_ / still_n_ + q_ * q_ * dt + floor * floor;
+        for (int a = 0; a < 3; ++a) {
+            const double w = prior_right_[a], m = still_sum_[a] / still_n_;
+            const double mix = w * bias[a] + (1 - w) * m;
+            var[a] = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + (1 - w) * (var_mean + (m - mix) * (m - mix));
+            bias[a] = mix;
+        }
+    }
+    sigma = var.cwiseSqrt();
 }
 
 void Calibrator::keep_plausible(int64_t t_ns) {
@@ -99,6 +114,12 @@ void Calibrator::set_state(CalState s) {
 }
 
 Vec3 Calibrator::sigma_at(int64_t t_ns) const {
+    Vec3 bias, sigma;
+    served_at(t_ns, bias, sigma);
+    return sigma;
+}
+
+Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     Vec3 var = P_ + Vec3::Constant(q_ * q_ * dt + floor * floor);
@@ -111,7 +132,7 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
             var[a] = std::max(var[a] + g * g * Paa + 2.0 * g * Pba, P_[a]);
         }
     }
-    return var.cwiseSqrt();
+    return var;
 }
 
 double Calibrator::transient_prior_var() const {
@@ -149,13 +170,17 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         transient_.setZero();
         P_cross_.setZero();
         P_transient_ = Vec3::Constant(transient_prior_var());
+        still_sum_.setZero();
+        still_n_ = 0;
+        first_commit_ns_ = t_ns;
+        prior_right_ = Vec3::Ones();
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += Vec3::Constant(q_ * q_ * dt);
     const double g = transient_weight(b);
     for (int a = 0; a < 3; ++a) {
         if (g <= 1e-9) {
-            fuse_gated(bias_[a], P_[a], z[a], R[a]);
+            fuse_gated(bias_[a], P_[a], z[a], R[a], opt_.block_gate_sigmas);
             continue;
         }
         // Measurement z = bias + g * amplitude + noise: a two-state update, gated as fuse_gated is.
@@ -164,7 +189,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         double& Paa = P_transient_[a];
         const double innov = z[a] - bias_[a] - g * transient_[a];
         double S = Pbb + 2 * g * Pba + g * g * Paa + R[a];
-        if (innov * innov > 9.0 * S) {
+        if (innov * innov > opt_.block_gate_sigmas * opt_.block_gate_sigmas * S) {
             Pbb += innov * innov - S;
             S = innov * innov;
         }
@@ -176,6 +201,10 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         Pba = Pba1;
         Paa = std::max(Paa1, 0.0);
     }
+    still_sum_ += b.sum;
+    still_n_ += double(b.n);
+    still_sample_var_ = sw * sw;
+    if (prior_.valid) weigh_prior(t_ns);
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};
@@ -183,6 +212,28 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         est_.method = prior_.valid ? BiasMethod::Kalman : BiasMethod::Mean;
     est_.still_s += double(b.n) / rate_hz_;
     ++est_.updates;
+}
+
+Vec3 Calibrator::prior_var_grown(int64_t t_ns) const {
+    const double floor = opt_.sigma_floor_rad_s();
+    const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
+    return est_prior_P_ + Vec3::Constant(q_ * q_ * dt + floor * floor);
+}
+
+// How likely this boot's still mean is if the prior was right (its variance
+// grown since) against if it was not (as wide as knowing nothing): Bayes'
+// rule on the two, from the prior_wrong_probability before any data.
+void Calibrator::weigh_prior(int64_t t_ns) {
+    const double R_mean = still_sample_var_ / still_n_;
+    const double P_wide = opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s;
+    const Vec3 Pp = prior_var_grown(t_ns);
+    const double odds0 = opt_.prior_wrong_probability / std::max(1e-12, 1.0 - opt_.prior_wrong_probability);
+    for (int a = 0; a < 3; ++a) {
+        const double off = still_sum_[a] / still_n_ - est_prior_bias_[a];
+        const double vg = Pp[a] + R_mean, vw = P_wide + R_mean;
+        const double log_ratio = 0.5 * (off * off / vg - off * off / vw) + 0.5 * std::log(vg / vw);
+        prior_right_[a] = 1.0 / (1.0 + odds0 * std::exp(std::min(log_ratio, 700.0)));
+    }
 }
 
 bool Calibrator::update(const ImuSample& s) {

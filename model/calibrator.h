@@ -52,7 +52,14 @@ struct CalibratorOptions {
                                                    // of a 1 s mean (-); 0 = not modelled
     double transient_tau_s = 0.5;                  // the transient's settling time constant (s); longer than the
                                                    // typical 0.3 s, as a too-short one costs more than a too-long
-    double process_noise_rad_s_sqrt_s() const;     // the combined random-walk density used (rad/s/sqrt(s))
+    // A wrong prior shows in the mean of all of this boot's still data, not in
+    // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
+    // such gate used to throw the estimate onto that block. The estimate
+    // served is a mixture of the filter (the prior was right) and the still
+    // mean alone (it was not), weighed by how well each explains the mean.
+    double prior_wrong_probability = 0.01;      // before any data, that the prior is wrong (-)
+    double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)
+    double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
     // The bias also wanders on time scales shorter than the estimator can follow
     // (flicker): by about B around any average of it. The sigma served never
     // claims less (rad/s).
@@ -122,8 +129,11 @@ private:
     // temperature extrapolated far, a prior or fusion gone wrong) is counted
     // in `rejected` and the last plausible estimate stands.
     void keep_plausible(int64_t t_ns);
-    // The estimate served at t_ns: the bias state plus what is left of the transient.
+    // The estimate served at t_ns: the bias state plus what is left of the
+    // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
+    void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma) const;
+    Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
     double transient_weight_at(int64_t t_ns) const;
     // The transient amplitude's prior variance, scaled to the noise in use ((rad/s)^2).
@@ -144,6 +154,14 @@ private:
     Block current_, pending_;
     CnnModel* cnn_ = nullptr;
     Vec3 est_prior_bias_ = Vec3::Zero(), est_prior_P_ = Vec3::Zero();
+    // This boot's committed still data, against which the prior is weighed.
+    Vec3 still_sum_ = Vec3::Zero();
+    double still_n_ = 0, still_sample_var_ = 0;
+    int64_t first_commit_ns_ = 0;
+    Vec3 prior_right_ = Vec3::Ones();  // per axis, the probability that the prior was right
+    void weigh_prior(int64_t t_ns);
+    // The prior's variance grown by the process noise and the floor since the first block.
+    Vec3 prior_var_grown(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
     std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block
