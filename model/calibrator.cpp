@@ -72,7 +72,7 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
 
 void Calibrator::serve(int64_t t_ns) { served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s); }
 
-void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma) const {
+void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held) const {
     bias = bias_ + transient_weight_at(t_ns) * transient_;
     Vec3 var = filter_var_at(t_ns);
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
@@ -86,6 +86,31 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma) const {
             var[a] = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + (1 - w) * (var_mean + (m - mix) * (m - mix));
             bias[a] = mix;
         }
+    }
+    // The still samples not yet committed (the block held back, the one filling)
+    // are served, not kept: a motion onset the detector sees late clears them.
+    // Without them a first boot served nothing for its first second.
+    Block held;
+    held.n = (pending_valid_ ? pending_.n : 0) + current_.n;
+    if (with_held && held.n >= 4) {
+        held.sum = (pending_valid_ ? pending_.sum : Vec3::Zero()) + current_.sum;
+        held.first_ns = pending_valid_ ? pending_.first_ns : current_.first_ns;
+        held.last_ns = current_.n > 0 ? current_.last_ns : pending_.last_ns;
+        const Vec3 z = held.sum / double(held.n);
+        // The held samples saw more of the transient than is left now: their
+        // mean is moved by the estimate of the difference, and is as uncertain
+        // as that estimate.
+        const double dg = transient_weight(held) - transient_weight_at(t_ns);
+        const double sw = detector_.gyro_noise_rad_s();
+        const double floor2 = opt_.sigma_floor_rad_s() * opt_.sigma_floor_rad_s();
+        if (z.allFinite() && z.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s)
+            for (int a = 0; a < 3; ++a) {
+                const double Paa = est_.updates == 0 ? transient_prior_var() : P_transient_[a];
+                const double R = sw * sw / double(held.n) + dg * dg * Paa;
+                const double K = var[a] / (var[a] + R);
+                bias[a] += K * (z[a] - dg * transient_[a] - bias[a]);
+                var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
+            }
     }
     sigma = var.cwiseSqrt();
 }
@@ -279,7 +304,9 @@ bool Calibrator::update(const ImuSample& s) {
     }
 
     const bool calibrated_once = is_calibrated(est_.state);
-    const Vec3 sigma = sigma_at(s.t_ns);
+    // The states follow what is committed: held samples may yet be motion.
+    Vec3 committed_bias, sigma;
+    served_at(s.t_ns, committed_bias, sigma, false);
     if (!calibrated_once) {
         // A good prior finishes early: once sigma is what a calib_window_s mean
         // alone would reach, waiting longer adds nothing the refining won't.

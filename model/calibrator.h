@@ -132,7 +132,7 @@ private:
     // The estimate served at t_ns: the bias state plus what is left of the
     // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
-    void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma) const;
+    void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held = true) const;
     Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
     double transient_weight_at(int64_t t_ns) const;

@@ -90,8 +90,9 @@ TEST_CASE("sigma: from 1 s after power-up, 60-80 % of errors within 1 sigma and 
             std::printf("%-18s transient %.0f sigma:", kind.name, transient);
             for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
             std::printf("  calibrated at %.2f s\n", c.calibrated_s);
-            // At 0.5 s there is no still block yet: the sigma is the prior's and the
-            // transient's, wide where no transient comes (issue 27's open part).
+            // At 0.5 s nothing is committed yet: with a good prior the sigma is the
+            // prior's and the transient's, too wide where no transient comes
+            // (0.97 within 1 sigma; issue 27's open part).
             for (int k = 1; k < kTimesN; ++k) {
                 INFO(kind.name << ", transient " << transient << " sigma, at " << kTimes[k] << " s");
                 CHECK(c.within1[k] >= 0.60);
