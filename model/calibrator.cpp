@@ -77,9 +77,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     Vec3 var = filter_var_at(t_ns);
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
         // The still mean alone, for where the prior was wrong.
-        const double floor = opt_.sigma_floor_rad_s();
-        const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
-        const double var_mean = still_sample_var_ / still_n_ + q_ * q_ * dt + floor * floor;
+        const double var_mean = still_sample_var_ / still_n_ + var_grown_since_first_block(t_ns);
         for (int a = 0; a < 3; ++a) {
             const double w = prior_right_[a], m = still_sum_[a] / still_n_;
             const double mix = w * bias[a] + (1 - w) * m;
@@ -105,8 +103,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
         const double floor2 = opt_.sigma_floor_rad_s() * opt_.sigma_floor_rad_s();
         if (z.allFinite() && z.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s)
             for (int a = 0; a < 3; ++a) {
-                const double Paa = est_.updates == 0 ? transient_prior_var() : P_transient_[a];
-                const double R = sw * sw / double(held.n) + dg * dg * Paa;
+                const double R = sw * sw / double(held.n) + dg * dg * transient_var(a);
                 const double K = var[a] / (var[a] + R);
                 bias[a] += K * (z[a] - dg * transient_[a] - bias[a]);
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
@@ -152,12 +149,15 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
         for (int a = 0; a < 3; ++a) {
-            const double Paa = est_.updates == 0 ? transient_prior_var() : P_transient_[a];
             const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
-            var[a] = std::max(var[a] + g * g * Paa + 2.0 * g * Pba, P_[a]);
+            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba, P_[a]);
         }
     }
     return var;
+}
+
+double Calibrator::transient_var(int axis) const {
+    return est_.updates == 0 ? transient_prior_var() : P_transient_[axis];
 }
 
 double Calibrator::transient_prior_var() const {
@@ -239,10 +239,10 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     ++est_.updates;
 }
 
-Vec3 Calibrator::prior_var_grown(int64_t t_ns) const {
+double Calibrator::var_grown_since_first_block(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
-    return est_prior_P_ + Vec3::Constant(q_ * q_ * dt + floor * floor);
+    return q_ * q_ * dt + floor * floor;
 }
 
 // How likely this boot's still mean is if the prior was right (its variance
@@ -251,7 +251,7 @@ Vec3 Calibrator::prior_var_grown(int64_t t_ns) const {
 void Calibrator::weigh_prior(int64_t t_ns) {
     const double R_mean = still_sample_var_ / still_n_;
     const double P_wide = opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s;
-    const Vec3 Pp = prior_var_grown(t_ns);
+    const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
     const double odds0 = opt_.prior_wrong_probability / std::max(1e-12, 1.0 - opt_.prior_wrong_probability);
     for (int a = 0; a < 3; ++a) {
         const double off = still_sum_[a] / still_n_ - est_prior_bias_[a];

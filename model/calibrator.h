@@ -138,6 +138,8 @@ private:
     double transient_weight_at(int64_t t_ns) const;
     // The transient amplitude's prior variance, scaled to the noise in use ((rad/s)^2).
     double transient_prior_var() const;
+    // Its variance now: the prior's until this boot's first block ((rad/s)^2).
+    double transient_var(int axis) const;
 
     CalibratorOptions opt_;
     double rate_hz_;
@@ -160,8 +162,8 @@ private:
     int64_t first_commit_ns_ = 0;
     Vec3 prior_right_ = Vec3::Ones();  // per axis, the probability that the prior was right
     void weigh_prior(int64_t t_ns);
-    // The prior's variance grown by the process noise and the floor since the first block.
-    Vec3 prior_var_grown(int64_t t_ns) const;
+    // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
+    double var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
     std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block

@@ -8,6 +8,7 @@
 
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
+#include "support/sim_boots.h"
 
 using namespace gyrod;
 
@@ -39,14 +40,7 @@ Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
         c.error.arw_rad_s_sqrt_hz = kArw;
         c.error.transient_rad_s = transient_sigmas * kArw;
         GyroSimulator sim(c);
-        BiasPrior prior;
-        if (prior_kind.sigma_in_1s > 0) {
-            Rng rng(mix_seed(31, uint64_t(boot)));
-            prior.valid = true;
-            prior.sigma_rad_s = Vec3::Constant(prior_kind.sigma_in_1s * kArw);
-            for (int a = 0; a < 3; ++a)
-                prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
-        }
+        const BiasPrior prior = test::prior_about_truth(sim, prior_kind.sigma_in_1s * kArw, 31);
         CalibratorOptions o;
         o.bias_instability_rad_s = c.error.bias_instability_rad_s;  // as gyrod passes what sim: knows
         o.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;

@@ -10,6 +10,7 @@
 #include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/lab/weights_file.h"
+#include "support/sim_boots.h"
 
 using namespace gyrod;
 
@@ -46,15 +47,7 @@ Score run(const Setup& setup, int boots) {
         c.error.transient_rad_s = setup.transient_sigmas * sigma_1s;
         c.error.transient_tau_s = setup.sim_tau_s;
         GyroSimulator sim(c);
-        BiasPrior prior;
-        if (setup.prior_sigma_in_1s > 0) {
-            // A prior centred on the truth with its stated sigma, drawn apart from the boot.
-            Rng rng(mix_seed(99, uint64_t(boot)));
-            prior.valid = true;
-            prior.sigma_rad_s = Vec3::Constant(setup.prior_sigma_in_1s * sigma_1s);
-            for (int a = 0; a < 3; ++a)
-                prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
-        }
+        const BiasPrior prior = test::prior_about_truth(sim, setup.prior_sigma_in_1s * sigma_1s, 99);
         CalibratorOptions opt;
         opt.transient_sigmas = setup.model_sigmas;
         opt.transient_tau_s = setup.model_tau_s;
@@ -257,14 +250,7 @@ TEST_CASE("transient shapes table", "[.][transient-shapes]") {
                 c.error.transient_onset_s = k.onset_s;
                 c.error.transient_duration_s = k.duration_s;
                 GyroSimulator sim(c);
-                BiasPrior prior;
-                if (prior_in_1s > 0) {
-                    Rng rng(mix_seed(98, uint64_t(boot)));
-                    prior.valid = true;
-                    prior.sigma_rad_s = Vec3::Constant(prior_in_1s * sigma_1s);
-                    for (int a = 0; a < 3; ++a)
-                        prior.bias_rad_s[a] = sim.turn_on_bias()[a] + rng.normal(0, prior.sigma_rad_s[a]);
-                }
+                const BiasPrior prior = test::prior_about_truth(sim, prior_in_1s * sigma_1s, 98);
                 Calibrator cal(CalibratorOptions{}, c.rate_hz, prior);
                 ImuSample s;
                 SimTruth t;
