@@ -14,6 +14,7 @@ add_library(gyrod_daemon STATIC
   state_store.cpp
   systemd.cpp
   virtual_device.cpp
+  worker.cpp
 )
 add_library(gyrod::daemon ALIAS gyrod_daemon)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)

@@ -46,92 +46,183 @@ CLI::Validator finite_in(double lo, double hi, bool integer) {
         range);
 }
 
-// An option with its range [lo, hi] and its default shown in --help.
-template <class T, class R>
-void ranged(CLI::App& app, const char* flag, T& value, const std::string& what, R lo, R hi) {
-    app.add_option(flag, value, what)
-        ->check(finite_in(double(lo), double(hi), std::is_integral_v<T>))
-        ->capture_default_str();
+// A member of DaemonOptions, reached by a path of pointers to members:
+// field(&DaemonOptions::calibrator, &CalibratorOptions::calib_window_s).
+template <class... Members>
+auto field(Members... path) {
+    return [=](auto& options) -> auto& { return (options.*....*path); };
 }
 
-// Every option, with its range check; used for the config file too.
-void add_options(CLI::App& app, DaemonOptions& opt, Flags& f) {
-    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-    app.add_option("--source", f.sources, "source URI, repeatable (" + source_scheme_list() + "; see docs/)")
-        ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-    app.add_option("--virtual", opt.virtuals,
-                   "virtual device over member devices, repeatable: NAME=dev1,dev2,...[,weights=auto|equal] "
-                   "(docs/arrays.md)")
+using D = DaemonOptions;
+
+// Declares the options, each with what a reload does with it, so that a new
+// option cannot be left out of the reload: there is no other list.
+class Declare {
+public:
+    Declare(CLI::App& app, DaemonOptions& opt, std::vector<OptionRule>* rules) : app_(app), opt_(opt), rules_(rules) {}
+
+    template <class Field>
+    CLI::Option* option(const char* flag, OnReload when, Field f, const std::string& what) {
+        return note(app_.add_option(flag, f(opt_), what), when, copier(f));
+    }
+    // A number in [lo, hi], with its default shown in --help.
+    template <class Field, class R>
+    CLI::Option* ranged(const char* flag, OnReload when, Field f, const std::string& what, R lo, R hi) {
+        using T = std::remove_reference_t<decltype(f(opt_))>;
+        return option(flag, when, f, what)
+            ->check(finite_in(double(lo), double(hi), std::is_integral_v<T>))
+            ->capture_default_str();
+    }
+    template <class Field>
+    CLI::Option* flag(const char* name, OnReload when, Field f, const std::string& what) {
+        return note(app_.add_flag(name, f(opt_), what), when, copier(f));
+    }
+    // An option whose target is not a DaemonOptions member: a live one is
+    // applied by the reload itself (sources, virtual devices, logging).
+    CLI::Option* other(CLI::Option* o, OnReload when) { return note(o, when, nullptr); }
+    CLI::App& app() { return app_; }
+
+private:
+    template <class Field>
+    static OptionRule::Apply copier(Field f) {
+        return [f](DaemonOptions& running, const DaemonOptions& fresh) { f(running) = f(fresh); };
+    }
+    CLI::Option* note(CLI::Option* o, OnReload when, OptionRule::Apply apply) {
+        if (rules_)
+            rules_->push_back({o->get_lnames().front(), when, when == OnReload::Live ? std::move(apply) : nullptr});
+        return o;
+    }
+    CLI::App& app_;
+    DaemonOptions& opt_;
+    std::vector<OptionRule>* rules_;
+};
+
+// --debug's value: known categories, at least one.
+std::string check_debug_categories(const std::string& v) {
+    std::string valid, unknown;
+    for (const char* c : kDebugCategories) valid += std::string(valid.empty() ? "" : ", ") + c;
+    for (size_t pos = 0; pos <= v.size();) {
+        size_t end = v.find_first_of(", ", pos);
+        if (end == std::string::npos) end = v.size();
+        const std::string name = v.substr(pos, end - pos);
+        pos = end + 1;
+        if (name.empty()) continue;
+        bool known = false;
+        for (const char* c : kDebugCategories) known = known || name == c;
+        if (!known) unknown += (unknown.empty() ? "" : ", ") + name;
+    }
+    if (!unknown.empty()) return "unknown debug category " + unknown + " (the categories: " + valid + ")";
+    if (trim(v, ", ").empty()) return "no debug category given (the categories: " + valid + ")";
+    return std::string();
+}
+
+constexpr OnReload Live = OnReload::Live, Restart = OnReload::Restart;
+
+// Sources, arrays, the socket and the clients' limits.
+void add_device_and_server_options(Declare& d, Flags& f) {
+    d.other(d.app()
+                .add_option("--source", f.sources, "source URI, repeatable (" + source_scheme_list() + "; see docs/)")
+                ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
+            Live);
+    d.option("--virtual", Live, field(&D::virtuals),
+             "virtual device over member devices, repeatable: NAME=dev1,dev2,...[,weights=auto|equal] "
+             "(docs/arrays.md)")
         ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
         ->check([](const std::string& v) {
             auto spec = parse_virtual_spec(v);
             return spec.ok() ? std::string() : spec.error().message;
         });
-    ranged(app, "--array-fault-sigmas", opt.array.fault_sigmas,
-           "a virtual device's member is excluded beyond this many sigma from the others", 2.0, 100.0);
-    app.add_option("--socket", opt.server.socket_path, "Unix socket path")->capture_default_str();
-    app.add_option("--socket-group", opt.server.socket_group, "group owning the socket");
-    app.add_option("--state-dir", opt.state.state_dir, "directory of per-device state files")->capture_default_str();
-    ranged(app, "--calib-window", opt.calibrator.calib_window_s, "still seconds for the first estimate", 0.1, 600.0);
-    ranged(app, "--max-clients", opt.server.max_clients, "maximum clients", 1, 4096);
-    ranged(app, "--client-queue", opt.server.client_queue_s, "per-client queue, seconds of data", 0.05, 60.0);
-    ranged(app, "--client-stall-timeout", opt.server.client_stall_timeout_s,
-           "disconnect a client whose queue stays full this long, s", 0.1, 3600.0);
-    ranged(app, "--client-idle-drop", opt.server.idle_drop_s,
-           "with every place taken, a client that neither watched nor asked this long gives its place, s", 1.0,
-           86400.0);
-    ranged(app, "--clock-step", opt.server.clock_step_s,
-           "a realtime or boottime offset moving this much sends watchers a CLOCK line, s", 1e-6, 3600.0);
-    ranged(app, "--noise-density", opt.gyro_noise_density_rad_s_sqrt_hz,
-           "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
-    ranged(app, "--bias-instability", opt.calibrator.bias_instability_rad_s, "gyro bias instability B, rad/s", 0.0,
-           1.0);
-    ranged(app, "--rrw", opt.calibrator.rrw_rad_s_sqrt_s, "gyro rate random walk K, rad/s/sqrt(s)", 0.0, 1.0);
-    ranged(app, "--max-bias", opt.calibrator.max_abs_bias_rad_s, "reject bias estimates beyond this, rad/s", 1e-4,
-           10.0);
-    ranged(app, "--target-sigma", opt.calibrator.target_sigma_rad_s, "refining stops below this sigma, rad/s", 1e-7,
-           1.0);
-    ranged(app, "--transient-sigmas", opt.calibrator.transient_sigmas,
-           "power-on transient amplitude modelled, sigmas of a 1 s mean (0: not modelled)", 0.0, 100.0);
-    ranged(app, "--transient-tau", opt.calibrator.transient_tau_s, "power-on transient settling time constant, s", 0.01,
-           60.0);
-    ranged(app, "--repeatability", opt.state.default_repeatability_rad_s,
-           "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);
-    ranged(app, "--state-write-interval", opt.state.min_write_interval_s,
-           "least time between steady-state writes of the state file, s", 0.0, 86400.0);
-    ranged(app, "--state-retry-interval", opt.state.write_retry_interval_s, "retry a failed state write this often, s",
-           0.1, 3600.0);
-    ranged(app, "--history-boots", opt.state.history_boots, "boots remembered per device", 1, 1000);
-    ranged(app, "--no-data-timeout", opt.no_data_timeout_s, "no samples this long is state no-data, s", 0.01, 3600.0);
-    ranged(app, "--rt-priority", opt.rt_priority, "SCHED_FIFO priority and mlockall (0: off)", 0, 99);
-    app.add_option("--gpio-led", opt.gpio.led, "status LED line: CHIP:OFFSET or a line name, '!' for active-low");
-    app.add_option("--gpio-button", opt.gpio.button, "recalibrate button line");
-    app.add_option("--gpio-stationary", opt.gpio.stationary, "'platform is stationary' input line");
-    ranged(app, "--gpio-debounce", opt.gpio.debounce_s, "button debounce, s", 0.0, 2.0);
-    app.add_flag("--gpio-required", opt.gpio.required, "fail at startup when a configured GPIO line is missing");
-    app.add_option("--weights", opt.cnn_weights, "CNN weight file (default: the installed one)");
-    app.add_flag("--no-cnn", f.no_cnn, "classical estimator only");
-    app.add_flag("-v,--verbose", f.verbose, "debug logging");
-    app.add_option("--debug", f.debug,
-                   "debug logging for these categories only: daemon, server, state, gpio, iio, phone, file or all")
-        ->check([](const std::string& v) -> std::string {
-            std::string valid, unknown;
-            for (const char* c : kDebugCategories) valid += std::string(valid.empty() ? "" : ", ") + c;
-            for (size_t pos = 0; pos <= v.size();) {
-                size_t end = v.find_first_of(", ", pos);
-                if (end == std::string::npos) end = v.size();
-                const std::string name = v.substr(pos, end - pos);
-                pos = end + 1;
-                if (name.empty()) continue;
-                bool known = false;
-                for (const char* c : kDebugCategories) known = known || name == c;
-                if (!known) unknown += (unknown.empty() ? "" : ", ") + name;
-            }
-            if (!unknown.empty()) return "unknown debug category " + unknown + " (the categories: " + valid + ")";
-            if (trim(v, ", ").empty()) return "no debug category given (the categories: " + valid + ")";
-            return std::string();
-        });
+    d.ranged("--array-fault-sigmas", Live, field(&D::array, &ArrayOptions::fault_sigmas),
+             "a virtual device's member is excluded beyond this many sigma from the others", 2.0, 100.0);
+    const auto server = [](auto member) { return field(&D::server, member); };
+    d.option("--socket", Restart, server(&ServerOptions::socket_path), "Unix socket path")->capture_default_str();
+    d.option("--socket-group", Restart, server(&ServerOptions::socket_group), "group owning the socket");
+    d.option("--state-dir", Restart, field(&D::state, &StateOptions::state_dir), "directory of per-device state files")
+        ->capture_default_str();
+    d.ranged("--calib-window", Live, field(&D::calibrator, &CalibratorOptions::calib_window_s),
+             "still seconds for the first estimate", 0.1, 600.0);
+    d.ranged("--max-clients", Restart, server(&ServerOptions::max_clients), "maximum clients", 1, 4096);
+    d.ranged("--client-queue", Restart, server(&ServerOptions::client_queue_s), "per-client queue, seconds of data",
+             0.05, 60.0);
+    d.ranged("--client-stall-timeout", Restart, server(&ServerOptions::client_stall_timeout_s),
+             "disconnect a client whose queue stays full this long, s", 0.1, 3600.0);
+    d.ranged("--client-idle-drop", Restart, server(&ServerOptions::idle_drop_s),
+             "with every place taken, a client that neither watched nor asked this long gives its place, s", 1.0,
+             86400.0);
+    d.ranged("--clock-step", Restart, server(&ServerOptions::clock_step_s),
+             "a realtime or boottime offset moving this much sends watchers a CLOCK line, s", 1e-6, 3600.0);
 }
+
+// The noise model, the estimator and the state: live, for devices started from then on.
+void add_model_options(Declare& d) {
+    const auto cal = [](auto member) { return field(&D::calibrator, member); };
+    d.ranged("--noise-density", Live, field(&D::gyro_noise_density_rad_s_sqrt_hz),
+             "gyro white noise density N, rad/s/sqrt(Hz) (0: from source, history or learned)", 0.0, 1.0);
+    d.ranged("--bias-instability", Live, cal(&CalibratorOptions::bias_instability_rad_s),
+             "gyro bias instability B, rad/s", 0.0, 1.0);
+    d.ranged("--rrw", Live, cal(&CalibratorOptions::rrw_rad_s_sqrt_s), "gyro rate random walk K, rad/s/sqrt(s)", 0.0,
+             1.0);
+    d.ranged("--max-bias", Live, cal(&CalibratorOptions::max_abs_bias_rad_s),
+             "reject bias estimates beyond this, rad/s", 1e-4, 10.0);
+    d.ranged("--target-sigma", Live, cal(&CalibratorOptions::target_sigma_rad_s),
+             "refining stops below this sigma, rad/s", 1e-7, 1.0);
+    d.ranged("--transient-sigmas", Live, cal(&CalibratorOptions::transient_sigmas),
+             "power-on transient amplitude modelled, sigmas of a 1 s mean (0: not modelled)", 0.0, 100.0);
+    d.ranged("--transient-tau", Live, cal(&CalibratorOptions::transient_tau_s),
+             "power-on transient settling time constant, s", 0.01, 60.0);
+    const auto state = [](auto member) { return field(&D::state, member); };
+    d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
+             "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);
+    d.ranged("--state-write-interval", Live, state(&StateOptions::min_write_interval_s),
+             "least time between steady-state writes of the state file, s", 0.0, 86400.0);
+    d.ranged("--state-retry-interval", Restart, state(&StateOptions::write_retry_interval_s),
+             "retry a failed state write this often, s", 0.1, 3600.0);
+    d.ranged("--history-boots", Live, state(&StateOptions::history_boots), "boots remembered per device", 1, 1000);
+    d.ranged("--no-data-timeout", Live, field(&D::no_data_timeout_s), "no samples this long is state no-data, s", 0.01,
+             3600.0);
+}
+
+// Every option, with its range check and what a reload does with it; used
+// for the config file too.
+void add_options(CLI::App& app, DaemonOptions& opt, Flags& f, std::vector<OptionRule>* rules = nullptr) {
+    app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    Declare d(app, opt, rules);
+    add_device_and_server_options(d, f);
+    add_model_options(d);
+    d.ranged("--rt-priority", Restart, field(&D::rt_priority), "SCHED_FIFO priority and mlockall (0: off)", 0, 99);
+    const auto gpio = [](auto member) { return field(&D::gpio, member); };
+    d.option("--gpio-led", Restart, gpio(&GpioOptions::led),
+             "status LED line: CHIP:OFFSET or a line name, '!' for active-low");
+    d.option("--gpio-button", Restart, gpio(&GpioOptions::button), "recalibrate button line");
+    d.option("--gpio-stationary", Restart, gpio(&GpioOptions::stationary), "'platform is stationary' input line");
+    d.ranged("--gpio-debounce", Restart, gpio(&GpioOptions::debounce_s), "button debounce, s", 0.0, 2.0);
+    d.flag("--gpio-required", Restart, gpio(&GpioOptions::required),
+           "fail at startup when a configured GPIO line is missing");
+    d.option("--weights", Restart, field(&D::cnn_weights), "CNN weight file (default: the installed one)");
+    d.other(app.add_flag("--no-cnn", f.no_cnn, "classical estimator only"), Restart);
+    d.other(app.add_flag("-v,--verbose", f.verbose, "debug logging"), Live);
+    d.other(app.add_option("--debug", f.debug,
+                           "debug logging for these categories only: daemon, server, state, gpio, iio, phone, file "
+                           "or all")
+                ->check(check_debug_categories),
+            Live);
+}
+
+}  // namespace
+
+const std::vector<OptionRule>& option_rules() {
+    static const std::vector<OptionRule> rules = [] {
+        std::vector<OptionRule> out;
+        CLI::App app;
+        DaemonOptions scratch;
+        Flags flags;
+        add_options(app, scratch, flags, &out);
+        return out;
+    }();
+    return rules;
+}
+
+namespace {
 
 bool is_startup_only(std::string_view key) {
     return key == "config" || key == "print-config" || key == "help" || key == "version";

@@ -3,6 +3,7 @@
 // is read line by line so that every error names file:line; the values are then
 // parsed and range-checked with the same rules as the flags.
 #pragma once
+#include <functional>
 #include <map>
 #include <string>
 #include <string_view>
@@ -39,6 +40,23 @@ Status read_config_file(const std::string& path, bool required, std::vector<std:
 
 // The --debug categories: every module that logs, and "all".
 inline constexpr const char* kDebugCategories[] = {"daemon", "server", "state", "gpio", "iio", "phone", "file", "all"};
+
+// What a reload does with an option, said where the option is declared
+// (config.cpp), so that no option is missed by a reload.
+enum class OnReload : uint8_t {
+    Live,     // applied by a reload: at once, or to the devices started from then on
+    Restart,  // kept until gyrod starts again; a reload that changes it says so (needs_restart)
+};
+struct OptionRule {
+    using Apply = std::function<void(DaemonOptions& running, const DaemonOptions& fresh)>;
+    std::string key;  // the long name, as a config file writes it
+    OnReload on_reload = OnReload::Restart;
+    // A live option's value copied into the running options; null for the
+    // live ones the reload applies itself: source, verbose and debug.
+    Apply apply;
+};
+// Every option gyrod and its config file take, in --help's order.
+const std::vector<OptionRule>& option_rules();
 
 // What main does next.
 struct Startup {

@@ -63,7 +63,7 @@ void Daemon::on_signal() {
     signalfd_siginfo si{};
     while (::read(signal_fd_.get(), &si, sizeof si) == sizeof si) {
         if (si.ssi_signo == SIGHUP) {
-            (void)reload("SIGHUP");
+            reload("SIGHUP", -1);
             continue;
         }
         log_.notice("signal %u: shutting down", si.ssi_signo);
@@ -73,6 +73,7 @@ void Daemon::on_signal() {
 
 Status Daemon::setup_state_dir() {
     writer_ = std::make_unique<StateWriter>(store_, opt_.state.write_retry_interval_s);
+    config_worker_ = std::make_unique<Worker>();
     if (::mkdir(opt_.state.state_dir.c_str(), 0700) != 0 && errno != EEXIST) {
         log_.warn("state dir %s: %s; serving without persistence", opt_.state.state_dir.c_str(), std::strerror(errno));
         return Ok{};
@@ -231,39 +232,72 @@ Device& Daemon::add_device(const std::string& uri, std::unique_ptr<Source> sourc
 
 void Daemon::start_device(Device& d, int64_t now) {
     if (!d.start(now)) return;
+    watch_source(d);
+}
+
+void Daemon::watch_source(Device& d) {
     Device* raw = &d;
+    d.reading_paused = false;
     if (d.source->fd() >= 0)
         if (auto st = loop_.add(d.source->fd(), EPOLLIN, [this, raw](uint32_t) { on_source(*raw); }); !st.ok())
             d.log.error("%s", st.error().message.c_str());
 }
 
-// At the first sample: the id and rate are final, so the state file is read
-// and the calibrator made.
+// At the first sample: the id and rate are final, so the state file is read,
+// on the state writer's thread (never on the loop), and the calibrator made
+// when it has come (state_loaded). Samples wait in `held` meanwhile.
 void Daemon::attach_calibration(Device& d) {
     const std::string id = normalize_device_id(d.source->device_id());
     if (id != d.id) {
         if (find_device(id)) {
             d.log.error("is the same device as %s (id %s); stopping it", d.uri.c_str(), id.c_str());
-            d.start_error = "the same device id as another source: " + id;
             stop_device(d, "duplicate");
-            d.next_start_ns = INT64_MAX;  // a configuration matter: until a reload
+            d.refuse_start("the same device id as another source: " + id);
             return;
         }
         d.set_id(id);
         if (server_) server_->set_device(d.index, id);
     }
-    LoadResult lr = store_.load(d.id);
-    // State files kept under an id an earlier gyrod gave this device move to its id now.
-    for (const std::string& old : d.source->legacy_ids()) {
-        if (lr.state || lr.corrupt) break;
-        if (LoadResult m = store_.migrate(old, d.id); m.state || !m.message.empty()) lr = std::move(m);
-    }
+    const double rate = d.source->rate_hz() > 0 ? d.source->rate_hz() : 100.0;
+    const uint64_t ticket = ++state_load_tickets_;
+    d.begin_state_load(ticket, std::clamp(size_t(rate * opt_.state.load_hold_s), size_t(64), size_t(1) << 16),
+                       monotonic_ns());
+    writer_->post([this, index = d.index, ticket, id = d.id, legacy = d.source->legacy_ids()] {
+        auto lr = std::make_shared<LoadResult>(store_.load(id));
+        // State files kept under an id an earlier gyrod gave this device move to its id now.
+        for (const std::string& old : legacy) {
+            if (lr->state || lr->corrupt) break;
+            if (LoadResult m = store_.migrate(old, id); m.state || !m.message.empty()) *lr = std::move(m);
+        }
+        loop_.post([this, index, ticket, lr] { state_loaded(index, ticket, std::move(*lr)); });
+    });
+}
+
+void Daemon::state_loaded(int index, uint64_t ticket, LoadResult lr) {
+    auto it = std::find_if(devices_.begin(), devices_.end(), [index](const auto& d) { return d->index == index; });
+    if (it == devices_.end() || !(*it)->end_state_load(ticket)) return;  // removed or restarted meanwhile
+    Device& d = **it;
     if (lr.corrupt)
         d.log.error("%s; starting without a prior", lr.message.c_str());
     else
         d.log.info("%s", lr.message.c_str());
-    calibrate_from(d, std::move(lr.state));
+    if (d.cal) {  // the hold filled first: calibrating without the prior, but the history is kept
+        if (lr.state) d.record->restore(std::move(*lr.state));
+        d.log.notice("the stored state came after calibration began; its history is kept, this boot's prior was none");
+        return;
+    }
+    start_calibrating(d, std::move(lr.state));
+}
+
+// The calibrator from the stored state, then the samples that waited for it.
+void Daemon::start_calibrating(Device& d, std::optional<DeviceState> stored_state) {
+    calibrate_from(d, std::move(stored_state));
     update_max_rate();
+    server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing"));
+    for (const Sample& s : d.held) calibrate_and_serve(d, s);
+    d.held.clear();
+    server_->flush();
+    if (d.reading_paused && d.started) watch_source(d);
 }
 
 // A fresh record and calibrator from a stored state (or none): at the first
@@ -291,9 +325,9 @@ void Daemon::calibrate_from(Device& d, std::optional<DeviceState> stored_state) 
 // Persists what it learned, then closes the source; a start may follow.
 void Daemon::stop_device(Device& d, const char* why) {
     if (d.cal) persist(d, why);
-    if (d.started && d.source && d.source->fd() >= 0) loop_.remove(d.source->fd());
-    d.started = false;
-    d.source.reset();
+    if (d.started && d.source && d.source->fd() >= 0 && !d.reading_paused) loop_.remove(d.source->fd());
+    d.reading_paused = false;
+    d.stopped();
 }
 
 void Daemon::update_max_rate() {
@@ -308,12 +342,18 @@ void Daemon::update_max_rate() {
 void Daemon::on_source(Device& d) {
     // Bounded work per wake-up so one fast source cannot starve the rest.
     for (int round = 0; round < 4; ++round) {
+        if (d.holding() && !d.hold_has_room()) {
+            // A replay faster than the state file: it waits, unread, until the state has come.
+            loop_.remove(d.source->fd());
+            d.reading_paused = true;
+            return;
+        }
         auto r = d.source->read(d.batch);
         if (!r.ok()) return on_source_error(d, r.error());
         const size_t n = *r;
         if (n == 0) break;
         on_data_arrived(d, monotonic_ns());
-        if (!d.cal) return;  // stopped: a duplicate device
+        if (!d.cal && !d.state_loading()) return;  // stopped: a duplicate device
         for (size_t i = 0; i < n; ++i) on_sample(d, d.batch[i]);
         server_->flush();
         if (n < d.batch.size()) break;
@@ -334,10 +374,9 @@ void Daemon::on_source_error(Device& d, const Error& e) {
 }
 
 void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
-    if (!d.cal) {
+    if (!d.cal && !d.state_loading()) {
         attach_calibration(d);
-        if (!d.cal) return;
-        server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing"));
+        if (!d.state_loading()) return;  // stopped: a duplicate device
     }
     if (d.data_arrived(now_ns))
         server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "data flowing again"));
@@ -345,6 +384,11 @@ void Daemon::on_data_arrived(Device& d, int64_t now_ns) {
 
 void Daemon::on_sample(Device& d, const Sample& s) {
     server_->publish_sample(d.index, s);  // what arrived, rejected or not (gyroctl record)
+    if (d.cal) return calibrate_and_serve(d, s);
+    d.hold(s);  // room for a batch was checked before the read: no allocation
+}
+
+void Daemon::calibrate_and_serve(Device& d, const Sample& s) {
     if (!d.stats.count(s, opt_.max_abs_rate_rad_s)) return;
     Calibrator& cal = *d.cal;
     if (cal.update(s)) {
@@ -400,7 +444,8 @@ void Daemon::log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns) {
 // --- Housekeeping ----------------------------------------------------------
 
 void Daemon::persist(Device& d, const char* why) {
-    if (!d.cal || !d.record || d.state_op_pending) return;  // a forget or import decides the file now
+    // A forget or import decides the file now; while the stored state is read, a write would lose its history.
+    if (!d.cal || !d.record || d.state_op_pending || d.state_loading()) return;
     auto s = d.record->next_state(d.boot_calibration(unix_now_s()), monotonic_ns());
     if (!s) return;
     writer_->submit(std::move(*s));  // written (temp, fsync, rename) on the writer thread
@@ -420,6 +465,11 @@ void Daemon::on_tick() {
         Device& d = *dp;
         d.appeared(now);
         if (d.start_due(now)) start_device(d, now);
+        if (d.hold_overdue(now, opt_.state.load_hold_s)) {
+            d.log.warn("the state file is not read after %.1f s; calibrating without the stored prior for now",
+                       opt_.state.load_hold_s);
+            start_calibrating(d, std::nullopt);
+        }
         check_liveness(d, now);
         if (d.record)
             if (const char* why = d.record->due(now, opt_.state.min_write_interval_s)) persist(d, why);
@@ -458,10 +508,38 @@ void Daemon::notify_systemd(int64_t now) {
 
 // --- Reload ----------------------------------------------------------------
 
-std::string Daemon::reload(const std::string& origin) {
-    DaemonOptions fresh;
-    StartupFlags flags;
-    const Startup s = load_options(config_, fresh, flags);
+// The file is read on the config worker, so a slow or frozen filesystem
+// stalls no client and no watchdog. Requests that come while a read is under
+// way are answered by the next read, which starts after it: each answer
+// reflects the file as it was at its request or later.
+void Daemon::reload(std::string origin, int client) {
+    reload_waiting_.push_back({std::move(origin), client});
+    if (!reload_reading_) start_reload_read();
+}
+
+void Daemon::start_reload_read() {
+    reload_reading_ = true;
+    auto asked = std::make_shared<std::vector<ReloadAsker>>(std::move(reload_waiting_));
+    reload_waiting_.clear();
+    config_worker_->post([this, asked, source = config_] {
+        auto read = std::make_shared<ReadConfiguration>();
+        read->startup = load_options(source, read->options, read->flags);
+        loop_.post([this, asked, read] {
+            std::string origin;
+            for (const ReloadAsker& a : *asked) origin += (origin.empty() ? "" : ", ") + a.origin;
+            const std::string line = apply_reload(origin, *read);
+            for (const ReloadAsker& a : *asked)
+                if (a.client >= 0) server_->reply(a.client, line);
+            reload_reading_ = false;
+            if (!reload_waiting_.empty()) start_reload_read();
+        });
+    });
+}
+
+std::string Daemon::apply_reload(const std::string& origin, ReadConfiguration& read) {
+    const Startup& s = read.startup;
+    DaemonOptions& fresh = read.options;
+    const StartupFlags& flags = read.flags;
     std::string problem =
         s.run ? "" : std::string(trim(s.error.rfind("gyrod: ", 0) == 0 ? s.error.substr(7) : s.error));
     // The same check as at startup; virtual devices may also name the ids
@@ -486,16 +564,14 @@ std::string Daemon::reload(const std::string& origin) {
     ++reloads_;
     ReloadReport report;
     report_settings(s.settings, report);
-    // What devices started from now on use, and what applies at once.
-    opt_.calibrator = fresh.calibrator;
-    opt_.gyro_noise_density_rad_s_sqrt_hz = fresh.gyro_noise_density_rad_s_sqrt_hz;
-    opt_.state.history_boots = fresh.state.history_boots;
-    opt_.state.default_repeatability_rad_s = fresh.state.default_repeatability_rad_s;
-    opt_.state.min_write_interval_s = fresh.state.min_write_interval_s;
-    opt_.no_data_timeout_s = fresh.no_data_timeout_s;
+    // Live options into the running ones: applied at once, or to devices started from now on.
+    for (const OptionRule& rule : option_rules())
+        if (rule.on_reload == OnReload::Live && rule.apply) rule.apply(opt_, fresh);
     set_log_verbose(flags.verbose);
     set_log_debug_categories(flags.debug_categories);
+    std::vector<VirtualSpec> virtual_specs = std::move(checked.virtuals);
     apply_sources(fresh.sources, std::move(checked), report);
+    apply_virtuals(std::move(virtual_specs), report);
     opt_.sources = fresh.sources;
     settings_ = s.settings;
     log_.notice("reload (%s): %zu added, %zu removed, %zu restarted, %zu unchanged%s", origin.c_str(),
@@ -549,30 +625,62 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, CheckedConfigur
         report.added.push_back(d.id);
         start_device(d, now);
     }
-    link_virtual_devices(devices_, virtuals_);
+    link_virtual_devices(devices_, virtuals_);  // no member left dangling before the virtual devices change
     update_max_rate();
 }
 
-// Settings that cannot change under a running gyrod.
+// A virtual device whose line and fault threshold stay keeps its fusion and
+// clients; a changed one starts over under its index; the rest come and go.
+// Members are linked again whatever changed, so none is left dangling.
+void Daemon::apply_virtuals(std::vector<VirtualSpec> specs, ReloadReport& report) {
+    for (auto it = virtuals_.begin(); it != virtuals_.end();) {
+        VirtualDevice& v = **it;
+        const auto same =
+            std::find_if(specs.begin(), specs.end(), [&v](const VirtualSpec& s) { return s.name == v.id; });
+        if (same != specs.end() && same->text == v.spec.text && v.options.fault_sigmas == opt_.array.fault_sigmas) {
+            report.unchanged.push_back(v.id);
+            specs.erase(same);
+            ++it;
+            continue;
+        }
+        const bool restarted = same != specs.end();
+        server_->notify_watchers(
+            v.index, device_line(v.id, "no-data", restarted ? "restarted by a reload" : "removed by a reload"));
+        if (!restarted) {
+            report.removed.push_back(v.id);
+            server_->set_device(v.index, "");
+            it = virtuals_.erase(it);
+            continue;
+        }
+        const int index = v.index;
+        *it = std::make_unique<VirtualDevice>(index, std::move(*same), opt_.array);
+        specs.erase(same);
+        (*it)->log.info("virtual device over %zu members, restarted by a reload", (*it)->spec.members.size());
+        report.restarted.push_back((*it)->id);
+        ++it;
+    }
+    for (VirtualSpec& spec : specs) {
+        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(spec), opt_.array));
+        VirtualDevice& v = *virtuals_.back();
+        v.log.info("virtual device over %zu members, added by a reload", v.spec.members.size());
+        server_->set_device(v.index, v.id);
+        report.added.push_back(v.id);
+    }
+    link_virtual_devices(devices_, virtuals_);
+    for (auto& d : devices_) apply_array_veto(*d);
+}
+
+// Options that cannot change under a running gyrod: each one a reload changes is reported.
 void Daemon::report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report) {
-    static const char* const kAtRestart[] = {"socket",           "socket-group",
-                                             "state-dir",        "rt-priority",
-                                             "gpio-led",         "gpio-button",
-                                             "gpio-stationary",  "gpio-debounce",
-                                             "gpio-required",    "max-clients",
-                                             "client-queue",     "client-stall-timeout",
-                                             "client-idle-drop", "weights",
-                                             "no-cnn",           "state-retry-interval",
-                                             "virtual",          "array-fault-sigmas",
-                                             "clock-step"};
-    for (const char* key : kAtRestart) {
-        const auto a = settings_.find(key);
-        const auto b = fresh.find(key);
+    for (const OptionRule& rule : option_rules()) {
+        if (rule.on_reload != OnReload::Restart) continue;
+        const auto a = settings_.find(rule.key);
+        const auto b = fresh.find(rule.key);
         const bool differ = (a == settings_.end()) != (b == fresh.end()) ||
                             (a != settings_.end() && b != fresh.end() && a->second != b->second);
         if (!differ) continue;
-        report.needs_restart.emplace_back(key);
-        log_.warn("reload: %s changed; it takes effect when gyrod starts again", key);
+        report.needs_restart.push_back(rule.key);
+        log_.warn("reload: %s changed; it takes effect when gyrod starts again", rule.key.c_str());
     }
 }
 
@@ -663,7 +771,8 @@ std::optional<std::string> Daemon::devices_request(const Request&, const ClientI
 std::optional<std::string> Daemon::reload_request(const Request&, const ClientInfo& who) {
     request_log_(monotonic_ns(), "reload requested by client %d (pid %d uid %u)", who.id, int(who.pid),
                  unsigned(who.uid));
-    return reload("client " + std::to_string(who.id));
+    reload("client " + std::to_string(who.id), who.id);
+    return std::nullopt;
 }
 
 std::optional<std::string> Daemon::recalibrate(const Request& r, const ClientInfo& who) {

@@ -22,6 +22,7 @@
 #include "daemon/server.h"
 #include "daemon/state_store.h"
 #include "daemon/virtual_device.h"
+#include "daemon/worker.h"
 #include "model/cnn.h"
 
 namespace gyrod {
@@ -58,7 +59,10 @@ private:
     // calibrated from its first sample, stopped.
     Device& add_device(const std::string& uri, std::unique_ptr<Source> source);
     void start_device(Device& d, int64_t now_ns);
+    void watch_source(Device& d);  // its fd into the loop: at a start, and when a paused hold ends
     void attach_calibration(Device& d);
+    void state_loaded(int index, uint64_t ticket, LoadResult loaded);
+    void start_calibrating(Device& d, std::optional<DeviceState> stored_state);
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
     VirtualDevice* find_virtual(const std::string& id);
@@ -68,6 +72,7 @@ private:
     void on_source_error(Device& d, const Error& e);
     void on_data_arrived(Device& d, int64_t now_ns);
     void on_sample(Device& d, const Sample& s);
+    void calibrate_and_serve(Device& d, const Sample& s);
     void log_estimate(Device& d, const BiasEstimate& e, int64_t now_ns);
 
     // Housekeeping.
@@ -78,9 +83,22 @@ private:
     void persist(Device& d, const char* why);
     void update_max_rate();
 
-    // Reload: the configuration again, applied device by device.
-    std::string reload(const std::string& origin);
+    // Reload: the configuration read again off the loop, then applied device
+    // by device. `client` (-1: a signal) gets the RELOAD or ERROR line.
+    struct ReloadAsker {
+        std::string origin;  // "SIGHUP", "client 3"
+        int client = -1;
+    };
+    struct ReadConfiguration {
+        Startup startup;
+        DaemonOptions options;
+        StartupFlags flags;
+    };
+    void reload(std::string origin, int client);
+    void start_reload_read();
+    std::string apply_reload(const std::string& origin, ReadConfiguration& read);
     void apply_sources(const std::vector<std::string>& uris, CheckedConfiguration checked, ReloadReport& report);
+    void apply_virtuals(std::vector<VirtualSpec> specs, ReloadReport& report);
     void report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report);
 
     // Requests.
@@ -108,7 +126,11 @@ private:
     EventLoop loop_;
     std::unique_ptr<Server> server_;
     StateStore store_;
-    std::unique_ptr<StateWriter> writer_;  // fsync off the event loop
+    std::unique_ptr<StateWriter> writer_;      // fsync off the event loop
+    std::unique_ptr<Worker> config_worker_;    // reads the config file for a reload, off the event loop
+    std::vector<ReloadAsker> reload_waiting_;  // asked since the read under way started
+    bool reload_reading_ = false;
+    uint64_t state_load_tickets_ = 0;  // the last first-sample state read handed out
     std::vector<std::unique_ptr<Device>> devices_;
     std::vector<std::unique_ptr<VirtualDevice>> virtuals_;
     int next_index_ = 0;

@@ -116,6 +116,33 @@ bool Device::start(int64_t now_ns) {
     return true;
 }
 
+void Device::refuse_start(std::string why) {
+    start_error = std::move(why);
+    next_start_ns = INT64_MAX;
+}
+
+void Device::stopped() {
+    started = false;
+    source.reset();
+    if (!cal) {
+        state_load_ticket = 0;
+        held.clear();
+    }
+}
+
+void Device::begin_state_load(uint64_t ticket, size_t capacity, int64_t now_ns) {
+    held.clear();
+    held.reserve(capacity + kBatch);
+    state_load_ticket = ticket;
+    state_load_started_ns = now_ns;
+}
+
+bool Device::end_state_load(uint64_t ticket) {
+    if (ticket == 0 || ticket != state_load_ticket) return false;
+    state_load_ticket = 0;
+    return true;
+}
+
 bool Device::appeared(int64_t now_ns) {
     if (started || !source || next_start_ns == INT64_MAX) return false;
     const std::string path = source->presence_path();

@@ -91,7 +91,12 @@ struct Device {
     int64_t next_start_ns = 0;
     bool presence_absent = false;  // its presence path was missing at the last look
 
-    // Calibration, from the first sample on.
+    // Calibration, from the first sample on. The state file is read then, off
+    // the loop; until it is, the samples wait in `held`.
+    uint64_t state_load_ticket = 0;  // the read under way, 0 none
+    int64_t state_load_started_ns = 0;
+    std::vector<Sample> held;
+    bool reading_paused = false;  // the hold is full: the source is not read until the state has come
     std::unique_ptr<Calibrator> cal;
     std::unique_ptr<CalibrationRecord> record;
     DeviceStats stats;
@@ -114,6 +119,10 @@ struct Device {
     // the next try on the backoff. True when it opened.
     bool start(int64_t now_ns);
     bool start_due(int64_t now_ns) const { return !started && source && now_ns >= next_start_ns; }
+    // Not started again until a reload: a configuration matter (a duplicate device).
+    void refuse_start(std::string why);
+    // Closed: a start may follow. One that never calibrated reads its state again at its next first sample.
+    void stopped();
     // Not started and waiting on the backoff: true once when its presence
     // path (a serial device, a recording) has just appeared; it then starts
     // at the next start_due() check instead of waiting out the backoff.
@@ -123,6 +132,21 @@ struct Device {
     bool data_arrived(int64_t now_ns);
     // True once, when no sample came for timeout_s (a replay that ended is not that).
     bool lost_data(int64_t now_ns, double timeout_s);
+    // The first sample's state read: samples are held from now on, room for
+    // `capacity` of them reserved now (the sample path then allocates nothing).
+    void begin_state_load(uint64_t ticket, size_t capacity, int64_t now_ns);
+    bool state_loading() const { return state_load_ticket != 0; }
+    // Samples wait (no calibrator yet, its state on its way).
+    bool holding() const { return !cal && state_loading(); }
+    // Whether a batch more fits in the hold.
+    bool hold_has_room() const { return held.size() + kBatch <= held.capacity(); }
+    void hold(const Sample& s) { held.push_back(s); }
+    // Holding for longer than hold_s: calibrating without the stored state beats waiting on it.
+    bool hold_overdue(int64_t now_ns, double hold_s) const {
+        return holding() && double(now_ns - state_load_started_ns) * 1e-9 > hold_s;
+    }
+    // True when `ticket` is the read under way, which ends now.
+    bool end_state_load(uint64_t ticket);
 
     // The state served: "no-data" until the first sample and while data has
     // stopped, else the calibrator's.

@@ -7,6 +7,10 @@ target_link_libraries(gyrod_test_main PUBLIC Catch2::Catch2)
 
 set(GYROD_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 
+# An LD_PRELOAD shim that makes open() of chosen paths slow (support/slow_open.cpp).
+add_library(gyrod_slow_open MODULE support/slow_open.cpp)
+target_link_libraries(gyrod_slow_open PRIVATE ${CMAKE_DL_LIBS})
+
 function(gyrod_test name tier)
   add_executable(${name} ${ARGN} $<TARGET_OBJECTS:gyrod_test_main>)
   # A test binary is a unity build everywhere (half its compile time; every
@@ -21,6 +25,7 @@ function(gyrod_test name tier)
   target_link_libraries(${name} PRIVATE gyrod::daemon gyrod::lab gyrod::client Catch2::Catch2)
   target_compile_definitions(${name} PRIVATE
     GYROD_BIN="$<TARGET_FILE:gyrod>"
+    GYROD_SLOW_OPEN="$<TARGET_FILE:gyrod_slow_open>"
     GYROD_TOOLS_DIR="$<TARGET_FILE_DIR:gyroctl>"
     GYROD_DEFAULT_DATA_DIR="${GYROD_DEFAULT_DATA_DIR}"
     GYROD_WEIGHTS="${PROJECT_SOURCE_DIR}/model/weights/gyrod-cnn.json"
@@ -118,7 +123,7 @@ add_dependencies(unit_tests gyrod gyro-fake-iio)
 # Everything the system tests run or read, so that building only the test
 # binaries (the sanitizer passes do) builds it too: --version is asked of
 # every program, and the units' man: pages must be there.
-add_dependencies(system_tests gyrod gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench gyro-train gyro-eval
+add_dependencies(system_tests gyrod gyrod_slow_open gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench gyro-train gyro-eval
                  gyro-allan gyro-iio-bench gyro-cnn-bench man)
 
 # It replaces operator new and delete for the whole binary: a unit of its own.

@@ -188,9 +188,11 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	Save every device's state and exit.
 
 *SIGHUP*
-	Read the configuration again (as *gyroctl reload* does). Sources added
-	start, removed ones stop, changed ones restart; unchanged devices keep
-	their calibration, their clients and their sequence numbers. An invalid
+	Read the configuration again (as *gyroctl reload* does). Sources and
+	virtual devices added start, removed ones stop, changed ones restart;
+	unchanged devices keep their calibration, their clients and their
+	sequence numbers. The file is read off the event loop, so clients are
+	served meanwhile. An invalid
 	file is refused with file:line in the log, and the running configuration
 	stays. Settings that cannot change in a running gyrod (the socket, the
 	state directory, GPIO, client limits, the CNN) are reported as taking effect

@@ -87,13 +87,18 @@ the files again.
 
 # RELOAD
 
-On a reload, sources and the settings of devices that start from then on take
-effect (calib-window, target-sigma, max-bias, transient-sigmas, transient-tau,
-the noise model, repeatability,
-history-boots), as do no-data-timeout, state-write-interval, verbose and debug.
-socket, socket-group, state-dir, rt-priority, the GPIO lines, max-clients,
-client-queue, client-stall-timeout, client-idle-drop, clock-step, state-retry-interval, weights and no-cnn
-take effect at the next start, and the reload says so.
+A reload applies these keys: source, virtual and array-fault-sigmas (devices
+and virtual devices are added, removed or restarted); for the devices that
+start from then on, calib-window, noise-density, bias-instability, rrw,
+max-bias, target-sigma, transient-sigmas, transient-tau, repeatability and
+history-boots; and at once no-data-timeout, state-write-interval, verbose and
+debug.
+
+These keys take effect at the next start, and a reload that changes one says so
+(*needs_restart*): socket, socket-group, state-dir, max-clients, client-queue,
+client-stall-timeout, client-idle-drop, clock-step, state-retry-interval,
+rt-priority, gpio-led, gpio-button, gpio-stationary, gpio-debounce,
+gpio-required, weights and no-cnn.
 
 # EXAMPLE
 

@@ -42,17 +42,23 @@ std::unique_ptr<test::Process> start_with_config(const test::TempDir& dir, const
     return std::make_unique<test::Process>(argv, dir / "log");
 }
 
-// The first reply line of any class but RATE (request_reply wants a class).
-std::string reply_line(client::Connection& c, const std::string& request, int timeout_ms = 15000) {
-    REQUIRE(c.send(request).ok());
+// The next line of any class but RATE and DEVICE: a reply.
+std::string next_reply_line(client::Connection& c, int timeout_ms = 15000) {
     const auto until = Clock::now() + std::chrono::milliseconds(timeout_ms);
     while (Clock::now() < until) {
         auto line = c.read_line(200);
         REQUIRE(line.ok());
         if (*line && client::line_class(**line) != "RATE" && client::line_class(**line) != "DEVICE") return **line;
     }
-    FAIL("no reply to " << request);
+    FAIL("no reply");
     return {};
+}
+
+// The first reply line of any class but RATE (request_reply wants a class).
+std::string reply_line(client::Connection& c, const std::string& request, int timeout_ms = 15000) {
+    REQUIRE(c.send(request).ok());
+    INFO(request);
+    return next_reply_line(c, timeout_ms);
 }
 
 std::string reload(client::Connection& c) { return reply_line(c, R"({"cmd":"reload"})"); }
@@ -232,7 +238,7 @@ TEST_CASE("hostile2: a reload that removes a member of a virtual device leaves n
     const std::string three =
         "source = sim:device=a,seed=1\nsource = sim:device=b,seed=2\nsource = sim:device=c,seed=3\n"
         "virtual = arr=sim-a-s1,sim-b-s2,sim-c-s3\n";
-    // The member's source goes and the virtual line with it (a virtual device changes at a restart).
+    // The member's source goes and the virtual line with it: the array restarts over two.
     const std::string two =
         "source = sim:device=a,seed=1\nsource = sim:device=b,seed=2\nvirtual = arr=sim-a-s1,sim-b-s2\n";
     auto gyrod = start_with_config(dir, three);
@@ -249,7 +255,7 @@ TEST_CASE("hostile2: a reload that removes a member of a virtual device leaves n
         const auto st = test::status_json(c);
         const auto arr = device_named(st, "arr");
         REQUIRE(arr.contains("members"));
-        CHECK(arr["members"].size() == 3);
+        CHECK(arr["members"].size() == 2);
         REQUIRE(gyrod->running());
         write_text(dir / "gyrod.conf", three);
         REQUIRE(client::line_class(reload(c)) == "RELOAD");
@@ -428,6 +434,168 @@ TEST_CASE("hostile2: state requests write the state only when it changed, and ne
     const uint64_t after = test::status_json(c)["state_writes"].get<uint64_t>();
     INFO(test::read_file(dir / "log").substr(0, 3000));
     CHECK(after - before <= 2);  // a still platform refines a little; 50 requests are not 50 writes
+}
+
+namespace hostile_test {
+// gyrod whose open() of any path containing `match` takes `seconds`
+// (support/slow_open.cpp): a frozen filesystem under part of its files; the
+// first `times` such opens only, when times > 0.
+std::unique_ptr<test::Process> start_on_slow_files(const test::TempDir& dir, const std::string& config,
+                                                   const std::string& match, double seconds,
+                                                   const std::string& log = "log", int times = 0) {
+    if (test::sanitized()) test::skip("the slow-open shim cannot be preloaded before the sanitizer runtime");
+    write_text(dir / "gyrod.conf", config);
+    return std::make_unique<test::Process>(
+        std::vector<std::string>{"/usr/bin/env", std::string("LD_PRELOAD=") + GYROD_SLOW_OPEN,
+                                 "GYROD_SLOW_OPEN_MATCH=" + match, "GYROD_SLOW_OPEN_S=" + std::to_string(seconds),
+                                 times > 0 ? "GYROD_SLOW_OPEN_TIMES=" + std::to_string(times) : "GYROD_SLOW=all",
+                                 test::gyrod_bin(), "--config", dir / "gyrod.conf", "--socket", dir / "s",
+                                 "--state-dir", dir / "state"},
+        dir / log);
+}
+
+// `n` status requests 0.1 s apart: the longest wait for a reply (s).
+double slowest_status_s(client::Connection& c, int n) {
+    double slowest = 0;
+    for (int i = 0; i < n; ++i) {
+        const auto t0 = Clock::now();
+        REQUIRE(client::line_class(reply_line(c, R"({"cmd":"status"})")) == "STATUS");
+        slowest = std::max(slowest, std::chrono::duration<double>(Clock::now() - t0).count());
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return slowest;
+}
+
+// A watcher on its own thread: the longest time between two RATE lines (s).
+class GapMeter {
+public:
+    explicit GapMeter(client::Connection& c)
+        : thread_([this, &c] {
+              auto last = Clock::now();
+              while (!stop_) {
+                  auto line = c.read_line(50);
+                  if (!line.ok()) return;
+                  if (!*line || client::line_class(**line) != "RATE") continue;
+                  const auto now = Clock::now();
+                  longest_s_ = std::max(longest_s_.load(), std::chrono::duration<double>(now - last).count());
+                  last = now;
+                  ++lines_;
+              }
+          }) {}
+    ~GapMeter() { stop(); }
+    void stop() {
+        stop_ = true;
+        if (thread_.joinable()) thread_.join();
+    }
+    double longest_s() const { return longest_s_; }
+    uint64_t lines() const { return lines_; }
+
+private:
+    std::atomic<bool> stop_{false};
+    std::atomic<double> longest_s_{0};
+    std::atomic<uint64_t> lines_{0};
+    std::thread thread_;
+};
+}  // namespace hostile_test
+
+TEST_CASE("hostile2: a reload whose config file is on a frozen filesystem stalls no client and no watcher",
+          "[system][hostile][reload]") {
+    test::TempDir dir;
+    constexpr double kFrozenS = 3.0;
+    auto gyrod = hostile_test::start_on_slow_files(dir, "source = sim:seed=8,rate=200\n", "frozen", kFrozenS);
+    auto c = test::connect_gyrod(dir), asker = test::connect_gyrod(dir), watcher = test::connect_gyrod(dir);
+    REQUIRE(watcher.send(R"({"cmd":"watch"})").ok());
+    std::filesystem::create_directories(dir / "gyrod.conf.d");
+    write_text(dir / "gyrod.conf.d/frozen.conf", "calib-window = 2\n");  // opened only by the reload
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    hostile_test::GapMeter gaps(watcher);
+    const auto asked = Clock::now();
+    REQUIRE(asker.send(R"({"cmd":"reload"})").ok());
+    const double slowest_status_s = hostile_test::slowest_status_s(c, 20);
+    const std::string r = next_reply_line(asker);
+    const double reload_s = std::chrono::duration<double>(Clock::now() - asked).count();
+    gaps.stop();
+    INFO(r << "\n" << test::read_file(dir / "log").substr(0, 3000));
+    CHECK(client::line_class(r) == "RELOAD");
+    CHECK(reload_s >= kFrozenS * 0.9);  // the file was frozen: the test means something
+    CHECK(slowest_status_s < 1.0);      // a stalled loop answers after kFrozenS
+    CHECK(gaps.longest_s() < 1.0);
+    CHECK(gaps.lines() > 200);
+    CHECK(gyrod->running());
+}
+
+namespace hostile_test {
+// The boots in the device's state file.
+size_t boots_stored(const test::TempDir& dir, const std::string& id) {
+    for (const auto& e : std::filesystem::directory_iterator(std::string(dir / "state"))) {
+        const std::string name = e.path().filename();
+        if (name.find(id) == std::string::npos || e.path().extension() != ".state") continue;
+        return nlohmann::json::parse(test::read_file(e.path()))["history"].size();
+    }
+    return 0;
+}
+
+// Watches until calibrated; the RATE lines' seq must run without a gap.
+void watch_unbroken_until_calibrated(client::Connection& c) {
+    REQUIRE(c.send(R"({"cmd":"watch"})").ok());
+    std::optional<uint64_t> last;
+    uint64_t gaps = 0;
+    const auto until = Clock::now() + std::chrono::seconds(20);
+    while (Clock::now() < until) {
+        auto line = c.read_line(500);
+        REQUIRE(line.ok());
+        if (!*line) continue;
+        auto r = client::parse_rate(**line);
+        if (!r) continue;
+        if (last && r->seq != *last + 1) ++gaps;
+        last = r->seq;
+        if (r->state == "calibrated") break;
+    }
+    CHECK(gaps == 0);
+    REQUIRE(last);
+}
+}  // namespace hostile_test
+
+TEST_CASE("hostile2: a state file on a frozen filesystem at the first sample stalls nothing and loses nothing",
+          "[system][hostile]") {
+    test::TempDir dir;
+    const std::string config = "source = sim:device=frz,seed=9,scenario=boot-still\n", id = "sim-frz-s9";
+    {  // Boot 1: a history of one boot.
+        auto gyrod = hostile_test::start_on_slow_files(dir, config, "nothing-is-slow", 0, "log1");
+        auto c = test::connect_gyrod(dir);
+        test::watch_until_calibrated(c);
+        REQUIRE(gyrod->stop() == 0);
+    }
+    REQUIRE(hostile_test::boots_stored(dir, id) == 1);
+    // Boot 2: the state file takes 1 s to open, within the hold: the prior is used, no sample is lost.
+    {
+        auto gyrod = hostile_test::start_on_slow_files(dir, config, id, 1.0, "log2", 1);
+        auto c = test::connect_gyrod(dir), w = test::connect_gyrod(dir);
+        const auto t0 = Clock::now();
+        REQUIRE(client::line_class(reply_line(c, R"({"cmd":"status"})")) == "STATUS");
+        CHECK(std::chrono::duration<double>(Clock::now() - t0).count() < 0.5);
+        hostile_test::watch_unbroken_until_calibrated(w);
+        REQUIRE(gyrod->stop() == 0);
+        const std::string log = test::read_file(dir / "log2");
+        INFO(log.substr(0, 3000));
+        CHECK(log.find("from 1 boots") != std::string::npos);  // the prior, read late, was used
+        CHECK(log.find("without the stored prior") == std::string::npos);
+    }
+    CHECK(hostile_test::boots_stored(dir, id) == 2);
+    // Boot 3: it takes 4 s, beyond the hold: calibration starts without the prior, and the history survives.
+    {
+        auto gyrod = hostile_test::start_on_slow_files(dir, config, id, 4.0, "log3", 1);
+        auto c = test::connect_gyrod(dir), w = test::connect_gyrod(dir);
+        CHECK(hostile_test::slowest_status_s(c, 10) < 1.0);
+        hostile_test::watch_unbroken_until_calibrated(w);
+        std::this_thread::sleep_for(std::chrono::seconds(4));  // the stored state has come
+        REQUIRE(gyrod->stop() == 0);
+        const std::string log = test::read_file(dir / "log3");
+        INFO(log.substr(0, 4000));
+        CHECK(log.find("without the stored prior for now") != std::string::npos);
+        CHECK(log.find("its history is kept") != std::string::npos);
+    }
+    CHECK(hostile_test::boots_stored(dir, id) == 3);
 }
 
 TEST_CASE("hostile2: out of file descriptors, accept neither spins nor floods the log", "[system][hostile]") {

@@ -2,6 +2,7 @@
 // come and go, reload, a journal-sized log, and waiting for calibration.
 #include <signal.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
@@ -133,6 +134,72 @@ TEST_CASE(
     CHECK(reply.find(conf + ":6:") != std::string::npos);
     CHECK(test::read_file(dir / "log").find("the running configuration stays") != std::string::npos);
     CHECK(device_of(test::status_json(c), "sim-sim0-s64").is_object());
+    CHECK(p.running());
+}
+
+TEST_CASE("a reload adds, removes and restarts virtual devices, and one left as it was keeps its clients and seq",
+          "[system][service][reload]") {
+    test::TempDir dir;
+    const std::string conf = dir / "gyrod.conf";
+    auto write_conf = [&](const std::string& rest) {
+        std::ofstream(conf) << "socket = " << (dir / "s") << "\nstate-dir = " << (dir / "state")
+                            << "\nsource = sim:device=a,seed=1\nsource = sim:device=b,seed=2\n"
+                               "source = sim:device=c,seed=3\n"
+                            << rest;
+    };
+    write_conf("virtual = keep=sim-a-s1,sim-c-s3\nvirtual = arr=sim-a-s1,sim-b-s2\nvirtual = gone=sim-b-s2,sim-c-s3\n");
+    test::Process p({GYROD_BIN, "--config", conf}, dir / "log");
+    auto c = test::connect_gyrod(dir);
+    auto keep = test::connect_gyrod(dir), gone = test::connect_gyrod(dir);
+    REQUIRE(keep.send(R"({"cmd":"watch","device":"keep"})").ok());
+    REQUIRE(gone.send(R"({"cmd":"watch","device":"gone"})").ok());
+    uint64_t last_seq = 0;
+    for (int n = 0; n < 50;) {
+        auto line = keep.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (auto r = client::parse_rate(**line)) last_seq = r->seq, ++n;
+    }
+
+    write_conf(
+        "virtual = keep=sim-a-s1,sim-c-s3\nvirtual = arr=sim-a-s1,sim-b-s2,sim-c-s3\nvirtual = "
+        "fresh=sim-a-s1,sim-b-s2\n");
+    const json r = json::parse(test::request_reply(c, R"({"cmd":"reload"})", "RELOAD"));
+    INFO(r.dump());
+    CHECK(r["added"] == json::array({"fresh"}));
+    CHECK(r["removed"] == json::array({"gone"}));
+    CHECK(r["restarted"] == json::array({"arr"}));
+    CHECK(std::count(r["unchanged"].begin(), r["unchanged"].end(), "keep") == 1);
+    CHECK(r["needs_restart"].empty());
+    const json st = wait_status(c, 5, [](const json& s) { return device_of(s, "fresh").is_object(); });
+    INFO(st.dump());
+    CHECK(device_of(st, "gone").is_null());
+    CHECK(device_of(st, "arr")["members"].size() == 3);
+    CHECK(device_of(st, "fresh")["members"].size() == 2);
+    // The unchanged array's watcher: its sequence unbroken across the reload.
+    for (int n = 0; n < 50;) {
+        auto line = keep.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        auto rate = client::parse_rate(**line);
+        if (!rate) continue;
+        CHECK(rate->seq == last_seq + 1);
+        last_seq = rate->seq;
+        ++n;
+    }
+    // The removed one's watcher is told.
+    bool told = false;
+    for (int i = 0; i < 2000 && !told; ++i) {
+        auto line = gone.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        told = client::line_class(**line) == "DEVICE" && (*line)->find("removed by a reload") != std::string::npos;
+    }
+    CHECK(told);
+
+    // A changed fault threshold restarts every array.
+    std::ofstream(conf, std::ios::app) << "array-fault-sigmas = 9\n";
+    const json again = json::parse(test::request_reply(c, R"({"cmd":"reload"})", "RELOAD"));
+    INFO(again.dump());
+    CHECK(again["restarted"].size() == 3);
+    CHECK(again["needs_restart"].empty());
     CHECK(p.running());
 }
 

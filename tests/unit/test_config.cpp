@@ -1,5 +1,7 @@
 // The config file parser and the option layering (file, then command line).
 #include <catch2/catch.hpp>
+#include <set>
+#include <sstream>
 
 #include "daemon/config.h"
 
@@ -169,4 +171,44 @@ TEST_CASE("every numeric option refuses NaN and infinity, which CLI11's Range le
             DaemonOptions o;
             CHECK_FALSE(parse_options({}, {flag + "=" + value}, o, flags).run);
         }
+}
+
+TEST_CASE("every option says what a reload does with it, in the one place it is declared", "[unit][config][reload]") {
+    std::set<std::string> keys, applied_by_reload;
+    for (const OptionRule& r : option_rules()) {
+        CHECK(keys.insert(r.key).second);
+        if (r.on_reload == OnReload::Live && !r.apply) applied_by_reload.insert(r.key);
+        if (r.on_reload == OnReload::Restart) CHECK_FALSE(r.apply);
+    }
+    // The ones the reload applies itself, by name.
+    CHECK(applied_by_reload == std::set<std::string>{"source", "verbose", "debug"});
+    // Every key of the effective configuration has its rule, and every rule its key.
+    DaemonOptions o;
+    StartupFlags f;
+    const std::string conf = parse_options({}, {"--source=sim:", "--virtual=v=a,b", "--print-config"}, o, f).output;
+    std::set<std::string> printed;
+    std::istringstream lines(conf);
+    for (std::string line; std::getline(lines, line);) {
+        if (line.rfind("# gyrod", 0) == 0) continue;
+        const std::string body = line.rfind("# ", 0) == 0 ? line.substr(2) : line;
+        const size_t end = body.find_first_of(" :");
+        if (end != std::string::npos) printed.insert(body.substr(0, end));
+    }
+    CHECK(printed == keys);
+
+    // A live rule copies its value into the running options; a restart one is left.
+    DaemonOptions running, fresh;
+    REQUIRE(parse_options({},
+                          {"--source=sim:", "--calib-window=7", "--array-fault-sigmas=9", "--history-boots=5",
+                           "--virtual=v=a,b", "--max-clients=3"},
+                          fresh, f)
+                .run);
+    for (const OptionRule& r : option_rules())
+        if (r.apply) r.apply(running, fresh);
+    CHECK(running.calibrator.calib_window_s == 7);
+    CHECK(running.array.fault_sigmas == 9);
+    CHECK(running.state.history_boots == 5);
+    CHECK(running.virtuals == std::vector<std::string>{"v=a,b"});
+    CHECK(running.server.max_clients == DaemonOptions().server.max_clients);
+    CHECK(running.sources.empty());  // the reload applies sources itself, device by device
 }

@@ -2,6 +2,7 @@
 // docs/protocol.md, gyrod-protocol(7), the C++ SDK and the Python package; the
 // README's limits and the VERSION example against the code.
 #include <catch2/catch.hpp>
+#include <cctype>
 #include <string>
 
 #include "daemon/config.h"
@@ -63,5 +64,33 @@ TEST_CASE("docs: every source scheme is in the README's table, in the man page a
         INFO(name);
         CHECK(readme.find("`" + name) != std::string::npos);
         CHECK(man.find(name) != std::string::npos);
+    }
+}
+
+namespace docs_test {
+// Whether `text` names `key` as a word of its own ("socket", not "socket-group").
+bool names(const std::string& text, const std::string& key) {
+    const auto word_char = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '-'; };
+    for (size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+        const size_t end = at + key.size();
+        if ((at == 0 || !word_char(text[at - 1])) && (end == text.size() || !word_char(text[end]))) return true;
+    }
+    return false;
+}
+}  // namespace docs_test
+
+TEST_CASE("docs: gyrod.conf(5) says of every key whether a reload applies it, as the code does", "[docs]") {
+    const std::string man = source_file("docs/man/gyrod.conf.5.scd");
+    const size_t section = man.find("# RELOAD\n");
+    REQUIRE(section != std::string::npos);
+    const size_t split = man.find("\n\n", man.find("\n\n", section) + 2);
+    const size_t end = man.find("\n# ", split);
+    REQUIRE(end != std::string::npos);
+    const std::string applied = man.substr(section, split - section), at_restart = man.substr(split, end - split);
+    for (const OptionRule& r : option_rules()) {
+        INFO(r.key);
+        const bool live = r.on_reload == OnReload::Live;
+        CHECK(docs_test::names(live ? applied : at_restart, r.key));
+        CHECK_FALSE(docs_test::names(live ? at_restart : applied, r.key));
     }
 }

@@ -1,0 +1,67 @@
+// A slow filesystem for one process, as an LD_PRELOAD shim: open() of a path
+// that contains $GYROD_SLOW_OPEN_MATCH first sleeps $GYROD_SLOW_OPEN_S
+// seconds, as a stuck NFS mount or a dying SD card would; only the first
+// $GYROD_SLOW_OPEN_TIMES such opens, when that is set. The system tests
+// use it to show that gyrod's event loop never waits on a file.
+// Both open and open64 are defined here, so the header must not make one the other.
+#undef _FILE_OFFSET_BITS
+#include <dlfcn.h>
+#include <fcntl.h>
+
+#include <atomic>
+#include <cstdarg>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+
+namespace {
+
+void maybe_wait(const char* path) {
+    const char* match = getenv("GYROD_SLOW_OPEN_MATCH");
+    const char* seconds = getenv("GYROD_SLOW_OPEN_S");
+    if (!path || !match || !*match || !seconds || !strstr(path, match)) return;
+    static std::atomic<long> opened{0};
+    const char* times = getenv("GYROD_SLOW_OPEN_TIMES");
+    if (times && opened.fetch_add(1) >= atol(times)) return;
+    const double s = atof(seconds);
+    timespec ts{time_t(s), long((s - double(time_t(s))) * 1e9)};
+    while (nanosleep(&ts, &ts) != 0) {}
+}
+
+mode_t mode_of(int flags, va_list ap) { return (flags & (O_CREAT | O_TMPFILE)) ? va_arg(ap, mode_t) : 0; }
+
+template <class F>
+F real(const char* name) {
+    return reinterpret_cast<F>(dlsym(RTLD_NEXT, name));
+}
+}  // namespace
+
+extern "C" {
+
+int open(const char* path, int flags, ...) {
+    va_list ap;
+    va_start(ap, flags);
+    const mode_t mode = mode_of(flags, ap);
+    va_end(ap);
+    maybe_wait(path);
+    return real<int (*)(const char*, int, ...)>("open")(path, flags, mode);
+}
+
+int open64(const char* path, int flags, ...) {
+    va_list ap;
+    va_start(ap, flags);
+    const mode_t mode = mode_of(flags, ap);
+    va_end(ap);
+    maybe_wait(path);
+    return real<int (*)(const char*, int, ...)>("open64")(path, flags, mode);
+}
+
+int openat(int dir, const char* path, int flags, ...) {
+    va_list ap;
+    va_start(ap, flags);
+    const mode_t mode = mode_of(flags, ap);
+    va_end(ap);
+    maybe_wait(path);
+    return real<int (*)(int, const char*, int, ...)>("openat")(dir, path, flags, mode);
+}
+}  // extern "C"
