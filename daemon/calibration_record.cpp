@@ -39,7 +39,10 @@ std::optional<DeviceState> CalibrationRecord::next_state(const BootCalibration& 
     s.temp_c = boot.temp_c;
     if (calibrated_this_boot_) {
         // This boot's entry: replace it if already written this boot, else append.
-        const BootRecord b{s.bias_rad_s, s.sigma_rad_s, boot.temp_c, boot.has_temp, s.unix_s, s.still_s};
+        BootRecord b{s.bias_rad_s, s.sigma_rad_s, boot.temp_c, boot.has_temp, s.unix_s, s.still_s};
+        b.has_transient = e.transient_modelled;  // what the next boots learn the device's settling from
+        b.transient_rad_s = e.transient_rad_s;
+        b.transient_sigma_rad_s = e.transient_sigma_rad_s;
         if (boot_entry_written_)
             s.history.back() = b;
         else

@@ -42,6 +42,10 @@ json body(const DeviceState& s) {
                {"unix_s", b.unix_s},
                {"still_s", b.still_s}};
         if (b.has_temp) e["temp_c"] = b.temp_c;
+        if (b.has_transient) {
+            e["transient_rad_s"] = vec(b.transient_rad_s);
+            e["transient_sigma_rad_s"] = vec(b.transient_sigma_rad_s);
+        }
         h.push_back(e);
     }
     json j{{"schema", kStateSchema},
@@ -120,7 +124,10 @@ Result<DeviceState> parse_state_import(std::string_view text, double max_abs_bia
         return make_error(EINVAL, "implausible bias or sigma (|bias| at most " + std::to_string(max_abs_bias_rad_s) +
                                       " rad/s, sigma in (0, 1] rad/s)");
     for (const BootRecord& b : s->history)
-        if (!plausible(b.bias_rad_s, b.sigma_rad_s)) return make_error(EINVAL, "implausible history entry");
+        if (!plausible(b.bias_rad_s, b.sigma_rad_s) ||
+            (b.has_transient && (b.transient_rad_s.cwiseAbs().maxCoeff() > max_abs_bias_rad_s ||
+                                 b.transient_sigma_rad_s.maxCoeff() > 1.0)))
+            return make_error(EINVAL, "implausible history entry");
     return s;
 }
 
@@ -162,6 +169,14 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
             if (e.contains("temp_c") && e["temp_c"].is_number()) {
                 b.temp_c = e["temp_c"].get<double>();
                 b.has_temp = true;
+            }
+            // Optional (older files have none); both or neither.
+            if (e.contains("transient_rad_s") || e.contains("transient_sigma_rad_s")) {
+                if (!get_vec(e, "transient_rad_s", b.transient_rad_s) ||
+                    !get_vec(e, "transient_sigma_rad_s", b.transient_sigma_rad_s) ||
+                    b.transient_sigma_rad_s.minCoeff() < 0)
+                    return make_error(EINVAL, "bad transient in a history entry");
+                b.has_transient = true;
             }
             s.history.push_back(b);
         }

@@ -3,6 +3,7 @@
 // both the calibrator and the prior built from a device's history.
 #pragma once
 #include <algorithm>
+#include <vector>
 
 #include "model/types.h"
 
@@ -17,6 +18,15 @@ struct BiasPrior {
     Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
     Vec3 temp_slope_sigma = Vec3::Zero();        // its 1-sigma (rad/s/degC)
     double temp_ref_c = 0;                       // temperature of bias_rad_s (degC)
+    // The power-on transient as this device's earlier boots measured it, each
+    // by its own data alone: the amplitude and that measure's variance, per
+    // axis. The calibrator weighs them against the amplitude it assumes for
+    // any device, each by how much it told.
+    struct TransientMeasure {
+        Vec3 amplitude_rad_s = Vec3::Zero();
+        Vec3 var_rad2_s2 = Vec3::Zero();
+    };
+    std::vector<TransientMeasure> transients;
 };
 
 // One scalar Kalman update with innovation gating: when the measurement z

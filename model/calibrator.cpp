@@ -43,6 +43,8 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
       prior_(prior),
       cnn_(cnn) {
     block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
+    recent_g_.assign(size_t(std::max(0, detector_.still_onset_lookback())), Vec3::Zero());
+    recent_t_.assign(recent_g_.size(), 0);
     if (cnn_) {
         first_window_.assign(size_t(std::ceil(opt_.calib_window_s * rate_hz)) + size_t(block_n_), Vec3::Zero());
         for (auto& b : block_raw_) b.assign(size_t(block_n_), Vec3::Zero());
@@ -70,7 +72,10 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
            sigma.minCoeff() > 0;
 }
 
-void Calibrator::serve(int64_t t_ns) { served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s); }
+void Calibrator::serve(int64_t t_ns) {
+    served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s);
+    note_transient();
+}
 
 void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held) const {
     bias = bias_ + transient_weight_at(t_ns) * transient_;
@@ -157,12 +162,39 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
 }
 
 double Calibrator::transient_var(int axis) const {
-    return est_.updates == 0 ? transient_prior_var() : P_transient_[axis];
+    return est_.updates == 0 ? transient_prior_var(axis) : P_transient_[axis];
 }
 
-double Calibrator::transient_prior_var() const {
+// What this boot's data alone say of the transient: the posterior without
+// the prior it started from (precisions subtract), for the device's history.
+void Calibrator::note_transient() {
+    est_.transient_modelled = false;
+    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || est_.updates == 0) return;
+    for (int a = 0; a < 3; ++a) {
+        const double post = P_transient_[a], prior = transient_prior_used_[a];
+        const double info = 1.0 / post - 1.0 / prior;
+        if (!(post > 0) || !(info * prior > 1e-3)) return;  // the data said next to nothing
+        const double r = 1.0 / info;
+        est_.transient_rad_s[a] = transient_[a] * r / post;
+        est_.transient_sigma_rad_s[a] = std::sqrt(r);
+    }
+    est_.transient_modelled = true;
+}
+
+double Calibrator::transient_prior_var(int axis) const {
     const double a_sigma = opt_.transient_sigmas * detector_.gyro_noise_rad_s() / std::sqrt(rate_hz_);
-    return a_sigma * a_sigma;
+    const double assumed = a_sigma * a_sigma, k0 = std::max(1e-3, opt_.transient_assumed_boots);
+    if (!prior_.valid || prior_.transients.empty() || !(assumed > 0)) return assumed;
+    // Each boot's m^2 - r is an unbiased measure of the amplitude's variance;
+    // it counts by how much its data told beside the assumed amplitude.
+    double sum = k0 * assumed, weight = k0;
+    for (const auto& t : prior_.transients) {
+        const double m = t.amplitude_rad_s[axis], r = t.var_rad2_s2[axis];
+        const double w = (assumed / (assumed + r)) * (assumed / (assumed + r));
+        sum += w * (m * m - r);
+        weight += w;
+    }
+    return std::max(sum / weight, opt_.transient_floor_fraction * assumed);
 }
 
 double Calibrator::transient_weight_at(int64_t t_ns) const {
@@ -194,9 +226,10 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         // The transient's prior, scaled to this device's noise as the detector measured it.
         transient_.setZero();
         P_cross_.setZero();
-        P_transient_ = Vec3::Constant(transient_prior_var());
+        for (int a = 0; a < 3; ++a) P_transient_[a] = transient_prior_used_[a] = transient_prior_var(a);
         still_sum_.setZero();
         still_n_ = 0;
+        still_transient_weight_ = 0;
         first_commit_ns_ = t_ns;
         prior_right_ = Vec3::Ones();
     }
@@ -228,6 +261,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     }
     still_sum_ += b.sum;
     still_n_ += double(b.n);
+    still_transient_weight_ += g * double(b.n);
     still_sample_var_ = sw * sw;
     if (prior_.valid) weigh_prior(t_ns);
     t_update_ns_ = t_ns;
@@ -253,9 +287,12 @@ void Calibrator::weigh_prior(int64_t t_ns) {
     const double P_wide = opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s;
     const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
     const double odds0 = opt_.prior_wrong_probability / std::max(1e-12, 1.0 - opt_.prior_wrong_probability);
+    // The still mean carries the transient too, by its mean weight over those samples.
+    const double w_tr = still_transient_weight_ / still_n_;
     for (int a = 0; a < 3; ++a) {
         const double off = still_sum_[a] / still_n_ - est_prior_bias_[a];
-        const double vg = Pp[a] + R_mean, vw = P_wide + R_mean;
+        const double R = R_mean + w_tr * w_tr * transient_prior_used_[a];
+        const double vg = Pp[a] + R, vw = P_wide + R;
         const double log_ratio = 0.5 * (off * off / vg - off * off / vw) + 0.5 * std::log(vg / vw);
         prior_right_[a] = 1.0 / (1.0 + odds0 * std::exp(std::min(log_ratio, 700.0)));
     }
@@ -277,31 +314,26 @@ bool Calibrator::update(const ImuSample& s) {
         have_time_ = true;
     }
 
-    if (d.still) {
-        if (current_.n == 0) current_.first_ns = s.t_ns;
-        current_.last_ns = s.t_ns;
-        if (cnn_) block_raw_[cur_raw_][size_t(current_.n)] = s.gyro_rad_s;
-        current_.sum += s.gyro_rad_s;
-        ++current_.n;
-        if (current_.n >= block_n_) {
-            if (pending_valid_) {
-                commit(pending_, s.t_ns);
-                // Keep the committed raw samples for the CNN's first window.
-                if (cnn_ && first_n_ + size_t(pending_.n) <= first_window_.size() && !is_calibrated(est_.state)) {
-                    const auto& raw = block_raw_[1 - cur_raw_];
-                    std::copy(raw.begin(), raw.begin() + pending_.n, first_window_.begin() + long(first_n_));
-                    first_n_ += size_t(pending_.n);
-                }
-            }
-            pending_ = current_;
-            pending_valid_ = true;
-            current_.clear();
-            cur_raw_ = 1 - cur_raw_;
+    // Clear motion seen: its slow tail may pass the next windows, so only a
+    // power-up from rest looks back. (A window failing by a little is mostly
+    // noise measured low so early, not motion.)
+    if (d.strong_motion || detector_.hinted()) look_back_ = false;
+    if (d.still && !was_still_ && look_back_ && !detector_.hinted()) {
+        // Power-up from rest: the windows that turned still covered these samples too.
+        const size_t cap = recent_g_.size();
+        for (size_t k = 0; k < recent_n_; ++k) {
+            const size_t i = (recent_head_ + cap - recent_n_ + k) % cap;
+            add_still(recent_g_[i], recent_t_[i]);
         }
+    }
+    was_still_ = d.still;
+    if (d.still) {
+        add_still(s.gyro_rad_s, s.t_ns);
     } else {
         current_.clear();
         pending_valid_ = false;
     }
+    remember(s);
 
     const bool calibrated_once = is_calibrated(est_.state);
     // The states follow what is committed: held samples may yet be motion.
@@ -334,6 +366,37 @@ bool Calibrator::update(const ImuSample& s) {
     }
     keep_plausible(s.t_ns);
     return changed_;
+}
+
+void Calibrator::add_still(const Vec3& g, int64_t t_ns) {
+    if (current_.n == 0) current_.first_ns = t_ns;
+    current_.last_ns = t_ns;
+    if (cnn_) block_raw_[cur_raw_][size_t(current_.n)] = g;
+    current_.sum += g;
+    ++current_.n;
+    if (current_.n < block_n_) return;
+    if (pending_valid_) {
+        commit(pending_, t_ns);
+        // Keep the committed raw samples for the CNN's first window.
+        if (cnn_ && first_n_ + size_t(pending_.n) <= first_window_.size() && !is_calibrated(est_.state)) {
+            const auto& raw = block_raw_[1 - cur_raw_];
+            std::copy(raw.begin(), raw.begin() + pending_.n, first_window_.begin() + long(first_n_));
+            first_n_ += size_t(pending_.n);
+        }
+    }
+    pending_ = current_;
+    pending_valid_ = true;
+    current_.clear();
+    cur_raw_ = 1 - cur_raw_;
+}
+
+void Calibrator::remember(const ImuSample& s) {
+    const size_t cap = recent_g_.size();
+    if (cap == 0) return;
+    recent_g_[recent_head_] = s.gyro_rad_s;
+    recent_t_[recent_head_] = s.t_ns;
+    recent_head_ = (recent_head_ + 1) % cap;
+    recent_n_ = std::min(recent_n_ + 1, cap);
 }
 
 // The first still window through the CNN: restart from the prior and fuse the
@@ -388,6 +451,9 @@ void Calibrator::recalibrate() {
     pending_valid_ = false;
     refining_ = false;
     first_n_ = 0;
+    recent_n_ = 0;
+    was_still_ = false;
+    look_back_ = false;  // the platform may just have stopped: as after motion
     detector_.reset();
     set_state(CalState::Prior);
 }

@@ -52,6 +52,10 @@ struct CalibratorOptions {
                                                    // of a 1 s mean (-); 0 = not modelled
     double transient_tau_s = 0.5;                  // the transient's settling time constant (s); longer than the
                                                    // typical 0.3 s, as a too-short one costs more than a too-long
+    double transient_assumed_boots = 1.0;          // the weight of transient_sigmas against a device's own boots'
+                                                   // transients, in boots that measured it fully (-)
+    double transient_floor_fraction = 0.01;        // however quiet its boots, the variance assumed stays above this
+                                                   // share of the assumed one (-)
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -78,6 +82,12 @@ struct BiasEstimate {
     double calib_window_s = 0;  // still time needed for `calibrated` (s)
     uint64_t updates = 0;       // committed still blocks
     uint64_t rejected = 0;      // blocks or samples rejected by sanity limits
+    // This boot's power-on transient as its data alone tell it (the prior
+    // taken out), for the device's history: the amplitude at power-on and its
+    // sigma (rad/s); transient_modelled false when the data told nothing.
+    bool transient_modelled = false;
+    Vec3 transient_rad_s = Vec3::Zero();
+    Vec3 transient_sigma_rad_s = Vec3::Zero();
 };
 
 // Physically possible: a finite bias within max_abs_bias_rad_s on every axis,
@@ -103,6 +113,9 @@ public:
     void set_stationary_hint(int hint) { detector_.set_hint(hint); }
     void set_motion_veto(bool veto) { detector_.set_veto(veto); }
     double sigma_floor_rad_s() const { return opt_.sigma_floor_rad_s(); }
+    // The power-on transient's prior sigma at the noise in use (rad/s): what
+    // this device's boots taught, or the amplitude assumed.
+    double transient_prior_sigma_rad_s(int axis) const { return std::sqrt(transient_prior_var(axis)); }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
@@ -120,6 +133,9 @@ private:
         }
     };
     void commit(const Block& b, int64_t t_ns);
+    // One still sample into the current block; a full block commits the pending one.
+    void add_still(const Vec3& gyro_rad_s, int64_t t_ns);
+    void remember(const ImuSample& s);  // the recent samples, for a still onset
     // Mean of exp(-(t - t_on) / tau) over a block's span: the transient's weight in its mean.
     double transient_weight(const Block& b) const;
     void run_cnn();
@@ -136,8 +152,12 @@ private:
     Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
     double transient_weight_at(int64_t t_ns) const;
-    // The transient amplitude's prior variance, scaled to the noise in use ((rad/s)^2).
-    double transient_prior_var() const;
+    // The transient amplitude's prior variance ((rad/s)^2): the amplitude
+    // assumed for any device (scaled to the noise in use), learned from the
+    // device's own boots as far as they tell.
+    double transient_prior_var(int axis) const;
+    void note_transient();                      // this boot's own measure of it, into est_
+    Vec3 transient_prior_used_ = Vec3::Zero();  // the transient prior this boot started from ((rad/s)^2)
     // Its variance now: the prior's until this boot's first block ((rad/s)^2).
     double transient_var(int axis) const;
 
@@ -159,6 +179,7 @@ private:
     // This boot's committed still data, against which the prior is weighed.
     Vec3 still_sum_ = Vec3::Zero();
     double still_n_ = 0, still_sample_var_ = 0;
+    double still_transient_weight_ = 0;  // the transient's weight summed over those samples (-)
     int64_t first_commit_ns_ = 0;
     Vec3 prior_right_ = Vec3::Ones();  // per axis, the probability that the prior was right
     void weigh_prior(int64_t t_ns);
@@ -170,6 +191,15 @@ private:
     int cur_raw_ = 0;
     bool pending_valid_ = false;
     int block_n_;
+    // The samples before the first still onset of a boot from rest that the
+    // detector's passing windows covered: at the onset they join the first
+    // block, so the detector's latency costs no power-up data (fixed ring,
+    // no allocation per sample).
+    std::vector<Vec3> recent_g_;
+    std::vector<int64_t> recent_t_;
+    size_t recent_head_ = 0, recent_n_ = 0;
+    bool was_still_ = false;
+    bool look_back_ = true;  // until a window sees motion, or a recalibration
     bool refining_ = false;
     bool calibration_done_ = false;
     BiasEstimate est_;

@@ -95,6 +95,16 @@ double next_boot_sigma(double scatter, int dof, int n, double record_var, const 
 }
 }  // namespace
 
+namespace {
+void transient_from_history(const std::vector<BootRecord>& history, BiasPrior& p) {
+    for (const auto& h : history) {
+        const Vec3 var = h.transient_sigma_rad_s.cwiseAbs2();
+        if (!h.has_transient || !h.transient_rad_s.allFinite() || !var.allFinite() || !(var.minCoeff() > 0)) continue;
+        p.transients.push_back({h.transient_rad_s, var});
+    }
+}
+}  // namespace
+
 BiasPrior prior_from_history(const std::vector<BootRecord>& history, const PriorOptions& options, double now_unix_s) {
     BiasPrior p;
     if (history.empty()) return p;
@@ -149,6 +159,7 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
                 next_boot_sigma(scatter_sum_sq(residuals, dof), dof, int(n), record_var(history, a), options);
         }
     }
+    transient_from_history(history, p);
     // Time since the last boot widens the prior.
     const double last = history.back().unix_s;
     if (now_unix_s > 0 && last > 0 && now_unix_s > last) {

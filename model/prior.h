@@ -13,6 +13,11 @@ struct BootRecord {
     bool has_temp = false;
     double unix_s = 0;   // wall time the estimate was made (s)
     double still_s = 0;  // still time behind it (s)
+    // The power-on transient this boot's calibrator saw, when it modelled one:
+    // the amplitude's posterior mean and sigma (rad/s).
+    bool has_transient = false;
+    Vec3 transient_rad_s = Vec3::Zero();
+    Vec3 transient_sigma_rad_s = Vec3::Zero();
 };
 
 struct PriorOptions {
@@ -38,7 +43,10 @@ struct PriorOptions {
 //    over-temperature calibration learns it; the center is then the bias at the
 //    median temperature and the calibrator shifts it to the temperature it sees;
 //  - elapsed time: sigma grows with the time since the last boot (now_unix_s;
-//    0 leaves it out, the model holds no clock).
+//    0 leaves it out, the model holds no clock);
+//  - the power-on transient: each boot's posterior second moment of its
+//    amplitude, summed, from which the calibrator learns this device's
+//    amplitude (BiasPrior::transient_moment_sum).
 BiasPrior prior_from_history(const std::vector<BootRecord>& history, const PriorOptions& options,
                              double now_unix_s = 0);
 

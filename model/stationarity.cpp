@@ -234,6 +234,7 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
     // hovering at the threshold (slow rotation) keeps the drift references.
     if (strong_motion && hint_ <= 0) anchor_set_ = false;
     if (strong_motion) block_energy_ok_ = false;
+    d.strong_motion = strong_motion;
     d.still = still_run_ >= min_still_samples_;
     return d;
 }

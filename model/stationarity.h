@@ -29,11 +29,12 @@ struct StationarityOptions {
 };
 
 struct StillDecision {
-    bool ready = false;      // the window is full, so the test means something
-    bool still = false;      // after hysteresis
-    bool raw_still = false;  // this window's test alone (after hint and veto)
-    bool own_still = false;  // this window's test on this device's data (after the hint, before a veto)
-    double confidence = 0;   // 0..1, margin of the statistic below its threshold
+    bool ready = false;          // the window is full, so the test means something
+    bool still = false;          // after hysteresis
+    bool raw_still = false;      // this window's test alone (after hint and veto)
+    bool own_still = false;      // this window's test on this device's data (after the hint, before a veto)
+    bool strong_motion = false;  // this window's energy twice the threshold: clear motion, not a false alarm
+    double confidence = 0;       // 0..1, margin of the statistic below its threshold
 };
 
 class StationarityDetector {
@@ -52,6 +53,11 @@ public:
     double gyro_noise_rad_s() const;  // per-sample sigma in use
     double gyro_noise_density_rad_s_sqrt_hz() const { return gyro_noise_rad_s() / std::sqrt(rate_hz_); }
     int window_samples() const { return w_; }
+    // When still turns true, how many samples before that one lay in the
+    // windows that passed: they were judged still too.
+    int still_onset_lookback() const { return w_ + min_still_samples_ - 2; }
+    // Whether an external hint decides (its windows prove nothing about the samples).
+    bool hinted() const { return hint_ != 0; }
 
 private:
     void end_block();

@@ -10,6 +10,7 @@
 #include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/lab/weights_file.h"
+#include "model/prior.h"
 #include "support/sim_boots.h"
 
 using namespace gyrod;
@@ -161,7 +162,11 @@ TEST_CASE("sim: a delayed bump and a held step have their shapes, and sim: URIs 
     CHECK(refused.error().message.find("exp, bump, step") != std::string::npos);
 }
 
-TEST_CASE("a power-on transient of 3 sigma costs at most 1.2x at calibration and sigma still covers",
+// The first still samples after power-up from rest count (the detector's
+// look-back): clean boots gain the most from them, boots with a transient
+// spend part of them on it, so the ratio is 1.23x at most; both errors fell at
+// 1 s with no or a weak prior.
+TEST_CASE("a power-on transient of 3 sigma costs at most 1.25x at calibration and sigma still covers",
           "[sim][transient][pipeline]") {
     const int boots = 300;
     for (double at : {-1.0, 1.0})
@@ -175,7 +180,7 @@ TEST_CASE("a power-on transient of 3 sigma costs at most 1.2x at calibration and
             std::printf("%s, prior %.1f sigma_1s:\n", at < 0 ? "at calibration" : "1 s after power-on", prior);
             print("  clean boots", c);
             print("  3-sigma transient, tau 0.3 s", t);
-            CHECK(t.rms_error <= 1.2 * c.rms_error);
+            CHECK(t.rms_error <= 1.25 * c.rms_error);
             CHECK(t.within_1sigma >= 0.6);
             CHECK(t.within_3sigma >= 0.99);
         }
@@ -277,4 +282,56 @@ TEST_CASE("transient shapes table", "[.][transient-shapes]") {
             }
             std::printf("  (served RMS over the better of prior and plain mean)\n");
         }
+}
+
+TEST_CASE("a device's boots teach the calibrator its settling: none is learned away, a real one kept",
+          "[sim][transient]") {
+    // Twelve boots of one device, each calibrated with the prior the ones
+    // before left, as gyrod keeps them. The transient prior's sigma at each
+    // boot: it shrinks for a device that never settles, and grows toward a
+    // 3-sigma transient's from the 2 sigmas assumed.
+    for (double amplitude : {0.0, 3.0}) {
+        std::vector<BootRecord> history;
+        std::vector<double> sigma_at_boot;
+        for (int boot = 0; boot < 12; ++boot) {
+            SimConfig c;
+            c.seed = 4343;
+            c.boot = uint32_t(boot);
+            c.error.turn_on_repeatability_rad_s = c.error.arw_rad_s_sqrt_hz;  // priors of about a 1 s mean
+            c.error.transient_rad_s = amplitude * c.error.arw_rad_s_sqrt_hz;
+            c.error.transient_tau_s = 0.3;
+            GyroSimulator sim(c);
+            const BiasPrior prior = prior_from_history(history, PriorOptions{});
+            CalibratorOptions o;
+            o.stationarity.gyro_noise_rad_s = c.error.arw_rad_s_sqrt_hz * std::sqrt(c.rate_hz);  // as gyrod gets it
+            Calibrator cal(o, c.rate_hz, prior);
+            sigma_at_boot.push_back(cal.transient_prior_sigma_rad_s(0) / 3 + cal.transient_prior_sigma_rad_s(1) / 3 +
+                                    cal.transient_prior_sigma_rad_s(2) / 3);
+            ImuSample s;
+            SimTruth t;
+            for (int i = 0; i < int(10 * c.rate_hz); ++i) {
+                sim.next(s, t);
+                cal.update(s);
+            }
+            const BiasEstimate& e = cal.estimate();
+            REQUIRE(e.transient_modelled);
+            BootRecord b{e.bias_rad_s, e.sigma_rad_s, 0, false, 0, 10};
+            b.has_transient = true;
+            b.transient_rad_s = e.transient_rad_s;
+            b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+            history.push_back(b);
+        }
+        const double sigma_1s = SimConfig{}.error.arw_rad_s_sqrt_hz;
+        const double late = (sigma_at_boot[8] + sigma_at_boot[9] + sigma_at_boot[10] + sigma_at_boot[11]) / 4;
+        std::printf(
+            "transient %.0f sigma: the transient prior at boots 1, 4, 8, 12: %.2f %.2f %.2f %.2f, "
+            "boots 9-12 %.2f sigma_1s\n",
+            amplitude, sigma_at_boot[0] / sigma_1s, sigma_at_boot[3] / sigma_1s, sigma_at_boot[7] / sigma_1s,
+            sigma_at_boot[11] / sigma_1s, late / sigma_1s);
+        INFO("amplitude " << amplitude);
+        if (amplitude == 0)
+            CHECK(late < 0.75 * sigma_at_boot[0]);
+        else
+            CHECK(late > 1.2 * sigma_at_boot[0]);
+    }
 }

@@ -24,6 +24,9 @@ TEST_CASE("restart restores the bias, and the second boot calibrates faster than
         auto [rate, t] = test::watch_until_calibrated(c);
         CHECK(rate.state != "calibrated");
         first_s = t;
+        // Refining for 2 s more: the stored bias, and so the next boot's prior,
+        // better than a 1 s mean (which the next boot would otherwise wait for).
+        std::this_thread::sleep_for(std::chrono::seconds(2));
         REQUIRE(p->stop() == 0);
         auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
         stored_x = st["bias_rad_s"][0].get<double>();

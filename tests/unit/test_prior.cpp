@@ -98,3 +98,23 @@ TEST_CASE("the turn-on spread is learned from the first boots, and one wild boot
     po.repeatability_decades = 0;
     CHECK(prior_from_history(h, po).sigma_rad_s.x() == Approx(1e-3 * std::sqrt(1.0 + 1.0 / 6)).epsilon(1e-6));
 }
+
+TEST_CASE("the boots' own measures of the power-on transient reach the prior", "[prior][transient]") {
+    std::vector<BootRecord> h;
+    for (int i = 0; i < 5; ++i) {
+        BootRecord b{Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5};
+        b.has_transient = true;
+        b.transient_rad_s = Vec3::Constant(1e-3 * i);
+        b.transient_sigma_rad_s = Vec3::Constant(2e-3);
+        h.push_back(b);
+    }
+    h.push_back({Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5});  // none measured: left out
+    BootRecord bad = h.front();
+    bad.transient_sigma_rad_s = Vec3(2e-3, 0, 2e-3);  // a measure without a spread says nothing
+    h.push_back(bad);
+    const BiasPrior p = prior_from_history(h, {});
+    REQUIRE(p.transients.size() == 5);
+    CHECK(p.transients[3].amplitude_rad_s.y() == Approx(3e-3));
+    CHECK(p.transients[3].var_rad2_s2.z() == Approx(4e-6));
+    CHECK(prior_from_history({{Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5}}, {}).transients.empty());
+}

@@ -48,10 +48,36 @@ TEST_CASE("state files round-trip and carry a checksum", "[state]") {
     REQUIRE(r.state->history.size() == 1);
     CHECK(r.state->history[0].has_temp);
     CHECK(r.state->history[0].temp_c == Approx(31.5));
+    CHECK_FALSE(r.state->history[0].has_transient);  // none measured: none written, none read
     CHECK_FALSE(std::filesystem::exists(store.path_for("sim-sim0-s1") + ".tmp"));
     auto none = store.load("other");
     CHECK_FALSE(none.state);
     CHECK_FALSE(none.corrupt);
+}
+
+TEST_CASE("a boot's power-on transient round-trips in the history, and a bad one is refused", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState s = example();
+    s.history[0].has_transient = true;
+    s.history[0].transient_rad_s = Vec3(4e-4, -5e-4, 6e-4);
+    s.history[0].transient_sigma_rad_s = Vec3::Constant(3e-4);
+    REQUIRE(store.save(s).ok());
+    auto r = store.load("sim-sim0-s1");
+    REQUIRE(r.state);
+    REQUIRE(r.state->history[0].has_transient);
+    CHECK(r.state->history[0].transient_rad_s.y() == Approx(-5e-4));
+    CHECK(r.state->history[0].transient_sigma_rad_s.z() == Approx(3e-4));
+    // One field without the other, or a negative sigma, is no transient.
+    for (const char* bad : {R"("transient_rad_s":[1e-4,1e-4,1e-4])",
+                            R"("transient_rad_s":[1e-4,1e-4,1e-4],"transient_sigma_rad_s":[-1,1e-4,1e-4])"}) {
+        auto j = nlohmann::json::parse(serialize_state(example()));
+        j.erase("crc32");
+        auto entry = nlohmann::json::parse(std::string("{") + bad + "}");
+        for (auto& [k, v] : entry.items()) j["history"][0][k] = v;
+        INFO(bad);
+        CHECK_FALSE(parse_state_import(j.dump(), 1.0).ok());
+    }
 }
 
 TEST_CASE("corrupt, truncated or tampered state is moved aside", "[state]") {
