@@ -10,6 +10,7 @@
 #include "model/base/file.h"
 #include "model/lab/evaluation.h"
 #include "model/lab/figures.h"
+#include "model/lab/sim_boots.h"
 #include "model/lab/weights_file.h"
 
 namespace {
@@ -147,27 +148,15 @@ std::string check_args(const Args& a) {
     return "";
 }
 
-// Simulated boots of one device, scored against their truth (the mean true bias over the boot).
+// Simulated boots of one device, scored against their truth (model/lab/sim_boots.h).
 gyrod::Status add_simulated_boots(const Args& a, std::vector<gyrod::EvalRecording>& recs) {
-    for (int b = 0; b < a.sim_boots; ++b) {
-        auto uri = gyrod::SourceUri::parse(a.sim_options + (a.sim_options.back() == ':' ? "" : ",") +
-                                           "boot=" + std::to_string(b));
-        if (!uri.ok()) return uri.error();
-        auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
-        if (!cfg.ok()) return cfg.error();
-        gyrod::GyroSimulator sim(*cfg);
-        gyrod::EvalRecording r;
-        r.rate_hz = cfg->rate_hz;
-        r.gyro_rad_s.resize(size_t(a.sim_seconds * cfg->rate_hz));
-        gyrod::ImuSample s;
-        gyrod::SimTruth t;
-        gyrod::Vec3 true_sum = gyrod::Vec3::Zero();
-        for (auto& g : r.gyro_rad_s) {
-            sim.next(s, t);
-            g = s.gyro_rad_s;
-            true_sum += t.bias_rad_s;
-        }
-        if (!a.sim_label_mean) r.label_rad_s = true_sum / double(r.gyro_rad_s.size());
+    if (a.sim_boots <= 0) return gyrod::Ok{};
+    auto uri = gyrod::SourceUri::parse(a.sim_options);
+    if (!uri.ok()) return uri.error();
+    auto cfg = gyrod::sim_config_from_uri(*uri, nullptr);
+    if (!cfg.ok()) return cfg.error();
+    for (auto& r : gyrod::simulate_boots(*cfg, a.sim_boots, a.sim_seconds)) {
+        if (a.sim_label_mean) r.label_rad_s.reset();
         recs.push_back(std::move(r));
     }
     return gyrod::Ok{};
@@ -229,10 +218,21 @@ gyrod::Status score(const Args& a, const std::vector<gyrod::EvalRecording>& recs
 }
 
 // With --array, "protocols" is the virtual gyro's; "array" adds its members and the single IMU's table.
+nlohmann::json times_json(const gyrod::EvalResult& res) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [method, t] : res.time_to_calibrated)
+        j[method] = {{"mean_s", t.calibrated ? nlohmann::json(t.mean_s) : nlohmann::json()},
+                     {"max_s", t.calibrated ? nlohmann::json(t.max_s) : nlohmann::json()},
+                     {"boots", t.boots},
+                     {"calibrated", t.calibrated}};
+    return j;
+}
+
 void print_json(const Scores& sc) {
     nlohmann::json j;
     j["recordings"] = sc.single->recordings;
     j["protocols"] = table_json(sc.virtual_gyro ? *sc.virtual_gyro : *sc.single);
+    j["time_to_calibrated"] = times_json(*sc.single);
     if (sc.aligned)
         j["array"] = {{"members", sc.aligned->members.size()},
                       {"weights", sc.aligned->weights},
@@ -288,6 +288,9 @@ gyrod::Status print_text(const Args& a, const Scores& sc) {
         print_array_tables(a, sc);
     else
         print_table(*sc.single, a.methods, a.windows, "");
+    for (const auto& [method, t] : sc.single->time_to_calibrated)
+        std::printf("%s: calibrated %zu of %zu boots, %.3f s after power-up on average, %.3f s at most\n",
+                    method.c_str(), t.calibrated, t.boots, t.mean_s, t.max_s);
     return gyrod::Ok{};
 }
 

@@ -27,8 +27,12 @@ _RECORDING_...
 
 *--methods* _M_...
 	The estimators: *mean* (the window mean), *median* (per axis), *huber*
-	(a Huber M-estimate), *kalman* (the prior fused with the window mean),
-	*cnn* (the CNN on the window) and *fused* (the CNN fused with the prior).
+	(a Huber M-estimate), *kalman* (what gyrod serves without the CNN: its
+	calibrator run on the window from power-up, with the prior), *cnn* (the
+	CNN on the window) and *fused* (what gyrod serves: the same with the CNN).
+	With *--prior-boots*, each boot's prior is what gyrod would keep: the
+	earlier boots' labels, and the power-on transient its calibrator measured
+	in each of them.
 	Default: mean median huber kalman.
 
 *--windows* _T_...

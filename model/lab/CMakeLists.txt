@@ -6,6 +6,7 @@ add_library(gyrod_lab STATIC
   evaluation.cpp
   figures.cpp
   plot.cpp
+  sim_boots.cpp
   weights_file.cpp
 )
 add_library(gyrod::lab ALIAS gyrod_lab)

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <span>
 
+#include "model/calibrator.h"
 #include "model/estimators.h"
 #include "model/prior.h"
 
@@ -59,25 +60,36 @@ std::vector<Vec3> prefix_sums(const std::vector<Vec3>& g) {
     return p;
 }
 
-// Estimate from one window with one method. `prior` is used by kalman only.
-Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
-              std::vector<double>& scratch) {
+// What gyrod serves at the window's end: its Calibrator, started at the
+// window as at a power-up, with the boot's prior (and the CNN, for fused).
+BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
+                    const CalibratorOptions& options) {
+    Calibrator cal(options, rate_hz, prior, cnn);
+    ImuSample s;
+    const double period_ns = 1e9 / rate_hz;
+    for (size_t i = 0; i < w.size(); ++i) {
+        s.t_ns = int64_t(std::llround(double(i) * period_ns));
+        s.gyro_rad_s = w[i];
+        cal.update(s);
+    }
+    return cal.estimate();
+}
+
+Vec3 served_bias(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
+                 const CalibratorOptions& options) {
+    return served(w, rate_hz, prior, cnn, options).bias_rad_s;
+}
+
+// Estimate from one window with one method. `prior` is used by kalman and fused only.
+Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior,
+              const EvalOptions& opt, std::vector<double>& scratch) {
     if (method == "median") return estimate_median(w, scratch).bias_rad_s;
     if (method == "huber") return estimate_huber(w, scratch).bias_rad_s;
-    WindowEstimate m = estimate_mean(w);
-    if ((method == "cnn" || method == "fused") && cnn) {
-        WindowEstimate c;
-        if (cnn->estimate(w, rate_hz, c)) m = c;  // a window the CNN cannot take falls back to the mean
-        if (method == "cnn") return m.bias_rad_s;
-    }
-    if ((method != "kalman" && method != "fused") || !prior.valid) return m.bias_rad_s;
-    // One Kalman update of the prior with the window mean = inverse-variance fusion.
-    Vec3 out = prior.bias_rad_s;
-    for (int a = 0; a < 3; ++a) {
-        double P = prior.sigma_rad_s[a] * prior.sigma_rad_s[a];
-        fuse_gated(out[a], P, m.bias_rad_s[a], m.sigma_rad_s[a] * m.sigma_rad_s[a]);
-    }
-    return out;
+    if (method == "kalman") return served_bias(w, rate_hz, prior, nullptr, opt.calibrator);
+    if (method == "fused") return served_bias(w, rate_hz, prior, opt.cnn, opt.calibrator);
+    WindowEstimate m = estimate_mean(w), c;
+    if (method == "cnn" && opt.cnn && opt.cnn->estimate(w, rate_hz, c)) return c.bias_rad_s;
+    return m.bias_rad_s;  // the mean, and a window the CNN cannot take
 }
 
 // Window starts for a protocol: all non-overlapping windows, or the first one.
@@ -118,17 +130,29 @@ std::vector<Vec3> labels_of(const std::vector<EvalRecording>& recs, const EvalOp
     return labels;
 }
 
-// Priors per recording, from the labels of up to prior_boots earlier ones.
-std::vector<BiasPrior> priors_of(const std::vector<Vec3>& labels, const EvalOptions& opt) {
+// Priors per recording from up to prior_boots earlier ones, as gyrod keeps
+// them: each boot's label as its bias, and the power-on transient that its
+// calibrator saw in the boot's first seconds, with the prior it had then.
+std::vector<BiasPrior> priors_of(const std::vector<EvalRecording>& recs, const std::vector<Vec3>& labels,
+                                 const EvalOptions& opt) {
+    constexpr double kTransientSeenS = 10;  // long after any settling
     std::vector<BiasPrior> priors(labels.size());
     if (opt.prior_boots <= 0) return priors;
     PriorOptions po;
     po.default_repeatability_rad_s = opt.default_repeatability_rad_s;
+    std::vector<BootRecord> boots;
     for (size_t i = 0; i < labels.size(); ++i) {
-        std::vector<BootRecord> hist;
-        for (size_t j = i >= size_t(opt.prior_boots) ? i - size_t(opt.prior_boots) : 0; j < i; ++j)
-            hist.push_back({labels[j], Vec3::Constant(1e-5), 0, false, 0, 0});
-        priors[i] = prior_from_history(hist, po);
+        const size_t from = i >= size_t(opt.prior_boots) ? i - size_t(opt.prior_boots) : 0;
+        priors[i] = prior_from_history({boots.begin() + long(from), boots.end()}, po);
+        const EvalRecording& r = recs[i];
+        const size_t n = std::min(r.gyro_rad_s.size(), size_t(kTransientSeenS * r.rate_hz));
+        const BiasEstimate e =
+            served(std::span<const Vec3>(r.gyro_rad_s.data(), n), r.rate_hz, priors[i], nullptr, opt.calibrator);
+        BootRecord b{labels[i], Vec3::Constant(1e-5), 0, false, 0, 0};
+        b.has_transient = e.transient_modelled;
+        b.transient_rad_s = e.transient_rad_s;
+        b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+        boots.push_back(b);
     }
     return priors;
 }
@@ -195,7 +219,7 @@ private:
                     const size_t i = unit.members[k];
                     const auto& g = recs_[i].gyro_rad_s;
                     bias += unit.weights[k] * estimate(method, std::span<const Vec3>(g.data() + s, win),
-                                                       recs_[i].rate_hz, priors_[i], opt_.cnn, scratch_);
+                                                       recs_[i].rate_hz, priors_[i], opt_, scratch_);
                     label += unit.weights[k] * labels_[i];
                     if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
@@ -230,15 +254,50 @@ private:
 };
 }  // namespace
 
+namespace {
+// Each scored boot's Calibrator from power-up until it says calibrated.
+std::map<std::string, CalibratedTime> times_to_calibrated(const std::vector<EvalRecording>& recs,
+                                                          const std::vector<BiasPrior>& priors,
+                                                          const EvalOptions& opt) {
+    std::map<std::string, CalibratedTime> out;
+    for (const std::string& m : opt.methods) {
+        if (m != "kalman" && m != "fused") continue;
+        CalibratedTime& ct = out[m];
+        double sum = 0;
+        for (size_t i = size_t(std::max(0, opt.min_prior_boots)); i < recs.size(); ++i) {
+            const EvalRecording& r = recs[i];
+            Calibrator cal(opt.calibrator, r.rate_hz, priors[i], m == "fused" ? opt.cnn : nullptr);
+            ++ct.boots;
+            ImuSample s;
+            const size_t n = std::min(r.gyro_rad_s.size(), size_t(opt.calibrated_within_s * r.rate_hz));
+            for (size_t k = 0; k < n; ++k) {
+                s.t_ns = int64_t(std::llround(double(k) * 1e9 / r.rate_hz));
+                s.gyro_rad_s = r.gyro_rad_s[k];
+                cal.update(s);
+                if (!is_calibrated(cal.estimate().state)) continue;
+                const double t = double(k) / r.rate_hz;
+                sum += t;
+                ct.max_s = std::max(ct.max_s, t);
+                ++ct.calibrated;
+                break;
+            }
+        }
+        ct.mean_s = ct.calibrated ? sum / double(ct.calibrated) : 0;
+    }
+    return out;
+}
+}  // namespace
+
 Result<EvalResult> evaluate(const std::vector<EvalRecording>& recs, const EvalOptions& opt) {
     if (auto st = validate(recs, opt); !st.ok()) return st.error();
     const std::vector<Vec3> labels = labels_of(recs, opt);
-    const std::vector<BiasPrior> priors = priors_of(labels, opt);
+    const std::vector<BiasPrior> priors = priors_of(recs, labels, opt);
     const std::vector<EvalUnit> units = single_units(recs.size());
     EvalResult out;
     out.recordings = recs.size();
     for (const bool power_up : {false, true})
         ProtocolScorer(recs, units, labels, priors, opt, power_up).fill(out.protocols[power_up ? "power-up" : "all"]);
+    out.time_to_calibrated = times_to_calibrated(recs, priors, opt);
     return out;
 }
 

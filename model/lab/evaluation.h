@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "model/base/result.h"
+#include "model/calibrator.h"
 #include "model/cnn.h"
 #include "model/types.h"
 
@@ -30,9 +31,9 @@ inline constexpr EvalMethod kEvalMethods[] = {
     {"mean", "the window mean", "#1f77b4", false},
     {"median", "the per-axis median", "#ff7f0e", false},
     {"huber", "a Huber M-estimate", "#2ca02c", false},
-    {"kalman", "the prior fused with the window mean", "#d62728", false},
+    {"kalman", "what gyrod serves without the CNN: its Calibrator, from power-up, with the prior", "#d62728", false},
     {"cnn", "the CNN on the window", "#9467bd", true},
-    {"fused", "the CNN fused with the prior", "#8c564b", true},
+    {"fused", "what gyrod serves: its Calibrator, from power-up, with the CNN and the prior", "#8c564b", true},
 };
 const EvalMethod* find_eval_method(std::string_view name);
 std::string eval_method_names();  // "mean, median, ..."
@@ -51,6 +52,8 @@ struct EvalOptions {
     int min_prior_boots = 0;                    // boots with fewer earlier boots feed history only
     double default_repeatability_rad_s = 5e-3;  // prior spread before history can tell (rad/s)
     CnnModel* cnn = nullptr;                    // for the cnn and fused methods
+    CalibratorOptions calibrator;               // kalman and fused: the Calibrator as gyrod runs it
+    double calibrated_within_s = 30;            // time to calibrated: looked for this long after power-up (s)
     double drift_horizon_s = 60;                // heading drift: integrated this long after the window (s)
 };
 
@@ -69,9 +72,19 @@ struct EvalCell {
 // protocol ("all", "power-up") -> method -> T (as written, "1", "2.5") -> cell
 using EvalTable = std::map<std::string, std::map<std::string, std::map<std::string, EvalCell>>>;
 
+// From power-up to `calibrated`, for the methods gyrod serves (kalman, fused):
+// its Calibrator on each scored boot's start, as the power-up protocol runs it.
+struct CalibratedTime {
+    double mean_s = 0;      // over the boots that calibrated (s)
+    double max_s = 0;       // the slowest of them (s)
+    size_t boots = 0;       // boots scored
+    size_t calibrated = 0;  // of them, calibrated within calibrated_within_s
+};
+
 struct EvalResult {
     size_t recordings = 0;
     EvalTable protocols;
+    std::map<std::string, CalibratedTime> time_to_calibrated;  // method -> its time
 };
 
 Result<EvalResult> evaluate(const std::vector<EvalRecording>& recordings, const EvalOptions& options);

@@ -26,7 +26,7 @@ std::vector<EvalRecording> boots(const std::string& scenario, uint64_t seed, int
     auto sc = parse_scenario(scenario);
     REQUIRE(sc.ok());
     c.scenario = *sc;
-    return test::sim_boots(c, n, seconds);
+    return simulate_boots(c, n, seconds);
 }
 }  // namespace
 
@@ -89,7 +89,7 @@ TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x a
     c.error.bias_instability_rad_s = 0;
     c.error.rrw_rad_s_sqrt_s = 0;
     c.error.turn_on_repeatability_rad_s = 1e-4;  // a tenth of the 1 s mean error
-    const std::vector<EvalRecording> recs = test::sim_boots(c, 40, 61);
+    const std::vector<EvalRecording> recs = simulate_boots(c, 40, 61);
     EvalOptions o;
     o.windows_s = {1, 60};
     o.methods = {"mean", "cnn", "fused"};

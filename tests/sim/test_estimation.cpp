@@ -26,7 +26,7 @@ SimConfig white_device(uint64_t seed, double repeat) {
 }  // namespace
 
 TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[sim][estimation]") {
-    auto recs = test::sim_boots(white_device(31, 5e-3), 20, 30);
+    auto recs = simulate_boots(white_device(31, 5e-3), 20, 30);
     EvalOptions o;
     o.windows_s = {1, 3, 6};
     o.methods = {"mean"};
@@ -42,7 +42,7 @@ TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[si
 
 TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s", "[sim][estimation]") {
     // Repeatability = a tenth of the 1 s mean error.
-    auto recs = test::sim_boots(white_device(32, 1e-4), 40, 61);
+    auto recs = simulate_boots(white_device(32, 1e-4), 40, 61);
     EvalOptions o;
     o.windows_s = {1, 60};
     o.methods = {"mean", "kalman"};
@@ -58,9 +58,13 @@ TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1
     CHECK(r->protocols.at("power-up").at("mean").at("1").rmse_mrad_s > 3 * mean_60);
 }
 
-TEST_CASE("kalman with a useless prior is never worse than the mean by more than 3 %", "[sim][estimation]") {
+// kalman is what gyrod serves (its Calibrator from power-up). On clean white
+// noise it pays for modelling a power-on transient that a device without a
+// history may have: 4.4 % at most here, 0 with --transient-sigmas 0; the
+// device's own boots then teach it how much to expect.
+TEST_CASE("kalman with a useless prior is never worse than the mean by more than 5 %", "[sim][estimation]") {
     for (double repeat : {0.0, 0.02}) {  // no history at all; history with a huge spread
-        auto recs = test::sim_boots(white_device(33, repeat), 20, 20);
+        auto recs = simulate_boots(white_device(33, repeat), 20, 20);
         EvalOptions o;
         o.windows_s = {1, 3, 6, 10};
         o.methods = {"mean", "kalman"};
@@ -70,7 +74,7 @@ TEST_CASE("kalman with a useless prior is never worse than the mean by more than
         for (const char* proto : {"all", "power-up"})
             for (double t : o.windows_s) {
                 INFO(proto << " T " << t << " repeat " << repeat);
-                CHECK(r->protocols.at(proto).at("kalman").at(window_key(t)).gamma_pct <= 103.0);
+                CHECK(r->protocols.at(proto).at("kalman").at(window_key(t)).gamma_pct <= 105.0);
             }
     }
 }
@@ -162,7 +166,7 @@ TEST_CASE("an array of simulated gyros: weights follow the noise, and the error 
     for (int m = 0; m < 6; ++m) {
         SimConfig c = white_device(60 + uint64_t(m), 5e-3);
         if (m == 5) c.error.arw_rad_s_sqrt_hz = 2e-3;
-        auto boot = test::sim_boots(c, 1, 120);
+        auto boot = simulate_boots(c, 1, 120);
         members.push_back(std::move(boot[0]));
     }
     auto aligned = align_array(members);
@@ -217,4 +221,27 @@ TEST_CASE("array members at other rates are block-averaged onto the slowest, and
     EvalOptions o;
     o.prior_boots = 2;
     CHECK_FALSE(evaluate_array(*a, o));
+}
+
+TEST_CASE("time to calibrated: a good prior does not wait for the window a plain mean needs", "[sim][estimation]") {
+    // The rule: calibrated once calib-window (1 s) of still data is in, or
+    // earlier, after min_calib_s (0.25 s), once the sigma of what is committed
+    // is what that window's mean alone would reach.
+    double good_s = 0, none_s = 0;
+    for (const double repeat : {1e-4, 0.0}) {
+        auto recs = simulate_boots(white_device(35, repeat), 12, 10);
+        EvalOptions o;
+        o.windows_s = {1};
+        o.methods = {"mean", "kalman"};
+        o.prior_boots = repeat > 0 ? 8 : 0;
+        o.min_prior_boots = repeat > 0 ? 3 : 0;
+        auto r = evaluate(recs, o);
+        REQUIRE(r.ok());
+        const CalibratedTime& t = r->time_to_calibrated.at("kalman");
+        CHECK(t.calibrated == t.boots);
+        (repeat > 0 ? good_s : none_s) = t.mean_s;
+    }
+    INFO("good prior " << good_s << " s, none " << none_s << " s");
+    CHECK(good_s < 0.6);
+    CHECK(none_s <= 1.3);  // the window and one block's wait: the detector's latency costs nothing at power-up
 }

@@ -38,4 +38,6 @@ TEST_CASE("gyro-eval --array on x_stat_1..6: the virtual gyro's error and drift 
     }
     // Every method is scored for the array, in the single run's schema.
     CHECK(j["protocols"]["power-up"]["kalman"]["1"].contains("gamma_pct"));
+    CHECK(j["time_to_calibrated"]["kalman"]["calibrated"].get<int>() > 0);  // from power-up to calibrated
+    CHECK(j["time_to_calibrated"]["kalman"]["mean_s"].get<double>() > 0);
 }
