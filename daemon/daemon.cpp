@@ -362,15 +362,11 @@ void Daemon::on_source(Device& d) {
 
 void Daemon::on_source_error(Device& d, const Error& e) {
     if (e.code == ENODATA) {  // a replay ended
-        if (!d.ended) d.log.notice("%s", e.message.c_str());
-        const bool news = !d.ended;
-        d.ended = true;
         loop_.remove(d.source->fd());
-        if (news) server_->notify_watchers(d.index, device_line(d.id, "ended", e.message));
+        if (d.replay_ended(e.message)) server_->notify_watchers(d.index, device_line(d.id, "ended", e.message));
         return;
     }
-    d.stats.count_read_error();
-    if (d.stats.read_errors() == 1) d.log.warn("read: %s", e.message.c_str());
+    d.read_failed(e.message);
 }
 
 void Daemon::on_data_arrived(Device& d, int64_t now_ns) {

@@ -172,6 +172,18 @@ bool Device::data_arrived(int64_t now_ns) {
     return true;
 }
 
+bool Device::replay_ended(const std::string& why) {
+    if (ended) return false;
+    ended = true;
+    log.notice("%s", why.c_str());
+    return true;
+}
+
+void Device::read_failed(const std::string& why) {
+    stats.count_read_error();
+    if (stats.read_errors() == 1) log.warn("read: %s", why.c_str());
+}
+
 bool Device::lost_data(int64_t now_ns, double timeout_s) {
     if (!cal || ended || no_data || last_arrival_ns == 0 || double(now_ns - last_arrival_ns) * 1e-9 <= timeout_s)
         return false;

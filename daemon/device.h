@@ -132,6 +132,10 @@ struct Device {
     bool data_arrived(int64_t now_ns);
     // True once, when no sample came for timeout_s (a replay that ended is not that).
     bool lost_data(int64_t now_ns, double timeout_s);
+    // A replay reached its end: true the first time (logged then).
+    bool replay_ended(const std::string& why);
+    // A read failed: counted, the first one logged.
+    void read_failed(const std::string& why);
     // The first sample's state read: samples are held from now on, room for
     // `capacity` of them reserved now (the sample path then allocates nothing).
     void begin_state_load(uint64_t ticket, size_t capacity, int64_t now_ns);
