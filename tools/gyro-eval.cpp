@@ -19,12 +19,15 @@ nlohmann::json table_json(const gyrod::EvalResult& res) {
     for (const auto& [proto, by_method] : res.protocols)
         for (const auto& [m, by_t] : by_method)
             for (const auto& [t, c] : by_t)
-                j[proto][m][t] = {{"rmse_mrad_s", c.rmse_mrad_s},
-                                  {"gamma_pct", c.gamma_pct},
-                                  {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
-                                  {"windows", c.windows},
-                                  {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
-                                  {"drift_windows", c.drift_windows}};
+                j[proto][m][t] = {
+                    {"rmse_mrad_s", c.rmse_mrad_s},
+                    {"gamma_pct", c.gamma_pct},
+                    {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
+                    {"windows", c.windows},
+                    {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
+                    {"drift_windows", c.drift_windows},
+                    {"within_1sigma", c.within_1sigma ? nlohmann::json(*c.within_1sigma) : nlohmann::json()},
+                    {"within_3sigma", c.within_3sigma ? nlohmann::json(*c.within_3sigma) : nlohmann::json()}};
     return j;
 }
 
@@ -41,8 +44,8 @@ void print_table(const gyrod::EvalResult& res, const std::vector<std::string>& m
                  const std::vector<double>& windows, const char* title) {
     for (const char* proto : {"all", "power-up"}) {
         if (!res.protocols.count(proto)) continue;
-        std::printf("\n%sprotocol %s\n%-8s %6s %14s %9s %10s %8s %14s\n", title, proto, "method", "T [s]",
-                    "RMSE [mrad/s]", "gamma [%]", "equiv [s]", "windows", "drift [deg]");
+        std::printf("\n%sprotocol %s\n%-8s %6s %14s %9s %10s %8s %14s %12s\n", title, proto, "method", "T [s]",
+                    "RMSE [mrad/s]", "gamma [%]", "equiv [s]", "windows", "drift [deg]", "in 1/3 sigma");
         for (const auto& m : methods)
             for (double t : windows) {
                 const gyrod::EvalCell* c = cell_of(res, proto, m, t);
@@ -54,8 +57,11 @@ void print_table(const gyrod::EvalResult& res, const std::vector<std::string>& m
                     std::snprintf(eq, sizeof eq, "out of range");
                 char drift[32] = "-";
                 if (c->drift_deg) std::snprintf(drift, sizeof drift, "%.3f", *c->drift_deg);
-                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu %14s\n", m.c_str(), t, c->rmse_mrad_s, c->gamma_pct, eq,
-                            c->windows, drift);
+                char cover[32] = "-";
+                if (c->within_1sigma && c->within_3sigma)
+                    std::snprintf(cover, sizeof cover, "%.2f/%.3f", *c->within_1sigma, *c->within_3sigma);
+                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu %14s %12s\n", m.c_str(), t, c->rmse_mrad_s, c->gamma_pct,
+                            eq, c->windows, drift, cover);
             }
     }
 }

@@ -18,7 +18,9 @@ length T it estimates the bias from the first T seconds with each method and
 compares it with the label (the mean of the whole recording, or of its first
 *--label-seconds*; a simulated boot's true bias). It prints the RMSE per
 method and T, the ratio γ against the plain mean, and the heading drift a
-residual bias gives over *--drift-horizon*.
+residual bias gives over *--drift-horizon*. For the methods gyrod serves
+(kalman, fused), also how often the error was within 1 and 3 of the sigma
+served, and the time from power-up to *calibrated*.
 
 # OPTIONS
 
@@ -79,7 +81,11 @@ _RECORDING_...
 	into the SVG FILE, and exit.
 
 *--json*
-	One JSON object instead of the table.
+	One JSON object instead of the table: per protocol, method and T the
+	cell (*rmse_mrad_s*, *gamma_pct*, *equiv_s*, *windows*, *drift_deg*, and
+	for kalman and fused *within_1sigma* and *within_3sigma*, the share of
+	axis errors within the sigma served), and *time_to_calibrated* per served
+	method (*mean_s*, *max_s*, *boots*, *calibrated*).
 
 *--version*, *-h*, *--help*
 	The version, or this summary.

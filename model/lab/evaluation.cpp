@@ -42,6 +42,14 @@ struct Scorer {
         sum_sq += err.squaredNorm();
         ++n;
     }
+    size_t axes = 0, within1 = 0, within3 = 0;  // the served sigma's coverage, per axis
+    void add_coverage(const Vec3& err, const Vec3& sigma) {
+        for (int a = 0; a < 3; ++a) {
+            ++axes;
+            within1 += std::abs(err[a]) <= sigma[a];
+            within3 += std::abs(err[a]) <= 3 * sigma[a];
+        }
+    }
     void add_drift(const Vec3& angle_rad) {
         drift_sum_sq += angle_rad.squaredNorm();
         ++drift_n;
@@ -75,18 +83,17 @@ BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& pr
     return cal.estimate();
 }
 
-Vec3 served_bias(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
-                 const CalibratorOptions& options) {
-    return served(w, rate_hz, prior, cnn, options).bias_rad_s;
-}
-
-// Estimate from one window with one method. `prior` is used by kalman and fused only.
+// Estimate from one window with one method. `prior` is used by kalman and fused
+// only; they also give the sigma served (into `sigma`, when asked).
 Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior,
-              const EvalOptions& opt, std::vector<double>& scratch) {
+              const EvalOptions& opt, std::vector<double>& scratch, Vec3* sigma = nullptr) {
     if (method == "median") return estimate_median(w, scratch).bias_rad_s;
     if (method == "huber") return estimate_huber(w, scratch).bias_rad_s;
-    if (method == "kalman") return served_bias(w, rate_hz, prior, nullptr, opt.calibrator);
-    if (method == "fused") return served_bias(w, rate_hz, prior, opt.cnn, opt.calibrator);
+    if (method == "kalman" || method == "fused") {
+        const BiasEstimate e = served(w, rate_hz, prior, method == "fused" ? opt.cnn : nullptr, opt.calibrator);
+        if (sigma) *sigma = e.sigma_rad_s;
+        return e.bias_rad_s;
+    }
     WindowEstimate m = estimate_mean(w), c;
     if (method == "cnn" && opt.cnn && opt.cnn->estimate(w, rate_hz, c)) return c.bias_rad_s;
     return m.bias_rad_s;  // the mean, and a window the CNN cannot take
@@ -197,6 +204,10 @@ public:
                 cell.equiv_s = m == "mean" ? std::optional<double>(t) : equivalent_s(cell.rmse_mrad_s);
                 cell.drift_deg = sc.drift_deg();
                 cell.drift_windows = sc.drift_n;
+                if (sc.axes > 0) {
+                    cell.within_1sigma = double(sc.within1) / double(sc.axes);
+                    cell.within_3sigma = double(sc.within3) / double(sc.axes);
+                }
                 if (sc.n > 0) table[m][window_key(t)] = cell;
             }
         }
@@ -213,17 +224,20 @@ private:
             const size_t horizon = size_t(std::llround(opt_.drift_horizon_s * first.rate_hz));
             for (size_t s : window_starts(len, win, power_up_)) {
                 // The unit's bias: its members' estimates, weighted; its truth likewise.
-                Vec3 bias = Vec3::Zero(), label = Vec3::Zero(), sum = Vec3::Zero();
+                Vec3 bias = Vec3::Zero(), label = Vec3::Zero(), sum = Vec3::Zero(), sigma = Vec3::Zero();
+                const bool single = unit.members.size() == 1;
                 const bool drift = horizon > 0 && s + win + horizon <= len;
                 for (size_t k = 0; k < unit.members.size(); ++k) {
                     const size_t i = unit.members[k];
                     const auto& g = recs_[i].gyro_rad_s;
-                    bias += unit.weights[k] * estimate(method, std::span<const Vec3>(g.data() + s, win),
-                                                       recs_[i].rate_hz, priors_[i], opt_, scratch_);
+                    bias +=
+                        unit.weights[k] * estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
+                                                   priors_[i], opt_, scratch_, single ? &sigma : nullptr);
                     label += unit.weights[k] * labels_[i];
                     if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
                 sc.add(bias - label);
+                if (single && (method == "kalman" || method == "fused")) sc.add_coverage(bias - label, sigma);
                 // The corrected rate integrated over the horizon after the window.
                 if (drift) sc.add_drift((sum - double(horizon) * bias) / first.rate_hz);
             }

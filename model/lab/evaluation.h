@@ -67,6 +67,9 @@ struct EvalCell {
     // when no window leaves that much recording after it.
     std::optional<double> drift_deg;
     size_t drift_windows = 0;
+    // The methods gyrod serves (kalman, fused) serve a sigma too: the share of
+    // axis errors within 1 and 3 of it (a single IMU only).
+    std::optional<double> within_1sigma, within_3sigma;
 };
 
 // protocol ("all", "power-up") -> method -> T (as written, "1", "2.5") -> cell

@@ -40,4 +40,7 @@ TEST_CASE("gyro-eval --array on x_stat_1..6: the virtual gyro's error and drift 
     CHECK(j["protocols"]["power-up"]["kalman"]["1"].contains("gamma_pct"));
     CHECK(j["time_to_calibrated"]["kalman"]["calibrated"].get<int>() > 0);  // from power-up to calibrated
     CHECK(j["time_to_calibrated"]["kalman"]["mean_s"].get<double>() > 0);
+    // The served sigma's coverage, for a single IMU: the array's virtual gyro has none.
+    CHECK(j["array"]["single"]["all"]["kalman"]["1"]["within_1sigma"].is_number());
+    CHECK(j["protocols"]["all"]["kalman"]["1"]["within_1sigma"].is_null());
 }
