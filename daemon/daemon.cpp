@@ -567,7 +567,8 @@ std::string Daemon::apply_reload(const std::string& origin, ReadConfiguration& r
     set_log_debug_categories(flags.debug_categories);
     std::vector<VirtualSpec> virtual_specs = std::move(checked.virtuals);
     apply_sources(fresh.sources, std::move(checked), report);
-    apply_virtuals(std::move(virtual_specs), report);
+    VirtualSet arrays{virtuals_, devices_, *server_, next_index_};
+    reload_virtual_devices(arrays, std::move(virtual_specs), opt_.array, report);
     opt_.sources = fresh.sources;
     settings_ = s.settings;
     log_.notice("reload (%s): %zu added, %zu removed, %zu restarted, %zu unchanged%s", origin.c_str(),
@@ -623,47 +624,6 @@ void Daemon::apply_sources(const std::vector<std::string>& uris, CheckedConfigur
     }
     link_virtual_devices(devices_, virtuals_);  // no member left dangling before the virtual devices change
     update_max_rate();
-}
-
-// A virtual device whose line and fault threshold stay keeps its fusion and
-// clients; a changed one starts over under its index; the rest come and go.
-// Members are linked again whatever changed, so none is left dangling.
-void Daemon::apply_virtuals(std::vector<VirtualSpec> specs, ReloadReport& report) {
-    for (auto it = virtuals_.begin(); it != virtuals_.end();) {
-        VirtualDevice& v = **it;
-        const auto same =
-            std::find_if(specs.begin(), specs.end(), [&v](const VirtualSpec& s) { return s.name == v.id; });
-        if (same != specs.end() && same->text == v.spec.text && v.options.fault_sigmas == opt_.array.fault_sigmas) {
-            report.unchanged.push_back(v.id);
-            specs.erase(same);
-            ++it;
-            continue;
-        }
-        const bool restarted = same != specs.end();
-        server_->notify_watchers(
-            v.index, device_line(v.id, "no-data", restarted ? "restarted by a reload" : "removed by a reload"));
-        if (!restarted) {
-            report.removed.push_back(v.id);
-            server_->set_device(v.index, "");
-            it = virtuals_.erase(it);
-            continue;
-        }
-        const int index = v.index;
-        *it = std::make_unique<VirtualDevice>(index, std::move(*same), opt_.array);
-        specs.erase(same);
-        (*it)->log.info("virtual device over %zu members, restarted by a reload", (*it)->spec.members.size());
-        report.restarted.push_back((*it)->id);
-        ++it;
-    }
-    for (VirtualSpec& spec : specs) {
-        virtuals_.push_back(std::make_unique<VirtualDevice>(next_index_++, std::move(spec), opt_.array));
-        VirtualDevice& v = *virtuals_.back();
-        v.log.info("virtual device over %zu members, added by a reload", v.spec.members.size());
-        server_->set_device(v.index, v.id);
-        report.added.push_back(v.id);
-    }
-    link_virtual_devices(devices_, virtuals_);
-    for (auto& d : devices_) apply_array_veto(*d);
 }
 
 // Options that cannot change under a running gyrod: each one a reload changes is reported.

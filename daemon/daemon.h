@@ -98,7 +98,6 @@ private:
     void start_reload_read();
     std::string apply_reload(const std::string& origin, ReadConfiguration& read);
     void apply_sources(const std::vector<std::string>& uris, CheckedConfiguration checked, ReloadReport& report);
-    void apply_virtuals(std::vector<VirtualSpec> specs, ReloadReport& report);
     void report_settings(const std::map<std::string, std::string>& fresh, ReloadReport& report);
 
     // Requests.

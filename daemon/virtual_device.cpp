@@ -74,6 +74,46 @@ void apply_array_veto(Device& d) {
     if (d.cal) d.cal->set_motion_veto(veto);
 }
 
+void reload_virtual_devices(VirtualSet set, std::vector<VirtualSpec> specs, const ArrayOptions& options,
+                            ReloadReport& report) {
+    auto& virtuals = set.virtuals;
+    for (auto it = virtuals.begin(); it != virtuals.end();) {
+        VirtualDevice& v = **it;
+        const auto same =
+            std::find_if(specs.begin(), specs.end(), [&v](const VirtualSpec& s) { return s.name == v.id; });
+        if (same != specs.end() && same->text == v.spec.text && v.options.fault_sigmas == options.fault_sigmas) {
+            report.unchanged.push_back(v.id);
+            specs.erase(same);
+            ++it;
+            continue;
+        }
+        const bool restarted = same != specs.end();
+        set.server.notify_watchers(
+            v.index, device_line(v.id, "no-data", restarted ? "restarted by a reload" : "removed by a reload"));
+        if (!restarted) {
+            report.removed.push_back(v.id);
+            set.server.set_device(v.index, "");
+            it = virtuals.erase(it);
+            continue;
+        }
+        const int index = v.index;
+        *it = std::make_unique<VirtualDevice>(index, std::move(*same), options);
+        specs.erase(same);
+        (*it)->log.info("virtual device over %zu members, restarted by a reload", (*it)->spec.members.size());
+        report.restarted.push_back((*it)->id);
+        ++it;
+    }
+    for (VirtualSpec& spec : specs) {
+        virtuals.push_back(std::make_unique<VirtualDevice>(set.next_index++, std::move(spec), options));
+        VirtualDevice& v = *virtuals.back();
+        v.log.info("virtual device over %zu members, added by a reload", v.spec.members.size());
+        set.server.set_device(v.index, v.id);
+        report.added.push_back(v.id);
+    }
+    link_virtual_devices(set.devices, virtuals);
+    for (auto& d : set.devices) apply_array_veto(*d);
+}
+
 bool VirtualDevice::start_fusion() {
     double grid_hz = 0;  // the slowest member's rate
     for (Device* m : members)

@@ -68,4 +68,19 @@ void link_virtual_devices(std::vector<std::unique_ptr<Device>>& devices,
 // A device is vetoed while any array it belongs to moves.
 void apply_array_veto(Device& d);
 
+// What a reload changes the virtual devices in: the daemon's lists, its
+// server, and the next free device index.
+struct VirtualSet {
+    std::vector<std::unique_ptr<VirtualDevice>>& virtuals;
+    std::vector<std::unique_ptr<Device>>& devices;
+    Server& server;
+    int& next_index;
+};
+// A reload's virtual devices: one whose line and fault threshold stay keeps
+// its fusion, clients and sequence; a changed one starts over under its
+// index; the rest come and go, their watchers told. Members are linked
+// again whatever changed, so none is left dangling.
+void reload_virtual_devices(VirtualSet set, std::vector<VirtualSpec> specs, const ArrayOptions& options,
+                            ReloadReport& report);
+
 }  // namespace gyrod
