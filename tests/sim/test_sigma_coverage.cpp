@@ -1,7 +1,7 @@
 // How honest the sigma served is at every moment after power-up, and when a
 // device reaches `calibrated`, over families of sim boots: no prior, a weak
 // and a good one, with and without a power-on transient. A table to read
-// (tests/sim_tests "[sigma]"), and a gate from 1 s on.
+// (tests/sim_tests "[sigma]"), and a gate from 0.5 s on (1 s for a good prior).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -74,7 +74,7 @@ Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
     return cov;
 }
 
-TEST_CASE("sigma: from 1 s after power-up, 60-80 % of errors within 1 sigma and 99 % within 3, every family",
+TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % within 1 sigma, 99 % within 3",
           "[sim][sigma]") {
     const PriorKind kinds[] = {{"no prior", 0}, {"weak prior (10x)", 10}, {"good prior (0.3x)", 0.3}};
     std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
@@ -84,10 +84,11 @@ TEST_CASE("sigma: from 1 s after power-up, 60-80 % of errors within 1 sigma and 
             std::printf("%-18s transient %.0f sigma:", kind.name, transient);
             for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
             std::printf("  calibrated at %.2f s\n", c.calibrated_s);
-            // At 0.5 s nothing is committed yet: with a good prior the sigma is the
-            // prior's and the transient's, too wide where no transient comes
-            // (0.97 within 1 sigma; issue 27's open part).
-            for (int k = 1; k < kTimesN; ++k) {
+            // At 0.5 s, with a good prior and no history, the sigma is mostly the
+            // prior's and the transient's that a first boot cannot rule out: too
+            // wide (0.84 and 0.82 within 1 sigma; issue 27's open part). The other
+            // families are gated from 0.5 s on.
+            for (int k = kind.sigma_in_1s > 0 && kind.sigma_in_1s < 1 ? 1 : 0; k < kTimesN; ++k) {
                 INFO(kind.name << ", transient " << transient << " sigma, at " << kTimes[k] << " s");
                 CHECK(c.within1[k] >= 0.60);
                 CHECK(c.within1[k] <= 0.80);
