@@ -326,7 +326,6 @@ void Daemon::calibrate_from(Device& d, std::optional<DeviceState> stored_state) 
 void Daemon::stop_device(Device& d, const char* why) {
     if (d.cal) persist(d, why);
     if (d.started && d.source && d.source->fd() >= 0 && !d.reading_paused) loop_.remove(d.source->fd());
-    d.reading_paused = false;
     d.stopped();
 }
 

@@ -123,6 +123,7 @@ void Device::refuse_start(std::string why) {
 
 void Device::stopped() {
     started = false;
+    reading_paused = false;
     source.reset();
     if (!cal) {
         state_load_ticket = 0;

@@ -33,8 +33,7 @@ struct StateOptions {
     double write_retry_interval_s = 5.0;        // a failed write is retried this often (s)
     int history_boots = 32;                     // boots remembered for the prior (-)
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed at the second boot (rad/s)
-    double load_hold_s = 2.0;                   // the first sample's state read: samples wait this long at most, then
-                               // calibration starts without it (s; of data too: a faster replay pauses)
+    double load_hold_s = 2.0;                   // first-sample state read: samples wait this long, then go on (s)
 };
 
 struct DaemonOptions {

@@ -68,10 +68,12 @@ std::vector<Vec3> prefix_sums(const std::vector<Vec3>& g) {
     return p;
 }
 
-// What gyrod serves at the window's end: its Calibrator, started at the
-// window as at a power-up, with the boot's prior (and the CNN, for fused).
-BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
-                    const CalibratorOptions& options) {
+// gyrod's Calibrator on a span of samples, started at its first as at a
+// power-up, with the boot's prior (and the CNN, for fused). After each
+// sample, `done(sample index, estimate)` may end the run early.
+template <class Done>
+BiasEstimate run_calibrator(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
+                            const CalibratorOptions& options, Done done) {
     Calibrator cal(options, rate_hz, prior, cnn);
     ImuSample s;
     const double period_ns = 1e9 / rate_hz;
@@ -79,8 +81,15 @@ BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& pr
         s.t_ns = int64_t(std::llround(double(i) * period_ns));
         s.gyro_rad_s = w[i];
         cal.update(s);
+        if (done(i, cal.estimate())) break;
     }
     return cal.estimate();
+}
+
+// What gyrod serves at the window's end.
+BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& prior, CnnModel* cnn,
+                    const CalibratorOptions& options) {
+    return run_calibrator(w, rate_hz, prior, cnn, options, [](size_t, const BiasEstimate&) { return false; });
 }
 
 // Estimate from one window with one method. `prior` is used by kalman and fused
@@ -280,21 +289,17 @@ std::map<std::string, CalibratedTime> times_to_calibrated(const std::vector<Eval
         double sum = 0;
         for (size_t i = size_t(std::max(0, opt.min_prior_boots)); i < recs.size(); ++i) {
             const EvalRecording& r = recs[i];
-            Calibrator cal(opt.calibrator, r.rate_hz, priors[i], m == "fused" ? opt.cnn : nullptr);
             ++ct.boots;
-            ImuSample s;
             const size_t n = std::min(r.gyro_rad_s.size(), size_t(opt.calibrated_within_s * r.rate_hz));
-            for (size_t k = 0; k < n; ++k) {
-                s.t_ns = int64_t(std::llround(double(k) * 1e9 / r.rate_hz));
-                s.gyro_rad_s = r.gyro_rad_s[k];
-                cal.update(s);
-                if (!is_calibrated(cal.estimate().state)) continue;
-                const double t = double(k) / r.rate_hz;
-                sum += t;
-                ct.max_s = std::max(ct.max_s, t);
-                ++ct.calibrated;
-                break;
-            }
+            run_calibrator(std::span<const Vec3>(r.gyro_rad_s.data(), n), r.rate_hz, priors[i],
+                           m == "fused" ? opt.cnn : nullptr, opt.calibrator, [&](size_t k, const BiasEstimate& e) {
+                               if (!is_calibrated(e.state)) return false;
+                               const double t = double(k) / r.rate_hz;
+                               sum += t;
+                               ct.max_s = std::max(ct.max_s, t);
+                               ++ct.calibrated;
+                               return true;
+                           });
         }
         ct.mean_s = ct.calibrated ? sum / double(ct.calibrated) : 0;
     }
