@@ -2,6 +2,7 @@
 // aside, an unwritable state directory survived; the real gyrod binary.
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -154,7 +155,15 @@ TEST_CASE("gyroctl state: export, forget, and an import that is served at once a
     CHECK(test::read_file(dir / "absurd.log").find("implausible bias") != std::string::npos);
     CHECK(ctl({"state", "import", dir / "absurd.json"}, dir / "noid.log") == 1);
     CHECK(ctl({"state", "import", "--device", "nope", dir / "export.json"}, dir / "nope.log") == 1);
-    CHECK_FALSE(std::filesystem::exists(dir / ("state/" + id + ".state")));
+    // The device, still, may have calibrated again since the forget and
+    // written that (1.3 s after it, which a slow run can take to get here):
+    // what must not be on disk is the refused bias, or a file for "nope".
+    if (const auto file = dir / ("state/" + id + ".state"); std::filesystem::exists(file)) {
+        const auto stored = parse_state(test::read_file(file));
+        REQUIRE(stored.ok());
+        CHECK(std::abs(stored->bias_rad_s[0]) < 0.5);
+    }
+    CHECK_FALSE(std::filesystem::exists(dir / ("state/" + state_file_name("nope"))));
 
     // Factory provisioning over the protocol: the next record serves the imported bias.
     const nlohmann::json provisioned = {{"bias_rad_s", {0.011, -0.022, 0.033}}, {"sigma_rad_s", {1e-3, 1e-3, 1e-3}}};
