@@ -1,0 +1,53 @@
+#!/bin/bash
+# Runs inside the emulated board (tools/check-board), started by
+# gyrod-board.service once the board's systemd, PID 1 of a real ARM kernel,
+# has booted. The second disk is mounted at /board: debs/ holds the packages
+# under test, checks.sh the checks shared with gyrod-boot-test.sh, and
+# results/ takes the log and the exit status back to the host. The board is
+# powered off at the end, whatever happened.
+set -uo pipefail
+mkdir -p /board/results
+exec > >(tee /board/results/log) 2>&1
+
+deadline=$((SECONDS + ${GYROD_BOARD_SECONDS:-1200}))
+finish() {  # finish STATUS: the result for the host, then power off
+  echo "$1" >/board/results/status
+  sync
+  systemctl --no-block start poweroff.target || echo o >/proc/sysrq-trigger
+  exit "$1"
+}
+fail() { echo "FAILED: $*"; finish 1; }
+inside() { "$@"; }
+on_check_failed() {
+  echo "--- failed units:"
+  systemctl --failed --no-legend --plain 2>&1
+}
+keep_for_a_look() { return 0; }
+# shellcheck source=tests/boot/checks.sh
+source /board/checks.sh
+
+echo "board: $(uname -m), kernel $(uname -r), $(systemctl --version | head -1)"
+check "systemd, PID 1 of the board's kernel, reaches running (or degraded)" wait_for 600 booted
+systemctl --failed --no-legend --plain 2>/dev/null | sed 's/^/  failed unit (not ours): /'
+echo "  booted in $(systemd-analyze 2>/dev/null | head -1)"
+mkdir -p /var/tmp/gyrod-debs
+cp /board/debs/*.deb /var/tmp/gyrod-debs/
+
+package_install_checks
+# The package starts gyrod at once (it is enabled, so that a board calibrates
+# from power-up); stopped, its socket is left for the activation checks. The
+# shipped file serves the first IIO gyro, which the board has not.
+systemctl stop gyrod.service 2>/dev/null  # "it can still be activated by gyrod.socket": as meant
+printf 'source = sim:seed=3\ncalib-window = 1.0\n' >/etc/gyrod/gyrod.conf
+activation_checks
+check "the sim device is flowing" wait_for 30 has_samples sim-sim0-s3 200
+check "and calibrates" wait_for 60 is_state sim-sim0-s3 calibrated
+check "journalctl GYROD_CATEGORY=daemon finds the daemon's lines" journal_has GYROD_CATEGORY=daemon "serving on"
+reload_checks
+restart_checks sim-sim0-s3 1
+watchdog_checks sim-sim0-s3
+package_use_checks
+package_removal_checks
+
+echo "PASSED: $checks checks on $(dpkg --print-architecture) (kernel $(uname -r), systemd $(systemctl --version | head -1 | awk '{print $2}'))"
+finish 0
