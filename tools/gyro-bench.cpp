@@ -384,7 +384,10 @@ bool measure_cpu(const std::string& bin, const std::string& dir, double seconds,
         {"iio_1000hz_buffer20ms_4clients", "iio:,buffer_ms=20"},
         {"iio_1000hz_buffer1ms_4clients", "iio:,buffer_ms=1"},
     };
-    const std::string fake_iio = std::filesystem::path(bin).parent_path().parent_path() / "tools/gyro-fake-iio";
+    // Beside this program (installed: both in bin/; a build: both in tools/),
+    // else in the build tree of the gyrod measured.
+    const std::string fake_iio = gyrod::data_file_beside_binary(
+        "gyro-fake-iio", (std::filesystem::path(bin).parent_path().parent_path() / "tools/gyro-fake-iio").c_str());
     for (const auto& [key, source] : iio_cases) {
         if (::geteuid() != 0 || !std::filesystem::exists(fake_iio)) {
             out["skipped"][key] = ::geteuid() != 0 ? "needs root for the fake IIO device" : "no " + fake_iio;
