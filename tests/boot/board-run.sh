@@ -30,6 +30,9 @@ echo "board: $(uname -m), kernel $(uname -r), $(systemctl --version | head -1)"
 check "systemd, PID 1 of the board's kernel, reaches running (or degraded)" wait_for 600 booted
 systemctl --failed --no-legend --plain 2>/dev/null | sed 's/^/  failed unit (not ours): /'
 echo "  booted in $(systemd-analyze 2>/dev/null | head -1)"
+# The IIO core, as a board with an IIO gyro has it loaded before gyrod starts:
+# systemd resolves DeviceAllow=char-iio from /proc/devices then.
+modprobe industrialio || echo "  modprobe industrialio failed: DeviceAllow=char-iio cannot be shown"
 mkdir -p /var/tmp/gyrod-debs
 cp /board/debs/*.deb /var/tmp/gyrod-debs/
 
@@ -47,6 +50,25 @@ reload_checks
 restart_checks sim-sim0-s3 1
 watchdog_checks sim-sim0-s3
 package_use_checks
+
+# gyro-bench from the installed gyrod-tools, against the installed gyrod:
+# under emulation only its ratios to the bare relay, measured in the same run,
+# mean anything.
+bench=$(gyro-bench --gyrod /usr/sbin/gyrod --seconds 1 --latency-rounds 5 --json 2>/tmp/gyro-bench.err)
+echo "$bench" >/board/results/gyro-bench.json
+bench_summary() {
+  python3 -c 'import json, sys
+b = json.loads(sys.argv[1])
+cpu = b["cpu_pct"]
+print("p99 latency over the relay: median %.2f, rounds %.2f to %.2f; CPU at 1 kHz, 4 clients: %.2fx the relay"
+      % (b["p99_ratio"], *b["p99_ratio_range"], cpu["1000hz_4clients"] / cpu["relay_1000hz_4clients"]))
+missing = [k for k in ("iio_1000hz_buffer20ms_4clients", "iio_1000hz_buffer1ms_4clients") if k not in cpu]
+if missing:
+    print("IIO cases not measured:", b.get("skipped"))
+    sys.exit(1)' "$bench"
+}
+check "gyro-bench --json measures gyrod, the relay and the IIO cases on the board" quietly bench_summary
+echo "  gyro-bench: $(bench_summary)"
 package_removal_checks
 
 echo "PASSED: $checks checks on $(dpkg --print-architecture) (kernel $(uname -r), systemd $(systemctl --version | head -1 | awk '{print $2}'))"

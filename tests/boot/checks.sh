@@ -227,9 +227,51 @@ activation_checks() {
     else
       echo "  not proven here: DeviceAllow=char-iio (this kernel has no iio major; the fake node is a FIFO)"
     fi
+  elif cg2=$(inside cat "/proc/$main_pid/cgroup" | awk -F: '$1 == "0" {print $3}') && [[ -n "$cg2" ]] &&
+    inside test -w "/sys/fs/cgroup$cg2/cgroup.procs"; then
+    device_policy_checks "$cg2"
   else
-    echo "  not proven here: the device cgroup (no cgroup v1 devices controller)"
+    echo "  not proven here: the device cgroup (neither a v1 devices controller nor a writable v2 cgroup)"
   fi
+}
+
+# probe_open CGROUP NODE...: from a process moved into CGROUP (v2), the
+# result of opening each NODE: ok, or the errno's name.
+probe_open() {
+  inside python3 -c 'import errno, os, sys
+with open("/sys/fs/cgroup" + sys.argv[1] + "/cgroup.procs", "w") as procs:
+    procs.write(str(os.getpid()))
+for node in sys.argv[2:]:
+    try:
+        os.close(os.open(node, os.O_RDWR | os.O_NONBLOCK))
+        print("ok")
+    except OSError as e:
+        print(errno.errorcode[e.errno])' "$@"
+}
+
+# device_policy_checks CGROUP: on cgroup v2 systemd enforces DevicePolicy
+# and DeviceAllow by a BPF program on the unit's cgroup, which the kernel
+# runs at open(), before any driver: a node it refuses gives EPERM, one it
+# lets through reaches the driver (ENXIO for a minor no device has).
+device_policy_checks() {
+  local iio_major blk=/dev/gyrod-probe-blk iio=/dev/gyrod-probe-iio out
+  iio_major=$(inside awk '$2 == "iio" {print $1}' /proc/devices)
+  inside mknod -m 0600 "$blk" b 8 0
+  [[ -n "$iio_major" ]] && inside mknod -m 0600 "$iio" c "$iio_major" 0
+  if out=$(probe_open "$1" /dev/null "$blk" ${iio_major:+"$iio"} 2>&1); then
+    mapfile -t opened <<<"$out"
+    check "the device cgroup lets gyrod open /dev/null (${opened[0]})" test "${opened[0]}" = ok
+    check "and refuses a block device (${opened[1]}: DevicePolicy=closed)" test "${opened[1]}" = EPERM
+    if [[ -n "$iio_major" ]]; then
+      check "DeviceAllow=char-iio lets an IIO node through to its driver (major $iio_major: ${opened[2]})" \
+        test "${opened[2]}" != EPERM
+    else
+      echo "  not proven here: DeviceAllow=char-iio (this kernel has no iio major)"
+    fi
+  else
+    echo "  not proven here: the device cgroup (a probe could not join gyrod's cgroup: $out)"
+  fi
+  inside rm -f "$blk" "$iio"
 }
 
 # journal_has FIELD=VALUE TEXT: gyrod's native entries (sd_journal_sendv), by its own fields.
