@@ -57,18 +57,18 @@ package_use_checks
 bench=$(gyro-bench --gyrod /usr/sbin/gyrod --seconds 1 --latency-rounds 5 --json 2>/tmp/gyro-bench.err)
 echo "$bench" >/board/results/gyro-bench.json
 bench_summary() {
+  [[ -n "$bench" ]] || { echo "  gyro-bench printed nothing:"; tail -20 /tmp/gyro-bench.err; return 1; }
   python3 -c 'import json, sys
 b = json.loads(sys.argv[1])
 cpu = b["cpu_pct"]
-print("p99 latency over the relay: median %.2f, rounds %.2f to %.2f; CPU at 1 kHz, 4 clients: %.2fx the relay"
+print("  gyro-bench: p99 latency over the relay: median %.2f, rounds %.2f to %.2f; CPU at 1 kHz, 4 clients: %.2fx the relay"
       % (b["p99_ratio"], *b["p99_ratio_range"], cpu["1000hz_4clients"] / cpu["relay_1000hz_4clients"]))
 missing = [k for k in ("iio_1000hz_buffer20ms_4clients", "iio_1000hz_buffer1ms_4clients") if k not in cpu]
 if missing:
-    print("IIO cases not measured:", b.get("skipped"))
+    print("  gyro-bench: IIO cases not measured:", b.get("skipped"))
     sys.exit(1)' "$bench"
 }
-check "gyro-bench --json measures gyrod, the relay and the IIO cases on the board" quietly bench_summary
-echo "  gyro-bench: $(bench_summary)"
+check "gyro-bench --json measures gyrod, the relay and the IIO cases on the board" bench_summary
 package_removal_checks
 
 echo "PASSED: $checks checks on $(dpkg --print-architecture) (kernel $(uname -r), systemd $(systemctl --version | head -1 | awk '{print $2}'))"
