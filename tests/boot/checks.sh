@@ -44,6 +44,11 @@ booted() {
 }
 is_active() { [[ "$(inside systemctl is-active "$1" 2>/dev/null)" == active ]]; }
 is_inactive() { [[ "$(inside systemctl is-active "$1" 2>/dev/null)" == inactive ]]; }
+# as_client CMD...: CMD as a user of group gyrod without root (uid 65534).
+as_client() {
+  inside setpriv --reuid=65534 --regid=65534 --groups="$(inside getent group gyrod | cut -d: -f3)" \
+    --inh-caps=-all "$@"
+}
 
 # device_state JSON ID: the state of device ID in a STATUS reply
 device_state() {
@@ -182,7 +187,6 @@ package_removal_checks() {
     quietly inside gyro-cnn-bench --seconds 1 --reps 1
 }
 
-
 # Socket activation by a client of group gyrod without root, READY=1 and
 # STATUS=, and the sandbox the service runs in. gyrod must not be running yet.
 activation_checks() {
@@ -193,8 +197,6 @@ activation_checks() {
 
   # Socket activation: the first client, a user of group gyrod without root,
   # starts gyrod and is answered.
-  gid_gyrod=$(inside getent group gyrod | cut -d: -f3)
-  as_client() { inside setpriv --reuid=65534 --regid=65534 --groups="$gid_gyrod" --inh-caps=-all "$@"; }
   dir_mode=$(inside stat -c '%a %U:%G' /run/gyrod)
   check "/run/gyrod is 0750 gyrod:gyrod before gyrod starts (it is $dir_mode)" test "$dir_mode" = "750 gyrod:gyrod"
   status=$(as_client gyroctl --json status 2>&1)
