@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <thread>
 
 #include "model/base/unique_fd.h"
 #include "support/test_support.h"
@@ -275,19 +276,35 @@ TEST_CASE("logging: <N> prefixes only where stderr is the stream JOURNAL_STREAM 
                             log);
             auto c = test::connect_when_up(dir / "s");
             REQUIRE(c.ok());
+            const pid_t pid = p.pid();
             p.stop();
             const std::string text = test::read_file(log);
             INFO(text);
-            REQUIRE(text.find("serving on") != std::string::npos);
             const bool plain = text.rfind("gyrod: ", 0) == 0 && text.find("\n<") == std::string::npos;
             if (stream == other) {
+                CHECK(text.find("serving on") != std::string::npos);
                 CHECK(plain);
-            } else if (::access("/run/systemd/journal/socket", F_OK) != 0) {
+            } else if (::access("/run/systemd/journal/socket", W_OK) != 0) {
                 // No journald to send to natively: the stream form, every line.
+                CHECK(text.find("serving on") != std::string::npos);
                 CHECK(std::regex_search(text, std::regex("^<[0-7]>")));
                 CHECK(text.find("gyrod: ") == std::string::npos);
             } else {
-                CHECK(!plain);  // sent natively: the lines are in the journal, not here
+                // A machine with journald (the emulated board): sent natively,
+                // so the lines are in the journal with their fields, not here.
+                CHECK(text.find("serving on") == std::string::npos);
+                if (!have("journalctl")) test::skip("journald runs, but there is no journalctl to read it");
+                if (::geteuid() != 0) test::skip("journald runs: reading gyrod's entries back needs root");
+                std::string journal;
+                for (int i = 0; i < 50 && journal.find("serving on") == std::string::npos; ++i) {
+                    int st = 0;
+                    journal = run_capture(
+                        "journalctl --no-pager -o cat GYROD_CATEGORY=daemon _PID=" + std::to_string(pid), st);
+                    if (journal.find("serving on") == std::string::npos)
+                        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+                }
+                INFO(journal);
+                CHECK(journal.find("serving on") != std::string::npos);
             }
         }
     }
