@@ -54,6 +54,15 @@ if(GYROD_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Cross-built test programs run through target-run: natively where the
+# machine runs them (tools/check-board copies this build tree into the
+# emulated board), else under the toolchain's qemu-user.
+if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR AND GYROD_CROSS_MACHINES)
+  configure_file(cmake/target-run.in ${PROJECT_BINARY_DIR}/target-run @ONLY
+                 FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${PROJECT_BINARY_DIR}/target-run)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)

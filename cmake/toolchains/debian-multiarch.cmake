@@ -1,6 +1,7 @@
 # Shared by the per-architecture toolchain files (arm64.cmake, armhf.cmake):
-# Debian multiarch cross-building with GYROD_CROSS_TRIPLE, GYROD_CROSS_PROCESSOR
-# and GYROD_CROSS_QEMU set by the includer.
+# Debian multiarch cross-building with GYROD_CROSS_TRIPLE, GYROD_CROSS_PROCESSOR,
+# GYROD_CROSS_QEMU and GYROD_CROSS_MACHINES (the `uname -m` patterns of the
+# machines that run the target's programs natively) set by the includer.
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR ${GYROD_CROSS_PROCESSOR})
 set(CMAKE_C_COMPILER ${GYROD_CROSS_TRIPLE}-gcc)
@@ -15,6 +16,7 @@ set(ENV{PKG_CONFIG_SYSROOT_DIR} "")
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 
 # The target's loader (/lib/ld-linux-*.so) comes with its libc6, so no -L is needed.
+# The top-level CMakeLists.txt wraps it in target-run (cmake/target-run.in).
 find_program(GYROD_QEMU ${GYROD_CROSS_QEMU})
 if(GYROD_QEMU)
   set(CMAKE_CROSSCOMPILING_EMULATOR ${GYROD_QEMU})

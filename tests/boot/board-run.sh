@@ -71,5 +71,49 @@ if missing:
 check "gyro-bench --json measures gyrod, the relay and the IIO cases on the board" bench_summary
 package_removal_checks
 
+# The system tier, natively on the board: the real gyrod with real sockets,
+# ptys, fake IIO devices through libiio and the Python client, from the
+# cross-built tree tools/check-board put at the path its tests name. Its
+# [install] tests and the boot test stay on the build machine (they install
+# the build tree, or boot the host's systemd).
+system_tier() {
+  local build status
+  build=$(cat /board/tree.path)
+  cp -a /board/tree/. / || return 1
+  local t0=$SECONDS
+  ctest --test-dir "$build" -L '^system(_threads)?$' -j2 --no-tests=error --output-on-failure \
+    --output-junit /board/results/system.xml >/board/results/system.log 2>&1
+  status=$?
+  echo "  system tier: ctest exit $status in $((SECONDS - t0)) s"
+  python3 - /board/results/system.xml <<'PY' || status=1
+import sys, xml.etree.ElementTree as ET
+cases = ET.parse(sys.argv[1]).getroot().iter("testcase")
+passed, skipped, failed = [], [], []
+for case in cases:
+    name, out = case.get("name"), case.findtext("system-out") or ""
+    if case.find("failure") is not None or case.find("error") is not None:
+        failed.append((name, out))
+    elif case.find("skipped") is not None or case.get("status") == "notrun":
+        reason = next((l for l in out.splitlines() if "SKIPPED" in l), "no reason printed")
+        skipped.append((name, reason.strip()))
+    else:
+        passed.append(name)
+print("  system tier: %d passed, %d skipped, %d failed" % (len(passed), len(skipped), len(failed)))
+for name, reason in skipped:
+    print("    skipped: %s: %s" % (name, reason))
+for name, out in failed:
+    print("    FAILED: %s; its output, last lines:" % name)
+    for line in out.splitlines()[-40:]:
+        print("      " + line)
+sys.exit(1 if failed or not passed else 0)
+PY
+  [[ $status -eq 0 ]] || { tail -n 30 /board/results/system.log | sed 's/^/    /'; return 1; }
+}
+if [[ -s /board/tree.path ]]; then
+  check "the system tier passes natively on the board (skips say why)" system_tier
+else
+  echo "  system tier: SKIPPED (tools/check-board --no-system)"
+fi
+
 echo "PASSED: $checks checks on $(dpkg --print-architecture) (kernel $(uname -r), systemd $(systemctl --version | head -1 | awk '{print $2}'))"
 finish 0
