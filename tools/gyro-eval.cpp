@@ -106,8 +106,9 @@ struct Args {
     std::vector<std::string> methods = {"mean", "median", "huber", "kalman"};
     int sim_boots = 0, prior_boots = 0, min_prior_boots = 0;
     double sim_seconds = 120, label_seconds = 0, drift_horizon_s = 60;
+    double bias_instability_rad_s = 0;  // every recording's B; 0 = the Calibrator's default floor
     std::string sim_options = "sim:", weights, plot_file;
-    bool json_out = false, sim_label_mean = false, array = false;
+    bool json_out = false, sim_label_mean = false, array = false, bias_instability_from_others = false;
     std::vector<std::string> convergence;
 };
 
@@ -133,6 +134,12 @@ void add_args(CLI::App& app, Args& a) {
                    "heading drift: the corrected rate integrated this long after each window (s)")
         ->capture_default_str()
         ->check(CLI::Range(0.0, 3600.0));
+    app.add_option("--bias-instability", a.bias_instability_rad_s,
+                   "the recordings' bias instability B, as gyrod's --bias-instability (rad/s)")
+        ->check(CLI::Range(0.0, 1.0));
+    app.add_flag("--bias-instability-from-others", a.bias_instability_from_others,
+                 "leave one recording out: each recording's B is the median of the other recordings' Allan fits, "
+                 "as a device of the same kind would be told it");
     app.add_flag("--array", a.array,
                  "the recordings are simultaneous members of one array: score the virtual gyro (weighted members) "
                  "beside a single IMU");
@@ -151,6 +158,10 @@ std::string check_args(const Args& a) {
             return *svg + ": figures are SVG (name it .svg; rsvg-convert makes a PNG)";
     if (a.array && a.convergence.empty() && (a.files.size() < 2 || a.sim_boots > 0))
         return "--array takes two or more recordings (and no --sim)";
+    if (a.bias_instability_from_others &&
+        (a.files.size() < 2 || a.sim_boots > 0 || a.array || a.bias_instability_rad_s > 0))
+        return "--bias-instability-from-others takes two or more recordings (and no --sim, --array or "
+               "--bias-instability)";
     return "";
 }
 
@@ -300,6 +311,19 @@ gyrod::Status print_text(const Args& a, const Scores& sc) {
     return gyrod::Ok{};
 }
 
+// Each recording's B: given, or (leave one out) from the other recordings.
+void set_bias_instability(const Args& a, std::vector<gyrod::EvalRecording>& recs) {
+    if (a.bias_instability_rad_s > 0)
+        for (auto& r : recs) r.bias_instability_rad_s = a.bias_instability_rad_s;
+    if (!a.bias_instability_from_others) return;
+    const std::vector<double> b = gyrod::bias_instability_from_the_others(recs);
+    for (size_t i = 0; i < recs.size(); ++i) {
+        recs[i].bias_instability_rad_s = b[i];
+        std::fprintf(stderr, "gyro-eval: %s: B from the other %zu recordings: %.3g rad/s\n", a.files[i].c_str(),
+                     recs.size() - 1, b[i]);
+    }
+}
+
 int fail(const std::string& message) {
     std::fprintf(stderr, "gyro-eval: %s\n", message.c_str());
     return 2;
@@ -317,6 +341,7 @@ int main(int argc, char** argv) {
     std::vector<gyrod::EvalRecording> recs;
     if (auto st = add_simulated_boots(a, recs); !st.ok()) return fail(st.error().message);
     if (auto st = add_recordings(a, recs); !st.ok()) return fail(st.error().message);
+    set_bias_instability(a, recs);
     Scores sc;
     if (auto st = score(a, recs, sc); !st.ok()) return fail(st.error().message);
     if (a.json_out) {

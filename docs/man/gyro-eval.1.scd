@@ -69,6 +69,17 @@ _RECORDING_...
 	Heading drift: the corrected rate integrated this long after each window
 	(default 60).
 
+*--bias-instability* _B_
+	The recordings' bias instability B (rad/s), as gyrod's
+	*--bias-instability*: the sigma's floor and the bias's wander. Without it,
+	the assumed 3e-5.
+
+*--bias-instability-from-others*
+	Leave one recording out: each recording's B is the median of the other
+	recordings' Allan fits (an axis whose B term the fit drops counts as no
+	measurement), as a device of the same kind would be told it. Needs two or
+	more recordings, and no *--sim*, *--array* or *--bias-instability*.
+
 *--array*
 	The recordings are simultaneous members of one array: score the virtual
 	gyro (weighted members) beside a single IMU.

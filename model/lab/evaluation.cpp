@@ -9,6 +9,7 @@
 
 #include "model/calibrator.h"
 #include "model/estimators.h"
+#include "model/lab/allan.h"
 #include "model/prior.h"
 
 namespace gyrod {
@@ -92,14 +93,24 @@ BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& pr
     return run_calibrator(w, rate_hz, prior, cnn, options, [](size_t, const BiasEstimate&) { return false; });
 }
 
-// Estimate from one window with one method. `prior` is used by kalman and fused
-// only; they also give the sigma served (into `sigma`, when asked).
-Vec3 estimate(const std::string& method, std::span<const Vec3> w, double rate_hz, const BiasPrior& prior,
+// The Calibrator's options for one recording: the evaluation's, with the
+// device's own B when the recording knows it.
+CalibratorOptions calibrator_for(const EvalRecording& r, const EvalOptions& opt) {
+    CalibratorOptions c = opt.calibrator;
+    if (r.bias_instability_rad_s > 0) c.bias_instability_rad_s = r.bias_instability_rad_s;
+    return c;
+}
+
+// Estimate from one window of recording `r` with one method. `prior` is used
+// by kalman and fused only; they also give the sigma served (into `sigma`,
+// when asked).
+Vec3 estimate(const std::string& method, const EvalRecording& r, std::span<const Vec3> w, const BiasPrior& prior,
               const EvalOptions& opt, std::vector<double>& scratch, Vec3* sigma = nullptr) {
+    const double rate_hz = r.rate_hz;
     if (method == "median") return estimate_median(w, scratch).bias_rad_s;
     if (method == "huber") return estimate_huber(w, scratch).bias_rad_s;
     if (method == "kalman" || method == "fused") {
-        const BiasEstimate e = served(w, rate_hz, prior, method == "fused" ? opt.cnn : nullptr, opt.calibrator);
+        const BiasEstimate e = served(w, rate_hz, prior, method == "fused" ? opt.cnn : nullptr, calibrator_for(r, opt));
         if (sigma) *sigma = e.sigma_rad_s;
         return e.bias_rad_s;
     }
@@ -162,8 +173,8 @@ std::vector<BiasPrior> priors_of(const std::vector<EvalRecording>& recs, const s
         priors[i] = prior_from_history({boots.begin() + long(from), boots.end()}, po);
         const EvalRecording& r = recs[i];
         const size_t n = std::min(r.gyro_rad_s.size(), size_t(kTransientSeenS * r.rate_hz));
-        const BiasEstimate e =
-            served(std::span<const Vec3>(r.gyro_rad_s.data(), n), r.rate_hz, priors[i], nullptr, opt.calibrator);
+        const BiasEstimate e = served(std::span<const Vec3>(r.gyro_rad_s.data(), n), r.rate_hz, priors[i], nullptr,
+                                      calibrator_for(r, opt));
         BootRecord b{labels[i], Vec3::Constant(1e-5), 0, false, 0, 0};
         b.has_transient = e.transient_modelled;
         b.transient_rad_s = e.transient_rad_s;
@@ -239,9 +250,8 @@ private:
                 for (size_t k = 0; k < unit.members.size(); ++k) {
                     const size_t i = unit.members[k];
                     const auto& g = recs_[i].gyro_rad_s;
-                    bias +=
-                        unit.weights[k] * estimate(method, std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
-                                                   priors_[i], opt_, scratch_, single ? &sigma : nullptr);
+                    bias += unit.weights[k] * estimate(method, recs_[i], std::span<const Vec3>(g.data() + s, win),
+                                                       priors_[i], opt_, scratch_, single ? &sigma : nullptr);
                     label += unit.weights[k] * labels_[i];
                     if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
@@ -292,7 +302,8 @@ std::map<std::string, CalibratedTime> times_to_calibrated(const std::vector<Eval
             ++ct.boots;
             const size_t n = std::min(r.gyro_rad_s.size(), size_t(opt.calibrated_within_s * r.rate_hz));
             run_calibrator(std::span<const Vec3>(r.gyro_rad_s.data(), n), r.rate_hz, priors[i],
-                           m == "fused" ? opt.cnn : nullptr, opt.calibrator, [&](size_t k, const BiasEstimate& e) {
+                           m == "fused" ? opt.cnn : nullptr, calibrator_for(r, opt),
+                           [&](size_t k, const BiasEstimate& e) {
                                if (!is_calibrated(e.state)) return false;
                                const double t = double(k) / r.rate_hz;
                                sum += t;
@@ -390,6 +401,27 @@ Result<EvalResult> evaluate_array(const ArrayAlignment& array, const EvalOptions
     for (const bool power_up : {false, true})
         ProtocolScorer(array.members, units, labels, priors, opt, power_up)
             .fill(out.protocols[power_up ? "power-up" : "all"]);
+    return out;
+}
+
+std::vector<double> bias_instability_from_the_others(const std::vector<EvalRecording>& recordings) {
+    std::vector<Vec3> fitted;
+    for (const EvalRecording& r : recordings)
+        fitted.push_back(fit_noise_terms(allan_deviation(r.gyro_rad_s, r.rate_hz)).bias_instability_rad_s);
+    std::vector<double> out;
+    for (size_t i = 0; i < recordings.size(); ++i) {
+        std::vector<double> others;
+        for (size_t j = 0; j < fitted.size(); ++j)
+            for (int axis = 0; axis < 3; ++axis)
+                if (j != i && fitted[j][axis] > 0) others.push_back(fitted[j][axis]);
+        if (others.empty()) {
+            out.push_back(0);
+            continue;
+        }
+        std::sort(others.begin(), others.end());
+        const size_t n = others.size();
+        out.push_back(n % 2 ? others[n / 2] : 0.5 * (others[n / 2 - 1] + others[n / 2]));
+    }
     return out;
 }
 

@@ -42,6 +42,10 @@ struct EvalRecording {
     std::vector<Vec3> gyro_rad_s;  // still recording, one entry per sample
     double rate_hz = 0;
     std::optional<Vec3> label_rad_s;  // known bias (simulation truth); else the long-window mean
+    // This device's bias instability B, when known (rad/s): the Calibrator's
+    // sigma floor and wander for this recording, as --bias-instability gives
+    // them to gyrod; 0 = EvalOptions::calibrator's.
+    double bias_instability_rad_s = 0;
 };
 
 struct EvalOptions {
@@ -106,6 +110,12 @@ Result<ArrayAlignment> align_array(const std::vector<EvalRecording>& members);
 // their weights, against their labels with the same weights; drift from the
 // weighted corrected rate. Same table as evaluate().
 Result<EvalResult> evaluate_array(const ArrayAlignment& array, const EvalOptions& options);
+
+// Leave one recording out: for each recording, the bias instability B of
+// the others (the median of their axes' Allan fits, a term the fit drops
+// counting as no measurement), as a device of the same kind would be told
+// it (rad/s); 0 where none of the others measured one.
+std::vector<double> bias_instability_from_the_others(const std::vector<EvalRecording>& recordings);
 
 std::string window_key(double t_s);  // 1 -> "1", 2.5 -> "2.5"
 

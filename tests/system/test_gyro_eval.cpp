@@ -44,3 +44,41 @@ TEST_CASE("gyro-eval --array on x_stat_1..6: the virtual gyro's error and drift 
     CHECK(j["array"]["single"]["all"]["kalman"]["1"]["within_1sigma"].is_number());
     CHECK(j["protocols"]["all"]["kalman"]["1"]["within_1sigma"].is_null());
 }
+
+TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU told the others' B, its sigma covers",
+          "[system][eval][data]") {
+    const std::string dir = test::shared_data_dir() + "/xsens-dot";
+    if (!std::filesystem::exists(dir)) test::skip("no real recordings at " + dir + " (set GYROD_DATA_DIR)");
+    test::TempDir tmp;
+    std::vector<std::string> argv = {std::string(GYROD_TOOLS_DIR) + "/gyro-eval"};
+    for (int i = 1; i <= 6; ++i) argv.push_back(dir + "/x_stat_" + std::to_string(i) + ".csv");
+    // One recording has no others to learn from.
+    CHECK(test::run_tool({argv[0], argv[1], "--bias-instability-from-others"}, tmp / "one", 60) == 2);
+    CHECK(test::read_file(tmp / "one").find("two or more recordings") != std::string::npos);
+    argv.insert(argv.end(),
+                {"--methods", "mean,kalman", "--windows", "1,3,10,60", "--bias-instability-from-others", "--json"});
+    REQUIRE(test::run_tool(argv, tmp / "out", 120) == 0);
+    const std::string text = test::read_file(tmp / "out");
+    // The Xsens DOTs' B, about 6.7e-5 rad/s, twice the 3e-5 assumed without it.
+    size_t told = 0;
+    for (size_t at = text.find("B from the other 5 recordings: "); at != std::string::npos;
+         at = text.find("B from the other 5 recordings: ", at + 1), ++told) {
+        const double b = std::stod(text.substr(at + 31));
+        INFO(text.substr(at, 60));
+        CHECK(b > 4e-5);
+        CHECK(b < 1.2e-4);
+    }
+    CHECK(told == 6);
+    const auto at = text.find("\n{");
+    REQUIRE(at != std::string::npos);
+    const auto j = nlohmann::json::parse(text.substr(at + 1));
+    // Against each recording's whole mean, from 3 s on (the floor's reach):
+    // near the 0.68 of an honest sigma, where the assumed B gave 0.48 to 0.61.
+    for (const char* t : {"3", "10", "60"}) {
+        const auto& c = j["protocols"]["all"]["kalman"][t];
+        INFO("T " << t << " s: within 1 sigma " << c["within_1sigma"] << ", 3 sigma " << c["within_3sigma"]);
+        CHECK(c["within_1sigma"].get<double>() >= 0.60);
+        CHECK(c["within_1sigma"].get<double>() <= 0.85);
+        CHECK(c["within_3sigma"].get<double>() >= 0.94);
+    }
+}
