@@ -26,6 +26,11 @@ add_compile_options(-Wall -Wextra -Wpedantic -Wformat-security)
 # 64-bit file offsets and inode numbers on 32-bit targets (armhf): without it
 # readdir() fails with EOVERFLOW on filesystems with 64-bit inodes. No-op on 64-bit.
 add_compile_definitions(_FILE_OFFSET_BITS=64)
+# 32-bit ARM: GCC notes that passing some structs changed in GCC 7.1. Nothing
+# gyrod links was built before that, so the notes are noise in every build.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^arm" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-psabi)
+endif()
 if(GYROD_WERROR)
   add_compile_options(-Werror)
 endif()
