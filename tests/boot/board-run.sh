@@ -9,7 +9,7 @@ set -uo pipefail
 mkdir -p /board/results
 exec > >(tee /board/results/log) 2>&1
 
-deadline=$((SECONDS + 1200))  # every wait_for gives up by then; the host's timeout is 2400 s
+deadline=$((SECONDS + 1200))  # every wait_for gives up by then; the host powers the board off after 4800 s (the system tier runs after them)
 finish() {  # finish STATUS: the result for the host, then power off
   echo "$1" >/board/results/status
   sync
