@@ -19,6 +19,7 @@ option(GYROD_WERROR "Treat warnings as errors" ON)
 option(GYROD_TESTS "Build the tests" ON)
 option(GYROD_SLOW_TESTS "Build the slow tier (real-data retraining, soak, 200 SIGKILLs)" ON)
 option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threads)" OFF)
+option(GYROD_THREADS_TESTS_ONLY "Build only the test sources that hold [threads] tests, and what they run (the ThreadSanitizer pass)" OFF)
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 # -Wformat-security: Debian's package build has it as an error; so does ours.

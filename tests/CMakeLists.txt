@@ -12,7 +12,20 @@ add_library(gyrod_slow_open MODULE support/slow_open.cpp)
 target_link_libraries(gyrod_slow_open PRIVATE ${CMAKE_DL_LIBS})
 
 function(gyrod_test name tier)
-  add_executable(${name} ${ARGN} $<TARGET_OBJECTS:gyrod_test_main>)
+  set(sources ${ARGN})
+  if(GYROD_THREADS_TESTS_ONLY)
+    # The ThreadSanitizer pass runs -L threads only: the files without a
+    # [threads] test would be compiled for nothing. Support files stay.
+    set(sources)
+    foreach(source ${ARGN})
+      file(STRINGS ${source} threads_tags REGEX "\\[threads\\]")
+      if(threads_tags OR source MATCHES "^support/")
+        list(APPEND sources ${source})
+      endif()
+    endforeach()
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ARGN})
+  endif()
+  add_executable(${name} ${sources} $<TARGET_OBJECTS:gyrod_test_main>)
   # A test binary is a unity build everywhere (half its compile time; every
   # build sees the same units). The slow tier starts first, beside the rest.
   set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
@@ -123,8 +136,13 @@ add_dependencies(unit_tests gyrod gyro-fake-iio)
 # Everything the system tests run or read, so that building only the test
 # binaries (the sanitizer passes do) builds it too: --version is asked of
 # every program, and the units' man: pages must be there.
-add_dependencies(system_tests gyrod gyrod_slow_open gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench gyro-train gyro-eval
-                 gyro-allan gyro-iio-bench gyro-cnn-bench man)
+# The [threads] tests run gyrod, gyroctl and gyro-fake-iio only.
+if(GYROD_THREADS_TESTS_ONLY)
+  add_dependencies(system_tests gyrod gyrod_slow_open gyroctl gyro-fake-iio)
+else()
+  add_dependencies(system_tests gyrod gyrod_slow_open gyroctl gyro-sim gyro-fake-iio gyro-phone-sim gyro-bench gyro-train
+                   gyro-eval gyro-allan gyro-iio-bench gyro-cnn-bench man)
+endif()
 
 # It replaces operator new and delete for the whole binary: a unit of its own.
 set_source_files_properties(support/alloc_counter.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
