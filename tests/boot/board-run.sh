@@ -73,7 +73,8 @@ package_removal_checks
 
 # The system tier, natively on the board: the real gyrod with real sockets,
 # ptys, fake IIO devices through libiio and the Python client, from the
-# cross-built tree tools/check-board put at the path its tests name. Its
+# build tree of the packages under test, which tools/check-board put at the
+# path its tests name. Its
 # [install] tests and the boot test stay on the build machine (they install
 # the build tree, or boot the host's systemd).
 system_tier() {
