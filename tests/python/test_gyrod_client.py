@@ -33,11 +33,22 @@ class GyrodProcess:
             [GYROD_BIN, "--config", "/dev/null", "--socket", self.socket, "--state-dir",
              os.path.join(self.dir.name, "state"), "--source", source, *extra],
             stdout=self.log, stderr=subprocess.STDOUT)
+        # Up means accepting: the path exists from bind(), a moment before
+        # listen(), and a connect in between is refused (seen on a loaded
+        # emulated board).
         deadline = time.monotonic() + 20
-        while not os.path.exists(self.socket):
+        while not self.accepts():
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError("gyrod did not come up: " + self.read_log())
             time.sleep(0.02)
+
+    def accepts(self) -> bool:
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+            try:
+                s.connect(self.socket)
+                return True
+            except OSError:
+                return False
 
     def read_log(self) -> str:
         with open(os.path.join(self.dir.name, "log"), errors="replace") as f:
