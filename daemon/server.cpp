@@ -102,29 +102,53 @@ Server::~Server() {
         ::unlink(opt_.socket_path.c_str());
 }
 
+// Binds and sets up the socket under a private name beside the path, then
+// links it into place: the path appears only once it accepts, so a client
+// that sees it can connect, and a gyrod that bound the path meanwhile is never
+// replaced (the link fails instead).
 Status Server::listen() {
     auto addr = unix_address(opt_.socket_path);
     if (!addr.ok()) return addr.error();
     UniqueFd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
     if (!fd.valid()) return errno_error("socket", errno);
     if (auto st = check_socket_path(opt_.socket_path, *addr); !st.ok()) return st;
-    if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&*addr), sizeof *addr) != 0)
-        return errno_error(opt_.socket_path + ": bind", errno);
-    own_socket_file_ = true;
+    const std::string staging = opt_.socket_path + ".~" + std::to_string(::getpid());
+    auto staging_addr = unix_address(staging);
+    const bool staged = staging_addr.ok();  // else in place: a path this long has no room for the suffix
+    const std::string& bound = staged ? staging : opt_.socket_path;
     struct stat st {};
+    if (staged && ::lstat(staging.c_str(), &st) == 0 && S_ISSOCK(st.st_mode))
+        ::unlink(staging.c_str());  // left by a killed process that had this pid
+    const sockaddr_un& bind_addr = staged ? *staging_addr : *addr;
+    if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&bind_addr), sizeof bind_addr) != 0)
+        return errno_error(opt_.socket_path + ": bind", errno);
+    auto fail = [&](Status status) {
+        ::unlink(bound.c_str());
+        return status;
+    };
+    if (::chmod(bound.c_str(), opt_.socket_mode) != 0)
+        logger.warn("%s: chmod: %s", opt_.socket_path.c_str(), std::strerror(errno));
+    if (!opt_.socket_group.empty()) {
+        const group* g = ::getgrnam(opt_.socket_group.c_str());
+        if (!g) return fail(make_error(ENOENT, "socket group '" + opt_.socket_group + "' does not exist"));
+        if (::chown(bound.c_str(), uid_t(-1), g->gr_gid) != 0)
+            return fail(errno_error(opt_.socket_path + ": chown to group " + opt_.socket_group, errno));
+    }
+    if (::listen(fd.get(), 64) != 0) return fail(errno_error("listen", errno));
+    if (staged) {
+        // link() fails with EEXIST where the path is taken, on every filesystem that has sockets.
+        if (::link(staging.c_str(), opt_.socket_path.c_str()) != 0) {
+            const int err = errno;
+            return fail(err == EEXIST ? make_error(EADDRINUSE, opt_.socket_path + ": another gyrod bound it meanwhile")
+                                      : errno_error(opt_.socket_path + ": link", err));
+        }
+        ::unlink(staging.c_str());
+    }
+    own_socket_file_ = true;
     if (::lstat(opt_.socket_path.c_str(), &st) == 0) {
         socket_dev_ = st.st_dev;
         socket_ino_ = st.st_ino;
     }
-    if (::chmod(opt_.socket_path.c_str(), opt_.socket_mode) != 0)
-        logger.warn("%s: chmod: %s", opt_.socket_path.c_str(), std::strerror(errno));
-    if (!opt_.socket_group.empty()) {
-        const group* g = ::getgrnam(opt_.socket_group.c_str());
-        if (!g) return make_error(ENOENT, "socket group '" + opt_.socket_group + "' does not exist");
-        if (::chown(opt_.socket_path.c_str(), uid_t(-1), g->gr_gid) != 0)
-            return errno_error(opt_.socket_path + ": chown to group " + opt_.socket_group, errno);
-    }
-    if (::listen(fd.get(), 64) != 0) return errno_error("listen", errno);
     return adopt(fd.release());
 }
 

@@ -2,11 +2,14 @@
 // that contains $GYROD_SLOW_OPEN_MATCH first sleeps $GYROD_SLOW_OPEN_S
 // seconds, as a stuck NFS mount or a dying SD card would; only the first
 // $GYROD_SLOW_OPEN_TIMES such opens, when that is set. The system tests
-// use it to show that gyrod's event loop never waits on a file.
+// use it to show that gyrod's event loop never waits on a file. And
+// listen() first sleeps $GYROD_SLOW_LISTEN_S seconds, which holds open the
+// moment between a socket's bind and its listen.
 // Both open and open64 are defined here, so the header must not make one the other.
 #undef _FILE_OFFSET_BITS
 #include <dlfcn.h>
 #include <fcntl.h>
+#include <sys/socket.h>
 
 #include <atomic>
 #include <cstdarg>
@@ -16,6 +19,11 @@
 
 namespace {
 
+void sleep_s(double s) {
+    timespec ts{time_t(s), long((s - double(time_t(s))) * 1e9)};
+    while (nanosleep(&ts, &ts) != 0) {}
+}
+
 void maybe_wait(const char* path) {
     const char* match = getenv("GYROD_SLOW_OPEN_MATCH");
     const char* seconds = getenv("GYROD_SLOW_OPEN_S");
@@ -23,9 +31,7 @@ void maybe_wait(const char* path) {
     static std::atomic<long> opened{0};
     const char* times = getenv("GYROD_SLOW_OPEN_TIMES");
     if (times && opened.fetch_add(1) >= atol(times)) return;
-    const double s = atof(seconds);
-    timespec ts{time_t(s), long((s - double(time_t(s))) * 1e9)};
-    while (nanosleep(&ts, &ts) != 0) {}
+    sleep_s(atof(seconds));
 }
 
 mode_t mode_of(int flags, va_list ap) { return (flags & (O_CREAT | O_TMPFILE)) ? va_arg(ap, mode_t) : 0; }
@@ -63,5 +69,10 @@ int openat(int dir, const char* path, int flags, ...) {
     va_end(ap);
     maybe_wait(path);
     return real<int (*)(int, const char*, int, ...)>("openat")(dir, path, flags, mode);
+}
+
+int listen(int fd, int backlog) noexcept {
+    if (const char* seconds = getenv("GYROD_SLOW_LISTEN_S")) sleep_s(atof(seconds));
+    return real<int (*)(int, int)>("listen")(fd, backlog);
 }
 }  // extern "C"

@@ -170,6 +170,70 @@ TEST_CASE("hostile: --socket on a regular file, a state file or a live gyrod's s
     CHECK(test::connect_when_up(dir / "s", 2).ok());
 }
 
+// A client that waits for the path and connects at once (as a shell script's
+// `while [ ! -S ... ]` loop does) must not find a socket that is not yet
+// listening: listen() is held back 1 s by the shim, which made the old gyrod
+// refuse such a client with ECONNREFUSED for that whole second.
+TEST_CASE("hostile: the socket path appears only once gyrod accepts on it, a stale one is replaced",
+          "[system][hostile]") {
+    if (sanitized()) test::skip("the slow-listen shim cannot be preloaded before the sanitizer runtime");
+    test::TempDir dir;
+    const std::string path = dir / "s";
+    SECTION("no socket before") {}
+    SECTION("a stale socket before, its gyrod killed") {
+        const int stale = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+        sockaddr_un a{};
+        a.sun_family = AF_UNIX;
+        std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path.c_str());
+        REQUIRE(::bind(stale, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+        ::close(stale);  // the file stays, and nothing listens on it
+    }
+    struct stat st {};
+    const bool had_stale = ::lstat(path.c_str(), &st) == 0;
+    const auto started = Clock::now();
+    test::Process gyrod({"/usr/bin/env", std::string("LD_PRELOAD=") + GYROD_SLOW_OPEN, "GYROD_SLOW_LISTEN_S=1",
+                         test::gyrod_bin(), "--socket", path, "--state-dir", dir / "state", "--source", "sim:seed=8"},
+                        dir / "log");
+    // Wait for the path to be free (gyrod removes the stale socket first), then
+    // for a socket there, and connect the moment it is. (Not by inode: a new
+    // socket can get the stale one's number.)
+    int fd = -1;
+    bool seen_free = !had_stale;
+    while (Clock::now() - started < std::chrono::seconds(20) && gyrod.running()) {
+        if (::lstat(path.c_str(), &st) != 0) {
+            seen_free = true;
+        } else if (seen_free && S_ISSOCK(st.st_mode)) {
+            fd = raw_connect(path);
+            break;
+        }
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+    const double seen_after_s = std::chrono::duration<double>(Clock::now() - started).count();
+    INFO(test::read_file(dir / "log"));
+    INFO("the path appeared after " << seen_after_s << " s");
+    REQUIRE(gyrod.running());
+    CHECK(fd >= 0);  // the first connect to the new path is accepted
+    if (fd >= 0) {
+        // Its VERSION line: gyrod is serving, past the staging name's removal.
+        const timeval timeout{10, 0};
+        ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &timeout, sizeof timeout);
+        char buf[256];
+        CHECK(::read(fd, buf, sizeof buf) > 0);
+        ::close(fd);
+    }
+    CHECK(seen_after_s >= 1.0);  // the path stayed away while listen() was held back (a slow day only adds)
+    // Nothing but the socket (and the state) is left in the directory: no staging name.
+    int entries = 0;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path())) {
+        const auto name = e.path().filename().string();
+        INFO(name);
+        CHECK((name == "s" || name == "state" || name == "log"));
+        ++entries;
+    }
+    CHECK(entries == 3);
+    if (had_stale) CHECK(test::read_file(dir / "log").find("replaced a stale socket") != std::string::npos);
+}
+
 TEST_CASE("hostile: a client that half-closes after its request still gets the reply", "[system][hostile]") {
     test::TempDir dir;
     auto gyrod = test::start_gyrod(dir, "sim:seed=6");
