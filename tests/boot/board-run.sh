@@ -82,6 +82,9 @@ system_tier() {
   build=$(cat /board/tree.path)
   cp -a /board/tree/. / || return 1
   local t0=$SECONDS
+  # The board is always qemu-system's TCG: tests that judge the machine's
+  # timing (not gyrod's) print such figures instead of judging them.
+  GYROD_EMULATED_CPU="qemu-system TCG, $(uname -m)" \
   ctest --test-dir "$build" -L '^system(_threads)?$' -j2 --no-tests=error --output-on-failure \
     --output-junit /board/results/system.xml >/board/results/system.log 2>&1
   status=$?

@@ -302,11 +302,16 @@ TEST_CASE("hostile: a FIFO as the state file and a 2 GB sparse recording are cle
     REQUIRE(st["devices"].size() == 2);
     CHECK(st["devices"][1]["state"] == "no-data");
     CHECK(st["devices"][1]["source_health"]["last_error"].get<std::string>().find("huge.csv") != std::string::npos);
-    const std::string log = test::read_file(dir / "log");
-    CHECK(log.find("not a regular file") != std::string::npos);
-    CHECK(log.find("larger than the limit") != std::string::npos);
     const auto sim = wait_device(c, [](const nlohmann::json& dev) { return dev["samples"].get<uint64_t>() > 100; });
     CHECK(sim["samples"].get<uint64_t>() > 100);
+    // The state is read off the event loop: its error is logged when that read ends, not by the first STATUS.
+    std::string log = test::read_file(dir / "log");
+    for (int i = 0; i < 100 && log.find("not a regular file") == std::string::npos; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        log = test::read_file(dir / "log");
+    }
+    CHECK(log.find("not a regular file") != std::string::npos);
+    CHECK(log.find("larger than the limit") != std::string::npos);
     CHECK(gyrod.running());
 }
 

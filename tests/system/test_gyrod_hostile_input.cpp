@@ -419,21 +419,33 @@ TEST_CASE("hostile2: pipelined requests never lose a reply: the unread client's 
 
 TEST_CASE("hostile2: state requests write the state only when it changed, and never stall the loop",
           "[system][hostile]") {
+    // Calibrated while still, then turning: no still block refines the
+    // estimate any more, so after the first request's write nothing has
+    // changed, however long the 50 requests take (an emulated board is slow).
     test::TempDir dir;
-    auto gyrod = test::start_gyrod(dir, "sim:seed=6,scenario=boot-still");
+    auto gyrod = test::start_gyrod(dir, "sim:seed=6,scenario=still:3+rotate:600:0.5:z");
     auto c = test::connect_gyrod(dir);
     test::watch_until_calibrated(c);
     REQUIRE(c.send(R"({"cmd":"unwatch"})").ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // refining finished: the estimate holds
-    (void)reply_line(c, R"({"cmd":"state"})");
+    std::string state;
+    for (int i = 0; i < 200 && state != "moving"; ++i) {
+        state = test::status_json(c)["devices"][0]["state"].get<std::string>();
+        if (state != "moving") std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    REQUIRE(state == "moving");
+    (void)reply_line(c, R"({"cmd":"state"})");  // writes the new state once
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     const uint64_t before = test::status_json(c)["state_writes"].get<uint64_t>();
     for (int i = 0; i < 50; ++i) {
         const std::string r = reply_line(c, R"({"cmd":"state"})");
         REQUIRE(client::line_class(r) == "STATE");
     }
-    const uint64_t after = test::status_json(c)["state_writes"].get<uint64_t>();
+    const auto st = test::status_json(c);
+    const uint64_t after = st["state_writes"].get<uint64_t>();
     INFO(test::read_file(dir / "log").substr(0, 3000));
-    CHECK(after - before <= 2);  // a still platform refines a little; 50 requests are not 50 writes
+    CHECK(st["devices"][0]["state"] == "moving");
+    CHECK(before >= 1);
+    CHECK(after - before <= 1);  // 50 requests of an unchanged state are not 50 writes (the first one's may land late)
 }
 
 namespace hostile_test {
