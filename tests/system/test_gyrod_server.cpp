@@ -18,16 +18,33 @@ using Clock = std::chrono::steady_clock;
 TEST_CASE("200 connect/disconnect cycles leak no file descriptors", "[system][server]") {
     test::TempDir dir;
     auto p = test::start_gyrod(dir, "sim:seed=33");
-    { auto c = test::connect_gyrod(dir); }
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    const int before = test::count_fds(p->pid());
+    // Counted once gyrod has settled: calibrated and its first state written
+    // (the writer opens files for a moment), with this client open throughout.
+    auto steady = test::connect_gyrod(dir);
+    for (int i = 0; i < 100 && test::status_json(steady)["state_writes"].get<uint64_t>() < 1; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    // A closed client's fd goes when gyrod reads its EOF: poll, do not guess
+    // how long that takes (an emulated board is slow); a leak never returns.
+    auto settled_fds = [&](int want) {
+        int n = test::count_fds(p->pid());
+        for (int i = 0; i < 100 && n != want; ++i) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            n = test::count_fds(p->pid());
+        }
+        return n;
+    };
+    int before = test::count_fds(p->pid());
+    for (int i = 0, last = -1; i < 20 && before != last; ++i) {  // two equal counts 200 ms apart
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        last = before;
+        before = test::count_fds(p->pid());
+    }
     for (int i = 0; i < 200; ++i) {
         auto c = client::Connection::connect(dir / "s");
         REQUIRE(c.ok());
         if (i % 2) REQUIRE(c->send(R"({"cmd":"watch"})").ok());
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    const int after = test::count_fds(p->pid());
+    const int after = settled_fds(before);
     INFO("fds before " << before << ", after " << after);
     CHECK(before > 0);
     CHECK(after == before);
