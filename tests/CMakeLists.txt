@@ -72,8 +72,10 @@ function(gyrod_test name tier)
   if(tagged_install)
     list(APPEND specs "[install]~[threads]")
   endif()
+  # ~[.]: Catch lets a spec of exclusions only select its hidden tests (the
+  # tables to read, run by their tag): CTest runs none of them.
   if(NOT GYROD_THREADS_TESTS_ONLY)
-    list(APPEND specs "~[threads]~[install]")
+    list(APPEND specs "~[threads]~[install]~[.]")
   endif()
   foreach(spec ${specs})
     set(label ${tier})

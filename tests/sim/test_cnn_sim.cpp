@@ -8,6 +8,7 @@
 #include "model/lab/evaluation.h"
 #include "model/lab/weights_file.h"
 #include "support/sim_boots.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
@@ -89,7 +90,7 @@ TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x a
     c.error.bias_instability_rad_s = 0;
     c.error.rrw_rad_s_sqrt_s = 0;
     c.error.turn_on_repeatability_rad_s = 1e-4;  // a tenth of the 1 s mean error
-    const std::vector<EvalRecording> recs = simulate_boots(c, 40, 61);
+    const std::vector<EvalRecording> recs = simulate_boots(c, test::sweep_size(40), 61);
     EvalOptions o;
     o.windows_s = {1, 60};
     o.methods = {"mean", "cnn", "fused"};
@@ -101,7 +102,8 @@ TEST_CASE("fused with >= 3 prior boots reaches a 60 s mean's RMSE within 1.25x a
     const double fused_1 = r->protocols.at("power-up").at("fused").at("1").rmse_mrad_s;
     const double mean_60 = r->protocols.at("power-up").at("mean").at("60").rmse_mrad_s;
     const double cnn_1 = r->protocols.at("power-up").at("cnn").at("1").rmse_mrad_s;
-    INFO("fused T=1 " << fused_1 << " cnn T=1 " << cnn_1 << " mean T=60 " << mean_60);
+    std::printf("fused T=1 %.4f, cnn T=1 %.4f, mean T=60 %.4f mrad/s\n", fused_1, cnn_1, mean_60);
+    if (!test::judges_sweep()) return;
     CHECK(fused_1 <= 1.25 * mean_60);
     CHECK(fused_1 <= 0.5 * cnn_1);  // the prior does the work the window alone cannot
 }

@@ -10,6 +10,7 @@
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
 #include "model/prior.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
@@ -71,7 +72,7 @@ std::vector<Score> run(const Family& f, const std::vector<PriorRule>& rules) {
     PriorOptions po;
     po.default_repeatability_rad_s = f.scale_rad_s;
     std::vector<double> n_axes(kBoots, 0);
-    for (int d = 0; d < kDevices; ++d) {
+    for (int d = 0; d < test::sweep_size(kDevices); ++d) {
         std::vector<BootRecord> history;
         for (int boot = 0; boot < kBoots; ++boot) {
             GyroSimulator sim(device(f, d, boot));
@@ -150,6 +151,7 @@ TEST_CASE("first boots: with the spread known as --repeatability, boots 2 and 3 
         const auto s = run(f, {learning(f.scale_rad_s), oracle(f.repeatability_rad_s)});
         print(f, "learning", s[0]);
         print(f, "oracle", s[1]);
+        if (!test::judges_sweep()) continue;
         INFO(f.name);
         CHECK(s[0].rms[1] <= 1.3 * s[1].rms[1]);
         CHECK(s[0].rms[2] <= 1.3 * s[1].rms[2]);
@@ -162,6 +164,7 @@ TEST_CASE("first boots: a device 10x wider than assumed is served no worse than 
     const auto s = run(f, {learning(f.scale_rad_s), fixed_default(f.scale_rad_s)});
     print(f, "learning", s[0]);
     print(f, "fixed default", s[1]);
+    if (!test::judges_sweep()) return;
     CHECK(s[0].rms[1] <= s[1].rms[1]);
     CHECK(s[0].rms[2] <= s[1].rms[2]);
 }
@@ -174,6 +177,7 @@ TEST_CASE("first boots: two boots that agree count, where the assumed scale is 1
     print(f, "learning", s[0]);
     print(f, "fixed default", s[1]);
     print(f, "oracle", s[2]);
+    if (!test::judges_sweep()) return;
     CHECK(s[0].prior_sigma[2] < 0.2 * s[1].prior_sigma[2]);  // the third boot's prior is believed
     CHECK(s[0].rms[2] < 0.8 * s[1].rms[2]);
     CHECK(s[0].rms[1] <= 1.001 * s[1].rms[1]);  // one boot says nothing of the spread: as before

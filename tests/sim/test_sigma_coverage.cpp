@@ -9,6 +9,7 @@
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
 #include "support/sim_boots.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
@@ -78,12 +79,14 @@ TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % 
           "[sim][sigma]") {
     const PriorKind kinds[] = {{"no prior", 0}, {"weak prior (10x)", 10}, {"good prior (0.3x)", 0.3}};
     std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
+    const bool judged = test::judges_sweep();
     for (const auto& kind : kinds)
         for (double transient : {0.0, 3.0}) {
-            const Coverage c = run(kind, transient, 300);
+            const Coverage c = run(kind, transient, test::sweep_size(300));
             std::printf("%-18s transient %.0f sigma:", kind.name, transient);
             for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
             std::printf("  calibrated at %.2f s\n", c.calibrated_s);
+            if (!judged) continue;
             // At 0.5 s, with a good prior and no history, the sigma is mostly the
             // prior's and the transient's that a first boot cannot rule out: too
             // wide (0.84 and 0.82 within 1 sigma; issue 27's open part). The other

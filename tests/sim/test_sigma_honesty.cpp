@@ -6,15 +6,17 @@
 
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
 TEST_CASE("over five minutes of refining the sigma served keeps covering the flicker", "[sim][sigma]") {
     const double ts[] = {10, 30, 60, 120, 300};
+    const bool judged = test::judges_sweep();
     for (bool floor : {true, false}) {
         double within1[5] = {}, within3[5] = {};
         int n = 0;
-        for (int boot = 0; boot < 40; ++boot) {
+        for (int boot = 0; boot < test::sweep_size(40); ++boot) {
             SimConfig c;
             c.seed = 77;
             c.boot = uint32_t(boot);
@@ -46,7 +48,7 @@ TEST_CASE("over five minutes of refining the sigma served keeps covering the fli
         std::printf("B 5e-5 %s:", floor ? "known, floored" : "unknown, no floor");
         for (int k = 0; k < 5; ++k) std::printf("  %3.0f s: %.2f / %.2f", ts[k], within1[k] / n, within3[k] / n);
         std::printf("  (within 1 / 3 sigma)\n");
-        if (floor)
+        if (floor && judged)
             for (int k = 0; k < 5; ++k) {
                 INFO("at " << ts[k] << " s");
                 CHECK(within1[k] / n >= 0.58);

@@ -112,14 +112,6 @@ inline double rss_mib(pid_t pid) {
     return -1;
 }
 
-inline bool sanitized() {
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-    return true;
-#else
-    return false;
-#endif
-}
-
 inline int count_fds(pid_t pid) {
     int n = 0;
     DIR* d = ::opendir(("/proc/" + std::to_string(pid) + "/fd").c_str());

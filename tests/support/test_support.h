@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -23,6 +24,25 @@ namespace gyrod::test {
     std::printf("SKIPPED: %s\n", reason.c_str());
     std::fflush(stdout);
     std::_Exit(77);
+}
+
+inline bool sanitized() {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    return true;
+#else
+    return false;
+#endif
+}
+
+// A statistical sweep (hundreds of sim boots, fixed seeds) computes the same
+// figures in every build on this machine: no -ffast-math, no FMA contraction.
+// Its gates are judged in the release build, which runs it whole. A sanitizer
+// looks for memory errors, races and undefined behaviour, which a tenth of
+// the boots shows as well, so a sanitized build runs that tenth, unjudged.
+inline int sweep_size(int n) { return sanitized() ? std::max(2, n / 10) : n; }
+inline bool judges_sweep() {
+    if (sanitized()) std::printf("(a sanitized build: a tenth of the sweep, its gates judged in the release build)\n");
+    return !sanitized();
 }
 
 class TempDir {
