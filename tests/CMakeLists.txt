@@ -180,6 +180,13 @@ add_test(NAME "system:boot: the installed gyrod under a real systemd (activation
 set_tests_properties("system:boot: the installed gyrod under a real systemd (activation, sandbox, calibrated target, reload, restart, watchdog)"
                      PROPERTIES LABELS system_install SKIP_RETURN_CODE 77 TIMEOUT 420 COST 900)
 
+# tools/check's exit trap, from the script itself: a failed pass leaves no
+# background pass running (tests/scripts/).
+add_test(NAME "unit:tools/check: when a pass fails, the exit trap kills every background pass"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check-cleanup-test.sh ${PROJECT_SOURCE_DIR}/tools/check)
+set_tests_properties("unit:tools/check: when a pass fails, the exit trap kills every background pass"
+                     PROPERTIES LABELS unit TIMEOUT 60)
+
 # The SDK as integrators get it: built against a DESTDIR install (tests/sdk/).
 add_test(NAME "system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk/consumer-test.sh ${PROJECT_BINARY_DIR})
