@@ -72,7 +72,8 @@ std::vector<Score> run(const Family& f, const std::vector<PriorRule>& rules) {
     PriorOptions po;
     po.default_repeatability_rad_s = f.scale_rad_s;
     std::vector<double> n_axes(kBoots, 0);
-    for (int d = 0; d < test::sweep_size(kDevices); ++d) {
+    const int devices = test::sweep_size(kDevices);
+    for (int d = 0; d < devices; ++d) {
         std::vector<BootRecord> history;
         for (int boot = 0; boot < kBoots; ++boot) {
             GyroSimulator sim(device(f, d, boot));

@@ -13,10 +13,11 @@ using namespace gyrod;
 TEST_CASE("over five minutes of refining the sigma served keeps covering the flicker", "[sim][sigma]") {
     const double ts[] = {10, 30, 60, 120, 300};
     const bool judged = test::judges_sweep();
+    const int boots = test::sweep_size(40);
     for (bool floor : {true, false}) {
         double within1[5] = {}, within3[5] = {};
         int n = 0;
-        for (int boot = 0; boot < test::sweep_size(40); ++boot) {
+        for (int boot = 0; boot < boots; ++boot) {
             SimConfig c;
             c.seed = 77;
             c.boot = uint32_t(boot);
