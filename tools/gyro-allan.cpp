@@ -1,15 +1,15 @@
 // gyro-allan: overlapping Allan deviation of a still recording, and a fit of N, B, K (Q).
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
 #include "model/lab/allan.h"
+#include "tools/command_line.h"
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-allan - Allan deviation and IEEE-952 noise terms of a still recording"};
+    gyrod::cli::App app{"gyro-allan - Allan deviation and IEEE-952 noise terms of a still recording"};
     app.set_version_flag("--version", std::string("gyro-allan ") + GYROD_VERSION_FULL);
     std::string file, sim_uri;
     double seconds = 600;
@@ -20,7 +20,7 @@ int main(int argc, char** argv) {
     app.add_option("--seconds", seconds, "length of the simulated record (s)")->capture_default_str();
     app.add_option("--per-decade", per_decade, "cluster sizes per decade")->capture_default_str();
     app.add_flag("--json", json_out, "one JSON object");
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
 
     std::vector<gyrod::Vec3> rates;
     double rate_hz = 0;

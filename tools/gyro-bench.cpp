@@ -8,7 +8,6 @@
 #include <unistd.h>
 
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -25,6 +24,7 @@
 #include <gyrod/client.h>
 #include "model/base/clock.h"
 #include "model/base/file.h"
+#include "tools/command_line.h"
 
 namespace {
 using gyrod::monotonic_ns;
@@ -458,7 +458,7 @@ void print_report(const nlohmann::json& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
+    gyrod::cli::App app{"gyro-bench - gyrod latency, throughput, CPU and memory"};
     app.set_version_flag("--version", std::string("gyro-bench ") + GYROD_VERSION_FULL);
     // The installed layout's gyrod (bin/../sbin), else the one this build made.
     std::string bin = gyrod::data_file_beside_binary("../sbin/gyrod", GYROD_BIN_PATH);
@@ -469,9 +469,9 @@ int main(int argc, char** argv) {
     int latency_rounds = 10;
     app.add_option("--latency-rounds", latency_rounds, "alternating gyrod/relay latency rounds")
         ->capture_default_str()
-        ->check(CLI::Range(1, 100));
+        ->check(gyrod::cli::range(1, 100));
     app.add_flag("--json", json_out, "one JSON object");
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     ::signal(SIGPIPE, SIG_IGN);
     char tmpl[] = "/tmp/gyro-bench-XXXXXX";
     const std::string dir = ::mkdtemp(tmpl);

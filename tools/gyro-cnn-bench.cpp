@@ -1,7 +1,6 @@
 // gyro-cnn-bench: CNN inference time on a T-second window against the plain
 // mean of the same window, in the same run (medians of repeated batches).
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -10,9 +9,10 @@
 #include "model/base/rng.h"
 #include "model/cnn.h"
 #include "model/lab/weights_file.h"
+#include "tools/command_line.h"
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
+    gyrod::cli::App app{"gyro-cnn-bench - CNN inference time vs the window mean"};
     app.set_version_flag("--version", std::string("gyro-cnn-bench ") + GYROD_VERSION_FULL);
     std::string weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
     double seconds = 10, rate = 200;
@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
     app.add_option("--seconds", seconds, "window length (s)")->capture_default_str();
     app.add_option("--rate", rate, "sample rate (Hz)")->capture_default_str();
     app.add_option("--reps", reps, "timed batches (median reported)")->capture_default_str();
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     auto model = gyrod::load_weights(weights);
     if (!model.ok()) {
         std::fprintf(stderr, "gyro-cnn-bench: %s\n", model.error().message.c_str());

@@ -1,6 +1,5 @@
 // gyro-eval: scores bias estimators on recordings or simulated boots, as Table I.
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -12,6 +11,7 @@
 #include "model/lab/figures.h"
 #include "model/lab/sim_boots.h"
 #include "model/lab/weights_file.h"
+#include "tools/command_line.h"
 
 namespace {
 nlohmann::json table_json(const gyrod::EvalResult& res) {
@@ -112,7 +112,7 @@ struct Args {
     std::vector<std::string> convergence;
 };
 
-void add_args(CLI::App& app, Args& a) {
+void add_args(gyrod::cli::App& app, Args& a) {
     a.weights = gyrod::data_file_beside_binary(GYROD_WEIGHTS_BESIDE, GYROD_WEIGHTS_INSTALLED);
     app.add_option("--weights", a.weights, "CNN weight file for the cnn and fused methods")->capture_default_str();
     app.add_flag("--sim-label-mean", a.sim_label_mean,
@@ -133,10 +133,10 @@ void add_args(CLI::App& app, Args& a) {
     app.add_option("--drift-horizon", a.drift_horizon_s,
                    "heading drift: the corrected rate integrated this long after each window (s)")
         ->capture_default_str()
-        ->check(CLI::Range(0.0, 3600.0));
+        ->check(gyrod::cli::range(0.0, 3600.0));
     app.add_option("--bias-instability", a.bias_instability_rad_s,
                    "the recordings' bias instability B, as gyrod's --bias-instability (rad/s)")
-        ->check(CLI::Range(0.0, 1.0));
+        ->check(gyrod::cli::range(0.0, 1.0));
     app.add_flag("--bias-instability-from-others", a.bias_instability_from_others,
                  "leave one recording out: each recording's B is the median of the other recordings' Allan fits, "
                  "as a device of the same kind would be told it");
@@ -331,11 +331,11 @@ int fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
+    gyrod::cli::App app{"gyro-eval - bias RMSE vs window length (seed paper Table I form)"};
     app.set_version_flag("--version", std::string("gyro-eval ") + GYROD_VERSION_FULL);
     Args a;
     add_args(app, a);
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     if (const std::string bad = check_args(a); !bad.empty()) return fail(bad);
     if (!a.convergence.empty()) return draw_convergence(a.convergence[0], a.convergence[1], a.weights);
     std::vector<gyrod::EvalRecording> recs;

@@ -15,7 +15,6 @@
 #include <unistd.h>
 
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -25,6 +24,7 @@
 #include <vector>
 
 #include "drivers/fake_iio.h"
+#include "tools/command_line.h"
 
 namespace {
 volatile sig_atomic_t g_signal = 0;
@@ -47,7 +47,7 @@ struct Args {
     std::vector<std::string> command;
 };
 
-void add_args(CLI::App& app, Args& a) {
+void add_args(gyrod::cli::App& app, Args& a) {
     gyrod::FakeIioConfig& cfg = a.cfg;
     app.add_option("--name", cfg.name, "device name")->capture_default_str();
     app.add_option("--label", cfg.label, "device label (none by default)");
@@ -224,11 +224,11 @@ int fail(const gyrod::Error& e) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
+    gyrod::cli::App app{"gyro-fake-iio - a fake IIO gyro (sim: data, any scan layout) in a private mount namespace"};
     app.set_version_flag("--version", std::string("gyro-fake-iio ") + GYROD_VERSION_FULL);
     Args a;
     add_args(app, a);
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     if (const int code = finish_config(a); code != 0) return code;
     if (const int code = enter_root(a); code != 0) return code;
     std::unique_ptr<gyrod::FakeIioDevice> accel;

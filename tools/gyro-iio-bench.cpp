@@ -2,7 +2,6 @@
 // against a plain memcpy of the same buffer measured in the same run.
 // Prints numbers; asserts nothing.
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -11,6 +10,7 @@
 
 #include "drivers/iio_scan.h"
 #include "model/base/rng.h"
+#include "tools/command_line.h"
 
 namespace {
 using Clock = std::chrono::steady_clock;
@@ -28,13 +28,13 @@ double best_rate(int reps, size_t scans, const auto& fn) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-iio-bench - IIO scan decoding against memcpy"};
+    gyrod::cli::App app{"gyro-iio-bench - IIO scan decoding against memcpy"};
     app.set_version_flag("--version", std::string("gyro-iio-bench ") + GYROD_VERSION_FULL);
     size_t scans = 200000;
     int reps = 7;
     app.add_option("--scans", scans, "scans per pass")->capture_default_str();
     app.add_option("--reps", reps, "passes; the best is reported")->capture_default_str();
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
 
     std::printf("%-18s %14s %14s %8s\n", "gyro layout", "decode scans/s", "memcpy scans/s", "ratio");
     for (const char* gyro : {"le:s16/16>>0", "be:s16/16>>0", "le:s32/32>>0", "le:s12/16>>4", "le:s16/16X2>>0"}) {

@@ -25,7 +25,6 @@
 #include <unistd.h>
 
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -38,6 +37,7 @@
 #include "drivers/source_uri.h"
 #include "model/base/clock.h"
 #include "model/base/rng.h"
+#include "tools/command_line.h"
 
 namespace {
 using gyrod::monotonic_ns;
@@ -165,7 +165,7 @@ struct Args {
     uint64_t seed = 1;
 };
 
-void add_args(CLI::App& app, Args& a) {
+void add_args(gyrod::cli::App& app, Args& a) {
     app.add_option("--sim", a.sim, "sim: URI to play (its rate is the phone's)")->capture_default_str();
     app.add_option("--file", a.file, "a recording to play instead (CSV, as file: reads)");
     app.add_option("--format", a.format, "hyperimu, sensorstream, phyphox or csv")->capture_default_str();
@@ -327,11 +327,11 @@ int stream(const Args& a, Samples& in, Link& link, std::ofstream& truth) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
+    gyrod::cli::App app{"gyro-phone-sim - a phone streaming sim: data as sensor apps do"};
     app.set_version_flag("--version", std::string("gyro-phone-sim ") + GYROD_VERSION_FULL);
     Args a;
     add_args(app, a);
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     ::signal(SIGPIPE, SIG_IGN);
     ::signal(SIGTERM, on_stop);  // stop between lines, so the truth file is complete
     ::signal(SIGINT, on_stop);

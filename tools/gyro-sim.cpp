@@ -1,20 +1,20 @@
 // gyro-sim: writes a simulated recording (with the true bias) to CSV.
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <cstdio>
 
 #include "drivers/csv_recording.h"
 #include "drivers/sim_source.h"
+#include "tools/command_line.h"
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-sim - write a simulated gyro recording with its true bias"};
+    gyrod::cli::App app{"gyro-sim - write a simulated gyro recording with its true bias"};
     app.set_version_flag("--version", std::string("gyro-sim ") + GYROD_VERSION_FULL);
     std::string scenario = "boot-still", out = "-", extra, device = "sim0";
     double seconds = 60, rate = 200;
     long long seed = 1, boot = 0;
     bool truth_only = false;
     app.add_option("--scenario", scenario, "preset or script (see docs/sim.md)")->capture_default_str();
-    app.add_option("--seconds", seconds, "length (s)")->check(CLI::Range(0.01, 1e6))->capture_default_str();
+    app.add_option("--seconds", seconds, "length (s)")->check(gyrod::cli::range(0.01, 1e6))->capture_default_str();
     app.add_option("--seed", seed, "device seed")->capture_default_str();
     app.add_option("--boot", boot, "power-cycle index")->capture_default_str();
     app.add_option("--device", device, "device name")->capture_default_str();
@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
     app.add_option("--sim", extra, "more sim: options, e.g. noise=2e-3,bi=1e-4");
     app.add_option("-o,--out", out, "CSV file, - for stdout")->capture_default_str();
     app.add_flag("--print-truth", truth_only, "print the turn-on bias as JSON and exit");
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
 
     std::string text = "sim:device=" + device + ",seed=" + std::to_string(seed) + ",boot=" + std::to_string(boot) +
                        ",rate=" + std::to_string(rate) + ",scenario=" + scenario + (extra.empty() ? "" : "," + extra);

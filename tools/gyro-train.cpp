@@ -2,7 +2,6 @@
 // recordings, and writes a versioned weight file. --loo scores it
 // leave-one-recording-out on the real recordings instead.
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -12,6 +11,7 @@
 #include "model/estimators.h"
 #include "model/lab/cnn_train.h"
 #include "model/lab/weights_file.h"
+#include "tools/command_line.h"
 
 namespace {
 struct Real {
@@ -40,14 +40,14 @@ struct Args {
     long long seed = 1;
 };
 
-void add_args(CLI::App& app, Args& a) {
+void add_args(gyrod::cli::App& app, Args& a) {
     app.add_option("-o,--out", a.out, "weight file to write")->capture_default_str();
     app.add_option("--real", a.real_files, "real still recordings (CSV), labelled by their whole-record mean");
     app.add_option("--sim-windows", a.sim.windows, "simulated training windows")->capture_default_str();
     app.add_option("--real-copies", a.ro.copies, "augmented copies of each real window")->capture_default_str();
     app.add_option("--transient-share", a.sim.transient_probability,
                    "share of simulated boots with a power-on transient")
-        ->check(CLI::Range(0.0, 1.0))
+        ->check(gyrod::cli::range(0.0, 1.0))
         ->capture_default_str();
     app.add_option("--epochs", a.to.epochs, "maximum epochs")->capture_default_str();
     app.add_option("--patience", a.to.patience, "early-stopping patience (epochs)")->capture_default_str();
@@ -174,11 +174,11 @@ int train_and_save(const Args& a, const std::vector<Real>& real, const std::stri
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyro-train - train the gyrod bias CNN"};
+    gyrod::cli::App app{"gyro-train - train the gyrod bias CNN"};
     app.set_version_flag("--version", std::string("gyro-train ") + GYROD_VERSION_FULL);
     Args a;
     add_args(app, a);
-    CLI11_PARSE(app, argc, argv);
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop) return parsed.exit_code;
     seed_and_report(a);
     auto real = read_real(a.real_files);
     if (!real.ok()) {

@@ -12,7 +12,6 @@
 
 #include <gyrod/client.h>
 #include <gyrod/version.h>
-#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -24,6 +23,7 @@
 #include <iostream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+#include "tools/command_line.h"
 
 namespace {
 namespace gc = gyrod::client;
@@ -413,9 +413,9 @@ int run_record(gc::Client& c, const Options& o) {
     return drops ? kNotMet : 0;
 }
 
-// A finite number above lo (> lo, or >= lo when inclusive): CLI::Range lets NaN through.
-CLI::Validator finite_above(double lo, bool inclusive) {
-    return CLI::Validator(
+// A finite number above lo (> lo, or >= lo when inclusive): a range check lets NaN through.
+gyrod::cli::Validator finite_above(double lo, bool inclusive) {
+    return gyrod::cli::Validator(
         [lo, inclusive](std::string& text) -> std::string {
             char* end = nullptr;
             const double v = std::strtod(text.c_str(), &end);
@@ -428,7 +428,7 @@ CLI::Validator finite_above(double lo, bool inclusive) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"gyroctl - control and watch gyrod"};
+    gyrod::cli::App app{"gyroctl - control and watch gyrod"};
     app.set_version_flag("--version", std::string("gyroctl ") + GYROD_VERSION_FULL);
     Options o;
     app.add_option("--socket", o.socket_path, "gyrod socket")->capture_default_str();
@@ -440,7 +440,7 @@ int main(int argc, char** argv) {
     watch->add_flag("--raw", o.watch.raw, "include uncorrected rates");
     watch->add_option("--device", o.device, "only this device");
     watch->add_option("--count", o.count, "stop after this many RATE lines (default: no limit)")
-        ->check(CLI::PositiveNumber);
+        ->check(gyrod::cli::positive_number());
     watch->add_option("--seconds", o.seconds, "stop after this long (default: no limit)")
         ->check(finite_above(0, false));
     auto* record = app.add_subcommand("record", "write what gyrod receives from a device, for file: to replay");
@@ -458,7 +458,8 @@ int main(int argc, char** argv) {
         "wait", "wait until the devices reach a state: exit 0, 1 when they do not, 2 when gyrod cannot be reached");
     wait->add_option("--device", o.device, "only this device (default: every device)");
     wait->add_option("--state", o.state, "calibrated (which moving and tracking also count as), or any state")
-        ->check(CLI::IsMember({"calibrated", "prior", "waiting-still", "calibrating", "moving", "tracking", "no-data"}))
+        ->check(gyrod::cli::is_member(
+            {"calibrated", "prior", "waiting-still", "calibrating", "moving", "tracking", "no-data"}))
         ->capture_default_str();
     wait->add_option("--timeout", o.timeout_s, "give up after this long, s (0: never)")
         ->check(finite_above(0, true))
@@ -475,23 +476,17 @@ int main(int argc, char** argv) {
     imp->add_option("--device", o.device, "onto this device instead of the one the state names");
     auto* forget = state->add_subcommand("forget", "drop the stored calibration; calibrate from scratch");
     forget->add_option("--device", o.device, "only this device (default: every device)");
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::Success& e) {
-        return app.exit(e);  // --help, --version
-    } catch (const CLI::ParseError& e) {
-        app.exit(e);
-        return kUsage;
-    }
+    if (const gyrod::cli::Parsed parsed = app.parse(argc, argv); parsed.stop)
+        return parsed.usage_error ? kUsage : parsed.exit_code;
 
     auto c = gc::Client::connect(o.socket_path);
     if (!c.ok()) return fail(c.error(), kNoGyrod);
-    const std::string cmd = app.get_subcommands().front()->get_name();
+    const std::string cmd = app.chosen_subcommand();
     if (cmd == "watch") return run_watch(*c, o);
     if (cmd == "record") return run_record(*c, o);
     if (cmd == "wait") return run_wait(*c, o);
     if (cmd == "state") {
-        const std::string sub = state->get_subcommands().front()->get_name();
+        const std::string sub = state->chosen_subcommand();
         if (sub == "import") return run_state_import(*c, o);
         if (sub == "forget") return run_state_forget(*c, o);
         return run_state_show_or_export(*c, o, sub == "export");
