@@ -18,6 +18,7 @@ option(GYROD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(GYROD_WERROR "Treat warnings as errors" ON)
 option(GYROD_TESTS "Build the tests" ON)
 option(GYROD_SLOW_TESTS "Build the slow tier (real-data retraining, soak, 200 SIGKILLs)" ON)
+option(GYROD_SIM_TESTS "Build the sim tier (the package builds, which run the unit tier only, leave it out)" ON)
 option(GYROD_TSAN "Build with ThreadSanitizer (the reader and state-writer threads)" OFF)
 option(GYROD_THREADS_TESTS_ONLY "Build only the test sources that hold [threads] tests, and what they run (the ThreadSanitizer pass)" OFF)
 option(GYROD_FUZZ "Build the libFuzzer targets (clang only)" OFF)

@@ -4,6 +4,11 @@ include(GNUInstallDirs)
 # Exit code 77 = skipped.
 add_library(gyrod_test_main OBJECT test_main.cpp)
 target_link_libraries(gyrod_test_main PUBLIC Catch2::Catch2)
+# Catch's own runner, compiled into every test binary: -O1 (no test
+# measures it; -O0 would trip _FORTIFY_SOURCE's warning in the package
+# builds), and without ASan and UBSan, which checked only Catch's code
+# and cost 54 s of CPU in the ASan build (13 s without them).
+target_compile_options(gyrod_test_main PRIVATE -O1 $<$<BOOL:${GYROD_SANITIZE}>:-fno-sanitize=all>)
 
 set(GYROD_DEFAULT_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data")
 
@@ -118,17 +123,19 @@ gyrod_test(unit_tests unit
   unit/test_text.cpp
   unit/test_time_guard.cpp
   support/alloc_counter.cpp)
-gyrod_test(sim_tests sim
-  sim/test_cnn_sim.cpp
-  sim/test_detector.cpp
-  sim/test_estimation.cpp
-  sim/test_sim_error_model.cpp
-  sim/test_sim_pipeline.cpp
-  sim/test_first_boots.cpp
-  sim/test_transient.cpp
-  sim/test_array_still.cpp
-  sim/test_sigma_coverage.cpp
-  sim/test_sigma_honesty.cpp)
+if(GYROD_SIM_TESTS)
+  gyrod_test(sim_tests sim
+    sim/test_cnn_sim.cpp
+    sim/test_detector.cpp
+    sim/test_estimation.cpp
+    sim/test_sim_error_model.cpp
+    sim/test_sim_pipeline.cpp
+    sim/test_first_boots.cpp
+    sim/test_transient.cpp
+    sim/test_array_still.cpp
+    sim/test_sigma_coverage.cpp
+    sim/test_sigma_honesty.cpp)
+endif()
 gyrod_test(system_tests system
   system/test_gyro_bench.cpp
   system/test_gyro_eval.cpp
