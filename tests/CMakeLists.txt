@@ -102,6 +102,7 @@ gyrod_test(unit_tests unit
   unit/test_calibrator.cpp
   unit/test_clock_sync.cpp
   unit/test_cnn.cpp
+  unit/test_command_line.cpp
   unit/test_config.cpp
   unit/test_csv_recording.cpp
   unit/test_docs.cpp
@@ -165,6 +166,8 @@ if(GYROD_SLOW_TESTS)
 endif()
 
 add_dependencies(unit_tests gyrod gyro-fake-iio)
+# The tools' command-line wrapper is tested on its own (unit/test_command_line.cpp).
+target_link_libraries(unit_tests PRIVATE gyrod::command_line)
 # Everything the system tests run or read, so that building only the test
 # binaries (the sanitizer passes do) builds it too: --version is asked of
 # every program, and the units' man: pages must be there.

@@ -1,6 +1,7 @@
 // The tools' command lines: CLI11 behind one compiled unit (command_line.cpp).
-// Bookworm's CLI11 (2.1) is header-only, and a program that included it spent
-// about 8 of its 10 s of compile time on it, in every build of the project.
+// Bookworm's CLI11 (2.1) is header-only: the ten tools' objects took 135 s
+// to compile with it in the release build, 46 s without (and 11 s for this
+// unit), and the ASan and both package builds compile them too.
 // The names and their meaning are CLI11's, so its documentation applies.
 #pragma once
 

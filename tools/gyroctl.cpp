@@ -23,6 +23,7 @@
 #include <iostream>
 #include <iterator>
 #include <nlohmann/json.hpp>
+
 #include "tools/command_line.h"
 
 namespace {
