@@ -62,8 +62,11 @@ TEST_CASE("command line: a bad value or a missing option is a usage error, --hel
         app.add_option("--rounds", rounds, "rounds")->check(gyrod::cli::range(1, 100))->capture_default_str();
         app.add_option("--out", out, "out")->required();
     };
-    for (const std::vector<std::string>& words : std::vector<std::vector<std::string>>{
-             {"--out", "x", "--rounds", "0"}, {"--out", "x", "--rounds", "many"}, {"--rounds", "5"}, {"--bogus"}}) {
+    for (const std::vector<std::string>& words :
+         std::vector<std::vector<std::string>>{{"--out", "x", "--rounds", "0"},
+                                               {"--out", "x", "--rounds", "many"},
+                                               {"--rounds", "5"},
+                                               {"--out", "x", "--bogus"}}) {
         App app{"tool"};
         int rounds = 10;
         std::string out;
@@ -87,6 +90,7 @@ TEST_CASE("command line: a bad value or a missing option is a usage error, --hel
 }
 
 TEST_CASE("command line: validators of our own, members, and subcommands", "[unit][command-line]") {
+    // One App per case: each holds only what its parse needs.
     App app{"tool"};
     app.require_subcommand(1);
     double rate = 0;
@@ -98,11 +102,6 @@ TEST_CASE("command line: validators of our own, members, and subcommands", "[uni
     App* watch = app.add_subcommand("watch", "stream");
     watch->add_option("--rate", rate, "rate")->check(above_zero);
     watch->add_option("--count", count, "count")->check(gyrod::cli::positive_number());
-    App* wait = app.add_subcommand("wait", "wait");
-    wait->add_option("--state", state, "state")->check(gyrod::cli::is_member({"calibrated", "moving"}));
-    App* nested = app.add_subcommand("state", "state");
-    nested->require_subcommand(1);
-    nested->add_subcommand("show", "show");
 
     Parsed p = parse(app, {"watch", "--rate", "5", "--count", "3"});
     CHECK_FALSE(p.stop);
