@@ -73,7 +73,9 @@ private:
     Vec3 sum_g_ = Vec3::Zero(), sumsq_g_ = Vec3::Zero();
     Vec3 sum_a_ = Vec3::Zero(), sumsq_a_ = Vec3::Zero();
     bool ref_set_ = false;
-    double chi_threshold_ = 0;  // on sum of normalised variances * (W-1)
+    double chi_threshold_ = 0;          // on sum of normalised variances * (W-1)
+    double first_block_threshold_ = 0;  // the same while the noise is learned from one block
+    int accel_env_blocks_ = 0;          // blocks in the envelope that had accel readings
     // Blocks.
     int in_block_ = 0;
     Vec3 blk_g_ = Vec3::Zero(), blk_a_ = Vec3::Zero();
@@ -102,5 +104,7 @@ private:
 double normal_quantile(double p);
 // Upper chi-square quantile for df degrees of freedom (Wilson-Hilferty).
 double chi_square_quantile(double p, double df);
+// Upper F quantile for (df1, df2) degrees of freedom (Paulson).
+double f_quantile(double p, double df1, double df2);
 
 }  // namespace gyrod

@@ -164,3 +164,29 @@ TEST_CASE("accel readings that arrive late and are held across gyro samples do n
     INFO(not_still << " of " << decisions << " decisions after warm-up said moving");
     CHECK(not_still == 0);
 }
+
+TEST_CASE("a power-up from rest is still by 0.5 s, its noise learned from the first block", "[sim][detector]") {
+    // A first boot knows neither noise: each is learned from the first block,
+    // and a window tested against so noisy an estimate needs the F quantile.
+    // Against the chi-square one, a first block that read the noise low made
+    // 2.5 % of such boots call their second block moving, and serve nothing
+    // 0.5 s after power-up.
+    const int boots = 1000;
+    int nothing_at_half_s = 0;
+    for (int boot = 0; boot < boots; ++boot) {
+        SimConfig c;
+        c.seed = 777;
+        c.boot = uint32_t(boot);
+        GyroSimulator sim(c);
+        Calibrator cal(CalibratorOptions{}, c.rate_hz, {});
+        ImuSample s;
+        SimTruth t;
+        for (int i = 0; i < int(0.5 * c.rate_hz); ++i) {
+            sim.next(s, t);
+            cal.update(s);
+        }
+        nothing_at_half_s += cal.estimate().state == CalState::Calibrating ? 0 : 1;
+    }
+    INFO(nothing_at_half_s << " of " << boots << " boots not calibrating 0.5 s after power-up");
+    CHECK(nothing_at_half_s <= 5);
+}

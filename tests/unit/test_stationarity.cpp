@@ -49,3 +49,12 @@ TEST_CASE("the external stationary hint forces the decision either way", "[detec
             CHECK(still == 0);
     }
 }
+
+TEST_CASE("the detector's quantiles are within 0.5 % of the exact ones", "[detector]") {
+    // Exact values by numerical integration of the densities.
+    CHECK(chi_square_quantile(1e-4, 147) / 147 == Approx(1.49302).epsilon(0.005));
+    CHECK(f_quantile(1e-4, 147, 147) == Approx(1.85774).epsilon(0.005));
+    CHECK(f_quantile(1e-4, 72, 72) == Approx(2.44446).epsilon(0.005));
+    CHECK(f_quantile(1e-4, 147, 1e6) == Approx(1.49302).epsilon(0.005));
+    CHECK(std::isinf(f_quantile(1e-4, 147, 1)));  // beyond the approximation: no finite threshold
+}
