@@ -170,6 +170,8 @@ void add_model_options(Declare& d) {
              "power-on transient amplitude modelled, sigmas of a 1 s mean (0: not modelled)", 0.0, 100.0);
     d.ranged("--transient-tau", Live, cal(&CalibratorOptions::transient_tau_s),
              "power-on transient settling time constant, s", 0.01, 60.0);
+    d.ranged("--transient-settle", Live, cal(&CalibratorOptions::transient_settle_s),
+             "still data later than this after power-up are settled whatever the transient's shape, s", 0.1, 600.0);
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);

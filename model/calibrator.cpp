@@ -90,6 +90,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
             bias[a] = mix;
         }
     }
+    if (early_n_ > 0 && late_n_ > 0 && opt_.early_offset_probability > 0) mix_early_offset(t_ns, bias, var);
     // The still samples not yet committed (the block held back, the one filling)
     // are served, not kept: a motion onset the detector sees late clears them.
     // Without them a first boot served nothing for its first second.
@@ -115,6 +116,39 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
             }
     }
     sigma = var.cwiseSqrt();
+}
+
+void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
+    const double floor = opt_.sigma_floor_rad_s();
+    const double R_early = still_sample_var_ / early_n_ + floor * floor;
+    const double dt_late = std::max(0.0, double(t_ns - late_first_ns_) * 1e-9);
+    const double R_late = still_sample_var_ / late_n_ + q_ * q_ * dt_late + floor * floor;
+    const double g_early = early_transient_weight_ / early_n_;
+    const double p = std::min(opt_.early_offset_probability, 1.0 - 1e-9);
+    const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
+    for (int a = 0; a < 3; ++a) {
+        // The early mean against the settled one: apart by the modelled
+        // transient's share (H0), or by an offset of the amplitude assumed too (H1).
+        const double A2 = transient_prior_used_[a];
+        const double d = early_sum_[a] / early_n_ - late_sum_[a] / late_n_;
+        const double v0 = R_early + R_late + g_early * g_early * A2, v1 = v0 + A2;
+        const double log_odds = std::log(p / (1 - p)) + 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+        const double w = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
+        if (!(w > 1e-6)) continue;
+        // The settled data, the early ones as far as an offset leaves them any
+        // weight, with the prior as far as it is still believed.
+        const double m_late = late_sum_[a] / late_n_, m_early = early_sum_[a] / early_n_, v_early = v1 - R_late;
+        double m = (m_late * v_early + m_early * R_late) / (R_late + v_early),
+               v = R_late * v_early / (R_late + v_early);
+        if (prior_.valid && prior_right_[a] > 1e-6) {
+            const double vp = Pp[a] / prior_right_[a];
+            m = (m * vp + est_prior_bias_[a] * v) / (v + vp);
+            v = v * vp / (v + vp);
+        }
+        const double mix = (1 - w) * bias[a] + w * m;
+        var[a] = (1 - w) * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + w * (v + (m - mix) * (m - mix));
+        bias[a] = mix;
+    }
 }
 
 void Calibrator::keep_plausible(int64_t t_ns) {
@@ -232,6 +266,9 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         still_transient_weight_ = 0;
         first_commit_ns_ = t_ns;
         prior_right_ = Vec3::Ones();
+        early_sum_.setZero();
+        late_sum_.setZero();
+        early_n_ = early_transient_weight_ = late_n_ = 0;
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += Vec3::Constant(q_ * q_ * dt);
@@ -261,6 +298,15 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     }
     still_sum_ += b.sum;
     still_n_ += double(b.n);
+    if (double(b.last_ns - t_on_ns_) * 1e-9 <= opt_.transient_settle_s) {
+        early_sum_ += b.sum;
+        early_n_ += double(b.n);
+        early_transient_weight_ += g * double(b.n);
+    } else {
+        if (late_n_ == 0) late_first_ns_ = b.first_ns;
+        late_sum_ += b.sum;
+        late_n_ += double(b.n);
+    }
     still_transient_weight_ += g * double(b.n);
     still_sample_var_ = sw * sw;
     if (prior_.valid) weigh_prior(t_ns);

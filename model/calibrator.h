@@ -61,7 +61,15 @@ struct CalibratorOptions {
     // such gate used to throw the estimate onto that block. The estimate
     // served is a mixture of the filter (the prior was right) and the still
     // mean alone (it was not), weighed by how well each explains the mean.
-    double prior_wrong_probability = 0.01;      // before any data, that the prior is wrong (-)
+    double prior_wrong_probability = 0.01;  // before any data, that the prior is wrong (-)
+    // Settling need not be the exponential modelled: it can start late, rise
+    // and fall, or hold. Still data this long after power-up are taken as
+    // settled whatever the shape; once there are some, the estimate served is
+    // a mixture of the filter (the early data held only the exponential) and
+    // the settled data alone (they held more), weighed by how far the early
+    // data's mean stands from the settled one's.
+    double transient_settle_s = 1.5;            // still data later than this after power-up are settled (s)
+    double early_offset_probability = 0.05;     // before any data, that the early data carry more (-); 0 = off
     double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)
     double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
     // The bias also wanders on time scales shorter than the estimator can follow
@@ -183,6 +191,13 @@ private:
     int64_t first_commit_ns_ = 0;
     Vec3 prior_right_ = Vec3::Ones();  // per axis, the probability that the prior was right
     void weigh_prior(int64_t t_ns);
+    // This boot's committed still data before and after transient_settle_s.
+    Vec3 early_sum_ = Vec3::Zero(), late_sum_ = Vec3::Zero();
+    double early_n_ = 0, early_transient_weight_ = 0, late_n_ = 0;
+    int64_t late_first_ns_ = 0;
+    // The served estimate mixed with the settled data alone, as far as the
+    // early data stand off from them.
+    void mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const;
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     double var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s

@@ -106,6 +106,12 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 *--transient-tau* _S_
 	That transient's settling time constant (default 0.5).
 
+*--transient-settle* _S_
+	Still data later than this after power-up are taken as settled whatever
+	the shape of the settling (default 1.5). Once there are some, the bias
+	served weighs the earlier data against them: data that stand off by more
+	than the exponential explains count for less.
+
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
 	the device's history, or learns it (default 0).

@@ -50,8 +50,9 @@ the files again.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
-*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_
-	The power-on transient the calibrator models (0 sigmas: none).
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_
+	The power-on transient the calibrator models (0 sigmas: none), and when
+	settling of any shape is over.
 
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
@@ -90,7 +91,8 @@ the files again.
 A reload applies these keys: source, virtual and array-fault-sigmas (devices
 and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
-max-bias, target-sigma, transient-sigmas, transient-tau, repeatability and
+max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
+repeatability and
 history-boots; and at once no-data-timeout, state-write-interval, verbose and
 debug.
 

@@ -30,7 +30,14 @@ struct Coverage {
     int boots = 0;
 };
 
-Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
+struct TransientKind {
+    const char* name;
+    double sigmas;  // amplitude in sigmas of a 1 s mean (0: none)
+    TransientShape shape;
+    double onset_s, duration_s;
+};
+
+Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int boots) {
     Coverage cov;
     int axes = 0;
     for (int boot = 0; boot < boots; ++boot) {
@@ -39,7 +46,10 @@ Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
         c.boot = uint32_t(boot);
         c.rate_hz = 100;
         c.error.arw_rad_s_sqrt_hz = kArw;
-        c.error.transient_rad_s = transient_sigmas * kArw;
+        c.error.transient_rad_s = transient.sigmas * kArw;
+        c.error.transient_shape = transient.shape;
+        c.error.transient_onset_s = transient.onset_s;
+        c.error.transient_duration_s = transient.duration_s;
         GyroSimulator sim(c);
         const BiasPrior prior = test::prior_about_truth(sim, prior_kind.sigma_in_1s * kArw, 31);
         CalibratorOptions o;
@@ -78,21 +88,28 @@ Coverage run(const PriorKind& prior_kind, double transient_sigmas, int boots) {
 TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % within 1 sigma, 99 % within 3",
           "[sim][sigma]") {
     const PriorKind kinds[] = {{"no prior", 0}, {"weak prior (10x)", 10}, {"good prior (0.3x)", 0.3}};
+    // Gated: none and the exponential modelled. Printed: a delayed bump and a
+    // held step of the same amplitude, which the data of the first seconds
+    // cannot tell from a change of bias (issue 27's open part).
+    const TransientKind transients[] = {{"no transient", 0, TransientShape::Exponential, 0, 0.5},
+                                        {"exp 3 sigma", 3, TransientShape::Exponential, 0, 0.5},
+                                        {"bump 3 sigma at 0.25 s", 3, TransientShape::Bump, 0.25, 0.5},
+                                        {"step 3 sigma at 0.5 s", 3, TransientShape::Step, 0.5, 0.8}};
     std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
     const bool judged = test::judges_sweep();
     for (const auto& kind : kinds)
-        for (double transient : {0.0, 3.0}) {
+        for (const auto& transient : transients) {
             const Coverage c = run(kind, transient, test::sweep_size(300));
-            std::printf("%-18s transient %.0f sigma:", kind.name, transient);
+            std::printf("%-18s %-22s:", kind.name, transient.name);
             for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
             std::printf("  calibrated at %.2f s\n", c.calibrated_s);
-            if (!judged) continue;
+            if (!judged || transient.shape != TransientShape::Exponential) continue;
             // At 0.5 s, with a good prior and no history, the sigma is mostly the
             // prior's and the transient's that a first boot cannot rule out: too
-            // wide (0.84 and 0.82 within 1 sigma; issue 27's open part). The other
+            // wide (0.83 and 0.82 within 1 sigma; issue 27's open part). The other
             // families are gated from 0.5 s on.
             for (int k = kind.sigma_in_1s > 0 && kind.sigma_in_1s < 1 ? 1 : 0; k < kTimesN; ++k) {
-                INFO(kind.name << ", transient " << transient << " sigma, at " << kTimes[k] << " s");
+                INFO(kind.name << ", " << transient.name << ", at " << kTimes[k] << " s");
                 CHECK(c.within1[k] >= 0.60);
                 CHECK(c.within1[k] <= 0.80);
                 CHECK(c.within3[k] >= 0.99);

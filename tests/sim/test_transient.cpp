@@ -199,6 +199,54 @@ TEST_CASE("the transient model earns its place when the settling outlasts the de
     CHECK(m.within_1sigma > u.within_1sigma);
 }
 
+TEST_CASE("a held offset in the first second is mostly left out once settled data are in", "[sim][transient]") {
+    // A step of 10 sigma of a 1 s mean from 0.3 s for 0.6 s, then its decay:
+    // no exponential from power-on explains it. Scored 5 s after power-up,
+    // with the early data weighed against the settled ones (the default) and
+    // without (early_offset_probability 0).
+    struct Scored {
+        double rms_rad_s = 0, within_3sigma = 0;
+    };
+    const auto score = [](double early_offset_probability) {
+        Scored sc;
+        int n = 0;
+        for (int boot = 0; boot < 100; ++boot) {
+            SimConfig c;
+            c.seed = 2727;
+            c.boot = uint32_t(boot);
+            c.error.transient_rad_s = 10 * c.error.arw_rad_s_sqrt_hz;
+            c.error.transient_shape = TransientShape::Step;
+            c.error.transient_onset_s = 0.3;
+            c.error.transient_duration_s = 0.6;
+            GyroSimulator sim(c);
+            CalibratorOptions o;
+            o.early_offset_probability = early_offset_probability;
+            Calibrator cal(o, c.rate_hz, {});
+            ImuSample s;
+            SimTruth t;
+            while (double(sim.index()) / c.rate_hz < 5.0) {
+                sim.next(s, t);
+                cal.update(s);
+            }
+            const BiasEstimate& e = cal.estimate();
+            for (int a = 0; a < 3; ++a, ++n) {
+                const double err = e.bias_rad_s[a] - t.bias_rad_s[a];
+                sc.rms_rad_s += err * err;
+                sc.within_3sigma += std::abs(err) <= 3 * e.sigma_rad_s[a] ? 1 : 0;
+            }
+        }
+        sc.rms_rad_s = std::sqrt(sc.rms_rad_s / n);
+        sc.within_3sigma /= n;
+        return sc;
+    };
+    const Scored weighed = score(CalibratorOptions{}.early_offset_probability), all_in = score(0);
+    std::printf("10-sigma step from 0.3 s, at 5 s: rms %.3f mrad/s, %.2f within 3 sigma (all data in: %.3f, %.2f)\n",
+                weighed.rms_rad_s * 1e3, weighed.within_3sigma, all_in.rms_rad_s * 1e3, all_in.within_3sigma);
+    CHECK(weighed.rms_rad_s <= 0.7 * all_in.rms_rad_s);
+    CHECK(weighed.within_3sigma >= 0.95);
+    CHECK(all_in.within_3sigma < 0.8);  // the case is one the exponential alone gets wrong
+}
+
 // Hidden: the table behind the defaults (run with "[transient-table]").
 TEST_CASE("transient model grid", "[.][transient-table]") {
     for (double sim_tau : {0.3, 0.75})
