@@ -6,7 +6,9 @@ void CalibrationRecord::restore(DeviceState stored) { stored_ = std::move(stored
 
 BiasPrior CalibrationRecord::prior(const PriorOptions& options, double now_unix_s) const {
     if (!stored_) return {};
-    return prior_from_history(stored_->history, options, now_unix_s);
+    BiasPrior p = prior_from_history(stored_->history, options, now_unix_s);
+    p.allan = stored_->allan;
+    return p;
 }
 
 void CalibrationRecord::on_update(const BiasEstimate& e, bool calibration_done) {
@@ -35,6 +37,7 @@ std::optional<DeviceState> CalibrationRecord::next_state(const BootCalibration& 
     s.method = std::string(to_string(e.method));
     s.still_s = e.still_s;
     s.gyro_noise_density_rad_s_sqrt_hz = boot.noise_density_rad_s_sqrt_hz;
+    s.allan = boot.allan;
     s.has_temp = boot.has_temp;
     s.temp_c = boot.temp_c;
     if (calibrated_this_boot_) {

@@ -22,6 +22,7 @@ struct BootCalibration {
     BiasEstimate estimate;
     Vec3 sigma_now_rad_s = Vec3::Zero();  // sigma at the latest sample (process noise included)
     double noise_density_rad_s_sqrt_hz = 0;
+    AllanSums allan;  // this boot's and the earlier ones' (the calibrator carries them on)
     bool has_temp = false;
     double temp_c = 0;
     double unix_s = 0;  // wall time now

@@ -665,6 +665,12 @@ DaemonStatus Daemon::status(const std::string& only) const {
         ds.has_temp = d.stats.has_temp();
         ds.temp_c = d.stats.last_temp_c();
         ds.noise_density_rad_s_sqrt_hz = d.cal ? d.cal->detector().gyro_noise_density_rad_s_sqrt_hz() : 0;
+        if (d.cal) {
+            ds.bias_instability_rad_s = d.cal->sigma_floor_rad_s();
+            ds.bias_instability_from = d.cal->bias_instability_learned()     ? "learned"
+                                       : d.cal->bias_instability_rad_s() > 0 ? "told"
+                                                                             : "assumed";
+        }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();
         ds.state = d.served_state();

@@ -217,6 +217,7 @@ BootCalibration Device::boot_calibration(double unix_s) const {
     b.estimate = cal->estimate();
     b.sigma_now_rad_s = cal->sigma_at(stats.last_t_ns());
     b.noise_density_rad_s_sqrt_hz = cal->detector().gyro_noise_density_rad_s_sqrt_hz();
+    b.allan = cal->allan_sums();
     b.has_temp = stats.has_temp();
     b.temp_c = stats.last_temp_c();
     b.unix_s = unix_s;

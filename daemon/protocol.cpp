@@ -209,31 +209,32 @@ json health_json(const SourceHealth& h) {
 
 json device_status_json(const DeviceStatus& d) {
     const BiasEstimate& e = d.estimate;
-    json j = {
-        {"device", d.summary.id},
-        {"source", d.summary.source_uri},
-        {"rate_hz", d.summary.rate_hz},
-        {"rate_measured_hz", d.rate_measured_hz},
-        {"state", std::string(d.state)},
-        {"method", std::string(to_string(e.method))},
-        // Before data there is no estimate: a sigma of 0 would read as perfectly known.
-        {"bias", d.has_estimate ? vec_json(e.bias_rad_s) : json(nullptr)},
-        {"bias_sigma", d.has_estimate ? vec_json(e.sigma_rad_s) : json(nullptr)},
-        {"still", e.still},
-        {"still_s", e.still_s},
-        {"calib_window_s", e.calib_window_s},
-        {"samples", d.samples},
-        {"gaps", d.gaps},
-        {"source_health", health_json(d.health)},
-        {"nonfinite", d.nonfinite},
-        {"absurd", d.absurd},
-        {"out_of_time", d.out_of_time},
-        {"read_errors", d.read_errors},
-        {"rejected", e.rejected},
-        {"frame", d.summary.frame.empty() ? d.summary.id : d.summary.frame},
-        {"noise_density_rad_s_sqrt_hz",
-         d.noise_density_rad_s_sqrt_hz > 0 ? json(d.noise_density_rad_s_sqrt_hz) : json(nullptr)},
-        {"last_calibration_age_s", d.last_calibration_age_s < 0 ? json(nullptr) : json(d.last_calibration_age_s)}};
+    json j = {{"device", d.summary.id},
+              {"source", d.summary.source_uri},
+              {"rate_hz", d.summary.rate_hz},
+              {"rate_measured_hz", d.rate_measured_hz},
+              {"state", std::string(d.state)},
+              {"method", std::string(to_string(e.method))},
+              // Before data there is no estimate: a sigma of 0 would read as perfectly known.
+              {"bias", d.has_estimate ? vec_json(e.bias_rad_s) : json(nullptr)},
+              {"bias_sigma", d.has_estimate ? vec_json(e.sigma_rad_s) : json(nullptr)},
+              {"still", e.still},
+              {"still_s", e.still_s},
+              {"calib_window_s", e.calib_window_s},
+              {"samples", d.samples},
+              {"gaps", d.gaps},
+              {"source_health", health_json(d.health)},
+              {"nonfinite", d.nonfinite},
+              {"absurd", d.absurd},
+              {"out_of_time", d.out_of_time},
+              {"read_errors", d.read_errors},
+              {"rejected", e.rejected},
+              {"frame", d.summary.frame.empty() ? d.summary.id : d.summary.frame},
+              {"noise_density_rad_s_sqrt_hz",
+               d.noise_density_rad_s_sqrt_hz > 0 ? json(d.noise_density_rad_s_sqrt_hz) : json(nullptr)},
+              {"last_calibration_age_s", d.last_calibration_age_s < 0 ? json(nullptr) : json(d.last_calibration_age_s)},
+              {"bias_instability_rad_s", d.bias_instability_rad_s},
+              {"bias_instability_from", d.bias_instability_from}};
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {
         json members = json::array();

@@ -124,9 +124,11 @@ struct DeviceStatus {
     uint64_t samples = 0, gaps = 0, nonfinite = 0, absurd = 0, out_of_time = 0, read_errors = 0;
     SourceHealth health;
     bool has_temp = false;
-    double temp_c = 0;                       // the latest sample's (degC)
-    double noise_density_rad_s_sqrt_hz = 0;  // the white noise gyro_sigma uses (0 = not yet known)
-    double last_calibration_age_s = -1;      // since a calibration last finished, this boot or stored; -1 never
+    double temp_c = 0;                                   // the latest sample's (degC)
+    double noise_density_rad_s_sqrt_hz = 0;              // the white noise gyro_sigma uses (0 = not yet known)
+    double bias_instability_rad_s = 0;                   // B the sigma floor uses (rad/s)
+    std::string_view bias_instability_from = "assumed";  // told, learned or assumed
+    double last_calibration_age_s = -1;  // since a calibration last finished, this boot or stored; -1 never
 };
 struct DaemonStatus {
     double uptime_s = 0;

@@ -58,6 +58,15 @@ json body(const DeviceState& s) {
            {"history", h},
            {"noise", {{"gyro_noise_density_rad_s_sqrt_hz", s.gyro_noise_density_rad_s_sqrt_hz}}}};
     if (s.has_temp) j["temp_c"] = s.temp_c;
+    if (!s.allan.empty()) {
+        json tau = json::array(), sum = json::array(), terms = json::array();
+        for (int k = 0; k < kAllanLevels; ++k) {
+            tau.push_back(double(1 << k));
+            sum.push_back(s.allan.sum_rad2_s2[size_t(k)]);
+            terms.push_back(s.allan.terms[size_t(k)]);
+        }
+        j["noise"]["allan"] = {{"tau_s", tau}, {"sum_rad2_s2", sum}, {"terms", terms}};
+    }
     return j;
 }
 }  // namespace
@@ -157,8 +166,28 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
         s.temp_c = j["temp_c"].get<double>();
         s.has_temp = true;
     }
-    if (j.contains("noise") && j["noise"].is_object())
-        s.gyro_noise_density_rad_s_sqrt_hz = number_or(j["noise"], "gyro_noise_density_rad_s_sqrt_hz", 0.0);
+    if (j.contains("noise") && j["noise"].is_object()) {
+        const json& noise = j["noise"];
+        s.gyro_noise_density_rad_s_sqrt_hz = number_or(noise, "gyro_noise_density_rad_s_sqrt_hz", 0.0);
+        // Optional (older files have none): the still data's Allan sums at tau 1, 2, 4 ... s.
+        if (noise.contains("allan")) {
+            const json& a = noise["allan"];
+            const auto levels = [&](const char* key) {
+                return a.is_object() && a.contains(key) && a[key].is_array() && a[key].size() == size_t(kAllanLevels);
+            };
+            if (!levels("tau_s") || !levels("sum_rad2_s2") || !levels("terms"))
+                return make_error(EINVAL, "bad allan sums in noise");
+            for (int k = 0; k < kAllanLevels; ++k) {
+                const json &tau = a["tau_s"][size_t(k)], &sum = a["sum_rad2_s2"][size_t(k)],
+                           &terms = a["terms"][size_t(k)];
+                if (!tau.is_number() || tau.get<double>() != double(1 << k) || !sum.is_number() || !terms.is_number())
+                    return make_error(EINVAL, "bad allan sums in noise");
+                s.allan.sum_rad2_s2[size_t(k)] = sum.get<double>();
+                s.allan.terms[size_t(k)] = terms.get<double>();
+            }
+            if (!s.allan.plausible()) return make_error(EINVAL, "bad allan sums in noise");
+        }
+    }
     if (j.contains("history") && j["history"].is_array()) {
         for (const auto& e : j["history"]) {
             BootRecord b;

@@ -36,6 +36,7 @@ struct DeviceState {
     double still_s = 0;
     std::vector<BootRecord> history;  // oldest first
     double gyro_noise_density_rad_s_sqrt_hz = 0;
+    AllanSums allan;  // the still data's Allan sums over the device's boots, for its bias instability
 };
 
 struct LoadResult {

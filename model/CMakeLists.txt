@@ -3,6 +3,7 @@ add_subdirectory(base)
 # Pure computation: error model, simulator, detector, estimators, CNN
 # inference, calibrator, prior. No I/O, no clocks, no sockets.
 add_library(gyrod_model STATIC
+  allan_meter.cpp
   array_fusion.cpp
   calibrator.cpp
   clock_sync.cpp

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <vector>
 
+#include "model/allan_meter.h"
 #include "model/types.h"
 
 namespace gyrod {
@@ -27,6 +28,9 @@ struct BiasPrior {
         Vec3 var_rad2_s2 = Vec3::Zero();
     };
     std::vector<TransientMeasure> transients;
+    // The Allan sums of the device's still data on earlier boots, from which
+    // its bias instability is learned.
+    AllanSums allan;
 };
 
 // One scalar Kalman update with innovation gating: when the measurement z

@@ -39,6 +39,8 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     : opt_(options),
       rate_hz_(rate_hz),
       q_(options.process_noise_rad_s_sqrt_s()),
+      allan_(rate_hz, prior.allan),
+      b_told_(options.bias_instability_rad_s > 0),
       detector_(options.stationarity, rate_hz),
       prior_(prior),
       cnn_(cnn) {
@@ -149,6 +151,16 @@ void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
         var[a] = (1 - w) * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + w * (v + (m - mix) * (m - mix));
         bias[a] = mix;
     }
+}
+
+// B from the still data so far, once it is known well enough: the sigma floor
+// and the flicker's share of the process noise follow it from now on.
+void Calibrator::learn_bias_instability() {
+    const AllanFit f = allan_.fit(opt_.learned_bias_instability_max_error);
+    if (!f.valid || !(f.bias_instability_rad_s > 0) || f.bias_instability_rad_s > opt_.max_abs_bias_rad_s) return;
+    opt_.bias_instability_rad_s = f.bias_instability_rad_s;
+    q_ = opt_.process_noise_rad_s_sqrt_s();
+    b_learned_ = true;
 }
 
 void Calibrator::keep_plausible(int64_t t_ns) {
@@ -353,6 +365,7 @@ bool Calibrator::update(const ImuSample& s) {
     if (s.has_temp && est_.updates == 0 && prior_.valid && prior_.has_temp_model) apply_temperature_prior(s.temp_c);
     const StillDecision d = detector_.update(s);
     last_decision_ = d;
+    if (allan_.add(s.gyro_rad_s, d.still) && !b_told_ && opt_.learn_bias_instability) learn_bias_instability();
     est_.still = d.still;
     if (!have_time_) {
         t_update_ns_ = s.t_ns;

@@ -16,6 +16,7 @@
 #include <string_view>
 #include <utility>
 
+#include "model/allan_meter.h"
 #include "model/bias_prior.h"
 #include "model/cnn.h"
 #include "model/stationarity.h"
@@ -48,14 +49,19 @@ struct CalibratorOptions {
     double bias_instability_rad_s = 0;  // B of the device, when known: adds as a random walk reaching
                                         // twice the flicker floor's variance in 100 s (rad/s)
     double assumed_bias_instability_rad_s = 3e-5;  // B for the sigma floor when the device's is unknown (rad/s)
-    double transient_sigmas = 2.0;                 // 1-sigma prior of the power-on transient's amplitude, in sigmas
-                                                   // of a 1 s mean (-); 0 = not modelled
-    double transient_tau_s = 0.5;                  // the transient's settling time constant (s); longer than the
-                                                   // typical 0.3 s, as a too-short one costs more than a too-long
-    double transient_assumed_boots = 1.0;          // the weight of transient_sigmas against a device's own boots'
-                                                   // transients, in boots that measured it fully (-)
-    double transient_floor_fraction = 0.01;        // however quiet its boots, the variance assumed stays above this
-                                                   // share of the assumed one (-)
+    // Not told B, the calibrator learns it from the device's own still data
+    // (model/allan_meter.h), this boot's and earlier ones', and uses it once
+    // its square is known to within this share.
+    bool learn_bias_instability = true;
+    double learned_bias_instability_max_error = 0.5;  // 1-sigma of (0.664 B)^2, relative (-)
+    double transient_sigmas = 2.0;                    // 1-sigma prior of the power-on transient's amplitude, in sigmas
+                                                      // of a 1 s mean (-); 0 = not modelled
+    double transient_tau_s = 0.5;                     // the transient's settling time constant (s); longer than the
+                                                      // typical 0.3 s, as a too-short one costs more than a too-long
+    double transient_assumed_boots = 1.0;             // the weight of transient_sigmas against a device's own boots'
+                                                      // transients, in boots that measured it fully (-)
+    double transient_floor_fraction = 0.01;           // however quiet its boots, the variance assumed stays above this
+                                                      // share of the assumed one (-)
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -121,6 +127,11 @@ public:
     void set_stationary_hint(int hint) { detector_.set_hint(hint); }
     void set_motion_veto(bool veto) { detector_.set_veto(veto); }
     double sigma_floor_rad_s() const { return opt_.sigma_floor_rad_s(); }
+    // B in use (rad/s): told, learned from the still data, or 0 (the assumed floor).
+    double bias_instability_rad_s() const { return opt_.bias_instability_rad_s; }
+    bool bias_instability_learned() const { return b_learned_; }
+    // The Allan sums of every still stretch so far, earlier boots' included (for the state file).
+    const AllanSums& allan_sums() const { return allan_.sums(); }
     // The power-on transient's prior sigma at the noise in use (rad/s): what
     // this device's boots taught, or the amplitude assumed.
     double transient_prior_sigma_rad_s(int axis) const { return std::sqrt(transient_prior_var(axis)); }
@@ -153,6 +164,7 @@ private:
     // temperature extrapolated far, a prior or fusion gone wrong) is counted
     // in `rejected` and the last plausible estimate stands.
     void keep_plausible(int64_t t_ns);
+    void learn_bias_instability();
     // The estimate served at t_ns: the bias state plus what is left of the
     // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
@@ -172,6 +184,8 @@ private:
     CalibratorOptions opt_;
     double rate_hz_;
     double q_;  // process noise density (rad/s/sqrt(s))
+    StillAllanMeter allan_;
+    bool b_told_ = false, b_learned_ = false;
     StationarityDetector detector_;
     BiasPrior prior_;
     Vec3 bias_ = Vec3::Zero();  // the settled bias state; the served one adds the transient (rad/s)

@@ -97,6 +97,7 @@ function(gyrod_test name tier)
 endfunction()
 
 gyrod_test(unit_tests unit
+  unit/test_allan_meter.cpp
   unit/test_array_fusion.cpp
   unit/test_calibration_record.cpp
   unit/test_calibrator.cpp

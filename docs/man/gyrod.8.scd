@@ -117,7 +117,9 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	the device's history, or learns it (default 0).
 
 *--bias-instability* _B_
-	The gyro's bias instability, rad/s (default 0: unknown).
+	The gyro's bias instability, rad/s (default 0: unknown). Unknown, gyrod
+	learns it from the device's own still data, over its boots (the state
+	file keeps the sums), and assumes 3e-5 until it is known to within 50 %.
 
 *--rrw* _K_
 	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown).

@@ -199,3 +199,52 @@ TEST_CASE("gyroctl state: export, forget, and an import that is served at once a
     REQUIRE(back["history"].size() >= 1);  // a calibration since may have added this boot's entry
     CHECK(back["history"][0] == exported["history"][0]);
 }
+
+TEST_CASE("a device's bias instability is learned from its still data and kept for its next boots", "[system][state]") {
+    // A recording (file: tells gyrod no noise terms) of a device like the
+    // Xsens DOT: N 1.3e-4 rad/s/sqrt(Hz), B 6.7e-5 rad/s, 400 s still.
+    test::TempDir dir;
+    REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "400", "--rate", "100", "--seed",
+                            "7", "--sim", "noise=1.3e-4,bi=6.7e-5,rrw=0", "-o", dir / "rec.csv"},
+                           dir / "sim.log") == 0);
+    const auto replay_status = [&] {
+        auto p = test::start_gyrod(dir, "file:" + dir / "rec.csv" + ",speed=0");
+        auto c = test::connect_gyrod(dir);
+        nlohmann::json dev;
+        for (int i = 0; i < 600; ++i) {
+            dev = test::status_json(c)["devices"][0];
+            if (dev["state"] == "ended") break;
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        INFO(dev.dump());
+        REQUIRE(dev["state"] == "ended");
+        REQUIRE(p->stop() == 0);
+        return dev;
+    };
+    const auto state_file = [&] {
+        for (const auto& e : std::filesystem::directory_iterator(dir / "state"))
+            if (e.path().extension() == ".state") return nlohmann::json::parse(test::read_file(e.path()));
+        FAIL("no state file");
+        return nlohmann::json{};
+    };
+    const nlohmann::json first = replay_status();
+    const nlohmann::json st = state_file();
+    INFO(st.dump());
+    REQUIRE(st["noise"].contains("allan"));
+    CHECK(st["noise"]["allan"]["terms"][0].get<double>() > 300);
+    const nlohmann::json second = replay_status();
+    INFO("first boot " << first.dump() << "\nsecond boot " << second.dump());
+    // The second boot starts from the first one's sums, and its own add to them.
+    CHECK(second["bias_instability_from"] == "learned");
+    CHECK(second["bias_instability_rad_s"].get<double>() == Approx(6.7e-5).epsilon(0.4));
+    CHECK(state_file()["noise"]["allan"]["terms"][0].get<double>() > st["noise"]["allan"]["terms"][0].get<double>());
+    // Told B, nothing is learned over it.
+    {
+        auto p = test::start_gyrod(dir, "file:" + dir / "rec.csv" + ",speed=0", {"--bias-instability", "5e-5"});
+        auto c = test::connect_gyrod(dir);
+        const nlohmann::json dev = test::status_json(c)["devices"][0];
+        CHECK(dev["bias_instability_from"] == "told");
+        CHECK(dev["bias_instability_rad_s"].get<double>() == Approx(5e-5));
+        REQUIRE(p->stop() == 0);
+    }
+}

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "model/base/rng.h"
+#include "model/calibrator.h"
 #include "model/prior.h"
 
 using namespace gyrod;

@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -365,4 +366,40 @@ TEST_CASE("an import with a key given twice inside its state is refused", "[stat
         0.2);
     REQUIRE_FALSE(nested.ok());
     CHECK(nested.error().message.find("nested") != std::string::npos);
+}
+
+TEST_CASE("the still data's Allan sums round-trip in the noise, and bad ones are refused", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState s = example();
+    for (int k = 0; k < kAllanLevels; ++k) {
+        s.allan.sum_rad2_s2[size_t(k)] = 1e-9 * (k + 1);
+        s.allan.terms[size_t(k)] = 600.0 / (k + 1);
+    }
+    REQUIRE(store.save(s).ok());
+    auto r = store.load("sim-sim0-s1");
+    REQUIRE(r.state);
+    CHECK(r.state->allan.sum_rad2_s2[3] == Approx(4e-9));
+    CHECK(r.state->allan.terms[6] == Approx(600.0 / 7));
+    // A file without them (older gyrod) reads with none.
+    REQUIRE(store.save(example()).ok());
+    auto old = store.load("sim-sim0-s1");
+    REQUIRE(old.state);
+    CHECK(old.state->allan.empty());
+    CHECK_FALSE(nlohmann::json::parse(serialize_state(example()))["noise"].contains("allan"));
+    // Wrong length, a negative or non-finite sum, terms without a sum's
+    // consistency, or a tau that is not 1, 2, 4 ... s: refused.
+    const auto with = [&](const std::function<void(nlohmann::json&)>& edit) {
+        auto j = nlohmann::json::parse(serialize_state(s));
+        j.erase("crc32");
+        edit(j["noise"]["allan"]);
+        return parse_state_import(j.dump(), 1.0);
+    };
+    CHECK(with([](nlohmann::json&) {}).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["terms"].erase(0); }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["sum_rad2_s2"][2] = -1e-9; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["sum_rad2_s2"][2] = "x"; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["terms"][4] = 0; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["tau_s"][1] = 3; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a = 5; }).ok());
 }

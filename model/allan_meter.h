@@ -1,0 +1,56 @@
+// The device's bias instability B, learned from its own still data: the
+// overlapping Allan variance of 1 s cluster means within still stretches, at
+// tau = 1, 2, 4 ... 64 s, summed over every still stretch of every boot (the
+// sums travel in the state file), and a fit of the flat part once the white
+// noise and any rate random walk are fitted beside it. Fixed memory, no allocation per
+// sample; the work per sample is one add, per second a few hundred.
+#pragma once
+#include <array>
+#include <vector>
+
+#include "model/types.h"
+
+namespace gyrod {
+
+constexpr int kAllanLevels = 7;  // tau = 2^j s, j < kAllanLevels
+
+// Sums of the Allan terms per level (mean over axes of half the squared
+// difference of adjacent cluster means), and how many terms.
+struct AllanSums {
+    std::array<double, kAllanLevels> sum_rad2_s2{}, terms{};
+    bool empty() const;
+    // Finite, non-negative and consistent (what a state file may hold).
+    bool plausible() const;
+};
+
+struct AllanFit {
+    bool valid = false;                 // enough still data for B to mean something
+    double bias_instability_rad_s = 0;  // B (rad/s)
+    double relative_error = 0;          // 1-sigma of (0.664 B)^2, relative (-)
+};
+
+class StillAllanMeter {
+public:
+    // history: the sums of earlier boots (from the state file); they count as
+    // at most max_terms_per_level each, so a device's old data fade.
+    StillAllanMeter(double rate_hz, const AllanSums& history = {}, double max_terms_per_level = 3600);
+    // One sample and whether the detector calls it still; a moving sample
+    // ends the stretch. True when a cluster ended (the sums moved).
+    bool add(const Vec3& gyro_rad_s, bool still);
+    const AllanSums& sums() const { return sums_; }
+    // The fit of white noise, flicker and rate random walk to the sums. B is
+    // valid once its (0.664 B)^2 is known to within max_relative_error.
+    AllanFit fit(double max_relative_error = 0.5) const;
+
+private:
+    void end_cluster();
+    int per_cluster_;
+    double max_terms_;
+    Vec3 cluster_sum_ = Vec3::Zero();
+    int cluster_n_ = 0;
+    std::vector<Vec3> means_;  // the current stretch's last 2 * 2^(levels-1) cluster means (ring)
+    size_t head_ = 0, stretch_ = 0;
+    AllanSums sums_;
+};
+
+}  // namespace gyrod

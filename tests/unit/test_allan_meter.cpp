@@ -1,0 +1,80 @@
+// The bias instability learned from still data: the Allan sums per level,
+// their fit, and what a stretch, a fade and a state file do to them.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "model/allan_meter.h"
+#include "model/gyro_sim.h"
+
+using namespace gyrod;
+
+namespace {
+StillAllanMeter still_minutes(double arw, double b, double minutes, uint64_t seed) {
+    SimConfig c;
+    c.seed = seed;
+    c.rate_hz = 100;
+    c.error.arw_rad_s_sqrt_hz = arw;
+    c.error.bias_instability_rad_s = b;
+    c.error.rrw_rad_s_sqrt_s = 0;
+    GyroSimulator sim(c);
+    StillAllanMeter m(c.rate_hz);
+    ImuSample s;
+    SimTruth t;
+    for (int i = 0; i < int(minutes * 60 * c.rate_hz); ++i) {
+        sim.next(s, t);
+        m.add(s.gyro_rad_s, true);
+    }
+    return m;
+}
+}  // namespace
+
+TEST_CASE("ten still minutes of a device like the Xsens DOT tell its B within 25 %", "[allan]") {
+    for (uint64_t seed : {77u, 78u, 79u, 80u, 81u}) {
+        const AllanFit f = still_minutes(1.3e-4, 6.7e-5, 10, seed).fit();
+        INFO("seed " << seed << ": B " << f.bias_instability_rad_s << ", relative error " << f.relative_error);
+        CHECK(f.valid);
+        CHECK(f.bias_instability_rad_s == Approx(6.7e-5).epsilon(0.25));
+    }
+}
+
+TEST_CASE("where white noise hides B, ten minutes tell nothing and the assumed B stands", "[allan]") {
+    for (uint64_t seed : {77u, 78u, 79u}) {
+        const AllanFit f = still_minutes(1e-3, 3e-5, 10, seed).fit();
+        INFO("seed " << seed << ": B " << f.bias_instability_rad_s << ", relative error " << f.relative_error);
+        CHECK_FALSE(f.valid);
+    }
+}
+
+TEST_CASE("a moving sample ends the stretch: no Allan term spans a motion", "[allan]") {
+    StillAllanMeter m(100);
+    const auto still_s = [&](double s) {
+        for (int i = 0; i < int(s * 100); ++i) m.add(Vec3::Constant(1e-3), true);
+    };
+    still_s(20);
+    m.add(Vec3::Constant(1.0), false);
+    still_s(20);
+    // 1 s clusters: 19 terms at tau 1 s in each 20 s stretch; none at 16 s (it needs 32 s).
+    CHECK(m.sums().terms[0] == 38);
+    CHECK(m.sums().terms[3] == 2 * (20 - 16 + 1));
+    CHECK(m.sums().terms[4] == 0);
+    CHECK(m.sums().sum_rad2_s2[0] == 0);  // a constant rate has no Allan variance
+    m.add(Vec3(NAN, 0, 0), true);         // not finite: as moving
+    still_s(1.5);
+    CHECK(m.sums().terms[0] == 38);
+}
+
+TEST_CASE("earlier boots' sums count up to a cap, so a device's old data fade", "[allan]") {
+    AllanSums history;
+    history.terms.fill(1e6);
+    history.sum_rad2_s2.fill(1e-3);  // an avar of 1e-9
+    StillAllanMeter m(100, history, 3600);
+    CHECK(m.sums().terms[0] == 3600);
+    CHECK(m.sums().sum_rad2_s2[0] / m.sums().terms[0] == Approx(1e-9));
+    for (int i = 0; i < 300 * 100; ++i) m.add(Vec3::Zero(), true);
+    CHECK(m.sums().terms[0] == 3600);                              // new terms push old ones out
+    CHECK(m.sums().sum_rad2_s2[0] / m.sums().terms[0] < 0.93e-9);  // a still zero rate lowers the mean
+    AllanSums bad = history;
+    bad.sum_rad2_s2[2] = NAN;
+    CHECK_FALSE(bad.plausible());
+    CHECK(StillAllanMeter(100, bad).sums().empty());  // implausible history is not taken
+}
