@@ -51,13 +51,20 @@ StationarityDetector::StationarityDetector(const StationarityOptions& options, d
     ring_a_.assign(size_t(w_), Vec3::Zero());
     env_g_.assign(size_t(std::max(1, opt_.envelope_blocks)), 0.0);
     env_a_.assign(env_g_.size(), 0.0);
-    const double df = 3.0 * (w_ - 1);
-    chi_threshold_ = chi_square_quantile(opt_.false_alarm_prob, df);
-    // A noise learned from one block is as noisy as the window tested
-    // against it: the ratio of the two is F-distributed, not chi-square.
-    first_block_threshold_ = std::max(chi_threshold_, df * f_quantile(opt_.false_alarm_prob, df, df));
+    chi_threshold_ = chi_square_quantile(opt_.false_alarm_prob, 3.0 * (w_ - 1));
+    gyro_threshold_ = accel_threshold_ = chi_threshold_;
     min_still_samples_ = std::max(1, int(std::lround(opt_.min_still_s * rate_hz)));
     reset();
+}
+
+// A noise learned from a few blocks is nearly as noisy as the window tested
+// against it: the ratio of the two is F-distributed, not chi-square (the
+// blocks' degrees of freedom as the second; the envelope's correction keeps
+// the estimate from reading low, not from being noisy).
+double StationarityDetector::learned_threshold(int blocks) const {
+    const double df = 3.0 * (w_ - 1);
+    if (blocks <= 0) return chi_threshold_;  // the cap is in use, far above any still noise
+    return std::max(chi_threshold_, df * f_quantile(opt_.false_alarm_prob, df, df * blocks));
 }
 
 void StationarityDetector::reset() {
@@ -126,12 +133,14 @@ void StationarityDetector::end_block() {
     // Lower envelope of block variances, corrected for the downward bias of a
     // minimum over env_count_ noisy estimates (expected min of M normals ~ -sqrt(2 ln M)).
     double min_g = env_g_[0], min_a = env_a_[0];
-    accel_env_blocks_ = 0;
+    int accel_blocks = 0;
     for (int i = 0; i < env_count_; ++i) {
         min_g = std::min(min_g, env_g_[size_t(i)]);
         min_a = std::min(min_a, env_a_[size_t(i)]);
-        accel_env_blocks_ += std::isfinite(env_a_[size_t(i)]) ? 1 : 0;
+        accel_blocks += std::isfinite(env_a_[size_t(i)]) ? 1 : 0;
     }
+    gyro_threshold_ = learned_threshold(env_count_);
+    accel_threshold_ = learned_threshold(accel_blocks);
     const double z_min = env_count_ > 1 ? std::sqrt(2.0 * std::log(double(env_count_))) : 0.0;
     const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / (3.0 * (n - 1))));
     learned_g_var_ = std::min(min_g * corr, opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s);
@@ -219,16 +228,14 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         const Vec3 var = (sumsq_g_ / n - mean.cwiseProduct(mean)) * n;  // sum of squares about mean
         const double sigma2 = std::pow(gyro_noise_rad_s(), 2);
         // Each statistic ~ chi2(3(W-1)) when still, over its threshold.
-        const bool g_first = opt_.gyro_noise_rad_s <= 0 && env_count_ <= 1;
-        double stat = var.sum() / sigma2 / (g_first ? first_block_threshold_ : chi_threshold_);
+        double stat = var.sum() / sigma2 / (opt_.gyro_noise_rad_s > 0 ? chi_threshold_ : gyro_threshold_);
         if (filled_a_ == w_ && since_accel_ < w_ / 4 + 2) {  // a full window of readings, and a recent one
             const Vec3 am = sum_a_ / n;
             const Vec3 av = (sumsq_a_ / n - am.cwiseProduct(am)) * n;
             const double sa2 = opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 * opt_.accel_noise_m_s2
                                                          : std::max(learned_a_var_, 1e-8);
-            const bool a_first = opt_.accel_noise_m_s2 <= 0 && accel_env_blocks_ <= 1;
             // Accel energy joins as a second, equally weighted test.
-            stat = std::max(stat, av.sum() / sa2 / (a_first ? first_block_threshold_ : chi_threshold_));
+            stat = std::max(stat, av.sum() / sa2 / (opt_.accel_noise_m_s2 > 0 ? chi_threshold_ : accel_threshold_));
         }
         energy_ok = stat < 1.0;
         strong_motion = stat > 2.0;

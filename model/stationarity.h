@@ -73,9 +73,10 @@ private:
     Vec3 sum_g_ = Vec3::Zero(), sumsq_g_ = Vec3::Zero();
     Vec3 sum_a_ = Vec3::Zero(), sumsq_a_ = Vec3::Zero();
     bool ref_set_ = false;
-    double chi_threshold_ = 0;          // on sum of normalised variances * (W-1)
-    double first_block_threshold_ = 0;  // the same while the noise is learned from one block
-    int accel_env_blocks_ = 0;          // blocks in the envelope that had accel readings
+    double chi_threshold_ = 0;  // on sum of normalised variances * (W-1)
+    // The same against a learned noise, for the blocks it was learned from.
+    double gyro_threshold_ = 0, accel_threshold_ = 0;
+    double learned_threshold(int blocks) const;
     // Blocks.
     int in_block_ = 0;
     Vec3 blk_g_ = Vec3::Zero(), blk_a_ = Vec3::Zero();

@@ -165,14 +165,16 @@ TEST_CASE("accel readings that arrive late and are held across gyro samples do n
     CHECK(not_still == 0);
 }
 
-TEST_CASE("a power-up from rest is still by 0.5 s, its noise learned from the first block", "[sim][detector]") {
-    // A first boot knows neither noise: each is learned from the first block,
-    // and a window tested against so noisy an estimate needs the F quantile.
-    // Against the chi-square one, a first block that read the noise low made
-    // 2.5 % of such boots call their second block moving, and serve nothing
-    // 0.5 s after power-up.
+TEST_CASE("a power-up from rest is still by 0.5 s, its noise learned from the first blocks", "[sim][detector]") {
+    // A first boot knows neither noise: each is learned from the first
+    // blocks, and a window tested against so noisy an estimate needs the F
+    // quantile. Against the chi-square one, a first block that read the noise
+    // low made 2.5 % of such boots call their second block moving and serve
+    // nothing 0.5 s after power-up, and still windows failed 8.4e-4 of the
+    // tests in the first 3 s against the 1e-4 asked for.
     const int boots = 1000;
     int nothing_at_half_s = 0;
+    long decisions = 0, false_moving = 0;
     for (int boot = 0; boot < boots; ++boot) {
         SimConfig c;
         c.seed = 777;
@@ -181,12 +183,18 @@ TEST_CASE("a power-up from rest is still by 0.5 s, its noise learned from the fi
         Calibrator cal(CalibratorOptions{}, c.rate_hz, {});
         ImuSample s;
         SimTruth t;
-        for (int i = 0; i < int(0.5 * c.rate_hz); ++i) {
+        for (int i = 1; i <= int(3 * c.rate_hz); ++i) {
             sim.next(s, t);
             cal.update(s);
+            if (i == int(0.5 * c.rate_hz)) nothing_at_half_s += cal.estimate().state == CalState::Calibrating ? 0 : 1;
+            if (!cal.last_decision().ready) continue;
+            ++decisions;
+            false_moving += cal.last_decision().raw_still ? 0 : 1;
         }
-        nothing_at_half_s += cal.estimate().state == CalState::Calibrating ? 0 : 1;
     }
-    INFO(nothing_at_half_s << " of " << boots << " boots not calibrating 0.5 s after power-up");
+    const double rate = double(false_moving) / double(decisions);
+    INFO(nothing_at_half_s << " of " << boots << " boots not calibrating 0.5 s after power-up; " << rate
+                           << " of the still windows tested moving");
     CHECK(nothing_at_half_s <= 5);
+    CHECK(rate <= 2e-4);
 }
