@@ -120,33 +120,47 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     sigma = var.cwiseSqrt();
 }
 
-void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
+// Once per block: how far the early mean stands from the settled one, apart
+// by the modelled transient's share (H0) or by an offset of the amplitude
+// assumed too (H1), by Bayes' rule from early_offset_probability; and the
+// estimate under H1: the settled data, the early ones as far as an offset
+// leaves them any weight, with the prior as far as it is still believed.
+void Calibrator::weigh_early_offset(int64_t t_ns) {
+    early_offset_w_.setZero();
+    if (!(early_n_ > 0 && late_n_ > 0 && opt_.early_offset_probability > 0)) return;
+    const double p = std::min(opt_.early_offset_probability, 1.0 - 1e-9);
     const double floor = opt_.sigma_floor_rad_s();
-    const double R_early = still_sample_var_ / early_n_ + floor * floor;
     const double dt_late = std::max(0.0, double(t_ns - late_first_ns_) * 1e-9);
     const double R_late = still_sample_var_ / late_n_ + q_ * q_ * dt_late + floor * floor;
     const double g_early = early_transient_weight_ / early_n_;
-    const double p = std::min(opt_.early_offset_probability, 1.0 - 1e-9);
     const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
     for (int a = 0; a < 3; ++a) {
-        // The early mean against the settled one: apart by the modelled
-        // transient's share (H0), or by an offset of the amplitude assumed too (H1).
         const double A2 = transient_prior_used_[a];
-        const double d = early_sum_[a] / early_n_ - late_sum_[a] / late_n_;
-        const double v0 = R_early + R_late + g_early * g_early * A2, v1 = v0 + A2;
+        const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2;
+        const double v_offset = v_modelled + A2;
+        const double m_early = early_sum_[a] / early_n_, m_late = late_sum_[a] / late_n_, d = m_early - m_late;
+        const double v0 = R_late + v_modelled, v1 = R_late + v_offset;
         const double log_odds = std::log(p / (1 - p)) + 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
-        const double w = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
-        if (!(w > 1e-6)) continue;
-        // The settled data, the early ones as far as an offset leaves them any
-        // weight, with the prior as far as it is still believed.
-        const double m_late = late_sum_[a] / late_n_, m_early = early_sum_[a] / early_n_, v_early = v1 - R_late;
-        double m = (m_late * v_early + m_early * R_late) / (R_late + v_early),
-               v = R_late * v_early / (R_late + v_early);
+        early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
+        double m = (m_late * v_offset + m_early * R_late) / (R_late + v_offset),
+               v = R_late * v_offset / (R_late + v_offset);
         if (prior_.valid && prior_right_[a] > 1e-6) {
             const double vp = Pp[a] / prior_right_[a];
             m = (m * vp + est_prior_bias_[a] * v) / (v + vp);
             v = v * vp / (v + vp);
         }
+        early_offset_bias_[a] = m;
+        early_offset_var_[a] = v;
+    }
+}
+
+void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
+    // H1's variance grows as the filter's does until the next block.
+    const double grown = q_ * q_ * std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
+    for (int a = 0; a < 3; ++a) {
+        const double w = early_offset_w_[a];
+        if (!(w > 1e-6)) continue;
+        const double m = early_offset_bias_[a], v = early_offset_var_[a] + grown;
         const double mix = (1 - w) * bias[a] + w * m;
         var[a] = (1 - w) * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + w * (v + (m - mix) * (m - mix));
         bias[a] = mix;
@@ -322,6 +336,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     still_transient_weight_ += g * double(b.n);
     still_sample_var_ = sw * sw;
     if (prior_.valid) weigh_prior(t_ns);
+    weigh_early_offset(t_ns);
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};

@@ -212,6 +212,10 @@ private:
     // The served estimate mixed with the settled data alone, as far as the
     // early data stand off from them.
     void mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const;
+    void weigh_early_offset(int64_t t_ns);  // per block: the mixture's weights and H1's estimate
+    // Per axis, that the early data carry more (-), and the bias (rad/s) and
+    // its variance ((rad/s)^2) if they do, as of the last block.
+    Vec3 early_offset_w_ = Vec3::Zero(), early_offset_bias_ = Vec3::Zero(), early_offset_var_ = Vec3::Zero();
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     double var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
