@@ -242,8 +242,14 @@ TEST_CASE("a device's bias instability is learned from its still data and kept f
     {
         auto p = test::start_gyrod(dir, "file:" + dir / "rec.csv" + ",speed=0", {"--bias-instability", "5e-5"});
         auto c = test::connect_gyrod(dir);
-        const nlohmann::json dev = test::status_json(c)["devices"][0];
-        CHECK(dev["bias_instability_from"] == "told");
+        nlohmann::json dev;
+        for (int i = 0; i < 400; ++i) {  // null until the first sample (a slow board takes a while)
+            dev = test::status_json(c)["devices"][0];
+            if (!dev["bias_instability_from"].is_null()) break;
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+        INFO(dev.dump());
+        REQUIRE(dev["bias_instability_from"] == "told");
         CHECK(dev["bias_instability_rad_s"].get<double>() == Approx(5e-5));
         REQUIRE(p->stop() == 0);
     }
