@@ -1,9 +1,11 @@
 // The device's bias instability B, learned from its own still data: the
 // overlapping Allan variance of 1 s cluster means within still stretches, at
 // tau = 1, 2, 4 ... 64 s, summed over every still stretch of every boot (the
-// sums travel in the state file), and a fit of the flat part once the white
-// noise and any rate random walk are fitted beside it. Fixed memory, no allocation per
-// sample; the work per sample is one add, per second a few hundred.
+// sums travel in the state file), and a fit of white noise, flicker and rate
+// random walk to them (the lab's fit_noise_terms does the same for whole
+// recordings, with the quantization term, above the model). Fixed memory,
+// no allocation per sample; the work per sample is one add, per second a
+// few hundred.
 #pragma once
 #include <array>
 #include <vector>

@@ -92,7 +92,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
             bias[a] = mix;
         }
     }
-    if (early_n_ > 0 && late_n_ > 0 && opt_.early_offset_probability > 0) mix_early_offset(t_ns, bias, var);
+    mix_early_offset(t_ns, bias, var);  // no-op until weigh_early_offset has data on both sides
     // The still samples not yet committed (the block held back, the one filling)
     // are served, not kept: a motion onset the detector sees late clears them.
     // Without them a first boot served nothing for its first second.

@@ -72,8 +72,9 @@ struct CalibratorOptions {
     // and fall, or hold. Still data this long after power-up are taken as
     // settled whatever the shape; once there are some, the estimate served is
     // a mixture of the filter (the early data held only the exponential) and
-    // the settled data alone (they held more), weighed by how far the early
-    // data's mean stands from the settled one's.
+    // the settled data with the early ones down-weighted by an offset of the
+    // assumed amplitude (they held more), weighed by how far the early data's
+    // mean stands from the settled one's.
     double transient_settle_s = 1.5;            // still data later than this after power-up are settled (s)
     double early_offset_probability = 0.05;     // before any data, that the early data carry more (-); 0 = off
     double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)

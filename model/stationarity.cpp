@@ -139,8 +139,8 @@ void StationarityDetector::end_block() {
         min_a = std::min(min_a, env_a_[size_t(i)]);
         accel_blocks += std::isfinite(env_a_[size_t(i)]) ? 1 : 0;
     }
-    gyro_threshold_ = learned_threshold(env_count_);
-    accel_threshold_ = learned_threshold(accel_blocks);
+    if (opt_.gyro_noise_rad_s <= 0) gyro_threshold_ = learned_threshold(env_count_);
+    if (opt_.accel_noise_m_s2 <= 0) accel_threshold_ = learned_threshold(accel_blocks);
     const double z_min = env_count_ > 1 ? std::sqrt(2.0 * std::log(double(env_count_))) : 0.0;
     const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / (3.0 * (n - 1))));
     learned_g_var_ = std::min(min_g * corr, opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s);
@@ -228,14 +228,14 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         const Vec3 var = (sumsq_g_ / n - mean.cwiseProduct(mean)) * n;  // sum of squares about mean
         const double sigma2 = std::pow(gyro_noise_rad_s(), 2);
         // Each statistic ~ chi2(3(W-1)) when still, over its threshold.
-        double stat = var.sum() / sigma2 / (opt_.gyro_noise_rad_s > 0 ? chi_threshold_ : gyro_threshold_);
+        double stat = var.sum() / sigma2 / gyro_threshold_;
         if (filled_a_ == w_ && since_accel_ < w_ / 4 + 2) {  // a full window of readings, and a recent one
             const Vec3 am = sum_a_ / n;
             const Vec3 av = (sumsq_a_ / n - am.cwiseProduct(am)) * n;
             const double sa2 = opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 * opt_.accel_noise_m_s2
                                                          : std::max(learned_a_var_, 1e-8);
             // Accel energy joins as a second, equally weighted test.
-            stat = std::max(stat, av.sum() / sa2 / (opt_.accel_noise_m_s2 > 0 ? chi_threshold_ : accel_threshold_));
+            stat = std::max(stat, av.sum() / sa2 / accel_threshold_);
         }
         energy_ok = stat < 1.0;
         strong_motion = stat > 2.0;

@@ -74,7 +74,8 @@ private:
     Vec3 sum_a_ = Vec3::Zero(), sumsq_a_ = Vec3::Zero();
     bool ref_set_ = false;
     double chi_threshold_ = 0;  // on sum of normalised variances * (W-1)
-    // The same against a learned noise, for the blocks it was learned from.
+    // The thresholds in use: chi_threshold_ for a noise configured, the F
+    // quantile for the blocks a learned one came from.
     double gyro_threshold_ = 0, accel_threshold_ = 0;
     double learned_threshold(int blocks) const;
     // Blocks.
