@@ -95,7 +95,8 @@ std::vector<client::Rate> calibrated_rates(client::Connection& c, size_t n) {
     return out;
 }
 
-void check_against_truth(const std::vector<client::Rate>& rates, const Vec3& truth, double quant_rad_s) {
+void check_against_truth(client::Connection& c, const std::vector<client::Rate>& rates, const Vec3& truth,
+                         double quant_rad_s) {
     Vec3 mean = Vec3::Zero();
     for (const auto& r : rates) mean += Vec3(r.gyro[0], r.gyro[1], r.gyro[2]);
     mean /= double(rates.size());
@@ -107,7 +108,28 @@ void check_against_truth(const std::vector<client::Rate>& rates, const Vec3& tru
         // Still platform: the corrected rate averages to zero (noise 14 mrad/s per sample).
         CHECK(std::abs(mean[a]) < 0.006 + quant_rad_s);
     }
-    for (size_t i = 1; i < rates.size(); ++i) REQUIRE(rates[i].seq == rates[i - 1].seq + 1);
+    uint64_t missing = 0;
+    for (size_t i = 1; i < rates.size(); ++i) {
+        REQUIRE(rates[i].seq > rates[i - 1].seq);
+        missing += rates[i].seq - rates[i - 1].seq - 1;
+    }
+    if (missing == 0) return;
+    // A record may go missing only where gyrod counted it: dropped for a
+    // client that fell behind (a starved test process on a loaded machine),
+    // or a gap in the device's own sequence. Never silently.
+    REQUIRE(c.send(R"({"cmd":"status"})").ok());
+    for (int i = 0; i < 5000; ++i) {
+        auto line = c.read_line(2000);
+        REQUIRE((line.ok() && *line));
+        if (client::line_class(**line) != "STATUS") continue;
+        const auto st = nlohmann::json::parse(**line);
+        const auto drops = st["drops"].get<uint64_t>(), gaps = st["devices"][0]["gaps"].get<uint64_t>();
+        WARN(missing << " RATE record(s) missing from the " << rates.size() << " read; gyrod counted " << drops
+                     << " dropped for slow clients and " << gaps << " gaps in the device's sequence");
+        CHECK(missing <= drops + gaps);
+        return;
+    }
+    FAIL("no STATUS");
 }
 
 }  // namespace
@@ -136,7 +158,7 @@ TEST_CASE("IIO: rates served from fake devices match the simulator's truth for e
             auto c = g.connect();
             const auto rates = calibrated_rates(c, 200);
             INFO(g.log());
-            check_against_truth(rates, truth_bias(sim), l.scale);
+            check_against_truth(c, rates, truth_bias(sim), l.scale);
             // The device's own timestamps, on CLOCK_MONOTONIC: recent, 5 ms apart.
             CHECK(std::abs(double(monotonic_ns() - rates.back().t_ns)) < 1e9);
             CHECK(rates.back().t_ns - rates[rates.size() - 2].t_ns == 5'000'000);
@@ -180,7 +202,7 @@ TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and
         auto c = g.connect();
         const auto rates = calibrated_rates(c, 200);
         INFO(g.log());
-        check_against_truth(rates, truth_bias(sim), 0.0005);
+        check_against_truth(c, rates, truth_bias(sim), 0.0005);
         // Realtime device stamps were mapped onto CLOCK_MONOTONIC.
         CHECK(std::abs(double(monotonic_ns() - rates.back().t_ns)) < 1e9);
     }
@@ -190,7 +212,7 @@ TEST_CASE("IIO: per-axis scale, the driver's mount matrix, a mount= override and
         auto c = g.connect();
         const auto rates = calibrated_rates(c, 200);
         INFO(g.log());
-        check_against_truth(rates, truth_bias(sim), 0.000266316);
+        check_against_truth(c, rates, truth_bias(sim), 0.000266316);
     }
 }
 
@@ -345,7 +367,7 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     auto c = g.connect();
     const auto rates = calibrated_rates(c, 200);
     INFO(g.log());
-    check_against_truth(rates, truth_bias(sim), 0.000266316);
+    check_against_truth(c, rates, truth_bias(sim), 0.000266316);
     CHECK(g.log().find("accel from fake-accel at 200 Hz") != std::string::npos);
     // Served with the gyro while current: the other device's reading, at most one accel period old.
     int served_accel = 0;
@@ -389,7 +411,7 @@ TEST_CASE(
                    "iio:fake-gyro,accel=fake-accel");
     auto c = g.connect();
     const auto rates = calibrated_rates(c, 100);
-    check_against_truth(rates, truth_bias(sim), 0.000266316);
+    check_against_truth(c, rates, truth_bias(sim), 0.000266316);
     int moving = 0;
     CHECK(rates_for(c, 6.0, &moving) > 1000);
     const auto d = device_status(c);
@@ -470,7 +492,7 @@ TEST_CASE("IIO: a gyro absent at start is listed no-data, found when it appears,
     g.send_control("restore");
     auto c = g.connect();
     const auto rates = calibrated_rates(c, 200);
-    check_against_truth(rates, truth_bias("sim:seed=79,rate=200,bi=0,rrw=0"), 0.000266316);
+    check_against_truth(c, rates, truth_bias("sim:seed=79,rate=200,bi=0,rrw=0"), 0.000266316);
     CHECK(g.log().find("connected to fake-gyro at 200 Hz") != std::string::npos);
 }
 
