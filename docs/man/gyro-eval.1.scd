@@ -44,7 +44,9 @@ _RECORDING_...
 	The CNN weight file for cnn and fused (default: the installed one).
 
 *--sim* _N_
-	Evaluate N simulated boots of one device instead of files.
+	Evaluate N simulated boots of one device instead of files. The calibrator
+	is told the device's bias instability and rate random walk, as gyrod's
+	*sim:* source tells it.
 
 *--sim-seconds* _S_
 	Length of each simulated boot (default 120).

@@ -94,10 +94,11 @@ BiasEstimate served(std::span<const Vec3> w, double rate_hz, const BiasPrior& pr
 }
 
 // The Calibrator's options for one recording: the evaluation's, with the
-// device's own B when the recording knows it.
+// device's own B and K when the recording knows them.
 CalibratorOptions calibrator_for(const EvalRecording& r, const EvalOptions& opt) {
     CalibratorOptions c = opt.calibrator;
     if (r.bias_instability_rad_s > 0) c.bias_instability_rad_s = r.bias_instability_rad_s;
+    if (r.rrw_rad_s_sqrt_s > 0) c.rrw_rad_s_sqrt_s = r.rrw_rad_s_sqrt_s;
     return c;
 }
 

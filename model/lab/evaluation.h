@@ -46,6 +46,7 @@ struct EvalRecording {
     // sigma floor and wander for this recording, as --bias-instability gives
     // them to gyrod; 0 = EvalOptions::calibrator's.
     double bias_instability_rad_s = 0;
+    double rrw_rad_s_sqrt_s = 0;  // its rate random walk K, when known, likewise (rad/s/sqrt(s))
 };
 
 struct EvalOptions {

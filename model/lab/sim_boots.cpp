@@ -9,6 +9,9 @@ std::vector<EvalRecording> simulate_boots(SimConfig c, int n, double seconds) {
         GyroSimulator sim(c);
         EvalRecording r;
         r.rate_hz = c.rate_hz;
+        // Told what the device is, as gyrod's sim: source tells its calibrator.
+        r.bias_instability_rad_s = c.error.bias_instability_rad_s;
+        r.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;
         r.gyro_rad_s.resize(size_t(seconds * c.rate_hz));
         ImuSample s;
         SimTruth t;

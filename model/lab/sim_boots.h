@@ -10,7 +10,8 @@ namespace gyrod {
 
 // Boots 0..n-1 of the device `c` describes, `seconds` long each, labelled
 // with their truth: the mean true bias over the boot, as a real recording's
-// label is the mean of all of it.
+// label is the mean of all of it. Each tells the calibrator the device's B
+// and K, as gyrod's sim: source does.
 std::vector<EvalRecording> simulate_boots(SimConfig c, int n, double seconds);
 
 }  // namespace gyrod
