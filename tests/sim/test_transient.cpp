@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "drivers/sim_source.h"
 #include "drivers/source_uri.h"
@@ -12,6 +13,7 @@
 #include "model/lab/weights_file.h"
 #include "model/prior.h"
 #include "support/sim_boots.h"
+#include "support/test_support.h"
 
 using namespace gyrod;
 
@@ -272,10 +274,17 @@ TEST_CASE("transient model grid", "[.][transient-table]") {
             }
 }
 
-// Issue 27's target for settling of any shape, measured: the RMS error of the
-// bias served (against the bias at that moment) over the better of the prior
-// alone and the plain mean of everything since power-up.
-TEST_CASE("transient shapes table", "[.][transient-shapes]") {
+// Issue 27's target for settling of any shape: the RMS error of the bias
+// served (against the bias at that moment, the transient included) within
+// 1.2x the better of the prior alone and the plain mean of everything since
+// power-up, at 0.5 to 3 s, with no, a weak and a good prior. Three cells of
+// the good prior miss it (issue 27's open part) and are held where they are:
+// a bump over by 0.2 s, at 0.5 s, where the exponential from power-on still
+// expects some of it; and two steps still held at 0.5 and 1 s, where a prior
+// of 0.3 sigma outweighs the few tenths of a second that show the step (the
+// better of the two is then the plain mean, which follows it).
+TEST_CASE("settling of any shape: served within 1.2x the better of the prior alone and the plain mean",
+          "[sim][transient]") {
     const double ts[] = {0.5, 1, 2, 3};
     struct Case {
         const char* name;
@@ -289,11 +298,20 @@ TEST_CASE("transient shapes table", "[.][transient-shapes]") {
                           {"step at 0.0 for 0.2", TransientShape::Step, 0.0, 0.2},
                           {"step at 0.25 for 0.5", TransientShape::Step, 0.25, 0.5},
                           {"step at 0.5 for 0.8", TransientShape::Step, 0.5, 0.8}};
-    for (const double prior_in_1s : {0.0, 0.3})
+    struct Known {
+        double prior_in_1s;
+        const char* name;
+        double at_s, ratio_max;  // measured 1.51x, 1.33x, 1.52x
+    };
+    const Known known[] = {{0.3, "bump at 0.0 for 0.2", 0.5, 1.6},
+                           {0.3, "step at 0.25 for 0.5", 0.5, 1.45},
+                           {0.3, "step at 0.5 for 0.8", 1, 1.6}};
+    const int boots = test::sweep_size(200);
+    const bool judged = test::judges_sweep();
+    for (const double prior_in_1s : {0.0, 10.0, 0.3})
         for (const Case& k : cases) {
             double served[4] = {}, prior_only[4] = {}, mean[4] = {};
-            int n = 0;
-            for (int boot = 0; boot < 200; ++boot) {
+            for (int boot = 0; boot < boots; ++boot) {
                 SimConfig c;
                 c.seed = 616;
                 c.boot = uint32_t(boot);
@@ -304,7 +322,10 @@ TEST_CASE("transient shapes table", "[.][transient-shapes]") {
                 c.error.transient_duration_s = k.duration_s;
                 GyroSimulator sim(c);
                 const BiasPrior prior = test::prior_about_truth(sim, prior_in_1s * sigma_1s, 98);
-                Calibrator cal(CalibratorOptions{}, c.rate_hz, prior);
+                CalibratorOptions o;
+                o.bias_instability_rad_s = c.error.bias_instability_rad_s;  // as gyrod passes what sim: knows
+                o.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;
+                Calibrator cal(o, c.rate_hz, prior);
                 ImuSample s;
                 SimTruth t;
                 Vec3 sum = Vec3::Zero();
@@ -313,22 +334,30 @@ TEST_CASE("transient shapes table", "[.][transient-shapes]") {
                     cal.update(s);
                     sum += s.gyro_rad_s;
                     if (double(i) / c.rate_hz + 1e-9 < ts[j]) continue;
-                    const Vec3 e_served = cal.estimate().bias_rad_s - t.bias_rad_s;
-                    const Vec3 e_prior = prior.bias_rad_s - t.bias_rad_s;
-                    const Vec3 e_mean = sum / double(i) - t.bias_rad_s;
-                    served[j] += e_served.squaredNorm();
-                    prior_only[j] += e_prior.squaredNorm();
-                    mean[j] += e_mean.squaredNorm();
+                    served[j] += (cal.estimate().bias_rad_s - t.bias_rad_s).squaredNorm();
+                    prior_only[j] += (prior.bias_rad_s - t.bias_rad_s).squaredNorm();
+                    mean[j] += (sum / double(i) - t.bias_rad_s).squaredNorm();
                     ++j;
                 }
-                n += 3;
             }
-            std::printf("prior %.1f sigma_1s, %-22s", prior_in_1s, k.name);
+            std::printf("prior %4.1f sigma_1s, %-22s", prior_in_1s, k.name);
+            // A weak prior is no better than the mean: the mean is the one to beat.
+            const bool good_prior = prior_in_1s > 0 && prior_in_1s < 1;
+            double ratio[4];
             for (int j = 0; j < 4; ++j) {
-                const double best = prior_in_1s > 0 ? std::min(prior_only[j], mean[j]) : mean[j];
-                std::printf("  %.1f s: %.2fx", ts[j], std::sqrt(served[j] / best));
+                ratio[j] = std::sqrt(served[j] / (good_prior ? std::min(prior_only[j], mean[j]) : mean[j]));
+                std::printf("  %.1f s: %.2fx", ts[j], ratio[j]);
             }
             std::printf("  (served RMS over the better of prior and plain mean)\n");
+            if (!judged) continue;
+            for (int j = 0; j < 4; ++j) {
+                double limit = 1.2;
+                for (const Known& kn : known)
+                    if (kn.prior_in_1s == prior_in_1s && std::string(kn.name) == k.name && kn.at_s == ts[j])
+                        limit = kn.ratio_max;
+                INFO("prior " << prior_in_1s << " sigma_1s, " << k.name << ", at " << ts[j] << " s");
+                CHECK(ratio[j] <= limit);
+            }
         }
 }
 
