@@ -198,6 +198,12 @@ add_test(NAME "unit:tools/check: when a pass fails, the exit trap kills every ba
 set_tests_properties("unit:tools/check: when a pass fails, the exit trap kills every background pass"
                      PROPERTIES LABELS unit TIMEOUT 60)
 
+# The Quick start's main job: tools/demo on this build's binaries (tests/scripts/).
+add_test(NAME "system:demo: tools/demo calibrates on the simulated gyro and shows its bias"
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/demo-test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties("system:demo: tools/demo calibrates on the simulated gyro and shows its bias"
+                     PROPERTIES LABELS system TIMEOUT 120 COST 20)
+
 # The SDK as integrators get it: built against a DESTDIR install (tests/sdk/).
 add_test(NAME "system:sdk: a program built against the installed SDK (pkg-config and CMake) reads RATE lines from gyrod"
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk/consumer-test.sh ${PROJECT_BINARY_DIR})
