@@ -13,8 +13,15 @@ namespace gyrod {
 // What the model knows before this boot's data (from the state store).
 struct BiasPrior {
     bool valid = false;
-    Vec3 bias_rad_s = Vec3::Zero();  // at temp_ref_c when has_temp_model
-    Vec3 sigma_rad_s = Vec3::Zero();
+    Vec3 bias_rad_s = Vec3::Zero();   // at temp_ref_c when has_temp_model
+    Vec3 sigma_rad_s = Vec3::Zero();  // 68.27 % half-width of what the prior says of this boot's bias
+    // A prior learned from a few boots is a mixture of normals over the spread
+    // those boots leave possible, with tails a normal of sigma_rad_s lacks:
+    // as two normals, the core the filter starts from and a wider tail, of
+    // probability tail_probability (0: the prior is the one normal).
+    Vec3 core_sigma_rad_s = Vec3::Zero();
+    Vec3 tail_sigma_rad_s = Vec3::Zero();
+    Vec3 tail_probability = Vec3::Zero();
     bool has_temp_model = false;
     Vec3 temp_slope_rad_s_per_c = Vec3::Zero();  // d bias / d temperature (rad/s/degC)
     Vec3 temp_slope_sigma = Vec3::Zero();        // its 1-sigma (rad/s/degC)

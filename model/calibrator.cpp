@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace gyrod {
 
@@ -56,6 +57,15 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
         prior_.sigma_rad_s.minCoeff() >= 0 && prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
         bias_ = prior_.bias_rad_s;
         P_ = prior_.sigma_rad_s.cwiseProduct(prior_.sigma_rad_s);
+        for (int a = 0; a < 3; ++a) {
+            const double q = prior_.tail_probability[a], core = prior_.core_sigma_rad_s[a],
+                         tail = prior_.tail_sigma_rad_s[a];
+            if (!(q > 0 && q < 1 && core > 0 && std::isfinite(tail) && tail >= core)) continue;
+            P_[a] = core * core;
+            tail_probability_[a] = q;
+            tail_excess_var_[a] = tail * tail - core * core;
+            single_normal_excess_var_[a] = std::max(0.0, prior_.sigma_rad_s[a] * prior_.sigma_rad_s[a] - core * core);
+        }
         est_.method = BiasMethod::Prior;
     } else {
         prior_.valid = false;
@@ -83,14 +93,25 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     bias = bias_ + transient_weight_at(t_ns) * transient_;
     Vec3 var = filter_var_at(t_ns);
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
-        // The still mean alone, for where the prior was wrong.
-        const double var_mean = still_sample_var_ / still_n_ + var_grown_since_first_block(t_ns);
+        // The still mean alone, for where the prior was wrong; with the
+        // prior's center as wide as its tail, for where the tail held it.
+        const double grown = var_grown_since_first_block(t_ns);
+        const double var_mean = still_sample_var_ / still_n_ + grown;
         for (int a = 0; a < 3; ++a) {
-            const double w = prior_right_[a], m = still_sum_[a] / still_n_;
-            const double mix = w * bias[a] + (1 - w) * m;
-            var[a] = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + (1 - w) * (var_mean + (m - mix) * (m - mix));
+            const double w = prior_right_[a], wt = prior_tail_[a], ww = 1 - w - wt, m = still_sum_[a] / still_n_;
+            double mt = m, vt = var_mean;
+            if (wt > 0) {
+                const double Pt = est_prior_P_[a] + grown + tail_excess_var_[a];
+                mt = (m * Pt + est_prior_bias_[a] * var_mean) / (Pt + var_mean);
+                vt = Pt * var_mean / (Pt + var_mean);
+            }
+            const double mix = w * bias[a] + wt * mt + ww * m;
+            var[a] = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + wt * (vt + (mt - mix) * (mt - mix)) +
+                     ww * (var_mean + (m - mix) * (m - mix));
             bias[a] = mix;
         }
+    } else if (prior_.valid && still_n_ == 0) {
+        var += tail_probability_.cwiseProduct(tail_excess_var_);  // core and tail about one center
     }
     mix_early_offset(t_ns, bias, var);  // no-op until weigh_early_offset has data on both sides
     // The still samples not yet committed (the block held back, the one filling)
@@ -144,8 +165,10 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
         early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
         double m = (m_late * v_offset + m_early * R_late) / (R_late + v_offset),
                v = R_late * v_offset / (R_late + v_offset);
-        if (prior_.valid && prior_right_[a] > 1e-6) {
-            const double vp = Pp[a] / prior_right_[a];
+        // The prior as far as it is still believed, its tail as a wider one.
+        const double believed = prior_right_[a] + prior_tail_[a] * Pp[a] / (Pp[a] + tail_excess_var_[a]);
+        if (prior_.valid && believed > 1e-6) {
+            const double vp = Pp[a] / believed;
             m = (m * vp + est_prior_bias_[a] * v) / (v + vp);
             v = v * vp / (v + vp);
         }
@@ -292,6 +315,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         still_transient_weight_ = 0;
         first_commit_ns_ = t_ns;
         prior_right_ = Vec3::Ones();
+        prior_tail_.setZero();
         early_sum_.setZero();
         late_sum_.setZero();
         early_n_ = early_transient_weight_ = late_n_ = 0;
@@ -353,21 +377,32 @@ double Calibrator::var_grown_since_first_block(int64_t t_ns) const {
 }
 
 // How likely this boot's still mean is if the prior was right (its variance
-// grown since) against if it was not (as wide as knowing nothing): Bayes'
-// rule on the two, from the prior_wrong_probability before any data.
+// grown since), if its tail held it (wider by the tail's excess), and if it
+// was wrong (as wide as knowing nothing): Bayes' rule on the three, from
+// the prior_wrong_probability and the tail's probability before any data.
 void Calibrator::weigh_prior(int64_t t_ns) {
     const double R_mean = still_sample_var_ / still_n_;
     const double P_wide = opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s;
     const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
-    const double odds0 = opt_.prior_wrong_probability / std::max(1e-12, 1.0 - opt_.prior_wrong_probability);
+    const double p_wrong = std::clamp(opt_.prior_wrong_probability, 1e-12, 1.0 - 1e-12);
     // The still mean carries the transient too, by its mean weight over those samples.
     const double w_tr = still_transient_weight_ / still_n_;
     for (int a = 0; a < 3; ++a) {
         const double off = still_sum_[a] / still_n_ - est_prior_bias_[a];
         const double R = R_mean + w_tr * w_tr * transient_prior_used_[a];
-        const double vg = Pp[a] + R, vw = P_wide + R;
-        const double log_ratio = 0.5 * (off * off / vg - off * off / vw) + 0.5 * std::log(vg / vw);
-        prior_right_[a] = 1.0 / (1.0 + odds0 * std::exp(std::min(log_ratio, 700.0)));
+        const double q = tail_probability_[a];
+        const double v[3] = {Pp[a] + R, Pp[a] + tail_excess_var_[a] + R, P_wide + R};
+        const double p[3] = {(1 - p_wrong) * (1 - q), (1 - p_wrong) * q, p_wrong};
+        double log_l[3], top = -std::numeric_limits<double>::infinity();
+        for (int h = 0; h < 3; ++h) {
+            log_l[h] = p[h] > 0 ? std::log(p[h]) - 0.5 * (off * off / v[h] + std::log(v[h]))
+                                : -std::numeric_limits<double>::infinity();
+            top = std::max(top, log_l[h]);
+        }
+        double post[3], total = 0;
+        for (int h = 0; h < 3; ++h) total += post[h] = std::exp(log_l[h] - top);
+        prior_right_[a] = post[0] / total;
+        prior_tail_[a] = post[1] / total;
     }
 }
 
@@ -507,7 +542,8 @@ void Calibrator::run_cnn() {
 void Calibrator::apply_temperature_prior(double temp_c) {
     const double dT = temp_c - prior_.temp_ref_c;
     bias_ = prior_.bias_rad_s + prior_.temp_slope_rad_s_per_c * dT;
-    P_ = prior_.sigma_rad_s.cwiseAbs2() + (prior_.temp_slope_sigma * dT).cwiseAbs2();
+    // A tail's core, as the constructor took it.
+    P_ = prior_.sigma_rad_s.cwiseAbs2() - single_normal_excess_var_ + (prior_.temp_slope_sigma * dT).cwiseAbs2();
 }
 
 bool Calibrator::take_calibration_done() {

@@ -205,6 +205,12 @@ private:
     double still_transient_weight_ = 0;  // the transient's weight summed over those samples (-)
     int64_t first_commit_ns_ = 0;
     Vec3 prior_right_ = Vec3::Ones();  // per axis, the probability that the prior was right
+    // A prior with a tail (BiasPrior::tail_probability): the filter starts
+    // from its core; the tail is a third hypothesis beside right and wrong,
+    // as wide as the core plus tail_excess_var_.
+    Vec3 tail_probability_ = Vec3::Zero(), tail_excess_var_ = Vec3::Zero();
+    Vec3 single_normal_excess_var_ = Vec3::Zero();  // the half-width's variance over the core's
+    Vec3 prior_tail_ = Vec3::Zero();                // per axis, the probability that the tail held it
     void weigh_prior(int64_t t_ns);
     // This boot's committed still data before and after transient_settle_s.
     Vec3 early_sum_ = Vec3::Zero(), late_sum_ = Vec3::Zero();

@@ -32,26 +32,79 @@ double record_var(const std::vector<BootRecord>& history, int axis) {
     return v.empty() ? 0.0 : median(v);
 }
 
-// The scatter of boot biases about their center, as a sum of squares over dof
-// degrees of freedom: plain below three boots (two boots are all the scatter
-// there is), robust from three on, so one wild boot cannot decide it.
-double scatter_sum_sq(const std::vector<double>& residuals, int dof) {
-    if (dof <= 0) return 0.0;
-    if (residuals.size() < 3) {
+// The scatter of boot biases about their center: a sum of squares and the
+// degrees of freedom it carries. Plain below robust_from_boots boots: with
+// fewer, a robust spread is decided by the two that agree best (of three,
+// one residual about the median is 0 and the MAD is the smaller of the
+// other two), and a wild boot only widens a plain one. From there a robust
+// MAD, so one wild boot cannot decide it; it counts for what it tells, a
+// MAD having 37 % of the standard deviation's efficiency on normal scatter,
+// so its boots do not make the next one's tails too light.
+constexpr double kMadEfficiency = 0.37;
+struct Scatter {
+    double sum_sq = 0;
+    double dof = 0;
+};
+Scatter scatter_of(const std::vector<double>& residuals, int dof, const PriorOptions& o) {
+    if (dof <= 0) return {};
+    if (int(residuals.size()) < o.robust_from_boots) {
         double ss = 0;
         for (double r : residuals) ss += r * r;
-        return ss;
+        return {ss, double(dof)};
     }
-    const double s = robust_spread(residuals);
-    return double(dof) * s * s;
+    const double s = robust_spread(residuals), eff_dof = kMadEfficiency * double(dof);
+    return {eff_dof * s * s, eff_dof};
 }
 
 // The 68.27 % half-width of the next boot's bias about the center of n
 // earlier boots, when the turn-on spread s has a log-normal prior of median
 // exp(log_s_median) and width w (natural log units): given the scatter, the
 // posterior of log s is evaluated on a grid, and the next boot's bias is the
-// mixture of normals N(0, s^2 + (s^2 + record_var) / n) over it.
-double mixture_half_width(double log_s_median, double w, double scatter, int dof, int n, double record_var) {
+// mixture of normals N(0, s^2 + (s^2 + record_var) / n) over it. Also that
+// mixture as two normals for the calibrator, as a single normal of the
+// half-width has tails too light for it: a core and, of tail_probability, a
+// wider tail, placed so that the two keep the mixture's 68.27 % half-width
+// and its tail_share one. A small tail probability keeps down what the tail
+// costs where the data cannot yet tell it from the core.
+struct Predictive {
+    double half_width = 0;
+    double core_var = 0, tail_var = 0, tail_probability = 0;
+};
+
+// The share within half-width h of a normal of sigma s.
+double within(double h, double s) { return std::erf(h / (std::sqrt(2.0) * s)); }
+
+// Given the tail's sigma, the core's that keeps the 68.27 % half-width h1.
+double core_sigma_for(double h1, double tail_sigma, double q) {
+    double lo = std::log(h1) - 12, hi = std::log(h1) + 12;
+    for (int it = 0; it < 80; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        ((1 - q) * within(h1, std::exp(mid)) + q * within(h1, tail_sigma) > 0.682689 ? lo : hi) = mid;
+    }
+    return std::exp(0.5 * (lo + hi));
+}
+
+// p's two normals, from the mixture's half-width h_tail for tail_share.
+void split_in_two(Predictive& p, double h_tail, const PriorOptions& o) {
+    const double h1 = p.half_width, q = o.tail_probability, share = o.tail_share;
+    p.core_var = p.tail_var = h1 * h1;
+    double normal = 1, step = 1;  // a unit normal's half-width for that share
+    for (int it = 0; it < 60; ++it, step *= 0.5) normal += within(normal, 1) < share ? step : -step;
+    if (!(q > 0 && q < 1 && h_tail > normal * h1 * (1 + 1e-6))) return;  // as light as a normal's: one normal
+    // The tail's sigma from h1 up: the wider it is, the less of the share it keeps.
+    double lo = std::log(h1), hi = std::log(h_tail) + 12;
+    for (int it = 0; it < 80; ++it) {
+        const double mid = 0.5 * (lo + hi), tail = std::exp(mid), core = core_sigma_for(h1, tail, q);
+        ((1 - q) * within(h_tail, core) + q * within(h_tail, tail) > share ? lo : hi) = mid;
+    }
+    const double tail = std::exp(0.5 * (lo + hi)), core = core_sigma_for(h1, tail, q);
+    p.core_var = core * core;
+    p.tail_var = tail * tail;
+    p.tail_probability = q;
+}
+
+Predictive mixture_predictive(double log_s_median, double w, const Scatter& scatter, int n, double record_var,
+                              const PriorOptions& o) {
     constexpr int kGrid = 241;  // 1/20 of a sigma per step, over +-6 sigma of the prior
     const double lo = log_s_median - 6.0 * w, step = 12.0 * w / (kGrid - 1);
     std::array<double, kGrid> log_post{}, var{};
@@ -59,7 +112,7 @@ double mixture_half_width(double log_s_median, double w, double scatter, int dof
     for (size_t j = 0; j < kGrid; ++j) {
         const double u = lo + step * double(j), s2 = std::exp(2.0 * u), v = s2 + record_var;
         const double z = (u - log_s_median) / w;
-        log_post[j] = -0.5 * z * z - 0.5 * dof * std::log(v) - scatter / (2.0 * v);
+        log_post[j] = -0.5 * z * z - 0.5 * scatter.dof * std::log(v) - scatter.sum_sq / (2.0 * v);
         var[j] = s2 + v / double(n);
         best = std::max(best, log_post[j]);
     }
@@ -71,13 +124,21 @@ double mixture_half_width(double log_s_median, double w, double scatter, int dof
         for (size_t j = 0; j < kGrid; ++j) c += weight[j] * std::erf(q / std::sqrt(2.0 * var[j]));
         return c / total;
     };
-    const auto [vmin, vmax] = std::minmax_element(var.begin(), var.end());
-    double log_lo = 0.5 * std::log(*vmin) - 1.0, log_hi = 0.5 * std::log(*vmax) + 1.0;
-    for (int it = 0; it < 60; ++it) {
-        const double mid = 0.5 * (log_lo + log_hi);
-        (coverage(std::exp(mid)) < 0.682689 ? log_lo : log_hi) = mid;
-    }
-    return std::exp(0.5 * (log_lo + log_hi));
+    // Not a structured binding: clang 14 (the fuzz build) cannot capture one.
+    const double var_min = *std::min_element(var.begin(), var.end());
+    const double var_max = *std::max_element(var.begin(), var.end());
+    const auto half_width = [&](double share) {
+        double log_lo = 0.5 * std::log(var_min) - 1.0, log_hi = 0.5 * std::log(var_max) + 1.0;
+        for (int it = 0; it < 60; ++it) {
+            const double mid = 0.5 * (log_lo + log_hi);
+            (coverage(std::exp(mid)) < share ? log_lo : log_hi) = mid;
+        }
+        return std::exp(0.5 * (log_lo + log_hi));
+    };
+    Predictive out;
+    out.half_width = half_width(0.682689);
+    split_in_two(out, half_width(o.tail_share), o);
+    return out;
 }
 
 // The sigma of the next boot's bias. The prior on the spread is placed so that
@@ -85,13 +146,29 @@ double mixture_half_width(double log_s_median, double w, double scatter, int dof
 // repeatability * sqrt(2), as a known spread would: the configured
 // repeatability keeps its meaning, and from the second boot on the scatter
 // moves it.
-double next_boot_sigma(double scatter, int dof, int n, double record_var, const PriorOptions& o) {
+Predictive next_boot(const Scatter& scatter, int n, double record_var, const PriorOptions& o) {
     const double s0 = o.default_repeatability_rad_s;
     const double w = o.repeatability_decades * std::log(10.0);
-    if (!(w > 0)) return std::sqrt(s0 * s0 + (s0 * s0 + record_var) / double(n));  // the spread taken as known
+    if (!(w > 0)) {  // the spread taken as known: one normal
+        const double var = s0 * s0 + (s0 * s0 + record_var) / double(n);
+        return {std::sqrt(var), var, var, 0.0};
+    }
     // Scale-free: the shift depends on w alone.
-    const double shift = std::log(mixture_half_width(0.0, w, 0.0, 0, 1, 0.0) / std::sqrt(2.0));
-    return mixture_half_width(std::log(s0) - shift, w, scatter, dof, n, record_var);
+    const double shift = std::log(mixture_predictive(0.0, w, Scatter{}, 1, 0.0, o).half_width / std::sqrt(2.0));
+    Predictive pred = mixture_predictive(std::log(s0) - shift, w, scatter, n, record_var, o);
+    // One boot says nothing of the spread: its prior's tails are the assumed
+    // spread's width, far wider than the half-width tells, and one normal of
+    // that half-width covers the second boot as it is (99 % within 3 sigma).
+    if (scatter.dof <= 0) pred.tail_probability = 0;
+    return pred;
+}
+
+// The prior's axis a from the next boot's predictive.
+void set_axis(BiasPrior& p, int a, const Predictive& pred) {
+    p.sigma_rad_s[a] = pred.half_width;
+    p.core_sigma_rad_s[a] = std::sqrt(pred.core_var);
+    p.tail_sigma_rad_s[a] = std::sqrt(pred.tail_var);
+    p.tail_probability[a] = pred.tail_probability;
 }
 }  // namespace
 
@@ -140,8 +217,7 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
             for (double v : at_ref) residuals.push_back(v - center);
             const int dof = int(n) - 2;  // the center and the slope
             p.bias_rad_s[a] = center;
-            p.sigma_rad_s[a] =
-                next_boot_sigma(scatter_sum_sq(residuals, dof), dof, int(n), record_var(history, a), options);
+            set_axis(p, a, next_boot(scatter_of(residuals, dof, options), int(n), record_var(history, a), options));
             const double spread = p.sigma_rad_s[a] / std::sqrt(1.0 + 1.0 / double(n));
             p.temp_slope_rad_s_per_c[a] = slope;
             p.temp_slope_sigma[a] = spread / std::sqrt(std::max(t_var, 1e-6) * double(n));
@@ -155,8 +231,7 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
             for (double x : b) residuals.push_back(x - center);
             const int dof = int(n) - 1;
             p.bias_rad_s[a] = center;
-            p.sigma_rad_s[a] =
-                next_boot_sigma(scatter_sum_sq(residuals, dof), dof, int(n), record_var(history, a), options);
+            set_axis(p, a, next_boot(scatter_of(residuals, dof, options), int(n), record_var(history, a), options));
         }
     }
     transient_from_history(history, p);
@@ -165,7 +240,8 @@ BiasPrior prior_from_history(const std::vector<BootRecord>& history, const Prior
     if (now_unix_s > 0 && last > 0 && now_unix_s > last) {
         const double days = (now_unix_s - last) / 86400.0;
         const double aging2 = options.aging_rad_s_sqrt_day * options.aging_rad_s_sqrt_day * days;
-        p.sigma_rad_s = (p.sigma_rad_s.cwiseAbs2() + Vec3::Constant(aging2)).cwiseSqrt();
+        for (Vec3* sigma : {&p.sigma_rad_s, &p.core_sigma_rad_s, &p.tail_sigma_rad_s})
+            *sigma = (sigma->cwiseAbs2() + Vec3::Constant(aging2)).cwiseSqrt();
     }
     return p;
 }

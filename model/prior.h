@@ -26,6 +26,14 @@ struct PriorOptions {
     // updated by every boot after.
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed for a device's second boot (rad/s)
     double repeatability_decades = 1.0;         // 1-sigma width of that prior, in decades (-)
+    // From this many boots the scatter is a robust MAD (one wild boot cannot
+    // decide it); below, plain (a wild boot only widens it).
+    int robust_from_boots = 6;
+    // The next boot's bias, a mixture of normals over the spreads the boots
+    // leave possible, is given to the calibrator as two: a core, and a tail
+    // of this probability that keeps the mixture's tail_share half-width.
+    double tail_probability = 0.1;       // (-); 0: one normal of the 68.27 % half-width
+    double tail_share = 0.99;            // (-)
     double aging_rad_s_sqrt_day = 2e-4;  // drift of the turn-on mean with time since the last boot (rad/s/sqrt(day))
     int min_boots_for_slope = 4;         // boots with temperature needed to learn a slope (-)
     double min_temp_span_c = 3.0;        // temperature spread of those boots needed (degC)
@@ -34,10 +42,14 @@ struct PriorOptions {
 // The prior from earlier boots:
 //  - center: median of the boot biases;
 //  - sigma: the next boot's bias is a new draw about the center. Its spread is
-//    the posterior of the log-normal prior above given the boots' scatter (a
-//    robust MAD from three boots on, so one wild boot cannot decide it), and
-//    the sigma is the 68.27 % half-width of the resulting mixture of normals:
-//    two boots that agree closely narrow it, one boot alone leaves the prior;
+//    the posterior of the log-normal prior above given the boots' scatter
+//    (plain below robust_from_boots boots, a wild one only widening it; a
+//    robust MAD from there, counted at its efficiency, so one wild boot cannot
+//    decide it), and the sigma is the 68.27 % half-width of the resulting
+//    mixture of normals: two boots that agree closely narrow it, one boot
+//    alone leaves the prior. From two boots on, that mixture is also given as
+//    two normals, a core and a wider tail (core_sigma_rad_s, tail_*), for the
+//    tails a single normal lacks;
 //  - temperature: with enough boots over a wide enough temperature span, a
 //    robust (Theil-Sen) bias-vs-temperature slope per axis, as Android's
 //    over-temperature calibration learns it; the center is then the bias at the

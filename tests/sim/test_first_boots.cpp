@@ -184,4 +184,86 @@ TEST_CASE("first boots: two boots that agree count, where the assumed scale is 1
     CHECK(s[0].rms[1] <= 1.001 * s[1].rms[1]);  // one boot says nothing of the spread: as before
 }
 
+// The sigma served on boots 2 to 10 of a device, each with the prior its
+// earlier boots leave (their end stored, as gyrod does), at 0.5 to 30 s after
+// power-up. A prior from a few boots is a mixture over the spreads they
+// leave possible, with tails one normal lacks: served as one normal (and the
+// scatter of three boots a MAD), boots 4 to 6 had 87 to 94 % within 3 sigma
+// at 1 and 3 s; with the prior's tail (PriorOptions::tail_probability) every
+// cell has 96 % or more, and all of them together 98.9 %.
+TEST_CASE("first boots: the sigma served on boots 2 to 10 covers from 0.5 s after power-up",
+          "[sim][prior][first-boots][sigma]") {
+    constexpr double kTimes[] = {0.5, 1, 3, 10, 30};
+    constexpr int kT = 5, kBootsPerDevice = 10;
+    double within1[kBootsPerDevice][kT] = {}, within3[kBootsPerDevice][kT] = {};
+    int axes[kBootsPerDevice] = {};
+    const int devices = test::sweep_size(100);
+    for (int d = 0; d < devices; ++d) {
+        std::vector<BootRecord> history;
+        for (int boot = 0; boot < kBootsPerDevice; ++boot) {
+            SimConfig c;
+            c.seed = 7000 + uint64_t(d);
+            c.boot = uint32_t(boot);
+            c.rate_hz = 100;
+            c.error.arw_rad_s_sqrt_hz = kArw;
+            c.error.turn_on_repeatability_rad_s = kArw;  // a spread of a 1 s mean's sigma
+            GyroSimulator sim(c);
+            CalibratorOptions o;
+            o.bias_instability_rad_s = c.error.bias_instability_rad_s;  // as gyrod passes what sim: knows
+            o.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;
+            Calibrator cal(o, c.rate_hz, prior_from_history(history, PriorOptions{}));
+            ImuSample s;
+            SimTruth t;
+            for (int i = 1, k = 0; k < kT; ++i) {
+                sim.next(s, t);
+                cal.update(s);
+                if (double(i) / c.rate_hz + 1e-9 < kTimes[k]) continue;
+                const BiasEstimate& e = cal.estimate();
+                for (int a = 0; a < 3; ++a) {
+                    const double err = std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]);
+                    within1[boot][k] += err <= e.sigma_rad_s[a] ? 1 : 0;
+                    within3[boot][k] += err <= 3 * e.sigma_rad_s[a] ? 1 : 0;
+                }
+                ++k;
+            }
+            axes[boot] += 3;
+            const BiasEstimate& e = cal.estimate();
+            BootRecord r{e.bias_rad_s, e.sigma_rad_s, 0, false, 0, 30};
+            r.has_transient = e.transient_modelled;
+            r.transient_rad_s = e.transient_rad_s;
+            r.transient_sigma_rad_s = e.transient_sigma_rad_s;
+            history.push_back(r);
+        }
+    }
+    std::printf("share within 1 / 3 sigma at T after power-up, the prior from the boots before\n");
+    double pooled1 = 0, pooled3 = 0;
+    int cells = 0;
+    for (int boot = 1; boot < kBootsPerDevice; ++boot) {
+        std::printf("boot %2d:", boot + 1);
+        for (int k = 0; k < kT; ++k) {
+            within1[boot][k] /= axes[boot];
+            within3[boot][k] /= axes[boot];
+            std::printf("  %4.1f s %.2f/%.3f", kTimes[k], within1[boot][k], within3[boot][k]);
+            pooled1 += within1[boot][k];
+            pooled3 += within3[boot][k];
+            ++cells;
+        }
+        std::printf("\n");
+    }
+    pooled1 /= cells;
+    pooled3 /= cells;
+    std::printf("pooled over boots 2-10 and T: %.3f within 1 sigma, %.3f within 3\n", pooled1, pooled3);
+    if (!test::judges_sweep()) return;
+    for (int boot = 1; boot < kBootsPerDevice; ++boot)
+        for (int k = 0; k < kT; ++k) {
+            INFO("boot " << boot + 1 << " at " << kTimes[k] << " s");
+            CHECK(within1[boot][k] >= 0.60);
+            CHECK(within1[boot][k] <= 0.82);
+            CHECK(within3[boot][k] >= 0.955);
+        }
+    CHECK(pooled1 >= 0.65);
+    CHECK(pooled1 <= 0.75);
+    CHECK(pooled3 >= 0.985);
+}
+
 }  // namespace first_boots

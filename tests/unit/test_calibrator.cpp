@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "model/base/rng.h"
 #include "model/calibrator.h"
 
 using namespace gyrod;
@@ -42,4 +43,47 @@ TEST_CASE("nothing served is physically impossible, whatever the prior extrapola
     CHECK_FALSE(is_plausible(Vec3(0.3, 0, 0), Vec3::Constant(1e-3), 0.2));
     CHECK_FALSE(is_plausible(Vec3::Zero(), Vec3(1e-3, 0, 1e-3), 0.2));
     CHECK_FALSE(is_plausible(Vec3(NAN, 0, 0), Vec3::Constant(1e-3), 0.2));
+}
+
+TEST_CASE("a prior's tail lets data far from its center in, and the sigma says so", "[calibrator][prior]") {
+    // The prior of a few boots: a 1 mrad/s half-width, as a core and a tail.
+    BiasPrior tailed;
+    tailed.valid = true;
+    tailed.sigma_rad_s = Vec3::Constant(1e-3);
+    tailed.core_sigma_rad_s = Vec3::Constant(0.8e-3);
+    tailed.tail_sigma_rad_s = Vec3::Constant(3e-3);
+    tailed.tail_probability = Vec3::Constant(0.1);
+    BiasPrior one = tailed;  // the same half-width as one normal
+    one.tail_probability.setZero();
+    // This boot's bias is four half-widths from the prior's center; 1 s of
+    // still data at 100 Hz tell it to 1 mrad/s.
+    const double truth = 4e-3, noise = 10e-3;
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    o.transient_sigmas = 0;
+    const auto score = [&](const BiasPrior& p, double& rms, double& within3) {
+        rms = within3 = 0;
+        for (uint64_t seed = 1; seed <= 20; ++seed) {
+            Rng rng(seed);
+            Calibrator cal(o, 100.0, p);
+            ImuSample s;
+            for (int i = 0; i < 100; ++i) {
+                s.t_ns = int64_t(i) * 10'000'000;
+                s.gyro_rad_s = Vec3(truth + rng.normal(0, noise), rng.normal(0, noise), rng.normal(0, noise));
+                cal.update(s);
+            }
+            const double err = cal.estimate().bias_rad_s.x() - truth;
+            rms += err * err / 20;
+            within3 += std::abs(err) <= 3 * cal.estimate().sigma_rad_s.x() ? 1.0 / 20 : 0;
+        }
+        rms = std::sqrt(rms);
+    };
+    double rms_tailed, within_tailed, rms_one, within_one;
+    score(tailed, rms_tailed, within_tailed);
+    score(one, rms_one, within_one);
+    INFO("tailed: rms " << rms_tailed << ", within 3 sigma " << within_tailed << "; one normal: rms " << rms_one
+                        << ", within 3 sigma " << within_one);
+    CHECK(rms_tailed < 0.85 * rms_one);  // 0.79x here
+    CHECK(within_tailed > within_one);   // 0.90 against 0.65
+    CHECK(within_tailed >= 0.9);
 }

@@ -100,6 +100,33 @@ TEST_CASE("the turn-on spread is learned from the first boots, and one wild boot
     CHECK(prior_from_history(h, po).sigma_rad_s.x() == Approx(1e-3 * std::sqrt(1.0 + 1.0 / 6)).epsilon(1e-6));
 }
 
+TEST_CASE("a prior from a few boots has a tail: two normals that keep its half-widths", "[prior]") {
+    PriorOptions po;
+    po.default_repeatability_rad_s = 1e-3;
+    const auto boot = [](double x) { return BootRecord{Vec3(x, x, x), Vec3::Zero(), 0, false, 0, 10}; };
+    // One boot: one normal, as before.
+    std::vector<BootRecord> h{boot(0.010)};
+    CHECK(prior_from_history(h, po).tail_probability.x() == 0);
+    // Three boots, two of them close: a plain scatter (a MAD would be the
+    // smaller gap), and a tail.
+    h = {boot(0.010), boot(0.0101), boot(0.0125)};
+    const BiasPrior p = prior_from_history(h, po);
+    CHECK(p.sigma_rad_s.x() > 1e-3);
+    REQUIRE(p.tail_probability.x() == Approx(po.tail_probability));
+    CHECK(p.core_sigma_rad_s.x() < p.sigma_rad_s.x());
+    CHECK(p.tail_sigma_rad_s.x() > 2 * p.sigma_rad_s.x());
+    // The two normals keep the 68.27 % half-width.
+    const auto within = [](double h, double s) { return std::erf(h / (std::sqrt(2.0) * s)); };
+    const double q = p.tail_probability.x(), h1 = p.sigma_rad_s.x();
+    CHECK((1 - q) * within(h1, p.core_sigma_rad_s.x()) + q * within(h1, p.tail_sigma_rad_s.x()) ==
+          Approx(0.682689).margin(1e-4));
+    // Off: one normal of that half-width.
+    po.tail_probability = 0;
+    const BiasPrior one = prior_from_history(h, po);
+    CHECK(one.tail_probability.x() == 0);
+    CHECK(one.sigma_rad_s.x() == Approx(p.sigma_rad_s.x()));
+}
+
 TEST_CASE("the boots' own measures of the power-on transient reach the prior", "[prior][transient]") {
     std::vector<BootRecord> h;
     for (int i = 0; i < 5; ++i) {
