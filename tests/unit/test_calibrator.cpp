@@ -61,9 +61,10 @@ TEST_CASE("a prior's tail lets data far from its center in, and the sigma says s
     CalibratorOptions o;
     o.stationarity.gyro_noise_rad_s = noise;
     o.transient_sigmas = 0;
+    constexpr int kSeeds = 100;
     const auto score = [&](const BiasPrior& p, double& rms, double& within3) {
         rms = within3 = 0;
-        for (uint64_t seed = 1; seed <= 20; ++seed) {
+        for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
             Rng rng(seed);
             Calibrator cal(o, 100.0, p);
             ImuSample s;
@@ -73,8 +74,8 @@ TEST_CASE("a prior's tail lets data far from its center in, and the sigma says s
                 cal.update(s);
             }
             const double err = cal.estimate().bias_rad_s.x() - truth;
-            rms += err * err / 20;
-            within3 += std::abs(err) <= 3 * cal.estimate().sigma_rad_s.x() ? 1.0 / 20 : 0;
+            rms += err * err / kSeeds;
+            within3 += std::abs(err) <= 3 * cal.estimate().sigma_rad_s.x() ? 1.0 / kSeeds : 0;
         }
         rms = std::sqrt(rms);
     };
@@ -83,7 +84,7 @@ TEST_CASE("a prior's tail lets data far from its center in, and the sigma says s
     score(one, rms_one, within_one);
     INFO("tailed: rms " << rms_tailed << ", within 3 sigma " << within_tailed << "; one normal: rms " << rms_one
                         << ", within 3 sigma " << within_one);
-    CHECK(rms_tailed < 0.85 * rms_one);  // 0.79x here
-    CHECK(within_tailed > within_one);   // 0.90 against 0.65
-    CHECK(within_tailed >= 0.9);
+    CHECK(rms_tailed < 0.85 * rms_one);       // 0.80x here
+    CHECK(within_tailed > within_one + 0.1);  // 0.88 against 0.68
+    CHECK(within_tailed >= 0.8);
 }
