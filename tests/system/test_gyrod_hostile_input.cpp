@@ -4,11 +4,15 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <catch2/catch.hpp>
 #include <chrono>
@@ -312,15 +316,28 @@ TEST_CASE("hostile2: a client flooding requests for 10 s costs a 1 kHz watcher n
         for (int i = 0; i < 64; ++i) burst += req;
         char buf[65536];
         size_t off = 0;
+        // Requests whenever gyrod takes them, replies whenever it sends: the
+        // flood is as hard on gyrod as a spinning loop. The test's own work
+        // (reading the replies) yields to the watcher's: on a slow board of
+        // two emulated cores it would otherwise starve the watcher, and the
+        // test would measure itself, not gyrod.
+        ::setpriority(PRIO_PROCESS, pid_t(::syscall(SYS_gettid)), 19);
         while (!stop) {
-            const ssize_t n = ::send(fd, burst.data() + off, burst.size() - off, MSG_NOSIGNAL);
-            if (n > 0) {
-                off += size_t(n);
-                if (off == burst.size()) off = 0;
-                flood_sent += n;
+            pollfd p{fd, POLLIN | POLLOUT, 0};
+            if (::poll(&p, 1, 50) <= 0) continue;
+            if (p.revents & POLLOUT) {
+                const ssize_t n = ::send(fd, burst.data() + off, burst.size() - off, MSG_NOSIGNAL);
+                if (n > 0) {
+                    off += size_t(n);
+                    if (off == burst.size()) off = 0;
+                    flood_sent += n;
+                }
             }
-            const ssize_t r = ::read(fd, buf, sizeof buf);
-            for (ssize_t i = 0; i < r; ++i) flood_replies += buf[i] == '\n';
+            if (p.revents & (POLLIN | POLLHUP | POLLERR)) {
+                const ssize_t r = ::read(fd, buf, sizeof buf);
+                if (r == 0) break;
+                if (r > 0) flood_replies += std::count(buf, buf + r, '\n');
+            }
         }
         ::close(fd);
     });
