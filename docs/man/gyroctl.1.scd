@@ -16,6 +16,9 @@ Without *--json* every command prints text for people, in a stable layout
 command's answer for programs, one JSON document or JSON lines, and nothing
 else, as *chronyc -c* does for chronyc.
 
+A connection to a socket-activated gyrod is what starts it, so *gyroctl*
+waits up to 15 s for gyrod's first line before it gives up (exit 2).
+
 # OPTIONS
 
 *-h*, *--help*

@@ -17,6 +17,8 @@ socat - UNIX-CONNECT:/run/gyrod/gyrod.sock
 On connect gyrod sends *{"class":"VERSION","release":"0.2.0","proto":1}*.
 *proto* changes only with incompatible changes; new fields and classes may be
 added within a version, so a client ignores what it does not know.
+Under socket activation the first connection starts gyrod, and VERSION comes
+once it has started, seconds later on a slow board: the SDKs wait 15 s for it.
 
 # REQUESTS
 

@@ -200,7 +200,8 @@ activation_checks() {
   dir_mode=$(inside stat -c '%a %U:%G' /run/gyrod)
   check "/run/gyrod is 0750 gyrod:gyrod before gyrod starts (it is $dir_mode)" test "$dir_mode" = "750 gyrod:gyrod"
   status=$(as_client gyroctl --json status 2>&1)
-  check "a client of group gyrod (uid 65534) gets STATUS through the activated socket" grep -q '"class":"STATUS"' <<<"$status"
+  said_status() { grep -q '"class":"STATUS"' <<<"$status" || { echo "  gyroctl said: $status"; false; }; }
+  check "a client of group gyrod (uid 65534) gets STATUS through the activated socket" said_status
   check "gyrod.service is active after that connection" wait_for 20 is_active gyrod.service
   check "READY=1 came (SubState running)" test "$(prop gyrod.service SubState)" = running
   check "STATUS= text is set" test -n "$(prop gyrod.service StatusText)"

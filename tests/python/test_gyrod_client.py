@@ -9,6 +9,7 @@ import json
 import math
 import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
@@ -203,6 +204,41 @@ class AgainstGyrod(unittest.TestCase):
                               "--binary"], capture_output=True, text=True, timeout=30)
         self.assertEqual(out.returncode, 0, out.stderr)
         self.assertEqual(out.stdout.count(self.device), 5)
+
+
+@unittest.skipUnless(GYROD_BIN and os.access(GYROD_BIN, os.X_OK), "GYROD_BIN is not an executable gyrod")
+@unittest.skipUnless(shutil.which("systemd-socket-activate"), "systemd-socket-activate is not installed")
+class SlowActivation(unittest.TestCase):
+    START_DELAY_S = 5  # beyond the 2 s the client once waited, inside CONNECT_TIMEOUT_S
+
+    def test_the_client_waits_for_a_socket_activated_gyrod_that_starts_slowly(self):
+        self.assertLess(self.START_DELAY_S, gyrod.CONNECT_TIMEOUT_S)
+        with tempfile.TemporaryDirectory(prefix="gyrod-py-act-") as d:
+            path = os.path.join(d, "activated.sock")
+            with open(os.path.join(d, "log"), "wb") as log:
+                act = subprocess.Popen(
+                    ["systemd-socket-activate", "-l", path, "--fdname=gyrod", "/bin/sh", "-c",
+                     f'sleep {self.START_DELAY_S} && exec "$0" "$@"', GYROD_BIN, "--config", "/dev/null",
+                     "--source", "sim:seed=82", "--socket", os.path.join(d, "own.sock"), "--state-dir",
+                     os.path.join(d, "state")], stdout=log, stderr=subprocess.STDOUT)
+            try:
+                t0 = time.monotonic()
+                while True:  # until systemd-socket-activate listens; the wait for VERSION is the client's
+                    try:
+                        c = gyrod.Client(path)
+                        break
+                    except gyrod.ConnectError:
+                        if time.monotonic() - t0 > 10:
+                            raise
+                        time.sleep(0.02)
+                with c:
+                    waited_s = time.monotonic() - t0
+                    self.assertEqual(c.version.proto, gyrod.PROTOCOL_VERSION)
+                    self.assertTrue(c.status().devices)
+                self.assertGreater(waited_s, self.START_DELAY_S - 1)
+            finally:
+                act.terminate()
+                act.wait(timeout=20)
 
 
 class WithoutGyrod(unittest.TestCase):

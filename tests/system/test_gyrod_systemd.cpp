@@ -119,6 +119,32 @@ TEST_CASE("systemd: socket activation, READY=1, STATUS=, and WATCHDOG=1 while th
     for (size_t i = 1; i < pings.size(); ++i) CHECK(pings[i] - pings[i - 1] < 0.9);
 }
 
+// On a loaded emulated board gyrod took more than 2 s from its activation to
+// its VERSION line, and gyroctl, which waited 2 s, gave up (board CI, stop 39).
+TEST_CASE("systemd: gyroctl waits for a socket-activated gyrod that takes seconds to start", "[system][systemd]") {
+    if (!have("systemd-socket-activate")) test::skip("systemd-socket-activate is not installed");
+    test::TempDir dir;
+    constexpr double kStartDelay_s = 5;  // beyond the old 2 s, well inside kConnectTimeoutMs
+    static_assert(kStartDelay_s * 1000 < client::kConnectTimeoutMs);
+    test::Process act(
+        {"/usr/bin/systemd-socket-activate", "-l", dir / "activated.sock", "--fdname=gyrod", "/bin/sh", "-c",
+         "sleep " + std::to_string(int(kStartDelay_s)) + " && exec \"$0\" \"$@\"", GYROD_BIN, "--config", "/dev/null",
+         "--source", "sim:seed=5", "--socket", dir / "own.sock", "--state-dir", dir / "state"},
+        dir / "gyrod.log");
+    // The first connection starts the slow start; gyroctl comes right behind it.
+    const auto t0 = Clock::now();
+    auto first = test::connect_when_up(dir / "activated.sock");
+    REQUIRE(first.ok());
+    int status = -1;
+    const std::string out = run_capture(
+        std::string(GYROD_TOOLS_DIR) + "/gyroctl --socket " + (dir / "activated.sock") + " --json status", status);
+    const double waited_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    INFO("gyroctl said: " << out << "\ngyrod's log:\n" << test::read_file(dir / "gyrod.log"));
+    CHECK(status == 0);
+    CHECK(out.find("\"class\":\"STATUS\"") != std::string::npos);
+    CHECK(waited_s > kStartDelay_s - 1);  // it was the slow start gyroctl waited out
+}
+
 TEST_CASE("systemd: a tcp-listen source without a peer keeps the watchdog fed, a stopped loop does not",
           "[system][systemd]") {
     test::TempDir dir;

@@ -33,6 +33,10 @@ namespace gyrod::client {
 
 inline constexpr const char* kDefaultSocket = "/run/gyrod/gyrod.sock";
 inline constexpr int kProtocolVersion = 1;  // what this library speaks
+// How long connect() waits for gyrod's VERSION line. A socket-activated
+// gyrod is started by the first connection and must exec, read its
+// configuration and open its devices first: seconds on a slow board.
+inline constexpr int kConnectTimeoutMs = 15000;
 
 // --- Errors -----------------------------------------------------------------
 
@@ -224,8 +228,8 @@ private:
 class GYROD_CLIENT_API Client {
 public:
     // Connects and reads gyrod's VERSION line: Errc::version_mismatch when it
-    // speaks another protocol version.
-    static Result<Client> connect(const std::string& socket_path = kDefaultSocket, int timeout_ms = 2000);
+    // speaks another protocol version, Errc::timeout when none comes.
+    static Result<Client> connect(const std::string& socket_path = kDefaultSocket, int timeout_ms = kConnectTimeoutMs);
     const Version& version() const { return version_; }
 
     Result<DaemonStatus> status(const std::string& device = "", int timeout_ms = 5000);

@@ -29,13 +29,14 @@ except ImportError:  # the source tree, unbuilt
     __version__ = "unknown"
 
 __all__ = [
-    "__version__", "DEFAULT_SOCKET", "PROTOCOL_VERSION", "Client", "Rate", "DeviceEvent", "DeviceInfo", "DeviceStatus",
+    "__version__", "CONNECT_TIMEOUT_S", "DEFAULT_SOCKET", "PROTOCOL_VERSION", "Client", "Rate", "DeviceEvent", "DeviceInfo", "DeviceStatus",
     "DaemonStatus", "StoredCalibration", "Version", "GyrodError", "ConnectError", "Closed", "Timeout",
     "ProtocolError", "VersionMismatch", "Refused", "decode_binary_record", "BINARY_RECORD_SIZE", "BINARY_RECORD_V2_SIZE",
     "binary_record_size", "ClockOffsets",
     "CALIBRATED_STATES",
 ]
 
+CONNECT_TIMEOUT_S = 15.0  # as the C++ SDK's kConnectTimeoutMs
 DEFAULT_SOCKET = "/run/gyrod/gyrod.sock"
 PROTOCOL_VERSION = 1
 # The states of a calibrated device: moving and tracking follow calibrated.
@@ -253,9 +254,13 @@ def _device_status_of(d: dict) -> DeviceStatus:
 
 
 class Client:
-    """One connection to gyrod. Connects and checks VERSION at construction."""
+    """One connection to gyrod. Connects and checks VERSION at construction.
 
-    def __init__(self, socket: str = DEFAULT_SOCKET, timeout: float = 2.0):
+    timeout is how long to wait for VERSION: a socket-activated gyrod starts
+    on the first connection, which takes seconds on a slow board.
+    """
+
+    def __init__(self, socket: str = DEFAULT_SOCKET, timeout: float = CONNECT_TIMEOUT_S):
         self._sock = _socket.socket(_socket.AF_UNIX, _socket.SOCK_STREAM | _socket.SOCK_CLOEXEC)
         try:
             self._sock.connect(socket)
