@@ -26,6 +26,7 @@ nlohmann::json table_json(const gyrod::EvalResult& res) {
                     {"windows", c.windows},
                     {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
                     {"drift_windows", c.drift_windows},
+                    {"windows_without_still", c.windows_without_still},
                     {"within_1sigma", c.within_1sigma ? nlohmann::json(*c.within_1sigma) : nlohmann::json()},
                     {"within_3sigma", c.within_3sigma ? nlohmann::json(*c.within_3sigma) : nlohmann::json()}};
     return j;
@@ -44,8 +45,8 @@ void print_table(const gyrod::EvalResult& res, const std::vector<std::string>& m
                  const std::vector<double>& windows, const char* title) {
     for (const char* proto : {"all", "power-up"}) {
         if (!res.protocols.count(proto)) continue;
-        std::printf("\n%sprotocol %s\n%-8s %6s %14s %9s %10s %8s %14s %12s\n", title, proto, "method", "T [s]",
-                    "RMSE [mrad/s]", "gamma [%]", "equiv [s]", "windows", "drift [deg]", "in 1/3 sigma");
+        std::printf("\n%sprotocol %s\n%-8s %6s %14s %9s %10s %8s %14s %12s %9s\n", title, proto, "method", "T [s]",
+                    "RMSE [mrad/s]", "gamma [%]", "equiv [s]", "windows", "drift [deg]", "in 1/3 sigma", "no still");
         for (const auto& m : methods)
             for (double t : windows) {
                 const gyrod::EvalCell* c = cell_of(res, proto, m, t);
@@ -60,8 +61,8 @@ void print_table(const gyrod::EvalResult& res, const std::vector<std::string>& m
                 char cover[32] = "-";
                 if (c->within_1sigma && c->within_3sigma)
                     std::snprintf(cover, sizeof cover, "%.2f/%.3f", *c->within_1sigma, *c->within_3sigma);
-                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu %14s %12s\n", m.c_str(), t, c->rmse_mrad_s, c->gamma_pct,
-                            eq, c->windows, drift, cover);
+                std::printf("%-8s %6g %14.4f %9.1f %10s %8zu %14s %12s %9zu\n", m.c_str(), t, c->rmse_mrad_s,
+                            c->gamma_pct, eq, c->windows, drift, cover, c->windows_without_still);
             }
     }
 }
@@ -276,7 +277,7 @@ void print_array_tables(const Args& a, const Scores& sc) {
     std::printf("; the virtual gyro's label is the members' labels with the same weights\n");
     print_table(*sc.single, a.methods, a.windows, "single IMU, ");
     print_table(*sc.virtual_gyro, a.methods, a.windows, "virtual gyro of the array, ");
-    std::printf("\narray / single IMU (all windows):\n%-8s %6s %12s %12s\n", "method", "T [s]", "RMSE ratio",
+    std::printf("\narray / single IMU (protocol all):\n%-8s %6s %12s %12s\n", "method", "T [s]", "RMSE ratio",
                 "drift ratio");
     for (const auto& m : a.methods)
         for (double t : a.windows) {

@@ -20,7 +20,12 @@ compares it with the label (the mean of the whole recording, or of its first
 method and T, the ratio γ against the plain mean, and the heading drift a
 residual bias gives over *--drift-horizon*. For the methods gyrod serves
 (kalman, fused), also how often the error was within 1 and 3 of the sigma
-served, and the time from power-up to *calibrated*.
+served, and the time from power-up to *calibrated*. A window in which
+gyrod's detector never saw the platform still (motion, a vibration or a
+glitch sample throughout) leaves gyrod serving only the prior, told by its
+sigma; when kalman or fused is scored, such windows are left out of every
+method's score at that T and counted (*no still*), so γ compares estimates
+on the same windows.
 
 # OPTIONS
 
@@ -95,7 +100,8 @@ _RECORDING_...
 
 *--json*
 	One JSON object instead of the table: per protocol, method and T the
-	cell (*rmse_mrad_s*, *gamma_pct*, *equiv_s*, *windows*, *drift_deg*, and
+	cell (*rmse_mrad_s*, *gamma_pct*, *equiv_s*, *windows*, *drift_deg*,
+	*windows_without_still*, and
 	for kalman and fused *within_1sigma* and *within_3sigma*, the share of
 	axis errors within the sigma served), and *time_to_calibrated* per served
 	method (*mean_s*, *max_s*, *boots*, *calibrated*).

@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <set>
 #include <span>
+#include <utility>
 
 #include "model/calibrator.h"
 #include "model/estimators.h"
@@ -215,6 +217,7 @@ public:
 
     void fill(std::map<std::string, std::map<std::string, EvalCell>>& table) {
         for (double t : opt_.windows_s) {
+            find_windows_without_still(t);
             const Scorer base = score("mean", t);
             for (const auto& m : opt_.methods) {
                 const Scorer sc = m == "mean" ? base : score(m, t);
@@ -229,12 +232,37 @@ public:
                     cell.within_1sigma = double(sc.within1) / double(sc.axes);
                     cell.within_3sigma = double(sc.within3) / double(sc.axes);
                 }
+                cell.windows_without_still = without_still_.size();
                 if (sc.n > 0) table[m][window_key(t)] = cell;
             }
         }
     }
 
 private:
+    // The windows (unit, start) at T whose Calibrator, as kalman and fused
+    // run it, was still waiting for still data at the window's end; none
+    // unless one of them is scored.
+    void find_windows_without_still(double t) {
+        without_still_.clear();
+        const auto& m = opt_.methods;
+        if (std::find(m.begin(), m.end(), "kalman") == m.end() && std::find(m.begin(), m.end(), "fused") == m.end())
+            return;
+        for (size_t u = size_t(std::max(0, opt_.min_prior_boots)); u < units_.size(); ++u) {
+            const EvalRecording& first = recs_[units_[u].members[0]];
+            const size_t win = size_t(std::llround(t * first.rate_hz));
+            for (size_t s : window_starts(first.gyro_rad_s.size(), win, power_up_))
+                for (size_t i : units_[u].members) {
+                    const auto& g = recs_[i].gyro_rad_s;
+                    const BiasEstimate e = served(std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
+                                                  priors_[i], nullptr, calibrator_for(recs_[i], opt_));
+                    if (e.state == CalState::Prior || e.state == CalState::WaitingStill) {
+                        without_still_.insert({u, s});
+                        break;
+                    }
+                }
+        }
+    }
+
     Scorer score(const std::string& method, double t) {
         Scorer sc;
         for (size_t u = size_t(std::max(0, opt_.min_prior_boots)); u < units_.size(); ++u) {
@@ -244,6 +272,7 @@ private:
             const size_t win = size_t(std::llround(t * first.rate_hz));
             const size_t horizon = size_t(std::llround(opt_.drift_horizon_s * first.rate_hz));
             for (size_t s : window_starts(len, win, power_up_)) {
+                if (without_still_.count({u, s})) continue;
                 // The unit's bias: its members' estimates, weighted; its truth likewise.
                 Vec3 bias = Vec3::Zero(), label = Vec3::Zero(), sum = Vec3::Zero(), sigma = Vec3::Zero();
                 const bool single = unit.members.size() == 1;
@@ -285,6 +314,7 @@ private:
     bool power_up_;
     std::vector<std::vector<Vec3>> prefix_;
     std::vector<double> grid_, grid_rmse_, scratch_;
+    std::set<std::pair<size_t, size_t>> without_still_;  // (unit, window start) at the T being filled
 };
 }  // namespace
 

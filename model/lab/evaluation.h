@@ -75,6 +75,11 @@ struct EvalCell {
     // The methods gyrod serves (kalman, fused) serve a sigma too: the share of
     // axis errors within 1 and 3 of it (a single IMU only).
     std::optional<double> within_1sigma, within_3sigma;
+    // Windows left out of every method's score at this T: a method gyrod
+    // serves (kalman, fused) had no still data by the window's end (its
+    // detector saw motion or a glitch throughout), so gyrod served the prior
+    // alone, told by its sigma, not an estimate to score against the mean.
+    size_t windows_without_still = 0;
 };
 
 // protocol ("all", "power-up") -> method -> T (as written, "1", "2.5") -> cell

@@ -247,3 +247,43 @@ TEST_CASE("time to calibrated: a good prior does not wait for the window a plain
     CHECK(good_s < 0.6);
     CHECK(none_s <= 1.3);  // the window and one block's wait: the detector's latency costs nothing at power-up
 }
+
+// Within a window whose every sample shakes, gyrod's detector never says
+// still and gyrod serves the prior alone (sigma 50 mrad/s): no estimate to
+// score. Scored anyway, 5 such windows of 1443 (a vibration, a glitch
+// sample) made kalman's 0.5 s RMSE on the real x_stat recordings 9.2x the
+// mean's; now they are counted and left out of every method's score, so
+// gamma compares like with like.
+TEST_CASE("windows in which gyrod never sees still are counted and left out of every method's score",
+          "[sim][estimation]") {
+    auto recs = simulate_boots(white_device(35, 5e-3), 2, 30);
+    REQUIRE(recs.size() == 2);
+    // Boot 0 shakes (20 Hz, 0.5 rad/s on x) through 4-6 s and 10-12 s: windows 2 and 5 of 2 s.
+    auto& g = recs[0].gyro_rad_s;
+    const double hz = recs[0].rate_hz;
+    for (double from : {4.0, 10.0})
+        for (size_t i = size_t(from * hz); i < size_t((from + 2) * hz); ++i)
+            g[i].x() += 0.5 * std::sin(2 * M_PI * 20 * double(i) / hz);
+    EvalOptions o;
+    o.windows_s = {2};
+    o.methods = {"mean", "kalman"};
+    auto r = evaluate(recs, o);
+    REQUIRE(r.ok());
+    const auto& mean = r->protocols.at("all").at("mean").at("2");
+    const auto& kalman = r->protocols.at("all").at("kalman").at("2");
+    CHECK(mean.windows_without_still == 2);
+    CHECK(kalman.windows_without_still == 2);
+    CHECK(mean.windows == 2 * 15 - 2);
+    CHECK(kalman.windows == mean.windows);
+    // What is left is white noise: both near sqrt(3) * 1e-3 / sqrt(2) rad/s, kalman not thrown by a prior of 0.
+    CHECK(mean.rmse_mrad_s == Approx(std::sqrt(3.0) / std::sqrt(2.0)).epsilon(0.25));
+    CHECK(kalman.gamma_pct < 110);
+    // The power-up windows are still: nothing left out there.
+    CHECK(r->protocols.at("power-up").at("kalman").at("2").windows_without_still == 0);
+    // Scoring the mean alone leaves nothing out: it estimates whatever it is given.
+    o.methods = {"mean"};
+    auto alone = evaluate(recs, o);
+    REQUIRE(alone.ok());
+    CHECK(alone->protocols.at("all").at("mean").at("2").windows_without_still == 0);
+    CHECK(alone->protocols.at("all").at("mean").at("2").windows == 2 * 15);
+}

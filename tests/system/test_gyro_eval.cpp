@@ -34,7 +34,13 @@ TEST_CASE("gyro-eval --array on x_stat_1..6: the virtual gyro's error and drift 
         CHECK(ratio <= 0.45);
         CHECK(drift <= 0.45);
         CHECK(ratio > 0.25);  // about 1/sqrt(6) = 0.41: not a scoring mistake either way
-        CHECK(arr["windows"].get<size_t>() * 6 == one["windows"].get<size_t>());
+        // Every window is scored or counted as one without still data: for the
+        // array, a window where any member's detector never saw still.
+        const auto all_windows = [](const nlohmann::json& c) {
+            return c["windows"].get<size_t>() + c["windows_without_still"].get<size_t>();
+        };
+        CHECK(all_windows(arr) * 6 == all_windows(one));
+        CHECK(arr["windows_without_still"].get<size_t>() <= one["windows_without_still"].get<size_t>());
     }
     // Every method is scored for the array, in the single run's schema.
     CHECK(j["protocols"]["power-up"]["kalman"]["1"].contains("gamma_pct"));
