@@ -234,7 +234,9 @@ json device_status_json(const DeviceStatus& d) {
                d.noise_density_rad_s_sqrt_hz > 0 ? json(d.noise_density_rad_s_sqrt_hz) : json(nullptr)},
               {"last_calibration_age_s", d.last_calibration_age_s < 0 ? json(nullptr) : json(d.last_calibration_age_s)},
               {"bias_instability_rad_s", d.has_estimate ? json(d.bias_instability_rad_s) : json(nullptr)},
-              {"bias_instability_from", d.has_estimate ? json(d.bias_instability_from) : json(nullptr)}};
+              {"bias_instability_from", d.has_estimate ? json(d.bias_instability_from) : json(nullptr)},
+              {"rrw_rad_s_sqrt_s", d.has_estimate ? json(d.rrw_rad_s_sqrt_s) : json(nullptr)},
+              {"rrw_from", d.has_estimate ? json(d.rrw_from) : json(nullptr)}};
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {
         json members = json::array();

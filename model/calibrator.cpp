@@ -42,6 +42,7 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
       q_(options.process_noise_rad_s_sqrt_s()),
       allan_(rate_hz, prior.allan),
       b_told_(options.bias_instability_rad_s > 0),
+      k_told_(options.rrw_rad_s_sqrt_s > 0),
       detector_(options.stationarity, rate_hz),
       prior_(prior),
       cnn_(cnn) {
@@ -190,14 +191,27 @@ void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
     }
 }
 
-// B from the still data so far, once it is known well enough: the sigma floor
-// and the flicker's share of the process noise follow it from now on.
-void Calibrator::learn_bias_instability() {
-    const AllanFit f = allan_.fit(opt_.learned_bias_instability_max_error);
-    if (!f.valid || !(f.bias_instability_rad_s > 0) || f.bias_instability_rad_s > opt_.max_abs_bias_rad_s) return;
-    opt_.bias_instability_rad_s = f.bias_instability_rad_s;
+// B and K from the still data so far, each once it is known well enough: the
+// sigma floor and the process noise follow them from now on.
+void Calibrator::learn_noise_terms() {
+    const bool learn_b = !b_told_ && opt_.learn_bias_instability;
+    const bool learn_k = !k_told_ && opt_.learn_rate_random_walk;
+    if (learn_b) {
+        const AllanFit f = allan_.fit(opt_.learned_bias_instability_max_error);
+        if (f.valid && f.bias_instability_rad_s > 0 && f.bias_instability_rad_s <= opt_.max_abs_bias_rad_s) {
+            opt_.bias_instability_rad_s = f.bias_instability_rad_s;
+            b_learned_ = true;
+        }
+    }
+    if (learn_k) {
+        const AllanFit f = allan_.fit(opt_.learned_rrw_max_error);
+        // A fit that drops K, or cannot pin it, leaves it as it was.
+        if (f.rrw_valid && f.rrw_rad_s_sqrt_s > 0 && f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
+            opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
+            k_learned_ = true;
+        }
+    }
     q_ = opt_.process_noise_rad_s_sqrt_s();
-    b_learned_ = true;
 }
 
 void Calibrator::keep_plausible(int64_t t_ns) {
@@ -415,7 +429,9 @@ bool Calibrator::update(const ImuSample& s) {
     if (s.has_temp && est_.updates == 0 && prior_.valid && prior_.has_temp_model) apply_temperature_prior(s.temp_c);
     const StillDecision d = detector_.update(s);
     last_decision_ = d;
-    if (allan_.add(s.gyro_rad_s, d.still) && !b_told_ && opt_.learn_bias_instability) learn_bias_instability();
+    if (allan_.add(s.gyro_rad_s, d.still) &&
+        ((!b_told_ && opt_.learn_bias_instability) || (!k_told_ && opt_.learn_rate_random_walk)))
+        learn_noise_terms();
     est_.still = d.still;
     if (!have_time_) {
         t_update_ns_ = s.t_ns;

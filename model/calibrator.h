@@ -54,14 +54,20 @@ struct CalibratorOptions {
     // its square is known to within this share.
     bool learn_bias_instability = true;
     double learned_bias_instability_max_error = 0.5;  // 1-sigma of (0.664 B)^2, relative (-)
-    double transient_sigmas = 2.0;                    // 1-sigma prior of the power-on transient's amplitude, in sigmas
-                                                      // of a 1 s mean (-); 0 = not modelled
-    double transient_tau_s = 0.5;                     // the transient's settling time constant (s); longer than the
-                                                      // typical 0.3 s, as a too-short one costs more than a too-long
-    double transient_assumed_boots = 1.0;             // the weight of transient_sigmas against a device's own boots'
-                                                      // transients, in boots that measured it fully (-)
-    double transient_floor_fraction = 0.01;           // however quiet its boots, the variance assumed stays above this
-                                                      // share of the assumed one (-)
+    // Not told K, likewise from the same fit: a device whose bias walks is
+    // otherwise served a sigma that a minute of walk leaves behind. One axis
+    // of the real x_stat_6 walks at K 6.2e-5 rad/s/sqrt(s), ten times the
+    // other DOTs' (tests/sim "[sigma]").
+    bool learn_rate_random_walk = true;
+    double learned_rrw_max_error = 0.5;      // 1-sigma of K^2, relative (-)
+    double transient_sigmas = 2.0;           // 1-sigma prior of the power-on transient's amplitude, in sigmas
+                                             // of a 1 s mean (-); 0 = not modelled
+    double transient_tau_s = 0.5;            // the transient's settling time constant (s); longer than the
+                                             // typical 0.3 s, as a too-short one costs more than a too-long
+    double transient_assumed_boots = 1.0;    // the weight of transient_sigmas against a device's own boots'
+                                             // transients, in boots that measured it fully (-)
+    double transient_floor_fraction = 0.01;  // however quiet its boots, the variance assumed stays above this
+                                             // share of the assumed one (-)
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -131,6 +137,9 @@ public:
     // B in use (rad/s): told, learned from the still data, or 0 (the assumed floor).
     double bias_instability_rad_s() const { return opt_.bias_instability_rad_s; }
     bool bias_instability_learned() const { return b_learned_; }
+    // K in use (rad/s/sqrt(s)): told, learned from the still data, or 0.
+    double rrw_rad_s_sqrt_s() const { return opt_.rrw_rad_s_sqrt_s; }
+    bool rrw_learned() const { return k_learned_; }
     // The Allan sums of every still stretch so far, earlier boots' included (for the state file).
     const AllanSums& allan_sums() const { return allan_.sums(); }
     // The power-on transient's prior sigma at the noise in use (rad/s): what
@@ -165,7 +174,7 @@ private:
     // temperature extrapolated far, a prior or fusion gone wrong) is counted
     // in `rejected` and the last plausible estimate stands.
     void keep_plausible(int64_t t_ns);
-    void learn_bias_instability();
+    void learn_noise_terms();  // B and K from the Allan fit, those not told
     // The estimate served at t_ns: the bias state plus what is left of the
     // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
@@ -186,7 +195,7 @@ private:
     double rate_hz_;
     double q_;  // process noise density (rad/s/sqrt(s))
     StillAllanMeter allan_;
-    bool b_told_ = false, b_learned_ = false;
+    bool b_told_ = false, b_learned_ = false, k_told_ = false, k_learned_ = false;
     StationarityDetector detector_;
     BiasPrior prior_;
     Vec3 bias_ = Vec3::Zero();  // the settled bias state; the served one adds the transient (rad/s)

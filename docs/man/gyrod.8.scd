@@ -122,7 +122,9 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	file keeps the sums), and assumes 3e-5 until it is known to within 50 %.
 
 *--rrw* _K_
-	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown).
+	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown). Unknown,
+	gyrod learns it from the same still data as B, once its square is known to
+	within 50 %, and takes 0 until then.
 
 *--repeatability* _RAD/S_
 	The turn-on bias spread assumed for a device's second boot, where one

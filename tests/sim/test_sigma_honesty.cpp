@@ -12,15 +12,61 @@ using namespace gyrod;
 
 namespace {
 // A 100 Hz device of white noise N and flicker B alone (rad/s/sqrt(Hz), rad/s).
-SimConfig flicker_device(uint64_t seed, int boot, double n, double b) {
+SimConfig flicker_device(uint64_t seed, int boot, double n, double b, double k = 0) {
     SimConfig c;
     c.seed = seed;
     c.boot = uint32_t(boot);
     c.rate_hz = 100;
     c.error.arw_rad_s_sqrt_hz = n;
     c.error.bias_instability_rad_s = b;
-    c.error.rrw_rad_s_sqrt_s = 0;
+    c.error.rrw_rad_s_sqrt_s = k;
     return c;
+}
+
+constexpr double kBootTimes[] = {10, 30, 60, 120, 300};  // when four_boots scores (s)
+
+struct FourBoots {
+    double within1[2][5] = {}, within3[2][5] = {};  // [first, fourth boot][time]: share of axis errors
+    int b_learned = 0, k_learned = 0;               // devices that had learned B, K by the fourth boot
+};
+
+// Four boots of five still minutes of an Xsens-like device (N 1.3e-4, B
+// 6.7e-5, K k), devices of seeds seed_base + d, each boot's Calibrator
+// starting from the Allan sums the boots before left (as the state file
+// carries them); the first and the fourth scored at kBootTimes.
+FourBoots four_boots(uint64_t seed_base, int devices, double k, const CalibratorOptions& o) {
+    FourBoots out;
+    for (int d = 0; d < devices; ++d) {
+        AllanSums carried;
+        for (int boot = 0; boot < 4; ++boot) {
+            const SimConfig c = flicker_device(seed_base + uint64_t(d), boot, 1.3e-4, 6.7e-5, k);
+            GyroSimulator sim(c);
+            BiasPrior prior;
+            prior.allan = carried;
+            Calibrator cal(o, c.rate_hz, prior);
+            ImuSample s;
+            SimTruth t;
+            const int scored = boot == 0 ? 0 : boot == 3 ? 1 : -1;
+            for (int i = 0, j = 0; j < 5; ++i) {
+                sim.next(s, t);
+                cal.update(s);
+                if (double(i) / c.rate_hz < kBootTimes[j]) continue;
+                const BiasEstimate& e = cal.estimate();
+                for (int a = 0; a < 3 && scored >= 0; ++a) {
+                    const double err = std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]);
+                    out.within1[scored][j] += err <= e.sigma_rad_s[a] ? 1.0 / (3 * devices) : 0;
+                    out.within3[scored][j] += err <= 3 * e.sigma_rad_s[a] ? 1.0 / (3 * devices) : 0;
+                }
+                ++j;
+            }
+            if (boot == 3) {
+                out.b_learned += cal.bias_instability_learned() ? 1 : 0;
+                out.k_learned += cal.rrw_learned() ? 1 : 0;
+            }
+            carried = cal.allan_sums();
+        }
+    }
+    return out;
 }
 }  // namespace
 
@@ -69,62 +115,60 @@ TEST_CASE("over five minutes of refining the sigma served keeps covering the fli
 
 TEST_CASE("a bias instability learned from the device's own still data keeps the sigma honest", "[sim][sigma]") {
     // A device like the Xsens DOT (N 1.3e-4 rad/s/sqrt(Hz), B 6.7e-5 rad/s),
-    // B not told: the assumed 3e-5 is too small from about 10 s on. Four boots
-    // of five still minutes, each starting from the Allan sums the ones before
-    // left (as the state file carries them), scored on the first and the last.
-    const double ts[] = {10, 30, 60, 120, 300};
+    // B not told: the assumed 3e-5 is too small from about 10 s on. Scored on
+    // the first and the fourth of four boots.
     const bool judged = test::judges_sweep();
     const int devices = test::sweep_size(40);
     for (bool learn : {false, true}) {
-        double within1[2][5] = {}, within3[2][5] = {};
-        int learned_at_last = 0;
-        for (int d = 0; d < devices; ++d) {
-            AllanSums carried;
-            for (int boot = 0; boot < 4; ++boot) {
-                const SimConfig c = flicker_device(4500 + uint64_t(d), boot, 1.3e-4, 6.7e-5);
-                GyroSimulator sim(c);
-                CalibratorOptions o;
-                o.learn_bias_instability = learn;
-                BiasPrior prior;
-                prior.allan = carried;
-                Calibrator cal(o, c.rate_hz, prior);
-                ImuSample s;
-                SimTruth t;
-                const int scored = boot == 0 ? 0 : boot == 3 ? 1 : -1;
-                for (int i = 0, k = 0; k < 5; ++i) {
-                    sim.next(s, t);
-                    cal.update(s);
-                    if (double(i) / c.rate_hz < ts[k]) continue;
-                    const BiasEstimate& e = cal.estimate();
-                    for (int a = 0; a < 3 && scored >= 0; ++a) {
-                        const double err = std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]);
-                        within1[scored][k] += err <= e.sigma_rad_s[a] ? 1 : 0;
-                        within3[scored][k] += err <= 3 * e.sigma_rad_s[a] ? 1 : 0;
-                    }
-                    ++k;
-                }
-                if (boot == 3) learned_at_last += cal.bias_instability_learned() ? 1 : 0;
-                carried = cal.allan_sums();
-            }
-        }
-        const double n = 3.0 * devices;
+        CalibratorOptions o;
+        o.learn_bias_instability = learn;
+        const FourBoots r = four_boots(4500, devices, 0, o);
         for (int b = 0; b < 2; ++b) {
             std::printf("B 6.7e-5 not told, %s, boot %d:", learn ? "learned" : "assumed 3e-5", b == 0 ? 1 : 4);
             for (int k = 0; k < 5; ++k)
-                std::printf("  %3.0f s: %.2f / %.2f", ts[k], within1[b][k] / n, within3[b][k] / n);
+                std::printf("  %3.0f s: %.2f / %.2f", kBootTimes[k], r.within1[b][k], r.within3[b][k]);
             std::printf("  (within 1 / 3 sigma)\n");
         }
-        if (learn) std::printf("B learned by boot 4 on %d of %d devices\n", learned_at_last, devices);
+        if (learn) std::printf("B learned by boot 4 on %d of %d devices\n", r.b_learned, devices);
         if (!judged) continue;
         for (int k = 2; k < 5; ++k) {
-            INFO((learn ? "learned" : "assumed") << ", boot 4, at " << ts[k] << " s");
+            INFO((learn ? "learned" : "assumed") << ", boot 4, at " << kBootTimes[k] << " s");
             if (learn) {
-                CHECK(within1[1][k] / n >= 0.58);
-                CHECK(within3[1][k] / n >= 0.97);
+                CHECK(r.within1[1][k] >= 0.58);
+                CHECK(r.within3[1][k] >= 0.97);
             } else {
-                CHECK(within1[1][k] / n < 0.58);  // the case is one where the assumed B is too small
+                CHECK(r.within1[1][k] < 0.58);  // the case is one where the assumed B is too small
             }
         }
-        if (learn) CHECK(learned_at_last == devices);
+        if (learn) CHECK(r.b_learned == devices);
+    }
+}
+
+TEST_CASE("a rate random walk learned from the device's own still data keeps the sigma honest", "[sim][sigma]") {
+    // An Xsens-like device whose bias also walks, K 6e-5 rad/s/sqrt(s) (one
+    // axis of x_stat_6 has 6.2e-5), neither B nor K told: with K left at 0 a
+    // minute of walk leaves the sigma behind. Scored on the fourth boot.
+    const bool judged = test::judges_sweep();
+    const int devices = test::sweep_size(40);
+    for (bool learn : {false, true}) {
+        CalibratorOptions o;
+        o.learn_rate_random_walk = learn;
+        const FourBoots r = four_boots(4600, devices, 6e-5, o);
+        std::printf("K 6e-5 not told, %s, boot 4:", learn ? "learned" : "left at 0");
+        for (int k = 0; k < 5; ++k)
+            std::printf("  %3.0f s: %.2f / %.2f", kBootTimes[k], r.within1[1][k], r.within3[1][k]);
+        std::printf("  (within 1 / 3 sigma); K learned on %d of %d devices\n", r.k_learned, devices);
+        if (!judged) continue;
+        for (int k = 1; k < 5; ++k) {
+            INFO((learn ? "learned" : "left at 0") << ", boot 4, at " << kBootTimes[k] << " s");
+            if (learn) {  // measured 0.69-0.79 and 0.97-0.98 from 30 s on
+                CHECK(r.within1[1][k] >= 0.6);
+                CHECK(r.within1[1][k] <= 0.9);
+                CHECK(r.within3[1][k] >= 0.96);
+            } else {
+                CHECK(r.within1[1][k] < 0.5);  // the case is one where K matters: 0.24-0.46
+            }
+        }
+        if (learn) CHECK(r.k_learned >= devices * 9 / 10);  // 39 of 40
     }
 }

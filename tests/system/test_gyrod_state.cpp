@@ -200,27 +200,54 @@ TEST_CASE("gyroctl state: export, forget, and an import that is served at once a
     CHECK(back["history"][0] == exported["history"][0]);
 }
 
-TEST_CASE("a device's bias instability is learned from its still data and kept for its next boots", "[system][state]") {
-    // A recording (file: tells gyrod no noise terms) of a device like the
-    // Xsens DOT: N 1.3e-4 rad/s/sqrt(Hz), B 6.7e-5 rad/s, 400 s still.
-    test::TempDir dir;
+namespace {
+// 400 s of a still device at 100 Hz from gyro-sim --sim SPEC, as dir/rec.csv
+// (file: tells gyrod no noise terms).
+void record_still_device(const test::TempDir& dir, const std::string& seed, const std::string& spec) {
     REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "400", "--rate", "100", "--seed",
-                            "7", "--sim", "noise=1.3e-4,bi=6.7e-5,rrw=0", "-o", dir / "rec.csv"},
+                            seed, "--sim", spec, "-o", dir / "rec.csv"},
                            dir / "sim.log") == 0);
-    const auto replay_status = [&] {
-        auto p = test::start_gyrod(dir, "file:" + dir / "rec.csv" + ",speed=0");
-        auto c = test::connect_gyrod(dir);
-        nlohmann::json dev;
-        for (int i = 0; i < 600; ++i) {
-            dev = test::status_json(c)["devices"][0];
-            if (dev["state"] == "ended") break;
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        }
-        INFO(dev.dump());
-        REQUIRE(dev["state"] == "ended");
-        REQUIRE(p->stop() == 0);
-        return dev;
-    };
+}
+
+// gyrod replaying dir/rec.csv to its end, one boot: its device's STATUS then.
+nlohmann::json replay_to_end(const test::TempDir& dir, const std::vector<std::string>& extra = {}) {
+    auto p = test::start_gyrod(dir, "file:" + dir / "rec.csv" + ",speed=0", extra);
+    auto c = test::connect_gyrod(dir);
+    nlohmann::json dev;
+    for (int i = 0; i < 600; ++i) {
+        dev = test::status_json(c)["devices"][0];
+        if (dev["state"] == "ended") break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    INFO(dev.dump());
+    REQUIRE(dev["state"] == "ended");
+    REQUIRE(p->stop() == 0);
+    return dev;
+}
+}  // namespace
+
+// A device whose bias walks, as one axis of x_stat_6 does (K 6.2e-5 there,
+// ten times the other DOTs'): not told K, gyrod learns it as it learns B,
+// and says so in STATUS; told K, it keeps it.
+TEST_CASE("a device's rate random walk is learned from its still data and kept for its next boots", "[system][state]") {
+    test::TempDir dir;
+    record_still_device(dir, "8", "noise=1.3e-4,bi=6.7e-5,rrw=6e-5");
+    const nlohmann::json first = replay_to_end(dir);
+    const nlohmann::json second = replay_to_end(dir);
+    INFO("first boot " << first.dump() << "\nsecond boot " << second.dump());
+    CHECK(second["rrw_from"] == "learned");
+    CHECK(second["rrw_rad_s_sqrt_s"].get<double>() == Approx(6e-5).epsilon(0.5));
+    const nlohmann::json told = replay_to_end(dir, {"--rrw", "2e-5"});
+    INFO("told " << told.dump());
+    CHECK(told["rrw_from"] == "told");
+    CHECK(told["rrw_rad_s_sqrt_s"].get<double>() == Approx(2e-5));
+}
+
+TEST_CASE("a device's bias instability is learned from its still data and kept for its next boots", "[system][state]") {
+    // A device like the Xsens DOT: N 1.3e-4 rad/s/sqrt(Hz), B 6.7e-5 rad/s.
+    test::TempDir dir;
+    record_still_device(dir, "7", "noise=1.3e-4,bi=6.7e-5,rrw=0");
+    const auto replay_status = [&] { return replay_to_end(dir); };
     const auto state_file = [&] {
         for (const auto& e : std::filesystem::directory_iterator(dir / "state"))
             if (e.path().extension() == ".state") return nlohmann::json::parse(test::read_file(e.path()));

@@ -9,13 +9,13 @@
 using namespace gyrod;
 
 namespace {
-StillAllanMeter still_minutes(double arw, double b, double minutes, uint64_t seed) {
+StillAllanMeter still_minutes(double arw, double b, double minutes, uint64_t seed, double k = 0) {
     SimConfig c;
     c.seed = seed;
     c.rate_hz = 100;
     c.error.arw_rad_s_sqrt_hz = arw;
     c.error.bias_instability_rad_s = b;
-    c.error.rrw_rad_s_sqrt_s = 0;
+    c.error.rrw_rad_s_sqrt_s = k;
     GyroSimulator sim(c);
     StillAllanMeter m(c.rate_hz);
     ImuSample s;
@@ -43,6 +43,18 @@ TEST_CASE("where white noise hides B, ten minutes tell nothing and the assumed B
         INFO("seed " << seed << ": B " << f.bias_instability_rad_s << ", relative error " << f.relative_error);
         CHECK_FALSE(f.valid);
     }
+}
+
+TEST_CASE("ten still minutes of a bias that walks tell its K within 40 %, and without a walk no K", "[allan]") {
+    for (uint64_t seed : {77u, 78u, 79u, 80u, 81u}) {
+        const AllanFit f = still_minutes(1.3e-4, 6.7e-5, 10, seed, 6e-5).fit();
+        INFO("seed " << seed << ": K " << f.rrw_rad_s_sqrt_s << ", relative error " << f.rrw_relative_error);
+        CHECK(f.rrw_valid);
+        CHECK(f.rrw_rad_s_sqrt_s == Approx(6e-5).epsilon(0.4));
+    }
+    int spurious = 0;
+    for (uint64_t seed : {77u, 78u, 79u, 80u, 81u}) spurious += still_minutes(1.3e-4, 6.7e-5, 10, seed).fit().rrw_valid;
+    CHECK(spurious <= 1);
 }
 
 TEST_CASE("a moving sample ends the stretch: no Allan term spans a motion", "[allan]") {
