@@ -157,13 +157,15 @@ TEST_CASE("state writer: a failed write is retried until the directory is back, 
     StateWriter writer(store, 0.05);
     DeviceState s = example();
     writer.submit(s);
-    for (int i = 0; i < 200 && writer.failing() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    // Waits bounded at 20 s: the writer retries every 50 ms, but a loaded
+    // machine under qemu-user may take its time.
+    for (int i = 0; i < 4000 && writer.failing() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     CHECK(writer.failing() == 1);
     CHECK(store.write_errors() >= 1);
     s.still_s = 99;
     writer.submit(s);  // supersedes the failed one
     std::filesystem::remove(state_dir);
-    for (int i = 0; i < 400 && writer.failing() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    for (int i = 0; i < 4000 && writer.failing() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
     writer.flush();
     CHECK(writer.failing() == 0);
     auto r = store.load(s.device_id);
