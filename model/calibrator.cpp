@@ -194,22 +194,17 @@ void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
 // B and K from the still data so far, each once it is known well enough: the
 // sigma floor and the process noise follow them from now on.
 void Calibrator::learn_noise_terms() {
-    const bool learn_b = !b_told_ && opt_.learn_bias_instability;
-    const bool learn_k = !k_told_ && opt_.learn_rate_random_walk;
-    if (learn_b) {
-        const AllanFit f = allan_.fit(opt_.learned_bias_instability_max_error);
-        if (f.valid && f.bias_instability_rad_s > 0 && f.bias_instability_rad_s <= opt_.max_abs_bias_rad_s) {
-            opt_.bias_instability_rad_s = f.bias_instability_rad_s;
-            b_learned_ = true;
-        }
+    const AllanFit f = allan_.fit(opt_.learned_bias_instability_max_error);
+    if (!b_told_ && opt_.learn_bias_instability && f.valid && f.bias_instability_rad_s > 0 &&
+        f.bias_instability_rad_s <= opt_.max_abs_bias_rad_s) {
+        opt_.bias_instability_rad_s = f.bias_instability_rad_s;
+        b_learned_ = true;
     }
-    if (learn_k) {
-        const AllanFit f = allan_.fit(opt_.learned_rrw_max_error);
-        // A fit that drops K, or cannot pin it, leaves it as it was.
-        if (f.rrw_valid && f.rrw_rad_s_sqrt_s > 0 && f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
-            opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
-            k_learned_ = true;
-        }
+    // A fit that drops K, or cannot pin it, leaves it as it was.
+    if (!k_told_ && opt_.learn_rate_random_walk && f.rrw_rad_s_sqrt_s > 0 &&
+        f.rrw_relative_error <= opt_.learned_rrw_max_error && f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
+        opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
+        k_learned_ = true;
     }
     q_ = opt_.process_noise_rad_s_sqrt_s();
 }
