@@ -262,11 +262,16 @@ void Daemon::attach_calibration(Device& d) {
     const uint64_t ticket = ++state_load_tickets_;
     d.begin_state_load(ticket, std::clamp(size_t(rate * opt_.state.load_hold_s), size_t(64), size_t(1) << 16),
                        monotonic_ns());
+    request_state_load(d, ticket);
+}
+
+// The device's state file, read on the writer's thread; the result comes to state_loaded.
+void Daemon::request_state_load(Device& d, uint64_t ticket) {
     writer_->post([this, index = d.index, ticket, id = d.id, legacy = d.source->legacy_ids()] {
         auto lr = std::make_shared<LoadResult>(store_.load(id));
         // State files kept under an id an earlier gyrod gave this device move to its id now.
         for (const std::string& old : legacy) {
-            if (lr->state || lr->corrupt) break;
+            if (lr->state || lr->corrupt || lr->unreadable) break;
             if (LoadResult m = store_.migrate(old, id); m.state || !m.message.empty()) *lr = std::move(m);
         }
         loop_.post([this, index, ticket, lr] { state_loaded(index, ticket, std::move(*lr)); });
@@ -277,6 +282,18 @@ void Daemon::state_loaded(int index, uint64_t ticket, LoadResult lr) {
     auto it = std::find_if(devices_.begin(), devices_.end(), [index](const auto& d) { return d->index == index; });
     if (it == devices_.end() || !(*it)->end_state_load(ticket)) return;  // removed or restarted meanwhile
     Device& d = **it;
+    if (lr.unreadable) {
+        // Calibrating without it beats waiting, but a write would replace the
+        // history it holds: the read stays pending (no writes) and is tried again.
+        const double retry_s = opt_.state.write_retry_interval_s;
+        d.log.error(
+            "%s; calibrating without the stored prior, the state file is not written over, read again in %.0f s",
+            lr.message.c_str(), retry_s);
+        d.state_load_ticket = ++state_load_tickets_;
+        d.state_reread_ns = monotonic_ns() + int64_t(retry_s * 1e9);
+        if (!d.cal) start_calibrating(d, std::nullopt);
+        return;
+    }
     if (lr.corrupt)
         d.log.error("%s; starting without a prior", lr.message.c_str());
     else
@@ -464,6 +481,10 @@ void Daemon::on_tick() {
             d.log.warn("the state file is not read after %.1f s; calibrating without the stored prior for now",
                        opt_.state.load_hold_s);
             start_calibrating(d, std::nullopt);
+        }
+        if (d.state_reread_ns != 0 && now >= d.state_reread_ns && d.state_loading() && d.source) {
+            d.state_reread_ns = 0;
+            request_state_load(d, d.state_load_ticket);
         }
         check_liveness(d, now);
         if (d.record)

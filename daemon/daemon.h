@@ -61,6 +61,7 @@ private:
     void start_device(Device& d, int64_t now_ns);
     void watch_source(Device& d);  // its fd into the loop: at a start, and when a paused hold ends
     void attach_calibration(Device& d);
+    void request_state_load(Device& d, uint64_t ticket);
     void state_loaded(int index, uint64_t ticket, LoadResult loaded);
     void start_calibrating(Device& d, std::optional<DeviceState> stored_state);
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);

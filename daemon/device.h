@@ -108,6 +108,7 @@ struct Device {
 
     int64_t calibrated_at_ns = 0;           // when a calibration last finished this boot (CLOCK_MONOTONIC), 0 none
     bool state_op_pending = false;          // a forget or import is under way: no writes meanwhile
+    int64_t state_reread_ns = 0;            // an unreadable state file is read again from then (0: none due)
     CalState last_state = CalState::Prior;  // for logging state changes
     LogRateLimit motion_log{10.0};          // moving <-> tracking changes at info: one line per 10 s
     uint64_t rejected_logged = 0;

@@ -320,7 +320,8 @@ LoadResult StateStore::load(const std::string& device_id) const {
     const std::string path = path_for(device_id);
     auto text = read_file(path, kMaxStateFileBytes, "state file");
     if (!text.ok()) {
-        r.message = text.error().code == ENOENT ? "no stored state (new device)" : text.error().message;
+        r.unreadable = text.error().code != ENOENT;
+        r.message = r.unreadable ? text.error().message : "no stored state (new device)";
         return r;
     }
     auto parsed = parse_state(*text);

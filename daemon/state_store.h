@@ -42,7 +42,10 @@ struct DeviceState {
 struct LoadResult {
     std::optional<DeviceState> state;  // empty: new device, or the file was bad
     bool corrupt = false;              // the file was moved aside
-    std::string message;               // what happened, for the log
+    // The file is there but could not be read (EIO, EMFILE, ...): it must
+    // not be written over until a later read gets it.
+    bool unreadable = false;
+    std::string message;  // what happened, for the log
 };
 
 // The state file's name for a device id: one name per id, whatever its bytes

@@ -4,7 +4,9 @@
 // $GYROD_SLOW_OPEN_TIMES such opens, when that is set. The system tests
 // use it to show that gyrod's event loop never waits on a file. And
 // listen() first sleeps $GYROD_SLOW_LISTEN_S seconds, which holds open the
-// moment between a socket's bind and its listen.
+// moment between a socket's bind and its listen. And an open() of a path that
+// contains $GYROD_FAIL_OPEN_MATCH fails with errno $GYROD_FAIL_OPEN_ERRNO, the
+// first $GYROD_FAIL_OPEN_TIMES times (a failing disk, out of descriptors).
 // Both open and open64 are defined here, so the header must not make one the other.
 #undef _FILE_OFFSET_BITS
 #include <dlfcn.h>
@@ -12,6 +14,7 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdarg>
 #include <cstdlib>
 #include <cstring>
@@ -34,6 +37,18 @@ void maybe_wait(const char* path) {
     sleep_s(atof(seconds));
 }
 
+// True (errno set) when this open is to fail.
+bool fails(const char* path) {
+    const char* match = getenv("GYROD_FAIL_OPEN_MATCH");
+    const char* code = getenv("GYROD_FAIL_OPEN_ERRNO");
+    if (!path || !match || !*match || !code || !strstr(path, match)) return false;
+    static std::atomic<long> failed{0};
+    const char* times = getenv("GYROD_FAIL_OPEN_TIMES");
+    if (times && failed.fetch_add(1) >= atol(times)) return false;
+    errno = atoi(code);
+    return true;
+}
+
 mode_t mode_of(int flags, va_list ap) { return (flags & (O_CREAT | O_TMPFILE)) ? va_arg(ap, mode_t) : 0; }
 
 template <class F>
@@ -50,6 +65,7 @@ int open(const char* path, int flags, ...) {
     const mode_t mode = mode_of(flags, ap);
     va_end(ap);
     maybe_wait(path);
+    if (fails(path)) return -1;
     return real<int (*)(const char*, int, ...)>("open")(path, flags, mode);
 }
 
@@ -59,6 +75,7 @@ int open64(const char* path, int flags, ...) {
     const mode_t mode = mode_of(flags, ap);
     va_end(ap);
     maybe_wait(path);
+    if (fails(path)) return -1;
     return real<int (*)(const char*, int, ...)>("open64")(path, flags, mode);
 }
 
@@ -68,6 +85,7 @@ int openat(int dir, const char* path, int flags, ...) {
     const mode_t mode = mode_of(flags, ap);
     va_end(ap);
     maybe_wait(path);
+    if (fails(path)) return -1;
     return real<int (*)(int, const char*, int, ...)>("openat")(dir, path, flags, mode);
 }
 

@@ -639,6 +639,52 @@ TEST_CASE("hostile2: a state file on a frozen filesystem at the first sample sta
     CHECK(hostile_test::boots_stored(dir, id) == 3);
 }
 
+// A stored state that cannot be read (EIO from a failing card, EMFILE) was
+// taken for a new device, and the first write replaced its history: a lost
+// calibration. Now the file is not written over until a later read gets it.
+TEST_CASE("hostile2: a state file that cannot be read is not written over, and is read again", "[system][hostile]") {
+    if (test::sanitized()) test::skip("the open shim cannot be preloaded before the sanitizer runtime");
+    test::TempDir dir;
+    const std::string id = "sim-eio-s9";
+    write_text(dir / "gyrod.conf", "source = sim:device=eio,seed=9,scenario=boot-still\nstate-retry-interval = 1\n");
+    const auto start = [&](const std::string& log, int failures) {
+        return std::make_unique<test::Process>(
+            std::vector<std::string>{"/usr/bin/env", std::string("LD_PRELOAD=") + GYROD_SLOW_OPEN,
+                                     "GYROD_FAIL_OPEN_MATCH=" + id + ".state", "GYROD_FAIL_OPEN_ERRNO=5",
+                                     "GYROD_FAIL_OPEN_TIMES=" + std::to_string(failures), test::gyrod_bin(), "--config",
+                                     dir / "gyrod.conf", "--socket", dir / "s", "--state-dir", dir / "state"},
+            dir / log);
+    };
+    for (int boot = 1; boot <= 2; ++boot) {  // a history of two boots
+        auto gyrod = start("log" + std::to_string(boot), 0);
+        auto c = test::connect_gyrod(dir);
+        test::watch_until_calibrated(c);
+        REQUIRE(gyrod->stop() == 0);
+    }
+    REQUIRE(hostile_test::boots_stored(dir, id) == 2);
+    {  // Boot 3: the first two reads fail with EIO; calibration goes on without the prior.
+        auto gyrod = start("log3", 2);
+        auto c = test::connect_gyrod(dir);
+        test::watch_until_calibrated(c);
+        std::this_thread::sleep_for(std::chrono::seconds(4));  // the retries, 1 s apart, get it
+        REQUIRE(gyrod->stop() == 0);
+        const std::string log = test::read_file(dir / "log3");
+        INFO(log.substr(0, 4000));
+        CHECK(log.find("Input/output error") != std::string::npos);
+        CHECK(log.find("the state file is not written over") != std::string::npos);
+        CHECK(log.find("its history is kept") != std::string::npos);
+    }
+    CHECK(hostile_test::boots_stored(dir, id) == 3);
+    {  // Boot 4: every read fails until gyrod stops: nothing is written over.
+        auto gyrod = start("log4", 1000);
+        auto c = test::connect_gyrod(dir);
+        test::watch_until_calibrated(c);
+        std::this_thread::sleep_for(std::chrono::seconds(2));
+        REQUIRE(gyrod->stop() == 0);
+    }
+    CHECK(hostile_test::boots_stored(dir, id) == 3);
+}
+
 TEST_CASE("hostile2: out of file descriptors, accept neither spins nor floods the log", "[system][hostile]") {
     if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
     test::TempDir dir;
@@ -655,6 +701,10 @@ TEST_CASE("hostile2: out of file descriptors, accept neither spins nor floods th
     std::this_thread::sleep_for(std::chrono::seconds(3));
     const double cpu = cpu_seconds(gyrod.pid()) - cpu_before;
     const size_t lines = count_lines(test::read_file(dir / "log")) - lines_before;
+    // Once seen failing at the next line under ASan on a loaded machine (the
+    // asker's send refused): what gyrod said, and whether it still ran.
+    INFO(test::read_file(dir / "log"));
+    REQUIRE(gyrod.running());
     test::status_json(asker);
     for (int fd : held) ::close(fd);
     std::fprintf(stderr, "EMFILE: gyrod used %.2f s of CPU in 3 s and wrote %zu log lines\n", cpu, lines);
