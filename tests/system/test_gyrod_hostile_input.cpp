@@ -687,6 +687,15 @@ TEST_CASE("hostile2: a state file that cannot be read is not written over, and i
 
 TEST_CASE("hostile2: out of file descriptors, accept neither spins nor floods the log", "[system][hostile]") {
     if (::access("/usr/bin/prlimit", X_OK) != 0) test::skip("no /usr/bin/prlimit (util-linux)");
+    // Not under the sanitizers: UBSan's vptr check reads type info only once
+    // pipe() has shown it readable (sanitizer_common's
+    // IsAccessibleMemoryRange), and out of descriptors that fails. UBSan then
+    // reports a false "invalid vptr" and stops gyrod. That was seen twice in
+    // CI, at the state load's make_shared, and reproduced with
+    // `prlimit --nofile=12` on the ASan gyrod. A suppression file cannot help:
+    // reading it needs a descriptor too. The release tier runs this test.
+    if (test::sanitized())
+        test::skip("UBSan's vptr check needs pipe(), which fails out of descriptors (a false invalid vptr)");
     test::TempDir dir;
     test::Process gyrod({"/usr/bin/prlimit", "--nofile=48", "--", test::gyrod_bin(), "--socket", dir / "s",
                          "--state-dir", dir / "state", "--source", "sim:seed=8", "--max-clients", "200"},
