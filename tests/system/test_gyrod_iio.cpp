@@ -84,7 +84,8 @@ std::vector<client::Rate> calibrated_rates(client::Connection& c, size_t n) {
     REQUIRE(c.send(R"({"cmd":"watch"})").ok());
     std::vector<client::Rate> out;
     const auto t0 = Clock::now();
-    while (out.size() < n && Clock::now() - t0 < std::chrono::seconds(20)) {
+    // 60 s at most, left as soon as they came: the emulated board once took more than 20.
+    while (out.size() < n && Clock::now() - t0 < std::chrono::seconds(60)) {
         auto line = c.read_line(1000);
         REQUIRE(line.ok());
         if (!*line) continue;
