@@ -107,7 +107,7 @@ for name, reason in skipped:
     print("    skipped: %s: %s" % (name, reason))
 for name, out in failed:
     print("    FAILED: %s; its output, last lines:" % name)
-    for line in out.splitlines()[-40:]:
+    for line in out.splitlines()[-120:]:
         print("      " + line)
 sys.exit(1 if failed or not passed else 0)
 PY

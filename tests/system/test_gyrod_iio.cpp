@@ -265,10 +265,19 @@ TEST_CASE("IIO: a 3 s stall and a remove-and-return keep every client connected,
                      << truth[i]);
         CHECK(std::abs(after.back().bias[i] - truth[i]) < 4 * after.back().bias_sigma[i] + 3e-4);
     }
-    const std::string log = g.log();
-    CHECK(log.find("device removed") != std::string::npos);
-    CHECK(log.find("device is back") != std::string::npos);
-    CHECK(log.find("device reopened; recalibrating") != std::string::npos);
+    // The log is written by another process: on a slow (emulated) board give
+    // it time, and show it whole if a line never comes.
+    const std::vector<std::string> expected = {"device removed", "device is back", "device reopened; recalibrating"};
+    std::string log = g.log();
+    auto has_all = [&] {
+        for (const std::string& e : expected)
+            if (log.find(e) == std::string::npos) return false;
+        return true;
+    };
+    for (auto t0 = Clock::now(); !has_all() && Clock::now() - t0 < std::chrono::seconds(10); log = g.log())
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    INFO("gyro-fake-iio and gyrod log (" << log.size() << " bytes):\n" << log);
+    CHECK(has_all());
     CHECK(std::filesystem::exists(g.dir / "state/iio-fake-gyro.state"));
 }
 
