@@ -113,7 +113,6 @@ AllanFit StillAllanMeter::fit(double max_relative_error) const {
         if (with_k && c[2] > 0) {
             out.rrw_rad_s_sqrt_s = std::sqrt(3.0 * c[2]);
             out.rrw_relative_error = std::sqrt(std::max(0.0, cov(2, 2))) / c[2];
-            out.rrw_valid = out.rrw_relative_error <= max_relative_error;
         }
         return out;
     }

@@ -29,11 +29,13 @@ struct AllanFit {
     bool valid = false;                 // enough still data for B to mean something
     double bias_instability_rad_s = 0;  // B (rad/s)
     double relative_error = 0;          // 1-sigma of (0.664 B)^2, relative (-)
-    // The rate random walk K, when the fit holds one, and whether its square
-    // is known to within the same share (0 and false when the fit drops it).
-    bool rrw_valid = false;
+    // The rate random walk K, when the fit holds one (0 when it drops it).
     double rrw_rad_s_sqrt_s = 0;    // K (rad/s/sqrt(s))
     double rrw_relative_error = 0;  // 1-sigma of K^2, relative (-)
+    // A K, its square known to within this share.
+    bool rrw_known(double max_relative_error) const {
+        return rrw_rad_s_sqrt_s > 0 && rrw_relative_error <= max_relative_error;
+    }
 };
 
 class StillAllanMeter {
@@ -46,8 +48,8 @@ public:
     bool add(const Vec3& gyro_rad_s, bool still);
     const AllanSums& sums() const { return sums_; }
     // The fit of white noise, flicker and rate random walk to the sums. B is
-    // valid once its (0.664 B)^2 is known to within max_relative_error, K
-    // once its K^2 is.
+    // valid once its (0.664 B)^2 is known to within max_relative_error; how
+    // well K is known is AllanFit::rrw_known's to judge.
     AllanFit fit(double max_relative_error = 0.5) const;
 
 private:

@@ -201,8 +201,8 @@ void Calibrator::learn_noise_terms() {
         b_learned_ = true;
     }
     // A fit that drops K, or cannot pin it, leaves it as it was.
-    if (!k_told_ && opt_.learn_rate_random_walk && f.rrw_rad_s_sqrt_s > 0 &&
-        f.rrw_relative_error <= opt_.learned_rrw_max_error && f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
+    if (!k_told_ && opt_.learn_rate_random_walk && f.rrw_known(opt_.learned_rrw_max_error) &&
+        f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
         opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
         k_learned_ = true;
     }

@@ -241,9 +241,11 @@ public:
 private:
     // The windows (unit, start) at T whose Calibrator, as kalman and fused
     // run it, was still waiting for still data at the window's end; none
-    // unless one of them is scored.
+    // unless one of them is scored. What kalman serves on each is kept, so
+    // its score does not run the Calibrator again.
     void find_windows_without_still(double t) {
         without_still_.clear();
+        kalman_served_.clear();
         const auto& m = opt_.methods;
         if (std::find(m.begin(), m.end(), "kalman") == m.end() && std::find(m.begin(), m.end(), "fused") == m.end())
             return;
@@ -255,6 +257,7 @@ private:
                     const auto& g = recs_[i].gyro_rad_s;
                     const BiasEstimate e = served(std::span<const Vec3>(g.data() + s, win), recs_[i].rate_hz,
                                                   priors_[i], nullptr, calibrator_for(recs_[i], opt_));
+                    kalman_served_[{i, s}] = e;
                     if (e.state == CalState::Prior || e.state == CalState::WaitingStill) {
                         without_still_.insert({u, s});
                         break;
@@ -280,8 +283,14 @@ private:
                 for (size_t k = 0; k < unit.members.size(); ++k) {
                     const size_t i = unit.members[k];
                     const auto& g = recs_[i].gyro_rad_s;
-                    bias += unit.weights[k] * estimate(method, recs_[i], std::span<const Vec3>(g.data() + s, win),
-                                                       priors_[i], opt_, scratch_, single ? &sigma : nullptr);
+                    if (const auto kept = kalman_served_.find({i, s});
+                        method == "kalman" && kept != kalman_served_.end()) {
+                        bias += unit.weights[k] * kept->second.bias_rad_s;
+                        if (single) sigma = kept->second.sigma_rad_s;
+                    } else {
+                        bias += unit.weights[k] * estimate(method, recs_[i], std::span<const Vec3>(g.data() + s, win),
+                                                           priors_[i], opt_, scratch_, single ? &sigma : nullptr);
+                    }
                     label += unit.weights[k] * labels_[i];
                     if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
@@ -314,7 +323,8 @@ private:
     bool power_up_;
     std::vector<std::vector<Vec3>> prefix_;
     std::vector<double> grid_, grid_rmse_, scratch_;
-    std::set<std::pair<size_t, size_t>> without_still_;  // (unit, window start) at the T being filled
+    std::set<std::pair<size_t, size_t>> without_still_;                // (unit, window start) at the T being filled
+    std::map<std::pair<size_t, size_t>, BiasEstimate> kalman_served_;  // (recording, window start) at that T
 };
 }  // namespace
 

@@ -49,11 +49,12 @@ TEST_CASE("ten still minutes of a bias that walks tell its K within 40 %, and wi
     for (uint64_t seed : {77u, 78u, 79u, 80u, 81u}) {
         const AllanFit f = still_minutes(1.3e-4, 6.7e-5, 10, seed, 6e-5).fit();
         INFO("seed " << seed << ": K " << f.rrw_rad_s_sqrt_s << ", relative error " << f.rrw_relative_error);
-        CHECK(f.rrw_valid);
+        CHECK(f.rrw_known(0.5));
         CHECK(f.rrw_rad_s_sqrt_s == Approx(6e-5).epsilon(0.4));
     }
     int spurious = 0;
-    for (uint64_t seed : {77u, 78u, 79u, 80u, 81u}) spurious += still_minutes(1.3e-4, 6.7e-5, 10, seed).fit().rrw_valid;
+    for (uint64_t seed : {77u, 78u, 79u, 80u, 81u})
+        spurious += still_minutes(1.3e-4, 6.7e-5, 10, seed).fit().rrw_known(0.5);
     CHECK(spurious <= 1);
 }
 
