@@ -692,6 +692,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
                                        : d.cal->bias_instability_rad_s() > 0 ? "told"
                                                                              : "assumed";
             ds.rrw_rad_s_sqrt_s = d.cal->rrw_rad_s_sqrt_s();
+            ds.rrw_axes_rad_s_sqrt_s = d.cal->rrw_axes_rad_s_sqrt_s();
             ds.rrw_from = d.cal->rrw_learned() ? "learned" : d.cal->rrw_rad_s_sqrt_s() > 0 ? "told" : "none";
         }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());

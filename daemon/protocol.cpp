@@ -236,6 +236,7 @@ json device_status_json(const DeviceStatus& d) {
               {"bias_instability_rad_s", d.has_estimate ? json(d.bias_instability_rad_s) : json(nullptr)},
               {"bias_instability_from", d.has_estimate ? json(d.bias_instability_from) : json(nullptr)},
               {"rrw_rad_s_sqrt_s", d.has_estimate ? json(d.rrw_rad_s_sqrt_s) : json(nullptr)},
+              {"rrw_axes_rad_s_sqrt_s", d.has_estimate ? vec_json(d.rrw_axes_rad_s_sqrt_s) : json(nullptr)},
               {"rrw_from", d.has_estimate ? json(d.rrw_from) : json(nullptr)}};
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {

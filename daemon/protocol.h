@@ -128,7 +128,8 @@ struct DeviceStatus {
     double noise_density_rad_s_sqrt_hz = 0;              // the white noise gyro_sigma uses (0 = not yet known)
     double bias_instability_rad_s = 0;                   // B the sigma floor uses (rad/s)
     std::string_view bias_instability_from = "assumed";  // told, learned or assumed
-    double rrw_rad_s_sqrt_s = 0;                         // K the process noise uses (rad/s/sqrt(s))
+    double rrw_rad_s_sqrt_s = 0;                         // K the process noise uses, largest axis (rad/s/sqrt(s))
+    Vec3 rrw_axes_rad_s_sqrt_s = Vec3::Zero();           // the same per axis (rad/s/sqrt(s))
     std::string_view rrw_from = "none";                  // told, learned or none (0)
     double last_calibration_age_s = -1;  // since a calibration last finished, this boot or stored; -1 never
 };

@@ -25,14 +25,16 @@ using nlohmann::json;
 namespace {
 json vec(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-bool get_vec(const json& j, const char* key, Vec3& out) {
-    if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) return false;
+bool get_vec3(const json& v, Vec3& out) {
+    if (!v.is_array() || v.size() != 3) return false;
     for (int i = 0; i < 3; ++i) {
-        if (!j[key][size_t(i)].is_number()) return false;
-        out[i] = j[key][size_t(i)].get<double>();
+        if (!v[size_t(i)].is_number()) return false;
+        out[i] = v[size_t(i)].get<double>();
     }
     return out.allFinite();
 }
+
+bool get_vec(const json& j, const char* key, Vec3& out) { return j.contains(key) && get_vec3(j[key], out); }
 
 json body(const DeviceState& s) {
     json h = json::array();
@@ -59,13 +61,15 @@ json body(const DeviceState& s) {
            {"noise", {{"gyro_noise_density_rad_s_sqrt_hz", s.gyro_noise_density_rad_s_sqrt_hz}}}};
     if (s.has_temp) j["temp_c"] = s.temp_c;
     if (!s.allan.empty()) {
-        json tau = json::array(), sum = json::array(), terms = json::array();
+        json tau = json::array(), sum = json::array(), terms = json::array(), axes = json::array();
         for (int k = 0; k < kAllanLevels; ++k) {
             tau.push_back(double(1 << k));
             sum.push_back(s.allan.sum_rad2_s2[size_t(k)]);
             terms.push_back(s.allan.terms[size_t(k)]);
+            const Vec3& a = s.allan.axis_sum_rad2_s2[size_t(k)];
+            axes.push_back({a[0], a[1], a[2]});
         }
-        j["noise"]["allan"] = {{"tau_s", tau}, {"sum_rad2_s2", sum}, {"terms", terms}};
+        j["noise"]["allan"] = {{"tau_s", tau}, {"sum_rad2_s2", sum}, {"axis_sum_rad2_s2", axes}, {"terms", terms}};
     }
     return j;
 }
@@ -184,6 +188,15 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
                     return make_error(EINVAL, "bad allan sums in noise");
                 s.allan.sum_rad2_s2[size_t(k)] = sum.get<double>();
                 s.allan.terms[size_t(k)] = terms.get<double>();
+            }
+            // Optional: older files pooled the axes only, and each axis starts as their mean.
+            if (!a.contains("axis_sum_rad2_s2")) {
+                s.allan.axes_from_pooled();
+            } else {
+                if (!levels("axis_sum_rad2_s2")) return make_error(EINVAL, "bad allan sums in noise");
+                for (int k = 0; k < kAllanLevels; ++k)
+                    if (!get_vec3(a["axis_sum_rad2_s2"][size_t(k)], s.allan.axis_sum_rad2_s2[size_t(k)]))
+                        return make_error(EINVAL, "bad allan sums in noise");
             }
             if (!s.allan.plausible()) return make_error(EINVAL, "bad allan sums in noise");
         }

@@ -17,11 +17,18 @@ bool AllanSums::empty() const {
 }
 
 bool AllanSums::plausible() const {
-    for (int j = 0; j < kAllanLevels; ++j)
+    for (int j = 0; j < kAllanLevels; ++j) {
+        const Vec3& axes = axis_sum_rad2_s2[size_t(j)];
         if (!(std::isfinite(sum_rad2_s2[size_t(j)]) && sum_rad2_s2[size_t(j)] >= 0 && std::isfinite(terms[size_t(j)]) &&
-              terms[size_t(j)] >= 0 && (terms[size_t(j)] > 0 || sum_rad2_s2[size_t(j)] == 0)))
+              terms[size_t(j)] >= 0 && (terms[size_t(j)] > 0 || sum_rad2_s2[size_t(j)] == 0) && axes.allFinite() &&
+              axes.minCoeff() >= 0 && (terms[size_t(j)] > 0 || axes.maxCoeff() == 0)))
             return false;
+    }
     return true;
+}
+
+void AllanSums::axes_from_pooled() {
+    for (int j = 0; j < kAllanLevels; ++j) axis_sum_rad2_s2[size_t(j)] = Vec3::Constant(sum_rad2_s2[size_t(j)]);
 }
 
 StillAllanMeter::StillAllanMeter(double rate_hz, const AllanSums& history, double max_terms_per_level)
@@ -33,6 +40,7 @@ StillAllanMeter::StillAllanMeter(double rate_hz, const AllanSums& history, doubl
         double& terms = sums_.terms[size_t(j)];
         if (terms > max_terms_) {
             sums_.sum_rad2_s2[size_t(j)] *= max_terms_ / terms;
+            sums_.axis_sum_rad2_s2[size_t(j)] *= max_terms_ / terms;
             terms = max_terms_;
         }
     }
@@ -70,49 +78,75 @@ void StillAllanMeter::end_cluster() {
         const Vec3 d = (newer - older) / double(m);
         double& terms = sums_.terms[size_t(j)];
         double& sum = sums_.sum_rad2_s2[size_t(j)];
+        Vec3& axis_sum = sums_.axis_sum_rad2_s2[size_t(j)];
         if (terms >= max_terms_) {  // fade: the oldest terms count for less
             sum *= (max_terms_ - 1) / terms;
+            axis_sum *= (max_terms_ - 1) / terms;
             terms = max_terms_ - 1;
         }
         sum += 0.5 * d.squaredNorm() / 3.0;
+        axis_sum += 0.5 * d.cwiseProduct(d);
         terms += 1;
     }
 }
 
+namespace {
+struct LevelFit {
+    bool ok = false;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();  // N^2, (0.664 B)^2, K^2 / 3
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+};
+
+// Weighted least squares of avar = N^2 / tau + (0.664 B)^2 + K^2 tau / 3
+// over the levels of the pooled sums (axis < 0) or of one axis, each level
+// weighed by its variance (2 avar^2 over its independent clusters).
+LevelFit fit_levels(const AllanSums& sums, int axis, bool with_k) {
+    LevelFit f;
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    int levels = 0;
+    for (int j = 0; j < kAllanLevels; ++j) {
+        const double terms = sums.terms[size_t(j)];
+        if (terms < 1) continue;
+        const double tau = kClusterS * double(1 << j);
+        const double sum = axis < 0 ? sums.sum_rad2_s2[size_t(j)] : sums.axis_sum_rad2_s2[size_t(j)][axis];
+        const double avar = sum / terms;
+        if (!(avar > 0)) continue;
+        const double independent = std::max(1.0, terms / double(1 << j)) * (axis < 0 ? 3.0 : 1.0);
+        const double w = independent / (2.0 * avar * avar);
+        const Eigen::Vector3d basis(1.0 / tau, 1.0, with_k ? tau : 0.0);
+        A += w * basis * basis.transpose();
+        b += w * avar * basis;
+        ++levels;
+    }
+    if (levels < (with_k ? 4 : 3)) return f;
+    if (!with_k) A(2, 2) = 1;
+    f.cov = A.inverse();
+    f.c = f.cov * b;
+    f.ok = f.c.allFinite() && f.cov.allFinite();
+    return f;
+}
+}  // namespace
+
 AllanFit StillAllanMeter::fit(double max_relative_error) const {
     AllanFit out;
-    // Weighted least squares of avar = N^2 / tau + (0.664 B)^2 + K^2 tau / 3,
-    // each level weighed by its variance (2 avar^2 over its independent
-    // clusters); K dropped when it comes out negative.
-    for (const bool with_k : {true, false}) {
-        Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-        Eigen::Vector3d b = Eigen::Vector3d::Zero();
-        int levels = 0;
-        for (int j = 0; j < kAllanLevels; ++j) {
-            const double terms = sums_.terms[size_t(j)];
-            if (terms < 1) continue;
-            const double tau = kClusterS * double(1 << j);
-            const double avar = sums_.sum_rad2_s2[size_t(j)] / terms;
-            if (!(avar > 0)) continue;
-            const double independent = std::max(1.0, terms / double(1 << j)) * 3.0;  // three axes
-            const double w = independent / (2.0 * avar * avar);
-            const Eigen::Vector3d basis(1.0 / tau, 1.0, with_k ? tau : 0.0);
-            A += w * basis * basis.transpose();
-            b += w * avar * basis;
-            ++levels;
+    for (int a = 0; a < 3; ++a)
+        if (const LevelFit f = fit_levels(sums_, a, true); f.ok) {
+            out.axis_rrw2_rad2_s3[a] = 3.0 * f.c[2];
+            out.axis_rrw2_sigma_rad2_s3[a] = 3.0 * std::sqrt(std::max(0.0, f.cov(2, 2)));
         }
-        if (levels < (with_k ? 4 : 3)) return out;
-        if (!with_k) A(2, 2) = 1;
-        const Eigen::Matrix3d cov = A.inverse();
-        const Eigen::Vector3d c = cov * b;
-        if (with_k && c[2] < 0) continue;
-        if (!c.allFinite() || !(c[1] > 0)) return out;
-        out.bias_instability_rad_s = std::sqrt(c[1]) / kFlicker;
-        out.relative_error = std::sqrt(std::max(0.0, cov(1, 1))) / c[1];
+    // Pooled: K dropped when it comes out negative.
+    for (const bool with_k : {true, false}) {
+        const LevelFit f = fit_levels(sums_, -1, with_k);
+        if (!f.ok) return out;
+        if (with_k && f.c[2] < 0) continue;
+        if (!(f.c[1] > 0)) return out;
+        out.bias_instability_rad_s = std::sqrt(f.c[1]) / kFlicker;
+        out.relative_error = std::sqrt(std::max(0.0, f.cov(1, 1))) / f.c[1];
         out.valid = out.relative_error <= max_relative_error;
-        if (with_k && c[2] > 0) {
-            out.rrw_rad_s_sqrt_s = std::sqrt(3.0 * c[2]);
-            out.rrw_relative_error = std::sqrt(std::max(0.0, cov(2, 2))) / c[2];
+        if (with_k && f.c[2] > 0) {
+            out.rrw_rad_s_sqrt_s = std::sqrt(3.0 * f.c[2]);
+            out.rrw_relative_error = std::sqrt(std::max(0.0, f.cov(2, 2))) / f.c[2];
         }
         return out;
     }

@@ -17,12 +17,22 @@ namespace gyrod {
 constexpr int kAllanLevels = 7;  // tau = 2^j s, j < kAllanLevels
 
 // Sums of the Allan terms per level (mean over axes of half the squared
-// difference of adjacent cluster means), and how many terms.
+// difference of adjacent cluster means), the same per axis, and how many
+// terms. The pooled sums pin B; the per-axis ones a K that one axis alone
+// may have (one axis of the real x_stat_6 walks ten times the others).
 struct AllanSums {
     std::array<double, kAllanLevels> sum_rad2_s2{}, terms{};
+    std::array<Vec3, kAllanLevels> axis_sum_rad2_s2 = zero_levels();  // Eigen's {} leaves them unset
     bool empty() const;
     // Finite, non-negative and consistent (what a state file may hold).
     bool plausible() const;
+    // Sums from before the per-axis ones were kept: each axis as the mean.
+    void axes_from_pooled();
+    static std::array<Vec3, kAllanLevels> zero_levels() {
+        std::array<Vec3, kAllanLevels> levels;
+        for (Vec3& v : levels) v.setZero();
+        return levels;
+    }
 };
 
 struct AllanFit {
@@ -36,6 +46,9 @@ struct AllanFit {
     bool rrw_known(double max_relative_error) const {
         return rrw_rad_s_sqrt_s > 0 && rrw_relative_error <= max_relative_error;
     }
+    // Per axis, the fit's K^2 term with K kept whatever its sign, and its
+    // 1-sigma ((rad/s)^2/s); 0 and 0 where an axis has too few levels.
+    Vec3 axis_rrw2_rad2_s3 = Vec3::Zero(), axis_rrw2_sigma_rad2_s3 = Vec3::Zero();
 };
 
 class StillAllanMeter {

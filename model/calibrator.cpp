@@ -30,22 +30,29 @@ std::string_view to_string(BiasMethod m) {
     return "?";
 }
 
-double CalibratorOptions::process_noise_rad_s_sqrt_s() const {
+double CalibratorOptions::process_noise_rad_s_sqrt_s() const { return process_noise_rad_s_sqrt_s(rrw_rad_s_sqrt_s); }
+
+double CalibratorOptions::process_noise_rad_s_sqrt_s(double rrw) const {
     const double flicker = 0.664 * bias_instability_rad_s;
-    return std::sqrt(bias_random_walk_rad_s_sqrt_s * bias_random_walk_rad_s_sqrt_s +
-                     rrw_rad_s_sqrt_s * rrw_rad_s_sqrt_s + 2.0 * flicker * flicker / 100.0);
+    return std::sqrt(bias_random_walk_rad_s_sqrt_s * bias_random_walk_rad_s_sqrt_s + rrw * rrw +
+                     2.0 * flicker * flicker / 100.0);
+}
+
+void Calibrator::set_process_noise() {
+    for (int a = 0; a < 3; ++a) q2_[a] = std::pow(opt_.process_noise_rad_s_sqrt_s(rrw_axes_[a]), 2);
 }
 
 Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const BiasPrior& prior, CnnModel* cnn)
     : opt_(options),
       rate_hz_(rate_hz),
-      q_(options.process_noise_rad_s_sqrt_s()),
+      rrw_axes_(Vec3::Constant(options.rrw_rad_s_sqrt_s)),
       allan_(rate_hz, prior.allan),
       b_told_(options.bias_instability_rad_s > 0),
       k_told_(options.rrw_rad_s_sqrt_s > 0),
       detector_(options.stationarity, rate_hz),
       prior_(prior),
       cnn_(cnn) {
+    set_process_noise();
     block_n_ = std::max(4, int(std::lround(opt_.block_s * rate_hz)));
     recent_g_.assign(size_t(std::max(0, detector_.still_onset_lookback())), Vec3::Zero());
     recent_t_.assign(recent_g_.size(), 0);
@@ -96,13 +103,13 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
         // The still mean alone, for where the prior was wrong; with the
         // prior's center as wide as its tail, for where the tail held it.
-        const double grown = var_grown_since_first_block(t_ns);
-        const double var_mean = still_sample_var_ / still_n_ + grown;
+        const Vec3 grown = var_grown_since_first_block(t_ns);
         for (int a = 0; a < 3; ++a) {
+            const double var_mean = still_sample_var_ / still_n_ + grown[a];
             const double w = prior_right_[a], wt = prior_tail_[a], ww = 1 - w - wt, m = still_sum_[a] / still_n_;
             double mt = m, vt = var_mean;
             if (wt > 0) {
-                const double Pt = est_prior_P_[a] + grown + tail_excess_var_[a];
+                const double Pt = est_prior_P_[a] + grown[a] + tail_excess_var_[a];
                 mt = (m * Pt + est_prior_bias_[a] * var_mean) / (Pt + var_mean);
                 vt = Pt * var_mean / (Pt + var_mean);
             }
@@ -153,10 +160,10 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
     const double p = std::min(opt_.early_offset_probability, 1.0 - 1e-9);
     const double floor = opt_.sigma_floor_rad_s();
     const double dt_late = std::max(0.0, double(t_ns - late_first_ns_) * 1e-9);
-    const double R_late = still_sample_var_ / late_n_ + q_ * q_ * dt_late + floor * floor;
     const double g_early = early_transient_weight_ / early_n_;
-    const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
+    const Vec3 Pp = est_prior_P_ + var_grown_since_first_block(t_ns);
     for (int a = 0; a < 3; ++a) {
+        const double R_late = still_sample_var_ / late_n_ + q2_[a] * dt_late + floor * floor;
         const double A2 = transient_prior_used_[a];
         const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2;
         const double v_offset = v_modelled + A2;
@@ -180,11 +187,11 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
 
 void Calibrator::mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const {
     // H1's variance grows as the filter's does until the next block.
-    const double grown = q_ * q_ * std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
+    const double dt = std::max(0.0, double(t_ns - t_update_ns_) * 1e-9);
     for (int a = 0; a < 3; ++a) {
         const double w = early_offset_w_[a];
         if (!(w > 1e-6)) continue;
-        const double m = early_offset_bias_[a], v = early_offset_var_[a] + grown;
+        const double m = early_offset_bias_[a], v = early_offset_var_[a] + q2_[a] * dt;
         const double mix = (1 - w) * bias[a] + w * m;
         var[a] = (1 - w) * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + w * (v + (m - mix) * (m - mix));
         bias[a] = mix;
@@ -206,7 +213,30 @@ void Calibrator::learn_noise_terms() {
         opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
         k_learned_ = true;
     }
-    q_ = opt_.process_noise_rad_s_sqrt_s();
+    if (!k_told_ && opt_.learn_rate_random_walk) {
+        rrw_axes_ = opt_.learn_rrw_per_axis ? learned_axes_rrw(f, opt_.rrw_rad_s_sqrt_s)
+                                            : Vec3::Constant(opt_.rrw_rad_s_sqrt_s);
+        k_learned_ = rrw_axes_.maxCoeff() > 0;
+    }
+    set_process_noise();
+}
+
+// Each axis takes the pooled K unless its own data say otherwise: its own K
+// where it is known and the pooled one lies outside its 2-sigma range; where
+// the axis walks clearly less, the pooled one cut to its own 3-sigma top.
+Vec3 Calibrator::learned_axes_rrw(const AllanFit& f, double pooled_rad_s_sqrt_s) const {
+    Vec3 k = Vec3::Constant(pooled_rad_s_sqrt_s);
+    for (int a = 0; a < 3; ++a) {
+        const double k2 = f.axis_rrw2_rad2_s3[a], s = f.axis_rrw2_sigma_rad2_s3[a], pooled2 = k[a] * k[a];
+        if (!(s > 0) || !std::isfinite(k2)) continue;
+        const bool known = k2 > 0 && s <= opt_.learned_rrw_max_error * k2;
+        if (known && std::abs(pooled2 - k2) > 2 * s)
+            k[a] = std::sqrt(k2);
+        else if (pooled2 > k2 + 3 * s)
+            k[a] = std::sqrt(std::max(0.0, k2 + 3 * s));
+        k[a] = std::min(k[a], opt_.max_abs_bias_rad_s);
+    }
+    return k;
 }
 
 void Calibrator::keep_plausible(int64_t t_ns) {
@@ -241,7 +271,7 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
 Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
-    Vec3 var = P_ + Vec3::Constant(q_ * q_ * dt + floor * floor);
+    Vec3 var = P_ + q2_ * dt + Vec3::Constant(floor * floor);
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
@@ -330,7 +360,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         early_n_ = early_transient_weight_ = late_n_ = 0;
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
-    P_ += Vec3::Constant(q_ * q_ * dt);
+    P_ += q2_ * dt;
     const double g = transient_weight(b);
     for (int a = 0; a < 3; ++a) {
         if (g <= 1e-9) {
@@ -379,10 +409,10 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     ++est_.updates;
 }
 
-double Calibrator::var_grown_since_first_block(int64_t t_ns) const {
+Vec3 Calibrator::var_grown_since_first_block(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
-    return q_ * q_ * dt + floor * floor;
+    return q2_ * dt + Vec3::Constant(floor * floor);
 }
 
 // How likely this boot's still mean is if the prior was right (its variance
@@ -392,7 +422,7 @@ double Calibrator::var_grown_since_first_block(int64_t t_ns) const {
 void Calibrator::weigh_prior(int64_t t_ns) {
     const double R_mean = still_sample_var_ / still_n_;
     const double P_wide = opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s;
-    const Vec3 Pp = est_prior_P_ + Vec3::Constant(var_grown_since_first_block(t_ns));
+    const Vec3 Pp = est_prior_P_ + var_grown_since_first_block(t_ns);
     const double p_wrong = std::clamp(opt_.prior_wrong_probability, 1e-12, 1.0 - 1e-12);
     // The still mean carries the transient too, by its mean weight over those samples.
     const double w_tr = still_transient_weight_ / still_n_;

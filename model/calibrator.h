@@ -60,6 +60,7 @@ struct CalibratorOptions {
     // other DOTs' (tests/sim "[sigma]").
     bool learn_rate_random_walk = true;
     double learned_rrw_max_error = 0.5;      // 1-sigma of K^2, relative (-)
+    bool learn_rrw_per_axis = true;          // an axis's own K where its data tell it apart from the pooled one
     double transient_sigmas = 2.0;           // 1-sigma prior of the power-on transient's amplitude, in sigmas
                                              // of a 1 s mean (-); 0 = not modelled
     double transient_tau_s = 0.5;            // the transient's settling time constant (s); longer than the
@@ -85,6 +86,7 @@ struct CalibratorOptions {
     double early_offset_probability = 0.05;     // before any data, that the early data carry more (-); 0 = off
     double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)
     double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
+    double process_noise_rad_s_sqrt_s(double rrw_rad_s_sqrt_s) const;  // the same with this K
     // The bias also wanders on time scales shorter than the estimator can follow
     // (flicker): by about B around any average of it. The sigma served never
     // claims less (rad/s).
@@ -137,8 +139,10 @@ public:
     // B in use (rad/s): told, learned from the still data, or 0 (the assumed floor).
     double bias_instability_rad_s() const { return opt_.bias_instability_rad_s; }
     bool bias_instability_learned() const { return b_learned_; }
-    // K in use (rad/s/sqrt(s)): told, learned from the still data, or 0.
-    double rrw_rad_s_sqrt_s() const { return opt_.rrw_rad_s_sqrt_s; }
+    // K in use per axis (rad/s/sqrt(s)): told, learned from the still data
+    // (the pooled axes', or an axis's own where it walks differently), or 0.
+    const Vec3& rrw_axes_rad_s_sqrt_s() const { return rrw_axes_; }
+    double rrw_rad_s_sqrt_s() const { return rrw_axes_.maxCoeff(); }  // the largest axis's
     bool rrw_learned() const { return k_learned_; }
     // The Allan sums of every still stretch so far, earlier boots' included (for the state file).
     const AllanSums& allan_sums() const { return allan_.sums(); }
@@ -175,6 +179,7 @@ private:
     // in `rejected` and the last plausible estimate stands.
     void keep_plausible(int64_t t_ns);
     void learn_noise_terms();  // B and K from the Allan fit, those not told
+    Vec3 learned_axes_rrw(const AllanFit& f, double pooled_rad_s_sqrt_s) const;
     // The estimate served at t_ns: the bias state plus what is left of the
     // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
@@ -193,7 +198,9 @@ private:
 
     CalibratorOptions opt_;
     double rate_hz_;
-    double q_;  // process noise density (rad/s/sqrt(s))
+    Vec3 rrw_axes_ = Vec3::Zero();  // K in use per axis (rad/s/sqrt(s))
+    Vec3 q2_;                       // process noise density per axis, squared ((rad/s)^2/s)
+    void set_process_noise();       // q2_ from B and rrw_axes_
     StillAllanMeter allan_;
     bool b_told_ = false, b_learned_ = false, k_told_ = false, k_learned_ = false;
     StationarityDetector detector_;
@@ -233,7 +240,7 @@ private:
     // its variance ((rad/s)^2) if they do, as of the last block.
     Vec3 early_offset_w_ = Vec3::Zero(), early_offset_bias_ = Vec3::Zero(), early_offset_var_ = Vec3::Zero();
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
-    double var_grown_since_first_block(int64_t t_ns) const;
+    Vec3 var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
     std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block

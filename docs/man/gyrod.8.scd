@@ -124,7 +124,8 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 *--rrw* _K_
 	The gyro's rate random walk, rad/s/sqrt(s) (default 0: unknown). Unknown,
 	gyrod learns it from the same still data as B, once its square is known to
-	within 50 %, and takes 0 until then.
+	within 50 %, and takes 0 until then; an axis whose own data tell its K
+	apart from the others' takes its own.
 
 *--repeatability* _RAD/S_
 	The turn-on bias spread assumed for a device's second boot, where one

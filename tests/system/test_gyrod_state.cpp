@@ -237,10 +237,13 @@ TEST_CASE("a device's rate random walk is learned from its still data and kept f
     INFO("first boot " << first.dump() << "\nsecond boot " << second.dump());
     CHECK(second["rrw_from"] == "learned");
     CHECK(second["rrw_rad_s_sqrt_s"].get<double>() == Approx(6e-5).epsilon(0.5));
+    REQUIRE(second["rrw_axes_rad_s_sqrt_s"].size() == 3);
+    for (const auto& k : second["rrw_axes_rad_s_sqrt_s"]) CHECK(k.get<double>() == Approx(6e-5).epsilon(0.5));
     const nlohmann::json told = replay_to_end(dir, {"--rrw", "2e-5"});
     INFO("told " << told.dump());
     CHECK(told["rrw_from"] == "told");
     CHECK(told["rrw_rad_s_sqrt_s"].get<double>() == Approx(2e-5));
+    for (const auto& k : told["rrw_axes_rad_s_sqrt_s"]) CHECK(k.get<double>() == Approx(2e-5));
 }
 
 TEST_CASE("a device's bias instability is learned from its still data and kept for its next boots", "[system][state]") {

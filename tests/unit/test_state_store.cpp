@@ -376,13 +376,24 @@ TEST_CASE("the still data's Allan sums round-trip in the noise, and bad ones are
     DeviceState s = example();
     for (int k = 0; k < kAllanLevels; ++k) {
         s.allan.sum_rad2_s2[size_t(k)] = 1e-9 * (k + 1);
+        s.allan.axis_sum_rad2_s2[size_t(k)] = Vec3(0.5, 1.0, 1.5) * 1e-9 * (k + 1);
         s.allan.terms[size_t(k)] = 600.0 / (k + 1);
     }
     REQUIRE(store.save(s).ok());
     auto r = store.load("sim-sim0-s1");
     REQUIRE(r.state);
     CHECK(r.state->allan.sum_rad2_s2[3] == Approx(4e-9));
+    CHECK(r.state->allan.axis_sum_rad2_s2[3].isApprox(Vec3(2e-9, 4e-9, 6e-9)));
     CHECK(r.state->allan.terms[6] == Approx(600.0 / 7));
+    // Sums from before the per-axis ones were kept: each axis reads as the pooled mean.
+    {
+        auto j = nlohmann::json::parse(serialize_state(s));
+        j.erase("crc32");
+        j["noise"]["allan"].erase("axis_sum_rad2_s2");
+        auto pooled = parse_state_import(j.dump(), 1.0);
+        REQUIRE(pooled.ok());
+        CHECK(pooled->allan.axis_sum_rad2_s2[3].isApprox(Vec3::Constant(4e-9)));
+    }
     // A file without them (older gyrod) reads with none.
     REQUIRE(store.save(example()).ok());
     auto old = store.load("sim-sim0-s1");
@@ -403,5 +414,9 @@ TEST_CASE("the still data's Allan sums round-trip in the noise, and bad ones are
     CHECK_FALSE(with([](nlohmann::json& a) { a["sum_rad2_s2"][2] = "x"; }).ok());
     CHECK_FALSE(with([](nlohmann::json& a) { a["terms"][4] = 0; }).ok());
     CHECK_FALSE(with([](nlohmann::json& a) { a["tau_s"][1] = 3; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["axis_sum_rad2_s2"].erase(0); }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["axis_sum_rad2_s2"][2][1] = -1e-9; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["axis_sum_rad2_s2"][2] = 1e-9; }).ok());
+    CHECK_FALSE(with([](nlohmann::json& a) { a["axis_sum_rad2_s2"][2] = {1e-9, 1e-9}; }).ok());
     CHECK_FALSE(with([](nlohmann::json& a) { a = 5; }).ok());
 }
