@@ -42,10 +42,11 @@ std::optional<DeviceState> CalibrationRecord::next_state(const BootCalibration& 
     s.temp_c = boot.temp_c;
     if (calibrated_this_boot_) {
         // This boot's entry: replace it if already written this boot, else append.
-        BootRecord b{s.bias_rad_s, s.sigma_rad_s, boot.temp_c, boot.has_temp, s.unix_s, s.still_s};
-        b.has_transient = e.transient_modelled;  // what the next boots learn the device's settling from
-        b.transient_rad_s = e.transient_rad_s;
-        b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+        // The boot's own measure of its bias and transient: the next boots
+        // learn the device's spread from these, not from estimates the prior
+        // already pulled in.
+        BootRecord b = boot_record(e, s.still_s, s.unix_s, boot.has_temp, boot.temp_c);
+        if (!e.has_own_bias) b.sigma_rad_s = s.sigma_rad_s;
         if (boot_entry_written_)
             s.history.back() = b;
         else

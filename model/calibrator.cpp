@@ -87,6 +87,19 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     good_P_ = P_;
 }
 
+BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s, bool has_temp, double temp_c) {
+    BootRecord b{e.has_own_bias ? e.own_bias_rad_s : e.bias_rad_s,
+                 e.has_own_bias ? e.own_sigma_rad_s : e.sigma_rad_s,
+                 temp_c,
+                 has_temp,
+                 unix_s,
+                 still_s};
+    b.has_transient = e.transient_modelled;
+    b.transient_rad_s = e.transient_rad_s;
+    b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+    return b;
+}
+
 bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s) {
     return bias.allFinite() && bias.cwiseAbs().maxCoeff() <= max_abs_bias_rad_s && sigma.allFinite() &&
            sigma.minCoeff() > 0;
@@ -95,6 +108,35 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
 void Calibrator::serve(int64_t t_ns) {
     served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s);
     note_transient();
+    note_own_bias();
+}
+
+// The filter's bias state with the prior divided out (both normal; the
+// prior grown by the process noise as the state was). Where the data told
+// next to nothing beside the prior, or a gate widened the state past it,
+// this boot's still mean stands instead. Without a prior the estimate
+// served is the boot's own already.
+void Calibrator::note_own_bias() {
+    est_.has_own_bias = false;
+    if (est_.updates == 0 || !prior_.valid) return;
+    const double floor2 = opt_.sigma_floor_rad_s() * opt_.sigma_floor_rad_s();
+    const Vec3 Pp = est_prior_P_ + q2_ * std::max(0.0, double(t_update_ns_ - first_commit_ns_) * 1e-9);
+    for (int a = 0; a < 3; ++a) {
+        double m = 0, v = 0;
+        if (const double info = 1.0 / P_[a] - 1.0 / Pp[a]; P_[a] > 0 && info * Pp[a] > 1e-3) {
+            v = 1.0 / info;
+            m = (bias_[a] / P_[a] - est_prior_bias_[a] / Pp[a]) * v;
+        } else if (still_n_ > 0) {
+            m = still_sum_[a] / still_n_;
+            v = still_sample_var_ / still_n_;
+        } else {
+            return;
+        }
+        if (!std::isfinite(m) || !(v > 0) || !std::isfinite(v)) return;
+        est_.own_bias_rad_s[a] = m;
+        est_.own_sigma_rad_s[a] = std::sqrt(v + floor2);
+    }
+    est_.has_own_bias = true;
 }
 
 void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held) const {

@@ -19,6 +19,7 @@
 #include "model/allan_meter.h"
 #include "model/bias_prior.h"
 #include "model/cnn.h"
+#include "model/prior.h"
 #include "model/stationarity.h"
 #include "model/types.h"
 
@@ -111,7 +112,21 @@ struct BiasEstimate {
     bool transient_modelled = false;
     Vec3 transient_rad_s = Vec3::Zero();
     Vec3 transient_sigma_rad_s = Vec3::Zero();
+    // This boot's settled bias as its data alone tell it (the prior taken
+    // out) and its sigma (rad/s), for the device's history: a history of
+    // estimates the prior pulled together would learn too small a spread.
+    // None without a prior, where the estimate served is the boot's own.
+    bool has_own_bias = false;
+    Vec3 own_bias_rad_s = Vec3::Zero();
+    Vec3 own_sigma_rad_s = Vec3::Zero();
 };
+
+// The history entry of a boot whose estimate this is: its own measure of the
+// bias (the prior taken out; the estimate served where it has none) and of
+// the transient, which the next boots learn the device's spread and
+// settling from.
+BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s = 0, bool has_temp = false,
+                       double temp_c = 0);
 
 // Physically possible: a finite bias within max_abs_bias_rad_s on every axis,
 // and a finite, positive sigma. Nothing else is served.
@@ -192,6 +207,7 @@ private:
     // device's own boots as far as they tell.
     double transient_prior_var(int axis) const;
     void note_transient();                      // this boot's own measure of it, into est_
+    void note_own_bias();                       // this boot's own measure of its bias, into est_
     Vec3 transient_prior_used_ = Vec3::Zero();  // the transient prior this boot started from ((rad/s)^2)
     // Its variance now: the prior's until this boot's first block ((rad/s)^2).
     double transient_var(int axis) const;

@@ -99,7 +99,7 @@ std::vector<Score> run(const Family& f, const std::vector<PriorRule>& rules) {
             // What gyrod stores at the end of the boot, with the learning prior.
             Calibrator cal(CalibratorOptions{}, sim.config().rate_hz, prior_from_history(history, po));
             for (const auto& s : samples) cal.update(s);
-            history.push_back({cal.estimate().bias_rad_s, cal.estimate().sigma_rad_s, 0, false, 0, kBootS});
+            history.push_back(boot_record(cal.estimate(), kBootS));
         }
     }
     for (auto& s : scores)
@@ -227,12 +227,7 @@ TEST_CASE("first boots: the sigma served on boots 2 to 10 covers from 0.5 s afte
                 ++k;
             }
             axes[boot] += 3;
-            const BiasEstimate& e = cal.estimate();
-            BootRecord r{e.bias_rad_s, e.sigma_rad_s, 0, false, 0, 30};
-            r.has_transient = e.transient_modelled;
-            r.transient_rad_s = e.transient_rad_s;
-            r.transient_sigma_rad_s = e.transient_sigma_rad_s;
-            history.push_back(r);
+            history.push_back(boot_record(cal.estimate(), 30));
         }
     }
     std::printf("share within 1 / 3 sigma at T after power-up, the prior from the boots before\n");

@@ -392,11 +392,7 @@ TEST_CASE("a device's boots teach the calibrator its settling: none is learned a
             }
             const BiasEstimate& e = cal.estimate();
             REQUIRE(e.transient_modelled);
-            BootRecord b{e.bias_rad_s, e.sigma_rad_s, 0, false, 0, 10};
-            b.has_transient = true;
-            b.transient_rad_s = e.transient_rad_s;
-            b.transient_sigma_rad_s = e.transient_sigma_rad_s;
-            history.push_back(b);
+            history.push_back(boot_record(e, 10));
         }
         const double sigma_1s = SimConfig{}.error.arw_rad_s_sqrt_hz;
         const double late = (sigma_at_boot[8] + sigma_at_boot[9] + sigma_at_boot[10] + sigma_at_boot[11]) / 4;
