@@ -261,6 +261,7 @@ void Daemon::attach_calibration(Device& d) {
     const double rate = d.source->rate_hz() > 0 ? d.source->rate_hz() : 100.0;
     const uint64_t ticket = ++state_load_tickets_;
     d.begin_state_load(ticket, std::clamp(size_t(rate * opt_.state.load_hold_s), size_t(64), size_t(1) << 16),
+                       std::min(size_t(std::max(0.0, rate * opt_.state.late_prior_s)), size_t(1) << 17),
                        monotonic_ns());
     request_state_load(d, ticket);
 }
@@ -298,12 +299,36 @@ void Daemon::state_loaded(int index, uint64_t ticket, LoadResult lr) {
         d.log.error("%s; starting without a prior", lr.message.c_str());
     else
         d.log.info("%s", lr.message.c_str());
-    if (d.cal) {  // the hold filled first: calibrating without the prior, but the history is kept
-        if (lr.state) d.record->restore(std::move(*lr.state));
-        d.log.notice("the stored state came after calibration began; its history is kept, this boot's prior was none");
+    if (d.cal) {  // the hold filled first: calibrating without the prior
+        if (lr.state && d.since_power_up_whole && !d.since_power_up.empty()) {
+            calibrate_again_with_prior(d, std::move(*lr.state));
+        } else {
+            if (lr.state) d.record->restore(std::move(*lr.state));
+            d.log.notice(
+                "the stored state came after calibration began; its history is kept, this boot's prior was none");
+        }
+        d.drop_late_prior_samples();
         return;
     }
     start_calibrating(d, std::move(lr.state));
+    d.drop_late_prior_samples();
+}
+
+// The state came after the hold, while this boot's samples are still kept:
+// a calibrator with the prior takes them all again, as if it had come in
+// time. Not served again: clients have had those samples' rates.
+void Daemon::calibrate_again_with_prior(Device& d, DeviceState stored_state) {
+    const size_t n = d.since_power_up.size();
+    calibrate_from(d, std::move(stored_state));
+    for (const Sample& s : d.since_power_up)
+        if (d.cal->update(s)) d.record->on_update(d.cal->estimate(), d.cal->take_calibration_done());
+    const BiasEstimate& e = d.cal->estimate();
+    d.log.notice(
+        "the stored state came after calibration began; calibrated again from power-up with its prior (%zu "
+        "samples, %.1f s)",
+        n, double(d.since_power_up.back().t_ns - d.since_power_up.front().t_ns) * 1e-9);
+    log_estimate(d, e, d.last_arrival_ns);
+    server_->notify_watchers(d.index, device_line(d.id, d.served_state(), "calibrated again with the stored prior"));
 }
 
 // The calibrator from the stored state, then the samples that waited for it.
@@ -402,6 +427,7 @@ void Daemon::on_sample(Device& d, const Sample& s) {
 
 void Daemon::calibrate_and_serve(Device& d, const Sample& s) {
     if (!d.stats.count(s, opt_.max_abs_rate_rad_s)) return;
+    if (d.state_loading()) d.keep_for_late_prior(s);  // room reserved: no allocation
     Calibrator& cal = *d.cal;
     if (cal.update(s)) {
         const BiasEstimate& e = cal.estimate();

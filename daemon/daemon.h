@@ -64,6 +64,7 @@ private:
     void request_state_load(Device& d, uint64_t ticket);
     void state_loaded(int index, uint64_t ticket, LoadResult loaded);
     void start_calibrating(Device& d, std::optional<DeviceState> stored_state);
+    void calibrate_again_with_prior(Device& d, DeviceState stored_state);
     void calibrate_from(Device& d, std::optional<DeviceState> stored_state);
     void stop_device(Device& d, const char* why);
     VirtualDevice* find_virtual(const std::string& id);

@@ -128,14 +128,23 @@ void Device::stopped() {
     if (!cal) {
         state_load_ticket = 0;
         held.clear();
+        drop_late_prior_samples();
     }
 }
 
-void Device::begin_state_load(uint64_t ticket, size_t capacity, int64_t now_ns) {
+void Device::begin_state_load(uint64_t ticket, size_t capacity, size_t late_capacity, int64_t now_ns) {
     held.clear();
     held.reserve(capacity + kBatch);
+    since_power_up.clear();
+    since_power_up.reserve(late_capacity);
+    since_power_up_whole = late_capacity > 0;
     state_load_ticket = ticket;
     state_load_started_ns = now_ns;
+}
+
+void Device::drop_late_prior_samples() {
+    since_power_up_whole = false;
+    std::vector<Sample>().swap(since_power_up);  // off the sample path: its memory goes back
 }
 
 bool Device::end_state_load(uint64_t ticket) {

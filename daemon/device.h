@@ -97,6 +97,11 @@ struct Device {
     int64_t state_load_started_ns = 0;
     std::vector<Sample> held;
     bool reading_paused = false;  // the hold is full: the source is not read until the state has come
+    // Calibrating without the prior while its read is still under way: the
+    // samples calibrated so far (room reserved at the read's start), to
+    // calibrate again from power-up if the state comes while they last.
+    std::vector<Sample> since_power_up;
+    bool since_power_up_whole = false;  // every sample calibrated is in it
     std::unique_ptr<Calibrator> cal;
     std::unique_ptr<CalibrationRecord> record;
     DeviceStats stats;
@@ -139,7 +144,16 @@ struct Device {
     void read_failed(const std::string& why);
     // The first sample's state read: samples are held from now on, room for
     // `capacity` of them reserved now (the sample path then allocates nothing).
-    void begin_state_load(uint64_t ticket, size_t capacity, int64_t now_ns);
+    void begin_state_load(uint64_t ticket, size_t capacity, size_t late_capacity, int64_t now_ns);
+    // A sample calibrated while the read is late: kept while there is room.
+    void keep_for_late_prior(const Sample& s) {
+        if (!since_power_up_whole) return;
+        if (since_power_up.size() < since_power_up.capacity())
+            since_power_up.push_back(s);
+        else
+            since_power_up_whole = false;
+    }
+    void drop_late_prior_samples();
     bool state_loading() const { return state_load_ticket != 0; }
     // Samples wait (no calibrator yet, its state on its way).
     bool holding() const { return !cal && state_loading(); }

@@ -34,6 +34,10 @@ struct StateOptions {
     int history_boots = 32;                     // boots remembered for the prior (-)
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed at the second boot (rad/s)
     double load_hold_s = 2.0;                   // first-sample state read: samples wait this long, then go on (s)
+    // A state read slower than the hold (a busy SD card at boot): this boot's
+    // first samples of this long are kept, and a prior that comes while they
+    // last still counts, calibrated again from power-up with it (s).
+    double late_prior_s = 10.0;
 };
 
 struct DaemonOptions {

@@ -623,20 +623,39 @@ TEST_CASE("hostile2: a state file on a frozen filesystem at the first sample sta
         CHECK(log.find("without the stored prior") == std::string::npos);
     }
     CHECK(hostile_test::boots_stored(dir, id) == 2);
-    // Boot 3: it takes 4 s, beyond the hold: calibration starts without the prior, and the history survives.
+    // Boot 3: it takes 4 s, beyond the hold: calibration starts without the
+    // prior, and when it comes (within late_prior_s, 10 s) the boot is
+    // calibrated again from power-up with it.
     {
         auto gyrod = hostile_test::start_on_slow_files(dir, config, id, 4.0, "log3", 1);
         auto c = test::connect_gyrod(dir), w = test::connect_gyrod(dir);
         CHECK(hostile_test::slowest_status_s(c, 10) < 1.0);
         hostile_test::watch_unbroken_until_calibrated(w);
         std::this_thread::sleep_for(std::chrono::seconds(4));  // the stored state has come
+        const auto s = nlohmann::json::parse(reply_line(c, R"({"cmd":"status"})"))["devices"][0];
         REQUIRE(gyrod->stop() == 0);
         const std::string log = test::read_file(dir / "log3");
-        INFO(log.substr(0, 4000));
+        INFO(log.substr(0, 4000) << "\n" << s.dump());
         CHECK(log.find("without the stored prior for now") != std::string::npos);
-        CHECK(log.find("its history is kept") != std::string::npos);
+        CHECK(log.find("calibrated again from power-up with its prior") != std::string::npos);
+        CHECK(log.find("from 2 boots") != std::string::npos);
+        CHECK(s["state"] == "calibrated");
     }
     CHECK(hostile_test::boots_stored(dir, id) == 3);
+    // Boot 4: it takes 12 s, past the samples kept: the prior stays out of
+    // this boot, and the history survives.
+    {
+        auto gyrod = hostile_test::start_on_slow_files(dir, config, id, 12.0, "log4", 1);
+        auto c = test::connect_gyrod(dir), w = test::connect_gyrod(dir);
+        hostile_test::watch_unbroken_until_calibrated(w);
+        std::this_thread::sleep_for(std::chrono::seconds(11));  // the stored state has come
+        REQUIRE(gyrod->stop() == 0);
+        const std::string log = test::read_file(dir / "log4");
+        INFO(log.substr(0, 4000));
+        CHECK(log.find("its history is kept, this boot's prior was none") != std::string::npos);
+        CHECK(log.find("calibrated again") == std::string::npos);
+    }
+    CHECK(hostile_test::boots_stored(dir, id) == 4);
 }
 
 // A stored state that cannot be read (EIO from a failing card, EMFILE) was
@@ -662,7 +681,8 @@ TEST_CASE("hostile2: a state file that cannot be read is not written over, and i
         REQUIRE(gyrod->stop() == 0);
     }
     REQUIRE(hostile_test::boots_stored(dir, id) == 2);
-    {  // Boot 3: the first two reads fail with EIO; calibration goes on without the prior.
+    {  // Boot 3: the first two reads fail with EIO; calibration goes on without
+        // the prior, and when a retry gets it, from power-up again with it.
         auto gyrod = start("log3", 2);
         auto c = test::connect_gyrod(dir);
         test::watch_until_calibrated(c);
@@ -672,7 +692,8 @@ TEST_CASE("hostile2: a state file that cannot be read is not written over, and i
         INFO(log.substr(0, 4000));
         CHECK(log.find("Input/output error") != std::string::npos);
         CHECK(log.find("the state file is not written over") != std::string::npos);
-        CHECK(log.find("its history is kept") != std::string::npos);
+        CHECK(log.find("calibrated again from power-up with its prior") != std::string::npos);
+        CHECK(log.find("from 2 boots") != std::string::npos);
     }
     CHECK(hostile_test::boots_stored(dir, id) == 3);
     {  // Boot 4: every read fails until gyrod stops: nothing is written over.
