@@ -34,6 +34,24 @@ inline bool sanitized() {
 #endif
 }
 
+// The environment that preloads `library` (a test shim, libfaketime) into a
+// child: "LD_PRELOAD=...", for /usr/bin/env. ASan wants its runtime first in
+// the link order and refuses to start otherwise; the shims only wrap libc
+// calls, which ASan intercepts behind them, so that check is turned off.
+// TSan has no such switch: there the test is skipped.
+inline std::vector<std::string> preload_env(const std::string& library) {
+#if defined(__SANITIZE_THREAD__)
+    skip("a preloaded library cannot come before the TSan runtime");
+#endif
+    std::vector<std::string> env = {"LD_PRELOAD=" + library};
+#if defined(__SANITIZE_ADDRESS__)
+    const char* options = std::getenv("ASAN_OPTIONS");
+    env.push_back(std::string("ASAN_OPTIONS=") + (options && *options ? std::string(options) + ":" : "") +
+                  "verify_asan_link_order=0");
+#endif
+    return env;
+}
+
 // A statistical sweep (hundreds of sim boots, fixed seeds) computes the same
 // figures in every build on this machine: no -ffast-math, no FMA contraction.
 // Its gates are judged in the release build, which runs it whole. A sanitizer
