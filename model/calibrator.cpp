@@ -249,13 +249,10 @@ void Calibrator::learn_noise_terms() {
         opt_.bias_instability_rad_s = f.bias_instability_rad_s;
         b_learned_ = true;
     }
-    // A fit that drops K, or cannot pin it, leaves it as it was.
-    if (!k_told_ && opt_.learn_rate_random_walk && f.rrw_known(opt_.learned_rrw_max_error) &&
-        f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s) {
-        opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
-        k_learned_ = true;
-    }
     if (!k_told_ && opt_.learn_rate_random_walk) {
+        // A fit that drops the pooled K, or cannot pin it, leaves it as it was.
+        if (f.rrw_known(opt_.learned_rrw_max_error) && f.rrw_rad_s_sqrt_s <= opt_.max_abs_bias_rad_s)
+            opt_.rrw_rad_s_sqrt_s = f.rrw_rad_s_sqrt_s;
         rrw_axes_ = opt_.learn_rrw_per_axis ? learned_axes_rrw(f, opt_.rrw_rad_s_sqrt_s)
                                             : Vec3::Constant(opt_.rrw_rad_s_sqrt_s);
         k_learned_ = rrw_axes_.maxCoeff() > 0;

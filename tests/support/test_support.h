@@ -34,22 +34,23 @@ inline bool sanitized() {
 #endif
 }
 
-// The environment that preloads `library` (a test shim, libfaketime) into a
-// child: "LD_PRELOAD=...", for /usr/bin/env. ASan wants its runtime first in
-// the link order and refuses to start otherwise; the shims only wrap libc
-// calls, which ASan intercepts behind them, so that check is turned off.
-// TSan has no such switch: there the test is skipped.
-inline std::vector<std::string> preload_env(const std::string& library) {
+// The argv that runs `command` (VAR=value words first, as /usr/bin/env takes
+// them) with `library` (a test shim, libfaketime) preloaded. ASan wants its
+// runtime first in the link order and refuses to start otherwise; the shims
+// only wrap libc calls, which ASan intercepts behind them, so that check is
+// turned off. TSan has no such switch: there the test is skipped.
+inline std::vector<std::string> preloaded(const std::string& library, const std::vector<std::string>& command) {
 #if defined(__SANITIZE_THREAD__)
     skip("a preloaded library cannot come before the TSan runtime");
 #endif
-    std::vector<std::string> env = {"LD_PRELOAD=" + library};
+    std::vector<std::string> argv = {"/usr/bin/env", "LD_PRELOAD=" + library};
 #if defined(__SANITIZE_ADDRESS__)
     const char* options = std::getenv("ASAN_OPTIONS");
-    env.push_back(std::string("ASAN_OPTIONS=") + (options && *options ? std::string(options) + ":" : "") +
-                  "verify_asan_link_order=0");
+    argv.push_back(std::string("ASAN_OPTIONS=") + (options && *options ? std::string(options) + ":" : "") +
+                   "verify_asan_link_order=0");
 #endif
-    return env;
+    argv.insert(argv.end(), command.begin(), command.end());
+    return argv;
 }
 
 // A statistical sweep (hundreds of sim boots, fixed seeds) computes the same

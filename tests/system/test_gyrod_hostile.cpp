@@ -190,13 +190,9 @@ TEST_CASE("hostile: the socket path appears only once gyrod accepts on it, a sta
     struct stat st {};
     const bool had_stale = ::lstat(path.c_str(), &st) == 0;
     const auto started = Clock::now();
-    std::vector<std::string> argv = {"/usr/bin/env"};
-    for (const std::string& e : test::preload_env(GYROD_SLOW_OPEN)) argv.push_back(e);
-    for (const std::string& a :
-         {std::string("GYROD_SLOW_LISTEN_S=1"), test::gyrod_bin(), std::string("--socket"), path,
-          std::string("--state-dir"), std::string(dir / "state"), std::string("--source"), std::string("sim:seed=8")})
-        argv.push_back(a);
-    test::Process gyrod(argv, dir / "log");
+    test::Process gyrod(test::preloaded(GYROD_SLOW_OPEN, {"GYROD_SLOW_LISTEN_S=1", test::gyrod_bin(), "--socket", path,
+                                                          "--state-dir", dir / "state", "--source", "sim:seed=8"}),
+                        dir / "log");
     // Wait for the path to be free (gyrod removes the stale socket first), then
     // for a socket there, and connect the moment it is. (Not by inode: a new
     // socket can get the stale one's number.)

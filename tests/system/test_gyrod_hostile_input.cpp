@@ -485,15 +485,13 @@ std::unique_ptr<test::Process> start_on_slow_files(const test::TempDir& dir, con
                                                    const std::string& match, double seconds,
                                                    const std::string& log = "log", int times = 0) {
     write_text(dir / "gyrod.conf", config);
-    std::vector<std::string> argv = {"/usr/bin/env"};
-    for (const std::string& e : test::preload_env(GYROD_SLOW_OPEN)) argv.push_back(e);
-    for (const std::string& a :
-         {"GYROD_SLOW_OPEN_MATCH=" + match, "GYROD_SLOW_OPEN_S=" + std::to_string(seconds),
-          times > 0 ? "GYROD_SLOW_OPEN_TIMES=" + std::to_string(times) : std::string("GYROD_SLOW=all"),
-          test::gyrod_bin(), std::string("--config"), std::string(dir / "gyrod.conf"), std::string("--socket"),
-          std::string(dir / "s"), std::string("--state-dir"), std::string(dir / "state")})
-        argv.push_back(a);
-    return std::make_unique<test::Process>(argv, dir / log);
+    return std::make_unique<test::Process>(
+        test::preloaded(
+            GYROD_SLOW_OPEN,
+            {"GYROD_SLOW_OPEN_MATCH=" + match, "GYROD_SLOW_OPEN_S=" + std::to_string(seconds),
+             times > 0 ? "GYROD_SLOW_OPEN_TIMES=" + std::to_string(times) : "GYROD_SLOW=all", test::gyrod_bin(),
+             "--config", dir / "gyrod.conf", "--socket", dir / "s", "--state-dir", dir / "state"}),
+        dir / log);
 }
 
 // `n` status requests 0.1 s apart: the longest wait for a reply (s).
@@ -667,14 +665,12 @@ TEST_CASE("hostile2: a state file that cannot be read is not written over, and i
     const std::string id = "sim-eio-s9";
     write_text(dir / "gyrod.conf", "source = sim:device=eio,seed=9,scenario=boot-still\nstate-retry-interval = 1\n");
     const auto start = [&](const std::string& log, int failures) {
-        std::vector<std::string> argv = {"/usr/bin/env"};
-        for (const std::string& e : test::preload_env(GYROD_SLOW_OPEN)) argv.push_back(e);
-        for (const std::string& a : {"GYROD_FAIL_OPEN_MATCH=" + id + ".state", std::string("GYROD_FAIL_OPEN_ERRNO=5"),
-                                     "GYROD_FAIL_OPEN_TIMES=" + std::to_string(failures), test::gyrod_bin(),
-                                     std::string("--config"), std::string(dir / "gyrod.conf"), std::string("--socket"),
-                                     std::string(dir / "s"), std::string("--state-dir"), std::string(dir / "state")})
-            argv.push_back(a);
-        return std::make_unique<test::Process>(argv, dir / log);
+        return std::make_unique<test::Process>(
+            test::preloaded(GYROD_SLOW_OPEN,
+                            {"GYROD_FAIL_OPEN_MATCH=" + id + ".state", "GYROD_FAIL_OPEN_ERRNO=5",
+                             "GYROD_FAIL_OPEN_TIMES=" + std::to_string(failures), test::gyrod_bin(), "--config",
+                             dir / "gyrod.conf", "--socket", dir / "s", "--state-dir", dir / "state"}),
+            dir / log);
     };
     for (int boot = 1; boot <= 2; ++boot) {  // a history of two boots
         auto gyrod = start("log" + std::to_string(boot), 0);

@@ -197,15 +197,11 @@ TEST_CASE("a wall-clock step under the running gyrod sends a CLOCK line with the
     if (faketime.empty()) test::skip("no /usr/lib/*/faketime/libfaketimeMT.so.1 (libfaketime; tools/deps installs it)");
     test::TempDir dir;
     { std::ofstream(dir / "offset") << "+0\n"; }
-    std::vector<std::string> argv = {"/usr/bin/env"};
-    for (const std::string& e : test::preload_env(faketime)) argv.push_back(e);
-    for (const std::string& a :
-         {"FAKETIME_TIMESTAMP_FILE=" + dir / "offset", std::string("FAKETIME_NO_CACHE=1"),
-          std::string("FAKETIME_DONT_FAKE_MONOTONIC=1"), test::gyrod_bin(), std::string("--socket"),
-          std::string(dir / "s"), std::string("--state-dir"), std::string(dir / "state"), std::string("--source"),
-          std::string("sim:seed=61,rate=200")})
-        argv.push_back(a);
-    test::Process p(argv, dir / "log");
+    test::Process p(
+        test::preloaded(faketime, {"FAKETIME_TIMESTAMP_FILE=" + dir / "offset", "FAKETIME_NO_CACHE=1",
+                                   "FAKETIME_DONT_FAKE_MONOTONIC=1", test::gyrod_bin(), "--socket", dir / "s",
+                                   "--state-dir", dir / "state", "--source", "sim:seed=61,rate=200"}),
+        dir / "log");
     auto c = test::connect_gyrod(dir);
     const json watch = json::parse(test::request_reply(c, R"({"cmd":"watch"})", "WATCH"));
     const int64_t before = watch["clock"]["realtime_offset_ns"].get<int64_t>();
