@@ -106,7 +106,14 @@ bool is_plausible(const Vec3& bias, const Vec3& sigma, double max_abs_bias_rad_s
 }
 
 void Calibrator::serve(int64_t t_ns) {
-    served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s);
+    if (prior_widen_at_ns_ != t_update_ns_) {
+        Vec3 measured = Vec3::Ones();
+        served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s, true, &measured);
+        prior_widen_ = measured;
+        prior_widen_at_ns_ = t_update_ns_;
+    } else {
+        served_at(t_ns, est_.bias_rad_s, est_.sigma_rad_s);
+    }
     note_transient();
     note_own_bias();
 }
@@ -139,7 +146,35 @@ void Calibrator::note_own_bias() {
     est_.has_own_bias = true;
 }
 
-void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held) const {
+namespace {
+// A mixture of normals is served as one normal. Its moments alone leave
+// more than 1 % beyond 2.58 of its sigmas when a small, far component
+// holds some of it; the sigma served is then the one that puts 1 % of the
+// mixture beyond 2.58 sigmas, as a normal's 99 % interval would (0: the
+// moments' sigma does). Newton's steps from the moments' 99 % point, where
+// the share beyond is convex, approach the root from below.
+double tail_sigma(const double w[3], const double m[3], const double v[3], double center, double moments_var) {
+    constexpr double kShare = 0.01, kZ = 2.5758, kInvSqrt2Pi = 0.3989422804014327;
+    double q = kZ * std::sqrt(moments_var);
+    for (int i = 0; i < 30; ++i) {
+        double beyond = 0, slope = 0;
+        for (int h = 0; h < 3; ++h) {
+            if (!(w[h] > 0) || !(v[h] > 0)) continue;
+            const double s = std::sqrt(v[h]), d = m[h] - center, up = (q - d) / s, down = (q + d) / s;
+            beyond += w[h] * 0.5 * (std::erfc(up / std::sqrt(2.0)) + std::erfc(down / std::sqrt(2.0)));
+            slope += w[h] * kInvSqrt2Pi * (std::exp(-0.5 * up * up) + std::exp(-0.5 * down * down)) / s;
+        }
+        if (beyond <= kShare) return i == 0 ? 0 : q / kZ;
+        if (!(slope > 0)) return q / kZ;
+        const double step = (beyond - kShare) / slope;
+        q += step;
+        if (step < 1e-4 * q) return q / kZ;
+    }
+    return q / kZ;
+}
+}  // namespace
+
+void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held, Vec3* measure) const {
     bias = bias_ + transient_weight_at(t_ns) * transient_;
     Vec3 var = filter_var_at(t_ns);
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
@@ -156,8 +191,17 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 vt = Pt * var_mean / (Pt + var_mean);
             }
             const double mix = w * bias[a] + wt * mt + ww * m;
-            var[a] = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) + wt * (vt + (mt - mix) * (mt - mix)) +
-                     ww * (var_mean + (m - mix) * (m - mix));
+            const double moments = w * (var[a] + (bias[a] - mix) * (bias[a] - mix)) +
+                                   wt * (vt + (mt - mix) * (mt - mix)) + ww * (var_mean + (m - mix) * (m - mix));
+            // Only while the still mean is mostly white noise: once the bias
+            // has walked further than that, its mean lags and the prior's
+            // hypotheses about it split by the walk, not by a tail.
+            if (measure && grown[a] <= still_sample_var_ / still_n_) {
+                const double ws[3] = {w, wt, ww}, ms[3] = {bias[a], mt, m}, vs[3] = {var[a], vt, var_mean};
+                const double q = tail_sigma(ws, ms, vs, mix, moments);
+                (*measure)[a] = moments > 0 && q * q > moments ? q * q / moments : 1.0;
+            }
+            var[a] = moments;
             bias[a] = mix;
         }
     } else if (prior_.valid && still_n_ == 0) {
@@ -188,14 +232,17 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
             }
     }
-    sigma = var.cwiseSqrt();
+    // Widened last: the bias served is the mixture's mean alone.
+    sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
 
-// Once per block: how far the early mean stands from the settled one, apart
-// by the modelled transient's share (H0) or by an offset of the amplitude
-// assumed too (H1), by Bayes' rule from early_offset_probability; and the
-// estimate under H1: the settled data, the early ones as far as an offset
-// leaves them any weight, with the prior as far as it is still believed.
+// Once per block: how far the early mean stands from the settled one and the
+// prior (as far as it is still believed), apart by the modelled transient's
+// share (H0) or by an offset of the amplitude assumed too (H1), by Bayes'
+// rule from early_offset_probability; and the estimate under H1: the settled
+// data and the prior, the early ones as far as an offset leaves them any
+// weight. With a good prior the settled side is known far better than by
+// its own data.
 void Calibrator::weigh_early_offset(int64_t t_ns) {
     early_offset_w_.setZero();
     if (!(early_n_ > 0 && late_n_ > 0 && opt_.early_offset_probability > 0)) return;
@@ -209,19 +256,21 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
         const double A2 = transient_prior_used_[a];
         const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2;
         const double v_offset = v_modelled + A2;
-        const double m_early = early_sum_[a] / early_n_, m_late = late_sum_[a] / late_n_, d = m_early - m_late;
-        const double v0 = R_late + v_modelled, v1 = R_late + v_offset;
-        const double log_odds = std::log(p / (1 - p)) + 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
-        early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
-        double m = (m_late * v_offset + m_early * R_late) / (R_late + v_offset),
-               v = R_late * v_offset / (R_late + v_offset);
-        // The prior as far as it is still believed, its tail as a wider one.
+        const double m_early = early_sum_[a] / early_n_, m_late = late_sum_[a] / late_n_;
+        // The settled side: the settled data and the prior as far as it is
+        // still believed (its tail as a wider one).
+        double m_ref = m_late, R_ref = R_late;
         const double believed = prior_right_[a] + prior_tail_[a] * Pp[a] / (Pp[a] + tail_excess_var_[a]);
         if (prior_.valid && believed > 1e-6) {
             const double vp = Pp[a] / believed;
-            m = (m * vp + est_prior_bias_[a] * v) / (v + vp);
-            v = v * vp / (v + vp);
+            m_ref = (m_late * vp + est_prior_bias_[a] * R_late) / (R_late + vp);
+            R_ref = R_late * vp / (R_late + vp);
         }
+        const double d = m_early - m_ref, v0 = R_ref + v_modelled, v1 = R_ref + v_offset;
+        const double log_odds = std::log(p / (1 - p)) + 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+        early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
+        const double m = (m_ref * v_offset + m_early * R_ref) / (R_ref + v_offset),
+                     v = R_ref * v_offset / (R_ref + v_offset);
         early_offset_bias_[a] = m;
         early_offset_var_[a] = v;
     }

@@ -198,7 +198,14 @@ private:
     // The estimate served at t_ns: the bias state plus what is left of the
     // transient, mixed with the still mean alone as far as the prior may be wrong.
     void serve(int64_t t_ns);
-    void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held = true) const;
+    // The prior's mixture (right, tail, wrong) served as one normal is
+    // widened where its moments leave more than a normal's 1 % beyond 2.58
+    // sigmas (tail_sigma in calibrator.cpp): the factor on its variance per
+    // axis, measured once per committed block and held until the next.
+    Vec3 prior_widen_ = Vec3::Ones();
+    int64_t prior_widen_at_ns_ = -1;  // the t_update_ns_ it was measured at
+    // measure: measures the factor into it instead of using prior_widen_.
+    void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held = true, Vec3* measure = nullptr) const;
     Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
     double transient_weight_at(int64_t t_ns) const;

@@ -190,7 +190,9 @@ TEST_CASE("first boots: two boots that agree count, where the assumed scale is 1
 // leave possible, with tails one normal lacks: served as one normal (and the
 // scatter of three boots a MAD), boots 4 to 6 had 87 to 94 % within 3 sigma
 // at 1 and 3 s; with the prior's tail (PriorOptions::tail_probability) every
-// cell has 96 % or more, and all of them together 98.9 %.
+// cell has 96 % or more, and all of them together 98.9 %; with the mixture's
+// sigma widened to its 99 % point (model/calibrator.cpp, tail_sigma) 97.7 %
+// and 99.5 %.
 TEST_CASE("first boots: the sigma served on boots 2 to 10 covers from 0.5 s after power-up",
           "[sim][prior][first-boots][sigma]") {
     constexpr double kTimes[] = {0.5, 1, 3, 10, 30};
@@ -254,11 +256,11 @@ TEST_CASE("first boots: the sigma served on boots 2 to 10 covers from 0.5 s afte
             INFO("boot " << boot + 1 << " at " << kTimes[k] << " s");
             CHECK(within1[boot][k] >= 0.60);
             CHECK(within1[boot][k] <= 0.82);
-            CHECK(within3[boot][k] >= 0.955);
+            CHECK(within3[boot][k] >= 0.97);
         }
     CHECK(pooled1 >= 0.65);
     CHECK(pooled1 <= 0.75);
-    CHECK(pooled3 >= 0.985);
+    CHECK(pooled3 >= 0.992);
 }
 
 }  // namespace first_boots
