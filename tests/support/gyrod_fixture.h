@@ -73,6 +73,25 @@ inline std::pair<client::Rate, double> watch_until_calibrated(client::Connection
     return {};
 }
 
+// The next binary record of a binary watch. DEVICE events and CLOCK lines
+// come between records as JSON lines (docs/protocol.md): each is taken and
+// kept in `lines` if given, never read as part of a record.
+inline std::string next_binary_record(client::Connection& c, int timeout_ms,
+                                      std::vector<std::string>* lines = nullptr) {
+    for (;;) {
+        auto first = c.peek(timeout_ms);
+        REQUIRE(first.ok());
+        REQUIRE(*first);
+        if (**first != '{') break;
+        auto line = c.read_line(timeout_ms);
+        REQUIRE((line.ok() && *line));
+        if (lines) lines->push_back(**line);
+    }
+    auto rec = c.read_record(timeout_ms);
+    REQUIRE((rec.ok() && *rec));
+    return **rec;
+}
+
 // Sends `request` and returns the first reply line of `want_class` (RATE lines skipped).
 inline std::string request_reply(client::Connection& c, const std::string& request, const std::string& want_class,
                                  int timeout_ms = 5000) {

@@ -141,9 +141,8 @@ TEST_CASE("binary version 2 through the SDK, and version 1 unchanged beside it",
     auto ack = v1.read_line(2000);
     REQUIRE((ack.ok() && *ack));
     for (int i = 0; i < 200; ++i) {
-        auto rec = v1.read_bytes(wire::kBinaryRecordBytes, 2000);
-        REQUIRE((rec.ok() && *rec));
-        REQUIRE(wire::binary_record_size((*rec)->data(), (*rec)->size()) == wire::kBinaryRecordBytes);
+        const std::string rec = test::next_binary_record(v1, 2000);
+        REQUIRE(wire::binary_record_size(rec.data(), rec.size()) == wire::kBinaryRecordBytes);
     }
     int n = 0;
     for (int i = 0; i < 2000 && n < 500; ++i) {

@@ -1,5 +1,6 @@
 // System tier, the protocol as clients use it: recalibrate, binary records,
 // several devices with filter, decimation and raw rates, the Python example.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <filesystem>
@@ -47,11 +48,16 @@ TEST_CASE("format=binary streams fixed little-endian records", "[system][protoco
     REQUIRE((ack.ok() && *ack));
     CHECK(nlohmann::json::parse(**ack)["format"] == "binary");
     std::optional<client::Rate> prev;
+    // Replies, DEVICE events and CLOCK lines come between the records as JSON
+    // lines: a STATUS asked for mid-stream must leave the records in step.
+    std::vector<std::string> lines;
     int n = 0;
     for (; n < 3000; ++n) {
-        auto rec = c.read_bytes(96, 2000);
-        REQUIRE((rec.ok() && *rec));
-        auto r = client::parse_binary_rate((*rec)->data(), (*rec)->size());
+        if (n == 1000) REQUIRE(c.send(R"({"cmd":"status"})").ok());
+        const std::string rec = test::next_binary_record(c, 2000, &lines);
+        INFO("lines between the records: " << lines.size() << (lines.empty() ? "" : ", the last: " + lines.back()));
+        REQUIRE(rec.size() == 96);
+        auto r = client::parse_binary_rate(rec.data(), rec.size());
         REQUIRE(r);
         if (prev) {
             REQUIRE(r->seq == prev->seq + 1);
@@ -60,6 +66,8 @@ TEST_CASE("format=binary streams fixed little-endian records", "[system][protoco
         CHECK(r->device == "0");
         prev = r;
     }
+    CHECK(std::count_if(lines.begin(), lines.end(),
+                        [](const std::string& l) { return client::line_class(l) == "STATUS"; }) == 1);
     CHECK(prev->state == "calibrated");
     CHECK(std::abs(prev->gyro[0]) < 0.2);
     CHECK(prev->bias_sigma[0] > 0);
