@@ -195,7 +195,9 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                                    wt * (vt + (mt - mix) * (mt - mix)) + ww * (var_mean + (m - mix) * (m - mix));
             // Only while the still mean is mostly white noise: once the bias
             // has walked further than that, its mean lags and the prior's
-            // hypotheses about it split by the walk, not by a tail.
+            // hypotheses about it may split by the walk, not by a tail. (A
+            // precaution: the walking devices of tests/sim "[sigma]" score
+            // the same without it.)
             if (measure && grown[a] <= still_sample_var_ / still_n_) {
                 const double ws[3] = {w, wt, ww}, ms[3] = {bias[a], mt, m}, vs[3] = {var[a], vt, var_mean};
                 const double q = tail_sigma(ws, ms, vs, mix, moments);
