@@ -136,6 +136,7 @@ if(GYROD_SIM_TESTS)
     sim/test_transient.cpp
     sim/test_array_still.cpp
     sim/test_sigma_coverage.cpp
+    sim/test_sigma_feasibility.cpp
     sim/test_sigma_honesty.cpp)
 endif()
 gyrod_test(system_tests system
