@@ -1,16 +1,21 @@
-// How much of issue 27's sigma target a calibrator can meet at all when it
-// is not told which settling transient, if any, a boot has. The bound is an
-// oracle that knows each family's shape at its nominal onset, duration and
-// time constant (a boot's are spread by 20 %), the white noise's level and
-// the prior's (which is honest here), and that gets every sample from
-// power-up on. It does not know the amplitude (a normal of the families' 3
-// sigmas of a 1 s mean) nor the family. It serves the Bayes posterior over
-// clean and the seven families, as one normal widened to the mixture's 99 %
-// point as the calibrator widens its own, from a belief in transients that
-// is swept: a calibrator may pick it by prior and time, not by family. The
-// target, for each family at one belief: within 1 sigma 0.60-0.80, within 3
-// at least 0.99.
-#include <algorithm>
+// How much of issue 27's targets a calibrator can meet at all when it is
+// not told which settling transient, if any, a boot has. The bound is an
+// oracle that knows the white noise's level and the prior's (honest here),
+// gets every sample from power-up on, and weighs templates of the
+// transient, each with an amplitude it does not know (a normal of the
+// families' 3 sigmas of a 1 s mean). Two banks of templates:
+// - the families': each family's shape at its nominal onset, duration and
+//   time constant (a boot's are spread by 20 %), one hypothesis each;
+// - the calibrator's own model: the data of the first 1.5 s carry one
+//   offset (the early-offset mixture, of the 2 sigmas it assumes).
+// It serves the Bayes posterior over clean and the templates, as one normal
+// widened to the mixture's 99 % point as the calibrator widens its own, at
+// a belief in transients that is swept: a calibrator may pick it by prior
+// and time, not by family. The target, for each family at one belief: within
+// 1 sigma 0.60-0.80, within 3 at least 0.99, and an RMS error within 1.2x
+// the better of the prior alone and the plain mean (issue 27's part 2;
+// 1.05x for clean boots, as tests/sim/test_estimation.cpp holds the
+// calibrator to).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -73,18 +78,31 @@ double shape(TransientShape kind, double onset_s, double duration_s, double tau_
     return 0.0;
 }
 
-// Per axis, the sums of the samples y (bias taken out) and of the shape h of
-// each family that the hypotheses' likelihoods and estimates need.
+// A bank of templates of the transient (the oracle's hypotheses besides clean).
+enum class Bank { Families, EarlyOffset };
+constexpr int kMaxTemplates = kF - 1;
+constexpr double kEarlyS = 1.5;  // the calibrator's transient_settle_s (s)
+
+int template_count(Bank bank) { return bank == Bank::Families ? kF - 1 : 1; }
+double template_at(Bank bank, int j, double t_s) {
+    if (bank == Bank::EarlyOffset) return t_s <= kEarlyS ? 1.0 : 0.0;
+    const Family& f = kFamilies[j + 1];
+    return shape(f.shape, f.onset_s, f.duration_s, kTauS, t_s);
+}
+double template_amplitude_sigmas(Bank bank) { return bank == Bank::Families ? 3.0 : 2.0; }
+
+// Per axis, the sums of the samples y (bias taken out) and of each template
+// h that the hypotheses' likelihoods and estimates need.
 struct Sums {
     double n = 0, y = 0;
-    double h[kF] = {}, hh[kF] = {}, hy[kF] = {};
+    double h[kMaxTemplates] = {}, hh[kMaxTemplates] = {}, hy[kMaxTemplates] = {};
 };
 
 struct Hypothesis {
     double log_likelihood, mean, var;  // of the offset now, bias plus transient (rad/s, rad^2/s^2)
 };
 
-// Family j's hypothesis (j = 0: clean): y = b + a h_j + white noise, with
+// Template j's hypothesis (j < 0: clean): y = b + a h_j + white noise, with
 // b ~ N(prior_mean, prior_var) (flat if prior_var <= 0) and a ~ N(0,
 // amplitude_var); the offset now is b + a h_j(now). The log likelihood
 // leaves out what all hypotheses share.
@@ -92,7 +110,7 @@ Hypothesis hypothesis(const Sums& s, int j, double h_now, double amplitude_var, 
                       double noise_var) {
     const double ib = prior_var > 0 ? 1 / prior_var : 0;
     const double L00 = s.n / noise_var + ib, r0 = s.y / noise_var + ib * prior_mean;
-    if (j == 0) return {0.5 * r0 * r0 / L00 - 0.5 * std::log(L00), r0 / L00, 1 / L00};
+    if (j < 0) return {0.5 * r0 * r0 / L00 - 0.5 * std::log(L00), r0 / L00, 1 / L00};
     const double L01 = s.h[j] / noise_var, L11 = s.hh[j] / noise_var + 1 / amplitude_var, r1 = s.hy[j] / noise_var;
     const double det = L00 * L11 - L01 * L01;
     const double C00 = L11 / det, C01 = -L01 / det, C11 = L00 / det;
@@ -106,7 +124,7 @@ Hypothesis hypothesis(const Sums& s, int j, double h_now, double amplitude_var, 
 // them, as the calibrator serves its own mixtures. Newton's steps on the
 // tail's share, kept inside a bracket.
 double served_sigma(const double* w_all, const double* m_all, const double* v_all, int n_all) {
-    double w[kF], m[kF], s[kF], moments = 0;
+    double w[kMaxTemplates + 1], m[kMaxTemplates + 1], s[kMaxTemplates + 1], moments = 0;
     int n = 0;
     for (int i = 0; i < n_all; ++i) {
         moments += w_all[i] * (v_all[i] + m_all[i] * m_all[i]);
@@ -143,19 +161,23 @@ double served_sigma(const double* w_all, const double* m_all, const double* v_al
 
 struct Coverage {
     double within1 = 0, within3 = 0;
+    double ratio = 0;  // RMS error over the better of the prior alone and the plain mean's
 };
 
 // Per time, belief and family of the data.
 struct Table {
     Coverage c[kT][kB][kF];
+    double served2[kT][kB][kF] = {}, mean2[kT][kF] = {}, prior2[kT][kF] = {};
     int axes = 0;
 };
 
-Table run(const Prior& prior_kind, int boots) {
+Table run(Bank bank, const Prior& prior_kind, int boots) {
     Table table;
     const double noise_var = kArw * kArw * kRateHz;  // per sample
     const double prior_sigma = prior_kind.sigma_in_1s * kArw;
-    const double amplitude_var = 3 * kArw * 3 * kArw;  // the families' amplitude, as a normal's sigma
+    const double amplitude_sigma = template_amplitude_sigmas(bank) * kArw;
+    const double amplitude_var = amplitude_sigma * amplitude_sigma;
+    const int templates = template_count(bank), hypotheses = templates + 1;
     for (int boot = 0; boot < boots; ++boot) {
         // The families' transients on this boot as the simulator draws them
         // (amplitude, onset, duration, time constant); the noise is the
@@ -185,16 +207,15 @@ Table run(const Prior& prior_kind, int boots) {
             }
         }
         Rng noise(mix_seed(0xfea5, uint64_t(boot)));
-        Sums sums[kF][3];        // per family of the data, per axis
-        double now[kF][3] = {};  // each family's transient at the last sample (rad/s)
-        double h[kF];            // the templates at the last sample
+        Sums sums[kF][3];         // per family of the data, per axis
+        double now[kF][3] = {};   // each family's transient at the last sample (rad/s)
+        double h[kMaxTemplates];  // the templates at the last sample
         for (int i = 1, k = 0; k < kT; ++i) {
             const double t_s = double(i - 1) / kRateHz;
-            for (int j = 0; j < kF; ++j) {
-                const Family& f = kFamilies[j];
-                h[j] = shape(f.shape, f.onset_s, f.duration_s, kTauS, t_s);
-                const double g = shape(f.shape, onset_s[j], duration_s[j], tau_s[j], t_s);
-                for (int a = 0; a < 3; ++a) now[j][a] = amplitude[j][a] * g;
+            for (int j = 0; j < templates; ++j) h[j] = template_at(bank, j, t_s);
+            for (int f = 0; f < kF; ++f) {
+                const double g = shape(kFamilies[f].shape, onset_s[f], duration_s[f], tau_s[f], t_s);
+                for (int a = 0; a < 3; ++a) now[f][a] = amplitude[f][a] * g;
             }
             for (int a = 0; a < 3; ++a) {
                 const double w = noise.normal(0, std::sqrt(noise_var));
@@ -203,7 +224,7 @@ Table run(const Prior& prior_kind, int boots) {
                     const double y = w + now[f][a];
                     S.n += 1;
                     S.y += y;
-                    for (int j = 1; j < kF; ++j) {
+                    for (int j = 0; j < templates; ++j) {
                         S.h[j] += h[j];
                         S.hh[j] += h[j] * h[j];
                         S.hy[j] += h[j] * y;
@@ -215,27 +236,33 @@ Table run(const Prior& prior_kind, int boots) {
             for (int a = 0; a < 3; ++a) {
                 const double pm = prior.valid ? prior.bias_rad_s[a] - turn_on[a] : 0;
                 for (int f = 0; f < kF; ++f) {
-                    Hypothesis hyp[kF];
-                    for (int j = 0; j < kF; ++j)
-                        hyp[j] = hypothesis(sums[f][a], j, h[j], amplitude_var, pm, pv, noise_var);
+                    const Sums& S = sums[f][a];
+                    const double err_mean = S.y / S.n - now[f][a], err_prior = pm - now[f][a];
+                    table.mean2[k][f] += err_mean * err_mean;
+                    table.prior2[k][f] += err_prior * err_prior;
+                    Hypothesis hyp[kMaxTemplates + 1];  // clean first
+                    for (int j = 0; j < hypotheses; ++j)
+                        hyp[j] = hypothesis(S, j - 1, j > 0 ? h[j - 1] : 0, amplitude_var, pm, pv, noise_var);
                     for (int b = 0; b < kB; ++b) {
-                        double lw[kF], w[kF], m[kF], v[kF], top = -1e300, z = 0, mean = 0;
-                        for (int j = 0; j < kF; ++j) {
-                            const double p = j == 0 ? 1 - kBeliefs[b] : kBeliefs[b] / (kF - 1);
+                        double lw[kMaxTemplates + 1], w[kMaxTemplates + 1], m[kMaxTemplates + 1], v[kMaxTemplates + 1],
+                            top = -1e300, z = 0, mean = 0;
+                        for (int j = 0; j < hypotheses; ++j) {
+                            const double p = j == 0 ? 1 - kBeliefs[b] : kBeliefs[b] / templates;
                             lw[j] = std::log(p) + hyp[j].log_likelihood;
                             top = std::max(top, lw[j]);
                         }
-                        for (int j = 0; j < kF; ++j) z += w[j] = std::exp(lw[j] - top);
-                        for (int j = 0; j < kF; ++j) mean += (w[j] /= z) * hyp[j].mean;
-                        for (int j = 0; j < kF; ++j) {
+                        for (int j = 0; j < hypotheses; ++j) z += w[j] = std::exp(lw[j] - top);
+                        for (int j = 0; j < hypotheses; ++j) mean += (w[j] /= z) * hyp[j].mean;
+                        for (int j = 0; j < hypotheses; ++j) {
                             m[j] = hyp[j].mean - mean;
                             v[j] = hyp[j].var;
                         }
-                        const double sigma = served_sigma(w, m, v, kF);
+                        const double sigma = served_sigma(w, m, v, hypotheses);
                         const double err = std::abs(mean - now[f][a]);
                         Coverage& c = table.c[k][b][f];
                         c.within1 += err <= sigma ? 1 : 0;
                         c.within3 += err <= 3 * sigma ? 1 : 0;
+                        table.served2[k][b][f] += err * err;
                     }
                 }
             }
@@ -243,70 +270,93 @@ Table run(const Prior& prior_kind, int boots) {
         }
         table.axes += 3;
     }
-    for (auto& by_time : table.c)
-        for (auto& by_belief : by_time)
-            for (Coverage& c : by_belief) {
+    const bool good_prior = prior_kind.sigma_in_1s > 0 && prior_kind.sigma_in_1s < 1;
+    for (int k = 0; k < kT; ++k)
+        for (int b = 0; b < kB; ++b)
+            for (int f = 0; f < kF; ++f) {
+                Coverage& c = table.c[k][b][f];
                 c.within1 /= table.axes;
                 c.within3 /= table.axes;
+                const double best = good_prior ? std::min(table.mean2[k][f], table.prior2[k][f]) : table.mean2[k][f];
+                c.ratio = std::sqrt(table.served2[k][b][f] / best);
             }
     return table;
 }
 
-bool meets(const Coverage& c) { return c.within1 >= 0.60 && c.within1 <= 0.80 && c.within3 >= 0.99; }
+// Clean boots may cost 5 % of RMS (tests/sim/test_estimation.cpp), a
+// transient's 20 % (issue 27's part 2).
+double ratio_allowed(int family) { return family == 0 ? 1.05 : 1.2; }
 
-// How far a family's coverage is from the target (0: met).
-double shortfall(const Coverage& c) {
-    const double band = c.within1 < 0.60 ? 0.60 - c.within1 : c.within1 > 0.80 ? c.within1 - 0.80 : 0.0;
-    return band + std::max(0.0, 0.99 - c.within3);
+bool meets(const Coverage& c, int family) {
+    return c.within1 >= 0.60 && c.within1 <= 0.80 && c.within3 >= 0.99 && c.ratio <= ratio_allowed(family);
 }
 
-// Where no belief meets every family's target, and where one does. Where
-// the oracle misses least, the family that sets it:
-// - 0.5 and 1 s, any prior: a transient in progress (without a prior, bump.25/.5
-//   at 0.5 s 0.54/0.990 and bump.5/.8 at 1 s 0.52/0.979; with a good one, the
-//   clean boots 0.97 or more within 1 sigma wherever those are covered).
-// - 2 s, any prior, and 3 s with no or a weak one: the longest held step,
-//   step.5/.8 (0.51/0.986 at 2 s and 0.54/0.979 at 3 s without a prior, 0.55/0.948
-//   at 2 s with a good one).
-// - Met: from 10 s with any prior, from 3 s with a good one. There a miss of
-//   the calibrator's (tools/compare-calibrator) is its own.
-TEST_CASE("sigma: an oracle told the transients' shapes, not which a boot has, meets every family only late",
-          "[sim][sigma][feasibility]") {
+// How far a family is from the target (0: met).
+double shortfall(const Coverage& c, int family) {
+    const double band = c.within1 < 0.60 ? 0.60 - c.within1 : c.within1 > 0.80 ? c.within1 - 0.80 : 0.0;
+    return band + std::max(0.0, 0.99 - c.within3) + std::max(0.0, c.ratio - ratio_allowed(family));
+}
+
+// The least miss over beliefs of the worst family, and the belief that has it.
+double least_miss(const Table& table, int k, int* belief) {
+    double least = 1e9;
+    for (int b = 0; b < kB; ++b) {
+        double worst = 0;
+        for (int f = 0; f < kF; ++f) worst = std::max(worst, shortfall(table.c[k][b][f], f));
+        if (worst < least) least = worst, *belief = b;
+    }
+    return least;
+}
+
+// Both oracles meet every family's target at one belief from 10 s after
+// power-up on with any prior (belief 0.2 to 0.3), and from 3 s on with a
+// good one: there a miss of the calibrator's (tools/compare-calibrator) is
+// its own. Before, neither does at any belief, by 0.056 to 0.99. At 0.5 and
+// 1 s a transient is still in progress (bump.25/.5, bump.5/.8; with a good
+// prior the clean boots are too wide wherever those are covered). At 2 and
+// 3 s the longest held step, step.5/.8, stays short of 3 sigma, or covering
+// it costs the clean boots their RMS or their width.
+TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targets", "[sim][sigma][feasibility]") {
     const int boots = test::sweep_size(300);
     const bool judged = test::judges_sweep();
     std::printf(
-        "an oracle that knows each family's nominal shape, not which one a boot has, nor its amplitude:\n"
-        "within 1 / 3 sigma per family at the belief in transients that misses the target least (! = "
-        "missed; miss = the worst family's distance from the target)\n");
-    for (const Prior& prior : kPriors) {
-        const Table table = run(prior, boots);
-        for (int k = 0; k < kT; ++k) {
-            int best = 0;
-            double best_worst = 1e9;
-            for (int b = 0; b < kB; ++b) {
-                double worst = 0;
-                for (int f = 0; f < kF; ++f) worst = std::max(worst, shortfall(table.c[k][b][f]));
-                if (worst < best_worst) best_worst = worst, best = b;
+        "per family, within 1 / 3 sigma and the RMS ratio at the belief in transients where the worst family\n"
+        "misses least (! = missed; miss = that family's distance from the target), for two oracles:\n"
+        "told the families' nominal shapes, and the calibrator's own early-offset model\n");
+    double least[2][3][kT];
+    for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
+        for (int p = 0; p < 3; ++p) {
+            const Prior& prior = kPriors[p];
+            const Table table = run(bank, prior, boots);
+            for (int k = 0; k < kT; ++k) {
+                int best = 0;
+                least[int(bank)][p][k] = least_miss(table, k, &best);
+                std::printf(
+                    "%-8s %-4s prior %4.1f s, belief %.3f, miss %.3f:", bank == Bank::Families ? "families" : "early",
+                    prior.name, kTimes[k], kBeliefs[best], least[int(bank)][p][k]);
+                for (int f = 0; f < kF; ++f) {
+                    const Coverage& c = table.c[k][best][f];
+                    std::printf(" %s %.2f/%.3f %.2fx%s", kFamilies[f].name, c.within1, c.within3, c.ratio,
+                                meets(c, f) ? "" : "!");
+                }
+                std::printf("\n");
             }
-            std::printf("%-4s prior %4.1f s, belief %.3f, miss %.3f:", prior.name, kTimes[k], kBeliefs[best],
-                        best_worst);
-            for (int f = 0; f < kF; ++f) {
-                const Coverage& c = table.c[k][best][f];
-                std::printf(" %s %.2f/%.3f%s", kFamilies[f].name, c.within1, c.within3, meets(c) ? "" : "!");
-            }
-            std::printf("\n");
-            if (!judged) continue;
-            const bool good = prior.sigma_in_1s > 0 && prior.sigma_in_1s < 1;
-            const bool feasible = kTimes[k] >= 10 || (good && kTimes[k] >= 3);
-            INFO(prior.name << " prior at " << kTimes[k] << " s: the least miss over beliefs " << best_worst);
-            // 1 axis of 900 is 0.0011: met means within 2 of the target, and
-            // missed more than 10 beyond it.
-            if (feasible)
-                CHECK(best_worst <= 0.0025);
-            else
-                CHECK(best_worst > 0.011);
         }
-    }
+    if (!judged) return;
+    for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
+        for (int p = 0; p < 3; ++p)
+            for (int k = 0; k < kT; ++k) {
+                const bool good = kPriors[p].sigma_in_1s > 0 && kPriors[p].sigma_in_1s < 1;
+                const bool feasible = kTimes[k] >= 10 || (good && kTimes[k] >= 3);
+                INFO((bank == Bank::Families ? "families' shapes, " : "early offset, ")
+                     << kPriors[p].name << " prior at " << kTimes[k] << " s: least miss " << least[int(bank)][p][k]);
+                // 1 axis of 900 is 0.0011: met means within 2 of the target,
+                // missed more than 10 beyond it.
+                if (feasible)
+                    CHECK(least[int(bank)][p][k] <= 0.0025);
+                else
+                    CHECK(least[int(bank)][p][k] > 0.011);
+            }
 }
 
 }  // namespace sigma_feasibility
