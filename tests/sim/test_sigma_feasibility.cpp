@@ -22,6 +22,7 @@
 #include <numbers>
 
 #include "model/base/rng.h"
+#include "model/calibrator.h"
 #include "model/gyro_sim.h"
 #include "support/sim_boots.h"
 #include "support/test_support.h"
@@ -81,7 +82,9 @@ double shape(TransientShape kind, double onset_s, double duration_s, double tau_
 // A bank of templates of the transient (the oracle's hypotheses besides clean).
 enum class Bank { Families, EarlyOffset };
 constexpr int kMaxTemplates = kF - 1;
-constexpr double kEarlyS = 1.5;  // the calibrator's transient_settle_s (s)
+// The calibrator's own: its split (s) and the offset it assumes (sigmas of a 1 s mean).
+const double kEarlyS = CalibratorOptions{}.transient_settle_s;
+const double kEarlySigmas = CalibratorOptions{}.transient_sigmas;
 
 int template_count(Bank bank) { return bank == Bank::Families ? kF - 1 : 1; }
 double template_at(Bank bank, int j, double t_s) {
@@ -89,7 +92,7 @@ double template_at(Bank bank, int j, double t_s) {
     const Family& f = kFamilies[j + 1];
     return shape(f.shape, f.onset_s, f.duration_s, kTauS, t_s);
 }
-double template_amplitude_sigmas(Bank bank) { return bank == Bank::Families ? 3.0 : 2.0; }
+double template_amplitude_sigmas(Bank bank) { return bank == Bank::Families ? 3.0 : kEarlySigmas; }
 
 // Per axis, the sums of the samples y (bias taken out) and of each template
 // h that the hypotheses' likelihoods and estimates need.
