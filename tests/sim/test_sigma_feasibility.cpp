@@ -1,9 +1,9 @@
 // How much of issue 27's targets a calibrator can meet at all when it is
 // not told which settling transient, if any, a boot has. The bound is an
-// oracle that knows the white noise's level and the prior's (honest here),
-// gets every sample from power-up on, and weighs templates of the
-// transient, each with an amplitude it does not know (a normal of the
-// families' 3 sigmas of a 1 s mean). Two banks of templates:
+// oracle that knows the white noise's level and the prior's (honest, but in
+// one printed variant), gets every sample from power-up on, and weighs
+// templates of the transient, each with an amplitude it does not know (a
+// normal of the families' 3 sigmas of a 1 s mean). Two banks of templates:
 // - the families': each family's shape at its nominal onset, duration and
 //   time constant (a boot's are spread by 20 %), one hypothesis each;
 // - the calibrator's own model: the data of the first 1.5 s carry one
@@ -56,9 +56,14 @@ constexpr Family kFamilies[] = {
 constexpr int kF = int(sizeof kFamilies / sizeof kFamilies[0]);
 struct Prior {
     const char* name;
-    double sigma_in_1s;  // 0: none
+    double sigma_in_1s;     // 0: none
+    double overconfidence;  // the prior's true error over the sigma it states (-)
 };
-constexpr Prior kPriors[] = {{"none", 0}, {"weak", 10}, {"good", 0.3}};
+// The last is printed, not judged: tools/compare's good prior, about the
+// turn-on bias, against a truth that the sim's flicker moves by 0.18 sigmas
+// more, is about 1.2x overconfident.
+constexpr Prior kPriors[] = {{"none", 0, 1}, {"weak", 10, 1}, {"good", 0.3, 1}, {"good1.2x", 0.3, 1.2}};
+constexpr int kJudgedPriors = 3;
 
 // A family's shape, as GyroSimulator draws it (its factor on the amplitude):
 // at the nominal onset, duration and time constant for the oracle's
@@ -205,7 +210,7 @@ Table run(Bank bank, const Prior& prior_kind, int boots) {
             duration_s[f] = sim.transient_duration_s();
             tau_s[f] = sim.transient_tau_s();
             if (f == 0) {
-                prior = test::prior_about_truth(sim, prior_sigma, 31);
+                prior = test::prior_about_truth(sim, prior_kind.overconfidence * prior_sigma, 31);
                 turn_on = sim.turn_on_bias();
             }
         }
@@ -318,7 +323,9 @@ double least_miss(const Table& table, int k, int* belief) {
 // 1 s a transient is still in progress (bump.25/.5, bump.5/.8; with a good
 // prior the clean boots are too wide wherever those are covered). At 2 and
 // 3 s the longest held step, step.5/.8, stays short of 3 sigma, or covering
-// it costs the clean boots their RMS or their width.
+// it costs the clean boots their RMS or their width. With a good prior 1.2x
+// overconfident, as tools/compare's is, they miss at 3 and 10 s as well
+// (0.006 to 0.012, the clean boots 0.978 to 0.987 within 3 sigma).
 TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targets", "[sim][sigma][feasibility]") {
     const int boots = test::sweep_size(300);
     const bool judged = test::judges_sweep();
@@ -326,16 +333,17 @@ TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targ
         "per family, within 1 / 3 sigma and the RMS ratio at the belief in transients where the worst family\n"
         "misses least (! = missed; miss = that family's distance from the target), for two oracles:\n"
         "told the families' nominal shapes, and the calibrator's own early-offset model\n");
-    double least[2][3][kT];
+    constexpr int kPriorsN = int(sizeof kPriors / sizeof kPriors[0]);
+    double least[2][kPriorsN][kT];
     for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
-        for (int p = 0; p < 3; ++p) {
+        for (int p = 0; p < kPriorsN; ++p) {
             const Prior& prior = kPriors[p];
             const Table table = run(bank, prior, boots);
             for (int k = 0; k < kT; ++k) {
                 int best = 0;
                 least[int(bank)][p][k] = least_miss(table, k, &best);
                 std::printf(
-                    "%-8s %-4s prior %4.1f s, belief %.3f, miss %.3f:", bank == Bank::Families ? "families" : "early",
+                    "%-8s %-8s prior %4.1f s, belief %.3f, miss %.3f:", bank == Bank::Families ? "families" : "early",
                     prior.name, kTimes[k], kBeliefs[best], least[int(bank)][p][k]);
                 for (int f = 0; f < kF; ++f) {
                     const Coverage& c = table.c[k][best][f];
@@ -347,7 +355,7 @@ TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targ
         }
     if (!judged) return;
     for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
-        for (int p = 0; p < 3; ++p)
+        for (int p = 0; p < kJudgedPriors; ++p)
             for (int k = 0; k < kT; ++k) {
                 const bool good = kPriors[p].sigma_in_1s > 0 && kPriors[p].sigma_in_1s < 1;
                 const bool feasible = kTimes[k] >= 10 || (good && kTimes[k] >= 3);
