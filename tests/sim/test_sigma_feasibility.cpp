@@ -1,21 +1,23 @@
-// How much of issue 27's targets a calibrator can meet at all when it is
-// not told which settling transient, if any, a boot has. The bound is an
-// oracle that knows the white noise's level and the prior's (honest, but in
-// one printed variant), gets every sample from power-up on, and weighs
-// templates of the transient, each with an amplitude it does not know (a
-// normal of the families' 3 sigmas of a 1 s mean). Two banks of templates:
-// - the families': each family's shape at its nominal onset, duration and
-//   time constant (a boot's are spread by 20 %), one hypothesis each;
-// - the calibrator's own model: the data of the first 1.5 s carry one
-//   offset (the early-offset mixture, of the 2 sigmas it assumes).
+// How much of issue 27's targets a calibrator can meet when it is not told
+// which settling transient, if any, a boot has. The measure is an oracle that
+// knows the white noise's level and the prior's (honest, but in one printed
+// variant), gets every sample from power-up on, and weighs templates of the
+// transient, each with an amplitude it does not know (a normal of the
+// families' 3 sigmas of a 1 s mean). Two banks of templates:
+// - the families': each family's shape at its nominal onset, duration and time
+//   constant (a boot's are spread by 20 %), one hypothesis each;
+// - the calibrator's own model: the data of the first 1.5 s carry one offset
+//   (the early-offset mixture, of the 2 sigmas it assumes).
 // It serves the Bayes posterior over clean and the templates, as one normal
-// widened to the mixture's 99 % point as the calibrator widens its own, at
-// a belief in transients that is swept: a calibrator may pick it by prior
-// and time, not by family. The target, for each family at one belief: within
-// 1 sigma 0.60-0.80, within 3 at least 0.99, and an RMS error within 1.2x
-// the better of the prior alone and the plain mean (issue 27's part 2;
-// 1.05x for clean boots, as tests/sim/test_estimation.cpp holds the
-// calibrator to).
+// widened to the mixture's 99 % point as the calibrator widens its own, at a
+// belief in transients that is swept: a calibrator may pick it by prior and
+// time, not by family. Not a proof for every calibrator: told each boot's
+// exact timing, such an oracle meets most cells; but these know more than a
+// calibrator can (the noise, an honest prior, every sample). The target, for
+// each family at one belief: within 1 sigma 0.60-0.80, within 3 at least 0.99,
+// and an RMS error within 1.2x the better of the prior alone and the plain
+// mean (issue 27's part 2; 1.05x for clean boots, as
+// tests/sim/test_estimation.cpp holds the calibrator to).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
