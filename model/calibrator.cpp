@@ -1,4 +1,5 @@
 #include "model/calibrator.h"
+#include "model/estimators.h"
 
 #include <algorithm>
 #include <cmath>
@@ -146,34 +147,6 @@ void Calibrator::note_own_bias() {
     est_.has_own_bias = true;
 }
 
-namespace {
-// A mixture of normals is served as one normal. Its moments alone leave
-// more than 1 % beyond 2.58 of its sigmas when a small, far component
-// holds some of it; the sigma served is then the one that puts 1 % of the
-// mixture beyond 2.58 sigmas, as a normal's 99 % interval would (0: the
-// moments' sigma does). Newton's steps from the moments' 99 % point, where
-// the share beyond is convex, approach the root from below.
-double tail_sigma(const double w[3], const double m[3], const double v[3], double center, double moments_var) {
-    constexpr double kShare = 0.01, kZ = 2.5758, kInvSqrt2Pi = 0.3989422804014327;
-    double q = kZ * std::sqrt(moments_var);
-    for (int i = 0; i < 30; ++i) {
-        double beyond = 0, slope = 0;
-        for (int h = 0; h < 3; ++h) {
-            if (!(w[h] > 0) || !(v[h] > 0)) continue;
-            const double s = std::sqrt(v[h]), d = m[h] - center, up = (q - d) / s, down = (q + d) / s;
-            beyond += w[h] * 0.5 * (std::erfc(up / std::sqrt(2.0)) + std::erfc(down / std::sqrt(2.0)));
-            slope += w[h] * kInvSqrt2Pi * (std::exp(-0.5 * up * up) + std::exp(-0.5 * down * down)) / s;
-        }
-        if (beyond <= kShare) return i == 0 ? 0 : q / kZ;
-        if (!(slope > 0)) return q / kZ;
-        const double step = (beyond - kShare) / slope;
-        q += step;
-        if (step < 1e-4 * q) return q / kZ;
-    }
-    return q / kZ;
-}
-}  // namespace
-
 void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held, Vec3* measure) const {
     bias = bias_ + transient_weight_at(t_ns) * transient_;
     Vec3 var = filter_var_at(t_ns);
@@ -200,7 +173,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
             // the same without it.)
             if (measure && grown[a] <= still_sample_var_ / still_n_) {
                 const double ws[3] = {w, wt, ww}, ms[3] = {bias[a], mt, m}, vs[3] = {var[a], vt, var_mean};
-                const double q = tail_sigma(ws, ms, vs, mix, moments);
+                const double q = mixture_sigma_99(ws, ms, vs, 3, mix, moments);
                 (*measure)[a] = moments > 0 && q * q > moments ? q * q / moments : 1.0;
             }
             var[a] = moments;

@@ -200,7 +200,7 @@ private:
     void serve(int64_t t_ns);
     // The prior's mixture (right, tail, wrong) served as one normal is
     // widened where its moments leave more than a normal's 1 % beyond 2.58
-    // sigmas (tail_sigma in calibrator.cpp): the factor on its variance per
+    // sigmas (mixture_sigma_99, model/estimators.h): the factor on its variance per
     // axis, measured once per committed block and held until the next.
     Vec3 prior_widen_ = Vec3::Ones();
     int64_t prior_widen_at_ns_ = -1;  // the t_update_ns_ it was measured at

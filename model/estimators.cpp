@@ -83,4 +83,26 @@ WindowEstimate estimate_huber(std::span<const Vec3> w, std::vector<double>& scra
     return e;
 }
 
+// Newton's steps from the moments' 99 % point, where the share beyond is
+// convex, approach the root from below.
+double mixture_sigma_99(const double* w, const double* m, const double* v, int n, double center, double moments_var) {
+    constexpr double kShare = 0.01, kZ = 2.5758, kInvSqrt2Pi = 0.3989422804014327;
+    double q = kZ * std::sqrt(moments_var);
+    for (int i = 0; i < 30; ++i) {
+        double beyond = 0, slope = 0;
+        for (int h = 0; h < n; ++h) {
+            if (!(w[h] > 0) || !(v[h] > 0)) continue;
+            const double s = std::sqrt(v[h]), d = m[h] - center, up = (q - d) / s, down = (q + d) / s;
+            beyond += w[h] * 0.5 * (std::erfc(up / std::sqrt(2.0)) + std::erfc(down / std::sqrt(2.0)));
+            slope += w[h] * kInvSqrt2Pi * (std::exp(-0.5 * up * up) + std::exp(-0.5 * down * down)) / s;
+        }
+        if (beyond <= kShare) return i == 0 ? 0 : q / kZ;
+        if (!(slope > 0)) return q / kZ;
+        const double step = (beyond - kShare) / slope;
+        q += step;
+        if (step < 1e-4 * q) return q / kZ;
+    }
+    return q / kZ;
+}
+
 }  // namespace gyrod

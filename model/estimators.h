@@ -26,4 +26,11 @@ WindowEstimate estimate_median(std::span<const Vec3> window, std::vector<double>
 // the scale from the MAD. Down-weights taps and bumps without discarding the window.
 WindowEstimate estimate_huber(std::span<const Vec3> window, std::vector<double>& scratch, double k = 1.345);
 
+// A mixture of n normals (weights w, means m, variances v) is served as one
+// normal about center. Its moments' variance alone leaves more than 1 %
+// beyond 2.58 of its sigmas when a small, far component holds some of it:
+// this is the sigma that puts 1 % of the mixture beyond 2.58 sigmas, as a
+// normal's 99 % interval would, or 0 where the moments' sigma does.
+double mixture_sigma_99(const double* w, const double* m, const double* v, int n, double center, double moments_var);
+
 }  // namespace gyrod

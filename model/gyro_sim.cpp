@@ -94,22 +94,26 @@ Result<TransientShape> parse_transient_shape(std::string_view name) {
     return make_error(EINVAL, "sim transient shape '" + std::string(name) + "' is not one of exp, bump, step");
 }
 
-double GyroSimulator::transient_factor(double t_s) const {
-    const double tau = transient_tau_s_;
-    switch (cfg_.error.transient_shape) {
-        case TransientShape::Exponential: return t_s < 50 * tau ? std::exp(-t_s / tau) : 0.0;
+double transient_shape_factor(TransientShape shape, double onset_s, double duration_s, double tau_s, double t_s) {
+    switch (shape) {
+        case TransientShape::Exponential: return t_s < 50 * tau_s ? std::exp(-t_s / tau_s) : 0.0;
         case TransientShape::Bump: {
-            const double x = (t_s - transient_onset_s_) / transient_duration_s_;
+            const double x = (t_s - onset_s) / duration_s;
             return x > 0 && x < 1 ? 0.5 * (1.0 - std::cos(2.0 * kPi * x)) : 0.0;
         }
         case TransientShape::Step: {
-            const double after = t_s - transient_onset_s_ - transient_duration_s_;
-            if (t_s < transient_onset_s_) return 0.0;
+            const double after = t_s - onset_s - duration_s;
+            if (t_s < onset_s) return 0.0;
             if (after <= 0) return 1.0;
-            return after < 50 * tau ? std::exp(-after / tau) : 0.0;
+            return after < 50 * tau_s ? std::exp(-after / tau_s) : 0.0;
         }
     }
     return 0.0;
+}
+
+double GyroSimulator::transient_factor(double t_s) const {
+    return transient_shape_factor(cfg_.error.transient_shape, transient_onset_s_, transient_duration_s_,
+                                  transient_tau_s_, t_s);
 }
 
 Status validate(const SimConfig& c) {

@@ -20,6 +20,8 @@ namespace gyrod {
 //   step         0 until onset, a for the duration, then a * exp(-t' / tau).
 enum class TransientShape { Exponential, Bump, Step };
 Result<TransientShape> parse_transient_shape(std::string_view name);
+// The shape's factor on the amplitude at t_s after power-up (-).
+double transient_shape_factor(TransientShape shape, double onset_s, double duration_s, double tau_s, double t_s);
 
 // Error model of one device. Units are in each comment.
 struct GyroErrorModel {

@@ -12,29 +12,31 @@
 // widened to the mixture's 99 % point as the calibrator widens its own, at a
 // belief in transients that is swept: a calibrator may pick it by prior and
 // time, not by family. Not a proof for every calibrator: told each boot's
-// exact timing, such an oracle meets most cells; but these know more than a
-// calibrator can (the noise, an honest prior, every sample). The target, for
-// each family at one belief: within 1 sigma 0.60-0.80, within 3 at least 0.99,
+// exact timing, such an oracle met most cells at a belief chosen per cell
+// (a scratch run, coverage only); but these know more than a calibrator
+// can (the noise, an honest prior, every sample). The target, for each
+// family at one belief: within 1 sigma 0.60-0.80, within 3 at least 0.99,
 // and an RMS error within 1.2x the better of the prior alone and the plain
 // mean (issue 27's part 2; 1.05x for clean boots, as
 // tests/sim/test_estimation.cpp holds the calibrator to).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 #include "model/base/rng.h"
 #include "model/calibrator.h"
+#include "model/estimators.h"
 #include "model/gyro_sim.h"
 #include "support/sim_boots.h"
 #include "support/test_support.h"
+#include "tools/compare/families.h"
 
 using namespace gyrod;
 
 namespace sigma_feasibility {
 
-constexpr double kArw = 1e-3;  // sigma of a 1 s mean (rad/s), as tools/compare/families.h
-constexpr double kRateHz = 100;
+using compare::kArw;  // sigma of a 1 s mean (rad/s)
+using compare::kRateHz;
 constexpr double kTimes[] = {0.5, 1, 2, 3, 10};
 constexpr int kT = 5;
 // The oracle's belief, before any data, that a boot has some transient,
@@ -43,48 +45,32 @@ constexpr double kBeliefs[] = {0.003, 0.01, 0.03, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9, 
 constexpr int kB = int(sizeof kBeliefs / sizeof kBeliefs[0]);
 constexpr double kTauS = 0.3;  // the sim's typical settling time constant (s)
 
-struct Family {
-    const char* name;
-    TransientShape shape;
-    double onset_s, duration_s;
-};
-// Clean, then tools/compare/families.h's transient families, each of 3 sigmas
-// of a 1 s mean.
-constexpr Family kFamilies[] = {
-    {"none", TransientShape::Exponential, 0, 0},     {"exp", TransientShape::Exponential, 0, 0.5},
-    {"bump0/.2", TransientShape::Bump, 0, 0.2},      {"bump.25/.5", TransientShape::Bump, 0.25, 0.5},
-    {"bump.5/.8", TransientShape::Bump, 0.5, 0.8},   {"step0/.2", TransientShape::Step, 0, 0.2},
-    {"step.25/.5", TransientShape::Step, 0.25, 0.5}, {"step.5/.8", TransientShape::Step, 0.5, 0.8}};
-constexpr int kF = int(sizeof kFamilies / sizeof kFamilies[0]);
-struct Prior {
-    const char* name;
-    double sigma_in_1s;     // 0: none
-    double overconfidence;  // the prior's true error over the sigma it states (-)
-};
-// The last is printed, not judged: tools/compare's good prior, about the
-// turn-on bias, against a truth that the sim's flicker moves by 0.18 sigmas
-// more, is about 1.2x overconfident.
-constexpr Prior kPriors[] = {{"none", 0, 1}, {"weak", 10, 1}, {"good", 0.3, 1}, {"good1.2x", 0.3, 1.2}};
-constexpr int kJudgedPriors = 3;
-
-// A family's shape, as GyroSimulator draws it (its factor on the amplitude):
-// at the nominal onset, duration and time constant for the oracle's
-// templates, at a boot's own for its data.
-double shape(TransientShape kind, double onset_s, double duration_s, double tau_s, double t_s) {
-    switch (kind) {
-        case TransientShape::Exponential: return std::exp(-t_s / tau_s);
-        case TransientShape::Bump: {
-            const double x = (t_s - onset_s) / duration_s;
-            return x > 0 && x < 1 ? 0.5 * (1.0 - std::cos(2.0 * std::numbers::pi * x)) : 0.0;
-        }
-        case TransientShape::Step: {
-            const double after = t_s - onset_s - duration_s;
-            if (t_s < onset_s) return 0.0;
-            return after <= 0 ? 1.0 : std::exp(-after / tau_s);
-        }
-    }
-    return 0.0;
+// The families compare-calibrator scores: clean first, then the transients.
+using compare::kTransients;
+constexpr int kF = compare::kTransientCount;
+static_assert(kTransients[0].sigmas == 0, "the clean family comes first");
+constexpr double kFamilySigmas = 3;  // every transient family's amplitude (sigmas of a 1 s mean)
+constexpr bool every_transient_is(double sigmas) {
+    for (int f = 1; f < kF; ++f)
+        if (kTransients[f].sigmas != sigmas) return false;
+    return true;
 }
+static_assert(every_transient_is(kFamilySigmas), "the families' template amplitude is theirs");
+TransientShape shape_of(int family) { return TransientShape(kTransients[family].shape); }
+struct Prior {
+    compare::PriorKind kind;
+    double overconfidence;  // the prior's true error over the sigma it states (-)
+    bool good() const { return kind.sigma_in_1s > 0 && kind.sigma_in_1s < 1; }
+};
+// compare-calibrator's priors, and last, printed, not judged, its good prior
+// as it is against the truth: built about the turn-on bias, which the sim's
+// flicker moves by 0.18 sigmas more, it is about 1.2x overconfident.
+constexpr int kJudgedPriors = int(sizeof compare::kPriors / sizeof compare::kPriors[0]);
+const Prior kPriors[] = {{compare::kPriors[0], 1},
+                         {compare::kPriors[1], 1},
+                         {compare::kPriors[2], 1},
+                         {{"good1.2x", compare::kPriors[2].sigma_in_1s}, 1.2}};
+constexpr int kPriorsN = kJudgedPriors + 1;
 
 // A bank of templates of the transient (the oracle's hypotheses besides clean).
 enum class Bank { Families, EarlyOffset };
@@ -96,10 +82,10 @@ const double kEarlySigmas = CalibratorOptions{}.transient_sigmas;
 int template_count(Bank bank) { return bank == Bank::Families ? kF - 1 : 1; }
 double template_at(Bank bank, int j, double t_s) {
     if (bank == Bank::EarlyOffset) return t_s <= kEarlyS ? 1.0 : 0.0;
-    const Family& f = kFamilies[j + 1];
-    return shape(f.shape, f.onset_s, f.duration_s, kTauS, t_s);
+    const compare::TransientKind& f = kTransients[j + 1];
+    return transient_shape_factor(shape_of(j + 1), f.onset_s, f.duration_s, kTauS, t_s);  // nominal
 }
-double template_amplitude_sigmas(Bank bank) { return bank == Bank::Families ? 3.0 : kEarlySigmas; }
+double template_amplitude_sigmas(Bank bank) { return bank == Bank::Families ? kFamilySigmas : kEarlySigmas; }
 
 // Per axis, the sums of the samples y (bias taken out) and of each template
 // h that the hypotheses' likelihoods and estimates need.
@@ -129,46 +115,6 @@ Hypothesis hypothesis(const Sums& s, int j, double h_now, double amplitude_var, 
             C00 + 2 * h_now * C01 + h_now * h_now * C11};
 }
 
-// The sigma served for a mixture of normals about its mean (m relative to
-// it): the moments', or wider where 1 % of the mixture lies beyond 2.58 of
-// them, as the calibrator serves its own mixtures. Newton's steps on the
-// tail's share, kept inside a bracket.
-double served_sigma(const double* w_all, const double* m_all, const double* v_all, int n_all) {
-    double w[kMaxTemplates + 1], m[kMaxTemplates + 1], s[kMaxTemplates + 1], moments = 0;
-    int n = 0;
-    for (int i = 0; i < n_all; ++i) {
-        moments += w_all[i] * (v_all[i] + m_all[i] * m_all[i]);
-        if (w_all[i] > 1e-7) w[n] = w_all[i], m[n] = m_all[i], s[n++] = std::sqrt(v_all[i]);
-    }
-    moments = std::sqrt(moments);
-    constexpr double kZ99 = 2.5758293035489;
-    const auto excess = [&](double q, double* slope) {  // share beyond +-q, less 1 %
-        double t = -0.01, d = 0;
-        for (int i = 0; i < n; ++i) {
-            const double u = (q - m[i]) / s[i], v = (q + m[i]) / s[i];
-            t += w[i] * 0.5 * (std::erfc(u / std::numbers::sqrt2) + std::erfc(v / std::numbers::sqrt2));
-            d -= w[i] * (std::exp(-0.5 * u * u) + std::exp(-0.5 * v * v)) / (s[i] * std::sqrt(2 * std::numbers::pi));
-        }
-        *slope = d;
-        return t;
-    };
-    double slope = 0, lo = kZ99 * moments;
-    double f = excess(lo, &slope);
-    if (n < 2 || f <= 0) return moments;
-    double hi = 2 * lo;
-    while (excess(hi, &slope) > 0) hi *= 2;
-    double q = lo;
-    for (int i = 0; i < 50 && hi - lo > 1e-6 * hi; ++i) {
-        double next = slope < 0 ? q - f / slope : 0.5 * (lo + hi);
-        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-        q = next;
-        f = excess(q, &slope);
-        (f > 0 ? lo : hi) = q;
-        if (std::abs(f) < 1e-7) break;
-    }
-    return q / kZ99;
-}
-
 struct Coverage {
     double within1 = 0, within3 = 0;
     double ratio = 0;  // RMS error over the better of the prior alone and the plain mean's
@@ -184,7 +130,7 @@ struct Table {
 Table run(Bank bank, const Prior& prior_kind, int boots) {
     Table table;
     const double noise_var = kArw * kArw * kRateHz;  // per sample
-    const double prior_sigma = prior_kind.sigma_in_1s * kArw;
+    const double prior_sigma = prior_kind.kind.sigma_in_1s * kArw;
     const double amplitude_sigma = template_amplitude_sigmas(bank) * kArw;
     const double amplitude_var = amplitude_sigma * amplitude_sigma;
     const int templates = template_count(bank), hypotheses = templates + 1;
@@ -202,12 +148,12 @@ Table run(Bank bank, const Prior& prior_kind, int boots) {
             c.boot = uint32_t(boot);
             c.rate_hz = kRateHz;
             c.error.arw_rad_s_sqrt_hz = kArw;
-            c.error.transient_rad_s = 3 * kArw;
-            c.error.transient_shape = kFamilies[f].shape;
-            c.error.transient_onset_s = kFamilies[f].onset_s;
-            c.error.transient_duration_s = f > 0 ? kFamilies[f].duration_s : 0.5;
+            c.error.transient_rad_s = kTransients[f].sigmas * kArw;
+            c.error.transient_shape = shape_of(f);
+            c.error.transient_onset_s = kTransients[f].onset_s;
+            c.error.transient_duration_s = kTransients[f].duration_s;
             const GyroSimulator sim(c);
-            amplitude[f] = f > 0 ? sim.transient_rad_s() : Vec3::Zero();
+            amplitude[f] = sim.transient_rad_s();
             onset_s[f] = sim.transient_onset_s();
             duration_s[f] = sim.transient_duration_s();
             tau_s[f] = sim.transient_tau_s();
@@ -224,7 +170,7 @@ Table run(Bank bank, const Prior& prior_kind, int boots) {
             const double t_s = double(i - 1) / kRateHz;
             for (int j = 0; j < templates; ++j) h[j] = template_at(bank, j, t_s);
             for (int f = 0; f < kF; ++f) {
-                const double g = shape(kFamilies[f].shape, onset_s[f], duration_s[f], tau_s[f], t_s);
+                const double g = transient_shape_factor(shape_of(f), onset_s[f], duration_s[f], tau_s[f], t_s);
                 for (int a = 0; a < 3; ++a) now[f][a] = amplitude[f][a] * g;
             }
             for (int a = 0; a < 3; ++a) {
@@ -263,11 +209,15 @@ Table run(Bank bank, const Prior& prior_kind, int boots) {
                         }
                         for (int j = 0; j < hypotheses; ++j) z += w[j] = std::exp(lw[j] - top);
                         for (int j = 0; j < hypotheses; ++j) mean += (w[j] /= z) * hyp[j].mean;
+                        double moments = 0;
                         for (int j = 0; j < hypotheses; ++j) {
-                            m[j] = hyp[j].mean - mean;
+                            m[j] = hyp[j].mean;
                             v[j] = hyp[j].var;
+                            moments += w[j] * (v[j] + (m[j] - mean) * (m[j] - mean));
                         }
-                        const double sigma = served_sigma(w, m, v, hypotheses);
+                        // One normal, widened to the mixture's 99 % point as the calibrator serves its own.
+                        const double sigma =
+                            std::max(std::sqrt(moments), mixture_sigma_99(w, m, v, hypotheses, mean, moments));
                         const double err = std::abs(mean - now[f][a]);
                         Coverage& c = table.c[k][b][f];
                         c.within1 += err <= sigma ? 1 : 0;
@@ -280,14 +230,14 @@ Table run(Bank bank, const Prior& prior_kind, int boots) {
         }
         table.axes += 3;
     }
-    const bool good_prior = prior_kind.sigma_in_1s > 0 && prior_kind.sigma_in_1s < 1;
     for (int k = 0; k < kT; ++k)
         for (int b = 0; b < kB; ++b)
             for (int f = 0; f < kF; ++f) {
                 Coverage& c = table.c[k][b][f];
                 c.within1 /= table.axes;
                 c.within3 /= table.axes;
-                const double best = good_prior ? std::min(table.mean2[k][f], table.prior2[k][f]) : table.mean2[k][f];
+                const double best =
+                    prior_kind.good() ? std::min(table.mean2[k][f], table.prior2[k][f]) : table.mean2[k][f];
                 c.ratio = std::sqrt(table.served2[k][b][f] / best);
             }
     return table;
@@ -335,7 +285,6 @@ TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targ
         "per family, within 1 / 3 sigma and the RMS ratio at the belief in transients where the worst family\n"
         "misses least (! = missed; miss = that family's distance from the target), for two oracles:\n"
         "told the families' nominal shapes, and the calibrator's own early-offset model\n");
-    constexpr int kPriorsN = int(sizeof kPriors / sizeof kPriors[0]);
     double least[2][kPriorsN][kT];
     for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
         for (int p = 0; p < kPriorsN; ++p) {
@@ -346,10 +295,10 @@ TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targ
                 least[int(bank)][p][k] = least_miss(table, k, &best);
                 std::printf(
                     "%-8s %-8s prior %4.1f s, belief %.3f, miss %.3f:", bank == Bank::Families ? "families" : "early",
-                    prior.name, kTimes[k], kBeliefs[best], least[int(bank)][p][k]);
+                    prior.kind.name, kTimes[k], kBeliefs[best], least[int(bank)][p][k]);
                 for (int f = 0; f < kF; ++f) {
                     const Coverage& c = table.c[k][best][f];
-                    std::printf(" %s %.2f/%.3f %.2fx%s", kFamilies[f].name, c.within1, c.within3, c.ratio,
+                    std::printf(" %s %.2f/%.3f %.2fx%s", kTransients[f].name, c.within1, c.within3, c.ratio,
                                 meets(c, f) ? "" : "!");
                 }
                 std::printf("\n");
@@ -359,10 +308,10 @@ TEST_CASE("sigma: what an oracle not told the family can meet of issue 27's targ
     for (const Bank bank : {Bank::Families, Bank::EarlyOffset})
         for (int p = 0; p < kJudgedPriors; ++p)
             for (int k = 0; k < kT; ++k) {
-                const bool good = kPriors[p].sigma_in_1s > 0 && kPriors[p].sigma_in_1s < 1;
-                const bool feasible = kTimes[k] >= 10 || (good && kTimes[k] >= 3);
+                const bool feasible = kTimes[k] >= 10 || (kPriors[p].good() && kTimes[k] >= 3);
                 INFO((bank == Bank::Families ? "families' shapes, " : "early offset, ")
-                     << kPriors[p].name << " prior at " << kTimes[k] << " s: least miss " << least[int(bank)][p][k]);
+                     << kPriors[p].kind.name << " prior at " << kTimes[k] << " s: least miss "
+                     << least[int(bank)][p][k]);
                 // 1 axis of 900 is 0.0011: met means within 2 of the target,
                 // missed more than 10 beyond it.
                 if (feasible)
