@@ -172,6 +172,9 @@ void add_model_options(Declare& d) {
              "power-on transient settling time constant, s", 0.01, 60.0);
     d.ranged("--transient-settle", Live, cal(&CalibratorOptions::transient_settle_s),
              "still data later than this after power-up are settled whatever the transient's shape, s", 0.1, 600.0);
+    d.ranged("--early-offset-probability", Live, cal(&CalibratorOptions::early_offset_probability),
+             "that a boot's early still data hold more than that transient, until a device's boots tell (0: off)", 0.0,
+             0.99);
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);

@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -48,6 +49,7 @@ json body(const DeviceState& s) {
             e["transient_rad_s"] = vec(b.transient_rad_s);
             e["transient_sigma_rad_s"] = vec(b.transient_sigma_rad_s);
         }
+        if (b.has_early_offset) e["early_offset_log_bf"] = b.early_offset_log_bf;
         h.push_back(e);
     }
     json j{{"schema", kStateSchema},
@@ -219,6 +221,14 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
                     b.transient_sigma_rad_s.minCoeff() < 0)
                     return make_error(EINVAL, "bad transient in a history entry");
                 b.has_transient = true;
+            }
+            if (e.contains("early_offset_log_bf")) {  // optional (older files have none)
+                const json& v = e["early_offset_log_bf"];
+                if (!v.is_number() || !std::isfinite(v.get<double>()) ||
+                    std::abs(v.get<double>()) > kMaxEarlyOffsetLogBf)
+                    return make_error(EINVAL, "bad early_offset_log_bf in a history entry");
+                b.early_offset_log_bf = v.get<double>();
+                b.has_early_offset = true;
             }
             s.history.push_back(b);
         }

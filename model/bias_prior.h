@@ -35,6 +35,10 @@ struct BiasPrior {
         Vec3 var_rad2_s2 = Vec3::Zero();
     };
     std::vector<TransientMeasure> transients;
+    // Per earlier boot that measured it, the log Bayes factor for an offset
+    // in its early still data (-): the calibrator learns from them how often
+    // this device's early data carry more than the transient modelled.
+    std::vector<double> early_offset_log_bfs;
     // The Allan sums of the device's still data on earlier boots, from which
     // its bias instability is learned.
     AllanSums allan;

@@ -62,6 +62,10 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
         for (auto& b : block_raw_) b.assign(size_t(block_n_), Vec3::Zero());
     }
     est_.calib_window_s = opt_.calib_window_s;
+    early_offset_probability_ =
+        prior_.valid ? learned_early_offset_probability(opt_.early_offset_probability, opt_.early_offset_assumed_boots,
+                                                        prior_.early_offset_log_bfs)
+                     : std::max(0.0, opt_.early_offset_probability);
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
         prior_.sigma_rad_s.minCoeff() >= 0 && prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
         bias_ = prior_.bias_rad_s;
@@ -88,6 +92,39 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     good_P_ = P_;
 }
 
+double learned_early_offset_probability(double assumed, double assumed_boots, const std::vector<double>& log_bfs) {
+    if (!(assumed > 0)) return 0.0;  // off
+    const double p0 = std::min(assumed, 1.0 - 1e-6);
+    if (log_bfs.empty() || !(assumed_boots > 0)) return p0;
+    // The posterior mean of p under Beta(a, b) times each boot's likelihood,
+    // p B + (1 - p), by the midpoint rule in t = p^a: there the Beta's p^(a-1)
+    // is flat, so a prior weight below one boot costs no accuracy.
+    const double a = assumed_boots * p0, b = assumed_boots * (1 - p0);
+    constexpr int kSteps = 2000;
+    double log_max = -INFINITY, sum = 0, sum_p = 0;
+    std::vector<double> log_w(kSteps);  // at startup only
+    std::vector<double> ps(kSteps);
+    for (int j = 0; j < kSteps; ++j) {
+        const double p = std::pow((j + 0.5) / kSteps, 1.0 / a);
+        double lw = (b - 1) * std::log1p(-std::min(p, 1.0 - 1e-12));
+        for (double L : log_bfs) {
+            if (!std::isfinite(L)) continue;
+            L = std::clamp(L, -kMaxEarlyOffsetLogBf, kMaxEarlyOffsetLogBf);
+            // log(p e^L + 1 - p), without overflow either way
+            lw += L > 0 ? L + std::log(p + (1 - p) * std::exp(-L)) : std::log1p(p * std::expm1(L));
+        }
+        ps[size_t(j)] = p;
+        log_w[size_t(j)] = lw;
+        log_max = std::max(log_max, lw);
+    }
+    for (int j = 0; j < kSteps; ++j) {
+        const double w = std::exp(log_w[size_t(j)] - log_max);
+        sum += w;
+        sum_p += w * ps[size_t(j)];
+    }
+    return std::clamp(sum_p / sum, 1e-6, 1.0 - 1e-6);
+}
+
 BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s, bool has_temp, double temp_c) {
     BootRecord b{e.has_own_bias ? e.own_bias_rad_s : e.bias_rad_s,
                  e.has_own_bias ? e.own_sigma_rad_s : e.sigma_rad_s,
@@ -98,6 +135,8 @@ BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s, boo
     b.has_transient = e.transient_modelled;
     b.transient_rad_s = e.transient_rad_s;
     b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+    b.has_early_offset = e.early_offset_measured;
+    b.early_offset_log_bf = e.early_offset_log_bf;
     return b;
 }
 
@@ -220,8 +259,9 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
 // its own data.
 void Calibrator::weigh_early_offset(int64_t t_ns) {
     early_offset_w_.setZero();
-    if (!(early_n_ > 0 && late_n_ > 0 && opt_.early_offset_probability > 0)) return;
-    const double p = std::min(opt_.early_offset_probability, 1.0 - 1e-9);
+    if (!(early_n_ > 0 && late_n_ > 0 && early_offset_probability_ > 0)) return;
+    const double p = std::min(early_offset_probability_, 1.0 - 1e-9);
+    double log_bf_sum = 0;
     const double floor = opt_.sigma_floor_rad_s();
     const double dt_late = std::max(0.0, double(t_ns - late_first_ns_) * 1e-9);
     const double g_early = early_transient_weight_ / early_n_;
@@ -242,12 +282,18 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
             R_ref = R_late * vp / (R_late + vp);
         }
         const double d = m_early - m_ref, v0 = R_ref + v_modelled, v1 = R_ref + v_offset;
-        const double log_odds = std::log(p / (1 - p)) + 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+        const double log_bf = 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+        log_bf_sum += log_bf;
+        const double log_odds = std::log(p / (1 - p)) + log_bf;
         early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
         const double m = (m_ref * v_offset + m_early * R_ref) / (R_ref + v_offset),
                      v = R_ref * v_offset / (R_ref + v_offset);
         early_offset_bias_[a] = m;
         early_offset_var_[a] = v;
+    }
+    if (std::isfinite(log_bf_sum)) {
+        est_.early_offset_measured = true;
+        est_.early_offset_log_bf = std::clamp(log_bf_sum, -kMaxEarlyOffsetLogBf, kMaxEarlyOffsetLogBf);
     }
 }
 
@@ -421,6 +467,8 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         early_sum_.setZero();
         late_sum_.setZero();
         early_n_ = early_transient_weight_ = late_n_ = 0;
+        est_.early_offset_measured = false;
+        est_.early_offset_log_bf = 0;
     }
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += q2_ * dt;

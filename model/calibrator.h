@@ -83,8 +83,11 @@ struct CalibratorOptions {
     // the settled data with the early ones down-weighted by an offset of the
     // assumed amplitude (they held more), weighed by how far the early data's
     // mean stands from the settled one's.
-    double transient_settle_s = 1.5;            // still data later than this after power-up are settled (s)
-    double early_offset_probability = 0.05;     // before any data, that the early data carry more (-); 0 = off
+    double transient_settle_s = 1.5;         // still data later than this after power-up are settled (s)
+    double early_offset_probability = 0.05;  // before any data, that the early data carry more (-); 0 = off
+    // A device's own boots tell how often its early data carry more: their
+    // Bayes factors update a Beta prior of this mean and this weight.
+    double early_offset_assumed_boots = 2.0;    // the weight of early_offset_probability, in boots (-)
     double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)
     double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
     double process_noise_rad_s_sqrt_s(double rrw_rad_s_sqrt_s) const;  // the same with this K
@@ -112,6 +115,12 @@ struct BiasEstimate {
     bool transient_modelled = false;
     Vec3 transient_rad_s = Vec3::Zero();
     Vec3 transient_sigma_rad_s = Vec3::Zero();
+    // How much more likely this boot's data are if its early still data
+    // carry an offset beyond the modelled transient than if they do not
+    // (natural log, summed over the axes), for the device's history; measured
+    // once there are still data on both sides of transient_settle_s.
+    bool early_offset_measured = false;
+    double early_offset_log_bf = 0;
     // This boot's settled bias as its data alone tell it (the prior taken
     // out) and its sigma (rad/s), for the device's history: a history of
     // estimates the prior pulled together would learn too small a spread.
@@ -127,6 +136,12 @@ struct BiasEstimate {
 // settling from.
 BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s = 0, bool has_temp = false,
                        double temp_c = 0);
+
+// That a boot's early still data carry an offset, before its data: the
+// posterior mean of a Beta prior of mean `assumed` and weight `assumed_boots`
+// (in boots) given the earlier boots' log Bayes factors (-). 0 when assumed
+// is 0 (off); assumed when there are no boots.
+double learned_early_offset_probability(double assumed, double assumed_boots, const std::vector<double>& log_bfs);
 
 // Physically possible: a finite bias within max_abs_bias_rad_s on every axis,
 // and a finite, positive sigma. Nothing else is served.
@@ -164,6 +179,9 @@ public:
     // The power-on transient's prior sigma at the noise in use (rad/s): what
     // this device's boots taught, or the amplitude assumed.
     double transient_prior_sigma_rad_s(int axis) const { return std::sqrt(transient_prior_var(axis)); }
+    // That the early still data carry an offset, before this boot's data:
+    // early_offset_probability, as this device's boots have taught it (-).
+    double early_offset_probability() const { return early_offset_probability_; }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
@@ -262,6 +280,7 @@ private:
     // Per axis, that the early data carry more (-), and the bias (rad/s) and
     // its variance ((rad/s)^2) if they do, as of the last block.
     Vec3 early_offset_w_ = Vec3::Zero(), early_offset_bias_ = Vec3::Zero(), early_offset_var_ = Vec3::Zero();
+    double early_offset_probability_ = 0;  // learned in the constructor (-)
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     Vec3 var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s

@@ -179,6 +179,9 @@ void transient_from_history(const std::vector<BootRecord>& history, BiasPrior& p
         if (!h.has_transient || !h.transient_rad_s.allFinite() || !var.allFinite() || !(var.minCoeff() > 0)) continue;
         p.transients.push_back({h.transient_rad_s, var});
     }
+    for (const auto& h : history)
+        if (h.has_early_offset && std::isfinite(h.early_offset_log_bf))
+            p.early_offset_log_bfs.push_back(h.early_offset_log_bf);
 }
 }  // namespace
 

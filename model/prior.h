@@ -6,6 +6,10 @@
 
 namespace gyrod {
 
+// A boot's early-offset log Bayes factor is kept within this (-): beyond,
+// one boot would decide the device alone.
+inline constexpr double kMaxEarlyOffsetLogBf = 50.0;
+
 struct BootRecord {
     Vec3 bias_rad_s = Vec3::Zero();
     Vec3 sigma_rad_s = Vec3::Zero();
@@ -18,6 +22,10 @@ struct BootRecord {
     bool has_transient = false;
     Vec3 transient_rad_s = Vec3::Zero();
     Vec3 transient_sigma_rad_s = Vec3::Zero();
+    // That boot's log Bayes factor for an offset in its early still data
+    // beyond the modelled transient, when it measured one (-).
+    bool has_early_offset = false;
+    double early_offset_log_bf = 0;
 };
 
 struct PriorOptions {

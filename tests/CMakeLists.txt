@@ -133,6 +133,7 @@ if(GYROD_SIM_TESTS)
     sim/test_sim_error_model.cpp
     sim/test_sim_pipeline.cpp
     sim/test_first_boots.cpp
+    sim/test_learned_settling.cpp
     sim/test_transient.cpp
     sim/test_array_still.cpp
     sim/test_sigma_coverage.cpp

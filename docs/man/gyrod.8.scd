@@ -112,6 +112,13 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	served weighs the earlier data against them: data that stand off by more
 	than the exponential explains count for less.
 
+*--early-offset-probability* _P_
+	How likely the early still data are to hold more than the exponential,
+	before a device's own boots tell (default 0.05; 0: never weighed). Each
+	boot stores how much more likely its data made it (a Bayes factor), and
+	the next boots learn the device's own rate from them, this assumption
+	counting as two boots.
+
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
 	the device's history, or learns it (default 0).

@@ -50,9 +50,10 @@ the files again.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
-*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_
-	The power-on transient the calibrator models (0 sigmas: none), and when
-	settling of any shape is over.
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_
+	The power-on transient the calibrator models (0 sigmas: none), when
+	settling of any shape is over, and how likely the early data hold more
+	until the device's boots tell.
 
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
@@ -92,7 +93,7 @@ A reload applies these keys: source, virtual and array-fault-sigmas (devices
 and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
 max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
-repeatability and
+early-offset-probability, repeatability and
 history-boots; and at once no-data-timeout, state-write-interval, verbose and
 debug.
 

@@ -182,6 +182,8 @@ std::vector<BiasPrior> priors_of(const std::vector<EvalRecording>& recs, const s
         b.has_transient = e.transient_modelled;
         b.transient_rad_s = e.transient_rad_s;
         b.transient_sigma_rad_s = e.transient_sigma_rad_s;
+        b.has_early_offset = e.early_offset_measured;
+        b.early_offset_log_bf = e.early_offset_log_bf;
         boots.push_back(b);
     }
     return priors;

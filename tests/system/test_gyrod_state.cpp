@@ -32,6 +32,9 @@ TEST_CASE("restart restores the bias, and the second boot calibrates faster than
         auto st = nlohmann::json::parse(test::read_file(dir / "state/sim-sim0-s31.state"));
         stored_x = st["bias_rad_s"][0].get<double>();
         REQUIRE(st["history"].size() == 1);
+        // Still past transient_settle_s: the boot's own measure of an early
+        // offset, from which the next boots learn how this device settles.
+        CHECK(st["history"][0]["early_offset_log_bf"].is_number());
     }
     {
         auto p = test::start_gyrod(dir, "sim:seed=31,boot=1,repeat=1e-4", opts);

@@ -88,3 +88,33 @@ TEST_CASE("a prior's tail lets data far from its center in, and the sigma says s
     CHECK(within_tailed > within_one + 0.1);  // 0.88 against 0.68
     CHECK(within_tailed >= 0.8);
 }
+
+TEST_CASE("a device's boots teach how likely early still data carry an offset", "[calibrator][transient]") {
+    const double assumed = 0.05, weight = 2.0;
+    const auto learned = [&](const std::vector<double>& log_bfs) {
+        return learned_early_offset_probability(assumed, weight, log_bfs);
+    };
+    CHECK(learned({}) == Approx(assumed));
+    CHECK(learned_early_offset_probability(0.0, weight, {10.0}) == 0.0);               // off stays off
+    CHECK(learned_early_offset_probability(assumed, 0.0, {10.0}) == Approx(assumed));  // not learned
+    // One boot: the posterior mean of a Beta(a, b) times p B + 1 - p, in closed form.
+    for (double L : {-3.0, 0.0, 1.0, 4.0}) {
+        const double a = weight * assumed, b = weight * (1 - assumed), m = a / (a + b);
+        const double m2 = m * (a + 1) / (a + b + 1), B = std::exp(L);
+        INFO("log Bayes factor " << L);
+        CHECK(learned({L}) == Approx((m + (B - 1) * m2) / (1 + (B - 1) * m)).epsilon(2e-3));
+    }
+    // Boots that each saw an offset: most boots have one.
+    CHECK(learned(std::vector<double>(10, 10.0)) > 0.8);
+    // Boots that each saw none: fewer than assumed.
+    CHECK(learned(std::vector<double>(10, -2.0)) < 0.5 * assumed);
+    // Boots that could not tell (a factor near 1) leave it about as assumed.
+    CHECK(learned(std::vector<double>(10, 0.0)) == Approx(assumed).epsilon(1e-3));
+    // One wild boot among nine clean ones neither decides it nor is ignored.
+    std::vector<double> one_wild(9, -1.0);
+    one_wild.push_back(1e6);  // beyond the limit a boot's factor counts at
+    const double p_wild = learned(one_wild);
+    CHECK(p_wild > assumed);
+    CHECK(p_wild < 0.25);
+    CHECK(learned({NAN, INFINITY}) == Approx(assumed));  // what is not a number says nothing
+}

@@ -146,3 +146,16 @@ TEST_CASE("the boots' own measures of the power-on transient reach the prior", "
     CHECK(p.transients[3].var_rad2_s2.z() == Approx(4e-6));
     CHECK(prior_from_history({{Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5}}, {}).transients.empty());
 }
+
+TEST_CASE("the boots' early-offset Bayes factors reach the prior, in order", "[prior][transient]") {
+    std::vector<BootRecord> h;
+    for (double L : {2.0, -1.5, 7.0}) {
+        BootRecord b{Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5};
+        b.has_early_offset = true;
+        b.early_offset_log_bf = L;
+        h.push_back(b);
+    }
+    h.push_back({Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5});  // none measured: left out
+    const BiasPrior p = prior_from_history(h, {});
+    REQUIRE(p.early_offset_log_bfs == std::vector<double>{2.0, -1.5, 7.0});
+}

@@ -81,6 +81,30 @@ TEST_CASE("a boot's power-on transient round-trips in the history, and a bad one
     }
 }
 
+TEST_CASE("a boot's early-offset Bayes factor round-trips in the history, and a bad one is refused", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState s = example();
+    s.history.push_back(s.history[0]);
+    s.history[0].has_early_offset = true;
+    s.history[0].early_offset_log_bf = -3.25;
+    REQUIRE(store.save(s).ok());
+    auto r = store.load("sim-sim0-s1");
+    REQUIRE(r.state);
+    REQUIRE(r.state->history[0].has_early_offset);
+    CHECK(r.state->history[0].early_offset_log_bf == -3.25);
+    CHECK_FALSE(r.state->history[1].has_early_offset);  // none measured: none written, none read
+    for (const char* bad : {R"("x")", "1e9", "-51", "null", "[1]"}) {
+        auto j = nlohmann::json::parse(serialize_state(example()));
+        j.erase("crc32");
+        j["history"][0]["early_offset_log_bf"] = nlohmann::json::parse(bad);
+        INFO(bad);
+        auto imported = parse_state_import(j.dump(), 1.0);
+        REQUIRE_FALSE(imported.ok());
+        CHECK(imported.error().message.find("early_offset_log_bf") != std::string::npos);
+    }
+}
+
 TEST_CASE("corrupt, truncated or tampered state is moved aside", "[state]") {
     test::TempDir dir;
     StateStore store(dir.path());

@@ -1,0 +1,157 @@
+// A device's own boots teach the calibrator how often its early still data
+// carry an offset beyond the modelled transient: each boot's Bayes factor for
+// one goes into the history, and the next boots start from the Beta posterior
+// of early_offset_probability. Devices of one settling family, each booted
+// twelve times with the prior its earlier boots leave, as gyrod keeps them.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+
+#include "model/calibrator.h"
+#include "model/gyro_sim.h"
+#include "model/prior.h"
+#include "support/test_support.h"
+
+using namespace gyrod;
+
+namespace learned_settling {
+
+constexpr double kArw = 1e-3;  // sigma of a 1 s mean (rad/s)
+constexpr double kRateHz = 100;
+constexpr int kDevices = 40;
+constexpr int kBoots = 12;
+constexpr int kFirstScored = 6;  // boots from this index on are scored: the history has taught what it can
+constexpr double kBootS = 10.0;  // still time of each boot, whose end is stored (s)
+constexpr double kTimes[] = {1, 2, 3, 10};
+constexpr int kT = 4;
+
+struct Settling {
+    const char* name;
+    double sigmas;  // amplitude in 1 s sigmas (0: none)
+    TransientShape shape;
+    double onset_s, duration_s;
+};
+
+struct Score {
+    double within1[kT] = {}, within3[kT] = {}, served2[kT] = {}, mean2[kT] = {}, prior2[kT] = {};
+    double n = 0;
+    double probability_last = 0;  // mean learned probability at the last boot
+    // The RMS error served over the better of the prior alone and the plain mean.
+    double ratio(int k) const { return std::sqrt(served2[k] / std::min(mean2[k], prior2[k])); }
+};
+
+SimConfig device(const Settling& f, int d, int boot) {
+    SimConfig c;
+    c.seed = 7100 + uint64_t(d);
+    c.boot = uint32_t(boot);
+    c.rate_hz = kRateHz;
+    c.error.arw_rad_s_sqrt_hz = kArw;
+    c.error.turn_on_repeatability_rad_s = 0.3 * kArw;  // a good prior once a few boots are in
+    c.error.rrw_rad_s_sqrt_s = 0;
+    c.error.transient_rad_s = f.sigmas * kArw;
+    c.error.transient_shape = f.shape;
+    c.error.transient_onset_s = f.onset_s;
+    c.error.transient_duration_s = f.duration_s;
+    c.error.transient_tau_s = 0.3;
+    return c;
+}
+
+Score run(const Settling& f, bool learn) {
+    Score s;
+    const int devices = test::sweep_size(kDevices);
+    for (int d = 0; d < devices; ++d) {
+        std::vector<BootRecord> history;
+        for (int boot = 0; boot < kBoots; ++boot) {
+            GyroSimulator sim(device(f, d, boot));
+            const BiasPrior prior = prior_from_history(history, PriorOptions{});
+            CalibratorOptions o;
+            if (!learn) o.early_offset_assumed_boots = 0;
+            Calibrator cal(o, kRateHz, prior);
+            if (boot == kBoots - 1) s.probability_last += cal.early_offset_probability() / devices;
+            Vec3 sum = Vec3::Zero();
+            ImuSample x;
+            SimTruth t;
+            const int n = int(kBootS * kRateHz);
+            for (int i = 1, k = 0; i <= n; ++i) {
+                sim.next(x, t);
+                cal.update(x);
+                sum += x.gyro_rad_s;
+                if (boot < kFirstScored || k >= kT || i < int(std::lround(kTimes[k] * kRateHz))) continue;
+                const BiasEstimate& e = cal.estimate();
+                for (int a = 0; a < 3; ++a) {
+                    const double err = e.bias_rad_s[a] - t.bias_rad_s[a];
+                    const double err_mean = sum[a] / i - t.bias_rad_s[a];
+                    const double err_prior = prior.bias_rad_s[a] - t.bias_rad_s[a];
+                    s.within1[k] += std::abs(err) <= e.sigma_rad_s[a];
+                    s.within3[k] += std::abs(err) <= 3 * e.sigma_rad_s[a];
+                    s.served2[k] += err * err;
+                    s.mean2[k] += err_mean * err_mean;
+                    s.prior2[k] += err_prior * err_prior;
+                }
+                ++k;
+            }
+            if (boot >= kFirstScored) s.n += 3;
+            history.push_back(boot_record(cal.estimate(), kBootS));
+        }
+    }
+    return s;
+}
+
+}  // namespace learned_settling
+
+namespace learned_settling {
+void print(const Settling& f, bool learn, const Score& s) {
+    std::printf("%-11s %-7s p %.3f", f.name, learn ? "learned" : "fixed", s.probability_last);
+    for (int k = 0; k < kT; ++k)
+        std::printf(" | %4.1f s %.2f/%.3f %.2fx", kTimes[k], s.within1[k] / s.n, s.within3[k] / s.n, s.ratio(k));
+    std::printf("\n");
+}
+}  // namespace learned_settling
+
+TEST_CASE("a device's boots teach how often its early data hold an offset: held steps served better, clean no worse",
+          "[sim][transient]") {
+    using namespace learned_settling;
+    // Boots 7 to 12 of 40 devices per family; "fixed" is the calibrator not
+    // learning (early_offset_assumed_boots 0), on the same devices.
+    const Settling families[] = {{"none", 0, TransientShape::Exponential, 0, 0.5},
+                                 {"exp", 3, TransientShape::Exponential, 0, 0.5},
+                                 {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5},
+                                 {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8}};
+    const bool judged = test::judges_sweep();
+    for (const Settling& f : families) {
+        const Score fixed = run(f, false), learned = run(f, true);
+        print(f, false, fixed);
+        print(f, true, learned);
+        if (!judged) continue;
+        INFO(f.name);
+        const double assumed = CalibratorOptions{}.early_offset_probability;
+        if (f.shape == TransientShape::Step) {
+            CHECK(learned.probability_last > 5 * assumed);
+            // The longest held step: 3 s after power-up its error falls by a
+            // sixth and more, and at 10 s the sigma covers more of it.
+            if (f.onset_s == 0.5) {
+                CHECK(learned.ratio(2) < 0.85 * fixed.ratio(2));
+                CHECK(learned.within1[3] / learned.n > fixed.within1[3] / fixed.n + 0.02);
+            }
+        } else {
+            // A device that never shows one learns that, and loses nothing by it.
+            CHECK(learned.probability_last < 0.5 * assumed);
+            for (int k = 0; k < kT; ++k) {
+                INFO("at " << kTimes[k] << " s");
+                CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
+                CHECK(std::abs(learned.within1[k] - fixed.within1[k]) / fixed.n < 0.01);
+                CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
+            }
+        }
+    }
+}
+
+TEST_CASE("learned settling grid", "[.][learned-settling]") {
+    using namespace learned_settling;
+    const Settling families[] = {
+        {"none", 0, TransientShape::Exponential, 0, 0.5},   {"exp", 3, TransientShape::Exponential, 0, 0.5},
+        {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}, {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},
+        {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8}};
+    for (const Settling& f : families)
+        for (bool learn : {false, true}) print(f, learn, run(f, learn));
+}
