@@ -17,13 +17,6 @@ double median(std::vector<double> v) {
     return 0.5 * (lo + hi);
 }
 
-// Robust spread of residuals, inflated for small samples so few boots are not overconfident.
-double robust_spread(const std::vector<double>& residuals) {
-    std::vector<double> dev;
-    for (double r : residuals) dev.push_back(std::abs(r));
-    return 1.4826 * median(dev) * std::sqrt(1.0 + 2.0 / double(residuals.size()));
-}
-
 // How well one boot knew its own bias: the median of the records' variances.
 double record_var(const std::vector<BootRecord>& history, int axis) {
     std::vector<double> v;
@@ -36,24 +29,33 @@ double record_var(const std::vector<BootRecord>& history, int axis) {
 // degrees of freedom it carries. Plain below robust_from_boots boots: with
 // fewer, a robust spread is decided by the two that agree best (of three,
 // one residual about the median is 0 and the MAD is the smaller of the
-// other two), and a wild boot only widens a plain one. From there a robust
-// MAD, so one wild boot cannot decide it; it counts for what it tells, a
-// MAD having 37 % of the standard deviation's efficiency on normal scatter,
-// so its boots do not make the next one's tails too light.
-constexpr double kMadEfficiency = 0.37;
+// other two), and a wild boot only widens a plain one. From there each
+// residual is its own term of a mixture, a normal of the spread or, of
+// wild_boot_probability, a wild boot's far wider one: one wild boot cannot
+// decide the spread, and the others count in full. (A MAD, as before, holds
+// 37 % of their information: a tenth boot's prior had the tails of four
+// boots, and its sigma was served 1.6x too wide at 1 s.)
 struct Scatter {
     double sum_sq = 0;
     double dof = 0;
+    std::vector<double> residuals;  // when each counts alone (mixture)
+    bool mixture = false;
 };
 Scatter scatter_of(const std::vector<double>& residuals, int dof, const PriorOptions& o) {
     if (dof <= 0) return {};
-    if (int(residuals.size()) < o.robust_from_boots) {
-        double ss = 0;
-        for (double r : residuals) ss += r * r;
-        return {ss, double(dof)};
-    }
-    const double s = robust_spread(residuals), eff_dof = kMadEfficiency * double(dof);
-    return {eff_dof * s * s, eff_dof};
+    double ss = 0;
+    for (double r : residuals) ss += r * r;
+    const bool mixture = int(residuals.size()) >= o.robust_from_boots && o.wild_boot_probability > 0 &&
+                         o.wild_boot_probability < 1 && o.wild_boot_sigmas * o.default_repeatability_rad_s > 0;
+    return {ss, double(dof), mixture ? residuals : std::vector<double>{}, mixture};
+}
+
+// log((1 - e) N(r; 0, v) + e N(r; 0, v_wild)), either term as small as it may be.
+double log_mixture_density(double r, double v, double e, double v_wild) {
+    const double a = std::log1p(-e) - 0.5 * std::log(v) - 0.5 * r * r / v;
+    const double b = std::log(e) - 0.5 * std::log(v_wild) - 0.5 * r * r / v_wild;
+    const double hi = std::max(a, b);
+    return hi + std::log(std::exp(a - hi) + std::exp(b - hi));
 }
 
 // The 68.27 % half-width of the next boot's bias about the center of n
@@ -105,6 +107,10 @@ void split_in_two(Predictive& p, double h_tail, const PriorOptions& o) {
 
 Predictive mixture_predictive(double log_s_median, double w, const Scatter& scatter, int n, double record_var,
                               const PriorOptions& o) {
+    // Residuals about the center are narrower than the draws by dof / n.
+    const double shrink = scatter.dof / double(std::max<size_t>(1, scatter.residuals.size()));
+    const double wild = o.wild_boot_sigmas * o.default_repeatability_rad_s;
+    const double v_wild = wild * wild + record_var;
     constexpr int kGrid = 241;  // 1/20 of a sigma per step, over +-6 sigma of the prior
     const double lo = log_s_median - 6.0 * w, step = 12.0 * w / (kGrid - 1);
     std::array<double, kGrid> log_post{}, var{};
@@ -112,7 +118,13 @@ Predictive mixture_predictive(double log_s_median, double w, const Scatter& scat
     for (size_t j = 0; j < kGrid; ++j) {
         const double u = lo + step * double(j), s2 = std::exp(2.0 * u), v = s2 + record_var;
         const double z = (u - log_s_median) / w;
-        log_post[j] = -0.5 * z * z - 0.5 * scatter.dof * std::log(v) - scatter.sum_sq / (2.0 * v);
+        if (scatter.mixture) {
+            log_post[j] = -0.5 * z * z;
+            for (double r : scatter.residuals)
+                log_post[j] += log_mixture_density(r, v * shrink, o.wild_boot_probability, v_wild * shrink);
+        } else {
+            log_post[j] = -0.5 * z * z - 0.5 * scatter.dof * std::log(v) - scatter.sum_sq / (2.0 * v);
+        }
         var[j] = s2 + v / double(n);
         best = std::max(best, log_post[j]);
     }

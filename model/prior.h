@@ -34,9 +34,13 @@ struct PriorOptions {
     // updated by every boot after.
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed for a device's second boot (rad/s)
     double repeatability_decades = 1.0;         // 1-sigma width of that prior, in decades (-)
-    // From this many boots the scatter is a robust MAD (one wild boot cannot
-    // decide it); below, plain (a wild boot only widens it).
+    // From this many boots each boot is, of wild_boot_probability, a wild one
+    // (a far wider spread): one wild boot cannot decide the spread, and the
+    // others count in full. Below, the scatter is plain (a wild boot only
+    // widens it).
     int robust_from_boots = 6;
+    double wild_boot_probability = 0.05;  // (-); 0: plain at any count
+    double wild_boot_sigmas = 10.0;       // a wild boot's spread, in default_repeatability_rad_s (-)
     // The next boot's bias, a mixture of normals over the spreads the boots
     // leave possible, is given to the calibrator as two: a core, and a tail
     // of this probability that keeps the mixture's tail_share half-width.
@@ -51,9 +55,9 @@ struct PriorOptions {
 //  - center: median of the boot biases;
 //  - sigma: the next boot's bias is a new draw about the center. Its spread is
 //    the posterior of the log-normal prior above given the boots' scatter
-//    (plain below robust_from_boots boots, a wild one only widening it; a
-//    robust MAD from there, counted at its efficiency, so one wild boot cannot
-//    decide it), and the sigma is the 68.27 % half-width of the resulting
+//    (plain below robust_from_boots boots, a wild one only widening it; from
+//    there each boot a mixture of the spread and a wild boot's, so one wild
+//    boot cannot decide it), and the sigma is the 68.27 % half-width of the resulting
 //    mixture of normals: two boots that agree closely narrow it, one boot
 //    alone leaves the prior. From two boots on, that mixture is also given as
 //    two normals, a core and a wider tail (core_sigma_rad_s, tail_*), for the
@@ -64,9 +68,10 @@ struct PriorOptions {
 //    median temperature and the calibrator shifts it to the temperature it sees;
 //  - elapsed time: sigma grows with the time since the last boot (now_unix_s;
 //    0 leaves it out, the model holds no clock);
-//  - the power-on transient: each boot's posterior second moment of its
-//    amplitude, summed, from which the calibrator learns this device's
-//    amplitude (BiasPrior::transient_moment_sum).
+//  - the power-on transient: each boot's own measure of its amplitude, from
+//    which the calibrator learns this device's (BiasPrior::transients), and
+//    each boot's Bayes factor for an offset in its early still data, from
+//    which it learns how often they hold one (early_offset_log_bfs).
 BiasPrior prior_from_history(const std::vector<BootRecord>& history, const PriorOptions& options,
                              double now_unix_s = 0);
 

@@ -100,6 +100,31 @@ TEST_CASE("the turn-on spread is learned from the first boots, and one wild boot
     CHECK(prior_from_history(h, po).sigma_rad_s.x() == Approx(1e-3 * std::sqrt(1.0 + 1.0 / 6)).epsilon(1e-6));
 }
 
+TEST_CASE("from six boots each counts in full unless it is wild: the next boot's tails are light", "[prior]") {
+    PriorOptions po;
+    po.default_repeatability_rad_s = 1e-3;
+    const auto boot = [](double x) { return BootRecord{Vec3(x, x, x), Vec3::Zero(), 0, false, 0, 10}; };
+    // Twelve boots of a normal scatter of 1e-3 (fixed draws).
+    Rng rng(2712);
+    std::vector<BootRecord> h;
+    for (int i = 0; i < 12; ++i) h.push_back(boot(0.01 + 1e-3 * rng.normal()));
+    const BiasPrior p = prior_from_history(h, po);
+    const double s_next = 1e-3 * std::sqrt(1.0 + 1.0 / 12);
+    CHECK(p.sigma_rad_s.x() == Approx(s_next).epsilon(0.3));
+    // No boot wild: as the plain scatter, all of them counting in full.
+    PriorOptions plain = po;
+    plain.wild_boot_probability = 0;
+    const BiasPrior q = prior_from_history(h, plain);
+    CHECK(p.sigma_rad_s.x() == Approx(q.sigma_rad_s.x()).epsilon(0.03));
+    CHECK(p.tail_sigma_rad_s.x() == Approx(q.tail_sigma_rad_s.x()).epsilon(0.05));
+    // One of them wild: the spread hardly moves, where the plain one triples.
+    h[5] = boot(0.05);
+    const BiasPrior wild = prior_from_history(h, po);
+    CHECK(wild.sigma_rad_s.x() < 1.2 * p.sigma_rad_s.x());
+    CHECK(wild.bias_rad_s.x() == Approx(p.bias_rad_s.x()).margin(5e-4));
+    CHECK(prior_from_history(h, plain).sigma_rad_s.x() > 3 * p.sigma_rad_s.x());
+}
+
 TEST_CASE("a prior from a few boots has a tail: two normals that keep its half-widths", "[prior]") {
     PriorOptions po;
     po.default_repeatability_rad_s = 1e-3;
