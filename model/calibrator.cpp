@@ -270,7 +270,7 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
         const double R_late = still_sample_var_ / late_n_ + q2_[a] * dt_late + floor * floor;
         const double A2 = transient_prior_used_[a];
         const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2;
-        const double v_offset = v_modelled + A2;
+        const double v_offset = v_modelled + offset_prior_var_[a];
         const double m_early = early_sum_[a] / early_n_, m_late = late_sum_[a] / late_n_;
         // The settled side: the settled data and the prior as far as it is
         // still believed (its tail as a wider one).
@@ -458,6 +458,10 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         transient_.setZero();
         P_cross_.setZero();
         for (int a = 0; a < 3; ++a) P_transient_[a] = transient_prior_used_[a] = transient_prior_var(a);
+        // An offset is not the exponential: however small an exponential the
+        // device's boots taught, the offset weighed is at least the one assumed.
+        const double a_sigma = opt_.transient_sigmas * detector_.gyro_noise_rad_s() / std::sqrt(rate_hz_);
+        offset_prior_var_ = transient_prior_used_.cwiseMax(Vec3::Constant(a_sigma * a_sigma));
         still_sum_.setZero();
         still_n_ = 0;
         still_transient_weight_ = 0;

@@ -280,7 +280,8 @@ private:
     // Per axis, that the early data carry more (-), and the bias (rad/s) and
     // its variance ((rad/s)^2) if they do, as of the last block.
     Vec3 early_offset_w_ = Vec3::Zero(), early_offset_bias_ = Vec3::Zero(), early_offset_var_ = Vec3::Zero();
-    double early_offset_probability_ = 0;  // learned in the constructor (-)
+    double early_offset_probability_ = 0;   // learned in the constructor (-)
+    Vec3 offset_prior_var_ = Vec3::Zero();  // an early offset's prior variance ((rad/s)^2)
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     Vec3 var_grown_since_first_block(int64_t t_ns) const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s

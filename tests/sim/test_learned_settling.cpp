@@ -136,6 +136,10 @@ TEST_CASE("a device's boots teach how often its early data hold an offset: held 
             if (f.onset_s == 0.5) {
                 CHECK(learned.ratio(2) < 0.9 * fixed.ratio(2));
                 CHECK(learned.within1[3] / learned.n > fixed.within1[3] / fixed.n + 0.02);
+                // Where issue 27's targets can be met at all (from 10 s on):
+                // they are, an offset of at least the assumed amplitude weighed.
+                CHECK(learned.within1[3] / learned.n >= 0.60);
+                CHECK(learned.within3[3] / learned.n >= 0.99);
             }
         } else {
             // A device that never shows one learns that, and loses nothing by it.
