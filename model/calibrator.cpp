@@ -101,26 +101,24 @@ double learned_early_offset_probability(double assumed, double assumed_boots, co
     // is flat, so a prior weight below one boot costs no accuracy.
     const double a = assumed_boots * p0, b = assumed_boots * (1 - p0);
     constexpr int kSteps = 2000;
+    std::vector<double> factors;  // at startup only
+    for (double L : log_bfs)
+        if (std::isfinite(L)) factors.push_back(std::clamp(L, -kMaxEarlyOffsetLogBf, kMaxEarlyOffsetLogBf));
+    const auto p_at = [&](int j) { return std::pow((j + 0.5) / kSteps, 1.0 / a); };
+    std::vector<double> log_w(kSteps);
     double log_max = -INFINITY, sum = 0, sum_p = 0;
-    std::vector<double> log_w(kSteps);  // at startup only
-    std::vector<double> ps(kSteps);
     for (int j = 0; j < kSteps; ++j) {
-        const double p = std::pow((j + 0.5) / kSteps, 1.0 / a);
+        const double p = p_at(j);
         double lw = (b - 1) * std::log1p(-std::min(p, 1.0 - 1e-12));
-        for (double L : log_bfs) {
-            if (!std::isfinite(L)) continue;
-            L = std::clamp(L, -kMaxEarlyOffsetLogBf, kMaxEarlyOffsetLogBf);
-            // log(p e^L + 1 - p), without overflow either way
+        for (double L : factors)  // log(p e^L + 1 - p), without overflow either way
             lw += L > 0 ? L + std::log(p + (1 - p) * std::exp(-L)) : std::log1p(p * std::expm1(L));
-        }
-        ps[size_t(j)] = p;
         log_w[size_t(j)] = lw;
         log_max = std::max(log_max, lw);
     }
     for (int j = 0; j < kSteps; ++j) {
         const double w = std::exp(log_w[size_t(j)] - log_max);
         sum += w;
-        sum_p += w * ps[size_t(j)];
+        sum_p += w * p_at(j);
     }
     return std::clamp(sum_p / sum, 1e-6, 1.0 - 1e-6);
 }
@@ -412,9 +410,13 @@ void Calibrator::note_transient() {
     est_.transient_modelled = true;
 }
 
-double Calibrator::transient_prior_var(int axis) const {
+double Calibrator::assumed_transient_var() const {
     const double a_sigma = opt_.transient_sigmas * detector_.gyro_noise_rad_s() / std::sqrt(rate_hz_);
-    const double assumed = a_sigma * a_sigma, k0 = std::max(1e-3, opt_.transient_assumed_boots);
+    return a_sigma * a_sigma;
+}
+
+double Calibrator::transient_prior_var(int axis) const {
+    const double assumed = assumed_transient_var(), k0 = std::max(1e-3, opt_.transient_assumed_boots);
     if (!prior_.valid || prior_.transients.empty() || !(assumed > 0)) return assumed;
     // Each boot's m^2 - r is an unbiased measure of the amplitude's variance;
     // it counts by how much its data told beside the assumed amplitude.
@@ -460,8 +462,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         for (int a = 0; a < 3; ++a) P_transient_[a] = transient_prior_used_[a] = transient_prior_var(a);
         // An offset is not the exponential: however small an exponential the
         // device's boots taught, the offset weighed is at least the one assumed.
-        const double a_sigma = opt_.transient_sigmas * detector_.gyro_noise_rad_s() / std::sqrt(rate_hz_);
-        offset_prior_var_ = transient_prior_used_.cwiseMax(Vec3::Constant(a_sigma * a_sigma));
+        offset_prior_var_ = transient_prior_used_.cwiseMax(Vec3::Constant(assumed_transient_var()));
         still_sum_.setZero();
         still_n_ = 0;
         still_transient_weight_ = 0;

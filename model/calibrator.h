@@ -231,6 +231,8 @@ private:
     // assumed for any device (scaled to the noise in use), learned from the
     // device's own boots as far as they tell.
     double transient_prior_var(int axis) const;
+    // transient_sigmas' amplitude at the noise in use, squared ((rad/s)^2).
+    double assumed_transient_var() const;
     void note_transient();                      // this boot's own measure of it, into est_
     void note_own_bias();                       // this boot's own measure of its bias, into est_
     Vec3 transient_prior_used_ = Vec3::Zero();  // the transient prior this boot started from ((rad/s)^2)

@@ -32,9 +32,9 @@ double record_var(const std::vector<BootRecord>& history, int axis) {
 // other two), and a wild boot only widens a plain one. From there each
 // residual is its own term of a mixture, a normal of the spread or, of
 // wild_boot_probability, a wild boot's far wider one: one wild boot cannot
-// decide the spread, and the others count in full. (A MAD, as before, holds
-// 37 % of their information: a tenth boot's prior had the tails of four
-// boots, and its sigma was served 1.6x too wide at 1 s.)
+// decide the spread, and the others count in full. (The MAD used before
+// held 37 % of their information: a tenth boot's prior had the tails of
+// four boots, and its sigma was served 1.7x too wide at 1 s.)
 struct Scatter {
     double sum_sq = 0;
     double dof = 0;

@@ -57,8 +57,8 @@ struct PriorOptions {
 //    the posterior of the log-normal prior above given the boots' scatter
 //    (plain below robust_from_boots boots, a wild one only widening it; from
 //    there each boot a mixture of the spread and a wild boot's, so one wild
-//    boot cannot decide it), and the sigma is the 68.27 % half-width of the resulting
-//    mixture of normals: two boots that agree closely narrow it, one boot
+//    boot cannot decide it), and the sigma is the 68.27 % half-width of the
+//    resulting mixture of normals: two boots that agree closely narrow it, one boot
 //    alone leaves the prior. From two boots on, that mixture is also given as
 //    two normals, a core and a wider tail (core_sigma_rad_s, tail_*), for the
 //    tails a single normal lacks;
