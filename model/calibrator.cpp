@@ -62,10 +62,6 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
         for (auto& b : block_raw_) b.assign(size_t(block_n_), Vec3::Zero());
     }
     est_.calib_window_s = opt_.calib_window_s;
-    early_offset_probability_ =
-        prior_.valid ? learned_early_offset_probability(opt_.early_offset_probability, opt_.early_offset_assumed_boots,
-                                                        prior_.early_offset_log_bfs)
-                     : std::max(0.0, opt_.early_offset_probability);
     if (prior_.valid && prior_.bias_rad_s.allFinite() && prior_.sigma_rad_s.allFinite() &&
         prior_.sigma_rad_s.minCoeff() >= 0 && prior_.bias_rad_s.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s) {
         bias_ = prior_.bias_rad_s;
@@ -85,6 +81,11 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
         bias_.setZero();
         P_ = Vec3::Constant(opt_.unknown_bias_sigma_rad_s * opt_.unknown_bias_sigma_rad_s);
     }
+    // Only a prior taken in teaches it: a rejected one's boots are not this device's as it is now.
+    early_offset_probability_ =
+        prior_.valid ? learned_early_offset_probability(opt_.early_offset_probability, opt_.early_offset_assumed_boots,
+                                                        prior_.early_offset_log_bfs)
+                     : std::max(0.0, opt_.early_offset_probability);
     est_.bias_rad_s = bias_;
     est_.sigma_rad_s = P_.cwiseSqrt();
     est_.state = CalState::Prior;

@@ -118,3 +118,26 @@ TEST_CASE("a device's boots teach how likely early still data carry an offset", 
     CHECK(p_wild < 0.25);
     CHECK(learned({NAN, INFINITY}) == Approx(assumed));  // what is not a number says nothing
 }
+
+TEST_CASE("the calibrator learns the early-offset probability from a prior it takes in, not one it rejects",
+          "[calibrator][transient]") {
+    CalibratorOptions o;
+    BiasPrior prior;
+    prior.valid = true;
+    prior.bias_rad_s = Vec3::Constant(1e-3);
+    prior.sigma_rad_s = Vec3::Constant(1e-4);
+    prior.early_offset_log_bfs.assign(10, 10.0);  // every boot saw an offset
+    const double taught = Calibrator(o, 100, prior).early_offset_probability();
+    CHECK(taught > 0.8);
+    CHECK(taught == Approx(learned_early_offset_probability(o.early_offset_probability, o.early_offset_assumed_boots,
+                                                            prior.early_offset_log_bfs)));
+    // A prior beyond the sanity limit is not taken in, and neither are its boots.
+    BiasPrior rejected = prior;
+    rejected.bias_rad_s = Vec3::Constant(2 * o.max_abs_bias_rad_s);
+    const Calibrator cal(o, 100, rejected);
+    CHECK(cal.estimate().method == BiasMethod::None);
+    CHECK(cal.early_offset_probability() == Approx(o.early_offset_probability));
+    rejected = prior;
+    rejected.sigma_rad_s[1] = NAN;
+    CHECK(Calibrator(o, 100, rejected).early_offset_probability() == Approx(o.early_offset_probability));
+}
