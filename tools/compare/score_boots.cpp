@@ -103,5 +103,39 @@ int main() {
         "outside issue 27's targets (!), of %d cells each: within 1 sigma not 0.60-0.80: %d; within 3 sigma below "
         "0.99: %d; a transient's RMS over 1.2x the better of prior and plain mean: %d\n",
         cells, off1, off3, off_ratio);
+    // A calibrator not told a boot's settling family can serve a sigma
+    // honest over a mix of them: each prior's boots pooled over every
+    // transient kind, each kind weighed by its boots (equal here).
+    int mix_off1 = 0, mix_off3 = 0, mix_cells = 0;
+    for (const compare::PriorKind& pk : compare::kPriors) {
+        Sums M;
+        for (int f = 0; f < compare::kFamilyCount; ++f) {
+            if (&compare::prior_of(f) != &pk) continue;
+            const Sums& S = sums[f];
+            for (int k = 0; k < kT; ++k) {
+                M.within1[k] += S.within1[k];
+                M.within3[k] += S.within3[k];
+                M.scored[k] += S.scored[k];
+            }
+        }
+        std::printf("%-5s %-11s", pk.name, "mix");
+        for (int k = 0; k < kT; ++k) {
+            if (M.scored[k] == 0) {
+                std::printf(" | %-20s", "-");
+                continue;
+            }
+            const double w1 = M.within1[k] / M.scored[k], w3 = M.within3[k] / M.scored[k];
+            const bool o1 = w1 < 0.6 || w1 > 0.8, o3 = w3 < 0.99;
+            mix_off1 += o1;
+            mix_off3 += o3;
+            ++mix_cells;
+            std::printf(" | %.2f%s/%.3f%s        ", w1, o1 ? "!" : " ", w3, o3 ? "!" : " ");
+        }
+        std::printf(" |\n");
+    }
+    std::printf(
+        "over the mix of transient kinds, of %d cells: within 1 sigma not 0.60-0.80: %d; within 3 sigma below "
+        "0.99: %d\n",
+        mix_cells, mix_off1, mix_off3);
     return 0;
 }
