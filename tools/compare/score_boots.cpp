@@ -108,9 +108,9 @@ int main() {
     // transient kind, each kind weighed by its boots (equal here).
     int mix_off1 = 0, mix_off3 = 0, mix_cells = 0;
     for (const compare::PriorKind& pk : compare::kPriors) {
+        const int first = int(&pk - compare::kPriors) * compare::kTransientCount;  // families are prior-major
         Sums M;
-        for (int f = 0; f < compare::kFamilyCount; ++f) {
-            if (&compare::prior_of(f) != &pk) continue;
+        for (int f = first; f < first + compare::kTransientCount; ++f) {
             const Sums& S = sums[f];
             for (int k = 0; k < kT; ++k) {
                 M.within1[k] += S.within1[k];
