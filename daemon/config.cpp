@@ -175,6 +175,9 @@ void add_model_options(Declare& d) {
     d.ranged("--early-offset-probability", Live, cal(&CalibratorOptions::early_offset_probability),
              "that a boot's early still data hold more than that transient, until a device's boots tell (0: off)", 0.0,
              0.99);
+    d.ranged("--offset-in-progress-probability", Live, cal(&CalibratorOptions::offset_in_progress_probability),
+             "that such an offset is still on before the settle point, until a device's boots tell (0: off)", 0.0,
+             0.99);
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);

@@ -87,9 +87,15 @@ struct CalibratorOptions {
     double early_offset_probability = 0.05;  // before any data, that the early data carry more (-); 0 = off
     // A device's own boots tell how often its early data carry more: their
     // Bayes factors update a Beta prior of this mean and this weight.
-    double early_offset_assumed_boots = 2.0;    // the weight of early_offset_probability, in boots (-)
-    double block_gate_sigmas = 5.0;             // one block this far off the state widens the state first (-)
-    double process_noise_rad_s_sqrt_s() const;  // the combined random-walk density used (rad/s/sqrt(s))
+    double early_offset_assumed_boots = 2.0;  // the weight of early_offset_probability, in boots (-)
+    // Before any settled data, with a prior: the early data may carry an
+    // offset that is still there now, which the bias served then carries.
+    // Not assumed of a device whose boots have not shown offsets: the
+    // probability of one in progress starts lower, and learns from the same
+    // boots as early_offset_probability does.
+    double offset_in_progress_probability = 0.01;  // before any data, with no boots (-); 0 = off
+    double block_gate_sigmas = 5.0;                // one block this far off the state widens the state first (-)
+    double process_noise_rad_s_sqrt_s() const;     // the combined random-walk density used (rad/s/sqrt(s))
     double process_noise_rad_s_sqrt_s(double rrw_rad_s_sqrt_s) const;  // the same with this K
     // The bias also wanders on time scales shorter than the estimator can follow
     // (flicker): by about B around any average of it. The sigma served never
@@ -275,14 +281,22 @@ private:
     Vec3 early_sum_ = Vec3::Zero(), late_sum_ = Vec3::Zero();
     double early_n_ = 0, early_transient_weight_ = 0, late_n_ = 0;
     int64_t late_first_ns_ = 0;
+    // The last early blocks committed, newest last: an offset still in
+    // progress shows most in them.
+    static constexpr int kRecentBlocks = 2;
+    Vec3 recent_block_sum_[kRecentBlocks] = {Vec3::Zero(), Vec3::Zero()};
+    double recent_block_n_[kRecentBlocks] = {0, 0};
+    double recent_transient_weight_[kRecentBlocks] = {0, 0};  // summed over each block's samples (-)
     // The served estimate mixed with the settled data alone, as far as the
     // early data stand off from them.
     void mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const;
-    void weigh_early_offset(int64_t t_ns);  // per block: the mixture's weights and H1's estimate
+    void weigh_early_offset(int64_t t_ns);                  // per block: the mixture's weights and H1's estimate
+    void weigh_offset_in_progress(int64_t t_ns, double p);  // the same before any settled data
     // Per axis, that the early data carry more (-), and the bias (rad/s) and
     // its variance ((rad/s)^2) if they do, as of the last block.
     Vec3 early_offset_w_ = Vec3::Zero(), early_offset_bias_ = Vec3::Zero(), early_offset_var_ = Vec3::Zero();
     double early_offset_probability_ = 0;   // learned in the constructor (-)
+    double in_progress_probability_ = 0;    // likewise, offset_in_progress_probability's (-)
     Vec3 offset_prior_var_ = Vec3::Zero();  // an early offset's prior variance ((rad/s)^2)
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     Vec3 var_grown_since_first_block(int64_t t_ns) const;

@@ -50,10 +50,11 @@ the files again.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
-*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_, *offset-in-progress-probability* = _P_
 	The power-on transient the calibrator models (0 sigmas: none), when
-	settling of any shape is over, and how likely the early data hold more
-	until the device's boots tell.
+	settling of any shape is over, how likely the early data hold more, and
+	how likely that is still on before the settle point, until the device's
+	boots tell.
 
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
@@ -93,7 +94,7 @@ A reload applies these keys: source, virtual and array-fault-sigmas (devices
 and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
 max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
-early-offset-probability, repeatability and
+early-offset-probability, offset-in-progress-probability, repeatability and
 history-boots; and at once no-data-timeout, state-write-interval, verbose and
 debug.
 

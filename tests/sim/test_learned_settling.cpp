@@ -131,6 +131,11 @@ TEST_CASE("a device's boots teach how often its early data hold an offset: held 
         const double assumed = CalibratorOptions{}.early_offset_probability;
         if (f.shape == TransientShape::Step) {
             CHECK(learned.probability_last > 5 * assumed);
+            // Before the settle point too: 1 s after power-up, with a step
+            // often still held, the offset in progress its boots taught is
+            // served, and its sigma covers more of it.
+            CHECK(learned.within3[0] / learned.n > fixed.within3[0] / fixed.n + 0.05);
+            CHECK(learned.ratio(0) < fixed.ratio(0));
             // The longest held step: 3 s after power-up its error falls by a
             // tenth and more, and at 10 s the sigma covers more of it.
             if (f.onset_s == 0.5) {
@@ -151,6 +156,12 @@ TEST_CASE("a device's boots teach how often its early data hold an offset: held 
                 CHECK(learned.within1[k] / learned.n <= 0.80);
                 CHECK(learned.within3[k] / learned.n >= 0.99);
                 CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
+                // Before the settle point, the learned sigma is the narrower
+                // (an offset in progress is believed less); after it, the same.
+                if (kTimes[k] < CalibratorOptions{}.transient_settle_s) {
+                    CHECK(learned.within1[k] <= fixed.within1[k]);
+                    continue;
+                }
                 CHECK(std::abs(learned.within1[k] - fixed.within1[k]) / fixed.n < 0.01);
                 CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
             }

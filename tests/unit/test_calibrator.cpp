@@ -141,3 +141,57 @@ TEST_CASE("the calibrator learns the early-offset probability from a prior it ta
     rejected.sigma_rad_s[1] = NAN;
     CHECK(Calibrator(o, 100, rejected).early_offset_probability() == Approx(o.early_offset_probability));
 }
+
+TEST_CASE("an offset still in progress before the settle point is served once a device's boots have shown offsets",
+          "[calibrator][transient]") {
+    // A good prior, and from 0.5 s after power-up a step of 3 sigmas of a
+    // 1 s mean that still holds at 1 s: the bias the rates carry then.
+    const double noise = 10e-3, step = 3e-3;
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    BiasPrior fresh;
+    fresh.valid = true;
+    fresh.sigma_rad_s = Vec3::Constant(0.3e-3);
+    BiasPrior taught = fresh;
+    taught.early_offset_log_bfs.assign(10, 10.0);  // every earlier boot saw an offset
+    constexpr int kSeeds = 40;
+    const auto score = [&](const BiasPrior& p, double held, double& rms, double& within3) {
+        rms = within3 = 0;
+        for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+            Rng rng(seed);
+            Calibrator cal(o, 100.0, p);
+            ImuSample s;
+            for (int i = 1; i <= 100; ++i) {
+                s.t_ns = int64_t(i) * 10'000'000;
+                const double truth = i > 50 ? held : 0.0;
+                s.gyro_rad_s =
+                    Vec3(truth + rng.normal(0, noise), truth + rng.normal(0, noise), truth + rng.normal(0, noise));
+                cal.update(s);
+            }
+            for (int a = 0; a < 3; ++a) {
+                const double err = cal.estimate().bias_rad_s[a] - held;
+                rms += err * err / (3 * kSeeds);
+                within3 += std::abs(err) <= 3 * cal.estimate().sigma_rad_s[a] ? 1.0 / (3 * kSeeds) : 0;
+            }
+        }
+        rms = std::sqrt(rms);
+    };
+    double rms_fresh, within_fresh, rms_taught, within_taught;
+    score(fresh, step, rms_fresh, within_fresh);
+    score(taught, step, rms_taught, within_taught);
+    INFO("fresh: rms " << rms_fresh << ", within 3 sigma " << within_fresh << "; taught: rms " << rms_taught
+                       << ", within 3 sigma " << within_taught);
+    CHECK(Calibrator(o, 100.0, fresh).early_offset_probability() == Approx(o.early_offset_probability));
+    CHECK(within_fresh < 0.5);  // the prior's few boots believe no offset: the step is not served
+    CHECK(within_taught > within_fresh + 0.3);
+    CHECK(within_taught >= 0.85);
+    CHECK(rms_taught < 0.8 * rms_fresh);
+    // A clean boot of the same taught device looks like an offset that has
+    // not shown yet: it is served more of its recent data than of the prior,
+    // still better than the plain mean of its still data, and as honestly.
+    double rms_clean, within_clean;
+    score(taught, 0.0, rms_clean, within_clean);
+    INFO("clean boot, taught: rms " << rms_clean << ", within 3 sigma " << within_clean);
+    CHECK(rms_clean < 0.9 * noise / std::sqrt(100.0));
+    CHECK(within_clean >= 0.95);
+}
