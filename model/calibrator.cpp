@@ -307,23 +307,18 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
 }
 
 // Before the settle point there is no settled side to weigh the early data
-// against, but a prior is one. The last early blocks (where an offset still
-// in progress shows most) stand from it by the modelled transient's share
-// (H0), or by an offset of the assumed amplitude too that has not ended yet
-// (H1). Under H1 the bias served is the bias and the offset together, as
-// those blocks and the prior tell them. Not kept for the history: the
-// settled comparison is the boot's measure.
+// against, but a prior is one. The last early block (where an offset still
+// in progress shows most; the samples held since join it as served_at
+// serves them) stands from it by the modelled transient's share (H0), or by
+// an offset of the assumed amplitude too that has not ended yet (H1). Under
+// H1 the bias served is the bias and the offset together, as that block and
+// the prior tell them. Not kept for the history: the settled comparison is
+// the boot's measure.
 void Calibrator::weigh_offset_in_progress(int64_t t_ns, double p) {
     const double floor = opt_.sigma_floor_rad_s();
-    Vec3 sum = Vec3::Zero();
-    double n = 0, g_sum = 0;
-    for (int k = 0; k < kRecentBlocks; ++k) {
-        sum += recent_block_sum_[k];
-        n += recent_block_n_[k];
-        g_sum += recent_transient_weight_[k];
-    }
+    const double n = last_early_n_;
     if (!(n > 0)) return;
-    const double g_recent = g_sum / n;
+    const double g_recent = last_early_transient_weight_ / n;
     const Vec3 Pp = est_prior_P_ + var_grown_since_first_block(t_ns);
     for (int a = 0; a < 3; ++a) {
         const double believed = prior_right_[a] + prior_tail_[a] * Pp[a] / (Pp[a] + tail_excess_var_[a]);
@@ -332,7 +327,7 @@ void Calibrator::weigh_offset_in_progress(int64_t t_ns, double p) {
         const double R_recent = still_sample_var_ / n + floor * floor;
         const double v0 = vp + R_recent + g_recent * g_recent * transient_prior_used_[a];
         const double v1 = v0 + offset_prior_var_[a];
-        const double d = sum[a] / n - est_prior_bias_[a];
+        const double d = last_early_sum_[a] / n - est_prior_bias_[a];
         const double log_bf = 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
         early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(std::log(p / (1 - p)) + log_bf, 700.0)));
         // bias + offset: a prior of the prior's variance and the offset's, the recent mean its measure.
@@ -519,10 +514,8 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         early_sum_.setZero();
         late_sum_.setZero();
         early_n_ = early_transient_weight_ = late_n_ = 0;
-        for (int k = 0; k < kRecentBlocks; ++k) {
-            recent_block_sum_[k].setZero();
-            recent_block_n_[k] = recent_transient_weight_[k] = 0;
-        }
+        last_early_sum_.setZero();
+        last_early_n_ = last_early_transient_weight_ = 0;
         est_.early_offset_measured = false;
         est_.early_offset_log_bf = 0;
     }
@@ -558,14 +551,9 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         early_sum_ += b.sum;
         early_n_ += double(b.n);
         early_transient_weight_ += g * double(b.n);
-        for (int k = 0; k + 1 < kRecentBlocks; ++k) {
-            recent_block_sum_[k] = recent_block_sum_[k + 1];
-            recent_block_n_[k] = recent_block_n_[k + 1];
-            recent_transient_weight_[k] = recent_transient_weight_[k + 1];
-        }
-        recent_block_sum_[kRecentBlocks - 1] = b.sum;
-        recent_block_n_[kRecentBlocks - 1] = double(b.n);
-        recent_transient_weight_[kRecentBlocks - 1] = g * double(b.n);
+        last_early_sum_ = b.sum;
+        last_early_n_ = double(b.n);
+        last_early_transient_weight_ = g * double(b.n);
     } else {
         if (late_n_ == 0) late_first_ns_ = b.first_ns;
         late_sum_ += b.sum;

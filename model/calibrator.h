@@ -281,12 +281,10 @@ private:
     Vec3 early_sum_ = Vec3::Zero(), late_sum_ = Vec3::Zero();
     double early_n_ = 0, early_transient_weight_ = 0, late_n_ = 0;
     int64_t late_first_ns_ = 0;
-    // The last early blocks committed, newest last: an offset still in
-    // progress shows most in them.
-    static constexpr int kRecentBlocks = 2;
-    Vec3 recent_block_sum_[kRecentBlocks] = {Vec3::Zero(), Vec3::Zero()};
-    double recent_block_n_[kRecentBlocks] = {0, 0};
-    double recent_transient_weight_[kRecentBlocks] = {0, 0};  // summed over each block's samples (-)
+    // The last early block committed: an offset still in progress shows
+    // most in it. Its transient weight is summed over its samples (-).
+    Vec3 last_early_sum_ = Vec3::Zero();
+    double last_early_n_ = 0, last_early_transient_weight_ = 0;
     // The served estimate mixed with the settled data alone, as far as the
     // early data stand off from them.
     void mix_early_offset(int64_t t_ns, Vec3& bias, Vec3& var) const;

@@ -122,10 +122,10 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 *--offset-in-progress-probability* _P_
 	Before the settle point, with a prior: how likely such an offset is still
 	on, so that the bias served then carries it, before a device's own boots
-	tell (default 0.01; 0: never weighed). The last half second of still data
-	is weighed against the prior. The same boots' Bayes factors teach it,
-	this assumption counting as two boots: a device whose boots hold offsets
-	is served them while they last, one whose boots do not loses nothing.
+	tell (default 0.01; 0: never weighed). The latest still data are weighed
+	against the prior. The same boots' Bayes factors teach it, this
+	assumption counting as two boots: a device whose boots hold offsets is
+	served them while they last, one whose boots do not loses nothing.
 
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
