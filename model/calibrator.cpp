@@ -253,13 +253,29 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
 
+namespace {
+// ln of how much more likely a difference d is under variance v1 (an offset
+// added) than under v0 (none).
+double offset_log_bf(double d, double v0, double v1) {
+    return 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+}
+// The posterior probability of the offset, from p before the data.
+double offset_posterior(double p, double log_bf) {
+    return 1.0 / (1.0 + std::exp(-std::min(std::log(p / (1 - p)) + log_bf, 700.0)));
+}
+}  // namespace
+
+double Calibrator::prior_believed(int axis, const Vec3& Pp) const {
+    return prior_right_[axis] + prior_tail_[axis] * Pp[axis] / (Pp[axis] + tail_excess_var_[axis]);
+}
+
 // Once per block: how far the early mean stands from the settled one and the
 // prior (as far as it is still believed), apart by the modelled transient's
 // share (H0) or by an offset of the amplitude assumed too (H1), by Bayes'
 // rule from early_offset_probability; and the estimate under H1: the settled
 // data and the prior, the early ones as far as an offset leaves them any
 // weight. With a good prior the settled side is known far better than by
-// its own data.
+// its own data. Before any settled data, weigh_offset_in_progress instead.
 void Calibrator::weigh_early_offset(int64_t t_ns) {
     early_offset_w_.setZero();
     if (!(early_n_ > 0)) return;
@@ -284,17 +300,16 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
         // The settled side: the settled data and the prior as far as it is
         // still believed (its tail as a wider one).
         double m_ref = m_late, R_ref = R_late;
-        const double believed = prior_right_[a] + prior_tail_[a] * Pp[a] / (Pp[a] + tail_excess_var_[a]);
+        const double believed = prior_believed(a, Pp);
         if (prior_.valid && believed > 1e-6) {
             const double vp = Pp[a] / believed;
             m_ref = (m_late * vp + est_prior_bias_[a] * R_late) / (R_late + vp);
             R_ref = R_late * vp / (R_late + vp);
         }
         const double d = m_early - m_ref, v0 = R_ref + v_modelled, v1 = R_ref + v_offset;
-        const double log_bf = 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
+        const double log_bf = offset_log_bf(d, v0, v1);
         log_bf_sum += log_bf;
-        const double log_odds = std::log(p / (1 - p)) + log_bf;
-        early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(log_odds, 700.0)));
+        early_offset_w_[a] = offset_posterior(p, log_bf);
         const double m = (m_ref * v_offset + m_early * R_ref) / (R_ref + v_offset),
                      v = R_ref * v_offset / (R_ref + v_offset);
         early_offset_bias_[a] = m;
@@ -321,15 +336,14 @@ void Calibrator::weigh_offset_in_progress(int64_t t_ns, double p) {
     const double g_recent = last_early_transient_weight_ / n;
     const Vec3 Pp = est_prior_P_ + var_grown_since_first_block(t_ns);
     for (int a = 0; a < 3; ++a) {
-        const double believed = prior_right_[a] + prior_tail_[a] * Pp[a] / (Pp[a] + tail_excess_var_[a]);
+        const double believed = prior_believed(a, Pp);
         if (!(believed > 1e-6)) continue;
         const double vp = Pp[a] / believed;
         const double R_recent = still_sample_var_ / n + floor * floor;
         const double v0 = vp + R_recent + g_recent * g_recent * transient_prior_used_[a];
         const double v1 = v0 + offset_prior_var_[a];
         const double d = last_early_sum_[a] / n - est_prior_bias_[a];
-        const double log_bf = 0.5 * std::log(v0 / v1) + 0.5 * d * d * (1 / v0 - 1 / v1);
-        early_offset_w_[a] = 1.0 / (1.0 + std::exp(-std::min(std::log(p / (1 - p)) + log_bf, 700.0)));
+        early_offset_w_[a] = offset_posterior(p, offset_log_bf(d, v0, v1));
         // bias + offset: a prior of the prior's variance and the offset's, the recent mean its measure.
         const double v_sum = vp + offset_prior_var_[a];
         early_offset_bias_[a] = est_prior_bias_[a] + v_sum / (v_sum + R_recent) * d;

@@ -277,6 +277,9 @@ private:
     Vec3 single_normal_excess_var_ = Vec3::Zero();  // the half-width's variance over the core's
     Vec3 prior_tail_ = Vec3::Zero();                // per axis, the probability that the tail held it
     void weigh_prior(int64_t t_ns);
+    // How far the prior is still believed on an axis (its tail counted as a
+    // wider one), with Pp its variance grown to now (-).
+    double prior_believed(int axis, const Vec3& Pp) const;
     // This boot's committed still data before and after transient_settle_s.
     Vec3 early_sum_ = Vec3::Zero(), late_sum_ = Vec3::Zero();
     double early_n_ = 0, early_transient_weight_ = 0, late_n_ = 0;
