@@ -9,6 +9,11 @@
 #include "model/calibrator.h"
 #include "tools/compare/families.h"
 
+// tools/compare-calibrator --option: CalibratorOptions fields set in `o`.
+#ifndef COMPARE_OPTIONS
+#define COMPARE_OPTIONS
+#endif
+
 int main() {
     using namespace gyrod;
     constexpr double kTimes[] = {0.5, 1, 2, 3, 10, 60};
@@ -32,6 +37,7 @@ int main() {
         CalibratorOptions o;
         o.bias_instability_rad_s = h.bias_instability_rad_s;
         o.rrw_rad_s_sqrt_s = h.rrw_rad_s_sqrt_s;
+        COMPARE_OPTIONS
         Calibrator cal(o, compare::kRateHz, prior);
         Vec3 sum = Vec3::Zero();
         double calibrated_at = -1;
