@@ -2,6 +2,9 @@
 // device reaches `calibrated`, over families of sim boots: no prior, a weak
 // and a good one, with and without a power-on transient. A table to read
 // (tests/sim_tests "[sigma]"), and a gate from 0.5 s on (1 s for a good prior).
+// Then compare-calibrator's families (tools/compare/families.h, the same
+// boots): pooled over their eight transient kinds, and each kind where an
+// oracle not told the kind meets the target (test_sigma_feasibility.cpp).
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -10,6 +13,7 @@
 #include "model/gyro_sim.h"
 #include "support/sim_boots.h"
 #include "support/test_support.h"
+#include "tools/compare/families.h"
 
 using namespace gyrod;
 
@@ -18,6 +22,7 @@ namespace sigma_coverage {
 constexpr double kArw = 1e-3;  // sigma of a 1 s mean (rad/s)
 constexpr double kTimes[] = {0.5, 1, 3, 10, 60};
 constexpr int kTimesN = 5;
+constexpr int kMaxTimes = 6;
 
 struct PriorKind {
     const char* name;
@@ -25,7 +30,7 @@ struct PriorKind {
 };
 
 struct Coverage {
-    double within1[kTimesN] = {}, within3[kTimesN] = {};
+    double within1[kMaxTimes] = {}, within3[kMaxTimes] = {};
     double calibrated_s = 0;  // mean time from power-up to `calibrated` (s)
     int boots = 0;
 };
@@ -37,7 +42,10 @@ struct TransientKind {
     double onset_s, duration_s;
 };
 
-Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int boots) {
+// Boots 0..boots-1 of seed 5150 (compare-calibrator's), scored at times_s.
+Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int boots, const double* times_s = kTimes,
+             int times_n = kTimesN) {
+    REQUIRE(times_n <= kMaxTimes);
     Coverage cov;
     int axes = 0;
     for (int boot = 0; boot < boots; ++boot) {
@@ -59,12 +67,12 @@ Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int bo
         ImuSample s;
         SimTruth t;
         double calibrated_at = -1;
-        for (int i = 1, k = 0; k < kTimesN; ++i) {
+        for (int i = 1, k = 0; k < times_n; ++i) {
             sim.next(s, t);
             cal.update(s);
             const double t_s = double(i) / c.rate_hz;
             if (calibrated_at < 0 && cal.estimate().state == CalState::Calibrated) calibrated_at = t_s;
-            if (t_s + 1e-9 < kTimes[k]) continue;
+            if (t_s + 1e-9 < times_s[k]) continue;
             const BiasEstimate& e = cal.estimate();
             for (int a = 0; a < 3; ++a) {
                 const double err = std::abs(e.bias_rad_s[a] - t.bias_rad_s[a]);
@@ -76,7 +84,7 @@ Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int bo
         axes += 3;
         cov.calibrated_s += calibrated_at;
     }
-    for (int k = 0; k < kTimesN; ++k) {
+    for (int k = 0; k < times_n; ++k) {
         cov.within1[k] /= axes;
         cov.within3[k] /= axes;
     }
@@ -115,6 +123,66 @@ TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % 
                 CHECK(c.within3[k] >= 0.99);
             }
         }
+}
+
+// compare-calibrator's families. Pooled over the eight kinds (none, the
+// exponential, three bumps, three held steps), with no or a weak prior, the
+// target holds at every time. Per kind it cannot, while a transient is in
+// progress (test_sigma_feasibility.cpp: neither can an oracle not told the
+// kind). Where such an oracle meets it (from 10 s on, from 3 s with a good
+// prior), the calibrator falls short on held steps only: the longest held
+// with no or a weak prior (0.57 within 1 sigma at 10 s), and with a good
+// one, whose prior is about 1.2x overconfident against the truth (the sim's
+// flicker moves it), 0.986-0.989 within 3 sigma at 3 and 10 s. Those are
+// gated a little below where they are (0.55, 0.98), so that they do not fall
+// further: issue 27's open part.
+TEST_CASE("sigma: over compare-calibrator's transient kinds pooled, 60-80 % within 1 sigma, 99 % within 3",
+          "[sim][sigma]") {
+    constexpr double kFamilyTimes[] = {0.5, 1, 2, 3, 10};
+    constexpr int kFamilyTimesN = 5;
+    const int boots = test::sweep_size(1000);
+    const bool judged = test::judges_sweep();
+    std::printf("compare-calibrator's families, %d boots each: within 1 / 3 sigma at T after power-up\n", boots);
+    for (const compare::PriorKind& pk : compare::kPriors) {
+        const PriorKind kind{pk.name, pk.sigma_in_1s};
+        const bool good = pk.sigma_in_1s > 0 && pk.sigma_in_1s < 1;
+        Coverage pooled;
+        for (const compare::TransientKind& tk : compare::kTransients) {
+            const TransientKind transient{tk.name, tk.sigmas, TransientShape(tk.shape), tk.onset_s, tk.duration_s};
+            const Coverage c = run(kind, transient, boots, kFamilyTimes, kFamilyTimesN);
+            std::printf("%-5s %-11s:", pk.name, tk.name);
+            for (int k = 0; k < kFamilyTimesN; ++k) {
+                std::printf("  %4.1f s %.3f/%.3f", kFamilyTimes[k], c.within1[k], c.within3[k]);
+                pooled.within1[k] += c.within1[k] / compare::kTransientCount;
+                pooled.within3[k] += c.within3[k] / compare::kTransientCount;
+            }
+            std::printf("\n");
+            if (!judged) continue;
+            for (int k = 0; k < kFamilyTimesN; ++k) {
+                if (kFamilyTimes[k] < (good ? 3.0 : 10.0)) continue;
+                INFO(pk.name << " prior, " << tk.name << ", at " << kFamilyTimes[k] << " s");
+                CHECK(c.within1[k] >= 0.55);
+                CHECK(c.within1[k] <= 0.80);
+                CHECK(c.within3[k] >= 0.98);
+            }
+        }
+        std::printf("%-5s %-11s:", pk.name, "mix");
+        for (int k = 0; k < kFamilyTimesN; ++k)
+            std::printf("  %4.1f s %.4f/%.4f", kFamilyTimes[k], pooled.within1[k], pooled.within3[k]);
+        std::printf("\n");
+        // A good prior without a history is overconfident pooled at 0.5 to
+        // 2 s (0.75, 0.73, 0.988 within 3 sigma): six of the eight kinds have
+        // a bump or a step in progress at 0.5 and 1 s, where it assumes 1 %
+        // of boots have one still on.
+        if (!judged) continue;
+        for (int k = 0; k < kFamilyTimesN; ++k) {
+            if (good && kFamilyTimes[k] < 3.0) continue;
+            INFO(pk.name << " prior, pooled, at " << kFamilyTimes[k] << " s");
+            CHECK(pooled.within1[k] >= 0.60);
+            CHECK(pooled.within1[k] <= 0.80);
+            CHECK(pooled.within3[k] >= 0.99);
+        }
+    }
 }
 
 }  // namespace sigma_coverage
