@@ -79,7 +79,7 @@ TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU tol
     REQUIRE(at != std::string::npos);
     const auto j = nlohmann::json::parse(text.substr(at + 1));
     // Against each recording's whole mean, from 3 s on (the floor's reach):
-    // near the 0.68 of an honest sigma, where the assumed B gave 0.48 to 0.61.
+    // near the 0.68 of an honest sigma, where the assumed B gave 0.48 to 0.67.
     for (const char* t : {"3", "10", "60"}) {
         const auto& c = j["protocols"]["all"]["kalman"][t];
         INFO("T " << t << " s: within 1 sigma " << c["within_1sigma"] << ", 3 sigma " << c["within_3sigma"]);
