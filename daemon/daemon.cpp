@@ -720,6 +720,12 @@ DaemonStatus Daemon::status(const std::string& only) const {
             ds.rrw_rad_s_sqrt_s = d.cal->rrw_rad_s_sqrt_s();
             ds.rrw_axes_rad_s_sqrt_s = d.cal->rrw_axes_rad_s_sqrt_s();
             ds.rrw_from = d.cal->rrw_learned() ? "learned" : d.cal->rrw_rad_s_sqrt_s() > 0 ? "told" : "none";
+            auto& st = ds.settling;
+            st.settle_s = d.cal->transient_settle_s();
+            for (int a = 0; a < 3; ++a) st.transient_sigma_rad_s[a] = d.cal->transient_prior_sigma_rad_s(a);
+            st.early_offset_probability = d.cal->early_offset_probability();
+            st.offset_in_progress_probability = d.cal->offset_in_progress_probability();
+            st.boots = d.cal->early_offset_boots();
         }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();

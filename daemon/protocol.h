@@ -132,6 +132,14 @@ struct DeviceStatus {
     Vec3 rrw_axes_rad_s_sqrt_s = Vec3::Zero();           // the same per axis (rad/s/sqrt(s))
     std::string_view rrw_from = "none";                  // told, learned or none (0)
     double last_calibration_age_s = -1;  // since a calibration last finished, this boot or stored; -1 never
+    // What this device's boots taught of its settling (docs/protocol.md, STATUS).
+    struct Settling {
+        double settle_s = 0;                        // still data later than this after power-up are settled (s)
+        Vec3 transient_sigma_rad_s = Vec3::Zero();  // the exponential's amplitude expected, 1 sigma (rad/s)
+        double early_offset_probability = 0;        // that the early data carry more (-)
+        double offset_in_progress_probability = 0;  // that an offset is still on before settle_s (-)
+        int boots = 0;                              // earlier boots that taught the two
+    } settling;
 };
 struct DaemonStatus {
     double uptime_s = 0;

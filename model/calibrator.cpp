@@ -97,6 +97,12 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
     good_P_ = P_;
 }
 
+int Calibrator::early_offset_boots() const {
+    if (!prior_.valid) return 0;
+    return int(std::count_if(prior_.early_offset_log_bfs.begin(), prior_.early_offset_log_bfs.end(),
+                             [](double L) { return std::isfinite(L); }));
+}
+
 double learned_early_offset_probability(double assumed, double assumed_boots, const std::vector<double>& log_bfs) {
     if (!(assumed > 0)) return 0.0;  // off
     const double p0 = std::min(assumed, 1.0 - 1e-6);

@@ -188,6 +188,12 @@ public:
     // That the early still data carry an offset, before this boot's data:
     // early_offset_probability, as this device's boots have taught it (-).
     double early_offset_probability() const { return early_offset_probability_; }
+    // That an offset is still on before the settle point: offset_in_progress_probability
+    // as the same boots taught it; 0 without a prior, which it is weighed against (-).
+    double offset_in_progress_probability() const { return in_progress_probability_; }
+    // How many earlier boots' Bayes factors taught those two (0 without a prior).
+    int early_offset_boots() const;
+    double transient_settle_s() const { return opt_.transient_settle_s; }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }

@@ -239,6 +239,7 @@ TEST_CASE("a device without data has no bias and no sigma (null), not a sigma of
     CHECK(s["devices"][0]["bias_instability_from"].is_null());
     CHECK(s["devices"][0]["rrw_rad_s_sqrt_s"].is_null());
     CHECK(s["devices"][0]["rrw_from"].is_null());
+    CHECK(s["devices"][0]["settling"].is_null());
     // The library reads it as unknown: an infinite sigma.
     auto client = client::Client::connect(dir / "s");
     REQUIRE(client.ok());

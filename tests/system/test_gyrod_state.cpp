@@ -3,12 +3,14 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "daemon/state_store.h"
+#include "model/calibrator.h"
 #include "support/gyrod_fixture.h"
 
 using namespace gyrod;
@@ -206,8 +208,9 @@ TEST_CASE("gyroctl state: export, forget, and an import that is served at once a
 namespace {
 // 400 s of a still device at 100 Hz from gyro-sim --sim SPEC, as dir/rec.csv
 // (file: tells gyrod no noise terms).
-void record_still_device(const test::TempDir& dir, const std::string& seed, const std::string& spec) {
-    REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", "400", "--rate", "100", "--seed",
+void record_still_device(const test::TempDir& dir, const std::string& seed, const std::string& spec,
+                         const std::string& seconds = "400") {
+    REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", seconds, "--rate", "100", "--seed",
                             seed, "--sim", spec, "-o", dir / "rec.csv"},
                            dir / "sim.log") == 0);
 }
@@ -286,4 +289,46 @@ TEST_CASE("a device's bias instability is learned from its still data and kept f
         CHECK(dev["bias_instability_rad_s"].get<double>() == Approx(5e-5));
         REQUIRE(p->stop() == 0);
     }
+}
+
+// What a device's boots taught of its settling is in STATUS: a device whose
+// boots hold a step after power-up reads a higher early-offset probability
+// boot after boot, and one that settles at once a lower one.
+TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][state]") {
+    const CalibratorOptions defaults;
+    const auto settling_after = [](const test::TempDir& dir, const std::string& spec, int boots) {
+        record_still_device(dir, "12", spec, "20");
+        std::vector<nlohmann::json> seen;
+        for (int b = 0; b < boots; ++b) seen.push_back(replay_to_end(dir)["settling"]);
+        return seen;
+    };
+    // A 10 sigma step (sigma of a 1 s mean 1e-4 rad/s) from 0.3 s for 0.8 s.
+    test::TempDir held;
+    const auto steps = settling_after(
+        held, "noise=1e-4,transient=1e-3,transient_shape=step,transient_onset=0.3,transient_duration=0.8", 3);
+    test::TempDir clean;
+    const auto settles = settling_after(clean, "noise=1e-4", 3);
+    for (const auto* seen : {&steps, &settles}) {
+        INFO("boots " << (*seen)[0].dump() << " " << (*seen)[1].dump() << " " << (*seen)[2].dump());
+        const nlohmann::json& first = (*seen)[0];
+        REQUIRE(first.is_object());
+        CHECK(first["settle_s"] == Approx(defaults.transient_settle_s));
+        CHECK(first["boots"] == 0);
+        CHECK(first["early_offset_probability"] == Approx(defaults.early_offset_probability));
+        CHECK(first["offset_in_progress_probability"] == 0);  // nothing to weigh it against on a first boot
+        REQUIRE(first["transient_sigma_rad_s"].size() == 3);
+        for (const auto& v : first["transient_sigma_rad_s"]) CHECK(v.get<double>() > 0);
+        CHECK((*seen)[2]["boots"] == 2);
+    }
+    for (int b = 0; b < 3; ++b)
+        std::printf("boot %d: early offset / in progress probability, held step %.3f / %.3f, clean %.3f / %.3f\n",
+                    b + 1, steps[b]["early_offset_probability"].get<double>(),
+                    steps[b]["offset_in_progress_probability"].get<double>(),
+                    settles[b]["early_offset_probability"].get<double>(),
+                    settles[b]["offset_in_progress_probability"].get<double>());
+    INFO("held " << steps[2].dump() << "\nclean " << settles[2].dump());
+    CHECK(steps[2]["early_offset_probability"].get<double>() > 2 * defaults.early_offset_probability);
+    CHECK(steps[2]["offset_in_progress_probability"].get<double>() > 2 * defaults.offset_in_progress_probability);
+    CHECK(settles[2]["early_offset_probability"].get<double>() < defaults.early_offset_probability);
+    CHECK(settles[2]["offset_in_progress_probability"].get<double>() < defaults.offset_in_progress_probability);
 }
