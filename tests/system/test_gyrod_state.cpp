@@ -206,8 +206,8 @@ TEST_CASE("gyroctl state: export, forget, and an import that is served at once a
 }
 
 namespace {
-// 400 s of a still device at 100 Hz from gyro-sim --sim SPEC, as dir/rec.csv
-// (file: tells gyrod no noise terms).
+// SECONDS (400) of a still device at 100 Hz from gyro-sim --sim SPEC, as
+// dir/rec.csv (file: tells gyrod no noise terms).
 void record_still_device(const test::TempDir& dir, const std::string& seed, const std::string& spec,
                          const std::string& seconds = "400") {
     REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", seconds, "--rate", "100", "--seed",
