@@ -726,6 +726,8 @@ DaemonStatus Daemon::status(const std::string& only) const {
             st.early_offset_probability = d.cal->early_offset_probability();
             st.offset_in_progress_probability = d.cal->offset_in_progress_probability();
             st.boots = d.cal->early_offset_boots();
+            st.shape = d.cal->settling_shape_learned() ? "learned" : "exponential";
+            st.profiles = d.cal->settling_profiles();
         }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();

@@ -243,7 +243,9 @@ json device_status_json(const DeviceStatus& d) {
                                           {"transient_sigma_rad_s", vec_json(st.transient_sigma_rad_s)},
                                           {"early_offset_probability", st.early_offset_probability},
                                           {"offset_in_progress_probability", st.offset_in_progress_probability},
-                                          {"boots", st.boots}}
+                                          {"boots", st.boots},
+                                          {"shape", st.shape},
+                                          {"profiles", st.profiles}}
                                    : json(nullptr);
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {

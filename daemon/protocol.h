@@ -135,10 +135,12 @@ struct DeviceStatus {
     // What this device's boots taught of its settling (docs/protocol.md, STATUS).
     struct Settling {
         double settle_s = 0;                        // still data later than this after power-up are settled (s)
-        Vec3 transient_sigma_rad_s = Vec3::Zero();  // the exponential's amplitude expected, 1 sigma (rad/s)
+        Vec3 transient_sigma_rad_s = Vec3::Zero();  // the transient's amplitude expected, 1 sigma (rad/s)
         double early_offset_probability = 0;        // that the early data carry more (-)
         double offset_in_progress_probability = 0;  // that an offset is still on before settle_s (-)
         int boots = 0;                              // earlier boots that taught the two
+        std::string_view shape = "exponential";     // the transient's shape: exponential or learned
+        int profiles = 0;                           // earlier boots' settling profiles it was weighed on
     } settling;
 };
 struct DaemonStatus {

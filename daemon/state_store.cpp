@@ -37,6 +37,31 @@ bool get_vec3(const json& v, Vec3& out) {
 
 bool get_vec(const json& j, const char* key, Vec3& out) { return j.contains(key) && get_vec3(j[key], out); }
 
+// A boot's settling profile: a bin width, and per bin an offset and its noise
+// variance (0 where the bin had no data), as many of each.
+Status read_settling(const json& j, SettlingProfile& out) {
+    const Error bad{EINVAL, "bad settling in a history entry"};
+    if (!j.is_object() || !j.contains("bin_s") || !j["bin_s"].is_number() || !j.contains("offset_rad_s") ||
+        !j["offset_rad_s"].is_array() || !j.contains("var_rad2_s2") || !j["var_rad2_s2"].is_array())
+        return bad;
+    const double bin_s = j["bin_s"].get<double>();
+    const json &offsets = j["offset_rad_s"], &vars = j["var_rad2_s2"];
+    if (!(bin_s > 0 && bin_s <= 60) || offsets.empty() || offsets.size() > size_t(kMaxSettlingBins) ||
+        vars.size() != offsets.size())
+        return bad;
+    SettlingProfile p;
+    p.bin_s = bin_s;
+    p.bins = int(offsets.size());
+    for (size_t k = 0; k < offsets.size(); ++k) {
+        if (!get_vec3(offsets[k], p.offset_rad_s[k]) || !vars[k].is_number()) return bad;
+        const double v = vars[k].get<double>();
+        if (!std::isfinite(v) || v < 0) return bad;
+        p.var_rad2_s2[k] = v;
+    }
+    out = p;
+    return Ok{};
+}
+
 json body(const DeviceState& s) {
     json h = json::array();
     for (const auto& b : s.history) {
@@ -50,6 +75,14 @@ json body(const DeviceState& s) {
             e["transient_sigma_rad_s"] = vec(b.transient_sigma_rad_s);
         }
         if (b.has_early_offset) e["early_offset_log_bf"] = b.early_offset_log_bf;
+        if (b.settling.measured()) {
+            json offsets = json::array(), vars = json::array();
+            for (int k = 0; k < b.settling.bins; ++k) {
+                offsets.push_back(vec(b.settling.offset_rad_s[size_t(k)]));
+                vars.push_back(b.settling.var_rad2_s2[size_t(k)]);
+            }
+            e["settling"] = {{"bin_s", b.settling.bin_s}, {"offset_rad_s", offsets}, {"var_rad2_s2", vars}};
+        }
         h.push_back(e);
     }
     json j{{"schema", kStateSchema},
@@ -229,6 +262,9 @@ Result<DeviceState> state_from_json(const json& j, bool need_device) {
                     return make_error(EINVAL, "bad early_offset_log_bf in a history entry");
                 b.early_offset_log_bf = v.get<double>();
                 b.has_early_offset = true;
+            }
+            if (e.contains("settling")) {  // optional (older files have none)
+                if (Status st = read_settling(e["settling"], b.settling); !st.ok()) return st.error();
             }
             s.history.push_back(b);
         }

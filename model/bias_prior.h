@@ -3,12 +3,27 @@
 // both the calibrator and the prior built from a device's history.
 #pragma once
 #include <algorithm>
+#include <array>
 #include <vector>
 
 #include "model/allan_meter.h"
 #include "model/types.h"
 
 namespace gyrod {
+
+// The most bins of a settling profile (BiasEstimate::settling).
+inline constexpr int kMaxSettlingBins = 16;
+
+// One boot's early still data as they stood from its settled mean, binned by
+// time since power-up: what the device's settling looked like, whatever its
+// shape. Bin k covers [k, k + 1) * bin_s after the first sample.
+struct SettlingProfile {
+    double bin_s = 0;                                    // bin width (s); 0: not measured
+    int bins = 0;                                        // bins used, up to kMaxSettlingBins
+    std::array<Vec3, kMaxSettlingBins> offset_rad_s{};   // bin mean minus the settled mean (rad/s)
+    std::array<double, kMaxSettlingBins> var_rad2_s2{};  // that difference's noise variance; 0: no data in the bin
+    bool measured() const { return bin_s > 0 && bins > 0; }
+};
 
 // What the model knows before this boot's data (from the state store).
 struct BiasPrior {
@@ -39,6 +54,9 @@ struct BiasPrior {
     // in its early still data (-): the calibrator learns from them how often
     // this device's early data carry more than the transient modelled.
     std::vector<double> early_offset_log_bfs;
+    // Per earlier boot that measured it, its settling profile: the
+    // calibrator learns from them the shape this device's settling takes.
+    std::vector<SettlingProfile> settling_profiles;
     // The Allan sums of the device's still data on earlier boots, from which
     // its bias instability is learned.
     AllanSums allan;

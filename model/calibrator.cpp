@@ -90,6 +90,28 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
         prior_.valid ? learned_early_offset_probability(opt_.offset_in_progress_probability,
                                                         opt_.early_offset_assumed_boots, prior_.early_offset_log_bfs)
                      : 0.0;
+    // The earlier boots' settling profiles, in this boot's binning: weighed
+    // against the exponential at the first block, once the noise is known.
+    shape_bins_ = opt_.block_s > 0
+                      ? std::clamp(int(std::ceil(opt_.settling_profile_s / opt_.block_s - 1e-9)), 0, kMaxSettlingBins)
+                      : 0;
+    if (prior_.valid && opt_.learn_settling_shape)
+        for (const SettlingProfile& p : prior_.settling_profiles) {
+            if (p.bins != shape_bins_ || std::abs(p.bin_s - opt_.block_s) > 1e-9) continue;  // not comparable
+            bool full = true;
+            for (int k = 0; k < shape_bins_; ++k) {
+                const double v = p.var_rad2_s2[size_t(k)];
+                full = full && v > 0 && std::isfinite(v) && p.offset_rad_s[size_t(k)].allFinite();
+            }
+            if (!full) continue;
+            for (int k = 0; k < shape_bins_; ++k) {
+                const size_t i = size_t(k);
+                shape_v_sum_[i] += 3 * p.var_rad2_s2[i];
+                for (int l = 0; l < shape_bins_; ++l)
+                    shape_dd_sum_[i][size_t(l)] += p.offset_rad_s[i].dot(p.offset_rad_s[size_t(l)]);
+            }
+            shape_n_ += 3;
+        }
     est_.bias_rad_s = bias_;
     est_.sigma_rad_s = P_.cwiseSqrt();
     est_.state = CalState::Prior;
@@ -146,6 +168,7 @@ BootRecord boot_record(const BiasEstimate& e, double still_s, double unix_s, boo
     b.transient_sigma_rad_s = e.transient_sigma_rad_s;
     b.has_early_offset = e.early_offset_measured;
     b.early_offset_log_bf = e.early_offset_log_bf;
+    b.settling = e.settling;
     return b;
 }
 
@@ -203,7 +226,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
         // prior's center as wide as its tail, for where the tail held it.
         const Vec3 grown = var_grown_since_first_block(t_ns);
         for (int a = 0; a < 3; ++a) {
-            const double var_mean = still_sample_var_ / still_n_ + grown[a];
+            const double var_mean = still_sample_var_ / still_n_ + grown[a] + still_resid_n2_ / (still_n_ * still_n_);
             const double w = prior_right_[a], wt = prior_tail_[a], ww = 1 - w - wt, m = still_sum_[a] / still_n_;
             double mt = m, vt = var_mean;
             if (wt > 0) {
@@ -300,7 +323,8 @@ void Calibrator::weigh_early_offset(int64_t t_ns) {
     for (int a = 0; a < 3; ++a) {
         const double R_late = still_sample_var_ / late_n_ + q2_[a] * dt_late + floor * floor;
         const double A2 = transient_prior_used_[a];
-        const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2;
+        const double v_modelled = still_sample_var_ / early_n_ + floor * floor + g_early * g_early * A2 +
+                                  early_resid_n2_ / (early_n_ * early_n_);
         const double v_offset = v_modelled + offset_prior_var_[a];
         const double m_early = early_sum_[a] / early_n_, m_late = late_sum_[a] / late_n_;
         // The settled side: the settled data and the prior as far as it is
@@ -346,7 +370,7 @@ void Calibrator::weigh_offset_in_progress(int64_t t_ns, double p) {
         if (!(believed > 1e-6)) continue;
         const double vp = Pp[a] / believed;
         const double R_recent = still_sample_var_ / n + floor * floor;
-        const double v0 = vp + R_recent + g_recent * g_recent * transient_prior_used_[a];
+        const double v0 = vp + R_recent + g_recent * g_recent * transient_prior_used_[a] + last_early_resid_;
         const double v1 = v0 + offset_prior_var_[a];
         const double d = last_early_sum_[a] / n - est_prior_bias_[a];
         early_offset_w_[a] = offset_posterior(p, offset_log_bf(d, v0, v1));
@@ -440,7 +464,8 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
 Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     const double floor = opt_.sigma_floor_rad_s();
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
-    Vec3 var = P_ + q2_ * dt + Vec3::Constant(floor * floor);
+    // An offset new in the bin t_ns is in adds as it is.
+    Vec3 var = P_ + q2_ * dt + Vec3::Constant(floor * floor + resid_var_at(t_ns));
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
@@ -460,7 +485,8 @@ double Calibrator::transient_var(int axis) const {
 // the prior it started from (precisions subtract), for the device's history.
 void Calibrator::note_transient() {
     est_.transient_modelled = false;
-    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || est_.updates == 0) return;
+    // Under a learned shape the amplitude is not the exponential's the history keeps.
+    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || est_.updates == 0 || shape_learned_) return;
     for (int a = 0; a < 3; ++a) {
         const double post = P_transient_[a], prior = transient_prior_used_[a];
         const double info = 1.0 / post - 1.0 / prior;
@@ -478,6 +504,7 @@ double Calibrator::assumed_transient_var() const {
 }
 
 double Calibrator::transient_prior_var(int axis) const {
+    if (shape_learned_) return shape_var_;
     const double assumed = assumed_transient_var(), k0 = std::max(1e-3, opt_.transient_assumed_boots);
     if (!prior_.valid || prior_.transients.empty() || !(assumed > 0)) return assumed;
     // Each boot's m^2 - r is an unbiased measure of the amplitude's variance;
@@ -492,19 +519,155 @@ double Calibrator::transient_prior_var(int axis) const {
     return std::max(sum / weight, opt_.transient_floor_fraction * assumed);
 }
 
+namespace {
+// Mean of exp(-t / tau) over [t1, t2) (-).
+double exp_mean(double t1, double t2, double tau) {
+    if (t1 > 40 * tau) return 0.0;
+    return tau / (t2 - t1) * (std::exp(-t1 / tau) - std::exp(-t2 / tau));
+}
+}  // namespace
+
 double Calibrator::transient_weight_at(int64_t t_ns) const {
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || !have_time_) return 0.0;
     const double t = std::max(0.0, double(t_ns - t_on_ns_) * 1e-9);
+    if (shape_learned_) {
+        const int k = settling_bin(t);
+        return k < 0 ? 0.0 : shape_weight_[size_t(k)];
+    }
     return t > 40 * opt_.transient_tau_s ? 0.0 : std::exp(-t / opt_.transient_tau_s);
 }
 
 double Calibrator::transient_weight(const Block& b) const {
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0) return 0.0;
-    const double tau = opt_.transient_tau_s;
     const double t1 = double(b.first_ns - t_on_ns_) * 1e-9;
     const double t2 = double(b.last_ns - t_on_ns_) * 1e-9 + 1.0 / rate_hz_;
-    if (t1 > 40 * tau) return 0.0;
-    return tau / (t2 - t1) * (std::exp(-t1 / tau) - std::exp(-t2 / tau));
+    return shape_learned_ ? shape_weight(t1, t2) : exp_mean(t1, t2, opt_.transient_tau_s);
+}
+
+double Calibrator::shape_weight(double t1, double t2) const {
+    const double bs = opt_.block_s, end = bs * double(shape_bins_);
+    t1 = std::max(t1, 0.0);
+    if (!(t2 > t1) || t1 >= end) return 0.0;
+    double sum = 0;
+    for (int k = int(std::floor(t1 / bs)); k < shape_bins_ && double(k) * bs < t2; ++k) {
+        const double lo = std::max(t1, double(k) * bs), hi = std::min(t2, double(k + 1) * bs);
+        if (hi > lo) sum += (hi - lo) * shape_weight_[size_t(k)];
+    }
+    return sum / (t2 - t1);
+}
+
+// The earlier boots' profiles against what the exponential at the amplitude
+// they taught leaves in each bin, with their noise: where one bin's offsets
+// stand beyond it by settling_shape_sigmas, the device settles otherwise.
+// Their covariance (shrunk to the exponential's by transient_assumed_boots)
+// then gives the shape as its leading component (a boot's one amplitude
+// carries it), and what the shape leaves of each bin's variance is an offset
+// new in that bin. Elsewhere the exponential stands, as on a device with no
+// such boots.
+void Calibrator::choose_settling_shape() {
+    shape_learned_ = false;
+    est_.settling_shape_learned = false;
+    const int nb = shape_bins_;
+    const double n = shape_n_;
+    if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || nb == 0 || !(n > 0)) return;
+    const double exp_var = (transient_prior_var(0) + transient_prior_var(1) + transient_prior_var(2)) / 3.0;
+    const double k0 = 3.0 * std::max(1e-3, opt_.transient_assumed_boots);  // an axis per boot
+    std::array<double, kMaxSettlingBins> e{}, v{};
+    for (int k = 0; k < nb; ++k) {
+        const size_t i = size_t(k);
+        e[i] = exp_mean(double(k) * opt_.block_s, double(k + 1) * opt_.block_s, opt_.transient_tau_s);
+        v[i] = shape_v_sum_[i] / n;
+        if (!(v[i] > 0)) return;
+    }
+    // Per bin, how far the offsets' squares stand beyond the exponential's:
+    // their sum over v + m is chi-square of n degrees under it, taken to a
+    // normal deviate by Wilson and Hilferty's cube root (good from n = 3).
+    double z_max = -INFINITY;
+    for (int k = 0; k < nb; ++k) {
+        const size_t i = size_t(k);
+        const double m = exp_var * e[i] * e[i];
+        const double chi2 = shape_dd_sum_[i][i] / (v[i] + m), h = 2.0 / (9.0 * n);
+        z_max = std::max(z_max, (std::cbrt(chi2 / n) - (1.0 - h)) / std::sqrt(h));
+    }
+    if (!(z_max > opt_.settling_shape_sigmas)) return;
+    BinMatrix C{};
+    for (int k = 0; k < nb; ++k) {
+        const size_t i = size_t(k);
+        for (int l = 0; l < nb; ++l) {
+            const size_t j = size_t(l);
+            C[i][j] = (k0 * exp_var * e[i] * e[j] + shape_dd_sum_[i][j] - (k == l ? n * v[i] : 0.0)) / (k0 + n);
+        }
+        C[i][i] = std::max(C[i][i], 0.0);
+    }
+    // The leading component, by power iteration from the diagonal's roots.
+    std::array<double, kMaxSettlingBins> u{}, w{};
+    for (int k = 0; k < nb; ++k) u[size_t(k)] = std::sqrt(C[size_t(k)][size_t(k)]) + 1e-30;
+    double lambda = 0;
+    for (int it = 0; it < 100; ++it) {
+        double norm = 0;
+        for (int k = 0; k < nb; ++k) {
+            double x = 0;
+            for (int l = 0; l < nb; ++l) x += C[size_t(k)][size_t(l)] * u[size_t(l)];
+            w[size_t(k)] = x;
+            norm += x * x;
+        }
+        norm = std::sqrt(norm);
+        if (!(norm > 0) || !std::isfinite(norm)) return;
+        for (int k = 0; k < nb; ++k) u[size_t(k)] = w[size_t(k)] / norm;
+        lambda = norm;
+    }
+    int top = 0;
+    for (int k = 1; k < nb; ++k)
+        if (std::abs(u[size_t(k)]) > std::abs(u[size_t(top)])) top = k;
+    const double u_top = u[size_t(top)];
+    shape_var_ = std::max(lambda * u_top * u_top, opt_.transient_floor_fraction * assumed_transient_var());
+    for (int k = 0; k < nb; ++k) {
+        const size_t i = size_t(k);
+        shape_weight_[i] = std::max(0.0, u[i] / u_top);  // an amplitude's sign is the boot's, not the bin's
+        shape_resid_var_[i] = std::max(0.0, C[i][i] - shape_var_ * shape_weight_[i] * shape_weight_[i]);
+    }
+    shape_learned_ = true;
+    est_.settling_shape_learned = true;
+}
+
+int Calibrator::settling_bin(double t_s) const {
+    if (shape_bins_ == 0 || !std::isfinite(t_s)) return -1;
+    const double k = std::floor(std::max(t_s, 0.0) / opt_.block_s);
+    return k < double(shape_bins_) ? int(k) : -1;
+}
+
+double Calibrator::resid_var_at(int64_t t_ns) const {
+    if (!shape_learned_ || !have_time_) return 0.0;
+    const int k = settling_bin(double(t_ns - t_on_ns_) * 1e-9);
+    return k < 0 ? 0.0 : shape_resid_var_[size_t(k)];
+}
+
+double Calibrator::resid_var(const Block& b) const {
+    if (!shape_learned_) return 0.0;
+    const int k = settling_bin((double(b.first_ns - t_on_ns_) + double(b.last_ns - t_on_ns_)) * 0.5e-9);
+    return k < 0 ? 0.0 : shape_resid_var_[size_t(k)];
+}
+
+// The early bins' means against the settled data's, each with its noise.
+void Calibrator::note_settling() {
+    est_.settling = SettlingProfile{};
+    if (!(settled_n_ > 0) || shape_bins_ == 0) return;
+    const double floor = opt_.sigma_floor_rad_s();
+    const Vec3 m_late = settled_sum_ / settled_n_;
+    bool any = false;
+    for (int k = 0; k < shape_bins_; ++k) {
+        const size_t i = size_t(k);
+        if (!(bin_n_[i] > 0)) continue;
+        est_.settling.offset_rad_s[i] = bin_sum_[i] / bin_n_[i] - m_late;
+        est_.settling.var_rad2_s2[i] = still_sample_var_ / bin_n_[i] + still_sample_var_ / settled_n_ + floor * floor;
+        any = true;
+    }
+    if (!any || !m_late.allFinite()) {
+        est_.settling = SettlingProfile{};
+        return;
+    }
+    est_.settling.bin_s = opt_.block_s;
+    est_.settling.bins = shape_bins_;
 }
 
 void Calibrator::commit(const Block& b, int64_t t_ns) {
@@ -514,13 +677,13 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         return;
     }
     const double sw = detector_.gyro_noise_rad_s();
-    const Vec3 R = Vec3::Constant(sw * sw / double(b.n));
     if (est_.updates == 0) {  // the prior as it stood before this boot's data, for the CNN fusion
         est_prior_bias_ = bias_;
         est_prior_P_ = P_;
         // The transient's prior, scaled to this device's noise as the detector measured it.
         transient_.setZero();
         P_cross_.setZero();
+        choose_settling_shape();
         for (int a = 0; a < 3; ++a) P_transient_[a] = transient_prior_used_[a] = transient_prior_var(a);
         // An offset is not the exponential: however small an exponential the
         // device's boots taught, the offset weighed is at least the one assumed.
@@ -538,7 +701,16 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         last_early_n_ = last_early_transient_weight_ = 0;
         est_.early_offset_measured = false;
         est_.early_offset_log_bf = 0;
+        bin_sum_.fill(Vec3::Zero());
+        bin_n_.fill(0.0);
+        settled_sum_.setZero();
+        settled_n_ = 0;
+        est_.settling = SettlingProfile{};
+        still_resid_n2_ = early_resid_n2_ = last_early_resid_ = 0;
     }
+    // An offset new in this block's bin is noise to the bias and the amplitude.
+    const double resid = resid_var(b);
+    const Vec3 R = Vec3::Constant(sw * sw / double(b.n) + resid);
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     P_ += q2_ * dt;
     const double g = transient_weight(b);
@@ -574,15 +746,31 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         last_early_sum_ = b.sum;
         last_early_n_ = double(b.n);
         last_early_transient_weight_ = g * double(b.n);
+        early_resid_n2_ += double(b.n) * double(b.n) * resid;
+        last_early_resid_ = resid;
     } else {
         if (late_n_ == 0) late_first_ns_ = b.first_ns;
         late_sum_ += b.sum;
         late_n_ += double(b.n);
     }
+    // The settling profile's bins by the block's middle (a block is a bin
+    // wide), and its settled side after them.
+    if (shape_bins_ > 0) {
+        const double mid_s = (double(b.first_ns - t_on_ns_) + double(b.last_ns - t_on_ns_)) * 0.5e-9;
+        if (const int k = settling_bin(mid_s); k >= 0) {
+            bin_sum_[size_t(k)] += b.sum;
+            bin_n_[size_t(k)] += double(b.n);
+        } else {
+            settled_sum_ += b.sum;
+            settled_n_ += double(b.n);
+        }
+    }
     still_transient_weight_ += g * double(b.n);
+    still_resid_n2_ += double(b.n) * double(b.n) * resid;
     still_sample_var_ = sw * sw;
     if (prior_.valid) weigh_prior(t_ns);
     weigh_early_offset(t_ns);
+    note_settling();
     t_update_ns_ = t_ns;
     have_time_ = true;
     last_span_ = {b.first_ns, b.last_ns};
@@ -611,7 +799,7 @@ void Calibrator::weigh_prior(int64_t t_ns) {
     const double w_tr = still_transient_weight_ / still_n_;
     for (int a = 0; a < 3; ++a) {
         const double off = still_sum_[a] / still_n_ - est_prior_bias_[a];
-        const double R = R_mean + w_tr * w_tr * transient_prior_used_[a];
+        const double R = R_mean + w_tr * w_tr * transient_prior_used_[a] + still_resid_n2_ / (still_n_ * still_n_);
         const double q = tail_probability_[a];
         const double v[3] = {Pp[a] + R, Pp[a] + tail_excess_var_[a] + R, P_wide + R};
         const double p[3] = {(1 - p_wrong) * (1 - q), (1 - p_wrong) * q, p_wrong};

@@ -6,12 +6,15 @@
 // The bias is a per-axis Kalman state, a random walk driven by bias_random_walk;
 // measurements are means of still blocks. A second state per axis is the
 // amplitude of a power-on transient that decays as exp(-t / tau) from the first
-// sample, so the settling offset of the first blocks is not taken in as bias;
-// the bias served adds what is left of it, and its sigma that part's
+// sample, or takes the shape the device's earlier boots showed where they
+// showed another, so the settling offset of the first blocks is not taken in
+// as bias; the bias served adds what is left of it, and its sigma that part's
 // uncertainty, so both hold for the moment they are served. A block is
 // committed only after the following block is also still, so the samples just
 // before a motion onset (which the detector sees late) never reach the estimate.
 #pragma once
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <string_view>
 #include <utility>
@@ -70,6 +73,18 @@ struct CalibratorOptions {
                                              // transients, in boots that measured it fully (-)
     double transient_floor_fraction = 0.01;  // however quiet its boots, the variance assumed stays above this
                                              // share of the assumed one (-)
+    // Settling need not take the exponential's shape, and a device's boots
+    // show the shape its own takes: each bin of block_s after power-up, up to
+    // settling_profile_s, stands from the settled mean by some mean square
+    // (BiasEstimate::settling). Where a bin's stands beyond the exponential's
+    // by settling_shape_sigmas (its chi-square as a normal deviate), that
+    // profile (the exponential's at transient_assumed_boots' weight) is the
+    // shape instead.
+    bool learn_settling_shape = true;
+    double settling_shape_sigmas = 2.5;  // (-)
+    // How far after power-up the profile reaches: past transient_settle_s, as
+    // a held offset's tail can outlast it; its settled side is what follows (s).
+    double settling_profile_s = 1.5;
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -134,6 +149,10 @@ struct BiasEstimate {
     bool has_own_bias = false;
     Vec3 own_bias_rad_s = Vec3::Zero();
     Vec3 own_sigma_rad_s = Vec3::Zero();
+    // This boot's settling profile, for the device's history: measured once
+    // there are still data on both sides of transient_settle_s.
+    SettlingProfile settling{};
+    bool settling_shape_learned = false;  // the transient took the shape its boots taught, not the exponential
 };
 
 // The history entry of a boot whose estimate this is: its own measure of the
@@ -194,6 +213,11 @@ public:
     // How many earlier boots' Bayes factors taught those two (0 without a prior).
     int early_offset_boots() const;
     double transient_settle_s() const { return opt_.transient_settle_s; }
+    // The transient takes the settling shape this device's boots taught
+    // (from this boot's first still block on), not the exponential.
+    bool settling_shape_learned() const { return shape_learned_; }
+    // How many earlier boots' settling profiles the shape was weighed on.
+    int settling_profiles() const { return int(std::lround(shape_n_ / 3)); }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
@@ -250,6 +274,34 @@ private:
     Vec3 transient_prior_used_ = Vec3::Zero();  // the transient prior this boot started from ((rad/s)^2)
     // Its variance now: the prior's until this boot's first block ((rad/s)^2).
     double transient_var(int axis) const;
+    // The settling shape the device's boots taught: over their axes whose
+    // profiles have every bin, the sums of the offsets' products per pair of
+    // bins and of their noise variances per bin, and how many.
+    int shape_bins_ = 0;
+    using BinMatrix = std::array<std::array<double, kMaxSettlingBins>, kMaxSettlingBins>;
+    BinMatrix shape_dd_sum_{};
+    std::array<double, kMaxSettlingBins> shape_v_sum_{};
+    double shape_n_ = 0;
+    bool shape_learned_ = false;
+    // Under it, per bin: the transient's weight (-), and the variance of the
+    // offset the weight does not carry, new in each bin ((rad/s)^2).
+    std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};
+    double shape_var_ = 0;                    // the amplitude's prior variance under it ((rad/s)^2)
+    int settling_bin(double t_s) const;       // the bin of t_s after power-up; -1 past the last
+    double resid_var_at(int64_t t_ns) const;  // shape_resid_var_ of the bin t_ns is in
+    double resid_var(const Block& b) const;   // of the block's bin, by its middle
+    // The residual offsets' share in the means weighed: sums of n^2 times the
+    // residual variance over the blocks committed (still, early) and the last early one's.
+    double still_resid_n2_ = 0, early_resid_n2_ = 0, last_early_resid_ = 0;
+    void choose_settling_shape();  // at the first block: the learned shape or the exponential
+    // Mean of the learned shape's weight over [t1_s, t2_s) after power-up (-).
+    double shape_weight(double t1_s, double t2_s) const;
+    // This boot's early still data per bin, for its profile.
+    std::array<Vec3, kMaxSettlingBins> bin_sum_{};
+    std::array<double, kMaxSettlingBins> bin_n_{};
+    Vec3 settled_sum_ = Vec3::Zero();  // and after the last bin
+    double settled_n_ = 0;
+    void note_settling();  // this boot's profile, into est_
 
     CalibratorOptions opt_;
     double rate_hz_;

@@ -194,6 +194,8 @@ void transient_from_history(const std::vector<BootRecord>& history, BiasPrior& p
     for (const auto& h : history)
         if (h.has_early_offset && std::isfinite(h.early_offset_log_bf))
             p.early_offset_log_bfs.push_back(h.early_offset_log_bf);
+    for (const auto& h : history)
+        if (h.settling.measured()) p.settling_profiles.push_back(h.settling);
 }
 }  // namespace
 

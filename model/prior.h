@@ -26,6 +26,9 @@ struct BootRecord {
     // beyond the modelled transient, when it measured one (-).
     bool has_early_offset = false;
     double early_offset_log_bf = 0;
+    // That boot's settling profile, when it had still data on both sides of
+    // the settle point.
+    SettlingProfile settling{};
 };
 
 struct PriorOptions {
@@ -71,7 +74,9 @@ struct PriorOptions {
 //  - the power-on transient: each boot's own measure of its amplitude, from
 //    which the calibrator learns this device's (BiasPrior::transients), and
 //    each boot's Bayes factor for an offset in its early still data, from
-//    which it learns how often they hold one (early_offset_log_bfs).
+//    which it learns how often they hold one (early_offset_log_bfs), and
+//    each boot's settling profile, from which it learns the shape
+//    (settling_profiles).
 BiasPrior prior_from_history(const std::vector<BootRecord>& history, const PriorOptions& options,
                              double now_unix_s = 0);
 

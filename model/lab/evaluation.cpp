@@ -184,6 +184,7 @@ std::vector<BiasPrior> priors_of(const std::vector<EvalRecording>& recs, const s
         b.transient_sigma_rad_s = e.transient_sigma_rad_s;
         b.has_early_offset = e.early_offset_measured;
         b.early_offset_log_bf = e.early_offset_log_bf;
+        b.settling = e.settling;
         boots.push_back(b);
     }
     return priors;

@@ -151,6 +151,8 @@ for tool in unshare nsenter chroot cmake python3; do
   command -v "$tool" >/dev/null || skip "$tool is not installed"
 done
 [[ -x /lib/systemd/systemd ]] || skip "systemd is not installed"
+# The installed udev rule's ACL command, run on the fake node.
+[[ -x /usr/bin/setfacl ]] || skip "setfacl is not installed (package acl: ./tools/deps --with-packaging)"
 grep -qw overlay /proc/filesystems || skip "the kernel has no overlay filesystem"
 if [[ "$mode" == packages ]]; then
   compgen -G "$build/gyrod_*.deb" >/dev/null || fail "no gyrod_*.deb in $build"

@@ -101,7 +101,7 @@ class AgainstGyrod(unittest.TestCase):
         for name in ("gyrod_samples_total", "gyrod_gaps_total", "gyrod_time_errors_total",
                      "gyrod_nonfinite_samples_total", "gyrod_absurd_samples_total",
                      "gyrod_temperature_celsius", "gyrod_rate_measured_hz", "gyrod_early_offset_probability",
-                     "gyrod_offset_in_progress_probability"):
+                     "gyrod_offset_in_progress_probability", "gyrod_settling_shape_learned"):
             self.assertIn(f"{name}{{{dev}}}", m, name)
         for name in ("gyrod_clients", "gyrod_drops_total", "gyrod_state_write_errors_total", "gyrod_reloads_total"):
             self.assertIn(name, m)

@@ -381,6 +381,9 @@ TEST_CASE("a device's boots teach the calibrator its settling: none is learned a
             const BiasPrior prior = prior_from_history(history, PriorOptions{});
             CalibratorOptions o;
             o.stationarity.gyro_noise_rad_s = c.error.arw_rad_s_sqrt_hz * std::sqrt(c.rate_hz);  // as gyrod gets it
+            // The exponential's amplitude as it learns it: a learned shape
+            // would take its place (tests/sim/test_learned_settling.cpp).
+            o.learn_settling_shape = false;
             Calibrator cal(o, c.rate_hz, prior);
             sigma_at_boot.push_back(cal.transient_prior_sigma_rad_s(0) / 3 + cal.transient_prior_sigma_rad_s(1) / 3 +
                                     cal.transient_prior_sigma_rad_s(2) / 3);

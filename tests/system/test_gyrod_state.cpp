@@ -319,13 +319,35 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
         REQUIRE(first["transient_sigma_rad_s"].size() == 3);
         for (const auto& v : first["transient_sigma_rad_s"]) CHECK(v.get<double>() > 0);
         CHECK((*seen)[2]["boots"] == 2);
+        CHECK(first["shape"] == "exponential");
+        CHECK(first["profiles"] == 0);
+        CHECK((*seen)[2]["profiles"] == 2);
+    }
+    // The held step is a shape of its own, which its boots' profiles (kept
+    // in the state's history) taught; the clean device settles as modelled.
+    CHECK(steps[2]["shape"] == "learned");
+    CHECK(settles[2]["shape"] == "exponential");
+    for (const auto& entry : std::filesystem::directory_iterator(held / "state")) {
+        if (entry.path().extension() != ".state") continue;
+        const auto st = nlohmann::json::parse(test::read_file(entry.path()));
+        REQUIRE(st["history"].size() == 3);
+        for (const auto& boot : st["history"]) {
+            INFO(boot.dump());
+            REQUIRE(boot["settling"].is_object());
+            CHECK(boot["settling"]["bin_s"] == Approx(defaults.block_s));
+            CHECK(boot["settling"]["offset_rad_s"].size() == 6);
+            // Bin 3 (0.75 to 1 s) is in the step: 1e-3 on every axis.
+            for (const auto& x : boot["settling"]["offset_rad_s"][3]) CHECK(std::abs(x.get<double>()) > 5e-4);
+        }
     }
     for (int b = 0; b < 3; ++b)
-        std::printf("boot %d: early offset / in progress probability, held step %.3f / %.3f, clean %.3f / %.3f\n",
-                    b + 1, steps[b]["early_offset_probability"].get<double>(),
-                    steps[b]["offset_in_progress_probability"].get<double>(),
-                    settles[b]["early_offset_probability"].get<double>(),
-                    settles[b]["offset_in_progress_probability"].get<double>());
+        std::printf(
+            "boot %d: early offset / in progress probability, shape: held step %.3f / %.3f, %s, clean %.3f / "
+            "%.3f, %s\n",
+            b + 1, steps[b]["early_offset_probability"].get<double>(),
+            steps[b]["offset_in_progress_probability"].get<double>(), steps[b]["shape"].get<std::string>().c_str(),
+            settles[b]["early_offset_probability"].get<double>(),
+            settles[b]["offset_in_progress_probability"].get<double>(), settles[b]["shape"].get<std::string>().c_str());
     INFO("held " << steps[2].dump() << "\nclean " << settles[2].dump());
     CHECK(steps[2]["early_offset_probability"].get<double>() > 2 * defaults.early_offset_probability);
     CHECK(steps[2]["offset_in_progress_probability"].get<double>() > 2 * defaults.offset_in_progress_probability);

@@ -195,3 +195,118 @@ TEST_CASE("an offset still in progress before the settle point is served once a 
     CHECK(rms_clean < 0.9 * noise / std::sqrt(100.0));
     CHECK(within_clean >= 0.95);
 }
+
+namespace {
+// Samples at 100 Hz from from_s to until_s after the first one: white noise
+// about `held` between held_from_s and held_to_s, about 0 elsewhere.
+void feed_held(Calibrator& cal, Rng& rng, double noise, const Vec3& held, double held_from_s, double held_to_s,
+               double from_s, double until_s) {
+    ImuSample s;
+    for (int i = int(std::lround(from_s * 100)) + 1; i <= int(std::lround(until_s * 100)); ++i) {
+        s.t_ns = int64_t(i) * 10'000'000;
+        const double t_s = double(i - 1) / 100.0;
+        const Vec3 truth = t_s >= held_from_s && t_s < held_to_s ? held : Vec3::Zero();
+        s.gyro_rad_s = truth + Vec3(rng.normal(0, noise), rng.normal(0, noise), rng.normal(0, noise));
+        cal.update(s);
+    }
+}
+}  // namespace
+
+TEST_CASE("a boot measures its settling profile against its settled data, once it has some",
+          "[calibrator][transient]") {
+    const double noise = 10e-3;  // per sample: 1e-3 rad/s in a 1 s mean
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    Rng rng(11);
+    Calibrator cal(o, 100.0, {});
+    // Held 5e-3 on x from 0.5 to 1 s: bins 2 and 3 of 0.25 s.
+    feed_held(cal, rng, noise, Vec3(5e-3, 0, 0), 0.5, 1.0, 0, 1.4);
+    CHECK_FALSE(cal.estimate().settling.measured());  // nothing settled yet
+    feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 1.4, 4.0);
+    const SettlingProfile& p = cal.estimate().settling;
+    REQUIRE(p.measured());
+    CHECK(p.bin_s == o.block_s);
+    REQUIRE(p.bins == 6);  // transient_settle_s in blocks
+    for (int k = 0; k < p.bins; ++k) {
+        INFO("bin " << k);
+        const double v = p.var_rad2_s2[size_t(k)];
+        REQUIRE(v > 0);
+        // A bin's mean of 25 samples against the settled mean: 2e-3 rad/s of noise.
+        CHECK(std::sqrt(v) == Approx(std::sqrt(noise * noise / 25 + noise * noise / 250)).epsilon(0.15));
+        const double expected_x = k == 2 || k == 3 ? 5e-3 : 0.0;
+        CHECK(std::abs(p.offset_rad_s[size_t(k)].x() - expected_x) < 4 * std::sqrt(v));
+        CHECK(std::abs(p.offset_rad_s[size_t(k)].y()) < 4 * std::sqrt(v));
+    }
+    CHECK(boot_record(cal.estimate(), 4.0).settling.bins == 6);  // into the history
+}
+
+TEST_CASE("boots that show a held step teach its shape, and the step in progress is served with its sigma",
+          "[calibrator][transient]") {
+    // Ten earlier boots' profiles: a step of 3e-3 (3 sigmas of a 1 s mean)
+    // of either sign per axis in bins 2 to 5 (0.5 to 1.5 s), with the noise
+    // of a 0.25 s bin; and ten of noise alone.
+    const double noise = 10e-3, step = 3e-3, v = 4.4e-6;
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    BiasPrior fresh;
+    fresh.valid = true;
+    fresh.sigma_rad_s = Vec3::Constant(0.3e-3);
+    BiasPrior stepped = fresh, quiet = fresh;
+    Rng profile_rng(5);
+    for (int boot = 0; boot < 10; ++boot) {
+        SettlingProfile with, without;
+        with.bin_s = without.bin_s = o.block_s;
+        with.bins = without.bins = 6;
+        const Vec3 sign(profile_rng.uniform() < 0.5 ? -1 : 1, profile_rng.uniform() < 0.5 ? -1 : 1,
+                        profile_rng.uniform() < 0.5 ? -1 : 1);
+        for (size_t k = 0; k < 6; ++k) {
+            const Vec3 n1(profile_rng.normal(0, std::sqrt(v)), profile_rng.normal(0, std::sqrt(v)),
+                          profile_rng.normal(0, std::sqrt(v)));
+            const Vec3 n2(profile_rng.normal(0, std::sqrt(v)), profile_rng.normal(0, std::sqrt(v)),
+                          profile_rng.normal(0, std::sqrt(v)));
+            with.offset_rad_s[k] = (k >= 2 ? step : 0.0) * sign + n1;
+            without.offset_rad_s[k] = n2;
+            with.var_rad2_s2[k] = without.var_rad2_s2[k] = v;
+        }
+        stepped.settling_profiles.push_back(with);
+        quiet.settling_profiles.push_back(without);
+    }
+    constexpr int kSeeds = 40;
+    // At 1 s into a boot whose step (of a sign drawn per seed) began at 0.5 s.
+    const auto score = [&](const BiasPrior& p, double& rms, double& within3, bool& learned) {
+        rms = within3 = 0;
+        learned = true;
+        for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+            Rng rng(seed);
+            Calibrator cal(o, 100.0, p);
+            const Vec3 held = step * Vec3(seed % 2 ? 1 : -1, seed % 3 ? 1 : -1, 1);
+            feed_held(cal, rng, noise, held, 0.5, 1.5, 0, 1.0);
+            learned = learned && cal.estimate().settling_shape_learned;
+            for (int a = 0; a < 3; ++a) {
+                const double err = cal.estimate().bias_rad_s[a] - held[a];
+                rms += err * err / (3 * kSeeds);
+                within3 += std::abs(err) <= 3 * cal.estimate().sigma_rad_s[a] ? 1.0 / (3 * kSeeds) : 0;
+            }
+        }
+        rms = std::sqrt(rms);
+    };
+    double rms_fresh, within_fresh, rms_stepped, within_stepped, rms_quiet, within_quiet;
+    bool learned_fresh, learned_stepped, learned_quiet;
+    score(fresh, rms_fresh, within_fresh, learned_fresh);
+    score(stepped, rms_stepped, within_stepped, learned_stepped);
+    score(quiet, rms_quiet, within_quiet, learned_quiet);
+    INFO("fresh: rms " << rms_fresh << ", within 3 sigma " << within_fresh << "; stepped: rms " << rms_stepped
+                       << ", within 3 sigma " << within_stepped << "; quiet: within 3 sigma " << within_quiet);
+    CHECK_FALSE(learned_fresh);
+    CHECK_FALSE(learned_quiet);  // noise alone is no shape: the exponential stands
+    CHECK(within_quiet == Approx(within_fresh).margin(1e-9));
+    CHECK(learned_stepped);
+    CHECK(within_fresh < 0.5);  // the step is not served
+    CHECK(within_stepped >= 0.95);
+    CHECK(rms_stepped < 0.8 * rms_fresh);
+    // Off, the shape is not learned.
+    o.learn_settling_shape = false;
+    score(stepped, rms_stepped, within_stepped, learned_stepped);
+    CHECK_FALSE(learned_stepped);
+    CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
+}

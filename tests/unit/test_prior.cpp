@@ -184,3 +184,20 @@ TEST_CASE("the boots' early-offset Bayes factors reach the prior, in order", "[p
     const BiasPrior p = prior_from_history(h, {});
     REQUIRE(p.early_offset_log_bfs == std::vector<double>{2.0, -1.5, 7.0});
 }
+
+TEST_CASE("the boots' settling profiles reach the prior, in order", "[prior][transient]") {
+    std::vector<BootRecord> h;
+    for (double x : {1e-3, -2e-3}) {
+        BootRecord b{Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5};
+        b.settling.bin_s = 0.25;
+        b.settling.bins = 2;
+        b.settling.offset_rad_s[1] = Vec3(x, 0, 0);
+        b.settling.var_rad2_s2 = {4e-6, 4e-6};
+        h.push_back(b);
+    }
+    h.push_back({Vec3::Constant(0.01), Vec3::Constant(1e-4), 0, false, 0, 5});  // none measured: left out
+    const BiasPrior p = prior_from_history(h, {});
+    REQUIRE(p.settling_profiles.size() == 2);
+    CHECK(p.settling_profiles[0].offset_rad_s[1].x() == 1e-3);
+    CHECK(p.settling_profiles[1].offset_rad_s[1].x() == -2e-3);
+}

@@ -105,6 +105,83 @@ TEST_CASE("a boot's early-offset Bayes factor round-trips in the history, and a 
     }
 }
 
+TEST_CASE("a boot's settling profile round-trips in the history, and a bad one is refused", "[state]") {
+    test::TempDir dir;
+    StateStore store(dir.path());
+    DeviceState s = example();
+    s.history.push_back(s.history[0]);
+    SettlingProfile& p = s.history[0].settling;
+    p.bin_s = 0.25;
+    p.bins = 6;
+    for (int k = 0; k < p.bins; ++k) {
+        p.offset_rad_s[size_t(k)] = Vec3(1e-3 * k, -2e-4, 3.5e-5);
+        p.var_rad2_s2[size_t(k)] = k == 0 ? 0.0 : 4e-6 + 1e-7 * k;  // bin 0 had no data
+    }
+    REQUIRE(store.save(s).ok());
+    auto r = store.load("sim-sim0-s1");
+    REQUIRE(r.state);
+    const SettlingProfile& q = r.state->history[0].settling;
+    REQUIRE(q.measured());
+    CHECK(q.bin_s == 0.25);
+    REQUIRE(q.bins == 6);
+    for (int k = 0; k < q.bins; ++k) {
+        CHECK(q.offset_rad_s[size_t(k)] == p.offset_rad_s[size_t(k)]);
+        CHECK(q.var_rad2_s2[size_t(k)] == p.var_rad2_s2[size_t(k)]);
+    }
+    CHECK_FALSE(r.state->history[1].settling.measured());  // none measured: none written, none read
+    for (const char* bad : {R"("x")", R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]]})",
+                            R"({"bin_s":0,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[],"var_rad2_s2":[]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[1e-6,1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0]],"var_rad2_s2":[1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,"x",0]],"var_rad2_s2":[1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[-1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[null]})"}) {
+        auto j = nlohmann::json::parse(serialize_state(example()));
+        j.erase("crc32");
+        j["history"][0]["settling"] = nlohmann::json::parse(bad);
+        INFO(bad);
+        auto imported = parse_state_import(j.dump(), 1.0);
+        REQUIRE_FALSE(imported.ok());
+        CHECK(imported.error().message.find("settling") != std::string::npos);
+    }
+    // More bins than a profile holds.
+    auto j = nlohmann::json::parse(serialize_state(example()));
+    j.erase("crc32");
+    nlohmann::json offsets = nlohmann::json::array(), vars = nlohmann::json::array();
+    for (int k = 0; k <= kMaxSettlingBins; ++k) {
+        offsets.push_back({0.0, 0.0, 0.0});
+        vars.push_back(1e-6);
+    }
+    j["history"][0]["settling"] = {{"bin_s", 0.25}, {"offset_rad_s", offsets}, {"var_rad2_s2", vars}};
+    CHECK_FALSE(parse_state_import(j.dump(), 1.0).ok());
+    j["history"][0]["settling"]["offset_rad_s"].erase(0);
+    j["history"][0]["settling"]["var_rad2_s2"].erase(0);
+    CHECK(parse_state_import(j.dump(), 1.0).ok());  // as many as it holds
+}
+
+TEST_CASE("a state of the boots remembered, each with all it measured, fits one import request", "[state]") {
+    // Every field a boot can carry, at full precision, for history_boots boots.
+    DeviceState s = example();
+    BootRecord b = s.history[0];
+    b.has_temp = b.has_transient = b.has_early_offset = true;
+    b.temp_c = -12.3456789012345;
+    b.transient_rad_s = Vec3::Constant(-1.23456789012345e-3);
+    b.transient_sigma_rad_s = Vec3::Constant(1.23456789012345e-3);
+    b.early_offset_log_bf = -12.3456789012345;
+    b.unix_s = 1797318493.123456;
+    b.settling.bin_s = 0.25;
+    b.settling.bins = 6;
+    b.settling.offset_rad_s.fill(Vec3::Constant(-1.23456789012345e-3));
+    b.settling.var_rad2_s2.fill(4.123456789012345e-6);
+    s.history.assign(size_t(StateOptions{}.history_boots), b);
+    const std::string text = serialize_state(s);
+    INFO(text.size() << " bytes");
+    // The import request wraps it in a line of its own: room to spare.
+    CHECK(text.size() + 256 < ServerOptions{}.max_request_bytes);
+    CHECK(parse_state_import(text, 1.0).ok());
+}
+
 TEST_CASE("corrupt, truncated or tampered state is moved aside", "[state]") {
     test::TempDir dir;
     StateStore store(dir.path());
