@@ -38,8 +38,10 @@ bool get_vec3(const json& v, Vec3& out) {
 bool get_vec(const json& j, const char* key, Vec3& out) { return j.contains(key) && get_vec3(j[key], out); }
 
 // A boot's settling profile: a bin width, and per bin an offset and its noise
-// variance (0 where the bin had no data), as many of each.
+// variance (0 where the bin had no data), as many of each, none beyond what
+// any gyro could measure.
 Status read_settling(const json& j, SettlingProfile& out) {
+    constexpr double kMaxOffsetRadS = 100.0, kMaxVarRad2S2 = 1e4;
     const Error bad{EINVAL, "bad settling in a history entry"};
     if (!j.is_object() || !j.contains("bin_s") || !j["bin_s"].is_number() || !j.contains("offset_rad_s") ||
         !j["offset_rad_s"].is_array() || !j.contains("var_rad2_s2") || !j["var_rad2_s2"].is_array())
@@ -53,9 +55,11 @@ Status read_settling(const json& j, SettlingProfile& out) {
     p.bin_s = bin_s;
     p.bins = int(offsets.size());
     for (size_t k = 0; k < offsets.size(); ++k) {
-        if (!get_vec3(offsets[k], p.offset_rad_s[k]) || !vars[k].is_number()) return bad;
+        if (!get_vec3(offsets[k], p.offset_rad_s[k]) || p.offset_rad_s[k].cwiseAbs().maxCoeff() > kMaxOffsetRadS ||
+            !vars[k].is_number())
+            return bad;
         const double v = vars[k].get<double>();
-        if (!std::isfinite(v) || v < 0) return bad;
+        if (!std::isfinite(v) || v < 0 || v > kMaxVarRad2S2) return bad;
         p.var_rad2_s2[k] = v;
     }
     out = p;

@@ -310,3 +310,29 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
     CHECK_FALSE(learned_stepped);
     CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
 }
+
+TEST_CASE("settling profiles beyond reason teach no shape and cannot make the estimate implausible",
+          "[calibrator][transient]") {
+    const double noise = 10e-3;
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    for (const double offset : {1e150, 1e-1, double(NAN), double(INFINITY)}) {
+        BiasPrior p;
+        p.valid = true;
+        p.sigma_rad_s = Vec3::Constant(0.3e-3);
+        SettlingProfile s;
+        s.bin_s = o.block_s;
+        s.bins = 6;
+        s.offset_rad_s.fill(Vec3::Constant(offset));
+        s.var_rad2_s2.fill(4e-6);
+        p.settling_profiles.assign(5, s);
+        Rng rng(3);
+        Calibrator cal(o, 100.0, p);
+        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0, 3.0);
+        const BiasEstimate& e = cal.estimate();
+        INFO("offset " << offset);
+        CHECK(is_plausible(e.bias_rad_s, e.sigma_rad_s, o.max_abs_bias_rad_s));
+        if (!std::isfinite(offset) || offset > 1) CHECK_FALSE(e.settling_shape_learned);
+        CHECK(cal.sigma_at(int64_t(1e9)).allFinite());
+    }
+}

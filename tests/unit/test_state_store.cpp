@@ -136,7 +136,9 @@ TEST_CASE("a boot's settling profile round-trips in the history, and a bad one i
                             R"({"bin_s":0.25,"offset_rad_s":[[0,0]],"var_rad2_s2":[1e-6]})",
                             R"({"bin_s":0.25,"offset_rad_s":[[0,"x",0]],"var_rad2_s2":[1e-6]})",
                             R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[-1e-6]})",
-                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[null]})"}) {
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[null]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,1e200,0]],"var_rad2_s2":[1e-6]})",
+                            R"({"bin_s":0.25,"offset_rad_s":[[0,0,0]],"var_rad2_s2":[1e200]})"}) {
         auto j = nlohmann::json::parse(serialize_state(example()));
         j.erase("crc32");
         j["history"][0]["settling"] = nlohmann::json::parse(bad);
