@@ -178,6 +178,10 @@ void add_model_options(Declare& d) {
     d.ranged("--offset-in-progress-probability", Live, cal(&CalibratorOptions::offset_in_progress_probability),
              "that such an offset is still on before the settle point, until a device's boots tell (0: off)", 0.0,
              0.99);
+    d.ranged("--settling-shape-sigmas", Live, cal(&CalibratorOptions::settling_shape_sigmas),
+             "how far a device's boots' settling must stand beyond the exponential, a normal deviate, before the "
+             "transient takes its shape (1000: never)",
+             0.0, 1000.0);
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);

@@ -92,12 +92,13 @@ Calibrator::Calibrator(const CalibratorOptions& options, double rate_hz, const B
                      : 0.0;
     // The earlier boots' settling profiles, in this boot's binning: weighed
     // against the exponential at the first block, once the noise is known.
-    shape_bins_ = opt_.block_s > 0
-                      ? std::clamp(int(std::ceil(opt_.settling_profile_s / opt_.block_s - 1e-9)), 0, kMaxSettlingBins)
+    shape_bin_s_ = std::max(opt_.block_s, opt_.transient_settle_s / kMaxSettlingBins);
+    shape_bins_ = shape_bin_s_ > 0
+                      ? std::clamp(int(std::ceil(opt_.transient_settle_s / shape_bin_s_ - 1e-9)), 0, kMaxSettlingBins)
                       : 0;
     if (prior_.valid && opt_.learn_settling_shape)
         for (const SettlingProfile& p : prior_.settling_profiles) {
-            if (p.bins != shape_bins_ || std::abs(p.bin_s - opt_.block_s) > 1e-9) continue;  // not comparable
+            if (p.bins != shape_bins_ || std::abs(p.bin_s - shape_bin_s_) > 1e-9) continue;  // not comparable
             bool full = true;
             for (int k = 0; k < shape_bins_; ++k) {
                 const double v = p.var_rad2_s2[size_t(k)];
@@ -545,7 +546,7 @@ double Calibrator::transient_weight(const Block& b) const {
 }
 
 double Calibrator::shape_weight(double t1, double t2) const {
-    const double bs = opt_.block_s, end = bs * double(shape_bins_);
+    const double bs = shape_bin_s_, end = bs * double(shape_bins_);
     t1 = std::max(t1, 0.0);
     if (!(t2 > t1) || t1 >= end) return 0.0;
     double sum = 0;
@@ -575,7 +576,7 @@ void Calibrator::choose_settling_shape() {
     std::array<double, kMaxSettlingBins> e{}, v{};
     for (int k = 0; k < nb; ++k) {
         const size_t i = size_t(k);
-        e[i] = exp_mean(double(k) * opt_.block_s, double(k + 1) * opt_.block_s, opt_.transient_tau_s);
+        e[i] = exp_mean(double(k) * shape_bin_s_, double(k + 1) * shape_bin_s_, opt_.transient_tau_s);
         v[i] = shape_v_sum_[i] / n;
         if (!(v[i] > 0)) return;
     }
@@ -632,7 +633,7 @@ void Calibrator::choose_settling_shape() {
 
 int Calibrator::settling_bin(double t_s) const {
     if (shape_bins_ == 0 || !std::isfinite(t_s)) return -1;
-    const double k = std::floor(std::max(t_s, 0.0) / opt_.block_s);
+    const double k = std::floor(std::max(t_s, 0.0) / shape_bin_s_);
     return k < double(shape_bins_) ? int(k) : -1;
 }
 
@@ -666,7 +667,7 @@ void Calibrator::note_settling() {
         est_.settling = SettlingProfile{};
         return;
     }
-    est_.settling.bin_s = opt_.block_s;
+    est_.settling.bin_s = shape_bin_s_;
     est_.settling.bins = shape_bins_;
 }
 
@@ -753,8 +754,8 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         late_sum_ += b.sum;
         late_n_ += double(b.n);
     }
-    // The settling profile's bins by the block's middle (a block is a bin
-    // wide), and its settled side after them.
+    // The settling profile's bins by the block's middle (a bin is a block
+    // wide or more), and its settled side after them.
     if (shape_bins_ > 0) {
         const double mid_s = (double(b.first_ns - t_on_ns_) + double(b.last_ns - t_on_ns_)) * 0.5e-9;
         if (const int k = settling_bin(mid_s); k >= 0) {

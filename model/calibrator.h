@@ -74,17 +74,15 @@ struct CalibratorOptions {
     double transient_floor_fraction = 0.01;  // however quiet its boots, the variance assumed stays above this
                                              // share of the assumed one (-)
     // Settling need not take the exponential's shape, and a device's boots
-    // show the shape its own takes: each bin of block_s after power-up, up to
-    // settling_profile_s, stands from the settled mean by some mean square
+    // show the shape its own takes: each bin after power-up up to
+    // transient_settle_s (block_s wide, or wider to fit kMaxSettlingBins)
+    // stands from the settled mean by some mean square
     // (BiasEstimate::settling). Where a bin's stands beyond the exponential's
     // by settling_shape_sigmas (its chi-square as a normal deviate), that
     // profile (the exponential's at transient_assumed_boots' weight) is the
     // shape instead.
     bool learn_settling_shape = true;
     double settling_shape_sigmas = 2.5;  // (-)
-    // How far after power-up the profile reaches: past transient_settle_s, as
-    // a held offset's tail can outlast it; its settled side is what follows (s).
-    double settling_profile_s = 1.5;
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -278,6 +276,7 @@ private:
     // profiles have every bin, the sums of the offsets' products per pair of
     // bins and of their noise variances per bin, and how many.
     int shape_bins_ = 0;
+    double shape_bin_s_ = 0;  // their width (s)
     using BinMatrix = std::array<std::array<double, kMaxSettlingBins>, kMaxSettlingBins>;
     BinMatrix shape_dd_sum_{};
     std::array<double, kMaxSettlingBins> shape_v_sum_{};

@@ -50,11 +50,12 @@ the files again.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
-*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_, *offset-in-progress-probability* = _P_
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_, *offset-in-progress-probability* = _P_, *settling-shape-sigmas* = _Z_
 	The power-on transient the calibrator models (0 sigmas: none), when
 	settling of any shape is over, how likely the early data hold more, and
 	how likely that is still on before the settle point, until the device's
-	boots tell.
+	boots tell, and how far the boots' settling must stand from the
+	exponential before the transient takes the shape they show.
 
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
@@ -94,9 +95,9 @@ A reload applies these keys: source, virtual and array-fault-sigmas (devices
 and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
 max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
-early-offset-probability, offset-in-progress-probability, repeatability and
-history-boots; and at once no-data-timeout, state-write-interval, verbose and
-debug.
+early-offset-probability, offset-in-progress-probability,
+settling-shape-sigmas, repeatability and history-boots; and at once
+no-data-timeout, state-write-interval, verbose and debug.
 
 These keys take effect at the next start, and a reload that changes one says so
 (*needs_restart*): socket, socket-group, state-dir, max-clients, client-queue,

@@ -238,6 +238,14 @@ TEST_CASE("a boot measures its settling profile against its settled data, once i
         CHECK(std::abs(p.offset_rad_s[size_t(k)].y()) < 4 * std::sqrt(v));
     }
     CHECK(boot_record(cal.estimate(), 4.0).settling.bins == 6);  // into the history
+    // A later settle point: bins wider than a block, as many as a profile holds.
+    o.transient_settle_s = 8.0;
+    Calibrator late(o, 100.0, {});
+    feed_held(late, rng, noise, Vec3::Zero(), 0, 0, 0, 10.0);
+    REQUIRE(late.estimate().settling.measured());
+    CHECK(late.estimate().settling.bin_s == Approx(0.5));
+    CHECK(late.estimate().settling.bins == kMaxSettlingBins);
+    for (int k = 0; k < kMaxSettlingBins; ++k) CHECK(late.estimate().settling.var_rad2_s2[size_t(k)] > 0);
 }
 
 TEST_CASE("boots that show a held step teach its shape, and the step in progress is served with its sigma",
@@ -304,7 +312,12 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
     CHECK(within_fresh < 0.5);  // the step is not served
     CHECK(within_stepped >= 0.95);
     CHECK(rms_stepped < 0.8 * rms_fresh);
-    // Off, the shape is not learned.
+    // Off, or beyond any evidence (--settling-shape-sigmas 1000), the shape is not learned.
+    o.settling_shape_sigmas = 1000;
+    score(stepped, rms_stepped, within_stepped, learned_stepped);
+    CHECK_FALSE(learned_stepped);
+    CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
+    o.settling_shape_sigmas = CalibratorOptions{}.settling_shape_sigmas;
     o.learn_settling_shape = false;
     score(stepped, rms_stepped, within_stepped, learned_stepped);
     CHECK_FALSE(learned_stepped);
