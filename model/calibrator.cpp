@@ -567,7 +567,6 @@ double Calibrator::shape_weight(double t1, double t2) const {
 // such boots.
 void Calibrator::choose_settling_shape() {
     shape_learned_ = false;
-    est_.settling_shape_learned = false;
     const int nb = shape_bins_;
     const double n = shape_n_;
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || nb == 0 || !(n > 0)) return;
@@ -628,7 +627,6 @@ void Calibrator::choose_settling_shape() {
         shape_resid_var_[i] = std::max(0.0, C[i][i] - shape_var_ * shape_weight_[i] * shape_weight_[i]);
     }
     shape_learned_ = true;
-    est_.settling_shape_learned = true;
 }
 
 int Calibrator::settling_bin(double t_s) const {

@@ -150,7 +150,6 @@ struct BiasEstimate {
     // This boot's settling profile, for the device's history: measured once
     // there are still data on both sides of transient_settle_s.
     SettlingProfile settling{};
-    bool settling_shape_learned = false;  // the transient took the shape its boots taught, not the exponential
 };
 
 // The history entry of a boot whose estimate this is: its own measure of the

@@ -101,8 +101,7 @@ Score run(const Settling& f, bool learn) {
             }
             if (boot >= kFirstScored) {
                 s.n += 3;
-                s.shape_learned +=
-                    cal.estimate().settling_shape_learned ? 1.0 / ((kBoots - kFirstScored) * devices) : 0;
+                s.shape_learned += cal.settling_shape_learned() ? 1.0 / ((kBoots - kFirstScored) * devices) : 0;
             }
             history.push_back(boot_record(cal.estimate(), kBootS));
         }

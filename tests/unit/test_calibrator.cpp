@@ -289,7 +289,7 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
             Calibrator cal(o, 100.0, p);
             const Vec3 held = step * Vec3(seed % 2 ? 1 : -1, seed % 3 ? 1 : -1, 1);
             feed_held(cal, rng, noise, held, 0.5, 1.5, 0, 1.0);
-            learned = learned && cal.estimate().settling_shape_learned;
+            learned = learned && cal.settling_shape_learned();
             for (int a = 0; a < 3; ++a) {
                 const double err = cal.estimate().bias_rad_s[a] - held[a];
                 rms += err * err / (3 * kSeeds);
@@ -345,7 +345,7 @@ TEST_CASE("settling profiles beyond reason teach no shape and cannot make the es
         const BiasEstimate& e = cal.estimate();
         INFO("offset " << offset);
         CHECK(is_plausible(e.bias_rad_s, e.sigma_rad_s, o.max_abs_bias_rad_s));
-        if (!std::isfinite(offset) || offset > 1) CHECK_FALSE(e.settling_shape_learned);
+        if (!std::isfinite(offset) || offset > 1) CHECK_FALSE(cal.settling_shape_learned());
         CHECK(cal.sigma_at(int64_t(1e9)).allFinite());
     }
 }
