@@ -558,8 +558,9 @@ double Calibrator::shape_weight(double t1, double t2) const {
 }
 
 // The earlier boots' profiles against what the exponential at the amplitude
-// they taught leaves in each bin, with their noise: where one bin's offsets
-// stand beyond it by settling_shape_sigmas, the device settles otherwise.
+// they taught leaves in each run of bins, with their noise: where one run's
+// offsets stand beyond it by settling_shape_sigmas, the device settles
+// otherwise.
 // Their covariance (shrunk to the exponential's by transient_assumed_boots)
 // then gives the shape as its leading component (a boot's one amplitude
 // carries it), and what the shape leaves of each bin's variance is an offset
@@ -579,15 +580,25 @@ void Calibrator::choose_settling_shape() {
         v[i] = shape_v_sum_[i] / n;
         if (!(v[i] > 0)) return;
     }
-    // Per bin, how far the offsets' squares stand beyond the exponential's:
-    // their sum over v + m is chi-square of n degrees under it, taken to a
-    // normal deviate by Wilson and Hilferty's cube root (good from n = 3).
+    // Per run of neighbouring bins, how far the squares of the offsets'
+    // sums stand beyond the exponential's: their sum over the run's noise
+    // and exponential variance is chi-square of n degrees under it, taken to
+    // a normal deviate by Wilson and Hilferty's cube root (good from n = 3).
+    // A run, not one bin: an offset whose timing wanders from boot to boot
+    // spreads over neighbouring bins, and their sum holds it all.
     double z_max = -INFINITY;
-    for (int k = 0; k < nb; ++k) {
-        const size_t i = size_t(k);
-        const double m = exp_var * e[i] * e[i];
-        const double chi2 = shape_dd_sum_[i][i] / (v[i] + m), h = 2.0 / (9.0 * n);
-        z_max = std::max(z_max, (std::cbrt(chi2 / n) - (1.0 - h)) / std::sqrt(h));
+    const double h = 2.0 / (9.0 * n);
+    for (int first = 0; first < nb; ++first) {
+        double sum2 = 0, noise = 0, exp_sum = 0;
+        for (int last = first; last < nb; ++last) {
+            const size_t j = size_t(last);
+            for (int k = first; k < last; ++k) sum2 += 2.0 * shape_dd_sum_[size_t(k)][j];
+            sum2 += shape_dd_sum_[j][j];
+            noise += v[j];
+            exp_sum += e[j];
+            const double chi2 = sum2 / (noise + exp_var * exp_sum * exp_sum);
+            z_max = std::max(z_max, (std::cbrt(chi2 / n) - (1.0 - h)) / std::sqrt(h));
+        }
     }
     if (!(z_max > opt_.settling_shape_sigmas)) return;
     BinMatrix C{};

@@ -76,9 +76,10 @@ struct CalibratorOptions {
     // Settling need not take the exponential's shape, and a device's boots
     // show the shape its own takes: each bin after power-up up to
     // transient_settle_s (block_s wide, or wider to fit kMaxSettlingBins)
-    // stands from the settled mean by some mean square
-    // (BiasEstimate::settling). Where a bin's stands beyond the exponential's
-    // by settling_shape_sigmas (its chi-square as a normal deviate), that
+    // stands from the settled mean by some offset (BiasEstimate::settling).
+    // Where the mean square of the offsets summed over some run of
+    // neighbouring bins stands beyond the exponential's by
+    // settling_shape_sigmas (its chi-square as a normal deviate), that
     // profile (the exponential's at transient_assumed_boots' weight) is the
     // shape instead.
     bool learn_settling_shape = true;

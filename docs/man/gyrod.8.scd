@@ -130,10 +130,11 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 *--settling-shape-sigmas* _Z_
 	Each boot stores its settling profile: per quarter second after power-up
 	up to the settle point, how its still data stood from its settled mean.
-	Where, in some bin, the earlier boots' profiles stand beyond what the
-	exponential explains by this many sigmas (their chi-square as a normal
-	deviate), the transient takes the shape they show instead (default 2.5;
-	1000: never). STATUS says which (*settling.shape*).
+	Where, summed over some run of neighbouring bins, the earlier boots'
+	profiles stand beyond what the exponential explains by this many sigmas
+	(their chi-square as a normal deviate), the transient takes the shape
+	they show instead (default 2.5; 1000: never). STATUS says which
+	(*settling.shape*).
 
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,

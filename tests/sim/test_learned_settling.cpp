@@ -121,7 +121,7 @@ void print(const Settling& f, bool learn, const Score& s) {
 }
 }  // namespace learned_settling
 
-TEST_CASE("a device's boots teach its settling: held steps served honestly from 1 s, clean no worse",
+TEST_CASE("a device's boots teach its settling: held steps and wandering bumps served from 1 s, clean no worse",
           "[sim][transient]") {
     using namespace learned_settling;
     // Boots 7 to 12 of 40 devices per family; "fixed" is the calibrator
@@ -131,7 +131,8 @@ TEST_CASE("a device's boots teach its settling: held steps served honestly from 
     const Settling families[] = {{"none", 0, TransientShape::Exponential, 0, 0.5},
                                  {"exp", 3, TransientShape::Exponential, 0, 0.5},
                                  {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5},
-                                 {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8}};
+                                 {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
+                                 {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8}};
     const bool judged = test::judges_sweep();
     for (const Settling& f : families) {
         const Score fixed = run(f, false), learned = run(f, true);
@@ -162,6 +163,22 @@ TEST_CASE("a device's boots teach its settling: held steps served honestly from 
                 // prior their history left agrees with it.
                 CHECK(learned.within1[3] / learned.n >= 0.60);
                 CHECK(learned.within3[3] / learned.n >= 0.985);
+            }
+        } else if (f.shape == TransientShape::Bump) {
+            // A bump whose onset and length wander by a fifth from boot to
+            // boot: no one bin holds it at every boot, the run of bins it
+            // wanders in does, and the shape is learned.
+            CHECK(learned.shape_learned > 0.85);
+            // At 1 s it is at its height on most boots: served, with a sigma
+            // that covers it where the exponential's covered under a third.
+            CHECK(learned.within3[0] / learned.n > fixed.within3[0] / fixed.n + 0.5);
+            CHECK(learned.within3[0] / learned.n >= 0.92);
+            CHECK(learned.ratio(0) < 0.85 * fixed.ratio(0));
+            // After it: no worse than the exponential.
+            for (int k = 1; k < kT; ++k) {
+                INFO("at " << kTimes[k] << " s");
+                CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
+                CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
             }
         } else {
             // A device that never shows one learns that, and loses nothing by it.

@@ -209,9 +209,9 @@ namespace {
 // SECONDS (400) of a still device at 100 Hz from gyro-sim --sim SPEC, as
 // dir/rec.csv (file: tells gyrod no noise terms).
 void record_still_device(const test::TempDir& dir, const std::string& seed, const std::string& spec,
-                         const std::string& seconds = "400") {
+                         const std::string& seconds = "400", int boot = 0) {
     REQUIRE(test::run_tool({std::string(GYROD_TOOLS_DIR) + "/gyro-sim", "--seconds", seconds, "--rate", "100", "--seed",
-                            seed, "--sim", spec, "-o", dir / "rec.csv"},
+                            seed, "--boot", std::to_string(boot), "--sim", spec, "-o", dir / "rec.csv"},
                            dir / "sim.log") == 0);
 }
 
@@ -297,9 +297,12 @@ TEST_CASE("a device's bias instability is learned from its still data and kept f
 TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][state]") {
     const CalibratorOptions defaults;
     const auto settling_after = [](const test::TempDir& dir, const std::string& spec, int boots) {
-        record_still_device(dir, "12", spec, "20");
+        // Each boot its own power-up: the same device, its own noise.
         std::vector<nlohmann::json> seen;
-        for (int b = 0; b < boots; ++b) seen.push_back(replay_to_end(dir)["settling"]);
+        for (int b = 0; b < boots; ++b) {
+            record_still_device(dir, "12", spec, "20", b);
+            seen.push_back(replay_to_end(dir)["settling"]);
+        }
         return seen;
     };
     // A 10 sigma step (sigma of a 1 s mean 1e-4 rad/s) from 0.3 s for 0.8 s.

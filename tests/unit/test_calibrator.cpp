@@ -324,6 +324,63 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
     CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
 }
 
+TEST_CASE("an offset whose timing wanders from boot to boot teaches its shape though no one bin stands out",
+          "[calibrator][transient]") {
+    // Thirty earlier boots' profiles over a 3 s settle point (12 bins of
+    // 0.25 s): an offset of either sign per axis held over 4 neighbouring
+    // bins, from bin 4 to 8 by the boot, with the noise of a 0.25 s bin.
+    const double noise = 10e-3, v = 4.4e-6, offset = std::sqrt(0.25 * v);
+    CalibratorOptions o;
+    o.stationarity.gyro_noise_rad_s = noise;
+    o.transient_settle_s = 3.0;
+    constexpr int kBins = 12, kBoots = 30;
+    BiasPrior wandering;
+    wandering.valid = true;
+    wandering.sigma_rad_s = Vec3::Constant(0.3e-3);
+    BiasPrior quiet = wandering;
+    Rng rng(17);
+    const auto normal3 = [&] {
+        return Vec3(rng.normal(0, std::sqrt(v)), rng.normal(0, std::sqrt(v)), rng.normal(0, std::sqrt(v)));
+    };
+    for (int boot = 0; boot < kBoots; ++boot) {
+        SettlingProfile with, without;
+        with.bin_s = without.bin_s = o.block_s;
+        with.bins = without.bins = kBins;
+        const Vec3 sign(rng.uniform() < 0.5 ? -1 : 1, rng.uniform() < 0.5 ? -1 : 1, rng.uniform() < 0.5 ? -1 : 1);
+        const int first = 4 + int(rng.uniform() * 5);
+        for (int k = 0; k < kBins; ++k) {
+            const size_t i = size_t(k);
+            with.offset_rad_s[i] = (k >= first && k < first + 4 ? offset : 0.0) * sign + normal3();
+            without.offset_rad_s[i] = normal3();
+            with.var_rad2_s2[i] = without.var_rad2_s2[i] = v;
+        }
+        wandering.settling_profiles.push_back(with);
+        quiet.settling_profiles.push_back(without);
+    }
+    // No one bin's mean square stands out by settling_shape_sigmas, even
+    // before the exponential's share is taken from it: a test of single bins
+    // would not learn this shape.
+    double z_bin_max = -INFINITY;
+    const double n = 3.0 * kBoots, h = 2.0 / (9.0 * n);
+    for (size_t k = 0; k < kBins; ++k) {
+        double sum2 = 0;
+        for (const SettlingProfile& p : wandering.settling_profiles) sum2 += p.offset_rad_s[k].squaredNorm();
+        z_bin_max = std::max(z_bin_max, (std::cbrt(sum2 / v / n) - (1.0 - h)) / std::sqrt(h));
+    }
+    INFO("the largest bin's normal deviate: " << z_bin_max);
+    CHECK(z_bin_max < o.settling_shape_sigmas);
+    // Their sum over the run the offset wanders in does: the shape is learned.
+    const auto learns = [&](const BiasPrior& p) {
+        Rng data(9);
+        Calibrator cal(o, 100.0, p);
+        feed_held(cal, data, noise, Vec3::Zero(), 0, 0, 0, 1.0);
+        REQUIRE(cal.estimate().updates > 0);
+        return cal.settling_shape_learned();
+    };
+    CHECK(learns(wandering));
+    CHECK_FALSE(learns(quiet));  // over 78 runs of bins, noise alone is still no shape
+}
+
 TEST_CASE("settling profiles beyond reason teach no shape and cannot make the estimate implausible",
           "[calibrator][transient]") {
     const double noise = 10e-3;
