@@ -285,24 +285,24 @@ Vec3 measurement_sigma(const Vec3& bias_sigma_rad_s, double noise_rad_s) {
     return (bias_sigma_rad_s.array().square() + noise_rad_s * noise_rad_s).sqrt().matrix();
 }
 
-RateRecord make_rate_record(const RateInput& in, const BiasEstimate& e) {
+RateRecord make_rate_record(const RateInput& in, const Vec3& bias_rad_s, const Vec3& sigma_rad_s, CalState state) {
     RateRecord rec;
     rec.device_json = in.device_json;
     rec.frame_json = in.frame_json;
     rec.seq = in.seq;
     rec.t_ns = in.t_ns;
     rec.raw_rad_s = in.raw_rad_s;
-    rec.gyro_rad_s = in.raw_rad_s - e.bias_rad_s;
-    rec.bias_rad_s = e.bias_rad_s;
-    rec.sigma_rad_s = e.sigma_rad_s;
+    rec.gyro_rad_s = in.raw_rad_s - bias_rad_s;
+    rec.bias_rad_s = bias_rad_s;
+    rec.sigma_rad_s = sigma_rad_s;
     rec.noise_rad_s = in.noise_rad_s;
-    rec.gyro_sigma_rad_s = measurement_sigma(e.sigma_rad_s, in.noise_rad_s);
+    rec.gyro_sigma_rad_s = measurement_sigma(sigma_rad_s, in.noise_rad_s);
     rec.has_accel = in.has_accel;
     rec.accel_m_s2 = in.accel_m_s2;
     rec.has_temp = in.has_temp;
     rec.temp_c = in.temp_c;
-    rec.state = to_string(e.state);
-    rec.state_code = uint8_t(e.state);
+    rec.state = to_string(state);
+    rec.state_code = uint8_t(state);
     return rec;
 }
 

@@ -187,7 +187,10 @@ struct RateInput {
 };
 
 // The record of one sample as served: corrected = raw - bias.
-RateRecord make_rate_record(const RateInput& in, const BiasEstimate& estimate);
+RateRecord make_rate_record(const RateInput& in, const Vec3& bias_rad_s, const Vec3& sigma_rad_s, CalState state);
+inline RateRecord make_rate_record(const RateInput& in, const BiasEstimate& e) {
+    return make_rate_record(in, e.bias_rad_s, e.sigma_rad_s, e.state);
+}
 // sqrt(sigma^2 + noise^2) per axis.
 Vec3 measurement_sigma(const Vec3& bias_sigma_rad_s, double noise_rad_s);
 

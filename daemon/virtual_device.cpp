@@ -158,7 +158,8 @@ void VirtualDevice::on_member_sample(size_t member, const Sample& s, const BiasE
             rate.t_ns = out.t_ns;
             rate.raw_rad_s = out.raw_rad_s;
             rate.noise_rad_s = out.noise_rad_s;
-            server.publish(index, make_rate_record(rate, estimate()));
+            // The array's own bias and sigma: no BiasEstimate (and its settling profile) per sample.
+            server.publish(index, make_rate_record(rate, out.bias_rad_s, out.sigma_rad_s, state));
         }
         log_health_changes();
     }
