@@ -2,10 +2,14 @@
 // boot's settling profile goes into the history, and where the boots' stand
 // beyond the exponential modelled the next boots take the shape they show;
 // each boot's Bayes factor for an offset beyond the model goes in too, and
-// the next boots start from the Beta posterior of early_offset_probability. Devices of one settling family, each booted
-// twelve times with the prior its earlier boots leave, as gyrod keeps them:
-// also where issue 27's sigma targets are judged with a prior the device's
-// own boots made, not one drawn about the truth.
+// the next boots start from the Beta posterior of early_offset_probability.
+// Devices of one settling family, each booted twelve times with the prior
+// its earlier boots leave, as gyrod keeps them: also where issue 27's sigma
+// targets are judged with a prior the device's own boots made, not one drawn
+// about the truth. Last, a linear estimate told the true covariance of a
+// wandering bump's bins shows what one component of it loses (nothing that
+// matters) and what is within reach.
+#include <Eigen/Dense>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
@@ -212,4 +216,136 @@ TEST_CASE("learned settling grid", "[.][learned-settling]") {
         {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8}};
     for (const Settling& f : families)
         for (bool learn : {false, true}) print(f, learn, run(f, learn));
+}
+
+namespace learned_settling {
+// The best linear estimate of bias plus settling offset at one moment,
+// given a covariance of the offsets' bin means, the prior the device's
+// history gives and the bins' means so far, the noise known: Gaussian
+// conditioning per axis. The offset served is its bin's mean, as the
+// calibrator serves it.
+struct Linear {
+    double within1 = 0, within3 = 0, sq = 0, n = 0;
+    void add(double err, double var) {
+        within1 += std::abs(err) <= std::sqrt(var);
+        within3 += std::abs(err) <= 3 * std::sqrt(var);
+        sq += err * err;
+        n += 1;
+    }
+};
+
+constexpr int kBins = 6;  // of block_s, to the settle point
+constexpr double kBinS = 0.25;
+
+// x = [bias, offset in bins 0..5]; the bins seen are means of `count` samples.
+void condition(const Eigen::MatrixXd& C, double prior_bias, double prior_var, const double (&bin_mean)[kBins],
+               const int (&count)[kBins], double noise_var, int served_bin, double& mean, double& var) {
+    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(kBins + 1, kBins + 1);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(kBins + 1);
+    P(0, 0) = prior_var;
+    x[0] = prior_bias;
+    P.bottomRightCorner(kBins, kBins) = C;
+    for (int k = 0; k < kBins; ++k) {
+        if (count[k] == 0) continue;
+        Eigen::VectorXd h = Eigen::VectorXd::Zero(kBins + 1);
+        h[0] = h[k + 1] = 1;
+        const Eigen::VectorXd Ph = P * h;
+        const double S = h.dot(Ph) + noise_var / count[k];
+        x += Ph * ((bin_mean[k] - h.dot(x)) / S);
+        P -= Ph * Ph.transpose() / S;
+    }
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(kBins + 1);
+    g[0] = 1;
+    if (served_bin < kBins) g[served_bin + 1] = 1;
+    mean = g.dot(x);
+    var = g.dot(P * g);
+}
+}  // namespace learned_settling
+
+// Why the learned shape is one component and not the bins' whole
+// covariance, and how much of issue 27's targets a linear estimate could
+// meet 1 s after power-up for a bump whose onset and length wander by a
+// fifth: told the true covariance of its bin means (from 300 more boots of
+// each device), its own boots' prior and the noise, not the boot's timing.
+TEST_CASE("a wandering bump: one component serves as well as the bins' whole covariance", "[sim][transient]") {
+    using namespace learned_settling;
+    const Settling f{"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8};
+    const int devices = test::sweep_size(kDevices);
+    const double noise_var = kArw * kArw * kRateHz, floor_var = 1e-4 * 1e-4;  // per sample; the sim's B
+    const int n_served = int(std::lround(1.0 * kRateHz));                     // 1 s after power-up
+    Linear full, one;
+    for (int d = 0; d < devices; ++d) {
+        // The true covariance of the offsets' bin means, pooled over the axes.
+        Eigen::MatrixXd C = Eigen::MatrixXd::Zero(kBins, kBins);
+        double draws = 0;
+        for (int boot = 1000; boot < 1300; ++boot) {
+            GyroSimulator sim(device(f, d, boot));
+            Eigen::Matrix<double, kBins, 3> m = Eigen::Matrix<double, kBins, 3>::Zero();
+            ImuSample x;
+            SimTruth t;
+            const int per_bin = int(std::lround(kBinS * kRateHz));
+            for (int i = 0; i < kBins * per_bin; ++i) {
+                sim.next(x, t);
+                m.row(i / per_bin) += t.transient_rad_s.transpose() / per_bin;
+            }
+            C += m * m.transpose();
+            draws += 3;
+        }
+        C /= draws;
+        // One component: the leading one, and what it leaves of each bin's variance.
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(C);
+        const Eigen::VectorXd u = eig.eigenvectors().col(kBins - 1);
+        Eigen::MatrixXd C1 = eig.eigenvalues()[kBins - 1] * u * u.transpose();
+        for (int k = 0; k < kBins; ++k) C1(k, k) = std::max(C1(k, k), C(k, k));
+        // The device's boots as gyrod keeps them, for the prior.
+        std::vector<BootRecord> history;
+        for (int boot = 0; boot < kBoots; ++boot) {
+            GyroSimulator sim(device(f, d, boot));
+            const BiasPrior prior = prior_from_history(history, PriorOptions{});
+            CalibratorOptions o;
+            o.bias_instability_rad_s = sim.config().error.bias_instability_rad_s;
+            Calibrator cal(o, kRateHz, prior);
+            double sum[3][kBins] = {};
+            int count[kBins] = {};
+            Vec3 truth = Vec3::Zero();
+            ImuSample x;
+            SimTruth t;
+            for (int i = 1; i <= int(kBootS * kRateHz); ++i) {
+                sim.next(x, t);
+                cal.update(x);
+                if (i > n_served) continue;
+                const int k = std::min(kBins - 1, int(double(i - 1) / kRateHz / kBinS));
+                for (int a = 0; a < 3; ++a) sum[a][k] += x.gyro_rad_s[a];
+                ++count[k];
+                if (i == n_served) truth = t.bias_rad_s;
+            }
+            history.push_back(boot_record(cal.estimate(), kBootS));
+            if (boot < kFirstScored || !prior.valid) continue;
+            const int served_bin = std::min(kBins, int(double(n_served - 1) / kRateHz / kBinS));
+            for (int a = 0; a < 3; ++a) {
+                double bin_mean[kBins] = {};
+                for (int k = 0; k < kBins; ++k) bin_mean[k] = count[k] ? sum[a][k] / count[k] : 0.0;
+                const double prior_var = prior.sigma_rad_s[a] * prior.sigma_rad_s[a] + floor_var;
+                double m, v;
+                condition(C, prior.bias_rad_s[a], prior_var, bin_mean, count, noise_var, served_bin, m, v);
+                full.add(m - truth[a], v + floor_var);
+                condition(C1, prior.bias_rad_s[a], prior_var, bin_mean, count, noise_var, served_bin, m, v);
+                one.add(m - truth[a], v + floor_var);
+            }
+        }
+    }
+    std::printf(
+        "wandering bump at 1 s, the true covariance: whole %.3f/%.3f RMS %.3g, one component %.3f/%.3f RMS %.3g\n",
+        full.within1 / full.n, full.within3 / full.n, std::sqrt(full.sq / full.n), one.within1 / one.n,
+        one.within3 / one.n, std::sqrt(one.sq / one.n));
+    if (!test::judges_sweep()) return;
+    // One component loses nothing that matters against the whole covariance.
+    CHECK(one.within1 / one.n >= full.within1 / full.n - 0.02);
+    CHECK(one.within3 / one.n >= full.within3 / full.n - 0.005);
+    CHECK(std::sqrt(one.sq / one.n) <= 1.02 * std::sqrt(full.sq / full.n));
+    // Told the true covariance, the targets are within reach at 1 s: what
+    // the calibrator misses of them there is what its 6 to 11 boots of
+    // noisy profiles do not tell of that covariance.
+    CHECK(full.within3 / full.n >= 0.99);
+    CHECK(full.within1 / full.n >= 0.58);
 }
