@@ -6,9 +6,10 @@
 // Devices of one settling family, each booted twelve times with the prior
 // its earlier boots leave, as gyrod keeps them: also where issue 27's sigma
 // targets are judged with a prior the device's own boots made, not one drawn
-// about the truth. Last, a linear estimate told the true covariance of a
+// about the truth. A linear estimate told the true covariance of a
 // wandering bump's bins shows what one component of it loses (nothing that
-// matters) and what is within reach.
+// matters) and what is within reach; and devices that settle as modelled
+// show how seldom noise alone teaches a shape, boot by boot.
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -348,4 +349,49 @@ TEST_CASE("a wandering bump: one component serves as well as the bins' whole cov
     // noisy profiles do not tell of that covariance.
     CHECK(full.within3 / full.n >= 0.99);
     CHECK(full.within1 / full.n >= 0.58);
+}
+
+// The shape test looks at every run of bins, so its chances multiply: on a
+// device that settles as modelled, from its second boot (three axes of one
+// earlier profile) to its twelfth, few boots may take a shape from noise.
+TEST_CASE("a device that settles as modelled seldom takes a shape from noise, at any boot", "[sim][transient]") {
+    using namespace learned_settling;
+    const Settling families[] = {{"none", 0, TransientShape::Exponential, 0, 0.5},
+                                 {"exp", 3, TransientShape::Exponential, 0, 0.5}};
+    const int devices = test::sweep_size(200);
+    for (const Settling& f : families) {
+        int learned[kBoots] = {};
+        for (int d = 0; d < devices; ++d) {
+            std::vector<BootRecord> history;
+            for (int boot = 0; boot < kBoots; ++boot) {
+                GyroSimulator sim(device(f, 2000 + d, boot));  // devices of their own, not the grid's
+                CalibratorOptions o;
+                o.bias_instability_rad_s = sim.config().error.bias_instability_rad_s;
+                Calibrator cal(o, kRateHz, prior_from_history(history, PriorOptions{}));
+                ImuSample x;
+                SimTruth t;
+                for (int i = 0; i < int(kBootS * kRateHz); ++i) {
+                    sim.next(x, t);
+                    cal.update(x);
+                }
+                learned[boot] += cal.settling_shape_learned() ? 1 : 0;
+                history.push_back(boot_record(cal.estimate(), kBootS));
+            }
+        }
+        std::printf("%-4s share of %d devices taking a learned shape, boots 1-%d:", f.name, devices, kBoots);
+        double total = 0;
+        for (int boot = 0; boot < kBoots; ++boot) {
+            std::printf(" %.3f", double(learned[boot]) / devices);
+            total += double(learned[boot]) / devices / (kBoots - 1);
+        }
+        std::printf("\n");
+        if (!test::judges_sweep()) continue;
+        INFO(f.name);
+        CHECK(learned[0] == 0);  // no profiles yet
+        for (int boot = 1; boot < kBoots; ++boot) {
+            INFO("boot " << boot + 1);
+            CHECK(double(learned[boot]) / devices <= 0.03);
+        }
+        CHECK(total <= 0.015);
+    }
 }
