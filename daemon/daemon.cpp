@@ -728,6 +728,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
             st.boots = d.cal->early_offset_boots();
             st.shape = d.cal->settling_shape_learned() ? "learned" : "exponential";
             st.profiles = d.cal->settling_profiles();
+            st.shape_sigmas = d.cal->settling_shape_deviate();
         }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();

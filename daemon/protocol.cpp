@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -239,14 +240,16 @@ json device_status_json(const DeviceStatus& d) {
               {"rrw_axes_rad_s_sqrt_s", d.has_estimate ? vec_json(d.rrw_axes_rad_s_sqrt_s) : json(nullptr)},
               {"rrw_from", d.has_estimate ? json(d.rrw_from) : json(nullptr)}};
     const auto& st = d.settling;
-    j["settling"] = d.has_estimate ? json{{"settle_s", st.settle_s},
-                                          {"transient_sigma_rad_s", vec_json(st.transient_sigma_rad_s)},
-                                          {"early_offset_probability", st.early_offset_probability},
-                                          {"offset_in_progress_probability", st.offset_in_progress_probability},
-                                          {"boots", st.boots},
-                                          {"shape", st.shape},
-                                          {"profiles", st.profiles}}
-                                   : json(nullptr);
+    j["settling"] = d.has_estimate
+                        ? json{{"settle_s", st.settle_s},
+                               {"transient_sigma_rad_s", vec_json(st.transient_sigma_rad_s)},
+                               {"early_offset_probability", st.early_offset_probability},
+                               {"offset_in_progress_probability", st.offset_in_progress_probability},
+                               {"boots", st.boots},
+                               {"shape", st.shape},
+                               {"profiles", st.profiles},
+                               {"shape_sigmas", std::isfinite(st.shape_sigmas) ? json(st.shape_sigmas) : json(nullptr)}}
+                        : json(nullptr);
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {
         json members = json::array();

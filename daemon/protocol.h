@@ -3,6 +3,7 @@
 // file. The per-sample RATE record is snprintf into a caller buffer, or the
 // fixed binary record of <gyrod/binary_record.h>: neither allocates.
 #pragma once
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -141,6 +142,7 @@ struct DeviceStatus {
         int boots = 0;                              // earlier boots that taught the two
         std::string_view shape = "exponential";     // the transient's shape: exponential or learned
         int profiles = 0;                           // earlier boots' settling profiles it was weighed on
+        double shape_sigmas = NAN;                  // how far they stood beyond the exponential (-); NaN: not weighed
     } settling;
 };
 struct DaemonStatus {

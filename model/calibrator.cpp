@@ -568,6 +568,7 @@ double Calibrator::shape_weight(double t1, double t2) const {
 // such boots.
 void Calibrator::choose_settling_shape() {
     shape_learned_ = false;
+    shape_deviate_ = NAN;
     const int nb = shape_bins_;
     const double n = shape_n_;
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || nb == 0 || !(n > 0)) return;
@@ -600,6 +601,7 @@ void Calibrator::choose_settling_shape() {
             z_max = std::max(z_max, (std::cbrt(chi2 / n) - (1.0 - h)) / std::sqrt(h));
         }
     }
+    if (std::isfinite(z_max)) shape_deviate_ = z_max;
     if (!(z_max > opt_.settling_shape_sigmas)) return;
     BinMatrix C{};
     for (int k = 0; k < nb; ++k) {

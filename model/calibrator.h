@@ -216,6 +216,11 @@ public:
     bool settling_shape_learned() const { return shape_learned_; }
     // How many earlier boots' settling profiles the shape was weighed on.
     int settling_profiles() const { return int(std::lround(shape_n_ / 3)); }
+    // How far they stood beyond the exponential, as the largest normal
+    // deviate over the runs of bins (the shape is taken above
+    // settling_shape_sigmas); NaN until this boot's first still block, or
+    // with no profiles to weigh.
+    double settling_shape_deviate() const { return shape_deviate_; }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
@@ -282,6 +287,7 @@ private:
     std::array<double, kMaxSettlingBins> shape_v_sum_{};
     double shape_n_ = 0;
     bool shape_learned_ = false;
+    double shape_deviate_ = NAN;
     // Under it, per bin: the transient's weight (-), and the variance of the
     // offset the weight does not carry, new in each bin ((rad/s)^2).
     std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};

@@ -134,7 +134,7 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	profiles stand beyond what the exponential explains by this many sigmas
 	(their chi-square as a normal deviate), the transient takes the shape
 	they show instead (default 2.5; 1000: never). STATUS says which
-	(*settling.shape*).
+	(*settling.shape*), and how far they stood (*settling.shape_sigmas*).
 
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,

@@ -6,6 +6,7 @@ Run by ctest with GYROD_BIN, GYROD_EXPORTER (the script) and PYTHONPATH (the
 gyrod package as the build tree holds it). SKIPPED without
 python3-prometheus-client, promtool or prometheus (tools/deps installs them).
 """
+import importlib.machinery
 import json
 import os
 import shutil
@@ -13,6 +14,7 @@ import socket
 import subprocess
 import tempfile
 import time
+import types
 import unittest
 import urllib.request
 import urllib.parse
@@ -71,6 +73,29 @@ class Exporter:
         self.proc.terminate()
         self.proc.wait(timeout=10)
         self.log.close()
+
+
+@unittest.skipUnless(EXPORTER, "GYROD_EXPORTER is not set")
+class DeviceMetrics(unittest.TestCase):
+    """The exporter's metrics from a STATUS device as docs/protocol.md has it."""
+
+    def test_the_shape_deviate_is_a_gauge_once_weighed_and_absent_before(self):
+        try:
+            import prometheus_client  # noqa: F401
+        except ImportError:
+            self.skipTest("python3-prometheus-client is not installed: tools/deps installs it")
+        loader = importlib.machinery.SourceFileLoader("gyrod_exporter", EXPORTER)
+        module = types.ModuleType(loader.name)
+        loader.exec_module(module)
+        settling = {"settle_s": 1.5, "transient_sigma_rad_s": [1e-3] * 3, "early_offset_probability": 0.3,
+                    "offset_in_progress_probability": 0.3, "boots": 2, "shape": "learned", "profiles": 2}
+        weighed = {"device": "weighed", "settling": {**settling, "shape_sigmas": 9.1}}
+        first = {"device": "first", "settling": {**settling, "shape": "exponential", "shape_sigmas": None}}
+        families = {f.name: f for f in module.device_metrics([weighed, first])}
+        samples = {s.labels["device"]: s.value for s in families["gyrod_settling_shape_sigmas"].samples}
+        self.assertEqual(samples, {"weighed": 9.1})
+        learned = {s.labels["device"]: s.value for s in families["gyrod_settling_shape_learned"].samples}
+        self.assertEqual(learned, {"weighed": 1.0, "first": 0.0})
 
 
 @unittest.skipUnless(EXPORTER and os.environ.get("GYROD_BIN"), "GYROD_EXPORTER and GYROD_BIN are not set")

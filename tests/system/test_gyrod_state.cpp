@@ -324,12 +324,18 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
         CHECK((*seen)[2]["boots"] == 2);
         CHECK(first["shape"] == "exponential");
         CHECK(first["profiles"] == 0);
+        CHECK(first["shape_sigmas"].is_null());  // nothing to weigh
         CHECK((*seen)[2]["profiles"] == 2);
     }
     // The held step is a shape of its own, which its boots' profiles (kept
     // in the state's history) taught; the clean device settles as modelled.
     CHECK(steps[2]["shape"] == "learned");
     CHECK(settles[2]["shape"] == "exponential");
+    // How far each stood beyond the exponential, beside the threshold.
+    REQUIRE(steps[2]["shape_sigmas"].is_number());
+    REQUIRE(settles[2]["shape_sigmas"].is_number());
+    CHECK(steps[2]["shape_sigmas"].get<double>() > defaults.settling_shape_sigmas);
+    CHECK(settles[2]["shape_sigmas"].get<double>() < defaults.settling_shape_sigmas);
     for (const auto& entry : std::filesystem::directory_iterator(held / "state")) {
         if (entry.path().extension() != ".state") continue;
         const auto st = nlohmann::json::parse(test::read_file(entry.path()));
@@ -345,12 +351,13 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
     }
     for (int b = 0; b < 3; ++b)
         std::printf(
-            "boot %d: early offset / in progress probability, shape: held step %.3f / %.3f, %s, clean %.3f / "
-            "%.3f, %s\n",
+            "boot %d: early offset / in progress probability, shape (deviate): held step %.3f / %.3f, %s (%s), "
+            "clean %.3f / %.3f, %s (%s)\n",
             b + 1, steps[b]["early_offset_probability"].get<double>(),
             steps[b]["offset_in_progress_probability"].get<double>(), steps[b]["shape"].get<std::string>().c_str(),
-            settles[b]["early_offset_probability"].get<double>(),
-            settles[b]["offset_in_progress_probability"].get<double>(), settles[b]["shape"].get<std::string>().c_str());
+            steps[b]["shape_sigmas"].dump().c_str(), settles[b]["early_offset_probability"].get<double>(),
+            settles[b]["offset_in_progress_probability"].get<double>(), settles[b]["shape"].get<std::string>().c_str(),
+            settles[b]["shape_sigmas"].dump().c_str());
     INFO("held " << steps[2].dump() << "\nclean " << settles[2].dump());
     CHECK(steps[2]["early_offset_probability"].get<double>() > 2 * defaults.early_offset_probability);
     CHECK(steps[2]["offset_in_progress_probability"].get<double>() > 2 * defaults.offset_in_progress_probability);

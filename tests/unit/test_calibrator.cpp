@@ -312,6 +312,17 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
     CHECK(within_fresh < 0.5);  // the step is not served
     CHECK(within_stepped >= 0.95);
     CHECK(rms_stepped < 0.8 * rms_fresh);
+    // How far the profiles stood beyond the exponential, once weighed.
+    for (const BiasPrior* p : {&fresh, &stepped, &quiet}) {
+        Rng rng(2);
+        Calibrator cal(o, 100.0, *p);
+        CHECK(std::isnan(cal.settling_shape_deviate()));  // not before the first still block
+        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0, 1.0);
+        REQUIRE(cal.estimate().updates > 0);
+        if (p == &fresh) CHECK(std::isnan(cal.settling_shape_deviate()));  // no profiles to weigh
+        if (p == &stepped) CHECK(cal.settling_shape_deviate() > o.settling_shape_sigmas);
+        if (p == &quiet) CHECK(cal.settling_shape_deviate() < o.settling_shape_sigmas);
+    }
     // Off, or beyond any evidence (--settling-shape-sigmas 1000), the shape is not learned.
     o.settling_shape_sigmas = 1000;
     score(stepped, rms_stepped, within_stepped, learned_stepped);
