@@ -463,10 +463,9 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
 }
 
 Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
-    const double floor = opt_.sigma_floor_rad_s();
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     // An offset new in the bin t_ns is in adds as it is.
-    Vec3 var = P_ + q2_ * dt + Vec3::Constant(floor * floor + resid_var_at(t_ns));
+    Vec3 var = P_ + q2_ * dt + flicker_var() + Vec3::Constant(resid_var_at(t_ns));
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
@@ -793,9 +792,26 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
 }
 
 Vec3 Calibrator::var_grown_since_first_block(int64_t t_ns) const {
-    const double floor = opt_.sigma_floor_rad_s();
     const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
-    return q2_ * dt + Vec3::Constant(floor * floor);
+    return q2_ * dt + flicker_var();
+}
+
+// The flicker an estimate cannot follow: the faster of its scales average out
+// of the estimate but not out of the bias it is scored against, so the
+// longer the estimate averages, the more scales it misses. The filter
+// averages this boot's still data, but no longer back than its random walk
+// lets it: sqrt(R / q) for white noise R per second.
+Vec3 Calibrator::flicker_var() const {
+    const double floor = opt_.sigma_floor_rad_s();
+    Vec3 var = Vec3::Constant(floor * floor);
+    if (!(est_.still_s > 0) || !(still_sample_var_ > 0)) return var;
+    for (int a = 0; a < 3; ++a) {
+        const double window_s = q2_[a] > 0 ? std::sqrt(still_sample_var_ / rate_hz_ / q2_[a]) : est_.still_s;
+        const double span_s = std::min(est_.still_s, window_s);
+        if (span_s > 1.0)
+            var[a] *= std::max(1.0, opt_.flicker_var_at_1s + opt_.flicker_var_per_ln_s * std::log(span_s));
+    }
+    return var;
 }
 
 // How likely this boot's still mean is if the prior was right (its variance

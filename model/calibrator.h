@@ -117,6 +117,14 @@ struct CalibratorOptions {
     double sigma_floor_rad_s() const {
         return bias_instability_rad_s > 0 ? bias_instability_rad_s : assumed_bias_instability_rad_s;
     }
+    // The longer an estimate averages, the more of the flicker's faster scales
+    // it misses: over T s of still data (no further back than the random walk
+    // lets the filter look), the floor's square times at_1s + per_ln_s
+    // ln(T / 1 s), never less than once. Fitted to the sim's flicker (a bank
+    // of Gauss-Markov terms, 0.3 to 3000 s) at two white noise levels
+    // (tests/sim "[sigma]").
+    double flicker_var_at_1s = 0.2;      // (-)
+    double flicker_var_per_ln_s = 0.39;  // (-)
 };
 
 struct BiasEstimate {
@@ -364,6 +372,7 @@ private:
     Vec3 offset_prior_var_ = Vec3::Zero();  // an early offset's prior variance ((rad/s)^2)
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     Vec3 var_grown_since_first_block(int64_t t_ns) const;
+    Vec3 flicker_var() const;
     std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
     std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block

@@ -43,8 +43,10 @@ struct TransientKind {
 };
 
 // Boots 0..boots-1 of seed 5150 (compare-calibrator's), scored at times_s.
+// noise_told: the white noise is told, as gyrod tells it when the source
+// reports it (sim:) or --noise-density is given, instead of learned.
 Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int boots, const double* times_s = kTimes,
-             int times_n = kTimesN) {
+             int times_n = kTimesN, bool noise_told = false) {
     REQUIRE(times_n <= kMaxTimes);
     Coverage cov;
     int axes = 0;
@@ -63,6 +65,7 @@ Coverage run(const PriorKind& prior_kind, const TransientKind& transient, int bo
         CalibratorOptions o;
         o.bias_instability_rad_s = c.error.bias_instability_rad_s;  // as gyrod passes what sim: knows
         o.rrw_rad_s_sqrt_s = c.error.rrw_rad_s_sqrt_s;
+        if (noise_told) o.stationarity.gyro_noise_rad_s = c.error.arw_rad_s_sqrt_hz * std::sqrt(c.rate_hz);
         Calibrator cal(o, c.rate_hz, prior);
         ImuSample s;
         SimTruth t;
@@ -105,24 +108,31 @@ TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % 
                                         {"step 3 sigma at 0.5 s", 3, TransientShape::Step, 0.5, 0.8}};
     std::printf("share of errors within 1 / 3 sigma at T after power-up; mean time to calibrated\n");
     const bool judged = test::judges_sweep();
-    for (const auto& kind : kinds)
-        for (const auto& transient : transients) {
-            const Coverage c = run(kind, transient, test::sweep_size(300));
-            std::printf("%-18s %-22s:", kind.name, transient.name);
-            for (int k = 0; k < kTimesN; ++k) std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
-            std::printf("  calibrated at %.2f s\n", c.calibrated_s);
-            if (!judged || transient.shape != TransientShape::Exponential) continue;
-            // At 0.5 s, with a good prior and no history, the sigma is mostly the
-            // prior's and the transient's that a first boot cannot rule out: too
-            // wide (0.83 and 0.82 within 1 sigma; issue 27's open part). The other
-            // families are gated from 0.5 s on.
-            for (int k = kind.sigma_in_1s > 0 && kind.sigma_in_1s < 1 ? 1 : 0; k < kTimesN; ++k) {
-                INFO(kind.name << ", " << transient.name << ", at " << kTimes[k] << " s");
-                CHECK(c.within1[k] >= 0.60);
-                CHECK(c.within1[k] <= 0.80);
-                CHECK(c.within3[k] >= 0.99);
+    // The noise learned reads a little high (the detector's lower envelope);
+    // told, it is exact, and from a minute on the flicker an estimate cannot
+    // follow is most of the error: both are gated.
+    for (bool noise_told : {false, true})
+        for (const auto& kind : kinds)
+            for (const auto& transient : transients) {
+                if (noise_told && transient.shape != TransientShape::Exponential) continue;
+                const Coverage c = run(kind, transient, test::sweep_size(300), kTimes, kTimesN, noise_told);
+                std::printf("%-18s %-22s%s:", kind.name, transient.name, noise_told ? " (noise told)" : "");
+                for (int k = 0; k < kTimesN; ++k)
+                    std::printf("  %4.1f s %.2f/%.2f", kTimes[k], c.within1[k], c.within3[k]);
+                std::printf("  calibrated at %.2f s\n", c.calibrated_s);
+                if (!judged || transient.shape != TransientShape::Exponential) continue;
+                // At 0.5 s, with a good prior and no history, the sigma is mostly the
+                // prior's and the transient's that a first boot cannot rule out: too
+                // wide (0.83 and 0.82 within 1 sigma; issue 27's open part). The other
+                // families are gated from 0.5 s on.
+                for (int k = kind.sigma_in_1s > 0 && kind.sigma_in_1s < 1 ? 1 : 0; k < kTimesN; ++k) {
+                    INFO(kind.name << ", " << transient.name << (noise_told ? ", noise told" : "") << ", at "
+                                   << kTimes[k] << " s");
+                    CHECK(c.within1[k] >= 0.60);
+                    CHECK(c.within1[k] <= 0.80);
+                    CHECK(c.within3[k] >= 0.99);
+                }
             }
-        }
 }
 
 // compare-calibrator's families. Pooled over the eight kinds (none, the

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <utility>
 
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
@@ -91,13 +92,17 @@ TEST_CASE("over five minutes of refining the sigma served keeps covering the fli
     const double ts[] = {10, 30, 60, 120, 300};
     const bool judged = test::judges_sweep();
     const int boots = test::sweep_size(40);
-    for (bool floor : {true, false}) {
+    // floor: B known, as gyrod passes what sim: knows, or not at all; told:
+    // the white noise too, exact, where the detector's learned one reads a
+    // little high.
+    for (auto [floor, told] : {std::pair{true, false}, std::pair{true, true}, std::pair{false, false}}) {
         double within1[5] = {}, within3[5] = {};
         int n = 0;
         for (int boot = 0; boot < boots; ++boot) {
             const SimConfig c = flicker_device(77, boot, 1e-3, 5e-5);
             GyroSimulator sim(c);
             CalibratorOptions o;
+            if (told) o.stationarity.gyro_noise_rad_s = c.error.arw_rad_s_sqrt_hz * std::sqrt(c.rate_hz);
             o.bias_instability_rad_s = floor ? 5e-5 : 0;  // as gyrod passes what sim: knows
             o.assumed_bias_instability_rad_s = floor ? o.assumed_bias_instability_rad_s : 1e-12;
             o.learn_bias_instability = floor;  // no floor at all (this white noise hides B for an hour anyway)
@@ -118,13 +123,14 @@ TEST_CASE("over five minutes of refining the sigma served keeps covering the fli
             }
             n += 3;
         }
-        std::printf("B 5e-5 %s:", floor ? "known, floored" : "unknown, no floor");
+        std::printf("B 5e-5 %s%s:", floor ? "known, floored" : "unknown, no floor", told ? ", noise told" : "");
         for (int k = 0; k < 5; ++k) std::printf("  %3.0f s: %.2f / %.2f", ts[k], within1[k] / n, within3[k] / n);
         std::printf("  (within 1 / 3 sigma)\n");
         if (floor && judged)
             for (int k = 0; k < 5; ++k) {
-                INFO("at " << ts[k] << " s");
+                INFO((told ? "noise told, " : "") << "at " << ts[k] << " s");
                 CHECK(within1[k] / n >= 0.58);
+                CHECK(within1[k] / n <= 0.85);
                 CHECK(within3[k] / n >= 0.97);
             }
     }

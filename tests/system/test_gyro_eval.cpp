@@ -80,11 +80,16 @@ TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU tol
     const auto j = nlohmann::json::parse(text.substr(at + 1));
     // Against each recording's whole mean, from 3 s on (the floor's reach):
     // near the 0.68 of an honest sigma, where the assumed B gave 0.48 to 0.67.
+    // A 60 s window is half of its 120 s recording, and the whole mean is
+    // the average of it and the other half: the error against it is half
+    // the two halves' difference, 1/sqrt(2) of an error against a label of
+    // its own, so an honest sigma puts P(|z| < sqrt 2) = 0.84 of those within
+    // 1 sigma (36 axis-windows).
     for (const char* t : {"3", "10", "60"}) {
         const auto& c = j["protocols"]["all"]["kalman"][t];
         INFO("T " << t << " s: within 1 sigma " << c["within_1sigma"] << ", 3 sigma " << c["within_3sigma"]);
         CHECK(c["within_1sigma"].get<double>() >= 0.60);
-        CHECK(c["within_1sigma"].get<double>() <= 0.85);
+        CHECK(c["within_1sigma"].get<double>() <= (std::string(t) == "60" ? 0.92 : 0.85));
         CHECK(c["within_3sigma"].get<double>() >= 0.94);
     }
 }
