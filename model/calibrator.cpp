@@ -269,7 +269,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
         // mean is moved by the estimate of the difference, and is as uncertain
         // as that estimate.
         const double dg = transient_weight(held) - transient_weight_at(t_ns);
-        const double sw = detector_.gyro_noise_rad_s();
+        const double sw = white_noise_rad_s();
         const double floor2 = opt_.sigma_floor_rad_s() * opt_.sigma_floor_rad_s();
         if (z.allFinite() && z.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s)
             for (int a = 0; a < 3; ++a) {
@@ -687,7 +687,7 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
         ++est_.rejected;
         return;
     }
-    const double sw = detector_.gyro_noise_rad_s();
+    const double sw = white_noise_rad_s();
     if (est_.updates == 0) {  // the prior as it stood before this boot's data, for the CNN fusion
         est_prior_bias_ = bias_;
         est_prior_P_ = P_;
@@ -791,6 +791,8 @@ void Calibrator::commit(const Block& b, int64_t t_ns) {
     ++est_.updates;
 }
 
+double Calibrator::white_noise_rad_s() const { return detector_.gyro_noise_rad_s() * opt_.white_noise_margin; }
+
 Vec3 Calibrator::var_grown_since_first_block(int64_t t_ns) const {
     const double dt = std::max(0.0, double(t_ns - first_commit_ns_) * 1e-9);
     return q2_ * dt + flicker_var();
@@ -891,7 +893,7 @@ bool Calibrator::update(const ImuSample& s) {
     if (!calibrated_once) {
         // A good prior finishes early: once sigma is what a calib_window_s mean
         // alone would reach, waiting longer adds nothing the refining won't.
-        const double sigma_goal = detector_.gyro_noise_rad_s() / std::sqrt(opt_.calib_window_s * rate_hz_);
+        const double sigma_goal = white_noise_rad_s() / std::sqrt(opt_.calib_window_s * rate_hz_);
         const bool good_enough = prior_.valid && est_.updates > 0 && est_.still_s + 1e-9 >= opt_.min_calib_s &&
                                  sigma.maxCoeff() <= sigma_goal;
         if (est_.still_s + 1e-9 >= opt_.calib_window_s || good_enough) {

@@ -125,6 +125,12 @@ struct CalibratorOptions {
     // (tests/sim "[sigma]").
     double flicker_var_at_1s = 0.2;      // (-)
     double flicker_var_per_ln_s = 0.39;  // (-)
+    // The white noise the estimate weighs its data by is the detector's (told,
+    // or learned unbiased) times this: a block's mean holds a little more than
+    // white noise (the flicker's fastest scales, quantization, vibration), and
+    // the first seconds' transient models are fitted with it (tests/sim
+    // "[sigma]" with the noise told).
+    double white_noise_margin = 1.1;  // (-)
 };
 
 struct BiasEstimate {
@@ -373,7 +379,8 @@ private:
     // What the process noise and the floor add to a variance since the first block ((rad/s)^2).
     Vec3 var_grown_since_first_block(int64_t t_ns) const;
     Vec3 flicker_var() const;
-    std::vector<Vec3> first_window_;  // raw samples of the committed blocks, up to calib_window_s
+    double white_noise_rad_s() const;  // the detector's, with the margin (rad/s per sample)
+    std::vector<Vec3> first_window_;   // raw samples of the committed blocks, up to calib_window_s
     size_t first_n_ = 0;
     std::vector<Vec3> block_raw_[2];  // raw samples of the current and pending block
     int cur_raw_ = 0;

@@ -87,6 +87,12 @@ double StationarityDetector::gyro_noise_rad_s() const {
     return opt_.max_gyro_noise_rad_s;
 }
 
+double StationarityDetector::threshold_gyro_noise_rad_s() const {
+    if (opt_.gyro_noise_rad_s > 0) return opt_.gyro_noise_rad_s;
+    if (threshold_g_var_ > 0) return std::min(std::sqrt(threshold_g_var_), opt_.max_gyro_noise_rad_s);
+    return opt_.max_gyro_noise_rad_s;
+}
+
 // Accel is a stream of its own: a reading counts once, however many gyro
 // samples carry it (a separate accel device read late holds its latest
 // reading across several), so repeats never shrink the noise it shows.
@@ -130,8 +136,12 @@ void StationarityDetector::end_block() {
     env_a_[size_t(env_head_)] = accel_block ? std::max(var_a, 0.0) : std::numeric_limits<double>::infinity();
     env_head_ = (env_head_ + 1) % int(env_g_.size());
     env_count_ = std::min(env_count_ + 1, int(env_g_.size()));
-    // Lower envelope of block variances, corrected for the downward bias of a
-    // minimum over env_count_ noisy estimates (expected min of M normals ~ -sqrt(2 ln M)).
+    // Lower envelope of block variances: the least of env_count_ noisy
+    // estimates, which reads low. For the noise learned, corrected by where
+    // the least of M chi-squares falls (Blom's position for it, p = 0.625 /
+    // (M + 0.25)); for the thresholds, by a normal's expected least taken as
+    // -sqrt(2 ln M), which overcorrects by 6 to 11 % and so keeps passing
+    // still windows whose blocks hold more than white noise.
     double min_g = env_g_[0], min_a = env_a_[0];
     int accel_blocks = 0;
     for (int i = 0; i < env_count_; ++i) {
@@ -141,13 +151,17 @@ void StationarityDetector::end_block() {
     }
     if (opt_.gyro_noise_rad_s <= 0) gyro_threshold_ = learned_threshold(env_count_);
     if (opt_.accel_noise_m_s2 <= 0) accel_threshold_ = learned_threshold(accel_blocks);
+    const double df = 3.0 * (n - 1);
     const double z_min = env_count_ > 1 ? std::sqrt(2.0 * std::log(double(env_count_))) : 0.0;
-    const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / (3.0 * (n - 1))));
-    learned_g_var_ = std::min(min_g * corr, opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s);
+    const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / df));
+    const double p_min = 0.625 / (double(env_count_) + 0.25);
+    const double max_g_var = opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s;
+    threshold_g_var_ = std::min(min_g * corr, max_g_var);
+    learned_g_var_ = std::min(min_g * df / chi_square_quantile(1.0 - p_min, df), max_g_var);
     learned_a_var_ = std::min(min_a * corr, opt_.max_accel_noise_m_s2 * opt_.max_accel_noise_m_s2);
 
     // Drift of this block's mean against the start of the still stretch.
-    const double sg = gyro_noise_rad_s() * std::sqrt(2.0 / n);
+    const double sg = threshold_gyro_noise_rad_s() * std::sqrt(2.0 / n);
     const double sa = (opt_.accel_noise_m_s2 > 0 ? opt_.accel_noise_m_s2 : std::sqrt(std::max(learned_a_var_, 1e-12))) *
                       std::sqrt(2.0 / n);
     const bool accel_ok = accel_block && mean_a.norm() > 1.0;
@@ -226,7 +240,7 @@ StillDecision StationarityDetector::update(const ImuSample& s) {
         const double n = w_;
         const Vec3 mean = sum_g_ / n;
         const Vec3 var = (sumsq_g_ / n - mean.cwiseProduct(mean)) * n;  // sum of squares about mean
-        const double sigma2 = std::pow(gyro_noise_rad_s(), 2);
+        const double sigma2 = std::pow(threshold_gyro_noise_rad_s(), 2);
         // Each statistic ~ chi2(3(W-1)) when still, over its threshold.
         double stat = var.sum() / sigma2 / gyro_threshold_;
         if (filled_a_ == w_ && since_accel_ < w_ / 4 + 2) {  // a full window of readings, and a recent one

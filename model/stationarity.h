@@ -50,7 +50,9 @@ public:
     void set_veto(bool veto) { veto_ = veto; }
     void reset();
 
-    double gyro_noise_rad_s() const;  // per-sample sigma in use
+    double gyro_noise_rad_s() const;  // per-sample white noise sigma: told, or learned (unbiased)
+    // The per-sample sigma the still tests use: told, or learned on the high side.
+    double threshold_gyro_noise_rad_s() const;
     double gyro_noise_density_rad_s_sqrt_hz() const { return gyro_noise_rad_s() / std::sqrt(rate_hz_); }
     int window_samples() const { return w_; }
     // When still turns true, how many samples before that one lay in the
@@ -85,6 +87,7 @@ private:
     std::vector<double> env_g_, env_a_;  // block variances (mean over axes)
     int env_head_ = 0, env_count_ = 0;
     double learned_g_var_ = 0, learned_a_var_ = 0;
+    double threshold_g_var_ = 0;  // learned_g_var_ corrected on the high side, for the tests
     bool anchor_set_ = false;
     Vec3 anchor_g_ = Vec3::Zero(), anchor_a_dir_ = Vec3::Zero();
     bool drift_ = false;

@@ -198,3 +198,49 @@ TEST_CASE("a power-up from rest is still by 0.5 s, its noise learned from the fi
     CHECK(nothing_at_half_s <= 5);
     CHECK(rate <= 2e-4);
 }
+
+TEST_CASE("the white noise the detector learns on still data reads neither high nor low", "[sim][detector]") {
+    // 240 still boots of a known noise (1e-2 rad/s per sample at 100 Hz, no
+    // random walk). The least of M block variances reads low; its
+    // correction once read 6 to 11 % high (sqrt(2 ln M) for a normal's
+    // least), which the noise reported and stored carried.
+    constexpr double kTimes[] = {0.5, 1, 2, 10};
+    double ratio[4] = {}, ratio2_10s = 0, threshold_ratio_10s = 0;
+    int n = 0;
+    for (int d = 0; d < 40; ++d)
+        for (int boot = 0; boot < 6; ++boot) {
+            SimConfig c;
+            c.seed = 7100 + uint64_t(d);
+            c.boot = uint32_t(boot);
+            c.rate_hz = 100;
+            c.error.arw_rad_s_sqrt_hz = 1e-3;
+            c.error.rrw_rad_s_sqrt_s = 0;
+            GyroSimulator sim(c);
+            Calibrator cal(CalibratorOptions{}, c.rate_hz);
+            ImuSample s;
+            SimTruth t;
+            for (int i = 1, k = 0; k < 4; ++i) {
+                sim.next(s, t);
+                cal.update(s);
+                if (i != int(std::lround(kTimes[k] * c.rate_hz))) continue;
+                const double r = cal.detector().gyro_noise_rad_s() / 1e-2;
+                ratio[k] += r;
+                if (k == 3) ratio2_10s += r * r;
+                if (k == 3) threshold_ratio_10s += cal.detector().threshold_gyro_noise_rad_s() / 1e-2;
+                ++k;
+            }
+            ++n;
+        }
+    const double sd_10s = std::sqrt(ratio2_10s / n - std::pow(ratio[3] / n, 2));
+    std::printf(
+        "learned noise over the truth: %.3f %.3f %.3f %.3f at 0.5, 1, 2, 10 s (sd %.3f at 10 s); the tests' %.3f at 10 "
+        "s\n",
+        ratio[0] / n, ratio[1] / n, ratio[2] / n, ratio[3] / n, sd_10s, threshold_ratio_10s / n);
+    for (int k = 0; k < 4; ++k) {
+        INFO("at " << kTimes[k] << " s");
+        CHECK(ratio[k] / n > 0.98);
+        CHECK(ratio[k] / n < 1.02);
+    }
+    // The still tests keep theirs on the high side.
+    CHECK(threshold_ratio_10s / n > 1.05);
+}
