@@ -141,9 +141,9 @@ TEST_CASE("sigma: from 1 s after power-up (0.5 s but for a good prior), 60-80 % 
 // progress (test_sigma_feasibility.cpp: neither can an oracle not told the
 // kind). Where such an oracle meets it (from 10 s on, from 3 s with a good
 // prior), the calibrator falls short on held steps only: the longest held
-// with no or a weak prior (0.57 within 1 sigma at 10 s), and with a good
+// with no or a weak prior (0.58 within 1 sigma at 10 s), and with a good
 // one, whose prior is about 1.2x overconfident against the truth (the sim's
-// flicker moves it), 0.986-0.989 within 3 sigma at 3 and 10 s. Those are
+// flicker moves it), 0.986 within 3 sigma at 3 s. Those are
 // gated a little below where they are (0.55, 0.98), so that they do not fall
 // further: issue 27's open part.
 TEST_CASE("sigma: over compare-calibrator's transient kinds pooled, 60-80 % within 1 sigma, 99 % within 3",
