@@ -53,11 +53,17 @@ CalibratorOptions calibrator_options_for(const DaemonOptions& opt, const SourceN
     CalibratorOptions c = opt.calibrator;
     double density = opt.gyro_noise_density_rad_s_sqrt_hz > 0 ? opt.gyro_noise_density_rad_s_sqrt_hz
                                                               : sn.gyro_noise_density_rad_s_sqrt_hz;
-    if (density == 0 && stored) density = stored->gyro_noise_density_rad_s_sqrt_hz;
+    bool remembered = false;
+    if (density == 0 && stored) {
+        density = stored->gyro_noise_density_rad_s_sqrt_hz;
+        remembered = density > 0;
+    }
     if (c.bias_instability_rad_s == 0) c.bias_instability_rad_s = sn.bias_instability_rad_s;
     if (c.rrw_rad_s_sqrt_s == 0) c.rrw_rad_s_sqrt_s = sn.rrw_rad_s_sqrt_s;
-    if (c.stationarity.gyro_noise_rad_s == 0 && density > 0)
+    if (c.stationarity.gyro_noise_rad_s == 0 && density > 0) {
         c.stationarity.gyro_noise_rad_s = density * std::sqrt(rate_hz);
+        c.stationarity.gyro_noise_remembered = remembered;
+    }
     return c;
 }
 

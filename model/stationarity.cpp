@@ -54,6 +54,8 @@ StationarityDetector::StationarityDetector(const StationarityOptions& options, d
     chi_threshold_ = chi_square_quantile(opt_.false_alarm_prob, 3.0 * (w_ - 1));
     gyro_threshold_ = accel_threshold_ = chi_threshold_;
     min_still_samples_ = std::max(1, int(std::lround(opt_.min_still_s * rate_hz)));
+    const int full = int(env_g_.size());
+    remembered_high_side_ = std::sqrt(envelope_high_correction(full) / envelope_correction(full));
     reset();
 }
 
@@ -65,6 +67,17 @@ double StationarityDetector::learned_threshold(int blocks) const {
     const double df = 3.0 * (w_ - 1);
     if (blocks <= 0) return chi_threshold_;  // the cap is in use, far above any still noise
     return std::max(chi_threshold_, df * f_quantile(opt_.false_alarm_prob, df, df * blocks));
+}
+
+double StationarityDetector::envelope_correction(int blocks) const {
+    const double df = 3.0 * (w_ - 1);
+    const double p_min = 0.625 / (double(std::max(blocks, 1)) + 0.25);
+    return df / chi_square_quantile(1.0 - p_min, df);
+}
+
+double StationarityDetector::envelope_high_correction(int blocks) const {
+    const double z_min = blocks > 1 ? std::sqrt(2.0 * std::log(double(blocks))) : 0.0;
+    return 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / (3.0 * (w_ - 1))));
 }
 
 void StationarityDetector::reset() {
@@ -88,7 +101,8 @@ double StationarityDetector::gyro_noise_rad_s() const {
 }
 
 double StationarityDetector::threshold_gyro_noise_rad_s() const {
-    if (opt_.gyro_noise_rad_s > 0) return opt_.gyro_noise_rad_s;
+    if (opt_.gyro_noise_rad_s > 0)
+        return opt_.gyro_noise_rad_s * (opt_.gyro_noise_remembered ? remembered_high_side_ : 1.0);
     if (threshold_g_var_ > 0) return std::min(std::sqrt(threshold_g_var_), opt_.max_gyro_noise_rad_s);
     return opt_.max_gyro_noise_rad_s;
 }
@@ -151,13 +165,10 @@ void StationarityDetector::end_block() {
     }
     if (opt_.gyro_noise_rad_s <= 0) gyro_threshold_ = learned_threshold(env_count_);
     if (opt_.accel_noise_m_s2 <= 0) accel_threshold_ = learned_threshold(accel_blocks);
-    const double df = 3.0 * (n - 1);
-    const double z_min = env_count_ > 1 ? std::sqrt(2.0 * std::log(double(env_count_))) : 0.0;
-    const double corr = 1.0 / std::max(0.3, 1.0 - z_min * std::sqrt(2.0 / df));
-    const double p_min = 0.625 / (double(env_count_) + 0.25);
+    const double corr = envelope_high_correction(env_count_);
     const double max_g_var = opt_.max_gyro_noise_rad_s * opt_.max_gyro_noise_rad_s;
     threshold_g_var_ = std::min(min_g * corr, max_g_var);
-    learned_g_var_ = std::min(min_g * df / chi_square_quantile(1.0 - p_min, df), max_g_var);
+    learned_g_var_ = std::min(min_g * envelope_correction(env_count_), max_g_var);
     learned_a_var_ = std::min(min_a * corr, opt_.max_accel_noise_m_s2 * opt_.max_accel_noise_m_s2);
 
     // Drift of this block's mean against the start of the still stretch.

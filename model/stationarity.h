@@ -16,11 +16,16 @@
 namespace gyrod {
 
 struct StationarityOptions {
-    double window_s = 0.25;               // sliding window and drift block length (s)
-    double false_alarm_prob = 1e-4;       // P(moving | still) per window test (-)
-    double drift_z = 5.0;                 // block-mean drift threshold in standard errors (-)
-    double min_still_s = 0.1;             // still must hold this long before it is reported (s)
-    double gyro_noise_rad_s = 0.0;        // per-sample white noise sigma (rad/s); 0 = learn online
+    double window_s = 0.25;          // sliding window and drift block length (s)
+    double false_alarm_prob = 1e-4;  // P(moving | still) per window test (-)
+    double drift_z = 5.0;            // block-mean drift threshold in standard errors (-)
+    double min_still_s = 0.1;        // still must hold this long before it is reported (s)
+    double gyro_noise_rad_s = 0.0;   // per-sample white noise sigma (rad/s); 0 = learn online
+    // gyro_noise_rad_s is an earlier boot's learned one, not a datasheet's or
+    // the source's: the still tests take it on the high side, as they take a
+    // noise learned from a full envelope, since a device's noise moves a
+    // little from boot to boot.
+    bool gyro_noise_remembered = false;
     double accel_noise_m_s2 = 0.0;        // per-sample accel noise sigma (m/s^2); 0 = learn online
     double max_gyro_noise_rad_s = 0.05;   // cap on the learned gyro noise (rad/s)
     double max_accel_noise_m_s2 = 0.3;    // cap on the learned accel noise (m/s^2)
@@ -80,6 +85,9 @@ private:
     // quantile for the blocks a learned one came from.
     double gyro_threshold_ = 0, accel_threshold_ = 0;
     double learned_threshold(int blocks) const;
+    // The two corrections of the least of `blocks` block variances (-).
+    double envelope_correction(int blocks) const;
+    double envelope_high_correction(int blocks) const;
     // Blocks.
     int in_block_ = 0;
     Vec3 blk_g_ = Vec3::Zero(), blk_a_ = Vec3::Zero();
@@ -87,7 +95,8 @@ private:
     std::vector<double> env_g_, env_a_;  // block variances (mean over axes)
     int env_head_ = 0, env_count_ = 0;
     double learned_g_var_ = 0, learned_a_var_ = 0;
-    double threshold_g_var_ = 0;  // learned_g_var_ corrected on the high side, for the tests
+    double threshold_g_var_ = 0;       // learned_g_var_ corrected on the high side, for the tests
+    double remembered_high_side_ = 1;  // that side's ratio to the noise at a full envelope (-)
     bool anchor_set_ = false;
     Vec3 anchor_g_ = Vec3::Zero(), anchor_a_dir_ = Vec3::Zero();
     bool drift_ = false;

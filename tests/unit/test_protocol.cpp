@@ -151,3 +151,24 @@ TEST_CASE("any device id becomes one that every RATE record fits, with the worst
         CHECK(finish_rate_line(slot, n, kRecordBytes, true, ~0ull) <= kRecordBytes);
     }
 }
+
+TEST_CASE("a device's noise density: told as told, remembered from its state as remembered", "[daemon][noise]") {
+    DaemonOptions opt;
+    DeviceState stored;
+    stored.gyro_noise_density_rad_s_sqrt_hz = 1e-3;
+    SourceNoise none;
+    const CalibratorOptions from_state = calibrator_options_for(opt, none, 100.0, &stored);
+    CHECK(from_state.stationarity.gyro_noise_rad_s == Approx(1e-2));
+    CHECK(from_state.stationarity.gyro_noise_remembered);
+    SourceNoise sim;
+    sim.gyro_noise_density_rad_s_sqrt_hz = 2e-3;
+    const CalibratorOptions from_source = calibrator_options_for(opt, sim, 100.0, &stored);
+    CHECK(from_source.stationarity.gyro_noise_rad_s == Approx(2e-2));
+    CHECK_FALSE(from_source.stationarity.gyro_noise_remembered);
+    opt.gyro_noise_density_rad_s_sqrt_hz = 3e-3;
+    const CalibratorOptions from_flag = calibrator_options_for(opt, none, 100.0, &stored);
+    CHECK(from_flag.stationarity.gyro_noise_rad_s == Approx(3e-2));
+    CHECK_FALSE(from_flag.stationarity.gyro_noise_remembered);
+    const CalibratorOptions nothing = calibrator_options_for(DaemonOptions{}, none, 100.0, nullptr);
+    CHECK(nothing.stationarity.gyro_noise_rad_s == 0);
+}

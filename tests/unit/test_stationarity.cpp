@@ -58,3 +58,19 @@ TEST_CASE("the detector's quantiles are within 0.5 % of the exact ones", "[detec
     CHECK(f_quantile(1e-4, 147, 1e6) == Approx(1.49302).epsilon(0.005));
     CHECK(std::isinf(f_quantile(1e-4, 147, 1)));  // beyond the approximation: no finite threshold
 }
+
+TEST_CASE("a noise remembered from an earlier boot is taken on the high side by the still tests, one told as told",
+          "[detector]") {
+    StationarityOptions told;
+    told.gyro_noise_rad_s = 0.01;
+    StationarityOptions remembered = told;
+    remembered.gyro_noise_remembered = true;
+    const StationarityDetector a(told, 100.0), b(remembered, 100.0);
+    // Both serve the noise as it is.
+    CHECK(a.gyro_noise_rad_s() == 0.01);
+    CHECK(b.gyro_noise_rad_s() == 0.01);
+    CHECK(a.threshold_gyro_noise_rad_s() == 0.01);
+    // A learned noise from a full envelope (64 blocks of 25 samples): the
+    // still tests' correction over the unbiased one, 1.93 / 1.53 in variance.
+    CHECK(b.threshold_gyro_noise_rad_s() / 0.01 == Approx(1.12).epsilon(0.01));
+}
