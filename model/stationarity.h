@@ -95,7 +95,7 @@ private:
     std::vector<double> env_g_, env_a_;  // block variances (mean over axes)
     int env_head_ = 0, env_count_ = 0;
     double learned_g_var_ = 0, learned_a_var_ = 0;
-    double threshold_g_var_ = 0;       // learned_g_var_ corrected on the high side, for the tests
+    double threshold_g_var_ = 0;       // the least block variance corrected on the high side, for the tests
     double remembered_high_side_ = 1;  // that side's ratio to the noise at a full envelope (-)
     bool anchor_set_ = false;
     Vec3 anchor_g_ = Vec3::Zero(), anchor_a_dir_ = Vec3::Zero();
