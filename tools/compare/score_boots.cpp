@@ -1,7 +1,11 @@
 // Reads write_boots' stream, runs the Calibrator this is built against, and
 // prints per family and time after power-up: the share of errors within 1
 // and 3 sigma, the RMS error over the better of the prior alone and the plain
-// mean since power-up, and the mean time to `calibrated`.
+// mean since power-up, and the mean time to `calibrated`. Issue 27 sets the
+// sigma targets at 0.5, 1, 3, 10 and 60 s and the RMS one at 0.5 to 3 s:
+// only those are marked. A share that misses its target by less than two
+// standard errors of its axes (binomial, at the target) is marked `?`, not
+// `!`: on 300 boots 0.99 within 3 sigma is 0.0033 either way.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -14,10 +18,37 @@
 #define COMPARE_OPTIONS
 #endif
 
+namespace {
+enum class Mark { Met, Noise, Missed, NotTarget };
+
+// A share of `n` axes against its target band [lo, hi].
+Mark share_mark(double share, double lo, double hi, int n, bool target) {
+    if (!target) return Mark::NotTarget;
+    if (share >= lo && share <= hi) return Mark::Met;
+    const double edge = share < lo ? lo : hi;
+    const double se = std::sqrt(edge * (1 - edge) / std::max(n, 1));
+    return std::abs(share - edge) < 2 * se ? Mark::Noise : Mark::Missed;
+}
+
+const char* sign(Mark m) { return m == Mark::Missed ? "!" : m == Mark::Noise ? "?" : " "; }
+
+struct Tally {
+    int missed = 0, noise = 0, cells = 0;
+    void add(Mark m) {
+        if (m == Mark::NotTarget) return;
+        ++cells;
+        missed += m == Mark::Missed;
+        noise += m == Mark::Noise;
+    }
+};
+}  // namespace
+
 int main() {
     using namespace gyrod;
     constexpr double kTimes[] = {0.5, 1, 2, 3, 10, 60};
     constexpr int kT = 6;
+    constexpr bool kSigmaTarget[kT] = {true, true, false, true, true, true};
+    constexpr bool kRmsTarget[kT] = {true, true, true, true, false, false};
     struct Sums {
         double within1[kT] = {}, within3[kT] = {}, served2[kT] = {}, mean2[kT] = {}, prior2[kT] = {};
         int scored[kT] = {};  // axes scored at each time (a shorter boot has none late)
@@ -76,7 +107,7 @@ int main() {
         ++S.boots;
         S.calibrated_s += calibrated_at;
     }
-    int off1 = 0, off3 = 0, off_ratio = 0, cells = 0;
+    Tally t1, t3, t_ratio;
     std::printf("prior transient  ");
     for (double t : kTimes) std::printf(" | T %4.1f s: 1/3 sigma  ratio", t);
     std::printf(" | calibrated\n");
@@ -95,24 +126,26 @@ int main() {
             const bool good_prior = pk.sigma_in_1s > 0 && pk.sigma_in_1s < 1;
             const double best = good_prior ? std::min(S.mean2[k], S.prior2[k]) : S.mean2[k];
             const double ratio = std::sqrt(S.served2[k] / best);
-            const bool o1 = w1 < 0.6 || w1 > 0.8, o3 = w3<0.99, o_ratio = tk.sigmas> 0 && ratio > 1.2;
-            off1 += o1;
-            off3 += o3;
-            off_ratio += o_ratio;
-            ++cells;
-            std::printf(" | %.2f%s/%.3f%s  %5.2fx%s", w1, o1 ? "!" : " ", w3, o3 ? "!" : " ", ratio,
-                        o_ratio ? "!" : " ");
+            const Mark m1 = share_mark(w1, 0.6, 0.8, S.scored[k], kSigmaTarget[k]),
+                       m3 = share_mark(w3, 0.99, 1.0, S.scored[k], kSigmaTarget[k]);
+            const Mark m_ratio =
+                tk.sigmas > 0 && kRmsTarget[k] ? (ratio > 1.2 ? Mark::Missed : Mark::Met) : Mark::NotTarget;
+            t1.add(m1);
+            t3.add(m3);
+            t_ratio.add(m_ratio);
+            std::printf(" | %.2f%s/%.3f%s  %5.2fx%s", w1, sign(m1), w3, sign(m3), ratio, sign(m_ratio));
         }
         std::printf(" | %.2f s\n", S.calibrated_s / S.boots);
     }
     std::printf(
-        "outside issue 27's targets (!), of %d cells each: within 1 sigma not 0.60-0.80: %d; within 3 sigma below "
-        "0.99: %d; a transient's RMS over 1.2x the better of prior and plain mean: %d\n",
-        cells, off1, off3, off_ratio);
+        "outside issue 27's targets (!; ? within two standard errors of it): within 1 sigma not 0.60-0.80: %d "
+        "(? %d) of %d cells; within 3 sigma below 0.99: %d (? %d) of %d; a transient's RMS over 1.2x the better of "
+        "prior and plain mean: %d of %d\n",
+        t1.missed, t1.noise, t1.cells, t3.missed, t3.noise, t3.cells, t_ratio.missed, t_ratio.cells);
     // A calibrator not told a boot's settling family can serve a sigma
     // honest over a mix of them: each prior's boots pooled over every
     // transient kind, each kind weighed by its boots (equal here).
-    int mix_off1 = 0, mix_off3 = 0, mix_cells = 0;
+    Tally mix1, mix3;
     for (const compare::PriorKind& pk : compare::kPriors) {
         const int first = int(&pk - compare::kPriors) * compare::kTransientCount;  // families are prior-major
         Sums M;
@@ -131,17 +164,17 @@ int main() {
                 continue;
             }
             const double w1 = M.within1[k] / M.scored[k], w3 = M.within3[k] / M.scored[k];
-            const bool o1 = w1 < 0.6 || w1 > 0.8, o3 = w3 < 0.99;
-            mix_off1 += o1;
-            mix_off3 += o3;
-            ++mix_cells;
-            std::printf(" | %.2f%s/%.3f%s        ", w1, o1 ? "!" : " ", w3, o3 ? "!" : " ");
+            const Mark m1 = share_mark(w1, 0.6, 0.8, M.scored[k], kSigmaTarget[k]),
+                       m3 = share_mark(w3, 0.99, 1.0, M.scored[k], kSigmaTarget[k]);
+            mix1.add(m1);
+            mix3.add(m3);
+            std::printf(" | %.2f%s/%.3f%s        ", w1, sign(m1), w3, sign(m3));
         }
         std::printf(" |\n");
     }
     std::printf(
-        "over the mix of transient kinds, of %d cells: within 1 sigma not 0.60-0.80: %d; within 3 sigma below "
-        "0.99: %d\n",
-        mix_cells, mix_off1, mix_off3);
+        "over the mix of transient kinds: within 1 sigma not 0.60-0.80: %d (? %d) of %d cells; within 3 sigma below "
+        "0.99: %d (? %d) of %d\n",
+        mix1.missed, mix1.noise, mix1.cells, mix3.missed, mix3.noise, mix3.cells);
     return 0;
 }
