@@ -469,9 +469,14 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
+        // Near a neighbouring bin of a learned shape, the chance its offset holds instead.
+        ShapeAt at;
+        if (shape_learned_ && have_time_) at = shape_at(double(t_ns - t_on_ns_) * 1e-9);
         for (int a = 0; a < 3; ++a) {
             const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
-            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba, P_[a]);
+            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba + at.spread_sq * transient_var(a) +
+                                  at.miss_sq * transient_[a] * transient_[a],
+                              P_[a]);
         }
     }
     return var;
@@ -530,10 +535,7 @@ double exp_mean(double t1, double t2, double tau) {
 double Calibrator::transient_weight_at(int64_t t_ns) const {
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || !have_time_) return 0.0;
     const double t = std::max(0.0, double(t_ns - t_on_ns_) * 1e-9);
-    if (shape_learned_) {
-        const int k = settling_bin(t);
-        return k < 0 ? 0.0 : shape_weight_[size_t(k)];
-    }
+    if (shape_learned_) return shape_at(t).weight;
     return t > 40 * opt_.transient_tau_s ? 0.0 : std::exp(-t / opt_.transient_tau_s);
 }
 
@@ -647,10 +649,35 @@ int Calibrator::settling_bin(double t_s) const {
     return k < double(shape_bins_) ? int(k) : -1;
 }
 
+// A bin's weight and residual are its mean's, which stand for its middle:
+// near its end an onset due in the next bin has come on some boots and not
+// on others, and near its start an offset of the bin before may still be
+// on. The sigma takes the chance that the neighbour's offset holds instead,
+// by how near its middle is, and is never narrower than the bin's own. The first bin has none before it, and the
+// last none after, past which a tail may yet hold.
+Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
+    ShapeAt at;
+    const int k = settling_bin(t_s);
+    if (k < 0) return at;
+    const double middle = (double(k) + 0.5) * shape_bin_s_;
+    int j = t_s >= middle ? k + 1 : k - 1;
+    if (j < 0 || j >= shape_bins_) j = k;
+    const double f = std::min(1.0, std::abs(t_s - middle) / shape_bin_s_);
+    const double wk = shape_weight_[size_t(k)], wj = shape_weight_[size_t(j)];
+    const double rk = shape_resid_var_[size_t(k)], rj = shape_resid_var_[size_t(j)];
+    // Toward a larger offset, the one served moves toward it as well: an
+    // onset is taken as it comes, a peak is not shaved.
+    const double m = wk + f * std::max(0.0, wj - wk);
+    at.weight = m;
+    at.spread_sq = std::max(0.0, (1 - f) * wk * wk + f * wj * wj - m * m);
+    at.miss_sq = (1 - f) * (wk - m) * (wk - m) + f * (wj - m) * (wj - m);
+    at.resid_var = rk + f * std::max(0.0, rj - rk);
+    return at;
+}
+
 double Calibrator::resid_var_at(int64_t t_ns) const {
     if (!shape_learned_ || !have_time_) return 0.0;
-    const int k = settling_bin(double(t_ns - t_on_ns_) * 1e-9);
-    return k < 0 ? 0.0 : shape_resid_var_[size_t(k)];
+    return shape_at(double(t_ns - t_on_ns_) * 1e-9).resid_var;
 }
 
 double Calibrator::resid_var(const Block& b) const {

@@ -307,8 +307,15 @@ private:
     std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};
     double shape_var_ = 0;                    // the amplitude's prior variance under it ((rad/s)^2)
     int settling_bin(double t_s) const;       // the bin of t_s after power-up; -1 past the last
-    double resid_var_at(int64_t t_ns) const;  // shape_resid_var_ of the bin t_ns is in
-    double resid_var(const Block& b) const;   // of the block's bin, by its middle
+    double resid_var_at(int64_t t_ns) const;  // shape_resid_var_ where t_ns is, as shape_at takes it
+    struct ShapeAt {
+        double weight = 0;     // the offset served, in the shape's amplitudes (-)
+        double spread_sq = 0;  // the amplitude's variance the neighbouring bin adds, in its units (-)
+        double miss_sq = 0;    // the amplitude's square the neighbouring bin may add, in its units (-)
+        double resid_var = 0;  // an offset new in the bin ((rad/s)^2)
+    };
+    ShapeAt shape_at(double t_s) const;      // the learned shape t_s after power-up, near its neighbouring bins
+    double resid_var(const Block& b) const;  // of the block's bin, by its middle
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.
     double still_resid_n2_ = 0, early_resid_n2_ = 0, last_early_resid_ = 0;
