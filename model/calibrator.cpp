@@ -279,6 +279,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
             }
     }
+    var += neighbour_var_at(t_ns, true);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
@@ -469,16 +470,27 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
     if (const double g = transient_weight_at(t_ns); g > 0) {
-        // Near a neighbouring bin of a learned shape, the chance its offset holds instead.
-        ShapeAt at;
-        if (shape_learned_ && have_time_) at = shape_at(double(t_ns - t_on_ns_) * 1e-9);
+        const Vec3 end_due = neighbour_var_at(t_ns, false);
         for (int a = 0; a < 3; ++a) {
             const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
-            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba + at.spread_sq * transient_var(a) +
-                                  at.miss_sq * transient_[a] * transient_[a],
-                              P_[a]);
+            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba + end_due[a], P_[a]);
         }
     }
+    return var;
+}
+
+// Near a neighbouring bin of a learned shape, the chance that its offset
+// holds instead: where the neighbour's is the larger (an onset due) or the
+// smaller (an end due). The held samples are of this bin: they cannot tell
+// whether an onset due has come by now, so its share is added after them;
+// an end's is weighed with them, as the offset served keeps the bin's.
+Vec3 Calibrator::neighbour_var_at(int64_t t_ns, bool onset) const {
+    if (!shape_learned_ || !have_time_ || transient_weight_at(t_ns) <= 0) return Vec3::Zero();
+    const ShapeAt at = shape_at(double(t_ns - t_on_ns_) * 1e-9);
+    Vec3 var = Vec3::Zero();
+    if (at.onset != onset) return var;
+    for (int a = 0; a < 3; ++a)
+        var[a] = at.neighbour_resid_var + at.spread_sq * transient_var(a) + at.miss_sq * transient_[a] * transient_[a];
     return var;
 }
 
@@ -671,7 +683,9 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     at.weight = m;
     at.spread_sq = std::max(0.0, (1 - f) * wk * wk + f * wj * wj - m * m);
     at.miss_sq = (1 - f) * (wk - m) * (wk - m) + f * (wj - m) * (wj - m);
-    at.resid_var = rk + f * std::max(0.0, rj - rk);
+    at.resid_var = rk;
+    at.neighbour_resid_var = f * std::max(0.0, rj - rk);
+    at.onset = wj > wk;
     return at;
 }
 

@@ -159,11 +159,13 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             CHECK(learned.within1[kAt1] / learned.n <= 0.80);
             CHECK(learned.within3[kAt1] / learned.n >= 0.985);
             // At 0.5 s the step is coming on: on some boots it has, on others
-            // not yet. Between two bins the sigma takes the spread of both
-            // (Calibrator::shape_at): the step.5/.8's boots were 0.64 within
-            // 3 sigma when it took the one bin's, the step.25/.5's 0.996.
+            // not yet. Near the next bin the sigma takes the chance that its
+            // offset holds (Calibrator::shape_at), which the samples held of
+            // this bin cannot tell: the step.5/.8's boots were 0.644 within 3
+            // sigma when it took the one bin's offset, 0.946 when the held
+            // samples narrowed that chance too; the step.25/.5's 0.996.
             CHECK(learned.within3[kAt05] / learned.n > fixed.within3[kAt05] / fixed.n + 0.3);
-            CHECK(learned.within3[kAt05] / learned.n >= 0.93);
+            CHECK(learned.within3[kAt05] / learned.n >= 0.955);
             CHECK(learned.within1[kAt05] / learned.n >= 0.50);
             // The longest held step: 3 s after power-up its error falls by a
             // tenth and more, and at 10 s the sigma covers more of it.
