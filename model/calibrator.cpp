@@ -480,10 +480,9 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
 }
 
 // Near a neighbouring bin of a learned shape, the chance that its offset
-// holds instead: where the neighbour's is the larger (an onset due) or the
-// smaller (an end due). The held samples are of this bin: they cannot tell
-// whether an onset due has come by now, so its share is added after them;
-// an end's is weighed with them, as the offset served keeps the bin's.
+// holds instead. The samples held are of this bin and the one before: they
+// cannot tell whether an onset due in the next bin has come by now, so its
+// share is added after them; the rest is weighed with them.
 Vec3 Calibrator::neighbour_var_at(int64_t t_ns, bool onset) const {
     if (!shape_learned_ || !have_time_ || transient_weight_at(t_ns) <= 0) return Vec3::Zero();
     const ShapeAt at = shape_at(double(t_ns - t_on_ns_) * 1e-9);
@@ -665,8 +664,9 @@ int Calibrator::settling_bin(double t_s) const {
 // near its end an onset due in the next bin has come on some boots and not
 // on others, and near its start an offset of the bin before may still be
 // on. The sigma takes the chance that the neighbour's offset holds instead,
-// by how near its middle is, and is never narrower than the bin's own. The first bin has none before it, and the
-// last none after, past which a tail may yet hold.
+// by how near its middle is, and is never narrower than the bin's own. The
+// first bin has none before it, and the last none after, past which a tail
+// may yet hold.
 Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     ShapeAt at;
     const int k = settling_bin(t_s);
@@ -685,7 +685,7 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     at.miss_sq = (1 - f) * (wk - m) * (wk - m) + f * (wj - m) * (wj - m);
     at.resid_var = rk;
     at.neighbour_resid_var = f * std::max(0.0, rj - rk);
-    at.onset = wj > wk;
+    at.onset = j > k && wj > wk;
     return at;
 }
 

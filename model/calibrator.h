@@ -277,7 +277,7 @@ private:
     int64_t prior_widen_at_ns_ = -1;  // the t_update_ns_ it was measured at
     // measure: measures the factor into it instead of using prior_widen_.
     void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held = true, Vec3* measure = nullptr) const;
-    // A learned shape's neighbouring bin's offset, where it is the larger (onset) or not ((rad/s)^2).
+    // A learned shape's neighbouring bin's offset, where it is an onset due next or not ((rad/s)^2).
     Vec3 neighbour_var_at(int64_t t_ns, bool onset) const;
     Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
@@ -316,7 +316,7 @@ private:
         double miss_sq = 0;              // the amplitude's square the neighbouring bin may add, in its units (-)
         double resid_var = 0;            // an offset new in the bin ((rad/s)^2)
         double neighbour_resid_var = 0;  // the neighbouring bin's, beyond the bin's own ((rad/s)^2)
-        bool onset = false;              // the neighbouring bin's offset is the larger
+        bool onset = false;              // the neighbouring bin is the next, and its offset the larger
     };
     ShapeAt shape_at(double t_s) const;      // the learned shape t_s after power-up, near its neighbouring bins
     double resid_var(const Block& b) const;  // of the block's bin, by its middle
