@@ -228,6 +228,7 @@ TEST_CASE("learned settling grid", "[.][learned-settling]") {
     using namespace learned_settling;
     const Settling families[] = {
         {"none", 0, TransientShape::Exponential, 0, 0.5},   {"exp", 3, TransientShape::Exponential, 0, 0.5},
+        {"bump0/.2", 3, TransientShape::Bump, 0, 0.2},      {"step0/.2", 3, TransientShape::Step, 0, 0.2},
         {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}, {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},
         {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8}};
     for (const Settling& f : families)
