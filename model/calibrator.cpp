@@ -220,8 +220,10 @@ void Calibrator::note_own_bias() {
 }
 
 void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held, Vec3* measure) const {
-    bias = bias_ + transient_weight_at(t_ns) * transient_;
-    Vec3 var = filter_var_at(t_ns);
+    const ShapeAt at = shape_now(t_ns);
+    const double g = transient_weight_at(t_ns, at);
+    bias = bias_ + g * transient_;
+    Vec3 var = filter_var_at(t_ns, at, g);
     if (prior_.valid && still_n_ > 0 && prior_right_.minCoeff() < 1.0) {
         // The still mean alone, for where the prior was wrong; with the
         // prior's center as wide as its tail, for where the tail held it.
@@ -268,7 +270,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
         // The held samples saw more of the transient than is left now: their
         // mean is moved by the estimate of the difference, and is as uncertain
         // as that estimate.
-        const double dg = transient_weight(held) - transient_weight_at(t_ns);
+        const double dg = transient_weight(held) - g;
         const double sw = white_noise_rad_s();
         const double floor2 = opt_.sigma_floor_rad_s() * opt_.sigma_floor_rad_s();
         if (z.allFinite() && z.cwiseAbs().maxCoeff() <= opt_.max_abs_bias_rad_s)
@@ -279,7 +281,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
             }
     }
-    var += neighbour_var_at(t_ns, true);
+    var += neighbour_var(at, g, true);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
@@ -463,14 +465,14 @@ Vec3 Calibrator::sigma_at(int64_t t_ns) const {
     return sigma;
 }
 
-Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
+Vec3 Calibrator::filter_var_at(int64_t t_ns, const ShapeAt& at, double g) const {
     const double dt = have_time_ ? std::max(0.0, double(t_ns - t_update_ns_) * 1e-9) : 0.0;
     // An offset new in the bin t_ns is in adds as it is.
-    Vec3 var = P_ + q2_ * dt + flicker_var() + Vec3::Constant(resid_var_at(t_ns));
+    Vec3 var = P_ + q2_ * dt + flicker_var() + Vec3::Constant(at.resid_var);
     // What is left of the power-on transient, which the served bias carries:
     // before this boot's first measurement, its prior alone.
-    if (const double g = transient_weight_at(t_ns); g > 0) {
-        const Vec3 end_due = neighbour_var_at(t_ns, false);
+    if (g > 0) {
+        const Vec3 end_due = neighbour_var(at, g, false);
         for (int a = 0; a < 3; ++a) {
             const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
             var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba + end_due[a], P_[a]);
@@ -483,11 +485,9 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns) const {
 // holds instead. The samples held are of this bin and the one before: they
 // cannot tell whether an onset due in the next bin has come by now, so its
 // share is added after them; the rest is weighed with them.
-Vec3 Calibrator::neighbour_var_at(int64_t t_ns, bool onset) const {
-    if (!shape_learned_ || !have_time_ || transient_weight_at(t_ns) <= 0) return Vec3::Zero();
-    const ShapeAt at = shape_at(double(t_ns - t_on_ns_) * 1e-9);
+Vec3 Calibrator::neighbour_var(const ShapeAt& at, double g, bool onset) const {
     Vec3 var = Vec3::Zero();
-    if (at.onset != onset) return var;
+    if (!shape_learned_ || !(g > 0) || at.onset != onset) return var;
     for (int a = 0; a < 3; ++a)
         var[a] = at.neighbour_resid_var + at.spread_sq * transient_var(a) + at.miss_sq * transient_[a] * transient_[a];
     return var;
@@ -543,10 +543,10 @@ double exp_mean(double t1, double t2, double tau) {
 }
 }  // namespace
 
-double Calibrator::transient_weight_at(int64_t t_ns) const {
+double Calibrator::transient_weight_at(int64_t t_ns, const ShapeAt& at) const {
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || !have_time_) return 0.0;
+    if (shape_learned_) return at.weight;
     const double t = std::max(0.0, double(t_ns - t_on_ns_) * 1e-9);
-    if (shape_learned_) return shape_at(t).weight;
     return t > 40 * opt_.transient_tau_s ? 0.0 : std::exp(-t / opt_.transient_tau_s);
 }
 
@@ -689,9 +689,9 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     return at;
 }
 
-double Calibrator::resid_var_at(int64_t t_ns) const {
-    if (!shape_learned_ || !have_time_) return 0.0;
-    return shape_at(double(t_ns - t_on_ns_) * 1e-9).resid_var;
+Calibrator::ShapeAt Calibrator::shape_now(int64_t t_ns) const {
+    if (!shape_learned_ || !have_time_) return {};
+    return shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
 }
 
 double Calibrator::resid_var(const Block& b) const {

@@ -277,11 +277,22 @@ private:
     int64_t prior_widen_at_ns_ = -1;  // the t_update_ns_ it was measured at
     // measure: measures the factor into it instead of using prior_widen_.
     void served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held = true, Vec3* measure = nullptr) const;
+    struct ShapeAt {
+        double weight = 0;               // the offset served, in the shape's amplitudes (-)
+        double spread_sq = 0;            // the amplitude's variance the neighbouring bin adds, in its units (-)
+        double miss_sq = 0;              // the amplitude's square the neighbouring bin may add, in its units (-)
+        double resid_var = 0;            // an offset new in the bin ((rad/s)^2)
+        double neighbour_resid_var = 0;  // the neighbouring bin's, beyond the bin's own ((rad/s)^2)
+        bool onset = false;              // the neighbouring bin is the next, and its offset the larger
+    };
+    // Each takes the learned shape at t_ns (shape_now) and the transient's share then (transient_weight_at),
+    // worked out once per sample served.
     // A learned shape's neighbouring bin's offset, where it is an onset due next or not ((rad/s)^2).
-    Vec3 neighbour_var_at(int64_t t_ns, bool onset) const;
-    Vec3 filter_var_at(int64_t t_ns) const;  // the filter's variance, floor, process noise and transient included
+    Vec3 neighbour_var(const ShapeAt& at, double g, bool onset) const;
+    // The filter's variance, floor, process noise and transient included.
+    Vec3 filter_var_at(int64_t t_ns, const ShapeAt& at, double g) const;
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).
-    double transient_weight_at(int64_t t_ns) const;
+    double transient_weight_at(int64_t t_ns, const ShapeAt& at) const;
     // The transient amplitude's prior variance ((rad/s)^2): the amplitude
     // assumed for any device (scaled to the noise in use), learned from the
     // device's own boots as far as they tell.
@@ -307,18 +318,10 @@ private:
     // Under it, per bin: the transient's weight (-), and the variance of the
     // offset the weight does not carry, new in each bin ((rad/s)^2).
     std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};
-    double shape_var_ = 0;                    // the amplitude's prior variance under it ((rad/s)^2)
-    int settling_bin(double t_s) const;       // the bin of t_s after power-up; -1 past the last
-    double resid_var_at(int64_t t_ns) const;  // shape_resid_var_ where t_ns is, as shape_at takes it
-    struct ShapeAt {
-        double weight = 0;               // the offset served, in the shape's amplitudes (-)
-        double spread_sq = 0;            // the amplitude's variance the neighbouring bin adds, in its units (-)
-        double miss_sq = 0;              // the amplitude's square the neighbouring bin may add, in its units (-)
-        double resid_var = 0;            // an offset new in the bin ((rad/s)^2)
-        double neighbour_resid_var = 0;  // the neighbouring bin's, beyond the bin's own ((rad/s)^2)
-        bool onset = false;              // the neighbouring bin is the next, and its offset the larger
-    };
+    double shape_var_ = 0;                   // the amplitude's prior variance under it ((rad/s)^2)
+    int settling_bin(double t_s) const;      // the bin of t_s after power-up; -1 past the last
     ShapeAt shape_at(double t_s) const;      // the learned shape t_s after power-up, near its neighbouring bins
+    ShapeAt shape_now(int64_t t_ns) const;   // the same at t_ns; all zero when none is learned
     double resid_var(const Block& b) const;  // of the block's bin, by its middle
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.
