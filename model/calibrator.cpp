@@ -282,6 +282,7 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
             }
     }
     var += neighbour_var(at, g, true);
+    var.array() += possible_shape_var(t_ns);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
@@ -581,6 +582,7 @@ double Calibrator::shape_weight(double t1, double t2) const {
 void Calibrator::choose_settling_shape() {
     shape_learned_ = false;
     shape_deviate_ = NAN;
+    shape_possible_ = 0;
     const int nb = shape_bins_;
     const double n = shape_n_;
     if (opt_.transient_sigmas <= 0 || opt_.transient_tau_s <= 0 || nb == 0 || !(n > 0)) return;
@@ -614,7 +616,9 @@ void Calibrator::choose_settling_shape() {
         }
     }
     if (std::isfinite(z_max)) shape_deviate_ = z_max;
-    if (!(z_max > opt_.settling_shape_sigmas)) return;
+    const double z_take = opt_.settling_shape_sigmas;
+    const double z_possible = std::min(opt_.settling_shape_possible_sigmas, z_take);
+    if (!(z_max > z_possible)) return;
     BinMatrix C{};
     for (int k = 0; k < nb; ++k) {
         const size_t i = size_t(k);
@@ -651,7 +655,10 @@ void Calibrator::choose_settling_shape() {
         shape_weight_[i] = std::max(0.0, u[i] / u_top);  // an amplitude's sign is the boot's, not the bin's
         shape_resid_var_[i] = std::max(0.0, C[i][i] - shape_var_ * shape_weight_[i] * shape_weight_[i]);
     }
-    shape_learned_ = true;
+    if (z_max > z_take)
+        shape_learned_ = true;
+    else
+        shape_possible_ = (z_max - z_possible) / (z_take - z_possible);
 }
 
 int Calibrator::settling_bin(double t_s) const {
@@ -692,6 +699,16 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
 Calibrator::ShapeAt Calibrator::shape_now(int64_t t_ns) const {
     if (!shape_learned_ || !have_time_) return {};
     return shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
+}
+
+// Where a shape is possible but not learned, the offset it would carry at
+// t_ns before any data, at its share: the exponential's estimate is served,
+// and this is what it may miss.
+double Calibrator::possible_shape_var(int64_t t_ns) const {
+    if (shape_learned_ || !(shape_possible_ > 0) || !have_time_) return 0.0;
+    const ShapeAt at = shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
+    const double w2 = at.weight * at.weight + at.spread_sq;
+    return shape_possible_ * (shape_var_ * w2 + at.resid_var + at.neighbour_resid_var);
 }
 
 double Calibrator::resid_var(const Block& b) const {

@@ -84,6 +84,11 @@ struct CalibratorOptions {
     // shape instead.
     bool learn_settling_shape = true;
     double settling_shape_sigmas = 2.5;  // (-)
+    // Below that, a shape the boots may show is not taken, but not ruled out
+    // either: from this deviate up to settling_shape_sigmas the sigma takes
+    // its offset at the share of the way between the two. The bias served
+    // keeps the exponential, so a clean device's estimate does not move.
+    double settling_shape_possible_sigmas = 1.5;  // (-)
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
     // such gate used to throw the estimate onto that block. The estimate
@@ -235,6 +240,9 @@ public:
     // settling_shape_sigmas); NaN until this boot's first still block, or
     // with no profiles to weigh.
     double settling_shape_deviate() const { return shape_deviate_; }
+    // The share of the shape's offset the sigma takes where it is not learned
+    // (settling_shape_possible_sigmas); 0 where it is, or where it is ruled out.
+    double settling_shape_possible() const { return shape_possible_; }
     // The detector's decision on the last sample (own_still: on this device's data alone).
     const StillDecision& last_decision() const { return last_decision_; }
     const StationarityDetector& detector() const { return detector_; }
@@ -315,13 +323,16 @@ private:
     double shape_n_ = 0;
     bool shape_learned_ = false;
     double shape_deviate_ = NAN;
-    // Under it, per bin: the transient's weight (-), and the variance of the
+    double shape_possible_ = 0;  // the shape is not learned, but held at this share in the sigma (-)
+    // Under it (or the one possible), per bin: the transient's weight (-), and the variance of the
     // offset the weight does not carry, new in each bin ((rad/s)^2).
     std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};
-    double shape_var_ = 0;                   // the amplitude's prior variance under it ((rad/s)^2)
-    int settling_bin(double t_s) const;      // the bin of t_s after power-up; -1 past the last
-    ShapeAt shape_at(double t_s) const;      // the learned shape t_s after power-up, near its neighbouring bins
-    ShapeAt shape_now(int64_t t_ns) const;   // the same at t_ns; all zero when none is learned
+    double shape_var_ = 0;                  // the amplitude's prior variance under it ((rad/s)^2)
+    int settling_bin(double t_s) const;     // the bin of t_s after power-up; -1 past the last
+    ShapeAt shape_at(double t_s) const;     // the learned shape t_s after power-up, near its neighbouring bins
+    ShapeAt shape_now(int64_t t_ns) const;  // the same at t_ns; all zero when none is learned
+    // The variance of the offset of a shape possible but not learned, at t_ns, at its share ((rad/s)^2).
+    double possible_shape_var(int64_t t_ns) const;
     double resid_var(const Block& b) const;  // of the block's bin, by its middle
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.

@@ -134,11 +134,10 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
     // learning neither the settling shape nor how often the early data carry
     // an offset (learn_settling_shape off, early_offset_assumed_boots 0), on
     // the same devices.
-    const Settling families[] = {{"none", 0, TransientShape::Exponential, 0, 0.5},
-                                 {"exp", 3, TransientShape::Exponential, 0, 0.5},
-                                 {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5},
-                                 {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
-                                 {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8}};
+    const Settling families[] = {
+        {"none", 0, TransientShape::Exponential, 0, 0.5},   {"exp", 3, TransientShape::Exponential, 0, 0.5},
+        {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
+        {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},   {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}};
     const bool judged = test::judges_sweep();
     for (const Settling& f : families) {
         const Score fixed = run(f, false), learned = run(f, true);
@@ -179,6 +178,23 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
                 CHECK(learned.within1[kAt10] / learned.n >= 0.60);
                 CHECK(learned.within3[kAt10] / learned.n >= 0.985);
             }
+        } else if (f.shape == TransientShape::Bump && f.onset_s < 0.5) {
+            // A short, early bump: its boots' 0.25 s bins are too noisy to
+            // tell it from the exponential on most boots (the shape is taken
+            // on 37 %), but they often stand beyond it by a deviate of 1.5
+            // to 2.5. There the sigma takes the shape possible at that share
+            // (settling_shape_possible_sigmas): at 0.5 s, its height, 0.533
+            // of the axes were within 3 sigma without it, 0.756 with it.
+            CHECK(learned.within3[kAt05] / learned.n > fixed.within3[kAt05] / fixed.n + 0.3);
+            CHECK(learned.within3[kAt05] / learned.n >= 0.70);
+            // Once it is over, issue 27's targets, nearly.
+            CHECK(learned.within1[kAt1] / learned.n >= 0.60);
+            CHECK(learned.within3[kAt1] / learned.n >= 0.985);
+            for (int k = kAt1 + 1; k < kT; ++k) {
+                INFO("at " << kTimes[k] << " s");
+                CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
+                CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
+            }
         } else if (f.shape == TransientShape::Bump) {
             // A bump whose onset and length wander by a fifth from boot to
             // boot: no one bin holds it at every boot, the run of bins it
@@ -187,7 +203,10 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // At 1 s it is at its height on most boots: served, with a sigma
             // that covers it where the exponential's covered under a third.
             CHECK(learned.within3[kAt1] / learned.n > fixed.within3[kAt1] / fixed.n + 0.5);
-            CHECK(learned.within3[kAt1] / learned.n >= 0.92);
+            // The 8 % of boots that do not take the shape mostly stand
+            // beyond the exponential by some deviate, and their sigma takes
+            // it in part: 0.942 without that, 0.978 with it.
+            CHECK(learned.within3[kAt1] / learned.n >= 0.96);
             CHECK(learned.ratio(kAt1) < 0.85 * fixed.ratio(kAt1));
             // Before it, as it may be coming on: covered.
             CHECK(learned.within3[kAt05] / learned.n >= 0.99);
@@ -211,10 +230,14 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
                 CHECK(learned.within1[k] / learned.n <= (k == kAt05 ? 0.83 : 0.80));
                 CHECK(learned.within3[k] / learned.n >= 0.99);
                 CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
-                // Before the settle point, the learned sigma is the narrower
-                // (an offset in progress is believed less); after it, the same.
+                // Before the settle point, the learned sigma is no wider (an
+                // offset in progress is believed less), but for the boots
+                // whose profiles happen to stand a deviate of 1.5 to 2.5
+                // beyond the exponential (8 to 15 % of them) and take a shape
+                // possible in part: 3 axes of 720 more within 1 sigma.
+                // After it, the same.
                 if (kTimes[k] < CalibratorOptions{}.transient_settle_s) {
-                    CHECK(learned.within1[k] <= fixed.within1[k]);
+                    CHECK(learned.within1[k] <= fixed.within1[k] + 0.01 * fixed.n);
                     continue;
                 }
                 CHECK(std::abs(learned.within1[k] - fixed.within1[k]) / fixed.n < 0.01);

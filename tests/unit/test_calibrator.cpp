@@ -323,16 +323,75 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
         if (p == &stepped) CHECK(cal.settling_shape_deviate() > o.settling_shape_sigmas);
         if (p == &quiet) CHECK(cal.settling_shape_deviate() < o.settling_shape_sigmas);
     }
-    // Off, or beyond any evidence (--settling-shape-sigmas 1000), the shape is not learned.
+    // Off, or beyond any evidence (--settling-shape-sigmas and
+    // --settling-shape-possible-sigmas 1000), the shape is not learned, nor
+    // taken in part.
     o.settling_shape_sigmas = 1000;
+    o.settling_shape_possible_sigmas = 1000;
     score(stepped, rms_stepped, within_stepped, learned_stepped);
     CHECK_FALSE(learned_stepped);
     CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
     o.settling_shape_sigmas = CalibratorOptions{}.settling_shape_sigmas;
+    o.settling_shape_possible_sigmas = CalibratorOptions{}.settling_shape_possible_sigmas;
     o.learn_settling_shape = false;
     score(stepped, rms_stepped, within_stepped, learned_stepped);
     CHECK_FALSE(learned_stepped);
     CHECK(within_stepped == Approx(within_fresh).margin(1e-9));
+    o.learn_settling_shape = true;
+    // Possible but not taken (the deviate halfway between
+    // --settling-shape-possible-sigmas and --settling-shape-sigmas): the bias
+    // served is the exponential's to the bit, the sigma takes half the
+    // shape's offset, and more of the step is covered.
+    double z_stepped = NAN;
+    {
+        Rng rng(2);
+        Calibrator cal(o, 100.0, stepped);
+        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0, 1.0);
+        z_stepped = cal.settling_shape_deviate();
+    }
+    REQUIRE(std::isfinite(z_stepped));
+    CalibratorOptions ruled_out = o;
+    ruled_out.settling_shape_sigmas = z_stepped + 1;
+    ruled_out.settling_shape_possible_sigmas = 1000;
+    CalibratorOptions possible = ruled_out;
+    possible.settling_shape_possible_sigmas = z_stepped - 1;
+    double wider_at_1s = 0, within3_ruled_out = 0, within3_possible = 0;
+    for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+        Rng rng_a(seed), rng_b(seed);
+        Calibrator a(ruled_out, 100.0, stepped), b(possible, 100.0, stepped);
+        const Vec3 held = step * Vec3(seed % 2 ? 1 : -1, seed % 3 ? 1 : -1, 1);
+        for (double t = 0.25; t <= 3.0 + 1e-9; t += 0.25) {
+            feed_held(a, rng_a, noise, held, 0.5, 1.5, t - 0.25, t);
+            feed_held(b, rng_b, noise, held, 0.5, 1.5, t - 0.25, t);
+            INFO("seed " << seed << ", " << t << " s");
+            CHECK_FALSE(b.settling_shape_learned());
+            CHECK(a.estimate().bias_rad_s == b.estimate().bias_rad_s);
+            for (int ax = 0; ax < 3; ++ax) CHECK(b.estimate().sigma_rad_s[ax] >= a.estimate().sigma_rad_s[ax]);
+            if (b.estimate().updates > 0) {
+                CHECK(a.settling_shape_possible() == 0);
+                CHECK(b.settling_shape_possible() == Approx(0.5));
+            }
+            if (std::abs(t - 1.0) > 1e-9) continue;
+            for (int ax = 0; ax < 3; ++ax) {
+                wider_at_1s += b.estimate().sigma_rad_s[ax] / a.estimate().sigma_rad_s[ax] / (3 * kSeeds);
+                const double err = a.estimate().bias_rad_s[ax] - held[ax];
+                within3_ruled_out += std::abs(err) <= 3 * a.estimate().sigma_rad_s[ax] ? 1.0 / (3 * kSeeds) : 0;
+                within3_possible += std::abs(err) <= 3 * b.estimate().sigma_rad_s[ax] ? 1.0 / (3 * kSeeds) : 0;
+            }
+        }
+    }
+    INFO("at 1 s, sigma " << wider_at_1s << "x; within 3 sigma " << within3_ruled_out << " ruled out, "
+                          << within3_possible << " possible");
+    CHECK(wider_at_1s > 1.5);
+    CHECK(within3_possible > within3_ruled_out + 0.2);
+    // After the settle point, nothing is left of it.
+    {
+        Rng rng_a(3), rng_b(3);
+        Calibrator a(ruled_out, 100.0, stepped), b(possible, 100.0, stepped);
+        feed_held(a, rng_a, noise, Vec3::Zero(), 0, 0, 0, 4.0);
+        feed_held(b, rng_b, noise, Vec3::Zero(), 0, 0, 0, 4.0);
+        CHECK(b.estimate().sigma_rad_s == a.estimate().sigma_rad_s);
+    }
 }
 
 TEST_CASE("an offset whose timing wanders from boot to boot teaches its shape though no one bin stands out",
