@@ -182,6 +182,10 @@ void add_model_options(Declare& d) {
              "how far a device's boots' settling must stand beyond the exponential, a normal deviate, before the "
              "transient takes its shape (1000: never)",
              0.0, 1000.0);
+    d.ranged("--settling-shape-possible-sigmas", Live, cal(&CalibratorOptions::settling_shape_possible_sigmas),
+             "from this deviate up to --settling-shape-sigmas, the sigma takes that shape's offset in part, the bias "
+             "served keeping the exponential (1000: never)",
+             0.0, 1000.0);
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);

@@ -729,6 +729,7 @@ DaemonStatus Daemon::status(const std::string& only) const {
             st.shape = d.cal->settling_shape_learned() ? "learned" : "exponential";
             st.profiles = d.cal->settling_profiles();
             st.shape_sigmas = d.cal->settling_shape_deviate();
+            st.shape_possible = d.cal->settling_shape_possible();
         }
         ds.last_calibration_age_s = d.last_calibration_age_s(monotonic_ns(), unix_now_s());
         ds.rate_measured_hz = d.stats.rate_measured_hz();

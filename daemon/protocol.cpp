@@ -248,7 +248,8 @@ json device_status_json(const DeviceStatus& d) {
                                {"boots", st.boots},
                                {"shape", st.shape},
                                {"profiles", st.profiles},
-                               {"shape_sigmas", std::isfinite(st.shape_sigmas) ? json(st.shape_sigmas) : json(nullptr)}}
+                               {"shape_sigmas", std::isfinite(st.shape_sigmas) ? json(st.shape_sigmas) : json(nullptr)},
+                               {"shape_possible", st.shape_possible}}
                         : json(nullptr);
     if (d.has_temp) j["temp_c"] = d.temp_c;
     if (!d.members.empty()) {

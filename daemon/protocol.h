@@ -143,6 +143,7 @@ struct DeviceStatus {
         std::string_view shape = "exponential";     // the transient's shape: exponential or learned
         int profiles = 0;                           // earlier boots' settling profiles it was weighed on
         double shape_sigmas = NAN;                  // how far they stood beyond the exponential (-); NaN: not weighed
+        double shape_possible = 0;                  // share of a shape not learned the sigma takes (-)
     } settling;
 };
 struct DaemonStatus {

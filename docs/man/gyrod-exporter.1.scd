@@ -44,9 +44,10 @@ device is in), *gyrod_rate_measured_hz*, *gyrod_noise_density_rad_s_sqrt_hz*,
 *gyrod_last_calibration_age_seconds* (absent before any calibration),
 *gyrod_temperature_celsius* (devices with a sensor), *gyrod_source_connected*,
 *gyrod_early_offset_probability*, *gyrod_offset_in_progress_probability*,
-*gyrod_settling_shape_learned* and *gyrod_settling_shape_sigmas* (what the
-device's boots taught of its settling: STATUS's *settling*, in
-docs/protocol.md; the last absent until weighed), and the counters *gyrod_samples_total*, *gyrod_gaps_total*,
+*gyrod_settling_shape_learned*, *gyrod_settling_shape_sigmas* and
+*gyrod_settling_shape_possible* (what the device's boots taught of its
+settling: STATUS's *settling*, in docs/protocol.md; the sigmas absent until
+weighed), and the counters *gyrod_samples_total*, *gyrod_gaps_total*,
 *gyrod_nonfinite_samples_total*, *gyrod_absurd_samples_total*,
 *gyrod_read_errors_total*, *gyrod_time_errors_total*,
 *gyrod_reconnects_total*, *gyrod_overruns_total*, *gyrod_stalls_total*.

@@ -136,6 +136,14 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	they show instead (default 2.5; 1000: never). STATUS says which
 	(*settling.shape*), and how far they stood (*settling.shape_sigmas*).
 
+*--settling-shape-possible-sigmas* _Z_
+	Below *--settling-shape-sigmas*, a shape the profiles may show is not
+	taken, but not ruled out: from this deviate up to that one, the sigma
+	takes the shape's offset at the share of the way between the two, while
+	the bias served keeps the exponential (default 1.5; 1000: never). A short
+	early bump whose quarter-second bins are too noisy to tell it on most
+	devices is then covered in part (*settling.shape_possible*).
+
 *--noise-density* _N_
 	The gyro's white noise density, rad/s/sqrt(Hz); 0 takes it from the source,
 	the device's history, or learns it (default 0).

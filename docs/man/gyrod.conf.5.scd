@@ -50,12 +50,13 @@ the files again.
 	The first estimate's still time, when refining stops, and the sanity limit
 	on a bias.
 
-*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_, *offset-in-progress-probability* = _P_, *settling-shape-sigmas* = _Z_
+*transient-sigmas* = _SIGMAS_, *transient-tau* = _S_, *transient-settle* = _S_, *early-offset-probability* = _P_, *offset-in-progress-probability* = _P_, *settling-shape-sigmas* = _Z_, *settling-shape-possible-sigmas* = _Z_
 	The power-on transient the calibrator models (0 sigmas: none), when
 	settling of any shape is over, how likely the early data hold more, and
 	how likely that is still on before the settle point, until the device's
 	boots tell, and how far the boots' settling must stand from the
-	exponential before the transient takes the shape they show.
+	exponential before the transient takes the shape they show, and from how far
+	the sigma takes that shape in part.
 
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
@@ -96,7 +97,8 @@ and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
 max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
 early-offset-probability, offset-in-progress-probability,
-settling-shape-sigmas, repeatability and history-boots; and at once
+settling-shape-sigmas, settling-shape-possible-sigmas, repeatability and
+history-boots; and at once
 no-data-timeout, state-write-interval, verbose and debug.
 
 These keys take effect at the next start, and a reload that changes one says so

@@ -91,11 +91,15 @@ class DeviceMetrics(unittest.TestCase):
                     "offset_in_progress_probability": 0.3, "boots": 2, "shape": "learned", "profiles": 2}
         weighed = {"device": "weighed", "settling": {**settling, "shape_sigmas": 9.1}}
         first = {"device": "first", "settling": {**settling, "shape": "exponential", "shape_sigmas": None}}
-        families = {f.name: f for f in module.device_metrics([weighed, first])}
+        possible = {"device": "possible", "settling": {**settling, "shape": "exponential", "shape_sigmas": 2.0,
+                                                       "shape_possible": 0.5}}
+        families = {f.name: f for f in module.device_metrics([weighed, first, possible])}
         samples = {s.labels["device"]: s.value for s in families["gyrod_settling_shape_sigmas"].samples}
-        self.assertEqual(samples, {"weighed": 9.1})
+        self.assertEqual(samples, {"weighed": 9.1, "possible": 2.0})
+        shares = {s.labels["device"]: s.value for s in families["gyrod_settling_shape_possible"].samples}
+        self.assertEqual(shares, {"weighed": 0.0, "first": 0.0, "possible": 0.5})
         learned = {s.labels["device"]: s.value for s in families["gyrod_settling_shape_learned"].samples}
-        self.assertEqual(learned, {"weighed": 1.0, "first": 0.0})
+        self.assertEqual(learned, {"weighed": 1.0, "first": 0.0, "possible": 0.0})
 
 
 @unittest.skipUnless(EXPORTER and os.environ.get("GYROD_BIN"), "GYROD_EXPORTER and GYROD_BIN are not set")
