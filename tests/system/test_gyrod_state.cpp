@@ -1,5 +1,6 @@
 // System tier, state: the bias restored at restart, a garbage state file set
 // aside, an unwritable state directory survived; the real gyrod binary.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
@@ -311,6 +312,7 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
         held, "noise=1e-4,transient=1e-3,transient_shape=step,transient_onset=0.3,transient_duration=0.8", 3);
     test::TempDir clean;
     const auto settles = settling_after(clean, "noise=1e-4", 3);
+    double first_boot_possible = 0;  // either device's first boot: nothing to weigh
     for (const auto* seen : {&steps, &settles}) {
         INFO("boots " << (*seen)[0].dump() << " " << (*seen)[1].dump() << " " << (*seen)[2].dump());
         const nlohmann::json& first = (*seen)[0];
@@ -325,6 +327,7 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
         CHECK(first["shape"] == "exponential");
         CHECK(first["profiles"] == 0);
         CHECK(first["shape_sigmas"].is_null());  // nothing to weigh
+        first_boot_possible += first["shape_possible"].get<double>();
         CHECK((*seen)[2]["profiles"] == 2);
     }
     // The held step is a shape of its own, which its boots' profiles (kept
@@ -336,6 +339,13 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
     REQUIRE(settles[2]["shape_sigmas"].is_number());
     CHECK(steps[2]["shape_sigmas"].get<double>() > defaults.settling_shape_sigmas);
     CHECK(settles[2]["shape_sigmas"].get<double>() < defaults.settling_shape_sigmas);
+    // A learned shape is not also possible; below the threshold, the share
+    // is how far the deviate is between the two (0 below the lower one).
+    CHECK(steps[2]["shape_possible"] == 0);
+    const double z = settles[2]["shape_sigmas"].get<double>(), lo = defaults.settling_shape_possible_sigmas;
+    CHECK(settles[2]["shape_possible"].get<double>() ==
+          Approx(std::clamp((z - lo) / (defaults.settling_shape_sigmas - lo), 0.0, 1.0)));
+    CHECK(first_boot_possible == 0);
     for (const auto& entry : std::filesystem::directory_iterator(held / "state")) {
         if (entry.path().extension() != ".state") continue;
         const auto st = nlohmann::json::parse(test::read_file(entry.path()));
