@@ -281,7 +281,20 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
             }
     }
-    var += neighbour_var(at, g, true);
+    // An onset due next has come on some boots and not yet on others: two
+    // offsets, not one normal, so the sigma served also puts 1 % beyond 2.58
+    // of it as that mixture does.
+    if (const Vec3 due = neighbour_var(at, g, true); due.maxCoeff() > 0) {
+        for (int a = 0; a < 3; ++a) {
+            const double moments = var[a] + due[a], P = transient_var(a), A = transient_[a];
+            const double ws[2] = {1 - at.share, at.share};
+            const double ms[2] = {(at.weight_here - at.weight) * A, (at.weight_next - at.weight) * A};
+            const double vs[2] = {var[a], var[a] + std::max(0.0, at.weight_next * at.weight_next - g * g) * P +
+                                              (at.share > 0 ? at.neighbour_resid_var / at.share : 0.0)};
+            const double q = mixture_sigma_99(ws, ms, vs, 2, 0.0, moments);
+            var[a] = std::max(moments, q * q);
+        }
+    }
     var.array() += possible_shape_var(t_ns);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
@@ -693,6 +706,9 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     at.resid_var = rk;
     at.neighbour_resid_var = f * std::max(0.0, rj - rk);
     at.onset = j > k && wj > wk;
+    at.share = f;
+    at.weight_here = wk;
+    at.weight_next = wj;
     return at;
 }
 
@@ -927,6 +943,13 @@ bool Calibrator::update(const ImuSample& s) {
     // power-up from rest looks back. (A window failing by a little is mostly
     // noise measured low so early, not motion.)
     if (d.strong_motion || detector_.hinted()) look_back_ = false;
+    // The shape the device's boots taught is chosen at the first still
+    // sample, on the noise measured so far, so the sigma served before this
+    // boot's first block takes it too; that block chooses again.
+    if (d.still && !shape_chosen_ && est_.updates == 0) {
+        choose_settling_shape();
+        shape_chosen_ = true;
+    }
     if (d.still && !was_still_ && look_back_ && !detector_.hinted()) {
         // Power-up from rest: the windows that turned still covered these samples too.
         const size_t cap = recent_g_.size();

@@ -231,13 +231,14 @@ public:
     int early_offset_boots() const;
     double transient_settle_s() const { return opt_.transient_settle_s; }
     // The transient takes the settling shape this device's boots taught
-    // (from this boot's first still block on), not the exponential.
+    // (from this boot's first still sample on; its first block weighs the
+    // profiles again), not the exponential.
     bool settling_shape_learned() const { return shape_learned_; }
     // How many earlier boots' settling profiles the shape was weighed on.
     int settling_profiles() const { return int(std::lround(shape_n_ / 3)); }
     // How far they stood beyond the exponential, as the largest normal
     // deviate over the runs of bins (the shape is taken above
-    // settling_shape_sigmas); NaN until this boot's first still block, or
+    // settling_shape_sigmas); NaN until this boot's first still sample, or
     // with no profiles to weigh.
     double settling_shape_deviate() const { return shape_deviate_; }
     // The share of the shape's offset the sigma takes where it is not learned
@@ -292,6 +293,8 @@ private:
         double resid_var = 0;            // an offset new in the bin ((rad/s)^2)
         double neighbour_resid_var = 0;  // the neighbouring bin's, beyond the bin's own ((rad/s)^2)
         bool onset = false;              // the neighbouring bin is the next, and its offset the larger
+        double share = 0;                // that the neighbouring bin's offset holds (-)
+        double weight_here = 0, weight_next = 0;  // the bin's and the neighbour's weights (-)
     };
     // Each takes the learned shape at t_ns (shape_now) and the transient's share then (transient_weight_at),
     // worked out once per sample served.
@@ -324,6 +327,7 @@ private:
     bool shape_learned_ = false;
     double shape_deviate_ = NAN;
     double shape_possible_ = 0;  // the shape is not learned, but held at this share in the sigma (-)
+    bool shape_chosen_ = false;  // at the first still sample, before the first block chooses again
     // Under it (or the one possible), per bin: the transient's weight (-), and the variance of the
     // offset the weight does not carry, new in each bin ((rad/s)^2).
     std::array<double, kMaxSettlingBins> shape_weight_{}, shape_resid_var_{};
@@ -337,7 +341,8 @@ private:
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.
     double still_resid_n2_ = 0, early_resid_n2_ = 0, last_early_resid_ = 0;
-    void choose_settling_shape();  // at the first block: the learned shape or the exponential
+    void
+    choose_settling_shape();  // at the first still sample and the first block: the learned shape or the exponential
     // Mean of the learned shape's weight over [t1_s, t2_s) after power-up (-).
     double shape_weight(double t1_s, double t2_s) const;
     // This boot's early still data per bin, for its profile.

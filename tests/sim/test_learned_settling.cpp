@@ -30,9 +30,9 @@ constexpr int kDevices = 40;
 constexpr int kBoots = 12;
 constexpr int kFirstScored = 6;  // boots from this index on are scored: the history has taught what it can
 constexpr double kBootS = 10.0;  // still time of each boot, whose end is stored (s)
-constexpr double kTimes[] = {0.5, 1, 2, 3, 10};
-constexpr int kT = 5;
-constexpr int kAt05 = 0, kAt1 = 1, kAt3 = 3, kAt10 = 4;  // indices of kTimes
+constexpr double kTimes[] = {0.4, 0.5, 1, 2, 3, 10};
+constexpr int kT = 6;
+constexpr int kAt04 = 0, kAt05 = 1, kAt1 = 2, kAt3 = 4, kAt10 = 5;  // indices of kTimes
 
 struct Settling {
     const char* name;
@@ -160,12 +160,18 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // At 0.5 s the step is coming on: on some boots it has, on others
             // not yet. Near the next bin the sigma takes the chance that its
             // offset holds (Calibrator::shape_at), which the samples held of
-            // this bin cannot tell: the step.5/.8's boots were 0.644 within 3
-            // sigma when it took the one bin's offset, 0.946 when the held
-            // samples narrowed that chance too; the step.25/.5's 0.996.
+            // this bin cannot tell, and serves the two offsets as their
+            // mixture's 1 % beyond 2.58 sigmas: the step.5/.8's boots were
+            // 0.644 within 3 sigma when it took the one bin's offset, 0.946
+            // when the held samples narrowed that chance too, 0.969 with the
+            // mixture's moments alone; the step.25/.5's 0.996.
             CHECK(learned.within3[kAt05] / learned.n > fixed.within3[kAt05] / fixed.n + 0.3);
-            CHECK(learned.within3[kAt05] / learned.n >= 0.955);
-            CHECK(learned.within1[kAt05] / learned.n >= 0.50);
+            CHECK(learned.within3[kAt05] / learned.n >= 0.99);
+            CHECK(learned.within1[kAt05] / learned.n >= 0.60);
+            // Before this boot's first block the shape is taken too, from
+            // the first still sample: at 0.4 s the step.25/.5's boots were
+            // 0.471 within 3 sigma while the first block chose it.
+            CHECK(learned.within3[kAt04] / learned.n >= 0.97);
             // The longest held step: 3 s after power-up its error falls by a
             // tenth and more, and at 10 s the sigma covers more of it.
             if (f.onset_s == 0.5) {
@@ -187,6 +193,9 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // of the axes were within 3 sigma without it, 0.756 with it.
             CHECK(learned.within3[kAt05] / learned.n > fixed.within3[kAt05] / fixed.n + 0.3);
             CHECK(learned.within3[kAt05] / learned.n >= 0.70);
+            // As it rises, before this boot's first block: 0.651 while the
+            // first block chose the shape, 0.839 with the first still sample.
+            CHECK(learned.within3[kAt04] / learned.n >= 0.80);
             // Once it is over, issue 27's targets, nearly.
             CHECK(learned.within1[kAt1] / learned.n >= 0.60);
             CHECK(learned.within3[kAt1] / learned.n >= 0.985);
@@ -209,6 +218,7 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             CHECK(learned.within3[kAt1] / learned.n >= 0.96);
             CHECK(learned.ratio(kAt1) < 0.85 * fixed.ratio(kAt1));
             // Before it, as it may be coming on: covered.
+            CHECK(learned.within3[kAt04] / learned.n >= 0.99);
             CHECK(learned.within3[kAt05] / learned.n >= 0.99);
             // After it: no worse than the exponential.
             for (int k = kAt1 + 1; k < kT; ++k) {
@@ -227,7 +237,7 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
                 // At 0.5 s a little wide (0.80 and 0.81; of 720 axes, a
                 // standard error of 0.015): an offset in progress is still
                 // believed of 1 boot in 100.
-                CHECK(learned.within1[k] / learned.n <= (k == kAt05 ? 0.83 : 0.80));
+                CHECK(learned.within1[k] / learned.n <= (k <= kAt05 ? 0.83 : 0.80));
                 CHECK(learned.within3[k] / learned.n >= 0.99);
                 CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
                 // Before the settle point, the learned sigma is no wider (an

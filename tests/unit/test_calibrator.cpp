@@ -316,8 +316,15 @@ TEST_CASE("boots that show a held step teach its shape, and the step in progress
     for (const BiasPrior* p : {&fresh, &stepped, &quiet}) {
         Rng rng(2);
         Calibrator cal(o, 100.0, *p);
-        CHECK(std::isnan(cal.settling_shape_deviate()));  // not before the first still block
-        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0, 1.0);
+        CHECK(std::isnan(cal.settling_shape_deviate()));  // not before the first still sample
+        // Taken at the first still sample, before this boot's first block,
+        // so the sigma served until that block takes it too.
+        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0, 0.45);
+        REQUIRE(cal.estimate().still);
+        REQUIRE(cal.estimate().updates == 0);
+        CHECK(cal.settling_shape_learned() == (p == &stepped));
+        if (p != &fresh) CHECK(std::isfinite(cal.settling_shape_deviate()));
+        feed_held(cal, rng, noise, Vec3::Zero(), 0, 0, 0.45, 1.0);
         REQUIRE(cal.estimate().updates > 0);
         if (p == &fresh) CHECK(std::isnan(cal.settling_shape_deviate()));  // no profiles to weigh
         if (p == &stepped) CHECK(cal.settling_shape_deviate() > o.settling_shape_sigmas);
