@@ -281,20 +281,8 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
                 var[a] = std::max(var[a] * (1 - K), std::min(var[a], floor2));
             }
     }
-    // An onset due next has come on some boots and not yet on others: two
-    // offsets, not one normal, so the sigma served also puts 1 % beyond 2.58
-    // of it as that mixture does.
-    if (const Vec3 due = neighbour_var(at, g, true); due.maxCoeff() > 0) {
-        for (int a = 0; a < 3; ++a) {
-            const double moments = var[a] + due[a], P = transient_var(a), A = transient_[a];
-            const double ws[2] = {1 - at.share, at.share};
-            const double ms[2] = {(at.weight_here - at.weight) * A, (at.weight_next - at.weight) * A};
-            const double vs[2] = {var[a], var[a] + std::max(0.0, at.weight_next * at.weight_next - g * g) * P +
-                                              (at.share > 0 ? at.neighbour_resid_var / at.share : 0.0)};
-            const double q = mixture_sigma_99(ws, ms, vs, 2, 0.0, moments);
-            var[a] = std::max(moments, q * q);
-        }
-    }
+    const Vec3 onset_due = neighbour_var(at, g, true);
+    for (int a = 0; a < 3; ++a) var[a] = neighbour_mixture_var(at, g, a, var[a], onset_due[a]);
     var.array() += possible_shape_var(t_ns);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
@@ -489,7 +477,8 @@ Vec3 Calibrator::filter_var_at(int64_t t_ns, const ShapeAt& at, double g) const 
         const Vec3 end_due = neighbour_var(at, g, false);
         for (int a = 0; a < 3; ++a) {
             const double Pba = est_.updates == 0 ? 0.0 : P_cross_[a];
-            var[a] = std::max(var[a] + g * g * transient_var(a) + 2.0 * g * Pba + end_due[a], P_[a]);
+            const double own = var[a] + g * g * transient_var(a) + 2.0 * g * Pba;
+            var[a] = std::max(neighbour_mixture_var(at, g, a, own, end_due[a]), P_[a]);
         }
     }
     return var;
@@ -505,6 +494,22 @@ Vec3 Calibrator::neighbour_var(const ShapeAt& at, double g, bool onset) const {
     for (int a = 0; a < 3; ++a)
         var[a] = at.neighbour_resid_var + at.spread_sq * transient_var(a) + at.miss_sq * transient_[a] * transient_[a];
     return var;
+}
+
+// A neighbouring bin's offset holds on some boots and this bin's on the
+// others: two offsets, not one normal, served with the sigma that puts 1 %
+// beyond 2.58 of it as their mixture does (mixture_sigma_99), and never
+// narrower than their moments ((rad/s)^2).
+double Calibrator::neighbour_mixture_var(const ShapeAt& at, double g, int axis, double var, double added) const {
+    const double moments = var + added;
+    if (!(added > 0) || !(var > 0) || !(at.share > 0)) return moments;
+    const double P = transient_var(axis), A = transient_[axis];
+    const double ws[2] = {1 - at.share, at.share};
+    const double ms[2] = {(at.weight_here - at.weight) * A, (at.weight_neighbour - at.weight) * A};
+    const double vs[2] = {var, var + std::max(0.0, at.weight_neighbour * at.weight_neighbour - g * g) * P +
+                                   at.neighbour_resid_var / at.share};
+    const double q = mixture_sigma_99(ws, ms, vs, 2, 0.0, moments);
+    return std::max(moments, q * q);
 }
 
 double Calibrator::transient_var(int axis) const {
@@ -708,7 +713,7 @@ Calibrator::ShapeAt Calibrator::shape_at(double t_s) const {
     at.onset = j > k && wj > wk;
     at.share = f;
     at.weight_here = wk;
-    at.weight_next = wj;
+    at.weight_neighbour = wj;
     return at;
 }
 

@@ -294,12 +294,14 @@ private:
         double neighbour_resid_var = 0;  // the neighbouring bin's, beyond the bin's own ((rad/s)^2)
         bool onset = false;              // the neighbouring bin is the next, and its offset the larger
         double share = 0;                // that the neighbouring bin's offset holds (-)
-        double weight_here = 0, weight_next = 0;  // the bin's and the neighbour's weights (-)
+        double weight_here = 0, weight_neighbour = 0;  // the bin's and the neighbour's weights (-)
     };
     // Each takes the learned shape at t_ns (shape_now) and the transient's share then (transient_weight_at),
     // worked out once per sample served.
     // A learned shape's neighbouring bin's offset, where it is an onset due next or not ((rad/s)^2).
     Vec3 neighbour_var(const ShapeAt& at, double g, bool onset) const;
+    // var with the neighbour's share added to it, as their mixture's 99 % point ((rad/s)^2).
+    double neighbour_mixture_var(const ShapeAt& at, double g, int axis, double var, double added) const;
     // The filter's variance, floor, process noise and transient included.
     Vec3 filter_var_at(int64_t t_ns, const ShapeAt& at, double g) const;
     // exp(-(t - t_on) / tau): the transient's share left at t_ns (0 when not modelled).

@@ -11,9 +11,11 @@
 // matters) and what is within reach; and devices that settle as modelled
 // show how seldom noise alone teaches a shape, boot by boot.
 #include <Eigen/Dense>
+#include <cassert>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
+#include <span>
 
 #include "model/calibrator.h"
 #include "model/gyro_sim.h"
@@ -42,7 +44,8 @@ struct Settling {
 };
 
 struct Score {
-    double within1[kT] = {}, within3[kT] = {}, served2[kT] = {}, mean2[kT] = {}, prior2[kT] = {};
+    static constexpr int kMaxT = 8;
+    double within1[kMaxT] = {}, within3[kMaxT] = {}, served2[kMaxT] = {}, mean2[kMaxT] = {}, prior2[kMaxT] = {};
     double n = 0;
     double probability_last = 0;  // mean learned probability at the last boot
     double shape_learned = 0;     // share of the scored boots that took a learned settling shape
@@ -66,7 +69,10 @@ SimConfig device(const Settling& f, int d, int boot) {
     return c;
 }
 
-Score run(const Settling& f, bool learn) {
+// Scored at each of times (s after power-up, ascending).
+Score run(const Settling& f, bool learn, std::span<const double> times = kTimes) {
+    assert(times.size() <= size_t(Score::kMaxT));
+    const int n_times = int(times.size());
     Score s;
     const int devices = test::sweep_size(kDevices);
     for (int d = 0; d < devices; ++d) {
@@ -91,7 +97,7 @@ Score run(const Settling& f, bool learn) {
                 sim.next(x, t);
                 cal.update(x);
                 sum += x.gyro_rad_s;
-                if (boot < kFirstScored || k >= kT || i < int(std::lround(kTimes[k] * kRateHz))) continue;
+                if (boot < kFirstScored || k >= n_times || i < int(std::lround(times[size_t(k)] * kRateHz))) continue;
                 const BiasEstimate& e = cal.estimate();
                 for (int a = 0; a < 3; ++a) {
                     const double err = e.bias_rad_s[a] - t.bias_rad_s[a];
@@ -118,11 +124,11 @@ Score run(const Settling& f, bool learn) {
 }  // namespace learned_settling
 
 namespace learned_settling {
-void print(const Settling& f, bool learn, const Score& s) {
+void print(const Settling& f, bool learn, const Score& s, std::span<const double> times = kTimes) {
     std::printf("%-11s %-7s p %.3f shape %.2f", f.name, learn ? "learned" : "fixed", s.probability_last,
                 s.shape_learned);
-    for (int k = 0; k < kT; ++k)
-        std::printf(" | %4.1f s %.2f/%.3f %.2fx", kTimes[k], s.within1[k] / s.n, s.within3[k] / s.n, s.ratio(k));
+    for (size_t k = 0; k < times.size(); ++k)
+        std::printf(" | %4.2f s %.2f/%.3f %.2fx", times[k], s.within1[k] / s.n, s.within3[k] / s.n, s.ratio(int(k)));
     std::printf("\n");
 }
 }  // namespace learned_settling
@@ -255,6 +261,32 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             }
         }
     }
+}
+
+TEST_CASE("a wandering bump's falling side: the bin before may still hold, served as their mixture",
+          "[sim][transient]") {
+    using namespace learned_settling;
+    // The bump from 0.5 s for 0.8 s, both spread by a fifth per boot, is
+    // over on most boots by 1.3 s and still high on some. Near a bin's
+    // start the sigma takes the chance that the bin before's larger offset
+    // still holds, as the two offsets' mixture's 1 % beyond 2.58 sigmas:
+    // 0.961 and 0.954 within 3 sigma at 1.05 and 1.3 s with their moments
+    // alone.
+    const Settling f{"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8};
+    constexpr double kFalling[] = {1.05, 1.3};
+    const Score fixed = run(f, false, kFalling), learned = run(f, true, kFalling);
+    print(f, false, fixed, kFalling);
+    print(f, true, learned, kFalling);
+    if (!test::judges_sweep()) return;
+    CHECK(learned.within3[0] / learned.n >= 0.97);
+    CHECK(learned.within3[1] / learned.n >= 0.96);
+    for (int k = 0; k < 2; ++k) {
+        INFO("at " << kFalling[k] << " s");
+        CHECK(learned.within3[k] / learned.n > fixed.within3[k] / fixed.n + 0.05);
+        CHECK(learned.ratio(k) < fixed.ratio(k));
+    }
+    CHECK(learned.within1[1] / learned.n >= 0.60);
+    CHECK(learned.within1[1] / learned.n <= 0.80);
 }
 
 TEST_CASE("learned settling grid", "[.][learned-settling]") {
