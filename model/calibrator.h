@@ -343,8 +343,8 @@ private:
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.
     double still_resid_n2_ = 0, early_resid_n2_ = 0, last_early_resid_ = 0;
-    void
-    choose_settling_shape();  // at the first still sample and the first block: the learned shape or the exponential
+    // At the first still sample and again at the first block: the learned shape or the exponential.
+    void choose_settling_shape();
     // Mean of the learned shape's weight over [t1_s, t2_s) after power-up (-).
     double shape_weight(double t1_s, double t2_s) const;
     // This boot's early still data per bin, for its profile.
