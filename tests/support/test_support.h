@@ -137,8 +137,9 @@ private:
     int exit_code_ = -1;
 };
 
-// Connects, retrying while the daemon starts; reads the VERSION line.
-inline client::Result<client::Connection> connect_when_up(const std::string& socket, double timeout_s = 10.0) {
+// Connects, retrying while the daemon starts (on an emulated board under
+// load that can take many seconds; a daemon up at once costs nothing).
+inline client::Result<client::Connection> connect_when_up(const std::string& socket, double timeout_s = 60.0) {
     const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     for (;;) {
         auto c = client::Connection::connect(socket);

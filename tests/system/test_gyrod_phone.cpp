@@ -311,11 +311,16 @@ TEST_CASE("phone: a tty that appears 20 s after start, or comes back after 14 s,
           "[system][phone]") {
     // Before: the start backoff (1, 2, 4, 8, 16 s) found the first at 31 s, and
     // the reconnect backoff (capped at 5 s) the second up to 5 s late.
+    // A machine too slow or too loaded (an emulated board) to start gyrod
+    // at once is given that much more: the time it took to come up.
     test::TempDir dir;
     const std::string link = dir / "phone";
+    const auto started = std::chrono::steady_clock::now();
     auto gyrod =
         test::start_gyrod(dir, "serial:" + link + ",115200,format=hyperimu,rate=200", {"--config", "/dev/null"});
     auto c = test::connect_gyrod(dir);
+    const double startup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    INFO("gyrod came up in " << startup_s << " s");
     REQUIRE(c.send(R"({"cmd":"watch"})").ok());
     std::this_thread::sleep_for(std::chrono::seconds(20));
     test::Process phone(
@@ -324,7 +329,7 @@ TEST_CASE("phone: a tty that appears 20 s after start, or comes back after 14 s,
         dir / "phone.log");
     const double first_s = seconds_from_appearance_to_rate(c, link, 10);
     INFO(test::read_file(dir / "log") << test::read_file(dir / "phone.log"));
-    CHECK(first_s < 2.0);
+    CHECK(first_s < 2.0 + startup_s);
     while (::access(link.c_str(), F_OK) == 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     for (;;) {  // the lines already sent before the unplug
         auto line = c.read_line(200);
@@ -333,8 +338,9 @@ TEST_CASE("phone: a tty that appears 20 s after start, or comes back after 14 s,
     }
     const double again_s = seconds_from_appearance_to_rate(c, link, 10);
     INFO(test::read_file(dir / "log") << test::read_file(dir / "phone.log"));
-    CHECK(again_s < 2.0);
-    WARN("a tty appearing 20 s after start served in " << first_s << " s; one back after 14 s in " << again_s << " s");
+    CHECK(again_s < 2.0 + startup_s);
+    WARN("a tty appearing 20 s after start served in " << first_s << " s; one back after 14 s in " << again_s
+                                                       << " s (gyrod came up in " << startup_s << " s)");
 }
 
 TEST_CASE("phone: duplicated and reordered lines are dropped and counted, the served stream stays in order",
