@@ -145,6 +145,14 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
         {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
         {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},   {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}};
     const bool judged = test::judges_sweep();
+    // After a bump, no worse than the exponential.
+    const auto no_worse_after_1s = [](const Score& fixed, const Score& learned) {
+        for (int k = kAt1 + 1; k < kT; ++k) {
+            INFO("at " << kTimes[k] << " s");
+            CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
+            CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
+        }
+    };
     for (const Settling& f : families) {
         const Score fixed = run(f, false), learned = run(f, true);
         print(f, false, fixed);
@@ -205,11 +213,7 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // Once it is over, issue 27's targets, nearly.
             CHECK(learned.within1[kAt1] / learned.n >= 0.60);
             CHECK(learned.within3[kAt1] / learned.n >= 0.985);
-            for (int k = kAt1 + 1; k < kT; ++k) {
-                INFO("at " << kTimes[k] << " s");
-                CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
-                CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
-            }
+            no_worse_after_1s(fixed, learned);
         } else if (f.shape == TransientShape::Bump) {
             // A bump whose onset and length wander by a fifth from boot to
             // boot: no one bin holds it at every boot, the run of bins it
@@ -227,11 +231,7 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             CHECK(learned.within3[kAt04] / learned.n >= 0.99);
             CHECK(learned.within3[kAt05] / learned.n >= 0.99);
             // After it: no worse than the exponential.
-            for (int k = kAt1 + 1; k < kT; ++k) {
-                INFO("at " << kTimes[k] << " s");
-                CHECK(learned.within3[k] / learned.n >= fixed.within3[k] / fixed.n - 0.002);
-                CHECK(learned.ratio(k) < 1.02 * fixed.ratio(k));
-            }
+            no_worse_after_1s(fixed, learned);
         } else {
             // A device that never shows one learns that, and loses nothing by it.
             CHECK(learned.probability_last < 0.5 * assumed);
