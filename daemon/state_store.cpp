@@ -508,6 +508,9 @@ void StateWriter::flush() {
     std::unique_lock<std::mutex> lock(mu_);
     for (auto& [id, st] : failed_) pending_.emplace(id, std::move(st));  // one more try each
     failed_.clear();
+    // A write under way began before this call: should it fail, it gets its
+    // try too (the directory may have come back meanwhile).
+    if (busy_) retry_in_flight_ = true;
     cv_.notify_one();
     idle_cv_.wait(lock, [this] { return pending_.empty() && !busy_; });
 }
@@ -559,13 +562,20 @@ void StateWriter::run() {
                 Logger("state", s.device_id)
                     .error("state not saved: %s; still serving, retrying every %.0f s", st.error().message.c_str(),
                            std::chrono::duration<double>(retry_interval_).count());
-            if (!pending_.count(s.device_id)) failed_.emplace(s.device_id, std::move(s));
+            if (pending_.count(s.device_id)) {
+                // superseded while it was written
+            } else if (retry_in_flight_) {
+                pending_.emplace(s.device_id, std::move(s));
+            } else {
+                failed_.emplace(s.device_id, std::move(s));
+            }
             retry_at_ = std::chrono::steady_clock::now() + retry_interval_;
         } else if (fails > 0) {
             Logger("state", s.device_id).notice("state saved again after %" PRIu64 " failed attempts", fails);
             fails = 0;
         }
         busy_ = false;
+        retry_in_flight_ = false;
         if (pending_.empty()) idle_cv_.notify_all();
     }
 }

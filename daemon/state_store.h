@@ -84,7 +84,8 @@ private:
 // is replaced: only the latest matters). A failed write is kept and retried
 // every retry interval until it succeeds or a newer state replaces it, so an
 // unwritable directory that comes back loses nothing. flush() tries every
-// pending and failed state once more and waits for those attempts.
+// pending and failed state once more (one whose write was under way and
+// fails, too) and waits for those attempts.
 class StateWriter {
 public:
     explicit StateWriter(StateStore& store, double retry_interval_s = 5.0);
@@ -109,10 +110,11 @@ private:
     mutable std::mutex mu_;
     std::condition_variable cv_, idle_cv_;
     std::map<std::string, DeviceState> pending_, failed_;
-    std::map<std::string, uint64_t> failures_;
-    std::deque<std::function<void()>> jobs_;  // consecutive failures per device, for quiet logging
+    std::map<std::string, uint64_t> failures_;  // consecutive failures per device, for quiet logging
+    std::deque<std::function<void()>> jobs_;
     std::chrono::steady_clock::time_point retry_at_{};
     bool busy_ = false, stop_ = false;
+    bool retry_in_flight_ = false;  // flush() came while a write was under way
     std::thread thread_;
 };
 

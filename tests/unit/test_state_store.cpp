@@ -276,6 +276,32 @@ TEST_CASE("state writer: a failed write is retried until the directory is back, 
     CHECK(r.state->still_s == 99);
 }
 
+TEST_CASE("state writer: a flush while a failing write is under way tries that state once more", "[state][threads]") {
+    // What blocks the write goes away while a write is failing on it: flush()
+    // must not return with that state still off the disk (shutdown would
+    // lose it). A directory where the state file goes fails the rename, after
+    // the temp file's fsync: a window of a millisecond or so.
+    test::TempDir dir;
+    StateStore store(dir.path());
+    StateWriter writer(store, 3600.0);  // no timed retry: only flush() may try again
+    DeviceState s = example();
+    const std::string path = store.path_for(s.device_id);
+    Rng rng(27);
+    int lost = 0;
+    for (int round = 0; round < 1000; ++round) {
+        std::filesystem::remove_all(path);
+        std::filesystem::create_directories(path + "/in-the-way");
+        s.still_s = round;
+        writer.submit(s);
+        std::this_thread::sleep_for(std::chrono::microseconds(int(rng.uniform(0, 300))));
+        std::filesystem::remove_all(path);
+        writer.flush();
+        auto r = store.load(s.device_id);
+        lost += (writer.failing() != 0 || !r.state || r.state->still_s != round) ? 1 : 0;
+    }
+    CHECK(lost == 0);
+}
+
 TEST_CASE("a state file under a device's old id moves to its new id, the old one kept aside", "[state]") {
     test::TempDir dir;
     StateStore store(dir.path());
