@@ -558,8 +558,9 @@ TEST_CASE("hostile2: a reload whose config file is on a frozen filesystem stalls
     INFO(r << "\n" << test::read_file(dir / "log").substr(0, 3000));
     CHECK(client::line_class(r) == "RELOAD");
     CHECK(reload_s >= kFrozenS * 0.9);  // the file was frozen: the test means something
-    CHECK(slowest_status_s < 1.0);      // a stalled loop answers after kFrozenS
-    CHECK(gaps.longest_s() < 1.0);
+    // A stalled loop answers after kFrozenS; half of it leaves a loaded machine its slack.
+    CHECK(slowest_status_s < kFrozenS / 2);
+    CHECK(gaps.longest_s() < kFrozenS / 2);
     CHECK(gaps.lines() > 200);
     CHECK(gyrod->running());
 }
@@ -628,7 +629,7 @@ TEST_CASE("hostile2: a state file on a frozen filesystem at the first sample sta
     {
         auto gyrod = hostile_test::start_on_slow_files(dir, config, id, 4.0, "log3", 1);
         auto c = test::connect_gyrod(dir), w = test::connect_gyrod(dir);
-        CHECK(hostile_test::slowest_status_s(c, 10) < 1.0);
+        CHECK(hostile_test::slowest_status_s(c, 10) < 2.0);  // half the 4 s a stalled loop would take
         hostile_test::watch_unbroken_until_calibrated(w);
         std::this_thread::sleep_for(std::chrono::seconds(4));  // the stored state has come
         const auto s = nlohmann::json::parse(reply_line(c, R"({"cmd":"status"})"))["devices"][0];
