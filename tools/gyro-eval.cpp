@@ -18,17 +18,26 @@ nlohmann::json table_json(const gyrod::EvalResult& res) {
     nlohmann::json j = nlohmann::json::object();
     for (const auto& [proto, by_method] : res.protocols)
         for (const auto& [m, by_t] : by_method)
-            for (const auto& [t, c] : by_t)
-                j[proto][m][t] = {
-                    {"rmse_mrad_s", c.rmse_mrad_s},
-                    {"gamma_pct", c.gamma_pct},
-                    {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
-                    {"windows", c.windows},
-                    {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
-                    {"drift_windows", c.drift_windows},
-                    {"windows_without_still", c.windows_without_still},
-                    {"within_1sigma", c.within_1sigma ? nlohmann::json(*c.within_1sigma) : nlohmann::json()},
-                    {"within_3sigma", c.within_3sigma ? nlohmann::json(*c.within_3sigma) : nlohmann::json()}};
+            for (const auto& [t, c] : by_t) {
+                auto& cell = j[proto][m][t];
+                cell = {{"rmse_mrad_s", c.rmse_mrad_s},
+                        {"gamma_pct", c.gamma_pct},
+                        {"equiv_s", c.equiv_s ? nlohmann::json(*c.equiv_s) : nlohmann::json()},
+                        {"windows", c.windows},
+                        {"drift_deg", c.drift_deg ? nlohmann::json(*c.drift_deg) : nlohmann::json()},
+                        {"drift_windows", c.drift_windows},
+                        {"windows_without_still", c.windows_without_still},
+                        {"within_1sigma", c.within_1sigma ? nlohmann::json(*c.within_1sigma) : nlohmann::json()},
+                        {"within_3sigma", c.within_3sigma ? nlohmann::json(*c.within_3sigma) : nlohmann::json()}};
+                if (c.worst_axis) {
+                    cell["worst_axis"] = {{"recording", c.worst_axis->recording},
+                                          {"axis", std::string(1, "xyz"[c.worst_axis->axis])},
+                                          {"within_1sigma", c.worst_axis->within_1sigma},
+                                          {"within_3sigma", c.worst_axis->within_3sigma}};
+                    cell["others_within_1sigma"] = *c.others_within_1sigma;
+                    cell["others_within_3sigma"] = *c.others_within_3sigma;
+                }
+            }
     return j;
 }
 

@@ -103,8 +103,14 @@ _RECORDING_...
 	cell (*rmse_mrad_s*, *gamma_pct*, *equiv_s*, *windows*, *drift_deg*,
 	*windows_without_still*, and
 	for kalman and fused *within_1sigma* and *within_3sigma*, the share of
-	axis errors within the sigma served), and *time_to_calibrated* per served
-	method (*mean_s*, *max_s*, *boots*, *calibrated*).
+	axis errors within the sigma served; with more than one axis scored,
+	*worst_axis*, the axis the sigma covers worst (*recording*, its index
+	among the recordings from 0, *axis* x, y or z, and its two shares),
+	and *others_within_1sigma* and *others_within_3sigma*, the shares of
+	all other axes: one axis whose bias walks against the whole recording's
+	mean tells apart from a sigma too narrow everywhere), and
+	*time_to_calibrated* per served method (*mean_s*, *max_s*, *boots*,
+	*calibrated*).
 
 *--version*, *-h*, *--help*
 	The version, or this summary.

@@ -45,13 +45,42 @@ struct Scorer {
         sum_sq += err.squaredNorm();
         ++n;
     }
-    size_t axes = 0, within1 = 0, within3 = 0;  // the served sigma's coverage, per axis
-    void add_coverage(const Vec3& err, const Vec3& sigma) {
+    struct Coverage {
+        size_t axes = 0, within1 = 0, within3 = 0;
+    };
+    size_t axes = 0, within1 = 0, within3 = 0;           // the served sigma's coverage, per axis
+    std::map<std::pair<size_t, int>, Coverage> by_axis;  // (recording, axis) -> its coverage
+    void add_coverage(const Vec3& err, const Vec3& sigma, size_t recording) {
         for (int a = 0; a < 3; ++a) {
+            const bool in1 = std::abs(err[a]) <= sigma[a], in3 = std::abs(err[a]) <= 3 * sigma[a];
             ++axes;
-            within1 += std::abs(err[a]) <= sigma[a];
-            within3 += std::abs(err[a]) <= 3 * sigma[a];
+            within1 += in1;
+            within3 += in3;
+            Coverage& c = by_axis[{recording, a}];
+            ++c.axes;
+            c.within1 += in1;
+            c.within3 += in3;
         }
+    }
+    // The axis covered worst, and the shares of the others (none with one axis).
+    void fill_worst_axis(EvalCell& cell) const {
+        const std::pair<const std::pair<size_t, int>, Coverage>* worst = nullptr;
+        const auto share = [](size_t k, size_t n) { return double(k) / double(n); };
+        for (const auto& e : by_axis) {
+            if (!worst) {
+                worst = &e;
+                continue;
+            }
+            const Coverage &c = e.second, &w = worst->second;
+            const double d3 = share(c.within3, c.axes) - share(w.within3, w.axes);
+            if (d3 < 0 || (d3 == 0 && share(c.within1, c.axes) < share(w.within1, w.axes))) worst = &e;
+        }
+        if (!worst || by_axis.size() < 2) return;
+        const Coverage& w = worst->second;
+        cell.worst_axis = EvalCell::AxisCoverage{worst->first.first, worst->first.second, share(w.within1, w.axes),
+                                                 share(w.within3, w.axes)};
+        cell.others_within_1sigma = share(within1 - w.within1, axes - w.axes);
+        cell.others_within_3sigma = share(within3 - w.within3, axes - w.axes);
     }
     void add_drift(const Vec3& angle_rad) {
         drift_sum_sq += angle_rad.squaredNorm();
@@ -234,6 +263,7 @@ public:
                 if (sc.axes > 0) {
                     cell.within_1sigma = double(sc.within1) / double(sc.axes);
                     cell.within_3sigma = double(sc.within3) / double(sc.axes);
+                    sc.fill_worst_axis(cell);
                 }
                 cell.windows_without_still = without_still_.size();
                 if (sc.n > 0) table[m][window_key(t)] = cell;
@@ -298,7 +328,8 @@ private:
                     if (drift) sum += unit.weights[k] * (prefix_[i][s + win + horizon] - prefix_[i][s + win]);
                 }
                 sc.add(bias - label);
-                if (single && (method == "kalman" || method == "fused")) sc.add_coverage(bias - label, sigma);
+                if (single && (method == "kalman" || method == "fused"))
+                    sc.add_coverage(bias - label, sigma, unit.members[0]);
                 // The corrected rate integrated over the horizon after the window.
                 if (drift) sc.add_drift((sum - double(horizon) * bias) / first.rate_hz);
             }

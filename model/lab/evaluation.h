@@ -75,6 +75,16 @@ struct EvalCell {
     // The methods gyrod serves (kalman, fused) serve a sigma too: the share of
     // axis errors within 1 and 3 of it (a single IMU only).
     std::optional<double> within_1sigma, within_3sigma;
+    // The recording and axis whose errors the sigma covers worst (fewest
+    // within 3 sigma, then within 1), and the shares of all other axes:
+    // whether a shortfall is one axis that walks or the sigma everywhere.
+    struct AxisCoverage {
+        size_t recording = 0;  // its index among the recordings scored
+        int axis = 0;          // 0 x, 1 y, 2 z
+        double within_1sigma = 0, within_3sigma = 0;
+    };
+    std::optional<AxisCoverage> worst_axis;
+    std::optional<double> others_within_1sigma, others_within_3sigma;
     // Windows left out of every method's score at this T: a method gyrod
     // serves (kalman, fused) had no still data by the window's end (its
     // detector saw motion or a glitch throughout), so gyrod served the prior

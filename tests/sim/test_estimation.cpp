@@ -41,6 +41,32 @@ TEST_CASE("the mean's RMSE on white noise is within 10 % of sigma/sqrt(n)", "[si
     }
 }
 
+TEST_CASE("gyro-eval's coverage names the axis the sigma covers worst, and scores the others apart",
+          "[sim][estimation][sigma]") {
+    // Four boots of a white device; the third boot's y label is 20 mrad/s
+    // off, as a walking axis's whole mean is off the bias of its windows.
+    auto recs = simulate_boots(white_device(34, 1e-4), 4, 30);
+    REQUIRE(recs.size() == 4);
+    REQUIRE(recs[2].label_rad_s);
+    recs[2].label_rad_s->y() += 20e-3;
+    EvalOptions o;
+    o.windows_s = {1, 3};
+    o.methods = {"kalman"};
+    auto r = evaluate(recs, o);
+    REQUIRE(r.ok());
+    for (double t : o.windows_s) {
+        const auto& cell = r->protocols.at("all").at("kalman").at(window_key(t));
+        INFO("T " << t << ": within 3 sigma " << *cell.within_3sigma << ", others " << *cell.others_within_3sigma);
+        REQUIRE(cell.worst_axis);
+        CHECK(cell.worst_axis->recording == 2);
+        CHECK(cell.worst_axis->axis == 1);
+        CHECK(cell.worst_axis->within_3sigma == 0.0);
+        CHECK(*cell.within_3sigma < 0.95);  // one axis of twelve never covered
+        CHECK(*cell.others_within_3sigma >= 0.98);
+        CHECK(*cell.others_within_1sigma >= 0.55);
+    }
+}
+
 TEST_CASE("kalman with >= 3 boots of history reaches a 60 s mean's RMSE within 1.25x at T = 1 s", "[sim][estimation]") {
     // Repeatability = a tenth of the 1 s mean error.
     auto recs = simulate_boots(white_device(32, 1e-4), test::sweep_size(40), 61);

@@ -92,4 +92,18 @@ TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU tol
         CHECK(c["within_1sigma"].get<double>() <= (std::string(t) == "60" ? 0.92 : 0.85));
         CHECK(c["within_3sigma"].get<double>() >= 0.94);
     }
+    // What is missing of 0.99 within 3 sigma is one axis: x_stat_6's x walks
+    // (K 6.2e-5 rad/s/sqrt(s)), and its whole mean is up to 0.4 mrad/s off
+    // the bias of a window near either end. The other 17 axes are covered.
+    for (const char* t : {"1", "3", "10"}) {
+        const auto& c = j["protocols"]["all"]["kalman"][t];
+        INFO("T " << t << " s: " << c.dump());
+        REQUIRE(c.contains("worst_axis"));
+        CHECK(c["worst_axis"]["recording"] == 5);
+        CHECK(c["worst_axis"]["axis"] == "x");
+        CHECK(c["worst_axis"]["within_3sigma"].get<double>() < 0.85);
+        CHECK(c["others_within_3sigma"].get<double>() >= 0.985);
+        CHECK(c["others_within_1sigma"].get<double>() >= 0.60);
+        CHECK(c["others_within_1sigma"].get<double>() <= 0.85);
+    }
 }
