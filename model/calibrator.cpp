@@ -283,7 +283,8 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     }
     const Vec3 onset_due = neighbour_var(at, g, true);
     for (int a = 0; a < 3; ++a) var[a] = neighbour_mixture_var(at, g, a, var[a], onset_due[a]);
-    var.array() += possible_shape_var(t_ns);
+    if (const double offset_var = possible_shape_var(t_ns); offset_var > 0)
+        for (int a = 0; a < 3; ++a) var[a] = possible_shape_mixture_var(var[a], offset_var);
     // Widened last: the bias served is the mixture's mean alone.
     sigma = var.cwiseProduct(measure ? *measure : prior_widen_).cwiseSqrt();
 }
@@ -722,14 +723,28 @@ Calibrator::ShapeAt Calibrator::shape_now(int64_t t_ns) const {
     return shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
 }
 
-// Where a shape is possible but not learned, the offset it would carry at
-// t_ns before any data, at its share: the exponential's estimate is served,
+// Where a shape is possible but not learned, the variance of the offset it
+// would carry at t_ns before any data: the exponential's estimate is served,
 // and this is what it may miss.
 double Calibrator::possible_shape_var(int64_t t_ns) const {
     if (shape_learned_ || !(shape_possible_ > 0) || !have_time_) return 0.0;
     const ShapeAt at = shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
     const double w2 = at.weight * at.weight + at.spread_sq;
-    return shape_possible_ * (shape_var_ * w2 + at.resid_var + at.neighbour_resid_var);
+    return shape_var_ * w2 + at.resid_var + at.neighbour_resid_var;
+}
+
+// The shape's offset holds on its share of boots and not on the others: two
+// normals about the bias served, not one, served as a neighbour's are (the
+// 1 % beyond 2.58 sigmas of their mixture, never narrower than its moments).
+// At a share of a fifth and an offset 25 times var, the moments alone
+// leave 3 % beyond 3 sigma.
+double Calibrator::possible_shape_mixture_var(double var, double offset_var) const {
+    const double moments = var + shape_possible_ * offset_var;
+    if (!(var > 0) || !(offset_var > 0) || !(shape_possible_ > 0)) return moments;
+    const double ws[2] = {1 - shape_possible_, shape_possible_}, ms[2] = {0.0, 0.0};
+    const double vs[2] = {var, var + offset_var};
+    const double q = mixture_sigma_99(ws, ms, vs, 2, 0.0, moments);
+    return std::max(moments, q * q);
 }
 
 double Calibrator::resid_var(const Block& b) const {

@@ -86,8 +86,9 @@ struct CalibratorOptions {
     double settling_shape_sigmas = 2.5;  // (-)
     // Below that, a shape the boots may show is not taken, but not ruled out
     // either: from this deviate up to settling_shape_sigmas the sigma takes
-    // its offset at the share of the way between the two. The bias served
-    // keeps the exponential, so a clean device's estimate does not move.
+    // its offset on the share of boots given by the way between the two (a
+    // mixture, as a neighbouring bin's). The bias served keeps the
+    // exponential, so a clean device's estimate does not move.
     double settling_shape_possible_sigmas = 1.5;  // (-)
     // A wrong prior shows in the mean of all of this boot's still data, not in
     // one noisy block: a block is 1 in 370 beyond 3 sigma by chance, and each
@@ -337,8 +338,10 @@ private:
     int settling_bin(double t_s) const;     // the bin of t_s after power-up; -1 past the last
     ShapeAt shape_at(double t_s) const;     // the learned shape t_s after power-up, near its neighbouring bins
     ShapeAt shape_now(int64_t t_ns) const;  // the same at t_ns; all zero when none is learned
-    // The variance of the offset of a shape possible but not learned, at t_ns, at its share ((rad/s)^2).
+    // The variance of the offset of a shape possible but not learned, at t_ns ((rad/s)^2).
     double possible_shape_var(int64_t t_ns) const;
+    // var with that offset on the shape's share of boots ((rad/s)^2).
+    double possible_shape_mixture_var(double var, double offset_var) const;
     double resid_var(const Block& b) const;  // of the block's bin, by its middle
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.

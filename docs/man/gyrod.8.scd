@@ -139,7 +139,8 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 *--settling-shape-possible-sigmas* _Z_
 	Below *--settling-shape-sigmas*, a shape the profiles may show is not
 	taken, but not ruled out: from this deviate up to that one, the sigma
-	takes the shape's offset at the share of the way between the two, while
+	takes the shape's offset on the share of boots given by the way between
+	the two (their mixture's 1 % beyond 2.58 sigmas), while
 	the bias served keeps the exponential (default 1.5; 1000: never). A short
 	early bump whose quarter-second bins are too noisy to tell it on most
 	devices is then covered in part (*settling.shape_possible*).

@@ -204,9 +204,11 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // on 37 %), but they often stand beyond it by a deviate of 1.5
             // to 2.5. There the sigma takes the shape possible at that share
             // (settling_shape_possible_sigmas): at 0.5 s, its height, 0.533
-            // of the axes were within 3 sigma without it, 0.756 with it.
+            // of the axes were within 3 sigma without it, 0.762 with it as
+            // moments, 0.793 with it as a mixture (the shape's offset holds
+            // on its share of boots, not on the others).
             CHECK(learned.within3[kAt05] / learned.n > fixed.within3[kAt05] / fixed.n + 0.3);
-            CHECK(learned.within3[kAt05] / learned.n >= 0.70);
+            CHECK(learned.within3[kAt05] / learned.n >= 0.78);
             // As it rises, before this boot's first block: 0.651 while the
             // first block chose the shape, 0.839 with the first still sample.
             CHECK(learned.within3[kAt04] / learned.n >= 0.80);
@@ -224,8 +226,9 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             CHECK(learned.within3[kAt1] / learned.n > fixed.within3[kAt1] / fixed.n + 0.5);
             // The 8 % of boots that do not take the shape mostly stand
             // beyond the exponential by some deviate, and their sigma takes
-            // it in part: 0.942 without that, 0.978 with it.
-            CHECK(learned.within3[kAt1] / learned.n >= 0.96);
+            // it in part: 0.942 without that, 0.981 with it as moments,
+            // 0.988 as a mixture.
+            CHECK(learned.within3[kAt1] / learned.n >= 0.985);
             CHECK(learned.ratio(kAt1) < 0.85 * fixed.ratio(kAt1));
             // Before it, as it may be coming on: covered.
             CHECK(learned.within3[kAt04] / learned.n >= 0.99);
@@ -250,10 +253,11 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
                 // offset in progress is believed less), but for the boots
                 // whose profiles happen to stand a deviate of 1.5 to 2.5
                 // beyond the exponential (8 to 15 % of them) and take a shape
-                // possible in part: 3 axes of 720 more within 1 sigma.
+                // possible in part, as a mixture: at most 12 axes of 720 more
+                // within 1 sigma (at 0.4 s; 3 with the shape's moments).
                 // After it, the same.
                 if (kTimes[k] < CalibratorOptions{}.transient_settle_s) {
-                    CHECK(learned.within1[k] <= fixed.within1[k] + 0.01 * fixed.n);
+                    CHECK(learned.within1[k] <= fixed.within1[k] + 0.02 * fixed.n);
                     continue;
                 }
                 CHECK(std::abs(learned.within1[k] - fixed.within1[k]) / fixed.n < 0.01);
