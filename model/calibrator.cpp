@@ -283,6 +283,8 @@ void Calibrator::served_at(int64_t t_ns, Vec3& bias, Vec3& sigma, bool with_held
     }
     const Vec3 onset_due = neighbour_var(at, g, true);
     for (int a = 0; a < 3; ++a) var[a] = neighbour_mixture_var(at, g, a, var[a], onset_due[a]);
+    if (const double extra = learned_shape_extra_share(); extra > 0 && g > 0)
+        for (int a = 0; a < 3; ++a) var[a] += extra * (g * g * transient_var(a) + at.resid_var);
     if (const double offset_var = possible_shape_var(t_ns); offset_var > 0)
         for (int a = 0; a < 3; ++a) var[a] = possible_shape_mixture_var(var[a], offset_var);
     // Widened last: the bias served is the mixture's mean alone.
@@ -731,6 +733,15 @@ double Calibrator::possible_shape_var(int64_t t_ns) const {
     const ShapeAt at = shape_at(std::max(0.0, double(t_ns - t_on_ns_) * 1e-9));
     const double w2 = at.weight * at.weight + at.spread_sq;
     return shape_var_ * w2 + at.resid_var + at.neighbour_resid_var;
+}
+
+// A learned shape's variances are estimated from its boots' axes (nu of
+// them): a new boot's offset is a Student t's of nu degrees of freedom about
+// them, whose variance is nu / (nu - 2) times theirs. The sigma takes that
+// much more of the shape's part; the filter, and so the bias served, does not.
+double Calibrator::learned_shape_extra_share() const {
+    const double nu = shape_n_;
+    return shape_learned_ && nu > 2 ? 2.0 / (nu - 2.0) : 0.0;
 }
 
 // The shape's offset holds on its share of boots and not on the others: two

@@ -342,6 +342,9 @@ private:
     double possible_shape_var(int64_t t_ns) const;
     // var with that offset on the shape's share of boots ((rad/s)^2).
     double possible_shape_mixture_var(double var, double offset_var) const;
+    // How much more of a learned shape's variance the sigma takes, for its
+    // estimation from few boots (-); 0 without one.
+    double learned_shape_extra_share() const;
     double resid_var(const Block& b) const;  // of the block's bin, by its middle
     // The residual offsets' share in the means weighed: sums of n^2 times the
     // residual variance over the blocks committed (still, early) and the last early one's.

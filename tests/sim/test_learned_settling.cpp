@@ -227,8 +227,11 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             // The 8 % of boots that do not take the shape mostly stand
             // beyond the exponential by some deviate, and their sigma takes
             // it in part: 0.942 without that, 0.981 with it as moments,
-            // 0.988 as a mixture.
-            CHECK(learned.within3[kAt1] / learned.n >= 0.985);
+            // 0.988 as a mixture, 0.990 with the shape's variance a
+            // Student t's of the axes that taught it (0.550 to 0.583 within
+            // 1 sigma by that).
+            CHECK(learned.within3[kAt1] / learned.n >= 0.99);
+            CHECK(learned.within1[kAt1] / learned.n >= 0.575);
             CHECK(learned.ratio(kAt1) < 0.85 * fixed.ratio(kAt1));
             // Before it, as it may be coming on: covered.
             CHECK(learned.within3[kAt04] / learned.n >= 0.99);
