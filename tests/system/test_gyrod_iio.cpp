@@ -6,6 +6,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <nlohmann/json.hpp>
@@ -383,7 +384,11 @@ TEST_CASE("IIO: accel= reads a separate accel device beside the gyro, and gyro r
     int served_accel = 0;
     for (const auto& r : rates) served_accel += r.has_accel ? 1 : 0;
     CHECK(served_accel > 150);
-    CHECK(std::hypot(rates.back().accel[0], rates.back().accel[1], rates.back().accel[2]) == Approx(9.81).margin(0.3));
+    // The newest that carries it: on a loaded machine the accel device may
+    // lag the gyro by more than a period, and that sample is served without.
+    const auto with_accel = std::find_if(rates.rbegin(), rates.rend(), [](const auto& r) { return r.has_accel; });
+    REQUIRE(with_accel != rates.rend());
+    CHECK(std::hypot(with_accel->accel[0], with_accel->accel[1], with_accel->accel[2]) == Approx(9.81).margin(0.3));
     auto d = device_status(c);
     INFO(d.dump());
     // Scale and decoding of the other device: a still platform feels 1 g.
