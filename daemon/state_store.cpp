@@ -562,13 +562,10 @@ void StateWriter::run() {
                 Logger("state", s.device_id)
                     .error("state not saved: %s; still serving, retrying every %.0f s", st.error().message.c_str(),
                            std::chrono::duration<double>(retry_interval_).count());
-            if (pending_.count(s.device_id)) {
-                // superseded while it was written
-            } else if (retry_in_flight_) {
-                pending_.emplace(s.device_id, std::move(s));
-            } else {
-                failed_.emplace(s.device_id, std::move(s));
-            }
+            // Kept unless superseded while it was written; tried again at
+            // once when a flush came meanwhile.
+            if (!pending_.count(s.device_id))
+                (retry_in_flight_ ? pending_ : failed_).emplace(s.device_id, std::move(s));
             retry_at_ = std::chrono::steady_clock::now() + retry_interval_;
         } else if (fails > 0) {
             Logger("state", s.device_id).notice("state saved again after %" PRIu64 " failed attempts", fails);

@@ -45,42 +45,43 @@ struct Scorer {
         sum_sq += err.squaredNorm();
         ++n;
     }
+    // The served sigma's coverage of one recording's axis, or of several.
     struct Coverage {
         size_t axes = 0, within1 = 0, within3 = 0;
+        double share1() const { return double(within1) / double(axes); }
+        double share3() const { return double(within3) / double(axes); }
     };
-    size_t axes = 0, within1 = 0, within3 = 0;           // the served sigma's coverage, per axis
     std::map<std::pair<size_t, int>, Coverage> by_axis;  // (recording, axis) -> its coverage
     void add_coverage(const Vec3& err, const Vec3& sigma, size_t recording) {
         for (int a = 0; a < 3; ++a) {
-            const bool in1 = std::abs(err[a]) <= sigma[a], in3 = std::abs(err[a]) <= 3 * sigma[a];
-            ++axes;
-            within1 += in1;
-            within3 += in3;
             Coverage& c = by_axis[{recording, a}];
             ++c.axes;
-            c.within1 += in1;
-            c.within3 += in3;
+            c.within1 += std::abs(err[a]) <= sigma[a];
+            c.within3 += std::abs(err[a]) <= 3 * sigma[a];
         }
     }
-    // The axis covered worst, and the shares of the others (none with one axis).
-    void fill_worst_axis(EvalCell& cell) const {
-        const std::pair<const std::pair<size_t, int>, Coverage>* worst = nullptr;
-        const auto share = [](size_t k, size_t n) { return double(k) / double(n); };
-        for (const auto& e : by_axis) {
-            if (!worst) {
-                worst = &e;
-                continue;
-            }
-            const Coverage &c = e.second, &w = worst->second;
-            const double d3 = share(c.within3, c.axes) - share(w.within3, w.axes);
-            if (d3 < 0 || (d3 == 0 && share(c.within1, c.axes) < share(w.within1, w.axes))) worst = &e;
+    Coverage coverage() const {
+        Coverage all;
+        for (const auto& [key, c] : by_axis) {
+            all.axes += c.axes;
+            all.within1 += c.within1;
+            all.within3 += c.within3;
         }
-        if (!worst || by_axis.size() < 2) return;
+        return all;
+    }
+    // The axis covered worst (fewest within 3 sigma, then within 1; the
+    // first of equals), and the shares of the others.
+    void fill_worst_axis(EvalCell& cell) const {
+        if (by_axis.size() < 2) return;
+        const auto worst = std::min_element(by_axis.begin(), by_axis.end(), [](const auto& a, const auto& b) {
+            return std::pair(a.second.share3(), a.second.share1()) < std::pair(b.second.share3(), b.second.share1());
+        });
         const Coverage& w = worst->second;
-        cell.worst_axis = EvalCell::AxisCoverage{worst->first.first, worst->first.second, share(w.within1, w.axes),
-                                                 share(w.within3, w.axes)};
-        cell.others_within_1sigma = share(within1 - w.within1, axes - w.axes);
-        cell.others_within_3sigma = share(within3 - w.within3, axes - w.axes);
+        const Coverage all = coverage();
+        const Coverage others{all.axes - w.axes, all.within1 - w.within1, all.within3 - w.within3};
+        cell.worst_axis = EvalCell::AxisCoverage{worst->first.first, worst->first.second, w.share1(), w.share3()};
+        cell.others_within_1sigma = others.share1();
+        cell.others_within_3sigma = others.share3();
     }
     void add_drift(const Vec3& angle_rad) {
         drift_sum_sq += angle_rad.squaredNorm();
@@ -260,9 +261,9 @@ public:
                 cell.equiv_s = m == "mean" ? std::optional<double>(t) : equivalent_s(cell.rmse_mrad_s);
                 cell.drift_deg = sc.drift_deg();
                 cell.drift_windows = sc.drift_n;
-                if (sc.axes > 0) {
-                    cell.within_1sigma = double(sc.within1) / double(sc.axes);
-                    cell.within_3sigma = double(sc.within3) / double(sc.axes);
+                if (const Scorer::Coverage all = sc.coverage(); all.axes > 0) {
+                    cell.within_1sigma = all.share1();
+                    cell.within_3sigma = all.share3();
                     sc.fill_worst_axis(cell);
                 }
                 cell.windows_without_still = without_still_.size();

@@ -93,8 +93,8 @@ TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU tol
         CHECK(c["within_3sigma"].get<double>() >= 0.94);
     }
     // What is missing of 0.99 within 3 sigma is one axis: x_stat_6's x walks
-    // (K 6.2e-5 rad/s/sqrt(s)), and its whole mean is up to 0.4 mrad/s off
-    // the bias of a window near either end. The other 17 axes are covered.
+    // (K 6.2e-5 rad/s/sqrt(s)), and its 10 s means stand up to 0.36 mrad/s
+    // from its whole mean, the label. The other 17 axes are covered.
     for (const char* t : {"1", "3", "10"}) {
         const auto& c = j["protocols"]["all"]["kalman"][t];
         INFO("T " << t << " s: " << c.dump());
