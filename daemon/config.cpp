@@ -189,6 +189,9 @@ void add_model_options(Declare& d) {
     const auto state = [](auto member) { return field(&D::state, member); };
     d.ranged("--repeatability", Live, state(&StateOptions::default_repeatability_rad_s),
              "turn-on bias spread assumed at a device's second boot, then learned, rad/s", 1e-6, 1.0);
+    d.flag("--spread-flat-below-noise", Live, state(&StateOptions::spread_flat_below_noise),
+           "the learned spread's prior is flat below the boots' own noise: from six boots on the 3 sigma served "
+           "holds, and the first second's sigma is a little wider");
     d.ranged("--state-write-interval", Live, state(&StateOptions::min_write_interval_s),
              "least time between steady-state writes of the state file, s", 0.0, 86400.0);
     d.ranged("--state-retry-interval", Restart, state(&StateOptions::write_retry_interval_s),

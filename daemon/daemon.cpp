@@ -349,6 +349,7 @@ void Daemon::calibrate_from(Device& d, std::optional<DeviceState> stored_state) 
     if (stored_state) d.record->restore(std::move(*stored_state));
     PriorOptions po;
     po.default_repeatability_rad_s = opt_.state.default_repeatability_rad_s;
+    po.spread_flat_below_noise = opt_.state.spread_flat_below_noise;
     const BiasPrior prior = d.record->prior(po, unix_now_s());
     const double rate = d.source->rate_hz() > 0 ? d.source->rate_hz() : 100.0;
     const DeviceState* stored = d.record->stored() ? &*d.record->stored() : nullptr;

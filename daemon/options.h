@@ -33,6 +33,7 @@ struct StateOptions {
     double write_retry_interval_s = 5.0;        // a failed write is retried this often (s)
     int history_boots = 32;                     // boots remembered for the prior (-)
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed at the second boot (rad/s)
+    bool spread_flat_below_noise = false;       // PriorOptions::spread_flat_below_noise
     double load_hold_s = 2.0;                   // first-sample state read: samples wait this long, then go on (s)
     // A state read slower than the hold (a busy SD card at boot): this boot's
     // first samples of this long are kept, and a prior that comes while they

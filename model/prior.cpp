@@ -118,12 +118,17 @@ Predictive mixture_predictive(double log_s_median, double w, const Scatter& scat
     for (size_t j = 0; j < kGrid; ++j) {
         const double u = lo + step * double(j), s2 = std::exp(2.0 * u), v = s2 + record_var;
         const double z = (u - log_s_median) / w;
+        // Flat in s below the noise: the log-normal's density (in log s) times
+        // s / sqrt(s^2 + noise), its own far above the noise. Not at one
+        // boot, which has no scatter and keeps the assumed spread's prior.
+        const double below_noise = o.spread_flat_below_noise && scatter.dof > 0 ? 0.5 * std::log(s2 / v) : 0.0;
+        const double log_prior = -0.5 * z * z + below_noise;
         if (scatter.mixture) {
-            log_post[j] = -0.5 * z * z;
+            log_post[j] = log_prior;
             for (double r : scatter.residuals)
                 log_post[j] += log_mixture_density(r, v * shrink, o.wild_boot_probability, v_wild * shrink);
         } else {
-            log_post[j] = -0.5 * z * z - 0.5 * scatter.dof * std::log(v) - scatter.sum_sq / (2.0 * v);
+            log_post[j] = log_prior - 0.5 * scatter.dof * std::log(v) - scatter.sum_sq / (2.0 * v);
         }
         var[j] = s2 + v / double(n);
         best = std::max(best, log_post[j]);

@@ -37,6 +37,16 @@ struct PriorOptions {
     // updated by every boot after.
     double default_repeatability_rad_s = 5e-3;  // turn-on spread assumed for a device's second boot (rad/s)
     double repeatability_decades = 1.0;         // 1-sigma width of that prior, in decades (-)
+    // Below the boots' own noise the scatter cannot tell a spread from none.
+    // There the log-normal lets two boots that agree narrow the next one's
+    // sigma at once. From six boots on, a device whose spread is about that
+    // noise then gets a prior whose 68 % half-width covers 0.60 within 1
+    // sigma and 0.95 within 3 (tests/unit/test_prior.cpp). Flat in the
+    // spread there instead, the prior covers 0.99 within 3 sigma and the
+    // calibrator's holds at 1, 3 and 10 s after power-up
+    // (tests/sim/test_learned_settling.cpp), but the first second is served
+    // about 0.04 more within 1 sigma (README, "Prior").
+    bool spread_flat_below_noise = false;
     // From this many boots each boot is, of wild_boot_probability, a wild one
     // (a far wider spread): one wild boot cannot decide the spread, and the
     // others count in full. Below, the scatter is plain (a wild boot only

@@ -165,6 +165,16 @@ Every source also takes *mount=*_M_ (a sensor-to-body rotation) and
 	earlier boot says nothing of it; every boot after updates it (default
 	0.005).
 
+*--spread-flat-below-noise*
+	Below the noise of the boots' own estimates, the scatter of a few boots
+	cannot tell a spread from none. By default the learned spread's prior
+	lets two boots that agree narrow the next boot's sigma at once. From
+	six boots on, that prior is then overconfident on a device whose spread
+	is about that noise: 0.95 within 3 sigma. With this flag the prior is
+	flat in the spread there. The sigma served then holds 99 % within 3
+	sigma at 1, 3 and 10 s after power-up, and the first second's sigma is a
+	little wider (about 0.85 within 1 sigma at 0.5 s, against 0.81).
+
 *--history-boots* _N_
 	Boots remembered per device for the prior (default 32).
 

@@ -61,9 +61,10 @@ the files again.
 *noise-density* = _N_, *bias-instability* = _B_, *rrw* = _K_
 	The gyro's noise model (0: from the source, the history, or learned).
 
-*repeatability* = _RAD/S_, *history-boots* = _N_
+*repeatability* = _RAD/S_, *spread-flat-below-noise* = _BOOL_, *history-boots* = _N_
 	The prior: the turn-on spread assumed at the second boot (every boot after
-	updates it), and the boots remembered.
+	updates it), whether the learned spread's prior is flat below the boots'
+	own noise (gyrod(8)), and the boots remembered.
 
 *state-write-interval* = _S_, *state-retry-interval* = _S_
 	How often a state file is written in steady state, and retried on failure.
@@ -97,8 +98,8 @@ and virtual devices are added, removed or restarted); for the devices that
 start from then on, calib-window, noise-density, bias-instability, rrw,
 max-bias, target-sigma, transient-sigmas, transient-tau, transient-settle,
 early-offset-probability, offset-in-progress-probability,
-settling-shape-sigmas, settling-shape-possible-sigmas, repeatability and
-history-boots; and at once
+settling-shape-sigmas, settling-shape-possible-sigmas, repeatability,
+spread-flat-below-noise and history-boots; and at once
 no-data-timeout, state-write-interval, verbose and debug.
 
 These keys take effect at the next start, and a reload that changes one says so

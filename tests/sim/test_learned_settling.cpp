@@ -69,8 +69,15 @@ SimConfig device(const Settling& f, int d, int boot) {
     return c;
 }
 
+// The families the settling tests score: none, the exponential, two held
+// steps and two bumps, each 3 sigmas of a 1 s mean.
+const Settling kFamilies[] = {
+    {"none", 0, TransientShape::Exponential, 0, 0.5},   {"exp", 3, TransientShape::Exponential, 0, 0.5},
+    {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
+    {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},   {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}};
+
 // Scored at each of times (s after power-up, ascending).
-Score run(const Settling& f, bool learn, std::span<const double> times = kTimes) {
+Score run(const Settling& f, bool learn, std::span<const double> times = kTimes, const PriorOptions& po = {}) {
     assert(times.size() <= size_t(Score::kMaxT));
     const int n_times = int(times.size());
     Score s;
@@ -79,7 +86,7 @@ Score run(const Settling& f, bool learn, std::span<const double> times = kTimes)
         std::vector<BootRecord> history;
         for (int boot = 0; boot < kBoots; ++boot) {
             GyroSimulator sim(device(f, d, boot));
-            const BiasPrior prior = prior_from_history(history, PriorOptions{});
+            const BiasPrior prior = prior_from_history(history, po);
             CalibratorOptions o;
             o.bias_instability_rad_s = sim.config().error.bias_instability_rad_s;  // as gyrod passes what sim: knows
             o.rrw_rad_s_sqrt_s = sim.config().error.rrw_rad_s_sqrt_s;
@@ -140,10 +147,7 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
     // learning neither the settling shape nor how often the early data carry
     // an offset (learn_settling_shape off, early_offset_assumed_boots 0), on
     // the same devices.
-    const Settling families[] = {
-        {"none", 0, TransientShape::Exponential, 0, 0.5},   {"exp", 3, TransientShape::Exponential, 0, 0.5},
-        {"step.25/.5", 3, TransientShape::Step, 0.25, 0.5}, {"step.5/.8", 3, TransientShape::Step, 0.5, 0.8},
-        {"bump.5/.8", 3, TransientShape::Bump, 0.5, 0.8},   {"bump.25/.5", 3, TransientShape::Bump, 0.25, 0.5}};
+    const auto& families = kFamilies;
     const bool judged = test::judges_sweep();
     // After a bump, no worse than the exponential.
     const auto no_worse_after_1s = [](const Score& fixed, const Score& learned) {
@@ -268,6 +272,46 @@ TEST_CASE("a device's boots teach its settling: held steps and wandering bumps s
             }
         }
     }
+}
+
+TEST_CASE("with the spread's prior flat below the boots' noise, 3 sigma holds at 1, 3 and 10 s for every family",
+          "[sim][transient][prior]") {
+    using namespace learned_settling;
+    // The devices above: a turn-on spread of 0.3 sigmas of a 1 s mean, about
+    // the noise of each boot's own 10 s estimate. From six boots on, the
+    // log-normal prior on the spread is overconfident there (0.95 within 3
+    // sigma, tests/unit/test_prior.cpp), and the boots that follow are
+    // served 0.988 and 0.989 within 3 sigma at 3 s (step.25/.5, bump.5/.8)
+    // and 0.989 at 10 s (step.5/.8). Flat below the noise: 0.990 or more at
+    // 1, 3 and 10 s, at about 0.04 more within 1 sigma in the first second.
+    // (The longer step at 2 s, where it ends on some boots and not on
+    // others, is 0.978, and 0.971 by default.)
+    const auto& families = kFamilies;
+    PriorOptions flat;
+    flat.spread_flat_below_noise = true;
+    const bool judged = test::judges_sweep();
+    for (const Settling& f : families) {
+        const Score s = run(f, true, kTimes, flat);
+        print(f, true, s);
+        if (!judged) continue;
+        INFO(f.name);
+        for (int k : {kAt1, kAt3, kAt10}) {
+            INFO("at " << kTimes[k] << " s");
+            CHECK(s.within3[k] / s.n >= 0.99);
+            CHECK(s.within1[k] / s.n >= 0.56);
+        }
+        for (int k : {kAt3, kAt10}) {
+            INFO("at " << kTimes[k] << " s");
+            CHECK(s.within1[k] / s.n >= 0.60);
+            CHECK(s.within1[k] / s.n <= 0.80);
+        }
+    }
+    // The default's shortfall, on the same devices: the flag is what lifts them.
+    if (!judged) return;
+    const Settling& step = families[2];
+    const Score as_default = run(step, true);
+    print(step, true, as_default);
+    CHECK(as_default.within3[kAt3] / as_default.n < 0.99);
 }
 
 TEST_CASE("a wandering bump's falling side: the bin before may still hold, served as their mixture",

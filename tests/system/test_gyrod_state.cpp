@@ -374,3 +374,46 @@ TEST_CASE("STATUS says what a device's boots taught of its settling", "[system][
     CHECK(settles[2]["early_offset_probability"].get<double>() < defaults.early_offset_probability);
     CHECK(settles[2]["offset_in_progress_probability"].get<double>() < defaults.offset_in_progress_probability);
 }
+
+TEST_CASE("the flag --spread-flat-below-noise reaches the prior of a device whose boots agree within their noise",
+          "[system][state][prior]") {
+    // Nine boots of one device whose biases scatter far less than each
+    // boot's own 0.3 mrad/s: the default prior narrows to about the
+    // center's error, the flat one stays wider (model/prior.h). Served from
+    // the state at the first sample, the settling transient not modelled so
+    // that the sigma is the prior's.
+    DeviceState stored;
+    stored.device_id = "sim-sim0-s61";
+    const double offsets[] = {0.5, -0.3, 0.1, -0.6, 0.4, 0.0, -0.2, 0.3, -0.4};  // (1e-4 rad/s)
+    for (double offset : offsets) {
+        BootRecord r;
+        r.bias_rad_s = Vec3::Constant(0.01 + offset * 1e-4);
+        r.sigma_rad_s = Vec3::Constant(3e-4);
+        r.still_s = 10;
+        stored.history.push_back(r);
+    }
+    stored.bias_rad_s = stored.history.back().bias_rad_s;
+    stored.sigma_rad_s = stored.history.back().sigma_rad_s;
+    stored.method = "kalman";
+    stored.still_s = 10;
+    const auto first_sigma = [&](bool flat) {
+        test::TempDir dir;
+        std::filesystem::create_directories(dir / "state");
+        std::ofstream(dir / ("state/" + state_file_name(stored.device_id))) << serialize_state(stored);
+        std::vector<std::string> opts = {"--transient-sigmas", "0"};
+        if (flat) opts.push_back("--spread-flat-below-noise");
+        auto p = test::start_gyrod(dir, "sim:seed=61,boot=9", opts);
+        auto c = test::connect_gyrod(dir);
+        const client::Rate first = test::watch_until_calibrated(c).first;
+        CHECK(first.state == "prior");
+        CHECK(first.bias[0] == Approx(0.01).margin(1e-5));  // the boots' median
+        return first.bias_sigma[0];
+    };
+    const double log_normal = first_sigma(false), flat = first_sigma(true);
+    INFO("the prior's sigma served: " << log_normal << " rad/s by default, " << flat << " flat below the noise");
+    // The library's 68 % half-widths are 0.131 and 0.163 mrad/s; served with
+    // the tail's share and the flicker floor, 0.176 and 0.208.
+    CHECK(log_normal > 1.0e-4);
+    CHECK(log_normal < 2.2e-4);
+    CHECK(flat > 1.1 * log_normal);
+}

@@ -1,6 +1,8 @@
 // The prior from earlier boots: its spread, its temperature model, its aging.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdio>
+#include <utility>
 
 #include "model/base/rng.h"
 #include "model/calibrator.h"
@@ -200,4 +202,50 @@ TEST_CASE("the boots' settling profiles reach the prior, in order", "[prior][tra
     REQUIRE(p.settling_profiles.size() == 2);
     CHECK(p.settling_profiles[0].offset_rad_s[1].x() == 1e-3);
     CHECK(p.settling_profiles[1].offset_rad_s[1].x() == -2e-3);
+}
+
+TEST_CASE("a spread about the boots' own noise: flat below that noise, the prior's sigma covers it", "[prior]") {
+    // Each boot's record is its bias, a draw of the spread about the device
+    // mean, measured with noise as large as the spread; the next boot's bias
+    // is a new draw. Its 68 % half-width should hold a normal's shares.
+    static constexpr double kSpread = 3e-4, kNoise = 3e-4;  // (rad/s)
+    const auto coverage = [](int boots, bool flat) {
+        PriorOptions po;
+        po.spread_flat_below_noise = flat;
+        Rng rng(4407 + uint64_t(boots));
+        double within1 = 0, within3 = 0, n = 0;
+        for (int d = 0; d < 300; ++d) {
+            const Vec3 mean(rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.01));
+            std::vector<BootRecord> h;
+            for (int b = 0; b < boots; ++b) {
+                BootRecord r;
+                for (int a = 0; a < 3; ++a) r.bias_rad_s[a] = mean[a] + rng.normal(0, kSpread) + rng.normal(0, kNoise);
+                r.sigma_rad_s = Vec3::Constant(kNoise);
+                r.still_s = 10;
+                h.push_back(r);
+            }
+            const BiasPrior p = prior_from_history(h, po);
+            for (int a = 0; a < 3; ++a) {
+                const double err = std::abs(p.bias_rad_s[a] - (mean[a] + rng.normal(0, kSpread)));
+                within1 += err <= p.sigma_rad_s[a];
+                within3 += err <= 3 * p.sigma_rad_s[a];
+                n += 1;
+            }
+        }
+        std::printf("%2d boots, %-22s %.3f within 1 sigma, %.3f within 3\n", boots,
+                    flat ? "flat below the noise:" : "log-normal throughout:", within1 / n, within3 / n);
+        return std::pair{within1 / n, within3 / n};
+    };
+    // Nine boots, as a device has after a week of daily use. (At thirty, on
+    // 700 devices: 0.624 / 0.963 by default, 0.663 / 0.981 flat.)
+    // The log-normal alone gathers the decades of spread below the noise,
+    // which the scatter cannot rule out: on many devices the sigma collapses
+    // toward the center's error.
+    const auto [log1, log3] = coverage(9, false);
+    CHECK(log1 < 0.65);
+    CHECK(log3 < 0.96);
+    const auto [flat1, flat3] = coverage(9, true);
+    CHECK(flat1 >= 0.62);
+    CHECK(flat1 <= 0.75);
+    CHECK(flat3 >= 0.98);
 }
