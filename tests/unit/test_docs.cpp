@@ -3,6 +3,7 @@
 // README's limits and the VERSION example against the code.
 #include <catch2/catch.hpp>
 #include <cctype>
+#include <set>
 #include <string>
 
 #include "daemon/config.h"
@@ -93,4 +94,46 @@ TEST_CASE("docs: gyrod.conf(5) says of every key whether a reload applies it, as
         CHECK(docs_test::names(live ? applied : at_restart, r.key));
         CHECK_FALSE(docs_test::names(live ? at_restart : applied, r.key));
     }
+}
+
+TEST_CASE("docs: the shipped gyrod.conf shows every key a config file takes, each line valid once uncommented",
+          "[docs]") {
+    // /etc/gyrod/gyrod.conf is where an operator looks for a setting: each
+    // key is there, commented out at its default or as an example, and a
+    // line uncommented as it stands (its trailing comment included) parses.
+    const std::string sample = source_file("daemon/gyrod.conf");
+    std::set<std::string> shown;
+    std::string uncommented;
+    for (size_t at = 0; at < sample.size();) {
+        const size_t end = std::min(sample.find('\n', at), sample.size());
+        std::string line = sample.substr(at, end - at);
+        at = end + 1;
+        if (line.rfind("# ", 0) == 0) line.erase(0, 2);
+        const size_t eq = line.find(" = ");
+        if (eq == std::string::npos || eq == 0) continue;
+        const std::string key = line.substr(0, eq);
+        if (key.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-") != std::string::npos) continue;  // prose
+        shown.insert(key);
+        uncommented += line + "\n";
+    }
+    std::set<std::string> keys;
+    for (const OptionRule& r : option_rules()) keys.insert(r.key);
+    for (const std::string& key : keys) {
+        INFO(key);
+        // The command line's own: they say what to read or print, not how to run.
+        const bool startup_only = key == "config" || key == "print-config" || key == "help" || key == "version";
+        CHECK(shown.count(key) == (startup_only ? 0u : 1u));
+    }
+    for (const std::string& key : shown) {
+        INFO(key);
+        CHECK(keys.count(key) == 1);
+    }
+    std::vector<std::string> words;
+    REQUIRE(parse_config_text(uncommented, "gyrod.conf", words).ok());
+    DaemonOptions options;
+    StartupFlags flags;
+    const Startup s = parse_options(words, {}, options, flags);
+    INFO(s.error);
+    CHECK(s.run);
+    CHECK(options.state.spread_flat_below_noise == false);  // the sample shows the default
 }
