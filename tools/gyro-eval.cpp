@@ -117,6 +117,7 @@ struct Args {
     int sim_boots = 0, prior_boots = 0, min_prior_boots = 0;
     double sim_seconds = 120, label_seconds = 0, drift_horizon_s = 60;
     double bias_instability_rad_s = 0;  // every recording's B; 0 = the Calibrator's default floor
+    double repeatability_rad_s = 0;     // with --prior-boots: the spread assumed at a second boot; 0 = gyrod's default
     std::string sim_options = "sim:", weights, plot_file;
     bool json_out = false, sim_label_mean = false, array = false, bias_instability_from_others = false;
     std::vector<std::string> convergence;
@@ -140,6 +141,13 @@ void add_args(gyrod::cli::App& app, Args& a) {
     app.add_option("--label-seconds", a.label_seconds, "label = mean of the first N s (default: whole recording)");
     app.add_option("--prior-boots", a.prior_boots, "prior for each boot from the K before it");
     app.add_option("--min-prior-boots", a.min_prior_boots, "score only boots with at least this many earlier ones");
+    char assumed[32];
+    std::snprintf(assumed, sizeof assumed, "%g", gyrod::EvalOptions{}.default_repeatability_rad_s);
+    app.add_option("--repeatability", a.repeatability_rad_s,
+                   "with --prior-boots: the turn-on bias spread assumed at a device's second boot, then learned, as "
+                   "gyrod's --repeatability (rad/s; default " +
+                       std::string(assumed) + ")")
+        ->check(gyrod::cli::range(1e-6, 1.0));
     app.add_option("--drift-horizon", a.drift_horizon_s,
                    "heading drift: the corrected rate integrated this long after each window (s)")
         ->capture_default_str()
@@ -168,6 +176,8 @@ std::string check_args(const Args& a) {
             return *svg + ": figures are SVG (name it .svg; rsvg-convert makes a PNG)";
     if (a.array && a.convergence.empty() && (a.files.size() < 2 || a.sim_boots > 0))
         return "--array takes two or more recordings (and no --sim)";
+    if (a.repeatability_rad_s > 0 && a.prior_boots <= 0)
+        return "--repeatability takes --prior-boots: without a history no spread is assumed";
     if (a.bias_instability_from_others &&
         (a.files.size() < 2 || a.sim_boots > 0 || a.array || a.bias_instability_rad_s > 0))
         return "--bias-instability-from-others takes two or more recordings (and no --sim, --array or "
@@ -221,6 +231,7 @@ gyrod::Status score(const Args& a, const std::vector<gyrod::EvalRecording>& recs
     opt.label_seconds = a.label_seconds;
     opt.prior_boots = a.prior_boots;
     opt.min_prior_boots = a.min_prior_boots;
+    if (a.repeatability_rad_s > 0) opt.default_repeatability_rad_s = a.repeatability_rad_s;
     opt.drift_horizon_s = a.drift_horizon_s;
     for (const auto& m : a.methods)
         if (const auto* known = gyrod::find_eval_method(m); known && known->needs_cnn && !out.cnn) {

@@ -72,6 +72,12 @@ _RECORDING_...
 *--min-prior-boots* _K_
 	Score only boots with at least K earlier ones.
 
+*--repeatability* _R_
+	With *--prior-boots*: the turn-on bias spread assumed at a device's
+	second boot, then learned from its boots, as *gyrod*(8)'s
+	*--repeatability* (rad/s, 1e-6 to 1; default 0.005). Without
+	*--prior-boots* it is an error.
+
 *--drift-horizon* _S_
 	Heading drift: the corrected rate integrated this long after each window
 	(default 60).

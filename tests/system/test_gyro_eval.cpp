@@ -1,8 +1,10 @@
 // System tier, gyro-eval on the real Xsens DOT recordings: the array of six as
-// one virtual gyro against a single IMU, through the real binary and its JSON.
+// one virtual gyro against a single IMU, through the real binary and its JSON;
+// and what its prior options do to the boots it scores.
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "support/gyrod_fixture.h"
 
@@ -106,4 +108,52 @@ TEST_CASE("gyro-eval --bias-instability-from-others on x_stat_1..6: each IMU tol
         CHECK(c["others_within_1sigma"].get<double>() >= 0.60);
         CHECK(c["others_within_1sigma"].get<double>() <= 0.85);
     }
+}
+
+TEST_CASE("gyro-eval --repeatability: second boots of a device whose boots agree, told their spread as gyrod is",
+          "[system][eval][prior]") {
+    // Twenty second boots of one sim device (each scored with the boot
+    // before it as its history) whose turn-on spread is 0.1 mrad/s, against
+    // the 1 mrad/s/sqrt(Hz) noise. With the assumed 5 mrad/s the one boot
+    // before counts for little, and 0.5 s after power-up the bias served is
+    // about as far off as the plain mean (2.0 and 2.1 mrad/s RMS); told
+    // the spread, as gyrod --repeatability would be, 0.56.
+    test::TempDir tmp;
+    const std::string eval = std::string(GYROD_TOOLS_DIR) + "/gyro-eval";
+    const auto half_second = [&](const std::vector<std::string>& extra) {
+        std::vector<std::string> argv = {eval,
+                                         "--sim",
+                                         "21",
+                                         "--sim-seconds",
+                                         "10",
+                                         "--sim-source",
+                                         "sim:seed=5,repeat=1e-4",
+                                         "--prior-boots",
+                                         "1",
+                                         "--min-prior-boots",
+                                         "1",
+                                         "--methods",
+                                         "kalman,mean",
+                                         "--windows",
+                                         "0.5",
+                                         "--json"};
+        argv.insert(argv.end(), extra.begin(), extra.end());
+        REQUIRE(test::run_tool(argv, tmp / "out", 60) == 0);
+        const std::string text = test::read_file(tmp / "out");
+        const auto j = nlohmann::json::parse(text.substr(text.find('{')));
+        const auto& cells = j["protocols"]["power-up"];
+        REQUIRE(cells["kalman"]["0.5"]["windows"] == 20);
+        return std::pair{cells["kalman"]["0.5"]["rmse_mrad_s"].get<double>(),
+                         cells["mean"]["0.5"]["rmse_mrad_s"].get<double>()};
+    };
+    const auto [assumed, mean] = half_second({});
+    const auto [told, mean_again] = half_second({"--repeatability", "1e-4"});
+    INFO("RMS at 0.5 s: " << assumed << " mrad/s with the spread assumed, " << told << " told, the mean " << mean);
+    CHECK(mean_again == mean);  // the same boots
+    CHECK(assumed > 0.7 * mean);
+    CHECK(told < 0.4 * assumed);
+    // Without a history there is no spread to assume: said, not ignored.
+    CHECK(test::run_tool({eval, "--sim", "3", "--repeatability", "1e-4"}, tmp / "alone", 30) == 2);
+    CHECK(test::read_file(tmp / "alone").find("--repeatability takes --prior-boots") != std::string::npos);
+    CHECK(test::run_tool({eval, "--sim", "3", "--prior-boots", "1", "--repeatability", "2"}, tmp / "wide", 30) != 0);
 }
