@@ -241,11 +241,11 @@ const std::vector<OptionRule>& option_rules() {
     return rules;
 }
 
-namespace {
-
 bool is_startup_only(std::string_view key) {
     return key == "config" || key == "print-config" || key == "help" || key == "version";
 }
+
+namespace {
 
 // The effective configuration in the config file's own format, so the output
 // can be saved as gyrod.conf and read back.

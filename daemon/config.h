@@ -57,6 +57,9 @@ struct OptionRule {
 };
 // Every option gyrod and its config file take, in --help's order.
 const std::vector<OptionRule>& option_rules();
+// The command line's own (config, print-config, help, version): they say
+// what to read or print, and a config file cannot set them.
+bool is_startup_only(std::string_view key);
 
 // What main does next.
 struct Startup {

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cctype>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "daemon/config.h"
@@ -104,10 +105,8 @@ TEST_CASE("docs: the shipped gyrod.conf shows every key a config file takes, eac
     const std::string sample = source_file("daemon/gyrod.conf");
     std::set<std::string> shown;
     std::string uncommented;
-    for (size_t at = 0; at < sample.size();) {
-        const size_t end = std::min(sample.find('\n', at), sample.size());
-        std::string line = sample.substr(at, end - at);
-        at = end + 1;
+    std::istringstream lines(sample);
+    for (std::string line; std::getline(lines, line);) {
         if (line.rfind("# ", 0) == 0) line.erase(0, 2);
         const size_t eq = line.find(" = ");
         if (eq == std::string::npos || eq == 0) continue;
@@ -120,9 +119,7 @@ TEST_CASE("docs: the shipped gyrod.conf shows every key a config file takes, eac
     for (const OptionRule& r : option_rules()) keys.insert(r.key);
     for (const std::string& key : keys) {
         INFO(key);
-        // The command line's own: they say what to read or print, not how to run.
-        const bool startup_only = key == "config" || key == "print-config" || key == "help" || key == "version";
-        CHECK(shown.count(key) == (startup_only ? 0u : 1u));
+        CHECK(shown.count(key) == (is_startup_only(key) ? 0u : 1u));
     }
     for (const std::string& key : shown) {
         INFO(key);
